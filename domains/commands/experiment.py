@@ -26,9 +26,17 @@ EXPERIMENTS: dict[str, tuple[str, str]] = {
         "domains.commands.experiment_dialog",
         "dual-track dialog agent vs baselines I, II and fixed-N (kb/dialog)",
     ),
+    "intention": (
+        "domains.commands.experiment_intention",
+        "LCORPP: six strategies on real trajectories, knowledge levels, partial tracks, augmentation (kb/intention)",
+    ),
     "objects": (
         "domains.commands.objects",
         "multi-modal object-property identification: MOMDP vs baselines (kb/objects)",
+    ),
+    "search": (
+        "domains.commands.experiment_search",
+        "SARP object search: scene-graph reasoning vs CORPP, uniform POMDP, predefined sweep (kb/search)",
     ),
 }
 
