@@ -1,0 +1,95 @@
+"""Tidy experiment records: one JSON object per (agent, condition).
+
+Every ``kbsdm experiment NAME --json`` prints lines of the form::
+
+    {"experiment": ..., "agent": ..., "condition": {...},
+     "metrics": {NAME: {"mean": m, "ci_low": l, "ci_high": h, "n": k}}, "seed": s}
+
+so that results of all experiments can be concatenated and analysed with the
+same few lines of pandas.  The helpers here build the metric summaries with
+the two intervals the experiments need: a Student-t interval for means of
+per-trial values (costs, rewards, success indicators) and a percentile
+bootstrap for statistics of the whole trial set (F1, precision, recall),
+which have no per-trial value to average.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Mapping, Sequence
+from typing import IO, Any, TypeVar
+
+import numpy as np
+
+from planners.simulate import confidence_interval
+
+__all__ = ["bootstrap_metric", "mean_metric", "record", "write_records"]
+
+T = TypeVar("T")
+
+Metric = dict[str, float | int]
+
+
+def mean_metric(values: Sequence[float] | np.ndarray, level: float = 0.95) -> Metric:
+    """Mean of per-trial values with its Student-t confidence interval."""
+    x = np.asarray(values, dtype=np.float64)
+    if x.size == 0:
+        raise ValueError("mean_metric: no values to summarise")
+    mean, half = confidence_interval(x, level)
+    if not np.isfinite(half):  # one trial: the interval is the point
+        half = 0.0
+    return {"mean": float(mean), "ci_low": float(mean - half), "ci_high": float(mean + half), "n": int(x.size)}
+
+
+def bootstrap_metric(
+    statistic: Callable[[Sequence[T]], float],
+    trials: Sequence[T],
+    rng: np.random.Generator,
+    *,
+    resamples: int = 1000,
+    level: float = 0.95,
+) -> Metric:
+    """A statistic of the whole trial set with its percentile-bootstrap interval.
+
+    ``rng`` should be a generator of its own (e.g. spawned from the
+    experiment's seed) so that the interval does not shift the trials' draws.
+    """
+    if not trials:
+        raise ValueError("bootstrap_metric: no trials to summarise")
+    n = len(trials)
+    value = float(statistic(trials))
+    boots = np.array(
+        [statistic([trials[i] for i in rng.integers(n, size=n)]) for _ in range(resamples)],
+        dtype=np.float64,
+    )
+    tail = (1.0 - level) / 2.0 * 100.0
+    lo, hi = np.percentile(boots, [tail, 100.0 - tail])
+    return {"mean": value, "ci_low": float(lo), "ci_high": float(hi), "n": n}
+
+
+def record(
+    experiment: str,
+    agent: str,
+    condition: Mapping[str, Any],
+    metrics: Mapping[str, Metric],
+    seed: int,
+) -> dict[str, Any]:
+    """One tidy record (a plain dict, ready for :func:`json.dumps`)."""
+    for name, m in metrics.items():
+        missing = {"mean", "ci_low", "ci_high", "n"} - set(m)
+        if missing:
+            raise ValueError(f"metric {name!r} lacks {sorted(missing)}")
+    return {
+        "experiment": experiment,
+        "agent": agent,
+        "condition": dict(condition),
+        "metrics": {k: dict(v) for k, v in metrics.items()},
+        "seed": int(seed),
+    }
+
+
+def write_records(records: Sequence[Mapping[str, Any]], out: IO[str]) -> None:
+    """Print records as JSON lines, one object per line."""
+    for r in records:
+        out.write(json.dumps(r, sort_keys=False) + "\n")
+    out.flush()

@@ -1,0 +1,50 @@
+"""Tidy experiment records (domains/records.py)."""
+
+from __future__ import annotations
+
+import io
+import json
+
+import numpy as np
+import pytest
+
+from domains.records import bootstrap_metric, mean_metric, record, write_records
+
+
+def test_mean_metric_matches_hand_computed_student_t() -> None:
+    # values 1, 2, 3: mean 2, sd 1, se 1/sqrt(3); t_{0.975, 2} = 4.302653 (table value)
+    m = mean_metric([1.0, 2.0, 3.0])
+    half = 4.302653 / np.sqrt(3.0)
+    assert m["mean"] == pytest.approx(2.0)
+    assert m["ci_low"] == pytest.approx(2.0 - half, rel=1e-5)
+    assert m["ci_high"] == pytest.approx(2.0 + half, rel=1e-5)
+    assert m["n"] == 3
+
+
+def test_mean_metric_of_one_value_is_a_point() -> None:
+    assert mean_metric([5.0]) == {"mean": 5.0, "ci_low": 5.0, "ci_high": 5.0, "n": 1}
+
+
+def test_bootstrap_interval_contains_statistic_of_constant_set() -> None:
+    rng = np.random.default_rng(0)
+    m = bootstrap_metric(lambda xs: float(np.mean(xs)), [0.5] * 20, rng, resamples=50)
+    assert m == {"mean": 0.5, "ci_low": 0.5, "ci_high": 0.5, "n": 20}
+
+
+def test_bootstrap_interval_brackets_the_mean_of_a_spread_set() -> None:
+    rng = np.random.default_rng(1)
+    xs = list(range(100))
+    m = bootstrap_metric(lambda v: float(np.mean(v)), xs, rng, resamples=400)
+    assert m["ci_low"] < 49.5 < m["ci_high"]
+    # the standard error of the mean is about 2.9; a 95 % interval is about +-5.7 wide
+    assert 3.0 < m["ci_high"] - 49.5 < 9.0
+
+
+def test_record_rejects_incomplete_metric_and_prints_one_line_each() -> None:
+    with pytest.raises(ValueError, match="ci_low"):
+        record("x", "a", {}, {"f1": {"mean": 1.0}}, 0)  # type: ignore[dict-item]
+    r = record("x", "a", {"k": 1}, {"f1": mean_metric([1.0, 0.0])}, 3)
+    buf = io.StringIO()
+    write_records([r, r], buf)
+    lines = buf.getvalue().splitlines()
+    assert len(lines) == 2 and json.loads(lines[0])["seed"] == 3
