@@ -96,6 +96,32 @@ class _Builder:
     def notes(self, spans: Sequence[SourceSpan], what: str) -> tuple[Note, ...]:
         return tuple(Note(what, s) for s in spans)
 
+    def model_error(
+        self,
+        message: str,
+        spans: Sequence[SourceSpan] = (),
+        *,
+        fallback: SourceSpan | None = None,
+        note: str = "",
+        details: Sequence[str] = (),
+        hint: str | None = None,
+    ) -> None:
+        """Report a model error at the first rule of ``spans`` (else ``fallback``).
+
+        The other rules become notes labelled ``note``, so a message about
+        conflicting or summing rules points at every rule involved.
+        """
+        spans = list(spans)
+        self.problems.add(
+            ModelError(
+                message,
+                span=spans[0] if spans else fallback,
+                details=tuple(details),
+                notes=self.notes(spans[1:], note) if note else (),
+                hint=hint,
+            )
+        )
+
     def number(self, atom: _Atom, term: Sym, what: str, *, probability: bool) -> Fraction | None:
         cache = self.__dict__.setdefault("_numbers", {})
         key = (term, probability)
@@ -560,15 +586,13 @@ class _Builder:
         details = [f"action `{a}`, {where} `{self._words(s)}`: sum = {total:.12g}" + detail]
         if rows > 1:
             details.append(f"({rows} {where}s in all)")
-        self.problems.add(
-            ModelError(
-                f"{what} do not sum to 1",
-                span=spans[0] if spans else None,
-                details=details,
-                notes=self.notes(spans[1:], "rule contributing to this distribution"),
-                hint="the probabilities a rule gives for one action and state must sum to "
-                "at most 1; the rest is spread over the values no rule names",
-            )
+        self.model_error(
+            f"{what} do not sum to 1",
+            spans,
+            note="rule contributing to this distribution",
+            details=details,
+            hint="the probabilities a rule gives for one action and state must sum to "
+            "at most 1; the rest is spread over the values no rule names",
         )
 
     def _fill(
@@ -600,13 +624,12 @@ class _Builder:
                 s = int(np.nonzero(clash)[0][0])
                 others = [y for y, c2, _ in atoms if c2 == c]
                 spans = self._rules_at(others, s)
-                self.problems.add(
-                    ModelError(
-                        f"{what}: two rules give different probabilities to one value",
-                        span=spans[0] if spans else self.span(x.atom),
-                        details=(f"action `{a}`, state `{self._words(s)}`, `{x.symbol}`",),
-                        notes=self.notes(spans[1:], "conflicting rule"),
-                    )
+                self.model_error(
+                    f"{what}: two rules give different probabilities to one value",
+                    spans,
+                    fallback=self.span(x.atom),
+                    note="conflicting rule",
+                    details=(f"action `{a}`, state `{self._words(s)}`, `{x.symbol}`",),
                 )
                 return None
             num[m, c] = value
@@ -621,13 +644,11 @@ class _Builder:
                 c = int(np.nonzero(outside[s])[0][0])
                 hit = [x for x, c2, _ in atoms if c2 == c]
                 spans = self._rules_at(hit, s)
-                self.problems.add(
-                    ModelError(
-                        f"{what}: a rule gives a probability outside the range",
-                        span=spans[0] if spans else None,
-                        details=(f"action `{a}`, next state `{self._words(s)}`",),
-                        hint="add the observation to the range with `observes/2`",
-                    )
+                self.model_error(
+                    f"{what}: a rule gives a probability outside the range",
+                    spans,
+                    details=(f"action `{a}`, next state `{self._words(s)}`",),
+                    hint="add the observation to the range with `observes/2`",
                 )
                 return None
         rest = scale - num.sum(axis=1)
@@ -703,12 +724,10 @@ class _Builder:
             clash = m & (goto >= 0) & (goto != t)
             if clash.any():
                 s = int(np.nonzero(clash)[0][0])
-                self.problems.add(
-                    ModelError(
-                        "an action goes to two special states at once",
-                        span=self.span(x.atom),
-                        details=(f"action `{a}`, state `{self._words(s)}`",),
-                    )
+                self.model_error(
+                    "an action goes to two special states at once",
+                    fallback=self.span(x.atom),
+                    details=(f"action `{a}`, state `{self._words(s)}`",),
                 )
                 return None
             goto[m] = t
@@ -793,13 +812,11 @@ class _Builder:
                     spans = self._rules_at(hit, s) or [
                         sp_ for x in group.get("random", ()) for sp_ in self.p.spans_of(x.atom)
                     ]
-                    self.problems.add(
-                        ModelError(
-                            "a transition reaches a state the constraints exclude",
-                            span=spans[0] if spans else None,
-                            details=(f"action `{a}`, state `{self._words(s)}` -> `{target}`",),
-                            notes=self.notes(spans[1:], "rule contributing to this transition"),
-                        )
+                    self.model_error(
+                        "a transition reaches a state the constraints exclude",
+                        spans,
+                        note="rule contributing to this transition",
+                        details=(f"action `{a}`, state `{self._words(s)}` -> `{target}`",),
                     )
                     return None
                 rows_idx.append(entry_row)
@@ -897,13 +914,11 @@ class _Builder:
                         )
                     )
                 else:
-                    self.problems.add(
-                        ModelError(
-                            f"observation `{o}` is not in the range of action `{a}`",
-                            span=self.span(x.atom),
-                            details=(f"in `{x.symbol}`",),
-                            hint=f"add `observes({a}, {o}).`",
-                        )
+                    self.model_error(
+                        f"observation `{o}` is not in the range of action `{a}`",
+                        fallback=self.span(x.atom),
+                        details=(f"in `{x.symbol}`",),
+                        hint=f"add `observes({a}, {o}).`",
                     )
                 return None
             p = self.number(x, pterm, "probability", probability=True)
@@ -945,14 +960,13 @@ class _Builder:
                       if x.mask is True or x.mask[s]}
             if len(values) > 1:
                 spans = self._rules_at(rewards, s)
-                self.problems.add(
-                    ModelError(
-                        "two rules give different rewards",
-                        span=spans[0] if spans else self.span(rewards[0].atom),
-                        details=(f"action `{a}`, state `{self._words(s)}`",),
-                        notes=self.notes(spans[1:], "conflicting reward rule"),
-                        hint="write one reward rule per action and state (sum the parts in the rule)",
-                    )
+                self.model_error(
+                    "two rules give different rewards",
+                    spans,
+                    fallback=self.span(rewards[0].atom),
+                    note="conflicting reward rule",
+                    details=(f"action `{a}`, state `{self._words(s)}`",),
+                    hint="write one reward rule per action and state (sum the parts in the rule)",
                 )
                 return False
         legal = self._legal(group)
@@ -1032,11 +1046,9 @@ class _Builder:
             exact: list[Fraction | None] = [None] * width
             for x, c, p in entries:
                 if exact[c] is not None and exact[c] != p:
-                    self.problems.add(
-                        ModelError(
-                            f"two rules give different initial probabilities to `{f}={self.value_syms[f][c]}`",
-                            span=self.span(x.atom),
-                        )
+                    self.model_error(
+                        f"two rules give different initial probabilities to `{f}={self.value_syms[f][c]}`",
+                        fallback=self.span(x.atom),
                     )
                     return None
                 exact[c] = p
@@ -1044,13 +1056,11 @@ class _Builder:
             n_free = sum(q is None for q in exact)
             if total > 1 or (n_free == 0 and total != 1):
                 sp_ = [s for x, _, _ in entries for s in self.p.spans_of(x.atom)]
-                self.problems.add(
-                    ModelError(
-                        "initial probabilities do not sum to 1",
-                        span=sp_[0] if sp_ else None,
-                        details=(f"factor `{f}`: sum = {float(total):.12g}",),
-                        notes=self.notes(sp_[1:], "rule contributing to this distribution"),
-                    )
+                self.model_error(
+                    "initial probabilities do not sum to 1",
+                    sp_,
+                    note="rule contributing to this distribution",
+                    details=(f"factor `{f}`: sum = {float(total):.12g}",),
                 )
                 return None
             share = (1 - total) / n_free if n_free else Fraction(0)
@@ -1080,20 +1090,16 @@ class _Builder:
         total = b.sum()
         rest = 1.0 - special_mass.sum()
         if rest < -ATOL or (self.n_assign == 0 and abs(rest) > ATOL):
-            self.problems.add(
-                ModelError(
-                    "initial probabilities of the special states exceed 1",
-                    span=self.span(per_special[0].atom) if per_special else None,
-                )
+            self.model_error(
+                "initial probabilities of the special states exceed 1",
+                fallback=self.span(per_special[0].atom) if per_special else None,
             )
             return None
         if self.n_assign:
             if total <= 0:
-                self.problems.add(
-                    ModelError(
-                        "the initial belief gives probability 0 to every valid state",
-                        span=spans[0] if spans else None,
-                    )
+                self.model_error(
+                    "the initial belief gives probability 0 to every valid state",
+                    spans,
                 )
                 return None
             b = b / total * max(rest, 0.0)
