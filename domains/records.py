@@ -23,7 +23,7 @@ import numpy as np
 
 from planners.simulate import confidence_interval
 
-__all__ = ["bootstrap_metric", "mean_metric", "record", "write_records"]
+__all__ = ["bootstrap_metric", "format_table", "mean_metric", "record", "write_records"]
 
 T = TypeVar("T")
 
@@ -93,3 +93,35 @@ def write_records(records: Sequence[Mapping[str, Any]], out: IO[str]) -> None:
     for r in records:
         out.write(json.dumps(r, sort_keys=False) + "\n")
     out.flush()
+
+
+def format_table(
+    records: Sequence[Mapping[str, Any]],
+    metrics: Sequence[str],
+    *,
+    digits: int = 3,
+) -> list[str]:
+    """Lines of a plain-text table: one row per record, ``mean ± half-width`` per metric.
+
+    The condition keys whose values differ between records become columns
+    of their own, so one table can hold several conditions.
+    """
+    if not records:
+        return ["(no records)"]
+    keys = sorted({k for r in records for k in r["condition"]})
+    varying = [k for k in keys if len({repr(r["condition"].get(k)) for r in records}) > 1]
+    header = [*varying, "agent", *metrics]
+    rows = []
+    for r in records:
+        cells = [str(r["condition"].get(k, "")) for k in varying] + [str(r["agent"])]
+        for name in metrics:
+            m = r["metrics"].get(name)
+            if m is None:
+                cells.append("-")
+                continue
+            half = (m["ci_high"] - m["ci_low"]) / 2.0
+            cells.append(f"{m['mean']:.{digits}f} ± {half:.{digits}f}")
+        rows.append(cells)
+    widths = [max(len(c) for c in col) for col in zip(header, *rows, strict=True)]
+    fmt = "  ".join(f"{{:<{w}}}" if i < len(varying) + 1 else f"{{:>{w}}}" for i, w in enumerate(widths))
+    return [fmt.format(*header), fmt.format(*("-" * w for w in widths)), *(fmt.format(*c) for c in rows)]

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from domains.records import bootstrap_metric, mean_metric, record, write_records
+from domains.records import bootstrap_metric, format_table, mean_metric, record, write_records
 
 
 def test_mean_metric_matches_hand_computed_student_t() -> None:
@@ -48,3 +48,12 @@ def test_record_rejects_incomplete_metric_and_prints_one_line_each() -> None:
     write_records([r, r], buf)
     lines = buf.getvalue().splitlines()
     assert len(lines) == 2 and json.loads(lines[0])["seed"] == 3
+
+
+def test_format_table_shows_varying_conditions_and_half_widths() -> None:
+    m = {"mean": 0.5, "ci_low": 0.4, "ci_high": 0.6, "n": 10}
+    rs = [record("x", a, {"size": s, "fixed": 1}, {"f1": m}, 0) for s in (17, 26) for a in ("p", "q")]
+    lines = format_table(rs, ["f1", "cost"])
+    assert lines[0].split() == ["size", "agent", "f1", "cost"]  # `fixed` does not vary
+    assert lines[2].split() == ["17", "p", "0.500", "±", "0.100", "-"]
+    assert len(lines) == 2 + 4
