@@ -689,11 +689,16 @@ class _Run:
         lo_t, _ = self.root_bounds()
         up_t = lo_t + eps
         path = [n]
+        on_path = {n}
         depth = 0
         while depth < self.cfg.max_depth and not self.clock.expired():
             e = self.evaluate(n, fresh=self.cfg.fresh_descent)
             lo_b = max(float(e.ql.max()), self.lower_at(n))
             up_b = min(float(self.nodes.upper[n]), float(e.qu.max()))
+            # a Bellman backup of valid upper values: record it now, so that a
+            # belief met again on this path (a cycle of the belief graph, e.g.
+            # an action that teaches nothing) is seen with its lowered bound
+            self.nodes.upper[n] = up_b
             thresh = eps * gd ** (-depth)
             if up_b - lo_b <= thresh:
                 break
@@ -726,6 +731,10 @@ class _Run:
                 # deeper samples there cannot move the bounds at the root
                 break
             n = int(g.ids[sel[j]])
+            if n in on_path:
+                # a cycle: the belief is already being refined on this path
+                break
+            on_path.add(n)
             path.append(n)
             depth += 1
         for m in reversed(path):
