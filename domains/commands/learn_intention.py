@@ -97,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
 
     from domains.intention.data import load_lcorpp
     from domains.intention.knowledge import rates, write_learned
-    from domains.intention.resample import last_window, prefix, resample_all
+    from domains.intention.resample import classifier_inputs
     from domains.intention.synthetic import synthetic_dataset
     from planners.intention_learning import INTENTIONS, OUTPUTS, LSTMSettings, cross_validate
 
@@ -137,13 +137,9 @@ def run(args: argparse.Namespace) -> int:
     else:
         dataset = load_lcorpp(args.data)
         source = str(Path(dataset.sources[0]).parent)
-    points = dataset.points
-    if points.shape[1] != args.length:
-        points = resample_all(list(points), args.length)
-    if args.partial < 1.0:
-        points = np.stack([prefix(p, args.partial) for p in points])
-    if args.window:
-        points = np.stack([last_window(p, args.window) for p in points])
+    points = classifier_inputs(
+        dataset.points, length=args.length, partial=args.partial, window=args.window
+    )
     counts = dataset.counts()
     if min(counts.values()) < args.folds:
         _usage(args, f"{args.folds} folds need {args.folds} trajectories of each label; "

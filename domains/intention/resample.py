@@ -41,7 +41,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["last_window", "prefix", "resample", "resample_all"]
+__all__ = ["classifier_inputs", "last_window", "prefix", "resample", "resample_all"]
 
 FloatArray = NDArray[np.float64]
 
@@ -144,3 +144,37 @@ def prefix(points: ArrayLike, fraction: float) -> FloatArray:
         raise ValueError(f"fraction lies in (0, 1]; got {fraction!r}")
     keep = max(1, math.ceil(fraction * track.shape[0]))
     return track[:keep].copy()
+
+
+def classifier_inputs(
+    points: ArrayLike, *, length: int = 304, partial: float = 1.0, window: int = 30
+) -> FloatArray:
+    """What the classifier reads from each track: resample, keep a prefix, take the last window.
+
+    The one preprocessing rule of ``kbsdm learn-intention`` and ``kbsdm
+    experiment intention``: each track is resampled to ``length`` samples
+    (when it has another length), cut to its first ``partial`` fraction
+    (:func:`prefix`; 1 keeps all), and the last ``window`` samples of what is
+    left are returned (:func:`last_window`; 0 keeps all).
+
+    Parameters
+    ----------
+    points
+        ``(N, L, 2)`` tracks of one length, or a list of ``(n_i, 2)`` tracks.
+    """
+    tracks = [_as_track(p) for p in points]
+    if not 0.0 < partial <= 1.0:
+        raise ValueError(f"partial lies in (0, 1]; got {partial!r}")
+    if window < 0:
+        raise ValueError(f"window is >= 0; got {window}")
+    if any(t.shape[0] != length for t in tracks):
+        tracks = list(resample_all(tracks, length))
+    if partial < 1.0:
+        tracks = [prefix(t, partial) for t in tracks]
+    if window:
+        tracks = [last_window(t, window) for t in tracks]
+    elif len({t.shape[0] for t in tracks}) > 1:
+        raise ValueError("tracks of different lengths need a window")
+    if not tracks:
+        return np.zeros((0, window or length, 2), dtype=np.float64)
+    return np.stack(tracks)

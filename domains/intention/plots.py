@@ -1,0 +1,116 @@
+"""PNG figures of the LCORPP experiment in the style of the dissertation's Fig. 7.3-7.6.
+
+- :func:`strategy_bars`: F1 and interaction cost of the six strategies (Fig. 7.3);
+- :func:`grouped_bars`: one metric of the strategies under several conditions,
+  e.g. knowledge accuracy (Fig. 7.4) or full versus partial trajectories (Fig. 7.5);
+- :func:`batch_lines`: F1 batch over batch under data augmentation (Fig. 7.6).
+
+Each takes the tidy records of :mod:`domains.intention.lcorpp` and returns the
+path it wrote.  matplotlib is imported inside, with the Agg backend.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+__all__ = ["batch_lines", "grouped_bars", "strategy_bars"]
+
+
+def _plt() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _metric(records: Sequence[dict[str, Any]], agent: str, name: str, **cond: Any) -> dict[str, float] | None:
+    for r in records:
+        if r["agent"] == agent and all(r["condition"].get(k) == v for k, v in cond.items()):
+            return r["metrics"][name]
+    return None
+
+
+def _errors(ms: Sequence[dict[str, float] | None]) -> list[list[float]]:
+    lo = [0.0 if m is None else m["mean"] - m["ci_low"] for m in ms]
+    hi = [0.0 if m is None else m["ci_high"] - m["mean"] for m in ms]
+    return [lo, hi]
+
+
+def strategy_bars(path: str | Path, records: Sequence[dict[str, Any]], agents: Sequence[str], title: str) -> Path:
+    """F1 (left) and interaction cost (right) per strategy, with 95 % intervals."""
+    plt = _plt()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
+    for ax, name, label in ((axes[0], "f1", "F1 score"), (axes[1], "cost", "interaction cost")):
+        ms = [_metric(records, a, name) for a in agents]
+        ax.bar(list(agents), [0.0 if m is None else m["mean"] for m in ms], yerr=_errors(ms), capsize=3, color="#4C72B0")
+        ax.set_ylabel(label)
+        ax.grid(axis="y", alpha=0.3)
+        ax.tick_params(axis="x", rotation=30)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def grouped_bars(
+    path: str | Path, records: Sequence[dict[str, Any]], agents: Sequence[str], key: str,
+    groups: Sequence[Any], metric: str, title: str, labels: Sequence[str] | None = None,
+) -> Path:
+    """``metric`` per strategy, one bar per value of condition ``key`` (with 95 % intervals)."""
+    import numpy as np
+
+    plt = _plt()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig, ax = plt.subplots(figsize=(8, 3.8))
+    width = 0.8 / max(1, len(groups))
+    x = np.arange(len(agents))
+    for j, g in enumerate(groups):
+        ms = [_metric(records, a, metric, **{key: g}) for a in agents]
+        ax.bar(x + (j - (len(groups) - 1) / 2) * width, [0.0 if m is None else m["mean"] for m in ms],
+               width, yerr=_errors(ms), capsize=2, label=str(labels[j] if labels else g))
+    ax.set_xticks(x, list(agents))
+    ax.set_ylabel(metric)
+    ax.legend(title=key)
+    ax.grid(axis="y", alpha=0.3)
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def batch_lines(
+    path: str | Path, records: Sequence[dict[str, Any]], agents: Sequence[str], batches: Sequence[int],
+    metric: str, title: str,
+) -> Path:
+    """``metric`` per batch for each strategy, with 95 % intervals as bands."""
+    plt = _plt()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig, ax = plt.subplots(figsize=(6.5, 3.8))
+    for a in agents:
+        pts = [(b, _metric(records, a, metric, batch=b)) for b in batches]
+        pts = [(b, m) for b, m in pts if m is not None]
+        if not pts:
+            continue
+        bs = [b for b, _ in pts]
+        ax.plot(bs, [m["mean"] for _, m in pts], marker="o", label=a)
+        ax.fill_between(bs, [m["ci_low"] for _, m in pts], [m["ci_high"] for _, m in pts], alpha=0.15)
+    ax.set_xticks(list(batches))
+    ax.set_xlabel("batch")
+    ax.set_ylabel(metric)
+    ax.legend()
+    ax.grid(alpha=0.3)
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

@@ -1,0 +1,174 @@
+"""The LCORPP experiment: its world, its reasoner's prior, its generated rules, its determinism."""
+
+from __future__ import annotations
+
+import itertools
+import json
+from fractions import Fraction
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from domains.intention.knowledge import write_learned
+from domains.intention.lcorpp import (
+    AGENTS,
+    TRUTH_FILE,
+    IntentionConfig,
+    Planner,
+    Reasoner,
+    World,
+    reasoner_files,
+    run_intention,
+)
+from engine.cli import main
+from engine.errors import EngineError
+from engine.knowledge import shipped_kb
+from planners.intention_learning import ConfusionMatrix
+
+KB = shipped_kb("intention")
+IDS = ("student", "professor", "visitor")
+TIMES = ("morning", "afternoon", "evening")
+LOCS = ("classroom", "library")
+
+# Hand-copied tables for the brute-force enumeration (P-log semantics: a value
+# without a pr-atom shares the rest of its row evenly).
+# kb/intention/context.plog (= reason0.plog): time, library, interested given identity
+HIGH = {
+    "time": {"student": (0.15, 0.15, 0.70), "professor": (0.7, 0.15, 0.15), "visitor": (0.1, 0.7, 0.2)},
+    "library": {"student": 0.3, "professor": 0.2, "visitor": 0.7},
+    "interested": {"student": 0.3, "professor": 0.2, "visitor": 0.8},
+}
+# kb/intention/knowledge/medium.plog: no location rules, no professor time or intention rules
+MEDIUM = {
+    "time": {"student": (0.15, 0.15, 0.70), "professor": (1 / 3, 1 / 3, 1 / 3), "visitor": (0.1, 0.7, 0.2)},
+    "library": {"student": 0.5, "professor": 0.5, "visitor": 0.5},
+    "interested": {"student": 0.3, "professor": 0.5, "visitor": 0.8},
+}
+
+
+def brute_force(tables: dict, rates: dict[str, float], time: str, loc: str, output: str | None) -> float:
+    """P(interested | time, location[, classifier]) by summing every world of the program."""
+    num = den = 0.0
+    for ident, intention in itertools.product(IDS, ("interested", "not_interested")):
+        p = 1 / 3
+        p *= tables["time"][ident][TIMES.index(time)]
+        lib = tables["library"][ident]
+        p *= lib if loc == "library" else 1 - lib
+        pi = tables["interested"][ident]
+        p *= pi if intention == "interested" else 1 - pi
+        if output is not None:
+            one = rates[intention]
+            p *= one if output == "one" else 1 - one
+        den += p
+        num += p if intention == "interested" else 0.0
+    return num / den
+
+
+@pytest.fixture(scope="module")
+def planner() -> Planner:
+    return Planner(KB, timeout=10.0, gap=1e-3, seed=0)
+
+
+@pytest.mark.parametrize(("level", "tables"), [("high", HIGH), ("medium", MEDIUM)])
+def test_prior_equals_brute_force_enumeration(tmp_path: Path, level: str, tables: dict, planner: Planner) -> None:
+    c = ConfusionMatrix(np.array([[48, 15], [17, 43]]))
+    write_learned(tmp_path, c)
+    reasoner = Reasoner(reasoner_files(KB, level, tmp_path))
+    rates = {"interested": 48 / 63, "not_interested": 17 / 60}
+    for time, loc, output in itertools.product(TIMES, LOCS, ("one", "zero", None)):
+        evidence = {"time": time, "location": loc} | ({} if output is None else {"classifier": output})
+        expected = brute_force(tables, rates, time, loc, output)
+        assert reasoner.p_interested(evidence) == pytest.approx(expected, abs=1e-12), evidence
+    # the planner's prior carries that marginal over the shared name `intention`
+    p = reasoner.p_interested({"time": "afternoon", "location": "library", "classifier": "one"})
+    _, prior = planner._policy(p)
+    assert prior.marginal("intention")["interested"] == pytest.approx(p, abs=1e-12)
+
+
+def test_high_knowledge_reproduces_the_published_posteriors(tmp_path: Path) -> None:
+    # ../shared/original-parameters.md section 2.2 (derived from reason0.plog with
+    # the original rates 0.76 / 0.29): library, afternoon: .728 without the LSTM, .875 with `one`
+    write_learned(tmp_path, ConfusionMatrix(np.array([[76, 24], [29, 71]])))
+    r = Reasoner(reasoner_files(KB, "high", tmp_path))
+    assert r.p_interested({"time": "afternoon", "location": "library"}) == pytest.approx(0.728, abs=5e-4)
+    assert r.p_interested({"time": "afternoon", "location": "library", "classifier": "one"}) == pytest.approx(
+        0.875, abs=5e-4)
+    assert r.p_interested({"time": "morning", "location": "classroom", "classifier": "zero"}) == pytest.approx(
+        0.097, abs=5e-4)
+
+
+def test_low_knowledge_points_the_wrong_way() -> None:
+    # world/truth.plog: visitors are mostly interested (7/10); low.plog believes 2/10
+    truth = Reasoner([KB / TRUTH_FILE])
+    low = Reasoner(reasoner_files(KB, "low", None))
+    ev = {"time": "afternoon", "location": "library"}
+    assert truth.p_interested(ev) > 0.5 > low.p_interested(ev)
+
+
+def test_world_joint_is_the_product_of_the_truth_tables() -> None:
+    world = World(Reasoner([KB / TRUTH_FILE]).compiled)
+    joint = dict(zip(world.worlds, world.p, strict=True))
+    assert len(joint) == 3 * 3 * 2 * 2
+    # world/truth.plog (simulator.py): 1/3 * P(afternoon|visitor) .7 * P(library|visitor) .8 * P(int|visitor) .7
+    assert joint[("visitor", "afternoon", "library", "interested")] == pytest.approx(1 / 3 * 0.7 * 0.8 * 0.7)
+    # professor, morning .8, classroom .9, not interested .9
+    assert joint[("professor", "morning", "classroom", "not_interested")] == pytest.approx(1 / 3 * 0.8 * 0.9 * 0.9)
+    assert world.p.sum() == pytest.approx(1.0)
+
+
+def test_unknown_knowledge_level_is_refused() -> None:
+    with pytest.raises(EngineError, match="unknown knowledge level `exact`"):
+        reasoner_files(KB, "exact", None)
+
+
+QUICK = dict(synthetic=20, epochs=2, hidden=8, folds=2, resamples=50)
+
+
+def test_generated_rules_equal_the_confusion_matrix_of_the_run(tmp_path: Path, planner: Planner) -> None:
+    info: dict = {}
+    run_intention(IntentionConfig(trials=3, seed=1, cache_dir=str(tmp_path), **QUICK), info=info, planner=planner)
+    c = info["confusion"][1.0]
+    learned = next((tmp_path / "kb").glob("*/learned.plog")).read_text()
+    for intention in ("interested", "not_interested"):
+        one, total = c[intention]["one"], c[intention]["one"] + c[intention]["zero"]
+        assert f"pr(classifier = one | intention = {intention}) = {one}/{total}." in learned
+    # and the reasoner reads them as exactly those rates
+    reasoner = Reasoner(reasoner_files(KB, "high", next((tmp_path / "kb").glob("*"))))
+    got = reasoner.compiled.marginal("classifier", {"intention": "interested"})["one"]
+    total = c["interested"]["one"] + c["interested"]["zero"]
+    assert got == pytest.approx(float(Fraction(c["interested"]["one"], total)), abs=1e-12)
+
+
+def test_same_seed_same_numbers_even_after_retraining(tmp_path: Path, planner: Planner) -> None:
+    cfg = dict(trials=6, seed=2, knowledge=("high", "low"), **QUICK)
+    a = run_intention(IntentionConfig(cache_dir=str(tmp_path / "a"), **cfg), planner=planner)
+    b = run_intention(IntentionConfig(cache_dir=str(tmp_path / "b"), **cfg), planner=planner)  # trains again
+    c = run_intention(IntentionConfig(cache_dir=str(tmp_path / "a"), **cfg), planner=planner)  # from the cache
+    assert a == b == c
+    assert [r["agent"] for r in a] == list(AGENTS) * 2
+    assert {r["condition"]["knowledge"] for r in a} == {"high", "low"}
+    for r in a:
+        assert r["condition"]["batch"] is None and r["condition"]["partial"] == 1.0
+        assert set(r["metrics"]) >= {"f1", "precision", "recall", "cost"}
+        assert r["metrics"]["f1"]["n"] == 6
+    cost = {r["agent"]: r["metrics"]["cost"]["mean"] for r in a}
+    assert cost["L"] == cost["R"] == cost["L+R"] == 0.0  # they never interact
+    assert cost["P"] > 0.0  # from a uniform prior the planner asks before it reports
+
+
+def test_cli_json_records_and_bad_data(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "interposx.csv").write_text("1,0,0,1\n2,0,x,0\n")
+    (bad / "interposy.csv").write_text("1,0,0,1\n2,0,0,0\n")
+    assert main(["experiment", "intention", "--data", str(bad), "--trials", "2"]) == 1
+    assert "interposx.csv:2:5: error: record 2, field 3" in capsys.readouterr().err
+    args = ["experiment", "intention", "--synthetic", "12", "--epochs", "1", "--folds", "2", "--trials", "2",
+            "--seed", "4", "--cache", str(tmp_path / "c"), "--json", "--plot", str(tmp_path / "png")]
+    assert main(args) == 0
+    lines = [json.loads(x) for x in capsys.readouterr().out.splitlines()]
+    assert [x["agent"] for x in lines] == list(AGENTS)
+    assert all(x["experiment"] == "intention" and x["seed"] == 4 for x in lines)
+    assert lines[0]["condition"] == {"knowledge": "high", "partial": 1.0, "batch": None, "data": "synthetic"}
+    assert (tmp_path / "png" / "intention-high-1.png").stat().st_size > 1000
