@@ -50,8 +50,8 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
 
@@ -195,6 +195,11 @@ class RelationModel:
     weights: dict[str, dict[str, float]]
     predicate: dict[str, dict[str, str]]
     rate: float
+    #: ``{type: {partner type: probability}}`` from CORPP's commonsense rules
+    #: (:func:`domains.search.corpp.commonsense_rules`): a type with a rule
+    #: is related to that partner with the rule's probability when the
+    #: partner is in the scene (the world follows the rules CORPP knows).
+    commonsense: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
 
     @classmethod
     def build(
@@ -203,8 +208,13 @@ class RelationModel:
         vg: VisualGenome,
         spec: RelationSpec,
         seed: int | np.random.Generator | None = None,
+        commonsense: Mapping[str, Mapping[str, float]] | None = None,
     ) -> RelationModel:
-        """Draw the preferences for every ordered pair of types sharing a scene."""
+        """Draw the preferences for every ordered pair of types sharing a scene.
+
+        ``commonsense`` (see the attribute) overrides the drawn preference of
+        the types it names; the draws of the other types are unchanged.
+        """
         rng = np.random.default_rng(seed)
         for p in spec.predicates:
             if p not in vg.predicate_counts:
@@ -228,7 +238,7 @@ class RelationModel:
             ps = rng.choice(len(spec.predicates), size=len(bs), p=pred_p)
             weights[a] = dict(zip(bs, (float(x) for x in w), strict=True))
             predicate[a] = {b: spec.predicates[k] for b, k in zip(bs, ps, strict=True)}
-        return cls(weights, predicate, spec.rate)
+        return cls(weights, predicate, spec.rate, dict(commonsense or {}))
 
     def relations(
         self, objects: Sequence[str], rng: np.random.Generator
@@ -236,7 +246,20 @@ class RelationModel:
         """Synthetic relations of one scene with these object types."""
         objs = sorted(set(objects))
         out = set()
+        present = set(objs)
         for a in objs:
+            rule = self.commonsense.get(a)
+            if rule:
+                u, chosen = rng.random(), None
+                for b, q in sorted(rule.items()):
+                    if b in present and b != a and u < q:
+                        chosen = b
+                        break
+                    u -= q
+                if chosen is not None:
+                    p = self.predicate.get(a, {}).get(chosen, "near")
+                    out.add((a, p, chosen))
+                    continue
             others = [b for b in objs if b != a and b in self.weights.get(a, {})]
             if not others or rng.random() >= self.rate:
                 continue
@@ -336,11 +359,12 @@ def build_learned(
 
     scenes = load_scenes(data_dir, rooms)
     vg = load_visual_genome(data_dir)
+    from domains.search.corpp import commonsense_rules
     from domains.search.world import WorldSpec
 
     spec = RelationSpec.load()
     rng = np.random.default_rng(seed)
-    model = RelationModel.build(scenes, vg, spec, rng)
+    model = RelationModel.build(scenes, vg, spec, rng, commonsense_rules())
     images = scene_images(scenes, model, spec.views, WorldSpec.load().colocation, rng)
     out = Path(out) if out is not None else KB_DIR / "learned.lp"
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -15,7 +15,14 @@
 move_cost(-10).          % reward per unit of distance moved
 report_reward(100).      % report(L) with the target at L
 report_penalty(-100).    % report(L) with the target elsewhere
-illegal_move(-100).      % go(L) to a location that is not a neighbour
+% go(L) to a location that is not a neighbour leaves the robot where it is
+% (the compiler's self-loop for an illegal action; its observation is taken
+% again at the robot's location) and costs one move.  The SARP prototype does
+% the same: transition rows without a move are the identity and every go
+% action has the one go cost (gnn@befc711:utils/generator.py:71-104, 140-149,
+% ../shared/original-parameters.md section 4), there -5, here the
+% dissertation's -10.  (An earlier version of this file assumed -100.)
+illegal_move(-10).
 discount("0.99").
 
 % ---- state -----------------------------------------------------------------

@@ -129,8 +129,16 @@ def test_belief_update_hand_derived(model: POMDP, facts: dict) -> None:
 
 def test_sarsop_solves_it(model: POMDP) -> None:
     res = solve(model, "sarsop", timeout=5, seed=0)
-    # From the kitchen the only legal move is to the hall (map.lp).
-    assert model.actions.label(res.policy.action(Belief.initial(model))) == "go(hall)"
+    # From the kitchen the only legal move is to the hall (map.lp); any other
+    # go is a stay that looks at the kitchen again, for one move's cost
+    # (illegal_move = move_cost, model.lp).  Reporting at once with the
+    # uniform prior is worth 0.2*100 - 0.8*100 = -60, so the first action
+    # is a move or a stay, and costs exactly one move (-10).
+    b0 = Belief.initial(model)
+    a0 = res.policy.action(b0)
+    assert model.actions.label(a0).startswith("go(")
+    s0 = int(np.argmax(b0.p))
+    assert model.R[a0, s0] == -10
     # Certain of the target at the robot's location: report it.
     s = state(model, "hall", "hall")
     b = np.zeros(model.n_states)

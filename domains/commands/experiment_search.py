@@ -1,0 +1,109 @@
+"""``kbsdm experiment search``: SARP against CORPP, the uniform POMDP and the predefined sweep.
+
+Table 8.1 of the dissertation (cost and success per room type) and, with
+``--extra-objects K``, Fig. 8.5 (cost as non-target objects are added to the
+uniform POMDP's state space and to SARP's Markov network).  Worlds place the
+objects of REAL AI2-THOR scene lists at the locations of ``kb/search/map.lp``;
+the relations between objects are SYNTHETIC (``domains.search.potentials``).
+See :mod:`domains.search.experiment`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--trials",
+        type=int,
+        default=100,
+        help="trials per room type and level (default 100)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument(
+        "--rooms",
+        default="kitchen,living_room,bedroom,bathroom",
+        help="comma-separated room types (default all four)",
+    )
+    p.add_argument(
+        "--extra-objects",
+        default="0",
+        metavar="K",
+        help="scaling levels: K runs 0..K extra objects, or a comma list such as 0,2,3 (default 0)",
+    )
+    p.add_argument(
+        "--data",
+        default=None,
+        metavar="DIR",
+        help="folder holding sarp_scene_graphs/ (default ../shared/data)",
+    )
+    p.add_argument(
+        "--solver",
+        default="sarsop",
+        choices=("sarsop", "pbvi", "perseus"),
+        help="offline solver (default sarsop)",
+    )
+    p.add_argument(
+        "--timeout",
+        type=float,
+        default=10.0,
+        help="solver time per POMDP, s (default 10)",
+    )
+    p.add_argument("--plot", default=None, metavar="DIR", help="write PNG plots to DIR")
+    p.add_argument(
+        "--json", action="store_true", help="one JSON record per (agent, condition)"
+    )
+
+
+def _levels(text: str) -> list[int]:
+    from engine.errors import EngineError
+
+    try:
+        parts = [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise EngineError(
+            f"--extra-objects must be integers, actual `{text}`"
+        ) from None
+    if not parts or any(k < 0 for k in parts):
+        raise EngineError(f"--extra-objects must be non-negative, actual `{text}`")
+    levels = list(range(parts[0] + 1)) if len(parts) == 1 else parts
+    return sorted(set(levels))
+
+
+def run_experiment(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from domains.records import write_records
+    from domains.search.experiment import build_setup, plot, records, run, table
+    from engine.errors import EngineError
+
+    if args.trials < 1:
+        raise EngineError("--trials must be at least 1")
+    rooms = [r.strip() for r in args.rooms.split(",") if r.strip()]
+    if not rooms:
+        raise EngineError("--rooms names no room type")
+    levels = _levels(args.extra_objects)
+    print(
+        "loading data, CALCphi potentials, solving the search POMDP ...",
+        file=sys.stderr,
+    )
+    setup = build_setup(
+        args.data, rooms, args.seed, solver=args.solver, timeout=args.timeout
+    )
+    with tqdm(
+        total=args.trials * len(rooms) * len(levels), file=sys.stderr, desc="trials"
+    ) as bar:
+        outcomes = run(
+            setup, args.trials, args.seed, extra_levels=levels, progress=bar.update
+        )
+    recs = records(outcomes, args.seed)
+    if args.json:
+        write_records(recs, sys.stdout)
+    else:
+        print(table(recs))
+    if args.plot:
+        for path in plot(recs, args.plot):
+            print(f"plot: {path}", file=sys.stderr)
+    return 0

@@ -1,0 +1,613 @@
+"""The SARP experiment: Table 8.1 (cost and success per room type) and Fig. 8.5 (scaling).
+
+One trial: draw a REAL AI2-THOR scene of the room type and one of its targets
+(``search_target/2`` in ``kb/search/experiment.lp``), place the scene's
+objects at the locations of ``kb/search/map.lp`` (:func:`make_world`; the
+relations that steer the placement are SYNTHETIC, see
+:mod:`domains.search.potentials`), and let every agent search the same world:
+
+``sarp``
+    Algorithm 4: the search POMDP's policy acts on ``b'``; at each location
+    :func:`~domains.search.world.detect` gives a local scene graph, merged
+    into the global one; on a Detected observation ``b' = eta * Pr(Q | V) *
+    b`` with ``Pr(Q | V)`` from the Markov network of CALCphi potentials
+    (:func:`engine.markov.posterior_target_location`); otherwise ``b' = b``.
+``corpp``
+    The same POMDP and policy from CORPP's prior (P-log rules of
+    ``kb/search/corpp/commonsense.plog``, :mod:`domains.search.corpp`); no
+    scene-graph reasoning.
+``uniform``
+    The same POMDP and policy from its own uniform prior.
+``predefined``
+    The shortest walk that observes every location (the start included, by a
+    stay), then a report of the argmax of the filtered belief.
+
+The POMDP is compiled once from ``kb/search`` and solved once by
+:func:`planners.solvers.solve`; its policy is shared by the three POMDP
+agents.  Cost is the sum of the negated move rewards (the report's +-100 is
+not a cost); success is a report at the target's true location.  An episode
+that reaches ``episode_step_limit`` actions fails.
+
+The scaling experiment (``extra_objects = k``) draws ``k`` non-target types of
+the trial's scene: the uniform POMDP gets them as ``k`` hidden location
+factors (``kb/search/scaling/extra_objects.lp``; ``|locations|**k`` times the
+states, solved again with the same time limit), SARP as ``k`` hidden
+variables of its Markov network.
+
+The CALCphi data set is built in memory from the real scene lists with the
+synthetic relation generator (seeded by the experiment's seed); nothing is
+written to ``kb/``.  It is built per room type: an image is one local view of
+a room, and counting the ``neither`` cell over views of all room types would
+make every two objects of the same room type look co-located (their odds
+ratio is about 5.7 for two kitchen types placed independently, only because
+neither appears in the 450 views of other rooms), so SARP would send its
+belief to wherever it saw the most objects.  SARP searching a kitchen uses
+the kitchen potentials.  Same seed, same numbers.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from itertools import permutations
+from pathlib import Path
+from typing import Any
+
+import networkx as nx
+import numpy as np
+
+from domains.records import mean_metric, record
+from domains.search import KB_DIR, kb_settings
+from domains.search.corpp import commonsense_rules, corpp_prior
+from domains.search.data import ROOM_SCENES, Scene, load_scenes, load_visual_genome
+from domains.search.potentials import (
+    RelationModel,
+    RelationSpec,
+    learned_facts,
+    potential_floor,
+    scene_images,
+)
+from domains.search.world import DetectorSpec, World, WorldSpec, detect, make_world
+from engine.belief import Belief, update
+from engine.compile import compile_kb
+from engine.errors import EngineError, UnknownName, did_you_mean
+from engine.markov import posterior_target_location
+from engine.model import POMDP
+from engine.scene_graph import GlobalSceneGraph, ScenePotentials, parse_facts
+from planners.search import SarpController
+
+__all__ = [
+    "AGENTS",
+    "EXPERIMENT",
+    "Setup",
+    "build_setup",
+    "demo_records",
+    "records",
+    "run",
+    "sweep_plan",
+    "table",
+]
+
+EXPERIMENT = "search"
+AGENTS = ("sarp", "corpp", "uniform", "predefined")
+POMDP_AGENTS = ("sarp", "corpp", "uniform")
+#: Agents whose state or network grows with extra objects (Fig. 8.5).
+SCALING_AGENTS = ("sarp", "uniform")
+BASE_FILES = ("map.lp", "model.lp", "world.lp")
+
+
+# ------------------------------------------------------------------- settings
+def search_targets(path: str | Path | None = None) -> dict[str, list[str]]:
+    """``{room: [target, ...]}`` from ``search_target/2`` (``kb/search/experiment.lp``)."""
+    path = Path(path) if path else KB_DIR / "experiment.lp"
+    out: dict[str, list[str]] = {}
+    for f in parse_facts(path.read_text(encoding="utf-8"), str(path)):
+        if f.name == "search_target" and len(f.args) == 2:
+            if f.args[0] not in ROOM_SCENES:
+                raise UnknownName(
+                    f"`search_target({f.args[0]}, ...)` names an unknown room type",
+                    span=f.span,
+                    hint=did_you_mean(f.args[0], ROOM_SCENES),
+                )
+            out.setdefault(f.args[0], []).append(f.args[1])
+    return out
+
+
+def step_limit(path: str | Path | None = None) -> int:
+    """``episode_step_limit/1`` of ``kb/search/experiment.lp``."""
+    got = kb_settings(
+        Path(path) if path else KB_DIR / "experiment.lp", ["episode_step_limit"]
+    )
+    return int(got["episode_step_limit"])
+
+
+def compile_search(kb: Path = KB_DIR, extra_objects: int = 0) -> POMDP:
+    """The search POMDP, with ``extra_objects`` hidden object factors ``x1..xk``."""
+    files = [kb / f for f in BASE_FILES]
+    if not extra_objects:
+        return compile_kb(files)
+    with tempfile.TemporaryDirectory() as tmp:
+        facts = Path(tmp) / "extra_objects.lp"
+        names = "; ".join(f"x{i}" for i in range(1, extra_objects + 1))
+        facts.write_text(f"extra_object({names}).\n", encoding="utf-8")
+        return compile_kb([*files, kb / "scaling" / "extra_objects.lp", facts])
+
+
+# ---------------------------------------------------------------------- setup
+@dataclass
+class Setup:
+    """Everything loaded once per experiment (data, potentials, models, policies)."""
+
+    scenes: dict[str, tuple[Scene, ...]]
+    targets: dict[str, list[str]]
+    relations: RelationModel
+    potentials: dict[str, ScenePotentials]
+    floor: float
+    detector: DetectorSpec
+    world_spec: WorldSpec
+    rules: dict[str, dict[str, float]]
+    model: POMDP
+    policy: Any
+    steps: int
+    n_images: int
+    solve: Callable[[POMDP], Any]
+    scaled: dict[int, tuple[POMDP, Any]] = field(default_factory=dict)
+
+    @property
+    def locations(self) -> tuple[str, ...]:
+        return tuple(self.model.states.factor("target").values)
+
+    def uniform_model(self, k: int) -> tuple[POMDP, Any]:
+        """The uniform POMDP with ``k`` extra objects and its policy (solved once)."""
+        if k == 0:
+            return self.model, self.policy
+        if k not in self.scaled:
+            m = compile_search(extra_objects=k)
+            self.scaled[k] = (m, self.solve(m))
+        return self.scaled[k]
+
+
+def build_setup(
+    data_dir: str | Path | None,
+    rooms: Sequence[str],
+    seed: int,
+    *,
+    solver: str = "sarsop",
+    timeout: float = 10.0,
+) -> Setup:
+    """Load the data, build the CALCphi potentials and solve the POMDP once.
+
+    The data set is every scene of all four room types (as in
+    ``python -m domains.search.potentials``); the trials use ``rooms``.
+    """
+    from planners.solvers import solve
+
+    targets = search_targets()
+    for room in rooms:
+        if room not in ROOM_SCENES:
+            raise UnknownName(
+                f"unknown room type `{room}`", hint=did_you_mean(room, ROOM_SCENES)
+            )
+        if not targets.get(room):
+            raise EngineError(
+                f"no `search_target({room}, ...)` in kb/search/experiment.lp"
+            )
+    all_scenes = load_scenes(data_dir)
+    vg = load_visual_genome(data_dir)
+    rules = commonsense_rules()
+    rng = np.random.default_rng([seed, 0])
+    spec = RelationSpec.load()
+    world_spec = WorldSpec.load()
+    relations = RelationModel.build(all_scenes, vg, spec, rng, rules)
+    potentials, n_images = {}, 0
+    for room in ROOM_SCENES:
+        scenes = [s for s in all_scenes if s.room == room]
+        images = scene_images(scenes, relations, spec.views, world_spec.colocation, rng)
+        n_images += len(images)
+        if room in rooms:
+            potentials[room] = ScenePotentials.from_text(
+                "\n".join(learned_facts(images)), path=f"<CALCphi {room}>"
+            )
+
+    def solve_once(m: POMDP) -> Any:
+        return solve(m, solver, timeout=timeout, seed=seed).policy
+
+    model = compile_search()
+    return Setup(
+        scenes={r: tuple(s for s in all_scenes if s.room == r) for r in rooms},
+        targets={r: targets[r] for r in rooms},
+        relations=relations,
+        potentials=potentials,
+        floor=potential_floor(),
+        detector=DetectorSpec.load(),
+        world_spec=world_spec,
+        rules=rules,
+        model=model,
+        policy=solve_once(model),
+        steps=step_limit(),
+        n_images=n_images,
+        solve=solve_once,
+    )
+
+
+# ------------------------------------------------------------------- episodes
+@dataclass(frozen=True)
+class Outcome:
+    """One agent's episode: cost (negated move rewards), success, actions taken."""
+
+    cost: float
+    success: bool
+    steps: int
+
+
+def _state(
+    model: POMDP, world: World, target: str, robot: str, extras: Sequence[str]
+) -> int:
+    assignment = {"target": world.location_of(target), "robot": robot}
+    for i, obj in enumerate(extras, 1):
+        assignment[f"x{i}"] = world.location_of(obj)
+    return model.states.index(assignment)
+
+
+def _step(model: POMDP, a: int, s: int) -> tuple[float, int]:
+    """Reward and (deterministic) next state of the search POMDP."""
+    row = model.T[a][s]
+    row = row.toarray().ravel() if hasattr(row, "toarray") else np.asarray(row).ravel()
+    return float(model.R[a, s]), int(np.argmax(row))
+
+
+def _observation(
+    world: World, robot: str, target: str, setup: Setup, rng: np.random.Generator
+):
+    local = detect(world, robot, setup.detector, rng)
+    outcome = "detected" if target in local.objects else "not_detected"
+    return local, f"obs({robot},{outcome})"
+
+
+def run_pomdp_agent(
+    setup: Setup,
+    world: World,
+    target: str,
+    rng: np.random.Generator,
+    *,
+    agent: str,
+    room: str,
+    extras: Sequence[str] = (),
+) -> Outcome:
+    """One episode of ``sarp``, ``corpp`` or ``uniform`` (see the module docstring)."""
+    scaled = agent == "uniform" and len(extras) > 0
+    model, policy = (
+        setup.uniform_model(len(extras)) if scaled else (setup.model, setup.policy)
+    )
+    locs = setup.locations
+    ctrl = SarpController(model, policy)
+    prior = None
+    if agent == "corpp":
+        prior_t = corpp_prior(target, locs, world.placement, setup.rules)
+        p = np.zeros(model.n_states)
+        col_t = model.states.column("target")
+        init = np.asarray(model.initial, dtype=float)
+        n = model.states.n_assignments
+        p[:n] = init[:n] * np.array([prior_t[locs[i]] for i in col_t])
+        prior = p / p.sum()
+    ctrl.reset(prior)
+    robot_col = model.states.column("robot")
+    robot_values = model.states.factor("robot").values
+    robot = robot_values[
+        int(robot_col[int(np.argmax(model.initial[: model.states.n_assignments]))])
+    ]
+    s = _state(model, world, target, robot, extras if scaled else ())
+    graph = GlobalSceneGraph()
+    cost = 0.0
+    for step in range(1, setup.steps + 1):
+        a = ctrl.act()
+        label = model.actions.label(a)
+        reward, s_next = _step(model, a, s)
+        if label.startswith("report("):
+            return Outcome(cost, label == f"report({world.location_of(target)})", step)
+        cost -= reward
+        s = s_next
+        robot = robot_values[int(robot_col[s])]
+        local, o = _observation(world, robot, target, setup, rng)
+        p_q = None
+        if agent == "sarp":
+            graph = graph.merge(local)
+            if o.endswith(",detected)"):
+                p_q = posterior_target_location(
+                    graph,
+                    setup.potentials[room],
+                    target,
+                    locs,
+                    hidden=extras,
+                    floor=setup.floor,
+                )
+        ctrl.observe(o, p_q)
+    return Outcome(cost, False, setup.steps)
+
+
+def sweep_plan(model: POMDP, start: str) -> list[str]:
+    """The predefined sweep: go actions of the cheapest walk observing every location.
+
+    The start is observed by a stay (an illegal ``go(start)``, one move's
+    cost); every location passed on the way is observed too.  Distances are
+    the move costs of the model (``-R`` of each legal go).
+    """
+    locs = list(model.states.factor("robot").values)
+    g = nx.Graph()
+    robot_col = model.states.column("robot")
+    n = model.states.n_assignments
+    for a, label in enumerate(model.actions.labels):
+        if not label.startswith("go("):
+            continue
+        dest = label[3:-1]
+        for s in range(n):
+            src = locs[int(robot_col[s])]
+            _, sp = _step(model, a, s)
+            if locs[int(robot_col[sp])] == dest and src != dest:
+                g.add_edge(src, dest, weight=-float(model.R[a, s]))
+    dist = dict(nx.all_pairs_dijkstra_path_length(g))
+    paths = dict(nx.all_pairs_dijkstra_path(g))
+    others = [x for x in locs if x != start]
+    best: tuple[float, tuple[str, ...]] | None = None
+    for order in permutations(others):
+        d, here = 0.0, start
+        for x in order:
+            d += dist[here][x]
+            here = x
+        if best is None or d < best[0]:
+            best = (d, order)
+    assert best is not None
+    plan = [f"go({start})"]
+    here = start
+    for x in best[1]:
+        if x in [p[3:-1] for p in plan]:
+            continue  # already seen on the way
+        plan += [f"go({y})" for y in paths[here][x][1:]]
+        here = x
+    return plan
+
+
+def run_predefined(
+    setup: Setup, world: World, target: str, rng: np.random.Generator
+) -> Outcome:
+    """The sweep, then ``report`` of the filtered belief's most likely location."""
+    model = setup.model
+    locs = setup.locations
+    robot_col = model.states.column("robot")
+    robot_values = model.states.factor("robot").values
+    n = model.states.n_assignments
+    s = int(np.argmax(model.initial[:n]))
+    plan = sweep_plan(model, robot_values[int(robot_col[s])])
+    b = Belief.initial(model)
+    cost, steps = 0.0, 0
+    for label in plan[: setup.steps - 1]:
+        a = model.actions.index(label)
+        reward, s = _step(model, a, s)
+        cost -= reward
+        steps += 1
+        robot = robot_values[int(robot_col[s])]
+        _, o = _observation(world, robot, target, setup, rng)
+        b = update(model, b, a, model.observations.index(o))
+    col_t = model.states.column("target")
+    marg = np.bincount(col_t, weights=b.p[:n], minlength=len(locs))
+    guess = locs[int(np.argmax(marg))]
+    return Outcome(cost, guess == world.location_of(target), steps + 1)
+
+
+# --------------------------------------------------------------------- trials
+def _trial_rng(seed: int, room: str, trial: int, agent: str) -> np.random.Generator:
+    """The detector-noise stream of one agent in one trial."""
+    codes = [sum(ord(c) for c in room), AGENTS.index(agent)]
+    return np.random.default_rng([seed, 1, *codes, trial])
+
+
+def run(
+    setup: Setup,
+    trials: int,
+    seed: int,
+    *,
+    extra_levels: Sequence[int] = (0,),
+    agents: Sequence[str] = AGENTS,
+    progress: Callable[[int], None] | None = None,
+) -> dict[tuple[str, str, int], list[Outcome]]:
+    """``{(agent, room, extra_objects): outcomes}`` over ``trials`` per room and level.
+
+    Level 0 runs ``agents`` (Table 8.1); other levels run the agents of
+    :data:`SCALING_AGENTS` among them (Fig. 8.5).  Each trial's world is drawn
+    once from the seed and shared by every agent; each agent's detector noise
+    has its own stream.
+    """
+    out: dict[tuple[str, str, int], list[Outcome]] = {}
+    for k in extra_levels:
+        these = list(agents) if k == 0 else [a for a in agents if a in SCALING_AGENTS]
+        for room, scenes in setup.scenes.items():
+            for t in range(trials):
+                # The world, target and agents' noise do not depend on k (common
+                # random numbers across levels); only the extra objects do.
+                wrng = np.random.default_rng([seed, 2, sum(ord(c) for c in room), t])
+                scene = scenes[int(wrng.integers(len(scenes)))]
+                targets = [x for x in setup.targets[room] if x in scene.objects]
+                if not targets:
+                    raise EngineError(
+                        f"scene {scene.name} has none of the {room} targets"
+                    )
+                target = targets[int(wrng.integers(len(targets)))]
+                world = make_world(
+                    scene, setup.locations, setup.relations, setup.world_spec, wrng
+                )
+                others = sorted(o for o in scene.objects if o != target)
+                if k > len(others):
+                    raise EngineError(
+                        f"--extra-objects {k}: scene {scene.name} has {len(others)} others"
+                    )
+                xrng = np.random.default_rng([seed, 3, k, sum(ord(c) for c in room), t])
+                extras = [
+                    others[i]
+                    for i in sorted(xrng.choice(len(others), size=k, replace=False))
+                ]
+                for agent in these:
+                    rng = _trial_rng(seed, room, t, agent)
+                    if agent == "predefined":
+                        res = run_predefined(setup, world, target, rng)
+                    else:
+                        res = run_pomdp_agent(
+                            setup,
+                            world,
+                            target,
+                            rng,
+                            agent=agent,
+                            room=room,
+                            extras=extras,
+                        )
+                    out.setdefault((agent, room, k), []).append(res)
+                if progress:
+                    progress(1)
+    return out
+
+
+def records(
+    outcomes: Mapping[tuple[str, str, int], list[Outcome]], seed: int
+) -> list[dict[str, Any]]:
+    """Tidy records per (agent, room, extra_objects), plus ``room: all`` per level."""
+    grouped: dict[tuple[str, str, int], list[Outcome]] = {}
+    for (agent, room, k), res in outcomes.items():
+        grouped.setdefault((agent, room, k), []).extend(res)
+        grouped.setdefault((agent, "all", k), []).extend(res)
+    out = []
+    for (agent, room, k), res in grouped.items():
+        metrics = {
+            "cost": mean_metric([r.cost for r in res]),
+            "success": mean_metric([float(r.success) for r in res]),
+        }
+        out.append(
+            record(EXPERIMENT, agent, {"room": room, "extra_objects": k}, metrics, seed)
+        )
+    order = {a: i for i, a in enumerate(AGENTS)}
+    rooms = {r: i for i, r in enumerate([*ROOM_SCENES, "all"])}
+    out.sort(
+        key=lambda r: (
+            r["condition"]["extra_objects"],
+            rooms[r["condition"]["room"]],
+            order[r["agent"]],
+        )
+    )
+    return out
+
+
+def table(recs: Iterable[Mapping[str, Any]]) -> str:
+    """A plain-text table: cost and success with 95 % intervals."""
+    lines = [
+        f"{'extra':>5}  {'room':<12} {'agent':<11} {'cost':>7} {'95% CI':>15}  {'success':>7} {'95% CI':>13}  {'n':>5}",
+    ]
+    for r in recs:
+        c, s = r["metrics"]["cost"], r["metrics"]["success"]
+        lines.append(
+            f"{r['condition']['extra_objects']:>5}  {r['condition']['room']:<12} {r['agent']:<11} "
+            f"{c['mean']:7.1f} [{c['ci_low']:6.1f},{c['ci_high']:6.1f}]  "
+            f"{s['mean']:7.3f} [{s['ci_low']:.3f},{s['ci_high']:.3f}]  {c['n']:>5}"
+        )
+    return "\n".join(lines)
+
+
+def plot(recs: Sequence[Mapping[str, Any]], folder: str | Path) -> list[Path]:
+    """PNG plots: cost and success per room and agent; cost against extra objects."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    base = [r for r in recs if r["condition"]["extra_objects"] == 0]
+    rooms = [
+        x
+        for x in [*ROOM_SCENES, "all"]
+        if any(r["condition"]["room"] == x for r in base)
+    ]
+    agents = [a for a in AGENTS if any(r["agent"] == a for r in base)]
+    if base:
+        fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+        width = 0.8 / max(len(agents), 1)
+        for ax, metric in zip(axes, ("cost", "success"), strict=True):
+            for i, agent in enumerate(agents):
+                ms = [
+                    next(
+                        r["metrics"][metric]
+                        for r in base
+                        if r["agent"] == agent and r["condition"]["room"] == room
+                    )
+                    for room in rooms
+                ]
+                x = np.arange(len(rooms)) + i * width
+                ax.bar(
+                    x,
+                    [m["mean"] for m in ms],
+                    width,
+                    yerr=[
+                        [m["mean"] - m["ci_low"] for m in ms],
+                        [m["ci_high"] - m["mean"] for m in ms],
+                    ],
+                    capsize=2,
+                    label=agent,
+                )
+            ax.set_xticks(
+                np.arange(len(rooms)) + width * (len(agents) - 1) / 2,
+                rooms,
+                rotation=20,
+            )
+            ax.set_title(f"{metric} (Table 8.1)")
+            ax.grid(axis="y", alpha=0.3)
+        axes[0].legend(fontsize=8)
+        fig.tight_layout()
+        p = folder / "search_table.png"
+        fig.savefig(p, dpi=120)
+        plt.close(fig)
+        paths.append(p)
+    levels = sorted({r["condition"]["extra_objects"] for r in recs})
+    if len(levels) > 1:
+        fig, ax = plt.subplots(figsize=(5, 3.6))
+        for agent in SCALING_AGENTS:
+            pts = [
+                (r["condition"]["extra_objects"], r["metrics"]["cost"])
+                for r in recs
+                if r["agent"] == agent and r["condition"]["room"] == "all"
+            ]
+            pts.sort(key=lambda x: x[0])
+            if pts:
+                ax.errorbar(
+                    [k for k, _ in pts],
+                    [m["mean"] for _, m in pts],
+                    yerr=[
+                        [m["mean"] - m["ci_low"] for _, m in pts],
+                        [m["ci_high"] - m["mean"] for _, m in pts],
+                    ],
+                    marker="o",
+                    capsize=3,
+                    label=agent,
+                )
+        ax.set_xlabel("extra (non-target) objects")
+        ax.set_ylabel("cost")
+        ax.set_title("cost against extra objects (Fig. 8.5)")
+        ax.grid(alpha=0.3)
+        ax.legend()
+        fig.tight_layout()
+        p = folder / "search_scaling.png"
+        fig.savefig(p, dpi=120)
+        plt.close(fig)
+        paths.append(p)
+    return paths
+
+
+def demo_records(
+    trials: int = 5,
+    seed: int = 0,
+    *,
+    data_dir: str | Path | None = None,
+    rooms: Sequence[str] = tuple(ROOM_SCENES),
+    timeout: float = 5.0,
+) -> list[dict[str, Any]]:
+    """A small run for ``kbsdm demo``: tidy records of all four agents, no scaling."""
+    setup = build_setup(data_dir, rooms, seed, timeout=timeout)
+    return records(run(setup, trials, seed), seed)

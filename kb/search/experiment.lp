@@ -1,0 +1,16 @@
+% Settings of the search experiment (domains/search/experiment.py,
+% `kbsdm experiment search`).  Assumptions of this re-implementation: the
+% dissertation names no target list or step limit.
+
+% The targets searched for in each room type: AI2-THOR types present in all
+% 30 scenes of the room type (../shared/data/sarp_scene_graphs), each with a
+% CORPP rule in corpp/commonsense.plog.  A trial draws one scene of the room
+% type and one of its targets uniformly.
+search_target(kitchen, apple).          search_target(kitchen, mug).
+search_target(living_room, remote_control).  search_target(living_room, pillow).
+search_target(bedroom, book).           search_target(bedroom, cell_phone).
+search_target(bathroom, soap_bar).      search_target(bathroom, toilet_paper).
+
+% An episode that has not reported after this many actions ends as a failure
+% (its moves still count as cost).
+episode_step_limit("40").
