@@ -37,6 +37,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import warnings
+import weakref
 from collections import deque
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
@@ -57,10 +58,12 @@ __all__ = [
     "ManagerSettings",
     "OnlinePolicy",
     "PolicyCache",
+    "SizeSwitchPolicy",
     "belief_threshold",
     "entropy_fluctuates",
     "fluctuation_budget",
     "kb_root_size",
+    "model_digest",
     "reword_threshold",
 ]
 
@@ -122,8 +125,17 @@ def entropy_fluctuates(entropies: Iterable[float]) -> bool:
 
 
 def reword_threshold(x: int, coefficients: tuple[float, float, float]) -> float:
-    """h(x) = A x^2 + B x + C (nats), x = items x recipients of the dialog track."""
+    """h(x) = A x^2 + B x + C (nats), x = items x recipients of the dialog track.
+
+    The original code fitted the curve for 3 to 6 items and recipients
+    (x = 9..36); with A < 0 it peaks at x* = -B / 2A (43.7 for the KB's
+    coefficients) and falls below zero by x = 100, where every turn would
+    re-ask the whole request.  A threshold on the entropy of a larger
+    request space must not fall, so beyond its peak h is held at h(x*).
+    """
     a, b, c = coefficients
+    if a < 0:
+        x = min(x, -b / (2 * a))
     return a * x * x + b * x + c
 
 
@@ -242,6 +254,21 @@ _SETTINGS: dict[tuple[Any, ...], ManagerSettings] = {}
 
 
 # ------------------------------------------------------------------ policies
+_DIGESTS: weakref.WeakKeyDictionary[POMDP, str] = weakref.WeakKeyDictionary()
+
+
+def model_digest(model: POMDP) -> str:
+    """:meth:`POMDP.digest`, computed once per model object.
+
+    Models are immutable and the manager asks for a policy every turn;
+    hashing every matrix each time was most of a simulated dialog's run time.
+    """
+    digest = _DIGESTS.get(model)
+    if digest is None:
+        digest = _DIGESTS[model] = model.digest()
+    return digest
+
+
 class PolicyCache:
     """Policies per KB version, keyed by :meth:`engine.model.POMDP.digest`.
 
@@ -269,10 +296,12 @@ class PolicyCache:
         self.folder = Path(folder) if folder is not None else None
         self._policies: dict[str, Any] = {}
         self.solves = 0
+        #: digest -> (states, lower, upper, seconds) of each solve in this cache
+        self.stats: dict[str, tuple[int, float, float, float]] = {}
 
     def policy(self, model: POMDP) -> Any:
         """The cached policy of ``model``, solved (or read from disk) on first use."""
-        digest = model.digest()
+        digest = model_digest(model)
         if digest in self._policies:
             return self._policies[digest]
         from planners.policy_files import load_policy, save_policy
@@ -292,6 +321,12 @@ class PolicyCache:
             )
             policy = result.policy
             self.solves += 1
+            self.stats[digest] = (
+                model.n_states,
+                float(result.lower),
+                float(result.upper),
+                float(result.elapsed),
+            )
             if path is not None:
                 path.parent.mkdir(parents=True, exist_ok=True)
                 save_policy(path, policy, model)
@@ -334,7 +369,7 @@ class OnlinePolicy:
     def __call__(self, model: POMDP, belief: Belief) -> int:
         from planners.solvers.pomcp import POMCP
 
-        digest = model.digest()
+        digest = model_digest(model)
         planner = self._planners.get(digest)
         if planner is None:
             planner = POMCP(
@@ -350,6 +385,27 @@ class OnlinePolicy:
         self._calls += 1
         planner.reset(belief, seed=self.seed + self._calls)
         return int(planner.act())
+
+
+class SizeSwitchPolicy:
+    """The offline policy for small models, the online planner beyond.
+
+    Offline solving at discount 0.999 takes minutes per KB version once the
+    dialog model has a hundred states; from ``max_offline_states`` states on
+    the manager plans online (:class:`OnlinePolicy`) instead.
+    """
+
+    def __init__(
+        self, offline: Policy, online: Policy, max_offline_states: int
+    ) -> None:
+        self.offline = offline
+        self.online = online
+        self.max_offline_states = max_offline_states
+
+    def __call__(self, model: POMDP, belief: Belief) -> int:
+        if model.n_states <= self.max_offline_states:
+            return self.offline(model, belief)
+        return self.online(model, belief)
 
 
 # ------------------------------------------------------------------- manager

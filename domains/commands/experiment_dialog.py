@@ -14,23 +14,87 @@ from pathlib import Path
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--trials", type=int, default=200, help="dialogs per agent and KB size")
+    p.add_argument(
+        "--trials", type=int, default=200, help="dialogs per agent and KB size"
+    )
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument(
-        "--kb-sizes", default="17,26,37",
+        "--kb-sizes",
+        default="17,26,37",
         help="comma-separated |KB| values n*n+1 (default 17,26,37)",
     )
     p.add_argument(
-        "--share-unknown", type=float, default=0.5,
+        "--share-unknown",
+        type=float,
+        default=0.5,
         help="share of requests that name an unknown entity (default 0.5)",
     )
     p.add_argument(
-        "--solver", default="sarsop", choices=("sarsop", "pbvi", "perseus"),
+        "--solver",
+        default="sarsop",
+        choices=("sarsop", "pbvi", "perseus"),
         help="offline solver of the dialog policies (default sarsop)",
     )
-    p.add_argument("--timeout", type=float, default=10.0, help="solver time per model, s")
+    p.add_argument(
+        "--timeout", type=float, default=10.0, help="solver time per model, s"
+    )
+    p.add_argument(
+        "--policies",
+        default=None,
+        metavar="DIR",
+        help="keep the solved policies in DIR (one file per KB version) and reuse them",
+    )
+    p.add_argument(
+        "--planner",
+        default="offline",
+        choices=("offline", "online", "auto"),
+        help="offline policies, the online POMCP planner, or auto: offline up to "
+        "--max-offline-states states, online beyond (default offline)",
+    )
+    p.add_argument(
+        "--max-offline-states",
+        type=int,
+        default=50,
+        help="largest dialog model solved offline under --planner auto (default 50)",
+    )
+    p.add_argument(
+        "--simulations",
+        type=int,
+        default=1000,
+        help="POMCP simulations per turn of the online planner (default 1000)",
+    )
+    p.add_argument(
+        "--wh-accuracy",
+        default=None,
+        choices=("dissertation", "code"),
+        help="ablation: the wh-answer accuracy curve (KB default: dissertation; "
+        "code = the original code's 1/n^0.3)",
+    )
+    p.add_argument(
+        "--threshold-form",
+        default=None,
+        choices=("dissertation", "code"),
+        help="ablation: tau_b as in the dissertation or the original code's 1 - tau_b",
+    )
     p.add_argument("--plot", default=None, metavar="DIR", help="write PNG plots to DIR")
-    p.add_argument("--json", action="store_true", help="one JSON record per (agent, KB size)")
+    p.add_argument(
+        "--json", action="store_true", help="one JSON record per (agent, KB size)"
+    )
+
+
+def make_policy(args: argparse.Namespace):  # a planners.dialog Policy
+    """The dialog planner the options ask for (one object serves every KB size)."""
+    from planners.dialog import OnlinePolicy, PolicyCache, SizeSwitchPolicy
+
+    offline = PolicyCache(
+        solver=args.solver, timeout=args.timeout, seed=args.seed, folder=args.policies
+    )
+    online = OnlinePolicy(args.simulations, seed=args.seed)
+    if args.planner == "offline":
+        return offline
+    if args.planner == "online":
+        return online
+    return SizeSwitchPolicy(offline, online, args.max_offline_states)
 
 
 def run_experiment(args: argparse.Namespace) -> int:
@@ -38,24 +102,40 @@ def run_experiment(args: argparse.Namespace) -> int:
 
     from domains.dialog.experiment import json_lines, plot, run, table
     from engine.errors import EngineError
-    from planners.dialog import PolicyCache
 
     try:
         sizes = [int(x) for x in args.kb_sizes.split(",") if x.strip()]
     except ValueError:
-        raise EngineError(f"--kb-sizes must be integers, actual `{args.kb_sizes}`") from None
-    with tqdm(total=None, file=sys.stderr, desc="dialogs", disable=not sys.stderr.isatty()) as bar:
+        raise EngineError(
+            f"--kb-sizes must be integers, actual `{args.kb_sizes}`"
+        ) from None
+    overrides = {}
+    if args.wh_accuracy:
+        overrides["wh_accuracy_form"] = args.wh_accuracy
+    if args.threshold_form:
+        overrides["belief_threshold_form"] = args.threshold_form
+    planner = make_policy(args)
+    with tqdm(
+        total=None, file=sys.stderr, desc="dialogs", disable=not sys.stderr.isatty()
+    ) as bar:
+
         def progress(done: int, total: int) -> None:
             bar.total = total
             bar.update(done - bar.n)
 
         records = run(
-            args.trials, args.seed, sizes,
+            args.trials,
+            args.seed,
+            sizes,
             share_unknown=args.share_unknown,
-            policy=lambda _size: PolicyCache(solver=args.solver, timeout=args.timeout, seed=args.seed),
+            policy=lambda _size: planner,
             progress=progress,
+            overrides=overrides,
         )
-    print(json_lines(records) if args.json else table(records), end="" if args.json else "\n")
+    print(
+        json_lines(records) if args.json else table(records),
+        end="" if args.json else "\n",
+    )
     if args.plot:
         for path in plot(records, Path(args.plot)):
             print(f"plot: {path}", file=sys.stderr)

@@ -24,9 +24,10 @@ accuracy).
 from __future__ import annotations
 
 import math
+import re
 import shutil
 import tempfile
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -39,7 +40,9 @@ from planners.dialog import DualTrackManager, ManagerSettings, Policy
 
 __all__ = [
     "AGENTS",
+    "SELECTORS",
     "Trial",
+    "demo",
     "json_lines",
     "make_kb",
     "plot",
@@ -59,11 +62,43 @@ AGENTS = {
 NEW = {"item": "newitem", "recipient": "newrecipient"}
 
 
-def make_kb(folder: Path, kb_size: int, source: Path | None = None) -> Path:
+#: Selector facts of kb/dialog an ablation may switch (predicate -> its values).
+SELECTORS = {
+    "wh_accuracy_form": ("dissertation", "code"),
+    "belief_threshold_form": ("dissertation", "code"),
+}
+
+
+def _override(folder: Path, overrides: Mapping[str, str]) -> None:
+    """Rewrite the selector facts ``name(value).`` of the copied KB files."""
+    for name, value in overrides.items():
+        if value not in SELECTORS.get(name, ()):
+            raise EngineError(
+                f"cannot set `{name}` to `{value}`",
+                hint="settable: "
+                + "; ".join(f"{k} in {{{', '.join(v)}}}" for k, v in SELECTORS.items()),
+            )
+        pattern = re.compile(rf"^{name}\([a-z_]+\)\.", re.MULTILINE)
+        hits = [p for p in sorted(folder.glob("*.lp")) if pattern.search(p.read_text())]
+        if len(hits) != 1:
+            raise EngineError(
+                f"expected one `{name}(...)` fact in the dialog KB, found {len(hits)} files"
+            )
+        text = hits[0].read_text(encoding="utf-8")
+        hits[0].write_text(pattern.sub(f"{name}({value}).", text), encoding="utf-8")
+
+
+def make_kb(
+    folder: Path,
+    kb_size: int,
+    source: Path | None = None,
+    overrides: Mapping[str, str] | None = None,
+) -> Path:
     """A dialog KB with n items and n recipients, |KB| = n^2 + 1, in ``folder``.
 
     The rules, numbers and manager settings are ``source``'s (default
-    ``kb/dialog``); only the entities are generated.
+    ``kb/dialog``); only the entities are generated.  ``overrides`` switches
+    selector facts (:data:`SELECTORS`) in the copy, for ablations.
     """
     n = math.isqrt(kb_size - 1)
     if n < 2 or n * n + 1 != kb_size:
@@ -86,6 +121,7 @@ def make_kb(folder: Path, kb_size: int, source: Path | None = None) -> Path:
         "word(R, recipient, R) :- recipient(R).\n",
         encoding="utf-8",
     )
+    _override(folder, overrides or {})
     return folder
 
 
@@ -189,58 +225,55 @@ def _reset(kb: Path) -> None:
     (kb / GENERATED_FILE).unlink(missing_ok=True)
 
 
-def _interval(x: np.ndarray) -> tuple[float, float, float]:
-    """Mean and the Student-t 95% interval (as every kbsdm experiment reports)."""
-    from planners.simulate import confidence_interval
+def _outcome(t: Trial) -> tuple[int, int, int, int]:
+    """(TP, FP, FN, TN) of one trial's augmentation decision.
 
-    m = float(x.mean())
-    if len(x) < 2:
-        return m, m, m
-    _, h = confidence_interval(x)
-    return m, m - h, m + h
-
-
-def _detection(trials: Sequence[Trial]) -> tuple[float, float]:
-    tp = sum(t.needed is not None and t.needed in t.augmented for t in trials)
-    fp = sum(
-        bool(t.augmented) and (t.needed is None or t.needed not in t.augmented)
-        for t in trials
+    An augmentation of the sort the goal lacks is a true positive; any other
+    augmentation is a false positive (and, when the goal lacked a sort, the
+    missed sort is also a false negative).
+    """
+    hit = t.needed is not None and t.needed in t.augmented
+    return (
+        int(hit),
+        int(bool(t.augmented) and not hit),
+        int(t.needed is not None and not hit),
+        int(t.needed is None and not t.augmented),
     )
-    fn = sum(t.needed is not None and t.needed not in t.augmented for t in trials)
-    tn = sum(t.needed is None and not t.augmented for t in trials)
-    f1 = 2 * tp / (2 * tp + fp + fn) if tp + fp + fn else 1.0
-    return f1, (tp + tn) / len(trials)
+
+
+def _f1(outcomes: Sequence[tuple[int, int, int, int]]) -> float:
+    tp, fp, fn, _ = np.sum(np.asarray(outcomes), axis=0)
+    return float(2 * tp / (2 * tp + fp + fn)) if tp + fp + fn else 1.0
+
+
+def _accuracy(outcomes: Sequence[tuple[int, int, int, int]]) -> float:
+    tp, _, _, tn = np.sum(np.asarray(outcomes), axis=0)
+    return float((tp + tn) / len(outcomes))
 
 
 def summarise(
-    trials: Sequence[Trial], rng: np.random.Generator, resamples: int = 200
+    trials: Sequence[Trial], rng: np.random.Generator, resamples: int = 1000
 ) -> dict[str, dict[str, float]]:
-    """Metric -> {mean, ci_low, ci_high, n}."""
-    n = len(trials)
-    success = np.array(
-        [t.correct and ((t.needed is not None) == bool(t.augmented)) for t in trials],
-        float,
-    )
-    per_trial = {
-        "success": success,
-        "qa_cost": np.array([t.qa_cost for t in trials]),
-        "reward": np.array([t.reward for t in trials]),
-        "turns": np.array([t.turns for t in trials], float),
+    """Metric -> {mean, ci_low, ci_high, n} (:mod:`domains.records`).
+
+    Per-trial metrics get Student-t intervals; F1 and accuracy, statistics of
+    the whole trial set, a percentile bootstrap with ``resamples`` draws.
+    """
+    from domains.records import bootstrap_metric, mean_metric
+
+    success = [
+        float(t.correct and ((t.needed is not None) == bool(t.augmented)))
+        for t in trials
+    ]
+    out: dict[str, dict[str, float]] = {
+        "success": mean_metric(success),
+        "qa_cost": mean_metric([t.qa_cost for t in trials]),
+        "reward": mean_metric([t.reward for t in trials]),
+        "turns": mean_metric([float(t.turns) for t in trials]),
     }
-    out = {}
-    for name, x in per_trial.items():
-        m, lo, hi = _interval(x)
-        out[name] = {"mean": m, "ci_low": lo, "ci_high": hi, "n": n}
-    f1, acc = _detection(trials)
-    boots = np.array(
-        [
-            _detection([trials[i] for i in rng.integers(n, size=n)])
-            for _ in range(resamples)
-        ]
-    )
-    for k, (name, value) in enumerate((("f1", f1), ("accuracy", acc))):
-        lo, hi = np.percentile(boots[:, k], [2.5, 97.5])
-        out[name] = {"mean": value, "ci_low": float(lo), "ci_high": float(hi), "n": n}
+    outcomes = [_outcome(t) for t in trials]
+    out["f1"] = bootstrap_metric(_f1, outcomes, rng, resamples=resamples)
+    out["accuracy"] = bootstrap_metric(_accuracy, outcomes, rng, resamples=resamples)
     return out
 
 
@@ -254,13 +287,17 @@ def run(
     policy: Callable[[int], Policy] | None = None,
     progress: Callable[[int, int], None] | None = None,
     source: Path | None = None,
+    overrides: Mapping[str, str] | None = None,
 ) -> list[dict[str, Any]]:
     """Tidy records, one per (agent, KB size), in the issue's JSON shape.
 
     ``policy(kb_size)`` gives the planner of each size (default: SARSOP per
     KB version, :class:`planners.dialog.PolicyCache`).  Every agent of one
     size meets the same goals and user randomness (common random numbers).
+    ``overrides`` switches selector facts of the KB (:data:`SELECTORS`);
+    they are part of each record's condition.
     """
+    from domains.records import record
     from engine.compile import compile_kb
     from planners.dialog import PolicyCache
 
@@ -276,12 +313,13 @@ def run(
             raise EngineError(
                 f"unknown agent `{a}`", hint="agents: " + ", ".join(AGENTS)
             )
+    overrides = dict(overrides or {})
     sizes = list(kb_sizes)
     records = []
     done, total = 0, len(sizes) * len(agents) * trials
     with tempfile.TemporaryDirectory(prefix="kbsdm-dialog-") as scratch:
         for size in sizes:
-            kb = make_kb(Path(scratch) / f"kb{size}", size, source)
+            kb = make_kb(Path(scratch) / f"kb{size}", size, source, overrides)
             base = ManagerSettings.from_kb(kb)
             space = compile_kb(kb).states
             entities = {
@@ -306,16 +344,31 @@ def run(
                         progress(done, total)
                 _reset(kb)
                 metrics = summarise(results, np.random.default_rng([seed, size, 7]))
-                records.append(
-                    {
-                        "experiment": "dialog",
-                        "agent": agent,
-                        "condition": {"kb_size": size, "share_unknown": share_unknown},
-                        "metrics": metrics,
-                        "seed": seed,
-                    }
-                )
+                condition = {
+                    "kb_size": size,
+                    "share_unknown": share_unknown,
+                    **overrides,
+                }
+                records.append(record("dialog", agent, condition, metrics, seed))
     return records
+
+
+def demo(trials: int = 40, seed: int = 0, kb_size: int = 10) -> list[dict[str, Any]]:
+    """A small run of the experiment for ``kbsdm demo``: the tidy records.
+
+    One KB size (default |KB| = 10: 3 items x 3 recipients), all four agents,
+    the KB's own settings; dialog policies from SARSOP with a 2 s limit per
+    KB version (four small models), so the whole call stays within about a
+    minute on two cores.
+    """
+    from planners.dialog import PolicyCache
+
+    return run(
+        trials,
+        seed,
+        (kb_size,),
+        policy=lambda _size: PolicyCache(timeout=2.0, seed=seed),
+    )
 
 
 # ------------------------------------------------------------------ output

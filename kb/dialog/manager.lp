@@ -21,7 +21,8 @@ fluctuation_window(3).
 % Rewording threshold h(x) = A x^2 + B x + C in nats, x = items x recipients
 % of the dialog track (the original code's fitted curve; the dissertation
 % gives no number).  The uniform prior is above it, so every dialog opens
-% with "How can I help you?".
+% with "How can I help you?".  The fit covers x = 9..36; past its peak
+% (x = 43.7, h = 3.21) the manager holds h there (planners/dialog.py).
 reword_entropy("-0.00104921", "0.0916123", "1.21017").
 
 % A dialog ends with the most likely request after this many turns (the

@@ -43,8 +43,15 @@ wh_percent(F, L) :- wh_decayed(F, P), wh_floor_percent(L), P < L.
 wh_percent(F, A) :- size(F, N), wh_base_size(B), wh_accuracy_percent(A), 1 < N, N <= B.
 wh_percent(F, 100) :- size(F, 1).          % a single value is always heard right
 
+% wh_accuracy_form (params.lp) picks the dissertation's curve or the code's 1/n^0.3
+wh_probability(F, (P, 100)) :- wh_percent(F, P), wh_accuracy_form(dissertation).
+wh_probability(F, Q) :- size(F, N), N > 1, wh_code_accuracy(N, Q), wh_accuracy_form(code).
+wh_probability(F, 1) :- size(F, 1), wh_accuracy_form(code).
+% the code's table ends at 32 values: a larger factor leaves the KB without an answer set
+:- wh_accuracy_form(code), size(F, N), N > 1, not wh_code_accuracy(N, _).
+
 observes(ask(F), heard(F, V)) :- action(ask(F)), value(F, V).
-pr_obs(ask(F), heard(F, V), (P, 100)) :- wh_percent(F, P), holds(F, V).
+pr_obs(ask(F), heard(F, V), Q) :- wh_probability(F, Q), holds(F, V).
 
 observes(confirm(F, V), (yes; no)) :- action(confirm(F, V)).
 pr_obs(confirm(F, V), yes, P) :- action(confirm(F, V)), confirm_accuracy(P), holds(F, V).

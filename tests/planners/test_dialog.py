@@ -98,6 +98,11 @@ def test_reword_threshold() -> None:
     assert reword_threshold(20, coefficients) == pytest.approx(2.622732, abs=1e-6)
     # original-parameters.md 1.1 (derived): n = 3 (x = 9) gives 1.950.
     assert reword_threshold(9, coefficients) == pytest.approx(1.950, abs=5e-4)
+    # Past the parabola's peak x* = 0.0916123 / (2 * 0.00104921) = 43.657 the
+    # threshold is held: C + B^2 / (4|A|) = 1.21017 + 1.99979 = 3.20996 (by hand);
+    # the raw fit at x = 100 would be -0.1225.
+    assert reword_threshold(100, coefficients) == pytest.approx(3.20996, abs=1e-5)
+    assert reword_threshold(44, coefficients) == reword_threshold(100, coefficients)
 
 
 def test_settings_come_from_the_kb(kb: Path) -> None:
