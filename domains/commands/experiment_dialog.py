@@ -76,6 +76,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         choices=("dissertation", "code"),
         help="ablation: tau_b as in the dissertation or the original code's 1 - tau_b",
     )
+    p.add_argument(
+        "--agents",
+        default="dual_track,baseline_1,baseline_2,fixed_n",
+        help="comma-separated agents to run (default all four)",
+    )
     p.add_argument("--plot", default=None, metavar="DIR", help="write PNG plots to DIR")
     p.add_argument(
         "--json", action="store_true", help="one JSON record per (agent, KB size)"
@@ -127,6 +132,7 @@ def run_experiment(args: argparse.Namespace) -> int:
             args.trials,
             args.seed,
             sizes,
+            [a.strip() for a in args.agents.split(",") if a.strip()],
             share_unknown=args.share_unknown,
             policy=lambda _size: planner,
             progress=progress,

@@ -82,7 +82,8 @@ def _override(folder: Path, overrides: Mapping[str, str]) -> None:
         hits = [p for p in sorted(folder.glob("*.lp")) if pattern.search(p.read_text())]
         if len(hits) != 1:
             raise EngineError(
-                f"expected one `{name}(...)` fact in the dialog KB, found {len(hits)} files"
+                f"expected one `{name}(...)` fact in the dialog KB, "
+                f"found it in {len(hits)} files"
             )
         text = hits[0].read_text(encoding="utf-8")
         hits[0].write_text(pattern.sub(f"{name}({value}).", text), encoding="utf-8")

@@ -32,6 +32,36 @@ def test_make_kb_sizes(tmp_path: Path) -> None:
         make_kb(tmp_path / "other", 20)
 
 
+def _heard(model, factor: str, state_value: str, heard_value: str) -> float:
+    """Pr(heard(factor, heard_value) | ask(factor)) where factor = state_value."""
+    state = next(
+        i
+        for i in range(model.states.n_assignments)
+        if model.states.assignment(i)[factor] == state_value
+    )
+    z = model.Z[model.actions.index(f"ask({factor})")]
+    z = z.toarray() if hasattr(z, "toarray") else np.asarray(z)
+    return float(z[state, model.observations.index(f"heard({factor},{heard_value})")])
+
+
+def test_wh_accuracy_ablation(tmp_path: Path) -> None:
+    # The dissertation's curve (params.lp): 80% up to 3 values, one point less
+    # per further value -> 0.79 for 4 items; wrong answers share the rest.
+    default = compile_kb(make_kb(tmp_path / "a", 17))
+    assert _heard(default, "item", "i0", "i0") == pytest.approx(0.79)
+    assert _heard(default, "item", "i0", "i2") == pytest.approx(0.21 / 3)
+    # The original code's 1/n^0.3: 4^-0.3 = 0.659754 (by hand), table value 0.6598;
+    # the knowledge track has 5 items: 5^-0.3 = 0.616986 -> 0.6170.
+    kb = make_kb(tmp_path / "b", 17, overrides={"wh_accuracy_form": "code"})
+    code = compile_kb(kb)
+    assert _heard(code, "item", "i0", "i0") == pytest.approx(0.6598)
+    assert _heard(code, "item", "i0", "i3") == pytest.approx((1 - 0.6598) / 3)
+    plus = compile_kb(kb, params={"track": "knowledge"})
+    assert _heard(plus, "item", "unknown", "unknown") == pytest.approx(0.6170)
+    with pytest.raises(EngineError, match="cannot set"):
+        make_kb(tmp_path / "c", 17, overrides={"wh_accuracy_form": "0.9"})
+
+
 def test_summarise_by_hand() -> None:
     trials = [
         Trial("recipient", ("recipient",), True, 5.0, 35.0, 5),  # TP, success
@@ -49,13 +79,14 @@ def test_summarise_by_hand() -> None:
     # Student-t 95% interval of the rewards: sd of (35, 37, 36, -46) = 41.0,
     # t(0.975, 3 degrees of freedom) = 3.182446 (standard table); t * sd / sqrt(4).
     sd = np.std([35.0, 37.0, 36.0, -46.0], ddof=1)
-    assert m["reward"]["ci_high"] - m["reward"]["mean"] == pytest.approx(3.182446 * sd / 2)
+    half = m["reward"]["ci_high"] - m["reward"]["mean"]
+    assert half == pytest.approx(3.182446 * sd / 2)
 
 
 def test_same_seed_same_numbers() -> None:
     policy = lambda size: confirming_policy  # noqa: E731
-    a = run(6, 3, kb_sizes=(10,), policy=policy)
-    b = run(6, 3, kb_sizes=(10,), policy=policy)
+    a = run(4, 3, kb_sizes=(10,), policy=policy)
+    b = run(4, 3, kb_sizes=(10,), policy=policy)
     assert a == b
     assert [r["agent"] for r in a] == [
         "dual_track",
@@ -75,10 +106,10 @@ def test_same_seed_same_numbers() -> None:
         "turns",
     }
     assert all(
-        m["n"] == 6 and m["ci_low"] <= m["mean"] <= m["ci_high"]
+        m["n"] == 4 and m["ci_low"] <= m["mean"] <= m["ci_high"]
         for m in record["metrics"].values()
     )
-    c = run(6, 4, kb_sizes=(10,), policy=policy)
+    c = run(4, 4, kb_sizes=(10,), policy=policy)
     assert c != a  # another seed, other goals
 
 

@@ -8,16 +8,18 @@ from engine.cli import main
 
 
 def test_experiment_dialog_json_lines(capsys) -> None:
-    status = main(
-        ["experiment", "dialog", "--trials", "2", "--kb-sizes", "10", "--timeout", "1", "--json"]
-    )
+    argv = ["experiment", "dialog", "--trials", "2", "--kb-sizes", "10"]
+    status = main([*argv, "--timeout", "1", "--wh-accuracy", "code", "--json"])
     assert status == 0
     records = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
-    assert [r["agent"] for r in records] == ["dual_track", "baseline_1", "baseline_2", "fixed_n"]
+    agents = [r["agent"] for r in records]
+    assert agents == ["dual_track", "baseline_1", "baseline_2", "fixed_n"]
     for r in records:
         assert r["experiment"] == "dialog" and r["seed"] == 0
         assert r["condition"]["kb_size"] == 10
-        assert set(r["metrics"]) == {"f1", "success", "qa_cost", "reward", "accuracy", "turns"}
+        assert r["condition"]["wh_accuracy_form"] == "code"  # the ablation is recorded
+        names = {"f1", "success", "qa_cost", "reward", "accuracy", "turns"}
+        assert set(r["metrics"]) == names
         for m in r["metrics"].values():
             assert m["n"] == 2 and m["ci_low"] <= m["mean"] <= m["ci_high"]
 
