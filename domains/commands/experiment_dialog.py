@@ -142,6 +142,13 @@ def run_experiment(args: argparse.Namespace) -> int:
         json_lines(records) if args.json else table(records),
         end="" if args.json else "\n",
     )
+    offline = getattr(planner, "offline", planner)
+    for states, lower, upper, seconds in getattr(offline, "stats", {}).values():
+        print(
+            f"solved: {states} states, bounds [{lower:.2f}, {upper:.2f}] "
+            f"in {seconds:.1f} s ({args.solver})",
+            file=sys.stderr,
+        )
     if args.plot:
         for path in plot(records, Path(args.plot)):
             print(f"plot: {path}", file=sys.stderr)

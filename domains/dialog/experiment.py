@@ -398,26 +398,10 @@ def table(records: Sequence[dict[str, Any]]) -> str:
 
 
 def plot(records: Sequence[dict[str, Any]], folder: str | Path) -> list[Path]:
-    """Bars per agent of F1, success, QA cost and reward, one PNG per KB size.
+    """The figures in the style of the dissertation's Fig. 6.5 and 6.6 (PNGs).
 
-    In the style of the dissertation's Fig. 6.5 and 6.6; error bars are the
-    95% intervals' half-widths.
+    See :mod:`domains.dialog.plots`; error bars are the 95% intervals.
     """
-    from domains.plots import bar_chart
+    from domains.dialog.plots import figures
 
-    paths = []
-    for size in dict.fromkeys(r["condition"]["kb_size"] for r in records):
-        rows = [r for r in records if r["condition"]["kb_size"] == size]
-        labels = [r["agent"] for r in rows]
-        series, errors = {}, {}
-        for name in ("f1", "success", "qa_cost", "reward"):
-            series[name] = [r["metrics"][name]["mean"] for r in rows]
-            errors[name] = [
-                (r["metrics"][name]["ci_high"] - r["metrics"][name]["ci_low"]) / 2
-                for r in rows
-            ]
-        path = Path(folder) / f"dialog_kb{size}.png"
-        paths.append(
-            bar_chart(path, labels, series, errors=errors, title=f"|KB| = {size}")
-        )
-    return paths
+    return figures(records, folder)

@@ -130,7 +130,8 @@ def test_outputs(tmp_path: Path) -> None:
     text = table(records)
     assert text.splitlines()[0].split()[:3] == ["|KB|", "agent", "f1"]
     assert len(text.splitlines()) == 3
-    (png,) = plot(records, tmp_path)
-    assert png.name == "dialog_kb10.png" and png.read_bytes()[:4] == b"\x89PNG"
+    pngs = plot(records, tmp_path)
+    assert [p.name for p in pngs] == ["dialog_fig6_5.png", "dialog_fig6_6.png"]
+    assert all(p.read_bytes()[:4] == b"\x89PNG" for p in pngs)
     with pytest.raises(EngineError, match="unknown agent"):
         run(1, 0, kb_sizes=(10,), agents=["dual"])
