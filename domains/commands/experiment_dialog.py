@@ -81,6 +81,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default="dual_track,baseline_1,baseline_2,fixed_n",
         help="comma-separated agents to run (default all four)",
     )
+    p.add_argument(
+        "--models",
+        action="store_true",
+        help="instead of dialogs: each size's model sizes, compile time and "
+        "(offline planner) the solve's bounds and time",
+    )
     p.add_argument("--plot", default=None, metavar="DIR", help="write PNG plots to DIR")
     p.add_argument(
         "--json", action="store_true", help="one JSON record per (agent, KB size)"
@@ -120,6 +126,22 @@ def run_experiment(args: argparse.Namespace) -> int:
     if args.threshold_form:
         overrides["belief_threshold_form"] = args.threshold_form
     planner = make_policy(args)
+    if args.models:
+        import json
+
+        from domains.dialog.experiment import model_sizes
+
+        offline = planner if args.planner == "offline" else None
+        for row in model_sizes(sizes, offline, overrides=overrides):
+            print(
+                json.dumps(row)
+                if args.json
+                else "  ".join(
+                    f"{k}={v:.2f}" if isinstance(v, float) else f"{k}={v}"
+                    for k, v in row.items()
+                )
+            )
+        return 0
     with tqdm(
         total=None, file=sys.stderr, desc="dialogs", disable=not sys.stderr.isatty()
     ) as bar:

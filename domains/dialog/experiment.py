@@ -45,6 +45,7 @@ __all__ = [
     "demo",
     "json_lines",
     "make_kb",
+    "model_sizes",
     "plot",
     "run",
     "simulate_trial",
@@ -352,6 +353,46 @@ def run(
                 }
                 records.append(record("dialog", agent, condition, metrics, seed))
     return records
+
+
+def model_sizes(
+    kb_sizes: Iterable[int],
+    policy: Callable[[Any], Any] | None = None,
+    *,
+    overrides: Mapping[str, str] | None = None,
+) -> list[dict[str, Any]]:
+    """Per KB size: the dialog and knowledge-track models' sizes and compile time.
+
+    With ``policy`` (a :class:`planners.dialog.PolicyCache`) the dialog model
+    is also solved, and the row gets the solve's bounds and seconds.
+    """
+    import time
+
+    from planners.dialog import _compile
+
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="kbsdm-dialog-") as scratch:
+        for size in kb_sizes:
+            kb = make_kb(Path(scratch) / f"kb{size}", size, None, overrides)
+            start = time.perf_counter()
+            model = _compile(kb, None)
+            plus = _compile(kb, "knowledge")
+            row: dict[str, Any] = {
+                "kb_size": size,
+                "compile_s": time.perf_counter() - start,
+                **{f"dialog_{k}": v for k, v in model.sizes().items()},
+                **{f"knowledge_{k}": v for k, v in plus.sizes().items()},
+            }
+            if policy is not None:
+                policy.policy(model)
+                stats = getattr(policy, "stats", {})
+                from planners.dialog import model_digest
+
+                if model_digest(model) in stats:
+                    _, lower, upper, seconds = stats[model_digest(model)]
+                    row.update(lower=lower, upper=upper, solve_s=seconds)
+            rows.append(row)
+    return rows
 
 
 def demo(trials: int = 40, seed: int = 0, kb_size: int = 10) -> list[dict[str, Any]]:

@@ -135,3 +135,17 @@ def test_outputs(tmp_path: Path) -> None:
     assert all(p.read_bytes()[:4] == b"\x89PNG" for p in pngs)
     with pytest.raises(EngineError, match="unknown agent"):
         run(1, 0, kb_sizes=(10,), agents=["dual"])
+
+
+def test_model_sizes_by_hand() -> None:
+    from domains.dialog.experiment import model_sizes
+
+    (row,) = model_sizes([10])
+    # 3 items x 3 recipients: 9 requests + term; 3 wh-questions, 1 + 3 + 3
+    # confirmations and 9 reports; 7 heard(...) + yes, no, none.
+    assert (row["dialog_states"], row["dialog_actions"]) == (10, 19)
+    assert row["dialog_observations"] == 10
+    # The knowledge track adds `unknown` to item and recipient: 4 x 4 + 1 states,
+    # 3 + 9 + 16 actions, 9 + 3 observations.
+    assert (row["knowledge_states"], row["knowledge_actions"]) == (17, 28)
+    assert row["knowledge_observations"] == 12
