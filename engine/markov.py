@@ -659,6 +659,7 @@ def scene_graph_network(
     *,
     hidden: Sequence[str] = (),
     floor: float = 0.0,
+    min_relation: float = 0.0,
 ) -> tuple[MarkovNetwork, dict[str, str]]:
     """The SARP Markov network over object locations, and its evidence.
 
@@ -684,6 +685,16 @@ def scene_graph_network(
     both ends are evidence.  Pairs whose ``together`` is 0 (never together in
     the data) get no edge rather than a table that rules co-location out.  Entries under ``floor`` are raised to it so one
     zero ratio from a small data set cannot rule a location out.
+
+    ``min_relation`` keeps only the pairs whose types are *related* in the
+    data: some ``potential(a, r, b)`` or ``potential(b, r, a)`` is at least
+    ``min_relation`` (:meth:`ScenePotentials.relation_strength
+    <engine.scene_graph.ScenePotentials.relation_strength>`).  Objects that
+    merely share a location with the target, because clusters of related
+    objects gather at one place, would otherwise each add their own factor
+    for the same fact, and the product of many such factors makes
+    ``Pr(Q | V)`` overconfident.  (The SARP prototype filters relations with
+    probability above 0.1 the same way, gnn@befc711:utils/graph_inference.py:84-93.)
 
     Returns
     -------
@@ -728,6 +739,8 @@ def scene_graph_network(
                 if (u in evidence or v in evidence)
                 else ()
             )
+            if min_relation > 0.0 and potentials.relation_strength(tu, tv) < min_relation:
+                continue
             entry = potentials.pair(tu, tv, rels)
             if entry is None:
                 continue
@@ -747,6 +760,7 @@ def posterior_target_location(
     *,
     hidden: Sequence[str] = (),
     floor: float = 0.0,
+    min_relation: float = 0.0,
     method: Method = "auto",
 ) -> dict[str, float]:
     """Pr(Q | V): the target's location given the objects seen so far.
@@ -767,9 +781,10 @@ def posterior_target_location(
         The target's object type.
     locations
         The location names, in the POMDP's order.
-    hidden, floor
-        See :func:`scene_graph_network`; the search domain keeps its floor in
-        ``kb/search/network.lp`` (``domains.search.potentials.potential_floor()``).
+    hidden, floor, min_relation
+        See :func:`scene_graph_network`; the search domain keeps its floor and
+        relation threshold in ``kb/search/network.lp``
+        (``domains.search.potentials.potential_floor()``, ``relation_threshold()``).
     method
         See :meth:`MarkovNetwork.infer`.
 
@@ -790,6 +805,7 @@ def posterior_target_location(
     0.967742
     """
     net, evidence = scene_graph_network(
-        graph, potentials, target, locations, hidden=hidden, floor=floor
+        graph, potentials, target, locations, hidden=hidden, floor=floor,
+        min_relation=min_relation,
     )
     return net.query(target, evidence, method)

@@ -494,6 +494,21 @@ class ScenePotentials:
                 without[(f.args[0], f.args[1])] = value
         return cls(together, cooccur, without, neither, spans)
 
+    def relation_strength(self, a: str, b: str) -> float:
+        """The largest ``potential(a, r, b)`` or ``potential(b, r, a)`` over ``r`` (0 if none).
+
+        How often the two types are seen *related* (not merely together) in
+        the data, as a CALCphi ratio.
+        """
+        cache = self.__dict__.get("_strength")
+        if cache is None:
+            cache = {}
+            for (s, _, o), v in self.together.items():
+                key = (s, o) if s <= o else (o, s)
+                cache[key] = max(cache.get(key, 0.0), v)
+            object.__setattr__(self, "_strength", cache)
+        return cache.get((a, b) if a <= b else (b, a), 0.0)
+
     def pair(
         self, a: str, b: str, relations: Sequence[tuple[str, str, str]] = ()
     ) -> tuple[float, float] | None:

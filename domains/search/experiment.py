@@ -66,6 +66,7 @@ from domains.search.potentials import (
     RelationSpec,
     learned_facts,
     potential_floor,
+    relation_threshold,
     scene_images,
 )
 from domains.search.world import DetectorSpec, World, WorldSpec, detect, make_world
@@ -144,6 +145,7 @@ class Setup:
     relations: RelationModel
     potentials: dict[str, ScenePotentials]
     floor: float
+    min_relation: float
     detector: DetectorSpec
     world_spec: WorldSpec
     rules: dict[str, dict[str, float]]
@@ -220,6 +222,7 @@ def build_setup(
         relations=relations,
         potentials=potentials,
         floor=potential_floor(),
+        min_relation=relation_threshold(),
         detector=DetectorSpec.load(),
         world_spec=world_spec,
         rules=rules,
@@ -321,6 +324,7 @@ def run_pomdp_agent(
                     locs,
                     hidden=extras,
                     floor=setup.floor,
+                    min_relation=setup.min_relation,
                 )
         ctrl.observe(o, p_q)
     return Outcome(cost, False, setup.steps)

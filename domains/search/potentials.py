@@ -70,6 +70,7 @@ __all__ = [
     "calc_phi",
     "learned_facts",
     "potential_floor",
+    "relation_threshold",
     "scene_images",
     "write_learned",
 ]
@@ -415,6 +416,18 @@ def potential_floor(path: str | Path | None = None) -> float:
         Path(path) if path else KB_DIR / "network.lp", ["potential_floor"]
     )
     return float(got["potential_floor"])
+
+
+def relation_threshold(path: str | Path | None = None) -> float:
+    """The SARP network's relation filter (``relation_threshold/1``, ``kb/search/network.lp``).
+
+    Pass it as ``min_relation=`` to
+    :func:`engine.markov.posterior_target_location`.
+    """
+    got = kb_settings(
+        Path(path) if path else KB_DIR / "network.lp", ["relation_threshold"]
+    )
+    return float(got["relation_threshold"])
 
 
 if __name__ == "__main__":

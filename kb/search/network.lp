@@ -4,3 +4,14 @@
 % rule a location out for good, so every entry is raised to at least this
 % floor.  An assumption of this re-implementation, not from the dissertation.
 potential_floor("0.01").
+
+% The SARP network links the target (and hidden objects) only to the object
+% types it is seen RELATED to in the data: some CALCphi relation ratio
+% potential(v, r, v') (either direction) at least this large.  Types that
+% only share locations with the target (clusters of related objects gather
+% at one place) would each add a factor for the same fact and make
+% Pr(Q | V) overconfident.  The value is the SARP prototype's relation filter
+% ("relations with prob > 0.1", gnn@befc711:utils/graph_inference.py:84-93,
+% ../shared/original-parameters.md section 4); applying it to CALCphi
+% ratios is this re-implementation's reading.
+relation_threshold("0.1").

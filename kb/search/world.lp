@@ -9,11 +9,18 @@
 % at the partner's location (otherwise its location is uniform).
 colocation("0.85").
 
+% The detector's two rates (the POMDP's observation model reads the same
+% facts, model.lp).  Chosen so that the predefined sweep, whose success
+% depends on nothing but the detector (it looks everywhere, then reports the
+% filtered argmax), succeeds about as often as in the dissertation's
+% Table 8.1 (0.72): with these rates it measures 0.70 on 240 trials (seed 0);
+% the earlier assumption 0.9 / 0.01 gave 0.90, and 0.8 / 0.1 gave 0.70 too
+% (docs/experiments/search.md has both runs).
 % Pr(an object present at the robot's location is detected there).
-detector_accuracy("0.9").
+detector_accuracy("0.7").
 
 % Pr(an object type of the room that is absent from the location is reported).
-detector_false_positive("0.01").
+detector_false_positive("0.1").
 
 % Pr(a true relation between two detected objects is reported).
 detector_relation_accuracy("0.8").

@@ -61,15 +61,16 @@ def test_detected_biases_as_bayes_says(model: POMDP) -> None:
     ctrl = SarpController(model, pol)
     assert ctrl.act() == go_hall
     b_prime = ctrl.observe("obs(hall,detected)", p_q_cabinet_at_hall(model))
-    # b (filter, kb numbers 0.9 / 0.01): b(hall) = 0.18/0.188, each other 0.002/0.188.
+    # b (filter, kb numbers 0.7 / 0.1, kb/search/world.lp):
+    # b(hall) = 0.2*0.7 / (0.2*0.7 + 0.8*0.1) = 0.14/0.22, each other 0.02/0.22.
     b = ctrl.belief.marginal("target")
-    assert b["hall"] == pytest.approx(0.18 / 0.188, abs=1e-12)
-    # b' = eta * Pr(Q|V) * b: hall 1.2*0.18 against 0.04*0.002 for each of
-    # the four others (the 1/1.36 and 1/0.188 cancel in eta):
-    # b'(hall) = 0.216 / (0.216 + 4 * 0.00008).
+    assert b["hall"] == pytest.approx(0.14 / 0.22, abs=1e-12)
+    # b' = eta * Pr(Q|V) * b: hall 1.2*0.14 against 0.04*0.02 for each of
+    # the four others (the 1/1.36 and 1/0.22 cancel in eta):
+    # b'(hall) = 0.168 / (0.168 + 4 * 0.0008) = 0.168 / 0.1712.
     bp = b_prime.marginal("target")
-    assert bp["hall"] == pytest.approx(0.216 / 0.21632, abs=1e-12)
-    assert bp["kitchen"] == pytest.approx(0.00008 / 0.21632, abs=1e-12)
+    assert bp["hall"] == pytest.approx(0.168 / 0.1712, abs=1e-12)
+    assert bp["kitchen"] == pytest.approx(0.0008 / 0.1712, abs=1e-12)
     assert ctrl.acting_belief is b_prime
     # The next action is chosen from b', not b.
     ctrl.act()
@@ -116,7 +117,8 @@ def test_b_stays_the_filter_and_hook_is_used(model: POMDP) -> None:
     np.testing.assert_allclose(
         ctrl.belief.p, want.p, atol=1e-15
     )  # b untouched by Pr(Q|V)
-    assert bp.marginal("target")["hall"] == pytest.approx(0.216 / 0.21632, abs=1e-12)
+    # as in test_detected_biases_as_bayes_says
+    assert bp.marginal("target")["hall"] == pytest.approx(0.168 / 0.1712, abs=1e-12)
     ctrl.reset()
     np.testing.assert_array_equal(ctrl.acting_belief.p, Belief.initial(model).p)
 

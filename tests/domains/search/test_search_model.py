@@ -111,20 +111,20 @@ def test_rewards_come_from_the_kb(model: POMDP) -> None:
 def test_belief_update_hand_derived(model: POMDP, facts: dict) -> None:
     ((acc,),) = facts["detector_accuracy"]
     ((fp,),) = facts["detector_false_positive"]
-    assert (acc, fp) == ("0.9", "0.01")  # the numbers the hand derivation below uses
+    assert (acc, fp) == ("0.7", "0.1")  # the numbers the hand derivation below uses
     b0 = Belief.initial(model)  # robot at kitchen, target uniform (1/5 each)
     a = model.actions.index("go(hall)")
-    # Detected at hall: Bayes with Pr(det | target at hall) = 0.9, elsewhere 0.01:
-    #   Pr(target = hall) = 0.2*0.9 / (0.2*0.9 + 0.8*0.01) = 0.18 / 0.188.
+    # Detected at hall: Bayes with Pr(det | target at hall) = 0.7, elsewhere 0.1:
+    #   Pr(target = hall) = 0.2*0.7 / (0.2*0.7 + 0.8*0.1) = 0.14 / 0.22.
     b = update(model, b0, a, model.observations.index("obs(hall,detected)"))
     assert b.marginal("robot")["hall"] == pytest.approx(1.0)
-    assert b.marginal("target")["hall"] == pytest.approx(0.18 / 0.188, abs=1e-12)
-    assert b.marginal("target")["bedroom"] == pytest.approx(0.002 / 0.188, abs=1e-12)
-    # Not detected: 0.2*0.1 / (0.2*0.1 + 0.8*0.99) = 0.02 / 0.812;
-    # each other location 0.2*0.99 / 0.812 = 0.198 / 0.812.
+    assert b.marginal("target")["hall"] == pytest.approx(0.14 / 0.22, abs=1e-12)
+    assert b.marginal("target")["bedroom"] == pytest.approx(0.02 / 0.22, abs=1e-12)
+    # Not detected: 0.2*0.3 / (0.2*0.3 + 0.8*0.9) = 0.06 / 0.78;
+    # each other location 0.2*0.9 / 0.78 = 0.18 / 0.78.
     b = update(model, b0, a, model.observations.index("obs(hall,not_detected)"))
-    assert b.marginal("target")["hall"] == pytest.approx(0.02 / 0.812, abs=1e-12)
-    assert b.marginal("target")["kitchen"] == pytest.approx(0.198 / 0.812, abs=1e-12)
+    assert b.marginal("target")["hall"] == pytest.approx(0.06 / 0.78, abs=1e-12)
+    assert b.marginal("target")["kitchen"] == pytest.approx(0.18 / 0.78, abs=1e-12)
 
 
 def test_sarsop_solves_it(model: POMDP) -> None:
