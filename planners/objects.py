@@ -600,17 +600,23 @@ def build(
     *,
     kb: str | Path | Sequence[str | Path] | None = None,
     dataset: str | None = None,
+    irrelevant: Sequence[str] = (),
 ) -> POMDP:
     """Compile the MOMDP over ``predicates`` only (``compile_kb`` with params).
 
     ``kb`` is the shipped ``kb/objects`` by default; give a list such as
     ``["kb/objects", "my-kb/"]`` to add a folder with a generated learned file.
+    ``irrelevant`` predicates (the "super-MOMDP" experiment) are hidden
+    factors that behaviours perceive but no report names.
     """
     from engine.compile import compile_kb
 
     paths = _kb_paths(kb)
-    _check_products(paths, predicates)
+    extra = [p for p in irrelevant if p not in predicates]
+    _check_products(paths, [*predicates, *extra])
     params: dict[str, Any] = {"query": list(predicates)}
+    if extra:
+        params["irrelevant"] = extra
     if dataset is not None:
         params["dataset"] = dataset
     return compile_kb(paths, params=params)
@@ -622,13 +628,20 @@ def plan(
     kb: str | Path | Sequence[str | Path] | None = None,
     dataset: str | None = None,
     timeout: float = 5.0,
+    gap: float = 1e-3,
     seed: int = 0,
+    irrelevant: Sequence[str] = (),
 ) -> tuple[POMDP, SolveResult]:
-    """Build the query's MOMDP and solve it with SARSOP within ``timeout`` seconds."""
+    """Build the query's MOMDP and solve it with SARSOP within ``timeout`` seconds.
+
+    SARSOP stops at the target ``gap`` (upper - lower at b0) or the time
+    limit, whichever comes first; a policy cut by the time limit depends on
+    the machine's speed, one that reached the gap does not.
+    """
     from planners.solvers import solve
 
-    model = build(predicates, kb=kb, dataset=dataset)
-    return model, solve(model, "sarsop", timeout=timeout, seed=seed)
+    model = build(predicates, kb=kb, dataset=dataset, irrelevant=irrelevant)
+    return model, solve(model, "sarsop", timeout=timeout, gap=gap, seed=seed)
 
 
 @dataclass(frozen=True)
@@ -643,7 +656,7 @@ class Settings:
     sequence
         The Predefined agents' behaviour sequence (``predefined/3``).
     budget
-        Random Plus's cost budget (``random_plus_budget/1``).
+        Random Plus's cost budget (``random_plus_budget/2`` of the data set).
     """
 
     legal: dict[str, frozenset[str]]
@@ -660,7 +673,7 @@ def settings(
     """Read :class:`Settings` from the KB (grounded with the query's parameters)."""
     facts = _facts(
         _kb_paths(kb),
-        [("legal_in", 2), ("predefined", 3), ("random_plus_budget", 1), ("action", 1)],
+        [("legal_in", 2), ("predefined", 3), ("random_plus_budget", 2), ("action", 1)],
         params={"query": list(predicates), "dataset": dataset},
     )
     legal: dict[str, set[str]] = {}
@@ -672,10 +685,14 @@ def settings(
         for x in facts[("predefined", 3)]
         if str(x.arguments[0]) == dataset
     )
-    budget = [x.arguments[0] for x in facts[("random_plus_budget", 1)]]
+    budget = [
+        x.arguments[1]
+        for x in facts[("random_plus_budget", 2)]
+        if str(x.arguments[0]) == dataset
+    ]
     if len(budget) != 1:
         raise EngineError(
-            "the KB must state one random_plus_budget(B)",
+            f"the KB must state one random_plus_budget({dataset}, B); it states {len(budget)}",
             hint="see kb/objects/costs.lp",
         )
     return Settings(

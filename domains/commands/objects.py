@@ -4,15 +4,19 @@ Subcommands::
 
     kbsdm objects learn --dataset sinapov14 --data ../shared/data/mpi --write-kb my-kb/
     kbsdm objects query "a blue heavy bottle" [--kb my-kb/] [--dataset sinapov14]
-    kbsdm objects experiment --dataset sinapov14 --trials 200 --seed 0 --properties 2 [--json]
+    kbsdm objects experiment --dataset sinapov14|thomason16 --trials N --seed S
+        [--properties 1|2|3] [--irrelevant N] [--data DIR] [--json] [--plot DIR]
 
 ``learn`` writes the behaviour-level cross-validated confusion counts and the
 data's costs into ``<write-kb>/learned.lp`` (generated; the data have no
 redistribution licence, so nothing derived from them ships with kbsdm).
 ``query`` parses the phrase against the KB's predicates, builds and solves
 the query's MOMDP and prints its size, bounds and first action.
-``experiment`` runs the held-out Sinapov14 description experiment
-(:mod:`domains.objects.experiment`); Thomason16 is not built yet.
+``experiment`` (also ``kbsdm experiment objects``) runs the held-out
+experiment of :mod:`domains.objects.experiment` for the given number of
+properties (default: 2 and 3 for Sinapov14, 1, 2 and 3 for Thomason16);
+``--irrelevant N`` runs the super-MOMDP experiment instead (the MOMDP with
+0..N irrelevant predicates).
 """
 
 from __future__ import annotations
@@ -68,11 +72,43 @@ def add_arguments(exp: argparse.ArgumentParser) -> None:
     exp.add_argument(
         "--dataset", choices=["sinapov14", "thomason16"], default="sinapov14"
     )
-    exp.add_argument("--trials", type=int, default=200)
+    exp.add_argument("--trials", type=int, default=200, help="trials per condition")
     exp.add_argument("--seed", type=int, default=0)
-    exp.add_argument("--properties", type=int, choices=[2, 3], default=2)
-    exp.add_argument("--data", default=str(DEFAULT_DATA))
-    exp.add_argument("--json", action="store_true", help="one JSON record per agent")
+    exp.add_argument(
+        "--properties",
+        type=int,
+        choices=[1, 2, 3],
+        default=None,
+        help="queried properties (default: 2 and 3 for sinapov14, 1-3 for thomason16)",
+    )
+    exp.add_argument(
+        "--irrelevant",
+        type=int,
+        default=None,
+        metavar="N",
+        help="super-MOMDP: the MOMDP with 0..N irrelevant predicates (2 queried)",
+    )
+    exp.add_argument("--data", default=str(DEFAULT_DATA), help="the MPI data folder")
+    exp.add_argument(
+        "--perception",
+        choices=["learned", "shipped"],
+        default="learned",
+        help="learned on held-out folds (default) or the data's own confusion counts",
+    )
+    exp.add_argument("--folds", type=int, default=4, help="object folds (default 4)")
+    exp.add_argument(
+        "--timeout",
+        type=float,
+        default=5.0,
+        help="SARSOP limit per policy, s (default 5)",
+    )
+    exp.add_argument(
+        "--gap", type=float, default=1.0, help="SARSOP target gap at b0 (default 1.0)"
+    )
+    exp.add_argument("--json", action="store_true", help="tidy records, one per line")
+    exp.add_argument(
+        "--plot", default=None, metavar="DIR", help="write PNG figures here"
+    )
 
 
 def _learn(args: argparse.Namespace) -> int:
@@ -126,44 +162,104 @@ def _query(args: argparse.Namespace) -> int:
 
 
 def run_experiment(args: argparse.Namespace) -> int:
-    """The Sinapov14 held-out description experiment (table or JSON lines)."""
-    if args.dataset != "sinapov14":
-        raise EngineError(
-            "the Thomason16 experiment is not built yet", hint="run --dataset sinapov14"
-        )
+    """The held-out experiment (or the super-MOMDP one): a table or JSON lines."""
+    from tqdm import tqdm
+
+    from domains.objects import experiment as ex
+    from domains.records import write_records
+
     if args.trials < 1:
         raise EngineError(f"--trials must be at least 1, actual {args.trials}")
-    from domains.objects.experiment import run_sinapov14
-
-    bar = None
-    if sys.stderr.isatty():
-        from tqdm import tqdm
-
-        bar = tqdm(total=args.trials, file=sys.stderr, desc="trials")
-    records = run_sinapov14(
-        args.data,
-        trials=args.trials,
-        properties=args.properties,
-        seed=args.seed,
-        progress=(lambda i, n: bar.update(1)) if bar else None,
+    if args.irrelevant is not None and args.irrelevant < 0:
+        raise EngineError(f"--irrelevant must be >= 0, actual {args.irrelevant}")
+    if args.properties is not None:
+        ks = [args.properties]
+    elif args.irrelevant is not None:
+        ks = [2]
+    else:
+        ks = [2, 3] if args.dataset == "sinapov14" else [1, 2, 3]
+    total = (
+        args.trials * len(ks) * (1 if args.irrelevant is None else args.irrelevant + 1)
     )
-    if bar is not None:
-        bar.close()
+    common = dict(
+        seed=args.seed,
+        n_folds=args.folds,
+        timeout=args.timeout,
+        gap=args.gap,
+        perception=args.perception,
+    )
+    records: list[dict[str, Any]] = []
+    with (
+        tqdm(total=total, file=sys.stderr, desc="trials", disable=None) as bar,
+        ex.open_world(
+            args.dataset,
+            args.data,
+            seed=args.seed,
+            n_folds=args.folds,
+            perception=args.perception,
+        ) as world,
+    ):
+        for k in ks:
+            done = bar.n
+
+            def step(i: int, n: int, base: int = done) -> None:
+                bar.update(base + i - bar.n)
+
+            if args.irrelevant is None:
+                records += ex.run_objects(
+                    args.dataset,
+                    args.data,
+                    trials=args.trials,
+                    properties=k,
+                    progress=step,
+                    world=world,
+                    **common,
+                )
+            else:
+                records += ex.run_super(
+                    args.dataset,
+                    args.data,
+                    trials=args.trials,
+                    properties=k,
+                    levels=range(args.irrelevant + 1),
+                    progress=step,
+                    **common,
+                )
+    if args.plot:
+        from domains.objects.plots import agents_figure, super_figure
+
+        folder = Path(args.plot)
+        if args.irrelevant is None:
+            path = agents_figure(
+                folder / f"objects_{args.dataset}.png",
+                records,
+                title=f"{args.dataset}: {args.trials} trials per condition, seed {args.seed}",
+            )
+        else:
+            path = super_figure(
+                folder / f"objects_{args.dataset}_super.png",
+                records,
+                title=f"{args.dataset}: 2 queried + n irrelevant predicates, {args.trials} trials",
+            )
+        print(f"wrote {path}", file=sys.stderr)
     if args.json:
-        for r in records:
-            print(json.dumps(r))
+        write_records(records, sys.stdout)
         return 0
     print(
-        f"Sinapov14, {args.properties} properties, {args.trials} trials, seed {args.seed} "
-        "(mean ± 95 % CI half-width)"
+        f"{args.dataset}, {args.trials} trials per condition, seed {args.seed}, "
+        f"perception {args.perception} (mean, 95 % CI)"
     )
-    print("| agent | cost | accuracy | reward |")
-    print("|---|---|---|---|")
+    print("| properties | irrelevant | agent | cost | accuracy | reward |")
+    print("|---|---|---|---|---|---|")
     for r in records:
-        m = r["metrics"]
+        m, c = r["metrics"], r["condition"]
         cells = [
-            f"{m[k]['mean']:.3f} ± {(m[k]['ci_high'] - m[k]['mean']):.3f}"
+            f"{m[k]['mean']:.3f} [{m[k]['ci_low']:.3f}, {m[k]['ci_high']:.3f}]"
             for k in ("cost", "accuracy", "reward")
         ]
-        print(f"| {r['agent']} | " + " | ".join(cells) + " |")
+        print(
+            f"| {c['properties']} | {c['irrelevant']} | {r['agent']} | "
+            + " | ".join(cells)
+            + " |"
+        )
     return 0

@@ -203,6 +203,21 @@ def make_agent(
     return AGENTS[name](model, settings, seed=seed)
 
 
+def _nominal_costs(model: POMDP) -> np.ndarray:
+    """Each action's own cost: minus its best reward over the non-terminal states.
+
+    A behaviour's reward is its cost wherever it is legal and the KB's
+    ``illegal_reward`` elsewhere (the larger penalty), so the maximum over the
+    states is the cost itself; reports get 0 (they are no behaviour).
+    """
+    live = [s for s in range(len(model.states)) if not model.states.is_special(s)]
+    out = np.zeros(len(model.actions))
+    for a, label in enumerate(model.actions.labels):
+        if report_values(label) is None:
+            out[a] = -float(np.max(np.asarray(model.R[a])[live]))
+    return out
+
+
 @dataclass(frozen=True)
 class Trial:
     """One trial: the cost of the behaviours, whether the report was right, the reward."""
@@ -223,15 +238,21 @@ def run_trial(
 ) -> Trial:
     """Run ``agent`` on an object whose queried predicates are ``truth``.
 
-    The world starts in status ``start`` with the true values; transitions and
-    observations are sampled from the model (as the original simulator does).
-    ``cost`` sums the negated rewards of the non-report actions; ``reward`` is
-    the undiscounted total, reports included.  A trial without a report after
+    ``truth`` gives every hidden predicate of the model (irrelevant ones
+    too); a report is right when the values it names are.  The world starts
+    in status ``start`` with the true values; transitions and observations are
+    sampled from the model (as the original simulator does).
+    ``cost`` sums the behaviours' own costs (an action done outside its
+    precondition costs what it costs where it is legal, see
+    :func:`_nominal_costs`); ``reward`` is the undiscounted total of the
+    model's rewards, reports and the KB's penalty for illegal actions
+    included.  A trial without a report after
     ``max_steps`` actions counts as wrong.
     """
     state = {"status": "start", **{p: ("yes" if v else "no") for p, v in truth.items()}}
     s = model.states.index(state)
     T, Z = model.dense_T(), model.dense_Z()
+    nominal = _nominal_costs(model)
     agent.reset()
     cost = reward = 0.0
     for t in range(max_steps):
@@ -241,8 +262,10 @@ def run_trial(
         label = model.actions.labels[a]
         values = report_values(label)
         if values is not None:
-            return Trial(cost, all(values[p] == truth[p] for p in truth), reward, t + 1)
-        cost -= r
+            return Trial(
+                cost, all(v == truth[p] for p, v in values.items()), reward, t + 1
+            )
+        cost += nominal[a]
         sp = int(rng.choice(len(model.states), p=T[a][s]))
         o = int(rng.choice(len(model.observations), p=Z[a][sp]))
         agent.observe(o)

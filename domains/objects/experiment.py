@@ -1,43 +1,99 @@
-"""The Sinapov14 object-description experiment (dissertation section 5.4, Table 5.2).
+"""The object-property identification experiments (dissertation section 5.4).
 
-Protocol (one run, seeded):
+Protocol of :func:`run_objects` (one run, seeded):
 
-1. The 36 objects are split into ``n_folds`` folds.  For each fold the
+1. The data set's objects are split into ``n_folds`` folds.  For each fold the
    perception is learned (:func:`planners.objects.learn_perception`) on the
-   other folds' objects only, and written with the data's costs into a
+   other folds' objects only and written with the data's costs into a
    temporary KB folder: a test object is never in the training set of the
-   classifiers, the weights, or the model.
-2. Trial ``i``: a test object uniformly among all objects; ``properties``
-   (2 or 3) of its attributes (weight, colour, contents) drawn at random; with
-   probability 1/2 the description gives the object's own values, otherwise
-   values drawn until at least one is wrong ("a blue heavy bottle").  The
-   queried predicates are the described values; their truths are the object's.
-3. Each agent acts in the query's MOMDP, built from the fold's knowledge
-   (policies are cached per fold and predicate set; SARSOP with a 5 s limit).
-   Transitions and observations are sampled from that model, as the original
-   simulator does (../shared/original-parameters.md section 3.3).
+   classifiers, the weights, or the model.  (``perception="shipped"`` uses
+   the confusion counts that come with the data instead, one KB for all
+   objects: faster, but those counts were cross-validated over every object,
+   so the objects are not held out; the demo uses it.)
+2. Trial ``i``: a test object uniformly among all objects, then a query:
+
+   - **Sinapov14**: ``properties`` (1-3) of its attributes (weight, colour,
+     contents) at random; with probability 1/2 the description gives the
+     object's own values, otherwise values drawn until at least one is wrong
+     ("a blue heavy bottle").
+   - **Thomason16**: ``properties`` predicates drawn uniformly among those the
+     fold could learn (the ``ask`` action is available).
+
+   The queried predicates' truths are the object's labels.  ``irrelevant``
+   more predicates (the "super-MOMDP"), drawn among the others, are hidden
+   factors of the model that no report names.
+3. Each agent acts in the query's MOMDP built from the fold's knowledge
+   (policies are cached per fold and predicate set; SARSOP stops at the gap
+   or the time limit).  Transitions and observations are sampled from that
+   model, as the original simulator does (../shared/original-parameters.md
+   section 3.3).
 
 Metrics per agent: ``cost`` (behaviour costs), ``accuracy`` (every queried
 value reported right) and ``reward`` (undiscounted total, report included),
-each with a 95 % confidence interval.
+each with a Student-t 95 % interval; the MOMDP also gets ``policy_seconds``
+(the solve time of the policy each trial used).
+
+:func:`run_super` repeats the MOMDP run with 0, 1, 2, ... irrelevant
+predicates: the question is the same, the model grows as ``6 * 2^(k+n) + 1``
+states and the policy computed within the time limit gets worse -- why the
+controller is built for the query alone.
 """
 
 from __future__ import annotations
 
 import tempfile
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from domains.objects.baselines import AGENTS, make_agent, run_trial
-from domains.objects.data import load_sinapov14
-from planners.objects import KB_DIR, build, learn_perception, settings, write_learned
+from domains.objects.data import (
+    SINAPOV14,
+    SINAPOV_BEHAVIOURS,
+    THOMASON16,
+    Dataset,
+    load_confusion_counts,
+    load_dataset,
+)
+from domains.records import mean_metric, record
+from planners.objects import (
+    KB_DIR,
+    Confusion,
+    build,
+    constant,
+    learn_perception,
+    settings,
+    write_learned,
+)
 
-__all__ = ["AGENT_NAMES", "run_sinapov14"]
+__all__ = [
+    "AGENT_NAMES",
+    "DATASETS",
+    "demo_records",
+    "open_world",
+    "run_objects",
+    "run_sinapov14",
+    "run_super",
+    "world_from",
+]
 
 AGENT_NAMES = ("momdp", *AGENTS)
+DATASETS = ("sinapov14", "thomason16")
+#: Thomason16 predicates with at least this many positive and negative
+#: objects are queried (the original: >= 5 of each,
+#: perception_pomdp@4ab4abf constructor.py:288-306).
+MIN_OBJECTS = 5
+#: A fold learns a predicate only with at least this many positive and
+#: negative training objects (its inner cross-validation needs both).
+MIN_TRAIN = 2
+#: Denominator cap of the rates for the super-MOMDP (clingo's integers are
+#: 32-bit and a reading multiplies one rate per hidden predicate: 20^7 < 2^31).
+SUPER_DENOMINATOR = 20
 
 
 def _describe(
@@ -53,64 +109,306 @@ def _describe(
             return desc
 
 
-def run_sinapov14(
+def _queryable(d: Dataset) -> list[str]:
+    """The predicates a query may name (Thomason16: enough positives and negatives)."""
+    if d.name == "sinapov14":
+        return list(d.predicates)
+    n = len(d.labels)
+    out = []
+    for p in d.predicates:
+        pos = sum(d.labels[o][p] for o in d.labels)
+        if min(pos, n - pos) >= MIN_OBJECTS:
+            out.append(p)
+    return out
+
+
+@dataclass
+class _Fold:
+    kb: list[Path]
+    predicates: list[str]  # learnable here, as KB constants
+    seconds: float = 0.0
+
+
+@dataclass
+class _World:
+    """The data, the folds and their knowledge folders, built lazily."""
+
+    d: Dataset
+    data: Path
+    perception: str
+    n_folds: int
+    seed: int
+    max_denominator: int | None
+    tmp: Path
+    folds: list[list[str]] = field(default_factory=list)
+    fold_of: dict[str, int] = field(default_factory=dict)
+    learned: dict[int, _Fold] = field(default_factory=dict)
+    name_of: dict[str, str] = field(default_factory=dict)  # constant -> data name
+
+    def fold(self, f: int, candidates: Sequence[str]) -> _Fold:
+        if f in self.learned:
+            return self.learned[f]
+        t0 = time.process_time()
+        folder = self.tmp / f"fold{f}"
+        folder.mkdir()
+        if self.perception == "shipped":
+            counts = _shipped_counts(self.d.name, self.data)
+            held: list[str] = []
+        else:
+            held = self.folds[f]
+            train = [o for o in self.d.labels if o not in set(held)]
+            learnable = [
+                p
+                for p in candidates
+                if min(
+                    sum(self.d.labels[o][p] for o in train),
+                    sum(not self.d.labels[o][p] for o in train),
+                )
+                >= MIN_TRAIN
+            ]
+            counts = learn_perception(
+                self.d.contexts,
+                self.d.labels,
+                learnable,
+                exclude=held,
+                seed=self.seed + f,
+            ).confusion
+        write_learned(
+            folder,
+            counts,
+            costs=self.d.costs,
+            provenance={
+                "dataset": self.d.name,
+                "perception": self.perception,
+                "held_out": " ".join(held) or "none",
+            },
+            max_denominator=self.max_denominator,
+        )
+        preds = sorted(
+            {constant(p) for _, p in counts} & {constant(p) for p in candidates}
+        )
+        self.learned[f] = _Fold([KB_DIR, folder], preds, time.process_time() - t0)
+        return self.learned[f]
+
+
+def _shipped_counts(dataset: str, data: Path) -> dict[tuple[str, str], Confusion]:
+    root = Path(data)
+    if dataset == "sinapov14":
+        sub = root / SINAPOV14 if (root / SINAPOV14).is_dir() else root
+        return load_confusion_counts(
+            sub / "confusion_matrices_train12.csv", SINAPOV_BEHAVIOURS
+        )
+    sub = root / THOMASON16 if (root / THOMASON16).is_dir() else root
+    return load_confusion_counts(
+        sub / "ispy_game" / "xval_predicate_behavior_confusion_matrices.csv"
+    )
+
+
+def _world(
+    dataset: str,
+    data: str | Path,
+    rng: np.random.Generator,
+    *,
+    perception: str,
+    n_folds: int,
+    seed: int,
+    max_denominator: int | None,
+    tmp: Path,
+) -> _World:
+    from engine.errors import EngineError
+
+    if perception not in ("learned", "shipped"):
+        raise EngineError(
+            f"unknown perception `{perception}`", hint="use `learned` or `shipped`"
+        )
+    return world_from(
+        load_dataset(dataset, data),
+        tmp,
+        rng,
+        data=Path(data),
+        perception=perception,
+        n_folds=n_folds,
+        seed=seed,
+        max_denominator=max_denominator,
+    )
+
+
+def world_from(
+    d: Dataset,
+    tmp: Path,
+    rng: np.random.Generator,
+    *,
+    data: Path | None = None,
+    perception: str = "learned",
+    n_folds: int = 4,
+    seed: int = 0,
+    max_denominator: int | None = None,
+) -> _World:
+    """The world of a loaded (or synthetic) data set: objects shuffled by ``rng`` into folds.
+
+    ``tmp`` holds the generated knowledge folders; ``data`` is needed for
+    ``perception="shipped"`` only.
+    """
+    w = _World(d, data or tmp, perception, n_folds, seed, max_denominator, tmp)
+    order = list(d.objects)
+    rng.shuffle(order)
+    k = n_folds if perception == "learned" else 1
+    w.folds = [sorted(order[i::k]) for i in range(k)]
+    w.fold_of = {o: i for i, f in enumerate(w.folds) for o in f}
+    w.name_of = {constant(p): p for p in d.predicates}
+    return w
+
+
+@contextmanager
+def open_world(
+    dataset: str,
+    data: str | Path,
+    *,
+    seed: int = 0,
+    n_folds: int = 4,
+    perception: str = "learned",
+    max_denominator: int | None = None,
+) -> Iterator[_World]:
+    """The data, folds and (lazily) learned knowledge folders, shared by conditions.
+
+    Pass it as ``world=`` to several :func:`run_objects` calls so that each
+    fold is learned once; the folds depend on ``seed`` only, so sharing
+    changes no number.
+    """
+    with tempfile.TemporaryDirectory(prefix="kbsdm-objects-") as tmp:
+        yield _world(
+            dataset,
+            data,
+            np.random.default_rng([seed, 0]),
+            perception=perception,
+            n_folds=n_folds,
+            seed=seed,
+            max_denominator=max_denominator,
+            tmp=Path(tmp),
+        )
+
+
+def _metrics(rows: list[tuple[float, ...]], names: Sequence[str]) -> dict[str, Any]:
+    arr = np.array(rows, dtype=float)
+    return {m: mean_metric(arr[:, j]) for j, m in enumerate(names)}
+
+
+def run_objects(
+    dataset: str,
     data: str | Path,
     *,
     trials: int,
     properties: int = 2,
+    irrelevant: int = 0,
     seed: int = 0,
     n_folds: int = 4,
     timeout: float = 5.0,
-    agents: tuple[str, ...] = AGENT_NAMES,
+    gap: float = 1.0,
+    perception: str = "learned",
+    agents: Sequence[str] = AGENT_NAMES,
+    max_denominator: int | None = None,
     progress: Callable[[int, int], None] | None = None,
+    world: _World | None = None,
 ) -> list[dict[str, Any]]:
-    """Run the experiment; one tidy record per agent (see the module docstring)."""
+    """Run one condition; one tidy record per agent (see the module docstring).
+
+    Parameters
+    ----------
+    dataset
+        ``sinapov14`` or ``thomason16``.
+    data
+        The MPI data folder (``../shared/data/mpi``).
+    trials, seed
+        Trials of the condition; same seed, same numbers (as long as every
+        policy reaches ``gap`` before ``timeout``: a policy cut by the time
+        limit depends on the machine's speed).
+    properties
+        Queried predicates per trial (1-3).
+    irrelevant
+        Extra hidden predicates no report names (the super-MOMDP).
+    n_folds
+        Object folds for held-out learning.
+    timeout, gap
+        SARSOP's time limit (5 s, the dissertation's figure) and target gap
+        (absolute, at b0; 1.0 is 1 % of Sinapov14's report reward).
+    perception
+        ``learned`` (held-out objects) or ``shipped`` (the data's own counts).
+    agents
+        A subset of :data:`AGENT_NAMES`.
+    max_denominator
+        Cap of the learned rates' denominators (see
+        :func:`planners.objects.rescale`); None keeps the counts.
+    """
+    from engine.errors import EngineError
     from planners.controller import Controller
-    from planners.simulate import confidence_interval
     from planners.solvers import solve
 
-    d = load_sinapov14(data)
-    rng = np.random.default_rng(seed)
-    objects = list(d.objects)
-    order = list(objects)
-    rng.shuffle(order)
-    folds = [order[i::n_folds] for i in range(n_folds)]
-    fold_of = {o: i for i, f in enumerate(folds) for o in f}
-    names = [o.split("_") for o in objects]
-    values = [sorted({n[a] for n in names}) for a in range(3)]
-    tmp = tempfile.TemporaryDirectory(prefix="kbsdm-objects-")
-    kbs: dict[int, list[Path]] = {}
-    cache: dict[tuple[int, tuple[str, ...]], Any] = {}
-    results: dict[str, list[tuple[float, bool, float]]] = {a: [] for a in agents}
+    if dataset not in DATASETS:
+        raise EngineError(
+            f"unknown data set `{dataset}`", hint="sinapov14 or thomason16"
+        )
+    if not 1 <= properties <= 3:
+        raise EngineError(f"properties must be 1, 2 or 3, actual {properties}")
+    if trials < 1:
+        raise EngineError(f"trials must be at least 1, actual {trials}")
+    for a in agents:
+        if a not in AGENT_NAMES:
+            raise EngineError(f"unknown agent `{a}`", hint=", ".join(AGENT_NAMES))
+    rng = np.random.default_rng(seed)  # objects, queries, trial seeds
+    irr_rng = np.random.default_rng([seed, 1])  # irrelevant predicates only
+    own_tmp = None
+    if world is None:
+        own_tmp = tempfile.TemporaryDirectory(prefix="kbsdm-objects-")
+        world = _world(
+            dataset,
+            data,
+            np.random.default_rng([seed, 0]),
+            perception=perception,
+            n_folds=n_folds,
+            seed=seed,
+            max_denominator=max_denominator,
+            tmp=Path(own_tmp.name),
+        )
+    d = world.d
+    candidates = _queryable(d)
+    values = (
+        [sorted({o.split("_")[a] for o in d.objects}) for a in range(3)]
+        if dataset == "sinapov14"
+        else []
+    )
+    cache: dict[tuple[int, tuple[str, ...], tuple[str, ...]], Any] = {}
+    results: dict[str, list[tuple[float, ...]]] = {a: [] for a in agents}
     try:
         for i in range(trials):
-            obj = objects[int(rng.integers(len(objects)))]
-            f = fold_of[obj]
-            if f not in kbs:
-                p = learn_perception(
-                    d.contexts, d.labels, d.predicates, exclude=folds[f], seed=seed + f
-                )
-                folder = Path(tmp.name) / f"fold{f}"
-                folder.mkdir()
-                write_learned(
-                    folder,
-                    p.confusion,
-                    costs=d.costs,
-                    provenance={"dataset": "sinapov14", "held_out": " ".join(folds[f])},
-                )
-                kbs[f] = [KB_DIR, folder]
-            preds = tuple(sorted(_describe(obj, properties, rng, values)))
-            key = (f, preds)
+            obj = d.objects[int(rng.integers(len(d.objects)))]
+            f = world.fold_of[obj]
+            fold = world.fold(f, candidates)
+            if dataset == "sinapov14":
+                preds = sorted(_describe(obj, properties, rng, values))
+            else:
+                pick = rng.choice(len(fold.predicates), size=properties, replace=False)
+                preds = sorted(fold.predicates[int(j)] for j in pick)
+            others = [p for p in fold.predicates if p not in preds]
+            pick = irr_rng.choice(
+                len(others), size=min(irrelevant, len(others)), replace=False
+            )
+            irr = sorted(others[int(j)] for j in pick)
+            key = (f, tuple(preds), tuple(irr))
             if key not in cache:
-                model = build(list(preds), kb=kbs[f], dataset="sinapov14")
-                policy = solve(model, "sarsop", timeout=timeout, seed=seed).policy
+                model = build(preds, kb=fold.kb, dataset=dataset, irrelevant=irr)
+                t0 = time.perf_counter()
+                policy = solve(
+                    model, "sarsop", timeout=timeout, gap=gap, seed=seed
+                ).policy
+                seconds = time.perf_counter() - t0
                 cache[key] = (
                     model,
                     policy,
-                    settings(list(preds), kb=kbs[f], dataset="sinapov14"),
+                    settings(preds, kb=fold.kb, dataset=dataset),
+                    seconds,
                 )
-            model, policy, st = cache[key]
-            truth = {p: d.labels[obj][p] for p in preds}
+            model, policy, st, seconds = cache[key]
+            truth = {p: d.labels[obj][world.name_of[p]] for p in [*preds, *irr]}
             trial_seed = int(rng.integers(2**31))
             for a in agents:
                 agent = (
@@ -121,34 +419,129 @@ def run_sinapov14(
                 t = run_trial(
                     model, agent, truth, rng=np.random.default_rng(trial_seed)
                 )
-                results[a].append((t.cost, t.correct, t.reward))
+                row = (t.cost, float(t.correct), t.reward)
+                results[a].append((*row, seconds) if a == "momdp" else row)
             if progress is not None:
                 progress(i + 1, trials)
     finally:
-        tmp.cleanup()
-    records = []
+        if own_tmp is not None:
+            own_tmp.cleanup()
+    condition = {"dataset": dataset, "properties": properties, "irrelevant": irrelevant}
+    out = []
     for a in agents:
-        arr = np.array(results[a], dtype=float)
-        metrics = {}
-        for j, m in enumerate(("cost", "accuracy", "reward")):
-            mean, half = confidence_interval(arr[:, j])  # Student-t, 95 %
-            metrics[m] = {
-                "mean": float(mean),
-                "ci_low": float(mean - half),
-                "ci_high": float(mean + half),
-                "n": len(arr),
-            }
-        records.append(
-            {
-                "experiment": "objects",
-                "agent": a,
-                "condition": {
-                    "dataset": "sinapov14",
-                    "properties": properties,
-                    "irrelevant": 0,
-                },
-                "metrics": metrics,
-                "seed": seed,
-            }
+        names = ["cost", "accuracy", "reward"] + (
+            ["policy_seconds"] if a == "momdp" else []
         )
-    return records
+        out.append(record("objects", a, condition, _metrics(results[a], names), seed))
+    return out
+
+
+def run_sinapov14(data: str | Path, **kwargs: Any) -> list[dict[str, Any]]:
+    """:func:`run_objects` on Sinapov14 (kept for callers of the first version)."""
+    return run_objects("sinapov14", data, **kwargs)
+
+
+def run_super(
+    dataset: str,
+    data: str | Path,
+    *,
+    trials: int,
+    levels: Sequence[int] = (0, 1, 2, 3, 4),
+    properties: int = 2,
+    seed: int = 0,
+    n_folds: int = 4,
+    timeout: float = 5.0,
+    gap: float = 1.0,
+    perception: str = "learned",
+    agents: Sequence[str] = ("momdp",),
+    progress: Callable[[int, int], None] | None = None,
+) -> list[dict[str, Any]]:
+    """The super-MOMDP experiment: ``properties`` queried plus ``n`` irrelevant predicates.
+
+    Every level runs the same trials (same seed: same objects, queries and
+    draws); the learned rates are capped at denominator
+    :data:`SUPER_DENOMINATOR` at every level (clingo's 32-bit integers), so
+    only the model's size differs between levels.
+    """
+    out: list[dict[str, Any]] = []
+    done = 0
+    with open_world(
+        dataset,
+        data,
+        seed=seed,
+        n_folds=n_folds,
+        perception=perception,
+        max_denominator=SUPER_DENOMINATOR,
+    ) as world:
+        for n in levels:
+
+            def step(i: int, total: int, base: int = done) -> None:
+                if progress is not None:
+                    progress(base + i, trials * len(levels))
+
+            out += run_objects(
+                dataset,
+                data,
+                trials=trials,
+                properties=properties,
+                irrelevant=n,
+                seed=seed,
+                timeout=timeout,
+                gap=gap,
+                agents=agents,
+                progress=step,
+                world=world,
+            )
+            done += trials
+    return out
+
+
+def demo_records(
+    data: str | Path | None = None, *, trials: int = 20, seed: int = 0
+) -> list[dict[str, Any]]:
+    """A quick Sinapov14 run for ``kbsdm demo``: 2 properties, every agent.
+
+    Uses the confusion counts shipped with the data (no learning, so the
+    objects are not held out: say so where the numbers are shown) when
+    ``data`` (default ``../shared/data/mpi``) holds them, else the synthetic
+    data set of :mod:`domains.objects.synthetic` learned on the spot.
+    About 1 s per trial on a 2-core machine once the policies are cached.
+    """
+    root = (
+        Path(data)
+        if data is not None
+        else Path(__file__).resolve().parents[2].parent / "shared" / "data" / "mpi"
+    )
+    if (root / SINAPOV14 / "confusion_matrices_train12.csv").is_file():
+        return run_objects(
+            "sinapov14",
+            root,
+            trials=trials,
+            properties=2,
+            seed=seed,
+            perception="shipped",
+            max_denominator=100,
+        )
+    return _synthetic_demo(trials=trials, seed=seed)
+
+
+def _synthetic_demo(*, trials: int, seed: int) -> list[dict[str, Any]]:
+    """The demo on synthetic data (no real data): learned counts, held-out objects."""
+    from domains.objects.synthetic import make_dataset
+
+    d = make_dataset(name="thomason16", n_objects=16, seed=seed)
+    with tempfile.TemporaryDirectory(prefix="kbsdm-objects-demo-") as tmp:
+        w = world_from(
+            d, Path(tmp), np.random.default_rng([seed, 0]), n_folds=2, seed=seed
+        )
+        recs = run_objects(
+            "thomason16",
+            tmp,
+            trials=trials,
+            properties=2,
+            seed=seed,
+            world=w,
+        )
+    for r in recs:
+        r["condition"]["dataset"] = "synthetic"
+    return recs

@@ -40,5 +40,13 @@ report_reward(thomason16, 500).
 report_reward(sinapov14, 100).
 
 % Random Plus acts until its accumulated cost reaches this budget, then
-% reports (max_cost = 50, perception_pomdp@4ab4abf simulator_ijcai.py:246-316).
-random_plus_budget(50).
+% reports: max_cost = 50 for Thomason16 (perception_pomdp@4ab4abf
+% simulator_ijcai.py:246-316), i.e. about 3.9 behaviours at that data set's
+% mean behaviour cost (12.74, the data's action_costs.txt).  The original has
+% no Random Plus for Sinapov14 (its ICRA simulator runs pomdp, random and
+% predefined only); its behaviours cost 3.35 on average (derived_models/
+% action_costs.txt), so 50 would buy about 15 of them.  The same 3.9
+% behaviours cost 13 there: the Sinapov14 budget (docs/experiments/objects.md
+% shows the numbers with 50 too).
+random_plus_budget(thomason16, 50).
+random_plus_budget(sinapov14, 13).

@@ -8,6 +8,11 @@
 % State: the fully observable robot-object status (6 values) x one hidden
 % yes/no factor per QUERIED predicate (param(query, P)), plus `term`:
 % 6 * 2^k + 1 states (25 for k = 2, 49 for k = 3).
+% The "super-MOMDP" experiment adds IRRELEVANT predicates
+% (param(irrelevant, P)): hidden factors that the behaviours perceive like the
+% queried ones but that no report names (perception_pomdp@4ab4abf
+% simulator_ijcai.py:370-409), so the model grows as 6 * 2^(k + n) + 1 while
+% the question stays the same.
 % The perception knowledge is `confusion(B, P, TP, FP, FN, TN)` facts
 % (behaviour-level, cross-validated counts) written by `planners.objects`
 % into a generated learned*.lp file; a behaviour with no counts for a
@@ -17,6 +22,7 @@
 dataset(sinapov14; thomason16).
 #external param(dataset, D) : dataset(D).
 #external param(query, P) : predicate(P).
+#external param(irrelevant, P) : predicate(P).
 some_dataset :- param(dataset, _).
 use(D) :- param(dataset, D).
 use(thomason16) :- not some_dataset.      % the default behaviour set
@@ -29,24 +35,32 @@ value(status, S) :- status(S).
 value_order(status, S, N) :- status_order(S, N).
 
 q(P) :- param(query, P).
+irr(P) :- param(irrelevant, P), not q(P).
+% hidden(P): a hidden factor of the state (queried or irrelevant).
+hidden(P) :- q(P).
+hidden(P) :- irr(P).
 truth(yes; no).
-factor(P) :- q(P).
-factor_order(P, 1) :- q(P).
-value(P, V) :- q(P), truth(V).
+factor(P) :- hidden(P).
+factor_order(P, 1) :- hidden(P).
+value(P, V) :- hidden(P), truth(V).
 terminal(term).
 
-% The queried predicates in clingo's term order, and the value vectors over
-% them: t(P1, V1, t(P2, V2, ... nil)).
-qnext(P, Q) :- q(P), q(Q), P < Q, #false : q(R), P < R, R < Q.
-qlast(P) :- q(P), #false : q(R), P < R.
-qfirst(P) :- q(P), #false : q(R), R < P.
-vec(P, t(P, V, nil)) :- qlast(P), truth(V).
-vec(P, t(P, V, R)) :- qnext(P, Q), vec(Q, R), truth(V).
-full(X) :- qfirst(P), vec(P, X).
-elem(t(P, V, R), P, V) :- vec(P, t(P, V, R)).
-elem(t(P, V, R), P2, V2) :- vec(P, t(P, V, R)), elem(R, P2, V2).
+% Value vectors t(P1, V1, t(P2, V2, ... nil)) over a predicate set K, in
+% clingo's term order: K = h (every hidden predicate: readings, asking) and
+% K = q (the queried ones: reports).  Without irrelevant predicates both are
+% the same vectors.
+in(h, P) :- hidden(P).
+in(q, P) :- q(P).
+qnext(K, P, Q) :- in(K, P), in(K, Q), P < Q, #false : in(K, R), P < R, R < Q.
+qlast(K, P) :- in(K, P), #false : in(K, R), P < R.
+qfirst(K, P) :- in(K, P), #false : in(K, R), R < P.
+vec(K, P, t(P, V, nil)) :- qlast(K, P), truth(V).
+vec(K, P, t(P, V, R)) :- qnext(K, P, Q), vec(K, Q, R), truth(V).
+full(K, X) :- qfirst(K, P), vec(K, P, X).
+elem(K, t(P, V, R), P, V) :- vec(K, P, t(P, V, R)).
+elem(K, t(P, V, R), P2, V2) :- vec(K, P, t(P, V, R)), elem(K, R, P2, V2).
 % X is not the (hidden) truth of the state.
-mismatch(X) :- full(X), elem(X, P, V), not holds(P, V).
+mismatch(K, X) :- full(K, X), elem(K, X, P, V), not holds(P, V).
 
 % ---- actions -------------------------------------------------------------
 behaviour(B) :- use(D), behaviour(D, B).
@@ -54,7 +68,7 @@ action(B) :- behaviour(B).
 action(reinit).
 action(ask) :- use(D), asks(D), some_query.   % (no query: nothing to ask about)
 some_query :- q(_).
-action(report(X)) :- full(X).
+action(report(X)) :- full(q, X).
 
 % ---- transitions (status only; the predicates never change) ---------------
 % moves(B, From, To): B takes the status From -> To with success_percent,
@@ -65,48 +79,51 @@ legal_in(A, From) :- action(A), moves(A, From, _).
 legal_in(A, S) :- action(A), loops(A, S).
 legal(A) :- legal_in(A, S), holds(status, S).
 legal(ask) :- action(ask).
-legal(report(X)) :- full(X).
-terminates(report(X)) :- full(X).
+legal(report(X)) :- full(q, X).
+terminates(report(X)) :- full(q, X).
 
 % ---- observations (holds/2 tests the state reached) -----------------------
 % A behaviour perceives the object only when it ends in its informative
 % status (look and press: looked; grasp: grasped; ...); otherwise `na`.
-% Its reading is a yes/no vector over the queried predicates, each entry
+% Its reading is a yes/no vector over the hidden predicates, each entry
 % drawn from that predicate's row of the behaviour's confusion matrix,
 % independently: Pr(o | s') = prod_P rate(B, P, o_P, s'_P).
-observation(o(S, X)) :- status(S), full(X).
+observation(o(S, X)) :- status(S), full(h, X).
 observation(o(S, na)) :- status(S).
 observation(done).
 
-rate(B, P, yes, yes, TP, TP + FN) :- behaviour(B), q(P), confusion(B, P, TP, FP, FN, TN).
-rate(B, P, no,  yes, FN, TP + FN) :- behaviour(B), q(P), confusion(B, P, TP, FP, FN, TN).
-rate(B, P, yes, no,  FP, FP + TN) :- behaviour(B), q(P), confusion(B, P, TP, FP, FN, TN).
-rate(B, P, no,  no,  TN, FP + TN) :- behaviour(B), q(P), confusion(B, P, TP, FP, FN, TN).
+rate(B, P, yes, yes, TP, TP + FN) :- behaviour(B), hidden(P), confusion(B, P, TP, FP, FN, TN), TP + FN > 0.
+rate(B, P, no,  yes, FN, TP + FN) :- behaviour(B), hidden(P), confusion(B, P, TP, FP, FN, TN), TP + FN > 0.
+rate(B, P, yes, no,  FP, FP + TN) :- behaviour(B), hidden(P), confusion(B, P, TP, FP, FN, TN), FP + TN > 0.
+rate(B, P, no,  no,  TN, FP + TN) :- behaviour(B), hidden(P), confusion(B, P, TP, FP, FN, TN), FP + TN > 0.
+% A row without counts (no positive, or no negative, test trial) is uninformative.
+rate(B, P, O, yes, 1, 2) :- behaviour(B), hidden(P), confusion(B, P, TP, FP, FN, TN), TP + FN = 0, truth(O).
+rate(B, P, O, no,  1, 2) :- behaviour(B), hidden(P), confusion(B, P, TP, FP, FN, TN), FP + TN = 0, truth(O).
 has_confusion(B, P) :- confusion(B, P, _, _, _, _).
-rate(B, P, O, T, 1, 2) :- behaviour(B), q(P), truth(O), truth(T), not has_confusion(B, P).
+rate(B, P, O, T, 1, 2) :- behaviour(B), hidden(P), truth(O), truth(T), not has_confusion(B, P).
 
 % pv(B, P, O, T, N, D): Pr(reading O | truth T) = N/D over the suffix from P.
-pv(B, P, t(P, O, nil), t(P, T, nil), N, D) :- qlast(P), rate(B, P, O, T, N, D).
+pv(B, P, t(P, O, nil), t(P, T, nil), N, D) :- qlast(h, P), rate(B, P, O, T, N, D).
 pv(B, P, t(P, O, RO), t(P, T, RT), N * N2, D * D2) :-
-    qnext(P, Q), pv(B, Q, RO, RT, N2, D2), rate(B, P, O, T, N, D).
+    qnext(h, P, Q), pv(B, Q, RO, RT, N2, D2), rate(B, P, O, T, N, D).
 
-observes(B, o(S, X)) :- behaviour(B), informative(B, S), holds(status, S), full(X).
+observes(B, o(S, X)) :- behaviour(B), informative(B, S), holds(status, S), full(h, X).
 observes(A, o(S, na)) :- action(A), A != ask, holds(status, S), not informative(A, S).
 observes(B, o(S, na)) :- behaviour(B), informative(B, S), holds(status, S), not some_query.
 pr_obs(B, o(S, X), (N, D)) :- behaviour(B), informative(B, S), holds(status, S),
-    qfirst(P), pv(B, P, X, T, N, D), full(T), not mismatch(T).
+    qfirst(h, P), pv(B, P, X, T, N, D), full(h, T), not mismatch(h, T).
 
-% Asking a person (Thomason16): the whole vector is right with ask_accuracy,
+% Asking a person (Thomason16): the whole (hidden) vector is right with ask_accuracy,
 % otherwise uniform over the other vectors (indifference).
-observes(ask, o(S, X)) :- action(ask), holds(status, S), full(X).
-pr_obs(ask, o(S, X), P) :- action(ask), use(D), ask_accuracy(D, P), holds(status, S), full(X), not mismatch(X).
+observes(ask, o(S, X)) :- action(ask), holds(status, S), full(h, X).
+pr_obs(ask, o(S, X), P) :- action(ask), use(D), ask_accuracy(D, P), holds(status, S), full(h, X), not mismatch(h, X).
 observes(A, done) :- action(A), holds(term).
 
 % ---- rewards ---------------------------------------------------------------
 reward(A, C) :- action(A), A != ask, action_cost(A, C).
 reward(ask, C) :- action(ask), use(D), ask_cost(D, C).
-reward(report(X), R) :- full(X), use(D), report_reward(D, R), not mismatch(X).
-reward(report(X), -R) :- full(X), use(D), report_reward(D, R), mismatch(X).
+reward(report(X), R) :- full(q, X), use(D), report_reward(D, R), not mismatch(q, X).
+reward(report(X), -R) :- full(q, X), use(D), report_reward(D, R), mismatch(q, X).
 
 discount("0.99").
 

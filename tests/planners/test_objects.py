@@ -201,3 +201,39 @@ def test_rescale_keeps_rates_to_the_denominator():
     assert c.tp + c.fn <= 100 and c.fp + c.tn <= 100
     assert abs(c.tp / (c.tp + c.fn) - 590 / 815) < 1e-3
     assert abs(c.fp / (c.fp + c.tn) - 24 / 1585) < 1e-3
+
+
+def test_irrelevant_predicates_are_hidden_but_never_reported(learned_kb):
+    kb, counts = learned_kb
+    # super-MOMDP: 2 queried + 1 irrelevant hidden factor: 6 * 2^3 + 1 = 49 states,
+    # but the reports name the 2 queried predicates only: 2^2 = 4 reports
+    # blue is queried, so only heavy is irrelevant: 6 * 2^2 + 1 states, 2 reports
+    m = build(["blue"], kb=kb, irrelevant=["heavy", "blue"])
+    assert len(m.states) == 25
+    assert sum(lab.startswith("report(") for lab in m.actions.labels) == 2
+    m = build(["blue", "rice"], kb=kb, irrelevant=["heavy"])
+    assert len(m.states) == 49
+    reports = [lab for lab in m.actions.labels if lab.startswith("report(")]
+    assert len(reports) == 4 and all("heavy" not in r for r in reports)
+    # a report is right whatever the irrelevant value is (+500, costs.lp)
+    a = m.actions.index("report(t(blue,yes,t(rice,no,nil)))")
+    for h in ("yes", "no"):
+        s = {"status": "looked", "blue": "yes", "heavy": h, "rice": "no"}
+        assert m.R[a, m.states.index(s)] == 500.0
+    # readings include the irrelevant predicate, from its own confusion row:
+    # look, heavy=yes row (TP, FN) = (3, 7)/10; blue=no row (FP, TN) = (1, 9)/10;
+    # rice has no counts: 1/2
+    sp = {"status": "looked", "blue": "no", "heavy": "yes", "rice": "no"}
+    o = "o(looked,t(blue,no,t(heavy,yes,t(rice,no,nil))))"
+    assert _z(m, "look", sp, o) == pytest.approx(0.9 * 0.3 * 0.5)
+
+
+def test_a_row_without_counts_is_uninformative(tmp_path):
+    # heavy has no positive test trial under look (TP + FN = 0): its yes-row is 1/2 each;
+    # its no-row is the counts (FP, TN) = (2, 8)/10
+    write_learned(tmp_path, {("look", "heavy"): Confusion(tp=0, fp=2, fn=0, tn=8)})
+    m = build(["heavy"], kb=[KB_DIR, tmp_path])
+    yes = {"status": "looked", "heavy": "yes"}
+    no = {"status": "looked", "heavy": "no"}
+    assert _z(m, "look", yes, "o(looked,t(heavy,yes,nil))") == pytest.approx(0.5)
+    assert _z(m, "look", no, "o(looked,t(heavy,yes,nil))") == pytest.approx(0.2)

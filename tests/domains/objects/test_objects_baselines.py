@@ -1,7 +1,7 @@
 """The section 5.4 baselines and trials in the per-query MOMDP.
 
 Expected action sequences follow from the KB's facts (behaviours.lp
-predefined/3, legal_in via moves/loops; costs.lp random_plus_budget(50),
+predefined/3, legal_in via moves/loops; costs.lp random_plus_budget(thomason16, 50),
 ask cost 50, ask accuracy 0.7).
 """
 
@@ -180,3 +180,38 @@ def test_momdp_controller_acts_legally_and_reports(tmp_path):
         # the cheapest informative behaviour is look (0.5, costs.lp): it comes first
         assert agent.log[0][1] == "look"
         assert trial.steps == len(agent.log)
+
+
+def test_random_plus_budget_per_data_set():
+    # costs.lp: 50 for thomason16 (simulator_ijcai.py), 13 for sinapov14 (the same
+    # 3.9 mean-cost behaviours at Sinapov14's costs)
+    assert settings(["blue"], dataset="thomason16").budget == 50
+    assert settings(["blue"], dataset="sinapov14").budget == 13
+
+
+def test_nominal_costs_leave_out_the_illegal_penalty(world):
+    from domains.objects.baselines import _nominal_costs
+
+    m, _ = world
+    c = dict(zip(m.actions.labels, _nominal_costs(m), strict=True))
+    # costs.lp defaults (constructor.py:448-466) and ask cost 50; reports are no behaviour
+    assert c["look"] == pytest.approx(0.5) and c["lift"] == pytest.approx(11.1)
+    assert c["ask"] == pytest.approx(50.0) and c["reinit"] == pytest.approx(10.0)
+    assert c["report(t(blue,yes,nil))"] == 0.0
+    # Predefined's trial cost is the sum of its behaviours' own costs, failures and
+    # illegal steps included, while its reward carries the -1000 penalty of an
+    # illegal step (illegal_reward = -2 * 500)
+    illegal = 0
+    for seed in range(30):
+        t = run_trial(
+            m,
+            Predefined(m, world[1], seed=0),
+            {"blue": True},
+            rng=np.random.default_rng(seed),
+        )
+        assert t.cost == pytest.approx(126.0)  # 50 + 0.5 + 22 + 22 + 11.1 + 10.6 + 9.8
+        # each illegal step adds -1000 in place of its own cost (at most 22)
+        extra = t.reward - (500 if t.correct else -500) + t.cost
+        assert extra == pytest.approx(0.0, abs=1e-9) or extra <= -(1000 - 22) + 1e-9
+        illegal += extra < -1
+    assert 0 < illegal < 30  # a failed move (0.05 each) makes a later step illegal

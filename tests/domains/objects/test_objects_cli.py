@@ -1,4 +1,4 @@
-"""``kbsdm objects``: query and the refusal of the unbuilt Thomason16 experiment."""
+"""``kbsdm objects`` / ``kbsdm experiment objects``: query, argument errors, figures."""
 
 from __future__ import annotations
 
@@ -23,6 +23,32 @@ def test_unknown_word_exits_1(capsys):
     assert rc == 1 and "unknown word `blu`" in err and "Did you mean `blue`?" in err
 
 
-def test_thomason_experiment_is_refused(capsys):
-    assert main(["objects", "experiment", "--dataset", "thomason16"]) == 1
-    assert "not built yet" in capsys.readouterr().err
+def test_experiment_refuses_zero_trials(capsys):
+    assert (
+        main(["experiment", "objects", "--dataset", "thomason16", "--trials", "0"]) == 1
+    )
+    assert "--trials must be at least 1" in capsys.readouterr().err
+
+
+def _rec(agent, k, irr, reward):
+    m = {"mean": reward, "ci_low": reward - 1, "ci_high": reward + 1, "n": 4}
+    metrics = {"cost": m, "accuracy": m, "reward": m, "policy_seconds": m}
+    return {
+        "experiment": "objects",
+        "agent": agent,
+        "seed": 0,
+        "metrics": metrics,
+        "condition": {"dataset": "sinapov14", "properties": k, "irrelevant": irr},
+    }
+
+
+def test_figures_are_pngs(tmp_path):
+    from domains.objects.plots import agents_figure, super_figure
+
+    recs = [_rec(a, k, 0, 1.0 + k) for a in ("momdp", "random") for k in (2, 3)]
+    p = agents_figure(tmp_path / "a.png", recs, title="t")
+    q = super_figure(
+        tmp_path / "s.png", [_rec("momdp", 2, n, 10.0 - n) for n in range(3)]
+    )
+    for path in (p, q):
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -146,7 +146,9 @@ def test_cost_and_annotation_errors(tmp_path):
 
 
 def test_duplicate_confusion_row(tmp_path):
-    header = "pred, behavior, true_positive, false_positive, false_negative, true_negative\n"
+    header = (
+        "pred, behavior, true_positive, false_positive, false_negative, true_negative\n"
+    )
     path = _write(tmp_path / "d.csv", header + "blue,look,1,2,3,4\nblue,look,1,2,3,4\n")
     with pytest.raises(MPIDataError, match="a second row for predicate `blue`"):
         load_confusion_counts(path)

@@ -1,10 +1,15 @@
-"""Query sampling of the Sinapov14 experiment (the run itself needs the data and minutes)."""
+"""Query sampling and small runs of the object experiment (synthetic data: seconds, not minutes)."""
 
 from __future__ import annotations
 
-import numpy as np
+from pathlib import Path
 
-from domains.objects.experiment import _describe
+import numpy as np
+import pytest
+
+from domains.objects.experiment import _describe, run_objects, world_from
+from domains.objects.synthetic import make_dataset
+from planners.objects import KB_DIR
 
 VALUES = [
     ["heavy", "light", "medium"],
@@ -35,3 +40,90 @@ def test_same_seed_same_descriptions():
         for _ in range(3)
     ]
     assert a == b
+
+
+# 16 synthetic objects (>= 5 positive and 5 negative per predicate, the Thomason16
+# query rule), 3 trials each, 2 folds: the learning is a few small SVMs.
+def _data():
+    return make_dataset(
+        name="thomason16",
+        predicates=("blue", "heavy"),
+        contexts=(("look", "color"), ("lift", "haptics")),
+        n_objects=16,
+        n_trials=3,
+        separation=2.5,
+        seed=3,
+    )
+
+
+def _run(tmp: Path, seed: int, **kw):
+    w = world_from(_data(), tmp, np.random.default_rng([seed, 0]), n_folds=2, seed=seed)
+    recs = run_objects(
+        "thomason16",
+        tmp,
+        trials=3,
+        properties=1,
+        seed=seed,
+        world=w,
+        agents=("momdp", "predefined_plus", "random"),
+        timeout=20.0,
+        gap=5.0,
+        **kw,
+    )
+    return w, recs
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    return (
+        _run(tmp_path_factory.mktemp("a"), 0),
+        _run(tmp_path_factory.mktemp("b"), 0),
+    )
+
+
+def _numbers(recs):
+    # policy_seconds is a wall-clock measurement: the rest must repeat exactly
+    return [
+        (r["agent"], {k: v for k, v in r["metrics"].items() if k != "policy_seconds"})
+        for r in recs
+    ]
+
+
+def test_same_seed_same_numbers(runs):
+    (_, a), (_, b) = runs
+    assert _numbers(a) == _numbers(b)
+    # every policy reached the gap well inside the limit (so none depends on speed)
+    assert a[0]["metrics"]["policy_seconds"]["ci_high"] < 20.0
+
+
+def test_records_are_tidy(runs):
+    _, recs = runs[0]
+    assert [r["agent"] for r in recs] == ["momdp", "predefined_plus", "random"]
+    for r in recs:
+        assert r["experiment"] == "objects" and r["seed"] == 0
+        assert r["condition"] == {
+            "dataset": "thomason16",
+            "properties": 1,
+            "irrelevant": 0,
+        }
+        for m in ("cost", "accuracy", "reward"):
+            s = r["metrics"][m]
+            assert s["n"] == 3 and s["ci_low"] <= s["mean"] <= s["ci_high"]
+        assert 0.0 <= r["metrics"]["accuracy"]["mean"] <= 1.0
+
+
+def test_held_out_objects_are_in_no_count(runs):
+    w, _ = runs[0]
+    from engine.compile.ground import ground_program  # noqa: F401  (the KB loads)
+
+    for f, fold in w.learned.items():
+        assert fold.kb[0] == KB_DIR
+        text = (fold.kb[1] / "learned.lp").read_text()
+        held = w.folds[f]
+        assert f"% held_out: {' '.join(held)}" in text
+        # every (behaviour, predicate) counts exactly the training objects' trials:
+        # (16 - held) objects x 3 trials; a held-out object's trials would add 3 each
+        for line in text.splitlines():
+            if line.startswith("confusion("):
+                n = [int(x) for x in line[:-2].split(",")[2:]]
+                assert sum(n) == (16 - len(held)) * 3, line
