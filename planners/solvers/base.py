@@ -269,7 +269,9 @@ class VectorArchive:
         """(alphas, actions) of the union, one row per distinct (vector, action)."""
         g = np.vstack(self._g)
         a = np.concatenate(self._a)
-        key = np.hstack([np.round(g, 10), a[:, None].astype(np.float64)])
+        # exact repeats only: merging near-equal vectors could lower the bound
+        # at some belief (by rounding), below a value already reported
+        key = np.hstack([g, a[:, None].astype(np.float64)])
         _, keep = np.unique(key, axis=0, return_index=True)
         keep.sort()
         return g[keep], a[keep]

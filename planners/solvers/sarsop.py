@@ -97,6 +97,11 @@ class SARSOP:
         trial (shallow and deep trials alternate).
     max_depth
         Cap on the depth of one trial.
+    cycle_growth
+        A trial comes back to a belief it has already passed (the belief
+        graph has cycles: resets, questions asked again) only once its gap
+        threshold ``eps / discount^t`` has grown by this factor since; it
+        never follows a self-loop.
     prune_growth
         Prune alpha vectors when their number has grown by this factor.
     graph_iters
@@ -124,6 +129,7 @@ class SARSOP:
     prune_growth: float = 1.5
     graph_iters: int = 50
     fresh_descent: bool = False
+    cycle_growth: float = 2.0
     graph_rounds: int = 1
     graph_share: float = 0.5
     refresh_leaves: bool = True
@@ -689,7 +695,7 @@ class _Run:
         lo_t, _ = self.root_bounds()
         up_t = lo_t + eps
         path = [n]
-        on_path = {n}
+        last = {n: 0}  # depth at which the trial last passed each belief
         depth = 0
         while depth < self.cfg.max_depth and not self.clock.expired():
             e = self.evaluate(n, fresh=self.cfg.fresh_descent)
@@ -704,17 +710,27 @@ class _Run:
                 break
             if depth > 0 and up_b <= max(up_t, lo_b + thresh) and (lo_b >= lo_t or up_b <= lo_t):
                 break
-            a = int(np.argmax(e.qu))
             g = e.grid
-            sel = np.flatnonzero(g.act[g.kept] == a)
-            if sel.size == 0:
+            # successors this trial may enter: not the belief itself (an action
+            # that teaches nothing), and a belief already passed only once the
+            # threshold has grown by `cycle_growth` since (at a discount near 1
+            # it hardly grows, and going round a cycle of the belief graph again
+            # would only iterate the same bounds slowly)
+            ok = g.ids != n
+            back = np.array([last.get(int(c), -1) for c in g.ids.tolist()], dtype=np.int64)
+            ok &= (back < 0) | (gd ** (depth + 1 - back) * self.cfg.cycle_growth <= 1.0)
+            acts = g.act[g.kept]
+            open_q = np.where(np.bincount(acts[ok], minlength=k.A) > 0, e.qu, -np.inf)
+            a = int(np.argmax(open_q))
+            if not np.isfinite(open_q[a]):
                 break
+            sel = np.flatnonzero(acts == a)
             cols = g.kept[sel]
             p = g.p[cols]
             u = e.u_child[sel]
             lval = e.colmax[cols] / p
             nxt = thresh / gd
-            score = p * (u - lval - nxt)
+            score = np.where(ok[sel], p * (u - lval - nxt), -np.inf)
             j = int(np.argmax(score))
             if score[j] <= 0 and depth > 0:
                 break
@@ -731,12 +747,9 @@ class _Run:
                 # deeper samples there cannot move the bounds at the root
                 break
             n = int(g.ids[sel[j]])
-            if n in on_path:
-                # a cycle: the belief is already being refined on this path
-                break
-            on_path.add(n)
             path.append(n)
             depth += 1
+            last[n] = depth
         for m in reversed(path):
             self.backup(m)
 
