@@ -341,14 +341,19 @@ class OnlinePolicy:
     """POMCP from the current belief (the online planner), one planner per KB version.
 
     Each call searches afresh from the manager's exact belief (the manager,
-    not the planner, owns the belief: it is replaced on augmentation).  New
-    nodes are valued with Q_MDP (``leaf="qmdp"``), which keeps the search
-    short at discount 0.999.  The UCB constant is small: with POMCP's
-    default (the reward range, 80 here) the mean returns of the question
-    branches are dominated by exploratory wrong reports and the planner
-    reports after the first answer; with 2 it confirmed and was right in 17
-    of 20 simulated dialogs from the uniform belief (1000 simulations, 7.5
-    turns on average; measured on kb/dialog, 5 items x 4 recipients).
+    not the planner, owns the belief: it is replaced on augmentation); the
+    root's particles are drawn from it.  New nodes are valued with Q_MDP,
+    which keeps the search short at discount 0.999, and the UCB constant is
+    small (with the reward range, 80, the question branches' means are
+    dominated by exploratory wrong reports).
+
+    Reports end the dialog, so a report's value at the belief is exactly
+    ``b . R[a]``: the root compares the best report so valued with the
+    search's best question.  Inside the search only the ``reports`` reports
+    most likely right at the root belief are tried, the same set in every
+    state: with all n x n reports (100 at 10 x 10) a search of a thousand
+    simulations spends itself on wrong reports and values every question by
+    their losses.
     """
 
     def __init__(
@@ -357,34 +362,78 @@ class OnlinePolicy:
         *,
         max_depth: int = 25,
         exploration: float = 2.0,
+        reports: int = 3,
         seed: int = 0,
     ) -> None:
         self.n_simulations = n_simulations
         self.max_depth = max_depth
         self.exploration = exploration
+        self.reports = reports
         self.seed = seed
         self._planners: dict[str, Any] = {}
         self._calls = 0
 
-    def __call__(self, model: POMDP, belief: Belief) -> int:
-        from planners.solvers.pomcp import POMCP
+    def _planner(self, model: POMDP) -> tuple[Any, Any]:
+        from planners.solvers import qmdp_values
+        from planners.solvers.base import Kernel
+        from planners.solvers.pomcp import POMCP, ExplicitSimulator
 
         digest = model_digest(model)
-        planner = self._planners.get(digest)
-        if planner is None:
+        entry = self._planners.get(digest)
+        if entry is None:
+            live = ~model.terminal
+            term = model.terminal.astype(float)
+            ending = np.array(
+                [
+                    bool(np.allclose((model.T[a] @ term)[live], 1.0))
+                    for a in range(model.n_actions)
+                ]
+            )
+            leaf = qmdp_values(Kernel(model)).max(axis=0)
+
+            class Pruned(ExplicitSimulator):
+                allowed: tuple[int, ...] = ()
+
+                def legal_actions(self, s: int) -> tuple[int, ...]:
+                    return self.allowed
+
+            sim = Pruned(model)
             planner = POMCP(
-                model,
+                sim,
                 n_simulations=self.n_simulations,
-                leaf="qmdp",
+                leaf=lambda s: float(leaf[s]),
                 max_depth=self.max_depth,
                 exploration=self.exploration,
-                belief="exact",
                 seed=self.seed,
             )
-            self._planners[digest] = planner
+            entry = self._planners[digest] = (planner, sim, ending)
+        return entry
+
+    def __call__(self, model: POMDP, belief: Belief) -> int:
+        planner, sim, ending = self._planner(model)
         self._calls += 1
-        planner.reset(belief, seed=self.seed + self._calls)
-        return int(planner.act())
+        rng = np.random.default_rng([self.seed, self._calls])
+        reports = np.flatnonzero(ending)
+        exact = model.R[reports] @ belief.p
+        top = reports[np.argsort(-exact, kind="stable")[: self.reports]]
+        sim.allowed = tuple(int(a) for a in np.flatnonzero(~ending)) + tuple(
+            int(a) for a in top
+        )
+        if len(sim.allowed) == len(top):  # nothing but reports
+            return int(top[0])
+        particles = rng.choice(model.n_states, size=planner.n_particles, p=belief.p)
+        planner.reset([int(s) for s in particles], seed=self.seed + self._calls)
+        planner.act()
+        questions = {
+            a: q
+            for a, (q, n) in planner.action_values().items()
+            if n > 0 and not ending[a]
+        }
+        best_report = int(top[0])
+        if not questions:
+            return best_report
+        ask = max(questions, key=questions.__getitem__)
+        return best_report if float(exact.max()) >= questions[ask] else ask
 
 
 class SizeSwitchPolicy:

@@ -252,3 +252,23 @@ def test_policy_cache_per_kb_version(kb: Path, tmp_path: Path) -> None:
     online = OnlinePolicy(50, seed=1)
     a = online(m.model, m.b)
     assert 0 <= a < m.model.n_actions and OnlinePolicy(50, seed=1)(m.model, m.b) == a
+
+
+def test_online_policy_values_reports_exactly(kb: Path) -> None:
+    from engine.belief import Belief
+    from planners.dialog import OnlinePolicy
+
+    m = DualTrackManager(kb, policy=never)
+    model = m.model
+    online = OnlinePolicy(100, seed=0)
+    # Uniform over the 20 requests: any report is worth 40/20 - 40*19/20 = -36
+    # (params.lp), below a question's -1.5 + 0.999 * (-36) at worst: it asks.
+    first = model.actions.label(online(model, m.b))
+    assert not first.startswith("report(")
+    # 0.99 on (phone, erin): reporting it is worth 0.99*40 - 0.01*40 = 39.2,
+    # more than any question can earn (-1.0 + 0.999 * 40 = 38.96): it reports.
+    p = np.zeros(model.n_states)
+    p[model.states.index({"task": "delivery", "item": "phone", "recipient": "erin"})] = 0.99
+    p[model.states.index({"task": "delivery", "item": "apple", "recipient": "bob"})] = 0.01
+    sure = Belief(model.states, p)
+    assert model.actions.label(online(model, sure)) == "report(delivery,phone,erin)"
