@@ -268,7 +268,11 @@ def test_online_policy_values_reports_exactly(kb: Path) -> None:
     # 0.99 on (phone, erin): reporting it is worth 0.99*40 - 0.01*40 = 39.2,
     # more than any question can earn (-1.0 + 0.999 * 40 = 38.96): it reports.
     p = np.zeros(model.n_states)
-    p[model.states.index({"task": "delivery", "item": "phone", "recipient": "erin"})] = 0.99
-    p[model.states.index({"task": "delivery", "item": "apple", "recipient": "bob"})] = 0.01
+    def at(item: str, recipient: str) -> int:
+        return model.states.index(
+            {"task": "delivery", "item": item, "recipient": recipient}
+        )
+
+    p[at("phone", "erin")], p[at("apple", "bob")] = 0.99, 0.01
     sure = Belief(model.states, p)
     assert model.actions.label(online(model, sure)) == "report(delivery,phone,erin)"
