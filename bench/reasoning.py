@@ -27,6 +27,18 @@ are drawn, and ``P(h0 = v0 | e)`` is answered for each by
 
 Nothing is memoized: every query is computed.  The program's numbers are
 synthetic (drawn by the seeded generator), not domain knowledge.
+
+``--intention`` benchmarks instead the reasoning step of LCORPP at run time
+(``kbsdm experiment intention``): ``P(intention = interested | time, location,
+classifier)`` from the shipped ``kb/intention`` rules of each knowledge level
+plus classifier rows generated from a confusion matrix, for all 12 evidence
+sets, (i) by the compiled circuit, one uncached circuit pass per query (what the
+experiment's reasoner computes on a memo miss), (i') all 12 in one batched
+pass, (ii) by the memoised :class:`domains.intention.lcorpp.Reasoner`, and,
+as the baseline
+measured in the same run, (iii) recompiling the ProbLog program per query as
+the original system ran one ``plog`` process per query.  The dissertation's
+figure for the reasoning step is under 1 ms per query.
 """
 
 from __future__ import annotations
@@ -43,8 +55,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from engine.plog import parse_plog  # noqa: E402
-from engine.plog.compiled import problog_probability, recompiled_probability  # noqa: E402
+from engine.plog import parse_plog
+from engine.plog.compiled import problog_probability, recompiled_probability
 
 # (name, number of values, parents)
 LAYOUT = [
@@ -176,6 +188,82 @@ def run(n_sets: int, n_recompile: int, n_problog: int, seed: int) -> dict:
     }
 
 
+def run_intention(reps: int, recompile: int) -> dict:
+    """The LCORPP reasoning step: per-query milliseconds for each knowledge level."""
+    import itertools
+    import tempfile
+
+    from domains.intention.knowledge import write_learned
+    from domains.intention.lcorpp import KNOWLEDGE_FILES, Reasoner, reasoner_files
+    from engine.knowledge import shipped_kb
+    from engine.plog import load_plog
+    from planners.intention_learning import ConfusionMatrix
+
+    kb = shipped_kb("intention")
+    sets = [
+        {"time": t, "location": loc, "classifier": c}
+        for t, loc, c in itertools.product(
+            ("morning", "afternoon", "evening"), ("classroom", "library"), ("one", "zero")
+        )
+    ]
+    out: dict = {"command": "bench/reasoning.py " + " ".join(sys.argv[1:]),
+                 "python": platform.python_version(), "nproc": os.cpu_count(),
+                 "evidence_sets": len(sets), "reps": reps, "levels": {}}
+    with tempfile.TemporaryDirectory() as tmp:
+        # the seed-0 cross-validation counts of docs/experiments/intention.md
+        write_learned(tmp, ConfusionMatrix(np.array([[63, 0], [1, 59]])))
+        for level in KNOWLEDGE_FILES:
+            files = reasoner_files(kb, level, tmp)
+            t0 = time.perf_counter()
+            reasoner = Reasoner(files)
+            compile_s = time.perf_counter() - t0
+            compiled = reasoner.compiled
+            target = {"intention": "interested"}
+            compiled.probability_batch(target, sets[:1])  # warm-up
+            t0 = time.perf_counter()
+            for _ in range(reps):
+                direct = [float(compiled.probability_batch(target, [e])[0]) for e in sets]
+            direct_s = (time.perf_counter() - t0) / reps / len(sets)
+            t0 = time.perf_counter()
+            for _ in range(reps):
+                batched = compiled.probability_batch(target, sets)
+            batched_s = (time.perf_counter() - t0) / reps / len(sets)
+            t0 = time.perf_counter()
+            for _ in range(reps):
+                memo = [reasoner.p_interested(e) for e in sets]
+            memo_s = (time.perf_counter() - t0) / reps / len(sets)
+            program = load_plog([str(f) for f in files])
+            sub = sets[:recompile]
+            t0 = time.perf_counter()
+            rec = [recompiled_probability(program, ("intention", "interested"), e, backend="ddnnf") for e in sub]
+            recompile_s = (time.perf_counter() - t0) / max(1, len(sub))
+            out["levels"][level] = {
+                "compile_s": compile_s,
+                "per_query_ms": {"recompile": recompile_s * 1e3, "compiled_single": direct_s * 1e3,
+                                 "compiled_batched": batched_s * 1e3, "memoised": memo_s * 1e3},
+                "max_abs_diff": {
+                    "compiled_vs_recompile": float(np.max(np.abs(np.array(direct[: len(sub)]) - rec))) if sub else 0.0,
+                    "compiled_vs_memoised": float(np.max(np.abs(np.array(direct) - memo))),
+                    "compiled_vs_batched": float(np.max(np.abs(np.array(direct) - batched))),
+                },
+            }
+    return out
+
+
+def _print_intention(res: dict) -> None:
+    print(f"LCORPP reasoning step: P(intention=interested | time, location, classifier), "
+          f"{res['evidence_sets']} evidence sets x {res['reps']} repetitions; "
+          f"python {res['python']}, nproc {res['nproc']}")
+    print(f"{'knowledge':<10}{'recompile ms':>14}{'compiled ms':>13}{'batched ms':>12}{'memoised ms':>13}"
+          f"{'speed-up':>10}{'max |diff|':>12}")
+    for level, r in res["levels"].items():
+        ms = r["per_query_ms"]
+        print(f"{level:<10}{ms['recompile']:>14.3f}{ms['compiled_single']:>13.4f}{ms['compiled_batched']:>12.4f}"
+              f"{ms['memoised']:>13.5f}{ms['recompile'] / ms['compiled_single']:>9.0f}x"
+              f"{r['max_abs_diff']['compiled_vs_recompile']:>12.1e}")
+    print("speed-up: recompile / compiled (one query per call); max |diff|: compiled vs recompile")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--json", action="store_true", help="print JSON instead of a table")
@@ -189,7 +277,17 @@ def main(argv: list[str] | None = None) -> int:
         help="how many of them path (c) answers (about a second each)",
     )
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--intention", action="store_true",
+                    help="benchmark the LCORPP reasoning step on kb/intention instead")
+    ap.add_argument("--reps", type=int, default=200, help="with --intention: repetitions of the 12 queries")
     args = ap.parse_args(argv)
+    if args.intention:
+        res_i = run_intention(args.reps, min(args.recompile_sets, 12))
+        if args.json:
+            print(json.dumps(res_i, indent=2))
+        else:
+            _print_intention(res_i)
+        return 0
     res = run(
         args.sets,
         min(args.recompile_sets, args.sets),

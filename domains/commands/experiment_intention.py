@@ -14,8 +14,9 @@ reasoner uses the rules of ``--knowledge`` (high: ``context.plog``; medium,
 low: ``knowledge/*.plog``) and the classifier rows generated from the
 cross-validated confusion matrix.  ``--partial F`` classifies only the first
 fraction F of each trajectory.  ``--augment`` starts from no training data and
-runs Algorithms 2 and 3 over the batches of ``kb/intention/world/augment.lp``
-(``--trials`` people per batch).  See :mod:`domains.intention.lcorpp`.
+runs Algorithms 2 and 3 (``kb/intention/world/augment.lp``: 4 batches, K
+interactions between retrainings, epsilon); each batch is measured on
+``--trials`` people.  See :mod:`domains.intention.lcorpp`.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ __all__ = ["add_arguments", "run_experiment"]
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.description = __doc__.split("\n\n")[0]
-    p.add_argument("--trials", type=int, default=200, help="simulated people (per batch with --augment; default 200)")
+    p.add_argument("--trials", type=int, default=200, help="simulated people (measured per batch with --augment; default 200)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--data", metavar="DIR", default=None,
@@ -44,7 +45,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--augment", action="store_true",
                    help="active data augmentation from no training data (Algorithms 2 and 3), per batch")
     p.add_argument("--retrain-every", type=int, default=None, metavar="K",
-                   help="with --augment: retrain after every K interactions (default: one batch)")
+                   help="with --augment: interactions between retrainings (default: augment_interactions in kb/intention/world/augment.lp)")
     p.add_argument("--epochs", type=int, default=300, help="LSTM training epochs (default 300)")
     p.add_argument("--folds", type=int, default=5, help="cross-validation folds (default 5)")
     p.add_argument("--pseudocount", type=int, default=0,

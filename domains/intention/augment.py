@@ -14,7 +14,12 @@ LCORPP report: a noisy label, not the data set's).  Every ``K`` interactions it
    the previous matrix and SSUB is the sum over the four cells of the absolute
    differences of the row-normalised matrices.
 
-``epsilon`` and the number of reported batches are knowledge:
+The rules are written Laplace-smoothed (``(N + 1) / (D + 2)``, or the
+``pseudocount`` asked for if larger): ``C'`` counts the outputs on ``D`` only,
+so a new person's output may be one ``C'`` never saw, and an unsmoothed zero
+rate would make that evidence impossible for the reasoner.
+
+``epsilon``, ``K`` and the number of reported batches are knowledge:
 ``kb/intention/world/augment.lp``.
 
 Honesty of the simulation: the people walk trajectories of the real data set
@@ -70,29 +75,33 @@ class AugmentSettings:
 
     batches: int
     epsilon: float
+    interactions: int
 
 
 def read_settings(kb: str | Path) -> AugmentSettings:
-    """Read ``augment_batches/1`` and ``augment_epsilon/1`` (clingo) from the KB."""
+    """Read ``augment_batches/1``, ``augment_interactions/1``, ``augment_epsilon/1`` (clingo)."""
     from engine.asp import AspProgram
     from engine.errors import KBContractError
 
     path = Path(kb) / SETTINGS_FILE
     program = AspProgram([path])
     values = {}
-    for name in ("augment_batches", "augment_epsilon"):
+    for name in ("augment_batches", "augment_interactions", "augment_epsilon"):
         found = program.query(f"{name}(X)")
         if len(found) != 1:
             raise KBContractError(
                 f"`{path}` must state {name}/1 exactly once; found {len(found)}",
-                hint=f'e.g. {name}({"4" if name == "augment_batches" else chr(34) + "0.05" + chr(34)}).',
+                hint=f"see the comments of `{path}` for the form",
             )
         sym = found[0]["X"]
         values[name] = sym.string if sym.type.name == "String" else str(sym.number)
     batches, epsilon = int(values["augment_batches"]), float(values["augment_epsilon"])
-    if batches < 1 or epsilon < 0:
-        raise KBContractError(f"`{path}`: augment_batches is >= 1 and augment_epsilon >= 0")
-    return AugmentSettings(batches=batches, epsilon=epsilon)
+    interactions = int(values["augment_interactions"])
+    if batches < 1 or epsilon < 0 or interactions < 1:
+        raise KBContractError(
+            f"`{path}`: augment_batches and augment_interactions are >= 1, augment_epsilon >= 0"
+        )
+    return AugmentSettings(batches=batches, epsilon=epsilon, interactions=interactions)
 
 
 def ssub(new: Any, old: Any) -> float:
@@ -169,11 +178,15 @@ def run_augmented(
     info: dict[str, Any] | None = None,
     planner: Planner | None = None,
 ) -> list[dict[str, Any]]:
-    """Algorithms 2 and 3 over the KB's batches of ``config.trials`` people each; tidy records.
+    """Algorithms 2 and 3 over the KB's batches; tidy records, one per (agent, batch).
 
-    One record per (agent, batch) for each knowledge level and partial; the
-    agents of batch ``b`` use the classifier and rules learned from the
-    interactions before them.  ``retrain_every`` is K (default: one batch).
+    Batch ``b`` (1-based) is measured on ``config.trials`` people with the
+    classifier and rules learned from the ``(b - 1) * K`` interactions before
+    it (batch 1: no data, no classifier).  Between two batches the robot meets
+    ``K`` more people (``retrain_every``, default ``augment_interactions`` of
+    the KB), adds each to ``D`` and retrains once, unless Algorithm 3 has
+    stopped.  The measured people and the people met are drawn from separate
+    streams, so measuring never feeds the data set.
     """
     from domains.intention.knowledge import write_learned
     from domains.intention.resample import classifier_inputs
@@ -183,19 +196,21 @@ def run_augmented(
 
     kb = _kb(config)
     settings = read_settings(kb)
-    k_every = retrain_every or config.trials
+    k_every = retrain_every or settings.interactions
     if config.trials < 1 or k_every < 1:
         raise EngineError("--trials and --retrain-every must be at least 1")
     dataset, source = load_trajectories(config)
     world = World(Reasoner([kb / TRUTH_FILE]).compiled)
-    n_people = settings.batches * config.trials
-    people = sample_people(world, dataset.labels, n_people, np.random.default_rng([config.seed, 1]))
+    n_eval = settings.batches * config.trials
+    n_learn = (settings.batches - 1) * k_every
+    evaluated = sample_people(world, dataset.labels, n_eval, np.random.default_rng([config.seed, 1]))
+    met = sample_people(world, dataset.labels, n_learn, np.random.default_rng([config.seed, 3]))
     if planner is None:  # pass one to share its solved policies between runs
         planner = Planner(kb, timeout=config.solver_timeout, gap=config.gap, seed=config.seed,
                           max_steps=config.max_steps)
     net_settings = LSTMSettings(epochs=config.epochs, hidden_size=config.hidden, threads=1)
     fold = stratified_folds(dataset.labels, config.folds, config.seed)
-    total = n_people * len(config.knowledge) * len(config.partial)
+    total = (n_eval + n_learn) * len(config.knowledge) * len(config.partial)
     done = 0
     records: list[dict[str, Any]] = []
     history: list[dict[str, Any]] = []
@@ -217,32 +232,35 @@ def run_augmented(
             previous = None
             converged = False
             reasoner = Reasoner(reasoner_files(kb, level, None))
-            batches = [Outcomes() for _ in range(settings.batches)]
-            start = 0
-            rounds = 0
-            while start < n_people:
-                b = start // config.trials
-                stop = min(start + k_every, (b + 1) * config.trials)
-                chunk = people[start:stop]
-                outputs = [None if classifier is None else classifier.output(p.trajectory) for p in chunk]
-                out = play(chunk, outputs, reasoner, planner, seed=config.seed, offset=start, progress=tick)
-                batches[b].extend(out)
+            batches: list[Outcomes] = []
+
+            def outputs(people: list[Any], classifier: Classifier | None = None) -> list[int | None]:
+                return [None if classifier is None else classifier.output(p.trajectory) for p in people]
+
+            for b in range(settings.batches):
+                chunk = evaluated[b * config.trials : (b + 1) * config.trials]
+                batches.append(play(chunk, outputs(chunk, classifier), reasoner, planner, seed=config.seed,
+                                    offset=b * config.trials, progress=tick))
+                if b == settings.batches - 1:
+                    break
+                # Algorithm 2: K interactions, each adding (trajectory, the robot's conclusion) to D
+                chunk = met[b * k_every : (b + 1) * k_every]
+                out = play(chunk, outputs(chunk, classifier), reasoner, planner, seed=config.seed,
+                           offset=n_eval + b * k_every, progress=tick)
                 for p, report in zip(chunk, out.reports["LCORPP"], strict=True):
                     data.setdefault(p.trajectory, []).append(1 if report == POSITIVE else 0)
-                start = stop
-                if converged or start >= n_people:
-                    continue
-                rounds += 1
+                if converged:
+                    continue  # Algorithm 3 has stopped: the classifier and its rules stay
                 if status:
-                    status(f"{level}/{partial:g}: retraining on {len(data)} trajectories (round {rounds})")
-                classifier = retrain(x, fold, data, settings=net_settings, seed=config.seed, round_=rounds)
+                    status(f"{level}/{partial:g}: retraining on {len(data)} trajectories (round {b + 1})")
+                classifier = retrain(x, fold, data, settings=net_settings, seed=config.seed, round_=b + 1)
                 change = ssub(classifier.confusion, previous)
                 converged = change <= settings.epsilon
-                history.append({"knowledge": level, "partial": partial, "after": start,
-                                "data": len(data), "ssub": change, "converged": converged,
-                                "confusion": None if classifier.confusion is None else classifier.confusion.as_dict()})
-                previous = classifier.confusion
                 c = classifier.confusion
+                history.append({"knowledge": level, "partial": partial, "after": (b + 1) * k_every,
+                                "data": len(data), "ssub": change, "converged": converged,
+                                "confusion": None if c is None else c.as_dict()})
+                previous = c
                 if c is None or min(c.row_total(i) for i in ("interested", "not_interested")) == 0:
                     # no out-of-fold output yet, or a label never concluded: no classifier rows
                     learned.unlink(missing_ok=True)
@@ -250,8 +268,8 @@ def run_augmented(
                     continue
                 write_learned(folder, c, {
                     "data": f"{source}: {len(data)} trajectories labelled by the robot's reports",
-                    "augmentation round": rounds, "interactions": start,
-                }, config.pseudocount)
+                    "augmentation round": b + 1, "interactions": (b + 1) * k_every,
+                }, max(1, config.pseudocount))
                 reasoner = Reasoner(reasoner_files(kb, level, folder))
             rng = np.random.default_rng([config.seed, 2])
             for b, out in enumerate(batches, start=1):

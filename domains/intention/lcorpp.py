@@ -186,7 +186,8 @@ class Reasoner:
     """``P(interested | evidence)`` from a P-log program, memoised per evidence set.
 
     The evidence sets are few (context x classifier output), so each is
-    computed once by the compiled circuit and then looked up.
+    computed once by one pass of the compiled circuit (about 0.5 ms, see
+    ``bench/reasoning.py --intention``) and then looked up.
     """
 
     def __init__(self, files: Sequence[str | Path]) -> None:
@@ -198,7 +199,7 @@ class Reasoner:
     def p_interested(self, evidence: Mapping[str, str]) -> float:
         key = tuple(sorted(evidence.items()))
         if key not in self._memo:
-            self._memo[key] = self.compiled.marginal(INTENTION, evidence=dict(key))[POSITIVE]
+            self._memo[key] = float(self.compiled.probability_batch({INTENTION: POSITIVE}, [dict(key)])[0])
         return self._memo[key]
 
 

@@ -65,9 +65,9 @@ def brute_force(tables: dict, rates: dict[str, float], time: str, loc: str, outp
     return num / den
 
 
-@pytest.fixture(scope="module")
-def planner() -> Planner:
-    return Planner(KB, timeout=10.0, gap=1e-3, seed=0)
+@pytest.fixture
+def planner(intention_planner: Planner) -> Planner:
+    return intention_planner  # tests/domains/intention/conftest.py
 
 
 @pytest.mark.parametrize(("level", "tables"), [("high", HIGH), ("medium", MEDIUM)])
