@@ -103,7 +103,10 @@ def add_arguments(exp: argparse.ArgumentParser) -> None:
         help="SARSOP limit per policy, s (default 5)",
     )
     exp.add_argument(
-        "--gap", type=float, default=1.0, help="SARSOP target gap at b0 (default 1.0)"
+        "--gap",
+        type=float,
+        default=None,
+        help="SARSOP target gap at b0 (default 1 %% of the report reward)",
     )
     exp.add_argument("--json", action="store_true", help="tidy records, one per line")
     exp.add_argument(

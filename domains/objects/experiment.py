@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import tempfile
 import time
+import zlib
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -91,6 +92,9 @@ MIN_OBJECTS = 5
 #: A fold learns a predicate only with at least this many positive and
 #: negative training objects (its inner cross-validation needs both).
 MIN_TRAIN = 2
+#: SARSOP's default target gap as a share of the report reward (a solver
+#: setting, not domain knowledge).
+GAP_SHARE = 0.01
 #: Denominator cap of the rates for the super-MOMDP (clingo's integers are
 #: 32-bit and a reading multiplies one rate per hidden predicate: 20^7 < 2^31).
 SUPER_DENOMINATOR = 20
@@ -125,13 +129,21 @@ def _queryable(d: Dataset) -> list[str]:
 @dataclass
 class _Fold:
     kb: list[Path]
-    predicates: list[str]  # learnable here, as KB constants
-    seconds: float = 0.0
+    predicates: list[str]  # queryable here, as KB constants
+    held: list[str] = field(default_factory=list)
+    counts: dict[tuple[str, str], Confusion] = field(default_factory=dict)
+    settings: Any = None
 
 
 @dataclass
 class _World:
-    """The data, the folds and their knowledge folders, built lazily."""
+    """The data, the folds and their knowledge folders, built lazily.
+
+    With ``lazy`` (Thomason16: 45 queryable predicates, a run asks about a
+    few at a time) a fold learns a predicate when a query first names it,
+    seeded by the fold and the predicate's name, so the counts do not depend
+    on the order of the queries; otherwise it learns every predicate at once.
+    """
 
     d: Dataset
     data: Path
@@ -140,20 +152,25 @@ class _World:
     seed: int
     max_denominator: int | None
     tmp: Path
+    lazy: bool = False
     folds: list[list[str]] = field(default_factory=list)
     fold_of: dict[str, int] = field(default_factory=dict)
     learned: dict[int, _Fold] = field(default_factory=dict)
     name_of: dict[str, str] = field(default_factory=dict)  # constant -> data name
 
     def fold(self, f: int, candidates: Sequence[str]) -> _Fold:
+        """Fold ``f``'s knowledge folder (created, and learned unless lazy)."""
         if f in self.learned:
             return self.learned[f]
-        t0 = time.process_time()
         folder = self.tmp / f"fold{f}"
         folder.mkdir()
         if self.perception == "shipped":
             counts = _shipped_counts(self.d.name, self.data)
-            held: list[str] = []
+            fold = _Fold([KB_DIR, folder], [], [], counts)
+            fold.predicates = sorted(
+                {constant(p) for _, p in counts} & {constant(p) for p in candidates}
+            )
+            self._write(fold)
         else:
             held = self.folds[f]
             train = [o for o in self.d.labels if o not in set(held)]
@@ -166,29 +183,51 @@ class _World:
                 )
                 >= MIN_TRAIN
             ]
-            counts = learn_perception(
-                self.d.contexts,
-                self.d.labels,
-                learnable,
-                exclude=held,
-                seed=self.seed + f,
-            ).confusion
+            fold = _Fold([KB_DIR, folder], sorted(constant(p) for p in learnable), held)
+            if not self.lazy:
+                fold.counts = learn_perception(
+                    self.d.contexts,
+                    self.d.labels,
+                    learnable,
+                    exclude=held,
+                    seed=self.seed + f,
+                ).confusion
+                self._write(fold)
+        self.learned[f] = fold
+        return fold
+
+    def ensure(self, f: int, predicates: Sequence[str]) -> None:
+        """Learn the (KB-constant) ``predicates`` fold ``f`` lacks (lazy worlds)."""
+        fold = self.learned[f]
+        if self.perception == "shipped" or not self.lazy:
+            return
+        have = {constant(p) for _, p in fold.counts}
+        missing = [self.name_of[p] for p in predicates if p not in have]
+        for p in missing:
+            fold.counts.update(
+                learn_perception(
+                    self.d.contexts,
+                    self.d.labels,
+                    [p],
+                    exclude=fold.held,
+                    seed=self.seed + 1000 * f + zlib.crc32(p.encode()) % 1000,
+                ).confusion
+            )
+        if missing or not (fold.kb[1] / "learned.lp").exists():
+            self._write(fold)
+
+    def _write(self, fold: _Fold) -> None:
         write_learned(
-            folder,
-            counts,
+            fold.kb[1],
+            fold.counts,
             costs=self.d.costs,
             provenance={
                 "dataset": self.d.name,
                 "perception": self.perception,
-                "held_out": " ".join(held) or "none",
+                "held_out": " ".join(fold.held) or "none",
             },
             max_denominator=self.max_denominator,
         )
-        preds = sorted(
-            {constant(p) for _, p in counts} & {constant(p) for p in candidates}
-        )
-        self.learned[f] = _Fold([KB_DIR, folder], preds, time.process_time() - t0)
-        return self.learned[f]
 
 
 def _shipped_counts(dataset: str, data: Path) -> dict[tuple[str, str], Confusion]:
@@ -249,7 +288,16 @@ def world_from(
     ``tmp`` holds the generated knowledge folders; ``data`` is needed for
     ``perception="shipped"`` only.
     """
-    w = _World(d, data or tmp, perception, n_folds, seed, max_denominator, tmp)
+    w = _World(
+        d,
+        data or tmp,
+        perception,
+        n_folds,
+        seed,
+        max_denominator,
+        tmp,
+        lazy=d.name == "thomason16",
+    )
     order = list(d.objects)
     rng.shuffle(order)
     k = n_folds if perception == "learned" else 1
@@ -303,7 +351,7 @@ def run_objects(
     seed: int = 0,
     n_folds: int = 4,
     timeout: float = 5.0,
-    gap: float = 1.0,
+    gap: float | None = None,
     perception: str = "learned",
     agents: Sequence[str] = AGENT_NAMES,
     max_denominator: int | None = None,
@@ -330,7 +378,8 @@ def run_objects(
         Object folds for held-out learning.
     timeout, gap
         SARSOP's time limit (5 s, the dissertation's figure) and target gap
-        (absolute, at b0; 1.0 is 1 % of Sinapov14's report reward).
+        (absolute, at b0); None: :data:`GAP_SHARE` of the report reward (the
+        model's largest reward): 1.0 for Sinapov14, 5.0 for Thomason16.
     perception
         ``learned`` (held-out objects) or ``shipped`` (the data's own counts).
     agents
@@ -395,18 +444,17 @@ def run_objects(
             irr = sorted(others[int(j)] for j in pick)
             key = (f, tuple(preds), tuple(irr))
             if key not in cache:
+                world.ensure(f, [*preds, *irr])
+                if fold.settings is None:  # the same for every query of the data set
+                    fold.settings = settings(preds, kb=fold.kb, dataset=dataset)
                 model = build(preds, kb=fold.kb, dataset=dataset, irrelevant=irr)
                 t0 = time.perf_counter()
+                target = GAP_SHARE * float(np.max(model.R)) if gap is None else gap
                 policy = solve(
-                    model, "sarsop", timeout=timeout, gap=gap, seed=seed
+                    model, "sarsop", timeout=timeout, gap=target, seed=seed
                 ).policy
                 seconds = time.perf_counter() - t0
-                cache[key] = (
-                    model,
-                    policy,
-                    settings(preds, kb=fold.kb, dataset=dataset),
-                    seconds,
-                )
+                cache[key] = (model, policy, fold.settings, seconds)
             model, policy, st, seconds = cache[key]
             truth = {p: d.labels[obj][world.name_of[p]] for p in [*preds, *irr]}
             trial_seed = int(rng.integers(2**31))
@@ -451,7 +499,7 @@ def run_super(
     seed: int = 0,
     n_folds: int = 4,
     timeout: float = 5.0,
-    gap: float = 1.0,
+    gap: float | None = None,
     perception: str = "learned",
     agents: Sequence[str] = ("momdp",),
     progress: Callable[[int, int], None] | None = None,
