@@ -51,6 +51,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=10.0,
         help="solver time per POMDP, s (default 10)",
     )
+    p.add_argument(
+        "--policies",
+        default=None,
+        metavar="DIR",
+        help="reuse solved policies from DIR (saved there on the first run): the solver "
+        "stops on a time limit, so this makes reruns repeat the numbers exactly",
+    )
     p.add_argument("--plot", default=None, metavar="DIR", help="write PNG plots to DIR")
     p.add_argument(
         "--json", action="store_true", help="one JSON record per (agent, condition)"
@@ -90,7 +97,12 @@ def run_experiment(args: argparse.Namespace) -> int:
         file=sys.stderr,
     )
     setup = build_setup(
-        args.data, rooms, args.seed, solver=args.solver, timeout=args.timeout
+        args.data,
+        rooms,
+        args.seed,
+        solver=args.solver,
+        timeout=args.timeout,
+        policies=args.policies,
     )
     with tqdm(
         total=args.trials * len(rooms) * len(levels), file=sys.stderr, desc="trials"

@@ -177,11 +177,18 @@ def build_setup(
     *,
     solver: str = "sarsop",
     timeout: float = 10.0,
+    policies: str | Path | None = None,
 ) -> Setup:
     """Load the data, build the CALCphi potentials and solve the POMDP once.
 
     The data set is every scene of all four room types (as in
     ``python -m domains.search.potentials``); the trials use ``rooms``.
+
+    The solver stops at a wall-clock limit, so two solves can give slightly
+    different policies.  With ``policies`` (a folder), each policy is saved
+    there as ``search-<model digest>.npz`` and loaded on the next run, so a
+    rerun with the same seed repeats the numbers exactly; everything else is
+    seeded.
     """
     from planners.solvers import solve
 
@@ -213,7 +220,18 @@ def build_setup(
             )
 
     def solve_once(m: POMDP) -> Any:
-        return solve(m, solver, timeout=timeout, seed=seed).policy
+        from planners.policy_files import load_policy, save_policy
+
+        path = None
+        if policies is not None:
+            path = Path(policies) / f"search-{solver}-{m.digest()[:16]}.npz"
+            if path.exists():
+                return load_policy(path, m)
+        policy = solve(m, solver, timeout=timeout, seed=seed).policy
+        if path is not None:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            save_policy(path, policy, m)
+        return policy
 
     model = compile_search()
     return Setup(
@@ -611,7 +629,11 @@ def demo_records(
     data_dir: str | Path | None = None,
     rooms: Sequence[str] = tuple(ROOM_SCENES),
     timeout: float = 5.0,
+    policies: str | Path | None = None,
 ) -> list[dict[str, Any]]:
-    """A small run for ``kbsdm demo``: tidy records of all four agents, no scaling."""
-    setup = build_setup(data_dir, rooms, seed, timeout=timeout)
+    """A small run for ``kbsdm demo``: tidy records of all four agents, no scaling.
+
+    ``trials`` per room type; see :func:`build_setup` for ``policies``.
+    """
+    setup = build_setup(data_dir, rooms, seed, timeout=timeout, policies=policies)
     return records(run(setup, trials, seed), seed)

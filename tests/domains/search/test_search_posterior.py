@@ -137,3 +137,24 @@ def test_merge_leaves_the_old_graph_unchanged() -> None:
     g0 = GlobalSceneGraph.from_text("detected(cabinet, l1).")
     g1 = g0.merge(GlobalSceneGraph.from_text("detected(plate, l2).").locals()[0])
     assert len(g0) == 1 and len(g1) == 2
+
+
+def test_relation_threshold_drops_pairs_never_related() -> None:
+    # POTS relates cup and cabinet (potential(cup, in, cabinet) = 0.4) but
+    # never cup and plate: with min_relation 0.1 a plate seen at l1 says
+    # nothing (uniform), a cabinet still gives the hand-derived
+    # 0.5*1.5 / (0.5*1.5 + 2 * 0.2*0.3) at l1.
+    assert POTS.relation_strength("cup", "cabinet") == 0.4
+    assert POTS.relation_strength("cabinet", "cup") == 0.4
+    assert POTS.relation_strength("cup", "plate") == 0.0
+    plate = GlobalSceneGraph.from_text("detected(plate, l1).")
+    p = posterior_target_location(plate, POTS, "cup", LOCS, min_relation=0.1)
+    assert p == pytest.approx(dict.fromkeys(LOCS, 1 / 3), abs=1e-12)
+    # without the threshold the plate pulls the cup to l1: 0.3*2 vs 0.4*0.3.
+    p0 = posterior_target_location(plate, POTS, "cup", LOCS)
+    assert p0["l1"] == pytest.approx(0.6 / (0.6 + 2 * 0.12), abs=1e-12)
+    cab = GlobalSceneGraph.from_text("detected(cabinet, l1).")
+    p = posterior_target_location(cab, POTS, "cup", LOCS, min_relation=0.1)
+    assert p["l1"] == pytest.approx(0.75 / (0.75 + 2 * 0.06), abs=1e-12)
+    p = posterior_target_location(cab, POTS, "cup", LOCS, min_relation=0.5)
+    assert p == pytest.approx(dict.fromkeys(LOCS, 1 / 3), abs=1e-12)

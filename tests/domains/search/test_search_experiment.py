@@ -1,0 +1,193 @@
+"""The SARP experiment loop (domains/search/experiment.py) on a tiny hand-made setup."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from domains.commands.experiment_search import _levels
+from domains.search import experiment as E
+from domains.search.corpp import commonsense_rules, corpp_prior
+from domains.search.data import Scene, VisualGenome
+from domains.search.potentials import (
+    RelationModel,
+    RelationSpec,
+    learned_facts,
+    scene_images,
+)
+from domains.search.world import DetectorSpec, WorldSpec, make_world
+from engine.errors import EngineError
+from engine.scene_graph import ScenePotentials
+from planners.solvers import solve
+
+# Ten hand-made "kitchens" (the real lists are in ../shared/data; the loop does
+# not need them): the two targets of kb/search/experiment.lp, their CORPP
+# partners and some other types.
+OBJECTS = ("apple", "fridge", "mug", "coffee_machine", "bowl", "plate", "sink")
+SCENES = tuple(Scene(f"S{i}", "kitchen", OBJECTS, OBJECTS) for i in range(10))
+
+
+@pytest.fixture(scope="module")
+def setup() -> E.Setup:
+    spec = RelationSpec.load()
+    vg = VisualGenome({}, dict.fromkeys(spec.predicates, 1), {})
+    rng = np.random.default_rng(0)
+    rules = commonsense_rules()
+    relations = RelationModel.build(SCENES, vg, spec, rng, rules)
+    images = scene_images(SCENES, relations, spec.views, 0.85, rng)
+    pots = ScenePotentials.from_text("\n".join(learned_facts(images)))
+    model = E.compile_search()
+    policy = solve(model, "sarsop", timeout=2, seed=0).policy
+    return E.Setup(
+        scenes={"kitchen": SCENES},
+        targets={"kitchen": ["apple", "mug"]},
+        relations=relations,
+        potentials={"kitchen": pots},
+        floor=0.01,
+        min_relation=0.1,
+        detector=DetectorSpec.load(),
+        world_spec=WorldSpec.load(),
+        rules=rules,
+        model=model,
+        policy=policy,
+        steps=E.step_limit(),
+        n_images=len(images),
+        solve=lambda m: solve(m, "sarsop", timeout=1, seed=0).policy,
+    )
+
+
+def test_same_seed_same_numbers(setup: E.Setup) -> None:
+    a = E.records(E.run(setup, 4, seed=3), 3)
+    b = E.records(E.run(setup, 4, seed=3), 3)
+    assert a == b
+    c = E.run(setup, 4, seed=4)
+    d = E.run(setup, 4, seed=3)
+    assert c != d  # the seed reaches worlds and detector noise
+
+
+def test_records_are_tidy(setup: E.Setup) -> None:
+    recs = E.records(E.run(setup, 2, seed=0), 0)
+    keys = {(r["agent"], r["condition"]["room"]) for r in recs}
+    assert keys == {(a, room) for a in E.AGENTS for room in ("kitchen", "all")}
+    for r in recs:
+        assert r["experiment"] == "search" and r["seed"] == 0
+        assert r["condition"] == {"room": r["condition"]["room"], "extra_objects": 0}
+        assert set(r["metrics"]) == {"cost", "success"}
+        assert r["metrics"]["cost"]["n"] == 2
+        assert 0.0 <= r["metrics"]["success"]["mean"] <= 1.0
+
+
+def test_sarp_biases_only_on_detected(
+    setup: E.Setup, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Pr(Q | V) is asked once per Detected observation, never otherwise."""
+    calls: list[int] = []
+    observations: list[str] = []
+    real = E.posterior_target_location
+    real_obs = E._observation
+
+    def spy(*args, **kwargs):  # type: ignore[no-untyped-def]
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    def spy_obs(*args, **kwargs):  # type: ignore[no-untyped-def]
+        local, o = real_obs(*args, **kwargs)
+        observations.append(o)
+        return local, o
+
+    monkeypatch.setattr(E, "posterior_target_location", spy)
+    monkeypatch.setattr(E, "_observation", spy_obs)
+    for t in range(6):
+        rng = np.random.default_rng([9, t])
+        world = make_world(
+            SCENES[0], setup.locations, setup.relations, setup.world_spec, rng
+        )
+        E.run_pomdp_agent(
+            setup,
+            world,
+            "apple",
+            np.random.default_rng(t),
+            agent="sarp",
+            room="kitchen",
+        )
+    detected = sum(o.endswith(",detected)") for o in observations)
+    assert detected > 0 and len(observations) > detected
+    assert len(calls) == detected
+
+
+def test_without_detections_sarp_is_the_uniform_pomdp(setup: E.Setup) -> None:
+    """A detector that never fires: only NotDetected, so b' = b throughout."""
+    blind = E.Setup(**{**vars(setup), "detector": DetectorSpec(0.0, 0.0, 0.0)})
+    for t in range(4):
+        rng = np.random.default_rng([7, t])
+        world = make_world(
+            SCENES[0], setup.locations, setup.relations, setup.world_spec, rng
+        )
+        got = [
+            E.run_pomdp_agent(
+                blind, world, "mug", np.random.default_rng(t), agent=a, room="kitchen"
+            )
+            for a in ("sarp", "uniform")
+        ]
+        assert got[0] == got[1]
+
+
+def test_predefined_sweep_plan(setup: E.Setup) -> None:
+    # kb/search/map.lp from the kitchen: a stay (10) to look at the kitchen,
+    # then the cheapest walk over the other four: 7 units (e.g. hall, bathroom,
+    # hall, living_room, bedroom: 1 + 2 + 2 + 1 + 1), 70 -- 80 in all.
+    model = setup.model
+    plan = E.sweep_plan(model, "kitchen")
+    assert plan[0] == "go(kitchen)"
+    assert {p[3:-1] for p in plan} == set(setup.locations)
+    s = int(np.argmax(model.initial[: model.states.n_assignments]))
+    cost = 0.0
+    for label in plan:
+        r, s = E._step(model, model.actions.index(label), s)
+        cost -= r
+    assert cost == 80.0
+    world = make_world(SCENES[0], setup.locations, setup.relations, setup.world_spec, 1)
+    out = E.run_predefined(setup, world, "apple", np.random.default_rng(0))
+    assert out.cost == 80.0 and out.steps == len(plan) + 1
+
+
+def test_corpp_rules_and_prior() -> None:
+    rules = commonsense_rules()
+    # kb/search/corpp/commonsense.plog: pr(near_book = bed) = 8/10, the rest elsewhere.
+    assert rules["book"] == pytest.approx({"bed": 0.8})
+    locs = ["l1", "l2", "l3", "l4"]
+    p = corpp_prior("book", locs, {"bed": "l3"}, rules)
+    # 0.8 at the bed's location, 0.2 spread over the four: 0.85 and 0.05.
+    assert p == pytest.approx({"l1": 0.05, "l2": 0.05, "l3": 0.85, "l4": 0.05})
+    # no bed in the scene, or no rule for the type: uniform.
+    assert corpp_prior("book", locs, {}, rules) == pytest.approx(
+        dict.fromkeys(locs, 0.25)
+    )
+    assert corpp_prior("vase", locs, {"bed": "l1"}, rules) == pytest.approx(
+        dict.fromkeys(locs, 0.25)
+    )
+
+
+def test_world_follows_the_corpp_rule() -> None:
+    # A rule of probability 1 relates the type to its partner in every scene.
+    spec = RelationSpec(("on",), 0.0, 0.2, 1)
+    vg = VisualGenome({}, {"on": 1}, {})
+    model = RelationModel.build(SCENES[:1], vg, spec, 0, {"apple": {"fridge": 1.0}})
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        rels = model.relations(OBJECTS, rng)
+        assert {(s, o) for s, _, o in rels} == {
+            ("apple", "fridge")
+        }  # rate 0: nothing else
+
+
+def test_scaling_model_grows_and_levels_parse() -> None:
+    base = E.compile_search()
+    two = E.compile_search(extra_objects=2)
+    # |locations|**2 times the factor assignments, plus term.
+    assert two.n_states - 1 == (base.n_states - 1) * 5**2
+    assert two.n_actions == base.n_actions
+    assert _levels("3") == [0, 1, 2, 3]
+    assert _levels("0,2,2") == [0, 2]
+    with pytest.raises(EngineError):
+        _levels("x")
