@@ -31,14 +31,33 @@ from planners.solvers.sampling import successor
 __all__ = ["PBVI", "improve_sweep"]
 
 
+#: Beliefs backed up between two looks at the clock.
+CHUNK = 32
+
+
 def improve_sweep(
-    k: Kernel, gamma: FloatArray, acts: np.ndarray, beliefs: FloatArray
+    k: Kernel, gamma: FloatArray, acts: np.ndarray, beliefs: FloatArray,
+    clock: ProgressClock | None = None,
 ) -> tuple[FloatArray, np.ndarray]:
-    """One backup of every belief; per belief the better of new and old best vector (deduplicated)."""
-    new, new_a, new_v = Projections(k, gamma).backup(beliefs)
+    """One backup of every belief; per belief the better of new and old best vector (deduplicated).
+
+    With ``clock``, the beliefs are backed up in chunks of :data:`CHUNK` and
+    the sweep stops when the time is up; the beliefs not reached keep their
+    old best vector (so the value at every belief still never decreases).
+    """
+    proj = Projections(k, gamma)
+    n = beliefs.shape[0]
     old_scores = beliefs @ gamma.T
     old_best = old_scores.argmax(axis=1)
-    old_v = old_scores[np.arange(beliefs.shape[0]), old_best]
+    old_v = old_scores[np.arange(n), old_best]
+    new = np.zeros((n, k.S))
+    new_a = np.zeros(n, dtype=np.int64)
+    new_v = np.full(n, -np.inf)
+    for c0 in range(0, n, CHUNK):
+        if clock is not None and c0 and clock.expired():
+            break
+        new[c0 : c0 + CHUNK], new_a[c0 : c0 + CHUNK], new_v[c0 : c0 + CHUNK] = proj.backup(
+            beliefs[c0 : c0 + CHUNK])
     use_new = new_v > old_v
     out = np.where(use_new[:, None], new, gamma[old_best])
     out_a = np.where(use_new, new_a, acts[old_best])
@@ -75,7 +94,7 @@ class PBVI:
         for it in range(self.n_iterations):
             if it and it % self.sweeps == 0 and len(B) < self.n_beliefs:
                 B = self._expand(k, B, rng)
-            gamma, acts = improve_sweep(k, gamma, acts, B)
+            gamma, acts = improve_sweep(k, gamma, acts, B, clock)
             archive.add(gamma, acts)
             lower = float((gamma @ k.initial).max())
             clock.report(lower, upper, len(gamma), len(B))

@@ -64,7 +64,11 @@ class Perseus:
             done = np.zeros(len(B), dtype=bool)
             slack = 1e-12 * max(1.0, float(np.abs(old_v).max()))
             todo = np.arange(len(B))
+            cut = False
             while todo.size:
+                if new_g and clock.expired():
+                    cut = True  # time is up inside the stage
+                    break
                 i = int(rng.choice(todo))
                 alpha, a, v = proj.backup(B[i : i + 1])
                 if v[0] < old_v[i]:
@@ -75,8 +79,12 @@ class Perseus:
                 cur = np.maximum(cur, B @ alpha[0])
                 done[i] = True
                 todo = np.flatnonzero((cur < old_v - slack) & ~done)
-            gamma = np.array(new_g)
-            acts = np.array(new_a, dtype=np.int64)
+            if cut:  # keep the old set too: values at the beliefs never decrease
+                gamma = np.vstack([gamma, np.array(new_g)])
+                acts = np.concatenate([acts, np.array(new_a, dtype=np.int64)])
+            else:
+                gamma = np.array(new_g)
+                acts = np.array(new_a, dtype=np.int64)
             archive.add(gamma, acts)
             lower = float((gamma @ k.initial).max())
             clock.report(lower, upper, len(gamma), len(B))
@@ -84,7 +92,7 @@ class Perseus:
             if upper - lower <= self.gap:
                 converged = True
                 break
-            if change <= self.tol or clock.expired():
+            if change <= self.tol or cut or clock.expired():
                 break
         # the union of all sets: closed under continuations (see VectorArchive)
         gamma, acts = archive.vectors()

@@ -466,6 +466,8 @@ class _Run:
         Vf = np.empty(total)
         info = []
         for i, n in enumerate(El):
+            if i % 64 == 0 and self.clock.expired():
+                return
             g = nodes.grid[n]
             rows = self.rows_for(g.support)
             vals = (G[:, g.support] if rows is None else G[np.ix_(rows, g.support)]) @ g.J
@@ -491,6 +493,8 @@ class _Run:
             cflat = np.zeros(total)
             rflat = np.empty(total)
             for i, (g, best, colmax, ccols, child, p) in enumerate(info):
+                if i % 64 == 0 and self.clock.expired():
+                    return
                 cv = colmax.copy()
                 cand = p * lnode[child]
                 use = cand > cv[ccols]
@@ -630,6 +634,9 @@ class _Run:
         return self.n_alpha - 1
 
     def maybe_prune(self) -> None:
+        clock = self.clock
+        if clock.timeout is not None and clock.elapsed + self.prune_time >= clock.timeout:
+            return  # the last pruning took longer than the time left
         if self.n_active > max(self.cfg.prune_growth * self.last_prune, self.last_prune + 64):
             self.prune()
 
@@ -651,8 +658,36 @@ class _Run:
                     stack.append(c)
         return sorted(seen)
 
-    def prune(self) -> None:
-        """Keep only vectors maximal at some belief reachable under non-pruned actions."""
+    def dominating(self, best: IntArray, budget: int = 50_000_000) -> IntArray:
+        """``rep[j]``: a vector of ``best`` that is pointwise >= vector ``j`` (``j`` if none).
+
+        Replacing a continuation by a pointwise larger vector keeps
+        ``alpha <= R + discount * T @ sum_o Z[:, o] * alpha_kid(o)`` true (the
+        right side only grows), so the final policy need not keep old vectors
+        that a kept one dominates.  Skipped (identity) when the comparison
+        would exceed ``budget`` element tests.
+        """
+        K = self.n_alpha
+        rep = np.arange(K, dtype=np.int64)
+        if best.size == 0 or K * best.size * self.k.S > budget:
+            return rep
+        G = self.gamma[:K]
+        Gb = G[best]
+        step = max(1, budget // max(1, best.size * self.k.S * 8))
+        for c0 in range(0, K, step):
+            dom = (Gb[None, :, :] >= G[c0 : c0 + step, None, :]).all(axis=2)  # (chunk, |best|)
+            has = dom.any(axis=1)
+            rows = np.flatnonzero(has)
+            rep[c0 + rows] = best[dom[rows].argmax(axis=1)]
+        return rep
+
+    def prune(self, final: bool = False) -> None:
+        """Keep only vectors maximal at some belief reachable under non-pruned actions.
+
+        The kept set is closed under continuations (``kids``); with ``final``
+        a continuation that a maximal vector dominates pointwise is replaced
+        by it first (see :meth:`dominating`), which keeps the policy small.
+        """
         t0 = time.perf_counter()
         which = self.reachable()
         B = self.nodes.matrix(self.k.S, which)
@@ -670,6 +705,9 @@ class _Run:
         # greedy policy no longer achieves the certified lower bound
         front = np.flatnonzero(mask)
         kids = self.kids[: self.n_alpha]
+        if final:
+            kids = kids.copy()
+            kids[:] = self.dominating(front)[kids]
         while front.size:
             nxt = np.unique(kids[front])
             front = nxt[~mask[nxt]]
@@ -679,7 +717,7 @@ class _Run:
         self.gamma[: keep.size] = G[keep]
         self.acts[: keep.size] = self.acts[keep]
         self.tags[: keep.size] = self.tags[keep]
-        self.kids[: keep.size] = new_index[self.kids[keep]]
+        self.kids[: keep.size] = new_index[kids[keep]]
         self.active[: keep.size] = best[keep]
         self.n_active = int(best.sum())
         self._rows = None
@@ -751,6 +789,8 @@ class _Run:
             depth += 1
             last[n] = depth
         for m in reversed(path):
+            if m != self.root and self.clock.expired():
+                break  # backups are valid in any order; the root's last
             self.backup(m)
 
     def run(self) -> SolveResult:
@@ -791,7 +831,7 @@ class _Run:
                 t_graph = time.perf_counter() - t0
                 t_trials = 0.0
         if clock.timeout is None or clock.elapsed + self.prune_time < clock.timeout:
-            self.prune()  # optional: only makes the policy smaller
+            self.prune(final=True)  # optional: only makes the policy smaller
         lo, up = self.root_bounds()
         clock.report(lo, up, self.n_alpha, len(self.nodes), final=True)
         policy = self.k.policy(self.gamma[: self.n_alpha].copy(), self.acts[: self.n_alpha].copy())

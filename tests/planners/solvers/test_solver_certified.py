@@ -89,7 +89,11 @@ def test_dialog_vectors_satisfy_the_backup_inequality_and_the_policy_earns_the_b
 
 
 def test_tiger_vectors_satisfy_the_backup_inequality() -> None:
-    assert_certified(tiger(), timeout=3.0, gap=1e-4)
+    r = assert_certified(tiger(), timeout=3.0, gap=1e-4)
+    # continuations that a kept vector dominates pointwise are replaced by it, so the
+    # closed set stays small (C++ SARSOP's Tiger policy has 5 vectors, REFERENCE.md;
+    # before the replacement kbsdm kept ~400-960, nearly all old continuations)
+    assert r.policy.alphas.shape[0] <= 20
 
 
 @st.composite
