@@ -1,21 +1,27 @@
-"""Benchmark: policy computation time per query against the number of queried predicates.
+"""Benchmark: policy computation time per query against the number of predicates.
 
 Run::
 
-    .venv/bin/python bench/objects.py [--predicates 1 2 3 4] [--timeout 5] [--data DIR] [--json]
+    .venv/bin/python bench/objects.py [--predicates 1 2 3 4] [--irrelevant 1 2 3 4]
+        [--timeout 5] [--gap 1.0] [--data DIR] [--json]
 
 For each k, the query is the first k predicates of ``blue heavy rice green``
 and the MOMDP of ``kb/objects`` (Sinapov14 behaviours) is built with
 :func:`planners.objects.build` and solved with SARSOP (time limit
-``--timeout``, target gap 1e-3).  The perception knowledge is the data's own
-confusion counts (``confusion_matrices_train12.csv``, each row's rate rounded
-to the closest fraction with denominator <= ``--max-denominator``, 100, so that
-the product of k rates fits clingo's 32-bit integers) when
-``--data`` holds the MPI folder, otherwise hand-set counts (8/10 right for
-every behaviour and predicate), written into a temporary KB folder.  Reported:
-states, build seconds (grounding and tensors), solve seconds, CPU seconds of
-the whole query, and the bounds at the initial belief.  The dissertation's
-figure is 5 s per query.
+``--timeout``, 5 s, the dissertation's figure; target gap ``--gap``, 1.0 =
+1 % of the report reward, the experiment's setting).  The super-MOMDP rows
+query ``blue heavy`` with n irrelevant predicates more (``rice green glass
+light``): the same question in a model of 6 * 2^(2+n) + 1 states.  The
+perception knowledge is the data's own confusion counts
+(``confusion_matrices_train12.csv``, each row's rate rounded to the closest
+fraction with denominator <= ``--max-denominator``, 100 -- 20 for the
+super-MOMDP rows -- so that the product of the rates fits clingo's 32-bit
+integers) when ``--data`` holds the MPI folder, otherwise hand-set counts
+(8/10 right for every behaviour and predicate), written into a temporary KB
+folder.  Reported: states, build seconds (grounding and tensors), solve
+seconds, whether the gap was reached, CPU seconds of the whole query, the
+QMDP policy's time on the same model (baseline, same run), and the bounds at
+the initial belief.
 """
 
 from __future__ import annotations
@@ -31,7 +37,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-PREDICATES = ["blue", "heavy", "rice", "green"]
+PREDICATES = ["blue", "heavy", "rice", "green", "glass", "light", "brown", "medium"]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -43,6 +49,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--data", default=str(ROOT.parent / "shared" / "data" / "mpi"))
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--max-denominator", type=int, default=100)
+    ap.add_argument(
+        "--irrelevant",
+        type=int,
+        nargs="*",
+        default=[1, 2, 3, 4],
+        help="super-MOMDP rows: 2 queried + n irrelevant predicates",
+    )
+    ap.add_argument(
+        "--gap", type=float, default=1.0, help="target gap (1 %% of the report reward)"
+    )
     args = ap.parse_args(argv)
 
     from planners.objects import KB_DIR, Confusion, build, write_learned
@@ -70,29 +86,55 @@ def main(argv: list[str] | None = None) -> int:
                 (b, p): Confusion(8, 2, 2, 8) for b in behaviours for p in PREDICATES
             }
             source = "hand-set 8/10"
-        write_learned(tmp, counts, max_denominator=args.max_denominator)
+        from domains.objects.experiment import SUPER_DENOMINATOR
+
+        per_query = Path(tmp) / "query"
+        per_query.mkdir()
+        write_learned(per_query, counts, max_denominator=args.max_denominator)
+        # the super-MOMDP multiplies up to 2 + n rates: denominators <= 20 (20^7 < 2^31)
+        super_kb = Path(tmp) / "super"
+        super_kb.mkdir()
+        write_learned(super_kb, counts, max_denominator=SUPER_DENOMINATOR)
+        cases = [(PREDICATES[:k], [], per_query) for k in args.predicates]
+        cases += [
+            (PREDICATES[:2], PREDICATES[2 : 2 + n], super_kb) for n in args.irrelevant
+        ]
         rows = []
-        for k in args.predicates:
-            preds = PREDICATES[:k]
+        for preds, irr, folder in cases:
             cpu0, t0 = time.process_time(), time.perf_counter()
             try:
-                model = build(preds, kb=[KB_DIR, tmp], dataset="sinapov14")
+                model = build(
+                    preds, kb=[KB_DIR, folder], dataset="sinapov14", irrelevant=irr
+                )
             except Exception as exc:
-                rows.append({"predicates": k, "error": str(exc).splitlines()[0]})
+                rows.append(
+                    {
+                        "predicates": len(preds),
+                        "irrelevant": len(irr),
+                        "error": str(exc).splitlines()[0],
+                    }
+                )
                 continue
             t1 = time.perf_counter()
-            res = solve(model, "sarsop", timeout=args.timeout, seed=0)
+            res = solve(model, "sarsop", timeout=args.timeout, gap=args.gap, seed=0)
             t2 = time.perf_counter()
+            # baseline in the same run: the QMDP bound's policy (one value iteration)
+            q0 = time.perf_counter()
+            solve(model, "qmdp")
+            q1 = time.perf_counter()
             rows.append(
                 {
-                    "predicates": k,
+                    "predicates": len(preds),
+                    "irrelevant": len(irr),
                     "states": len(model.states),
                     "actions": len(model.actions),
                     "observations": len(model.observations),
                     "build_s": round(t1 - t0, 3),
                     "solve_s": round(t2 - t1, 3),
+                    "converged": bool(float(res.upper) - float(res.lower) <= args.gap),
                     "total_s": round(t2 - t0, 3),
                     "cpu_s": round(time.process_time() - cpu0, 3),
+                    "qmdp_s": round(q1 - q0, 3),
                     "lower": round(float(res.lower), 3),
                     "upper": round(float(res.upper), 3),
                 }
@@ -106,19 +148,24 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps({"meta": meta, "rows": rows}))
         return 0
-    print(f"counts: {source}; SARSOP timeout {args.timeout} s")
     print(
-        "| k | states | actions | obs | build s | solve s | total s | CPU s | lower | upper |"
+        f"counts: {source}; SARSOP timeout {args.timeout} s, target gap {args.gap}; "
+        "qmdp s: the QMDP policy of the same model (baseline)"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print(
+        "| k | irrelevant | states | actions | obs | build s | solve s | gap reached "
+        "| total s | CPU s | qmdp s | lower | upper |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         if "error" in r:
-            print(f"| {r['predicates']} | {r['error']} |")
+            print(f"| {r['predicates']} | {r['irrelevant']} | {r['error']} |")
             continue
         print(
-            f"| {r['predicates']} | {r['states']} | {r['actions']} | {r['observations']} | "
-            f"{r['build_s']} | {r['solve_s']} | {r['total_s']} | {r['cpu_s']} | "
-            f"{r['lower']} | {r['upper']} |"
+            f"| {r['predicates']} | {r['irrelevant']} | {r['states']} | {r['actions']} "
+            f"| {r['observations']} | {r['build_s']} | {r['solve_s']} | "
+            f"{'yes' if r['converged'] else 'no'} | {r['total_s']} | {r['cpu_s']} | "
+            f"{r['qmdp_s']} | {r['lower']} | {r['upper']} |"
         )
     return 0
 
