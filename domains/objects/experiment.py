@@ -545,7 +545,7 @@ def run_super(
 
 
 def demo_records(
-    data: str | Path | None = None, *, trials: int = 20, seed: int = 0
+    data: str | Path | None = None, *, trials: int = 10, seed: int = 0
 ) -> list[dict[str, Any]]:
     """A quick Sinapov14 run for ``kbsdm demo``: 2 properties, every agent.
 
@@ -553,7 +553,7 @@ def demo_records(
     objects are not held out: say so where the numbers are shown) when
     ``data`` (default ``../shared/data/mpi``) holds them, else the synthetic
     data set of :mod:`domains.objects.synthetic` learned on the spot.
-    About 1 s per trial on a 2-core machine once the policies are cached.
+    10 trials took 16 s of CPU (46 s wall on the loaded 2-core machine).
     """
     root = (
         Path(data)
