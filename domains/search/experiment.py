@@ -155,6 +155,24 @@ class Setup:
     n_images: int
     solve: Callable[[POMDP], Any]
     scaled: dict[int, tuple[POMDP, Any]] = field(default_factory=dict)
+    #: per-model caches: next-state tables, controllers, sweep plans.
+    cache: dict[Any, Any] = field(default_factory=dict, repr=False, compare=False)
+
+    def next_states(self, model: POMDP) -> np.ndarray:
+        """``next[a, s]``: the search POMDP's transitions are deterministic."""
+        key = ("next", id(model))
+        if key not in self.cache:
+            self.cache[key] = np.stack(
+                [_dense_argmax(model.T[a]) for a in range(model.n_actions)]
+            )
+        return self.cache[key]
+
+    def controller(self, model: POMDP, policy: Any) -> SarpController:
+        """One controller per model and policy, reset for each episode."""
+        key = ("ctrl", id(model), id(policy))
+        if key not in self.cache:
+            self.cache[key] = SarpController(model, policy)
+        return self.cache[key]
 
     @property
     def locations(self) -> tuple[str, ...]:
@@ -271,8 +289,24 @@ def _state(
     return model.states.index(assignment)
 
 
-def _step(model: POMDP, a: int, s: int) -> tuple[float, int]:
+def _dense_argmax(t: Any) -> np.ndarray:
+    """Per row, the column of the largest entry (the next state when deterministic)."""
+    if hasattr(t, "tocsr"):
+        t = t.tocsr()
+        out = np.empty(t.shape[0], dtype=np.int64)
+        for i in range(t.shape[0]):
+            lo, hi = t.indptr[i], t.indptr[i + 1]
+            out[i] = t.indices[lo + int(np.argmax(t.data[lo:hi]))]
+        return out
+    return np.asarray(np.argmax(np.asarray(t), axis=1), dtype=np.int64)
+
+
+def _step(
+    model: POMDP, a: int, s: int, setup: Setup | None = None
+) -> tuple[float, int]:
     """Reward and (deterministic) next state of the search POMDP."""
+    if setup is not None:
+        return float(model.R[a, s]), int(setup.next_states(model)[a, s])
     row = model.T[a][s]
     row = row.toarray().ravel() if hasattr(row, "toarray") else np.asarray(row).ravel()
     return float(model.R[a, s]), int(np.argmax(row))
@@ -302,7 +336,7 @@ def run_pomdp_agent(
         setup.uniform_model(len(extras)) if scaled else (setup.model, setup.policy)
     )
     locs = setup.locations
-    ctrl = SarpController(model, policy)
+    ctrl = setup.controller(model, policy)
     prior = None
     if agent == "corpp":
         prior_t = corpp_prior(target, locs, world.placement, setup.rules)
@@ -324,7 +358,7 @@ def run_pomdp_agent(
     for step in range(1, setup.steps + 1):
         a = ctrl.act()
         label = model.actions.label(a)
-        reward, s_next = _step(model, a, s)
+        reward, s_next = _step(model, a, s, setup)
         if label.startswith("report("):
             return Outcome(cost, label == f"report({world.location_of(target)})", step)
         cost -= reward
@@ -400,12 +434,15 @@ def run_predefined(
     robot_values = model.states.factor("robot").values
     n = model.states.n_assignments
     s = int(np.argmax(model.initial[:n]))
-    plan = sweep_plan(model, robot_values[int(robot_col[s])])
+    start = robot_values[int(robot_col[s])]
+    if ("plan", start) not in setup.cache:
+        setup.cache[("plan", start)] = sweep_plan(model, start)
+    plan = setup.cache[("plan", start)]
     b = Belief.initial(model)
     cost, steps = 0.0, 0
     for label in plan[: setup.steps - 1]:
         a = model.actions.index(label)
-        reward, s = _step(model, a, s)
+        reward, s = _step(model, a, s, setup)
         cost -= reward
         steps += 1
         robot = robot_values[int(robot_col[s])]
