@@ -52,6 +52,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="solver time per POMDP, s (default 10)",
     )
     p.add_argument(
+        "--kb",
+        default=None,
+        metavar="DIR",
+        help="knowledge folder (default kb/search); a copy with other numbers, e.g. "
+        "detector rates in world.lp, runs the experiment on them",
+    )
+    p.add_argument(
         "--policies",
         default=None,
         metavar="DIR",
@@ -103,6 +110,7 @@ def run_experiment(args: argparse.Namespace) -> int:
         solver=args.solver,
         timeout=args.timeout,
         policies=args.policies,
+        kb=args.kb,
     )
     with tqdm(
         total=args.trials * len(rooms) * len(levels), file=sys.stderr, desc="trials"

@@ -5,7 +5,11 @@
 * :mod:`domains.search.potentials` -- the synthetic relation generator and
   CALCphi (the dissertation's Algorithm 5), written to ``kb/search/learned.lp``;
 * :mod:`domains.search.world` -- simulated environments built from real scene
-  lists and a simulated detector producing local scene graphs.
+  lists and a simulated detector producing local scene graphs;
+* :mod:`domains.search.corpp` -- CORPP's prior from the P-log rules of
+  ``kb/search/corpp/commonsense.plog``;
+* :mod:`domains.search.experiment` -- the SARP loop (Algorithm 4) and its
+  baselines, Table 8.1 and Fig. 8.5 (``kbsdm experiment search``).
 
 The Markov network and Pr(Q | V) are in :mod:`engine.markov`; scene-graph
 facts in :mod:`engine.scene_graph`.
@@ -25,7 +29,8 @@ How the pieces fit (what the SARP loop does at each step)::
     graph = GlobalSceneGraph()
     graph = graph.merge(world.detect(env, robot_at, world.DetectorSpec.load(), rng))
     p_q = posterior_target_location(graph, pots, target, locations,
-                                    floor=potentials.potential_floor())
+                                    floor=potentials.potential_floor(),
+                                    min_relation=potentials.relation_threshold())
     # on Detected: b'(s) = eta * p_q[target location of s] * b(s); else b' = b
 
 ``kb/search/learned.lp`` is derived from the data set, which carries no

@@ -155,6 +155,7 @@ class Setup:
     n_images: int
     solve: Callable[[POMDP], Any]
     scaled: dict[int, tuple[POMDP, Any]] = field(default_factory=dict)
+    kb: Path = KB_DIR
     #: per-model caches: next-state tables, controllers, sweep plans.
     cache: dict[Any, Any] = field(default_factory=dict, repr=False, compare=False)
 
@@ -183,7 +184,7 @@ class Setup:
         if k == 0:
             return self.model, self.policy
         if k not in self.scaled:
-            m = compile_search(extra_objects=k)
+            m = compile_search(self.kb, extra_objects=k)
             self.scaled[k] = (m, self.solve(m))
         return self.scaled[k]
 
@@ -196,6 +197,7 @@ def build_setup(
     solver: str = "sarsop",
     timeout: float = 10.0,
     policies: str | Path | None = None,
+    kb: str | Path | None = None,
 ) -> Setup:
     """Load the data, build the CALCphi potentials and solve the POMDP once.
 
@@ -206,11 +208,14 @@ def build_setup(
     different policies.  With ``policies`` (a folder), each policy is saved
     there as ``search-<model digest>.npz`` and loaded on the next run, so a
     rerun with the same seed repeats the numbers exactly; everything else is
-    seeded.
+    seeded.  ``kb`` is the knowledge folder (default ``kb/search``): a copy
+    with other numbers (detector rates in ``world.lp``, say) runs the same
+    experiment on them.
     """
     from planners.solvers import solve
 
-    targets = search_targets()
+    kb = Path(kb) if kb is not None else KB_DIR
+    targets = search_targets(kb / "experiment.lp")
     for room in rooms:
         if room not in ROOM_SCENES:
             raise UnknownName(
@@ -222,10 +227,10 @@ def build_setup(
             )
     all_scenes = load_scenes(data_dir)
     vg = load_visual_genome(data_dir)
-    rules = commonsense_rules()
+    rules = commonsense_rules(kb / "corpp" / "commonsense.plog")
     rng = np.random.default_rng([seed, 0])
-    spec = RelationSpec.load()
-    world_spec = WorldSpec.load()
+    spec = RelationSpec.load(kb / "relations.lp")
+    world_spec = WorldSpec.load(kb / "world.lp")
     relations = RelationModel.build(all_scenes, vg, spec, rng, rules)
     potentials, n_images = {}, 0
     for room in ROOM_SCENES:
@@ -251,22 +256,23 @@ def build_setup(
             save_policy(path, policy, m)
         return policy
 
-    model = compile_search()
+    model = compile_search(kb)
     return Setup(
         scenes={r: tuple(s for s in all_scenes if s.room == r) for r in rooms},
         targets={r: targets[r] for r in rooms},
         relations=relations,
         potentials=potentials,
-        floor=potential_floor(),
-        min_relation=relation_threshold(),
-        detector=DetectorSpec.load(),
+        floor=potential_floor(kb / "network.lp"),
+        min_relation=relation_threshold(kb / "network.lp"),
+        detector=DetectorSpec.load(kb / "world.lp"),
         world_spec=world_spec,
         rules=rules,
         model=model,
         policy=solve_once(model),
-        steps=step_limit(),
+        steps=step_limit(kb / "experiment.lp"),
         n_images=n_images,
         solve=solve_once,
+        kb=kb,
     )
 
 

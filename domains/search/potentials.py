@@ -38,6 +38,12 @@ synthetic generator whose settings live in ``kb/search/relations.lp``:
 So which objects can appear together is real (the scene lists) while the
 relations and the split of a scene into views are synthetic; ``learned.lp``
 says so in its header.
+
+CORPP's hand-written commonsense rules (``kb/search/corpp/commonsense.plog``,
+e.g. ``pr(near_book = bed) = 8/10``) override step 2 for the types they name:
+such a type is related to its rule partner with the rule's probability when
+the partner is in the scene (``RelationModel.commonsense``).  The worlds thus
+follow the rules CORPP knows; the rules are assumptions, not data.
 The simulated worlds (:mod:`domains.search.world`) draw their relations from
 the same model, which is the premise of SARP: the data set is representative
 of the environments.
