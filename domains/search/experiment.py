@@ -632,31 +632,35 @@ def plot(recs: Sequence[Mapping[str, Any]], folder: str | Path) -> list[Path]:
         paths.append(p)
     levels = sorted({r["condition"]["extra_objects"] for r in recs})
     if len(levels) > 1:
-        fig, ax = plt.subplots(figsize=(5, 3.6))
-        for agent in SCALING_AGENTS:
-            pts = [
-                (r["condition"]["extra_objects"], r["metrics"]["cost"])
-                for r in recs
-                if r["agent"] == agent and r["condition"]["room"] == "all"
-            ]
-            pts.sort(key=lambda x: x[0])
-            if pts:
-                ax.errorbar(
-                    [k for k, _ in pts],
-                    [m["mean"] for _, m in pts],
-                    yerr=[
-                        [m["mean"] - m["ci_low"] for _, m in pts],
-                        [m["ci_high"] - m["mean"] for _, m in pts],
-                    ],
-                    marker="o",
-                    capsize=3,
-                    label=agent,
+        fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
+        for ax, metric in zip(axes, ("cost", "success"), strict=True):
+            for agent in SCALING_AGENTS:
+                pts = sorted(
+                    (
+                        (r["condition"]["extra_objects"], r["metrics"][metric])
+                        for r in recs
+                        if r["agent"] == agent and r["condition"]["room"] == "all"
+                    ),
+                    key=lambda x: x[0],
                 )
-        ax.set_xlabel("extra (non-target) objects")
-        ax.set_ylabel("cost")
-        ax.set_title("cost against extra objects (Fig. 8.5)")
-        ax.grid(alpha=0.3)
-        ax.legend()
+                if pts:
+                    ax.errorbar(
+                        [k for k, _ in pts],
+                        [m["mean"] for _, m in pts],
+                        yerr=[
+                            [m["mean"] - m["ci_low"] for _, m in pts],
+                            [m["ci_high"] - m["mean"] for _, m in pts],
+                        ],
+                        marker="o",
+                        capsize=3,
+                        label=agent,
+                    )
+            ax.set_xlabel("extra (non-target) objects")
+            ax.set_ylabel(metric)
+            ax.set_xticks(levels)
+            ax.set_title(f"{metric} against extra objects (Fig. 8.5)")
+            ax.grid(alpha=0.3)
+        axes[0].legend()
         fig.tight_layout()
         p = folder / "search_scaling.png"
         fig.savefig(p, dpi=120)
