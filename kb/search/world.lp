@@ -13,9 +13,10 @@ colocation("0.85").
 % facts, model.lp).  Chosen so that the predefined sweep, whose success
 % depends on nothing but the detector (it looks everywhere, then reports the
 % filtered argmax), succeeds about as often as in the dissertation's
-% Table 8.1 (0.72): with these rates it measures 0.70 on 240 trials (seed 0);
-% the earlier assumption 0.9 / 0.01 gave 0.90, and 0.8 / 0.1 gave 0.70 too
-% (docs/experiments/search.md has both runs).
+% Table 8.1 (0.72): with these rates it measures 0.70 on 240 pilot trials and
+% 0.675 on 6000 (seed 0); the earlier assumption 0.9 / 0.01 gives 0.93, and
+% 0.8 / 0.1 gave 0.70 too but put the other agents' success further from the
+% Table (docs/experiments/search.md).
 % Pr(an object present at the robot's location is detected there).
 detector_accuracy("0.7").
 
