@@ -1,4 +1,4 @@
-"""``kbsdm experiment search``: SARP against CORPP, the uniform POMDP and the predefined sweep.
+"""``kbsdm experiment search``: SARP against CORPP, the uniform POMDP, a fixed sweep.
 
 Table 8.1 of the dissertation (cost and success per room type) and, with
 ``--extra-objects K``, Fig. 8.5 (cost as non-target objects are added to the
@@ -31,7 +31,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--extra-objects",
         default="0",
         metavar="K",
-        help="scaling levels: K runs 0..K extra objects, or a comma list such as 0,2,3 (default 0)",
+        help="scaling levels: K runs 0..K extra objects, or a comma list "
+        "such as 0,2,3 (default 0)",
     )
     p.add_argument(
         "--data",
@@ -62,7 +63,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--policies",
         default=None,
         metavar="DIR",
-        help="reuse solved policies from DIR (saved there on the first run): the solver "
+        help="reuse solved policies from DIR (saved there on the first run): "
+        "the solver "
         "stops on a time limit, so this makes reruns repeat the numbers exactly",
     )
     p.add_argument("--plot", default=None, metavar="DIR", help="write PNG plots to DIR")

@@ -50,7 +50,8 @@ def _rules(path: str) -> dict[str, dict[str, float]]:
         raise KnowledgeError(
             f"no `{PREFIX}<target>` attribute in the CORPP rules",
             span=SourceSpan(path, 1),
-            hint="declare e.g. `near_book : partners.` with `pr(near_book = bed) = 8/10.`",
+            hint="declare e.g. `near_book : partners.` with "
+            "`pr(near_book = bed) = 8/10.`",
         )
     return out
 

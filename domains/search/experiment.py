@@ -1,4 +1,4 @@
-"""The SARP experiment: Table 8.1 (cost and success per room type) and Fig. 8.5 (scaling).
+"""The SARP experiment: Table 8.1 (cost, success per room type) and Fig. 8.5 (scaling).
 
 One trial: draw a REAL AI2-THOR scene of the room type and one of its targets
 (``search_target/2`` in ``kb/search/experiment.lp``), place the scene's
@@ -100,7 +100,7 @@ BASE_FILES = ("map.lp", "model.lp", "world.lp")
 
 # ------------------------------------------------------------------- settings
 def search_targets(path: str | Path | None = None) -> dict[str, list[str]]:
-    """``{room: [target, ...]}`` from ``search_target/2`` (``kb/search/experiment.lp``)."""
+    """``{room: [target, ...]}`` from ``search_target/2`` in ``experiment.lp``."""
     path = Path(path) if path else KB_DIR / "experiment.lp"
     out: dict[str, list[str]] = {}
     for f in parse_facts(path.read_text(encoding="utf-8"), str(path)):
@@ -504,7 +504,8 @@ def run(
                 others = sorted(o for o in scene.objects if o != target)
                 if k > len(others):
                     raise EngineError(
-                        f"--extra-objects {k}: scene {scene.name} has {len(others)} others"
+                        f"--extra-objects {k}: scene {scene.name} has "
+                        f"{len(others)} others"
                     )
                 xrng = np.random.default_rng([seed, 3, k, sum(ord(c) for c in room), t])
                 extras = [
@@ -563,12 +564,14 @@ def records(
 def table(recs: Iterable[Mapping[str, Any]]) -> str:
     """A plain-text table: cost and success with 95 % intervals."""
     lines = [
-        f"{'extra':>5}  {'room':<12} {'agent':<11} {'cost':>7} {'95% CI':>15}  {'success':>7} {'95% CI':>13}  {'n':>5}",
+        f"{'extra':>5}  {'room':<12} {'agent':<11} {'cost':>7} {'95% CI':>15}  "
+        f"{'success':>7} {'95% CI':>13}  {'n':>5}",
     ]
     for r in recs:
         c, s = r["metrics"]["cost"], r["metrics"]["success"]
         lines.append(
-            f"{r['condition']['extra_objects']:>5}  {r['condition']['room']:<12} {r['agent']:<11} "
+            f"{r['condition']['extra_objects']:>5}  {r['condition']['room']:<12} "
+            f"{r['agent']:<11} "
             f"{c['mean']:7.1f} [{c['ci_low']:6.1f},{c['ci_high']:6.1f}]  "
             f"{s['mean']:7.3f} [{s['ci_low']:.3f},{s['ci_high']:.3f}]  {c['n']:>5}"
         )
