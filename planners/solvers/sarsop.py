@@ -97,6 +97,9 @@ class SARSOP:
         trial (shallow and deep trials alternate).
     max_depth
         Cap on the depth of one trial.
+    mixed_trials
+        Also run trials that follow the lower bound's greedy actions (the
+        beliefs the policy itself meets), as often as they pay (see ``run``).
     cycle_growth
         A trial comes back to a belief it has already passed (the belief
         graph has cycles: resets, questions asked again) only once its gap
@@ -130,6 +133,7 @@ class SARSOP:
     graph_iters: int = 50
     fresh_descent: bool = False
     cycle_growth: float = 2.0
+    mixed_trials: bool = True
     graph_rounds: int = 1
     graph_share: float = 0.5
     refresh_leaves: bool = True
@@ -726,7 +730,7 @@ class _Run:
         self.prune_time = time.perf_counter() - t0
 
     # -- sampling -----------------------------------------------------------
-    def trial(self, eps: float) -> None:
+    def trial(self, eps: float, by_lower: bool = False) -> None:
         k, gd = self.k, self.k.discount
         O = k.O
         n = self.root
@@ -758,7 +762,8 @@ class _Run:
             back = np.array([last.get(int(c), -1) for c in g.ids.tolist()], dtype=np.int64)
             ok &= (back < 0) | (gd ** (depth + 1 - back) * self.cfg.cycle_growth <= 1.0)
             acts = g.act[g.kept]
-            open_q = np.where(np.bincount(acts[ok], minlength=k.A) > 0, e.qu, -np.inf)
+            open_q = np.where(np.bincount(acts[ok], minlength=k.A) > 0,
+                              e.ql if by_lower else e.qu, -np.inf)
             a = int(np.argmax(open_q))
             if not np.isfinite(open_q[a]):
                 break
@@ -799,6 +804,7 @@ class _Run:
         self.backup(self.root)
         t_trials, t_graph = 0.0, 0.0
         n_trials = n_phase = idle_lower = 0
+        rate = [0.0, 0.0]  # root-gap shrinkage per second of each trial kind (smoothed)
         while True:
             lo, up = self.root_bounds()
             if up - lo <= cfg.gap:
@@ -812,9 +818,21 @@ class _Run:
             eps = max(cfg.gap, ratios[n_trials % len(ratios)] * (up - lo))
             n_trials += 1
             t0 = time.perf_counter()
-            self.trial(eps)
+            # two kinds of trial: along the upper bound's actions (SARSOP/HSVI) and,
+            # with `mixed_trials`, along the lower bound's (the policy's own beliefs);
+            # the kind that has shrunk the root gap faster per second runs, the
+            # other every fourth trial so that both rates stay measured
+            kind = 0
+            if cfg.mixed_trials:
+                kind = int(rate[1] > rate[0])
+                if n_trials % 4 == 0:
+                    kind = 1 - kind
+            self.trial(eps, by_lower=bool(kind))
             self.maybe_prune()
-            t_trials += time.perf_counter() - t0
+            dt = time.perf_counter() - t0
+            t_trials += dt
+            lo2, up2 = self.root_bounds()
+            rate[kind] = 0.7 * rate[kind] + 0.3 * ((up - lo) - (up2 - lo2)) / max(dt, 1e-6)
             room = clock.timeout is None or clock.elapsed + t_graph < clock.timeout
             if (cfg.graph_iters and t_graph * (1 - cfg.graph_share) <= cfg.graph_share * t_trials
                     and room):
