@@ -673,7 +673,7 @@ def plot(recs: Sequence[Mapping[str, Any]], folder: str | Path) -> list[Path]:
 
 
 def demo_records(
-    trials: int = 5,
+    trials: int = 25,
     seed: int = 0,
     *,
     data_dir: str | Path | None = None,
@@ -683,7 +683,9 @@ def demo_records(
 ) -> list[dict[str, Any]]:
     """A small run for ``kbsdm demo``: tidy records of all four agents, no scaling.
 
-    ``trials`` per room type; see :func:`build_setup` for ``policies``.
+    ``trials`` per room type (25, the default, took 17 s on the shared 2-core
+    container: about 10 s of data loading and CALCphi, the solve's
+    ``timeout``, then the trials); see :func:`build_setup` for ``policies``.
     """
     setup = build_setup(data_dir, rooms, seed, timeout=timeout, policies=policies)
     return records(run(setup, trials, seed), seed)

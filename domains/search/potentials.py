@@ -402,9 +402,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--out", default=None, help="output file (default kb/search/learned.lp)"
     )
+    parser.add_argument(
+        "--rooms",
+        default=None,
+        help="comma-separated room types whose scenes make the data set (default "
+        "all four; the search experiment builds one data set per room type)",
+    )
     args = parser.parse_args(argv)
+    rooms = args.rooms.split(",") if args.rooms else None
     try:
-        out = build_learned(args.data, args.seed, args.out)
+        out = build_learned(args.data, args.seed, args.out, rooms)
     except EngineError as exc:
         print(exc.render(), file=sys.stderr)
         return 1
