@@ -75,8 +75,6 @@ def agents_figure(
         ax.set_xticklabels(agents, rotation=30)
         ax.set_title(metric)
         ax.grid(axis="y", alpha=0.3)
-        if metric == "cost":
-            ax.set_yscale("log")
     axes[0][0].legend(fontsize=8)
     if title:
         fig.suptitle(title)
