@@ -237,6 +237,27 @@ class Kernel:
         out = np.bincount(t.indices[offs], weights=w, minlength=self.A * self.S)
         return out.reshape(self.A, self.S)
 
+    def predict_support(self, idx: IntArray, val: FloatArray) -> tuple[IntArray, FloatArray]:
+        """``b @ T[a]`` for every action on its support only: (support, (A, len(support))).
+
+        The same numbers as :meth:`predict_all` restricted to the states some
+        action can reach, without building a dense (A, S) array.
+        """
+        if self._T_all is None:
+            self._T_all = _csr(sp.hstack(self.T, format="csr"))
+        t = self._T_all
+        starts, ends = t.indptr[idx], t.indptr[idx + 1]
+        lens = ends - starts
+        total = int(lens.sum())
+        offs = np.repeat(starts - np.cumsum(lens) + lens, lens) + np.arange(total)
+        w = t.data[offs] * np.repeat(val, lens)
+        cols = t.indices[offs]
+        act, st = np.divmod(cols, self.S)
+        support, inv = np.unique(st, return_inverse=True)
+        m = support.size
+        pred = np.bincount(act * m + inv.ravel(), weights=w, minlength=self.A * m)
+        return support.astype(np.int64), pred.reshape(self.A, m)
+
     def policy(self, alphas: FloatArray, actions: IntArray) -> AlphaVectorPolicy:
         return AlphaVectorPolicy.for_model(self.model, alphas, actions)
 

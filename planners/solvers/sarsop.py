@@ -270,7 +270,8 @@ class _Run:
         return self._rows
 
     def root_bounds(self) -> tuple[float, float]:
-        lo = float((self.gamma[: self.n_alpha] @ self.b0).max())
+        idx, val = self.nodes.idx[self.root], self.nodes.val[self.root]
+        lo = float((self.gamma[: self.n_alpha, idx] @ val).max())
         return lo, float(self.nodes.upper[self.root])
 
     # -- look-ahead ---------------------------------------------------------
@@ -280,9 +281,8 @@ class _Run:
             return g
         k = self.k
         idx, val = self.nodes.idx[n], self.nodes.val[n]
-        pred = k.predict_all(idx, val)  # (A, S)
-        support = np.flatnonzero(pred.any(axis=0))
-        J = (pred[:, support].T[:, :, None] * k.Zs[:, support, :].transpose(1, 0, 2)).reshape(
+        support, pred = k.predict_support(idx, val)  # (A, len(support))
+        J = (pred.T[:, :, None] * k.Zs[:, support, :].transpose(1, 0, 2)).reshape(
             support.size, k.A * k.O)
         p = J.sum(axis=0)
         nzc = np.flatnonzero(p > 0)
@@ -848,8 +848,9 @@ class _Run:
                 self.maybe_prune()
                 t_graph = time.perf_counter() - t0
                 t_trials = 0.0
-        if clock.timeout is None or clock.elapsed + self.prune_time < clock.timeout:
-            self.prune(final=True)  # optional: only makes the policy smaller
+        # optional (only makes the policy smaller), so only within 2 % of the limit
+        if clock.timeout is None or clock.elapsed + self.prune_time <= 1.02 * clock.timeout:
+            self.prune(final=True)
         lo, up = self.root_bounds()
         clock.report(lo, up, self.n_alpha, len(self.nodes), final=True)
         policy = self.k.policy(self.gamma[: self.n_alpha].copy(), self.acts[: self.n_alpha].copy())
