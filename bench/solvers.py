@@ -19,7 +19,10 @@ time is reported, not fatal).  Usage::
     python bench/solvers.py --sarsop /tmp/sarsop-src/src/pomdpsol --json out.json
 
 Times are wall-clock seconds of this machine under whatever else runs on it;
-compare only numbers measured side by side in one run.
+compare only numbers measured side by side in one run.  With ``--cpu-clock``
+kbsdm's solvers measure (and limit) CPU seconds of their process instead,
+as pomdpsol's ``--timeout`` and time column do, so that both sides get the
+same work on a loaded machine.
 """
 
 from __future__ import annotations
@@ -399,6 +402,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--markdown", action="store_true", help="with --table-from: as Markdown")
     ap.add_argument("--summary", action="store_true",
                     help="with --table-from: one Markdown row per model")
+    ap.add_argument("--cpu-clock", action="store_true",
+                    help="kbsdm's solvers count this process's CPU seconds instead of wall-clock "
+                         "seconds (as pomdpsol does): equal work on a loaded machine")
     ap.add_argument("--one", type=Path, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.table_from is not None:
@@ -417,6 +423,10 @@ def main(argv: list[str] | None = None) -> int:
     reference = read_reference(args.models_dir / "REFERENCE.md")
 
     if args.one is not None:  # child process: one model, JSON on stdout
+        if args.cpu_clock:
+            # the solvers' clocks (time limits, progress times, phase shares) read
+            # time.perf_counter; in this child process it becomes CPU time
+            time.perf_counter = time.process_time  # type: ignore[assignment]
         ref = reference.get(args.one.name)
         res = run_one(args.one, solvers, budgets, ref["lower"] if ref else None)
         print("@@RESULT@@" + json.dumps(res))
@@ -428,7 +438,7 @@ def main(argv: list[str] | None = None) -> int:
         "command": " ".join([Path(sys.argv[0]).name, *(argv if argv is not None else sys.argv[1:])]),
         "machine": machine(), "budgets": budgets, "solvers": solvers,
         "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        "sarsop_cpp": args.sarsop, "results": [],
+        "sarsop_cpp": args.sarsop, "cpu_clock": bool(args.cpu_clock), "results": [],
     }
     for path in models:
         ref = reference.get(path.name)
@@ -439,7 +449,7 @@ def main(argv: list[str] | None = None) -> int:
             limit = max(budgets) * len(solvers) * 1.5 + 600
             cmd = [sys.executable, str(Path(__file__).resolve()), "--one", str(path),
                    "--budgets", ",".join(_key(b) for b in budgets), "--solvers", ",".join(solvers),
-                   "--models-dir", str(args.models_dir)]
+                   "--models-dir", str(args.models_dir), *(["--cpu-clock"] if args.cpu_clock else [])]
             try:
                 proc = subprocess.run(cmd, capture_output=True, text=True, timeout=limit)
                 line = next((x for x in proc.stdout.splitlines() if x.startswith("@@RESULT@@")), None)
