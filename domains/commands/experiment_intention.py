@@ -92,7 +92,7 @@ def plots(records: list[dict[str, Any]], args: argparse.Namespace, out: Path) ->
             for f in args.partial:
                 sel = [r for r in records if r["condition"]["knowledge"] == k and r["condition"]["partial"] == f]
                 paths.append(batch_lines(out / f"intention-augment-{k}-{f:g}.png", sel, AGENTS, batches, "f1",
-                                         f"data augmentation ({k} knowledge, partial {f:g}), {tag} per batch"))
+                                         f"augmentation ({k}, partial {f:g}): {args.trials} people/batch, seed {args.seed}"))
         return paths
     for k in args.knowledge:
         for f in args.partial:
@@ -148,6 +148,9 @@ def run_experiment(args: argparse.Namespace) -> int:
             records = run_intention(config, progress=progress, status=status, info=info)
     if args.json:
         write_records(records, sys.stdout)
+        for line in table([], info).splitlines():  # what the records do not hold, to stderr
+            if not line.startswith("knowledge "):
+                print(line, file=sys.stderr)
     else:
         print(table(records, info))
     if args.plot:

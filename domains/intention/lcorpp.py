@@ -483,12 +483,21 @@ def run_intention(
     return records
 
 
-def demo_records(trials: int = 200, seed: int = 0, data: str | None = None, epochs: int = 300) -> list[dict[str, Any]]:
+def demo_records(
+    trials: int = 100, seed: int = 0, data: str | None = None, epochs: int = 300,
+    cache_dir: str | None = None, progress: Callable[[int, int], None] | None = None,
+) -> list[dict[str, Any]]:
     """A small LCORPP run for ``kbsdm demo``: six strategies, high-accuracy knowledge, full tracks.
 
-    Uses the real trajectories (``data``, default the shared data folder).
-    The cross-validation is cached (``out/cache/intention``): the first call
-    trains five networks (minutes), later calls with the same ``seed`` and
-    ``epochs`` read the cache and take seconds plus the policy solves.
+    Uses the real trajectories (``data``, default the shared data folder);
+    returns the tidy records of :func:`run_intention` (one per strategy).  The
+    cross-validation is cached (``cache_dir``, default ``out/cache/intention``):
+    the first call with a given ``seed`` and ``epochs`` trains five networks
+    (300 epochs: about 80 s of CPU), later calls read the cache and take about
+    10 s for 100 trials, nearly all of it solving the 19 policies.
     """
-    return run_intention(IntentionConfig(trials=trials, seed=seed, data=data, epochs=epochs, solver_timeout=10.0))
+    return run_intention(
+        IntentionConfig(trials=trials, seed=seed, data=data, epochs=epochs, solver_timeout=10.0,
+                        cache_dir=cache_dir),
+        progress=progress,
+    )
