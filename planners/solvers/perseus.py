@@ -49,7 +49,9 @@ class Perseus:
         k = Kernel(model)
         rng = np.random.default_rng(self.seed)
         upper = float((fib_values(k) @ k.initial).max())
-        B = random_walk_beliefs(k, self.n_beliefs, rng)
+        # at most a quarter of the time limit for collecting the belief set
+        B = random_walk_beliefs(k, self.n_beliefs, rng, stop=lambda: clock.timeout is not None
+                                and clock.elapsed >= 0.25 * clock.timeout)
         gamma = blind_values(k)
         acts = np.arange(k.A, dtype=np.int64)
         lower = float((gamma @ k.initial).max())

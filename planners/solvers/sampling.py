@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from engine.model import FloatArray
@@ -22,11 +24,13 @@ def successor(k: Kernel, b: FloatArray, a: int, rng: np.random.Generator) -> Flo
     return joint[:, o] / p[o]
 
 
-def random_walk_beliefs(k: Kernel, n: int, rng: np.random.Generator, horizon: int = 50) -> FloatArray:
+def random_walk_beliefs(k: Kernel, n: int, rng: np.random.Generator, horizon: int = 50,
+                        stop: Callable[[], bool] | None = None) -> FloatArray:
     """``n`` distinct beliefs met by uniformly random actions from ``b0`` (Perseus's set).
 
     A walk restarts from ``b0`` after ``horizon`` steps or when it reaches a
-    terminal-only belief.
+    terminal-only belief.  ``stop()`` true ends the collection early (each
+    step costs O(S) on large models; a time limit must leave room to solve).
     """
     out = [k.initial.copy()]
     seen = {np.round(k.initial, 9).tobytes()}
@@ -34,6 +38,8 @@ def random_walk_beliefs(k: Kernel, n: int, rng: np.random.Generator, horizon: in
     steps = 0
     tries = stale = 0
     while len(out) < n and tries < 20 * n and stale < 5000:
+        if stop is not None and tries % 16 == 0 and stop():
+            break
         tries += 1
         stale += 1
         nxt = successor(k, b, int(rng.integers(k.A)), rng)
