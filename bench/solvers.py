@@ -288,7 +288,8 @@ def print_table(report: dict[str, Any], stream: Any = sys.stdout) -> None:
                   f"{ref['upper']:.6g} after {ref['cpu_seconds']:g} CPU s ({ref['stop']}) "
                   "-- from REFERENCE.md, not measured in this run", file=stream)
     print("", file=stream)
-    print("L@b/U@b: bounds at the initial belief after b wall-clock s; t(ref L): first wall-clock "
+    unit = "CPU" if report.get("cpu_clock") else "wall-clock"
+    print(f"L@b/U@b: bounds at the initial belief after b {unit} s; t(ref L): first {unit} "
           "time (s) the lower bound came within 1e-3 of REFERENCE.md's SARSOP lower bound; ratio: CPU s to that point over C++ SARSOP's CPU s, both "
           "measured in this run (C++ times below 0.01 s count as 0.01).", file=stream)
 
