@@ -15,7 +15,7 @@ from domains.intention.augment import (
     ssub,
 )
 from domains.intention.lcorpp import IntentionConfig, Planner
-from engine.errors import KBContractError
+from engine.errors import EngineWarning, KBContractError
 from engine.knowledge import shipped_kb
 from planners.intention_learning import ConfusionMatrix, LSTMSettings
 
@@ -37,7 +37,8 @@ def test_shipped_settings_and_a_bad_file(tmp_path: Path) -> None:
     assert (s.batches, s.interactions, s.epsilon) == (4, 30, 0.05)  # kb/intention/world/augment.lp
     (tmp_path / "world").mkdir()
     (tmp_path / "world" / "augment.lp").write_text('augment_batches(4). augment_epsilon("0.1").\n')
-    with pytest.raises(KBContractError, match="augment_interactions/1 exactly once; found 0"):
+    with pytest.raises(KBContractError, match="augment_interactions/1 exactly once; found 0"), \
+            pytest.warns(EngineWarning, match="augment_interactions"):  # clingo: atom in no rule head
         read_settings(tmp_path)
 
 
