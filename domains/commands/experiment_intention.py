@@ -30,7 +30,6 @@ __all__ = ["add_arguments", "run_experiment"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.description = __doc__.split("\n\n")[0]
     p.add_argument("--trials", type=int, default=200, help="simulated people (measured per batch with --augment; default 200)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     src = p.add_mutually_exclusive_group()
