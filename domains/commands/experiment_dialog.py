@@ -54,8 +54,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--max-offline-states",
         type=int,
-        default=50,
-        help="largest dialog model solved offline under --planner auto (default 50)",
+        default=80,
+        help="largest dialog model solved offline under --planner auto (default 80: "
+        "a 60 s SARSOP solve certifies 16.6 at 65 states, -13.9 at 101)",
     )
     p.add_argument(
         "--simulations",

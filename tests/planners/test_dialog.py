@@ -276,3 +276,22 @@ def test_online_policy_values_reports_exactly(kb: Path) -> None:
     p[at("phone", "erin")], p[at("apple", "bob")] = 0.99, 0.01
     sure = Belief(model.states, p)
     assert model.actions.label(online(model, sure)) == "report(delivery,phone,erin)"
+
+
+def test_size_switch_policy(kb: Path) -> None:
+    from planners.dialog import SizeSwitchPolicy
+
+    m = DualTrackManager(kb, policy=never)  # 21 states
+    calls: list[str] = []
+
+    def offline(model, b) -> int:
+        calls.append("offline")
+        return 0
+
+    def online(model, b) -> int:
+        calls.append("online")
+        return 1
+
+    assert SizeSwitchPolicy(offline, online, 21)(m.model, m.b) == 0
+    assert SizeSwitchPolicy(offline, online, 20)(m.model, m.b) == 1
+    assert calls == ["offline", "online"]
