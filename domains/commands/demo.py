@@ -1,13 +1,22 @@
 """``kbsdm demo``: the main job, from the shipped knowledge to results.
 
+Each of the dissertation's planners, run small, from the files in ``kb/``:
+
 1. The reasoner: the intention prior P(interested | context) from the P-log
    rules of ``kb/intention``.
-2. Knowledge makes planning cheaper and more accurate: the CORPP/LCORPP
-   comparison of the dissertation (learning, reasoning, planning and their
-   combinations) on simulated passers-by, with a plot.
-3. The dialog POMDP generated from ``kb/dialog`` and its knowledge-track
-   twin, solved with kbsdm's SARSOP-family solver and simulated.
-4. Tiger written in the knowledge vocabulary, solved to its known optimum.
+2. What knowledge buys: the CORPP comparison (learning, reasoning, planning
+   and their combinations) on passers-by simulated from the same knowledge,
+   with a plot.
+3. LCORPP on the real LCORPP trajectories (LSTM out-of-fold outputs).
+4. The dual-track dialog agent that augments ``kb/dialog``, against its
+   baselines.
+5. Object-property identification with a MOMDP built per query.
+6. SARP: scene-graph reasoning guiding the target-search POMDP.
+7. Tiger written in the knowledge vocabulary, solved to its known optimum.
+
+Sections that need the data sets (3, 6) are skipped, with a message, when
+``--data`` (default ``../shared/data``) lacks them.  ``--scale`` shrinks or
+grows every trial count; ``kbsdm experiment NAME`` runs the full experiments.
 """
 
 from __future__ import annotations
@@ -22,6 +31,9 @@ from typing import Any
 #: Tiger's optimal value at discount 0.95 (../shared/models/REFERENCE.md).
 TIGER_OPTIMUM = 19.3713
 
+#: The demo's sections, in the order they run.
+SECTIONS = ("reasoning", "corpp", "lcorpp", "dialog", "objects", "search", "tiger")
+
 
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
@@ -31,7 +43,17 @@ def register(subparsers: Any) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--trials", type=int, default=200, help="CORPP trials (default 200)")
-    p.add_argument("--episodes", type=int, default=200, help="dialog episodes (default 200)")
+    p.add_argument("--episodes", type=int, default=40, help="dialog trials per agent (default 40)")
+    p.add_argument(
+        "--sections", default=",".join(SECTIONS),
+        help=f"comma-separated sections to run (default all: {','.join(SECTIONS)})",
+    )
+    p.add_argument(
+        "--scale", type=float, default=1.0,
+        help="multiply every section's trial count (default 1; e.g. 0.1 for a quick look)",
+    )
+    p.add_argument("--epochs", type=int, default=300, help="LSTM training epochs for LCORPP (default 300)")
+    p.add_argument("--data", default=None, help="the dissertation's data folder (default ../shared/data)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--timeout", type=float, default=30.0, help="solver time limit per model, s (default 30)")
     p.add_argument("--out", default="out", help="folder for plots (default out/)")
@@ -115,39 +137,82 @@ def corpp_section(
     return {"corpp": result.to_dict(), "corpp_plot": str(plot)}
 
 
-def dialog_section(*, episodes: int, seed: int, timeout: float, quiet: bool) -> dict[str, Any]:
-    from engine.compile import compile_kb
-    from engine.knowledge import shipped_kb
-    from planners.simulate import simulate
-    from planners.solvers import solve
+def _records_section(
+    title: str, records: list[dict[str, Any]], metrics: list[str], notes: list[str], quiet: bool
+) -> None:
+    from domains.records import format_table
 
-    kb = shipped_kb("dialog")
-    model = compile_kb(kb)
-    twin = compile_kb(kb, params={"track": "knowledge"})
-    result = solve(model, "sarsop", timeout=timeout, seed=seed)
-    sim = simulate(model, result.policy, episodes=episodes, steps=100, seed=seed)
-    sizes = model.sizes()
-    _say(
+    _say(quiet, title, *("  " + line for line in format_table(records, metrics)), *("  " + n for n in notes), "")
+
+
+def lcorpp_section(
+    *, data: Path, trials: int, seed: int, epochs: int, cache: Path, quiet: bool
+) -> dict[str, Any]:
+    from tqdm import tqdm
+
+    from domains.intention.lcorpp import demo_records
+
+    _say(quiet, f"3. LCORPP on the real LCORPP trajectories: {trials} simulated passers-by (seed {seed})")
+    with tqdm(total=trials, disable=quiet, leave=False, desc="trials", file=sys.stderr) as bar:
+        records = demo_records(
+            trials=trials, seed=seed, data=str(data), epochs=epochs, cache_dir=str(cache),
+            progress=lambda i, n: bar.update(i - bar.n),
+        )
+    _records_section(
+        "", records, ["f1", "precision", "recall", "cost"],
+        [
+            "Each person walks a held-out real trajectory; the LSTM's out-of-fold output is the",
+            "classifier evidence (cross-validation cached in " + str(cache) + ").",
+        ],
         quiet,
-        "3. Dialog: the POMDP generated from kb/dialog",
-        f"  dialog track:    |S|={sizes['states']} |A|={sizes['actions']} |Z|={sizes['observations']}",
-        f"  knowledge track: |S|={twin.n_states} |A|={twin.n_actions} |Z|={twin.n_observations}"
-        "  (same rules, --set track=knowledge)",
-        f"  SARSOP ({result.elapsed:.1f} s): lower {result.lower:.3f}, upper {result.upper:.3f}, "
-        f"{result.n_alphas} alpha vectors",
-        f"  {episodes} simulated dialogs: mean discounted return {sim.mean:.2f} ± {sim.half_width:.2f}, "
-        f"mean length {sim.lengths.mean():.1f} turns",
-        "",
     )
-    return {
-        "dialog": {
-            "sizes": sizes,
-            "knowledge_track_states": twin.n_states,
-            "lower": result.lower, "upper": result.upper, "seconds": result.elapsed,
-            "simulated_mean": sim.mean, "simulated_ci": sim.half_width,
-            "mean_length": float(sim.lengths.mean()),
-        }
-    }
+    return {"lcorpp": records}
+
+
+def dialog_section(*, trials: int, seed: int, quiet: bool) -> dict[str, Any]:
+    from domains.dialog.experiment import demo
+
+    _say(quiet, f"4. Dual-track dialog that augments kb/dialog: {trials} simulated users per agent (seed {seed})")
+    records = demo(trials=trials, seed=seed)
+    _records_section(
+        "", records, ["f1", "success", "qa_cost", "turns"],
+        ["A small KB (3 items x 3 recipients), 2 s SARSOP policies; the full experiment is",
+         "`kbsdm experiment dialog` (docs/experiments/dialog.md)."],
+        quiet,
+    )
+    return {"dialog": records}
+
+
+def objects_section(*, data: Path, trials: int, seed: int, quiet: bool) -> dict[str, Any]:
+    from domains.objects.experiment import demo_records
+
+    _say(quiet, f"5. Object-property identification (MOMDP per query): {trials} two-property queries per agent (seed {seed})")
+    records = demo_records(data / "mpi", trials=trials, seed=seed)
+    real = (data / "mpi").is_dir()
+    _records_section(
+        "", records, ["accuracy", "cost", "reward"],
+        ["Sinapov14 confusion counts as shipped with the data (objects not held out here)."
+         if real else "No ../shared/data/mpi: the synthetic data set, learned on the spot."],
+        quiet,
+    )
+    return {"objects": records}
+
+
+def search_section(*, data: Path, trials: int, seed: int, quiet: bool) -> dict[str, Any]:
+    from domains.search.experiment import demo_records
+
+    folder = data / "sarp_scene_graphs"
+    if not folder.is_dir():
+        _say(quiet, f"6. SARP object search: skipped (no {folder}; it needs the AI2-THOR scene lists)", "")
+        return {"search": []}
+    _say(quiet, f"6. SARP object search: {trials} searches per room type (seed {seed})")
+    records = demo_records(trials=trials, seed=seed, data_dir=data)
+    _records_section(
+        "", [r for r in records if r["condition"].get("room") == "all"], ["cost", "success"],
+        ["Real AI2-THOR object lists per scene; the relations between objects are synthetic."],
+        quiet,
+    )
+    return {"search": records}
 
 
 def tiger_section(*, timeout: float, seed: int, quiet: bool) -> dict[str, Any]:
@@ -159,7 +224,7 @@ def tiger_section(*, timeout: float, seed: int, quiet: bool) -> dict[str, Any]:
     result = solve(model, "sarsop", timeout=timeout, gap=1e-3, seed=seed)
     _say(
         quiet,
-        "4. Tiger from kb/tiger: SARSOP bounds "
+        "7. Tiger from kb/tiger: SARSOP bounds "
         f"[{result.lower:.4f}, {result.upper:.4f}] in {result.elapsed:.2f} s "
         f"(known optimum {TIGER_OPTIMUM})",
     )
@@ -167,14 +232,47 @@ def tiger_section(*, timeout: float, seed: int, quiet: bool) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from domains.intention.data import default_data_dir
+
     quiet = bool(args.json)
     out = Path(args.out)
+    data = Path(args.data) if args.data else default_data_dir()
+    wanted = _sections(args.sections)
+    scale = args.scale
+
+    def n(default: int) -> int:
+        return max(1, round(default * scale))
+
     report: dict[str, Any] = {"seed": args.seed}
-    report |= reasoning_section(quiet)
-    report |= corpp_section(kb=None, trials=args.trials, seed=args.seed, timeout=30.0, out=out, quiet=quiet)
-    report |= dialog_section(episodes=args.episodes, seed=args.seed, timeout=args.timeout, quiet=quiet)
-    report |= tiger_section(timeout=args.timeout, seed=args.seed, quiet=quiet)
+    if "reasoning" in wanted:
+        report |= reasoning_section(quiet)
+    if "corpp" in wanted:
+        report |= corpp_section(kb=None, trials=n(args.trials), seed=args.seed, timeout=30.0, out=out, quiet=quiet)
+    if "lcorpp" in wanted:
+        if (data / "lcorpp_trajectories").is_dir():
+            report |= lcorpp_section(
+                data=data, trials=n(100), seed=args.seed, epochs=args.epochs,
+                cache=out / "cache" / "intention", quiet=quiet,
+            )
+        else:
+            _say(quiet, f"3. LCORPP: skipped (no {data / 'lcorpp_trajectories'})", "")
+    if "dialog" in wanted:
+        report |= dialog_section(trials=n(args.episodes), seed=args.seed, quiet=quiet)
+    if "objects" in wanted:
+        report |= objects_section(data=data, trials=n(10), seed=args.seed, quiet=quiet)
+    if "search" in wanted:
+        report |= search_section(data=data, trials=n(25), seed=args.seed, quiet=quiet)
+    if "tiger" in wanted:
+        report |= tiger_section(timeout=args.timeout, seed=args.seed, quiet=quiet)
     if quiet:
         json.dump(report, sys.stdout, indent=2)
         print()
     return 0
+
+
+def _sections(text: str) -> set[str]:
+    names = {s.strip() for s in text.split(",") if s.strip()}
+    unknown = names - set(SECTIONS)
+    if unknown:
+        raise SystemExit(f"kbsdm demo: unknown section(s) {', '.join(sorted(unknown))}; choose from {', '.join(SECTIONS)}")
+    return names

@@ -4,18 +4,20 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
+from domains.intention.data import default_data_dir
 from engine.cli import main
-from engine.kb_edit import list_entities
-from engine.knowledge import shipped_kb
 
 
-def test_demo_json(tmp_path, capsys) -> None:
-    status = main(
-        ["demo", "--trials", "3", "--episodes", "5", "--timeout", "2", "--json",
-         "--out", str(tmp_path)]
-    )
+def _demo(tmp_path, capsys, *args: str) -> dict:
+    status = main(["demo", "--json", "--out", str(tmp_path), *args])
     assert status == 0
-    report = json.loads(capsys.readouterr().out)
+    return json.loads(capsys.readouterr().out)
+
+
+def test_demo_reasoning_corpp_tiger(tmp_path, capsys) -> None:
+    report = _demo(tmp_path, capsys, "--sections", "reasoning,corpp,tiger", "--trials", "3", "--timeout", "2")
     # 3 times x 2 locations in kb/intention/context.plog
     assert len(report["prior"]) == 6
     # P(interested | afternoon, library, one) = 0.875397 by brute-force
@@ -24,11 +26,31 @@ def test_demo_json(tmp_path, capsys) -> None:
     assert abs(row["p_classifier_one"] - 0.875397) < 1e-6
     assert [s["strategy"] for s in report["corpp"]["scores"]] == ["L", "R", "L+R", "P", "R+P", "L+R+P"]
     assert (tmp_path / "corpp.png").stat().st_size > 0
-    # |S| = tasks x items x recipients + term for the shipped dialog KB
-    entities = list_entities(shipped_kb("dialog"))
-    n = len(entities["task"]) * len(entities["item"]) * len(entities["recipient"])
-    assert report["dialog"]["sizes"]["states"] == n + 1
-    assert report["dialog"]["lower"] <= report["dialog"]["upper"]
     # Tiger's optimum at discount 0.95 is 19.3713 (../shared/models/REFERENCE.md)
     assert report["tiger"]["lower"] <= 19.3713 + 1e-4
     assert report["tiger"]["upper"] >= 19.3713 - 1e-4
+    assert "dialog" not in report  # only the sections asked for run
+
+
+@pytest.mark.skipif(not default_data_dir().is_dir(), reason="needs ../shared/data")
+def test_demo_planner_sections_report_every_agent(tmp_path, capsys) -> None:
+    report = _demo(
+        tmp_path, capsys, "--sections", "lcorpp,dialog,objects,search",
+        "--scale", "0.05", "--epochs", "2", "--episodes", "40",
+    )
+    # each section reports every agent of its experiment, on the trials asked for
+    # (--scale 0.05: LCORPP 100 -> 5, dialog 40 -> 2, objects 10 -> 1 (at least one))
+    lcorpp = {r["agent"]: r for r in report["lcorpp"]}
+    assert set(lcorpp) == {"L", "R", "P", "L+R", "R+P", "LCORPP"}
+    assert all(r["metrics"]["f1"]["n"] == 5 for r in lcorpp.values())
+    assert {r["agent"] for r in report["dialog"]} == {"dual_track", "baseline_1", "baseline_2", "fixed_n"}
+    assert all(r["metrics"]["success"]["n"] == 2 for r in report["dialog"])
+    assert {r["agent"] for r in report["objects"]} == {
+        "momdp", "random", "random_plus", "predefined", "predefined_plus"
+    }
+    rooms = {r["condition"]["room"] for r in report["search"]}
+    assert rooms == {"kitchen", "living_room", "bedroom", "bathroom", "all"}
+    # the sweep looks at all five locations of kb/search/map.lp: a stay at kitchen (1 unit),
+    # hall 1, bathroom 2, back to hall 2, living_room 1, bedroom 1 = 8 units x 10 per unit = 80
+    sweep = [r for r in report["search"] if r["agent"] == "predefined"]
+    assert all(r["metrics"]["cost"]["mean"] == pytest.approx(80.0) for r in sweep)
