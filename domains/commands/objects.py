@@ -236,13 +236,15 @@ def run_experiment(args: argparse.Namespace) -> int:
             path = agents_figure(
                 folder / f"objects_{args.dataset}.png",
                 records,
-                title=f"{args.dataset}: {args.trials} trials per condition, seed {args.seed}",
+                title=f"{args.dataset}: {args.trials} trials per condition, "
+                f"seed {args.seed}",
             )
         else:
             path = super_figure(
                 folder / f"objects_{args.dataset}_super.png",
                 records,
-                title=f"{args.dataset}: 2 queried + n irrelevant predicates, {args.trials} trials",
+                title=f"{args.dataset}: 2 queried + n irrelevant predicates, "
+                f"{args.trials} trials",
             )
         print(f"wrote {path}", file=sys.stderr)
     if args.json:

@@ -283,7 +283,7 @@ def world_from(
     seed: int = 0,
     max_denominator: int | None = None,
 ) -> _World:
-    """The world of a loaded (or synthetic) data set: objects shuffled by ``rng`` into folds.
+    """The world of a loaded (or synthetic) data set: objects shuffled into folds.
 
     ``tmp`` holds the generated knowledge folders; ``data`` is needed for
     ``perception="shipped"`` only.
@@ -504,7 +504,7 @@ def run_super(
     agents: Sequence[str] = ("momdp",),
     progress: Callable[[int, int], None] | None = None,
 ) -> list[dict[str, Any]]:
-    """The super-MOMDP experiment: ``properties`` queried plus ``n`` irrelevant predicates.
+    """The super-MOMDP experiment: ``properties`` queried, ``n`` irrelevant predicates.
 
     Every level runs the same trials (same seed: same objects, queries and
     draws); the learned rates are capped at denominator

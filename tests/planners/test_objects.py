@@ -204,7 +204,7 @@ def test_rescale_keeps_rates_to_the_denominator():
 
 
 def test_irrelevant_predicates_are_hidden_but_never_reported(learned_kb):
-    kb, counts = learned_kb
+    kb, _ = learned_kb
     # super-MOMDP: 2 queried + 1 irrelevant hidden factor: 6 * 2^3 + 1 = 49 states,
     # but the reports name the 2 queried predicates only: 2^2 = 4 reports
     # blue is queried, so only heavy is irrelevant: 6 * 2^2 + 1 states, 2 reports
@@ -229,7 +229,7 @@ def test_irrelevant_predicates_are_hidden_but_never_reported(learned_kb):
 
 
 def test_a_row_without_counts_is_uninformative(tmp_path):
-    # heavy has no positive test trial under look (TP + FN = 0): its yes-row is 1/2 each;
+    # heavy has no positive test trial under look (TP + FN = 0): its yes-row is 1/2;
     # its no-row is the counts (FP, TN) = (2, 8)/10
     write_learned(tmp_path, {("look", "heavy"): Confusion(tp=0, fp=2, fn=0, tn=8)})
     m = build(["heavy"], kb=[KB_DIR, tmp_path])

@@ -194,7 +194,7 @@ def test_nominal_costs_leave_out_the_illegal_penalty(world):
 
     m, _ = world
     c = dict(zip(m.actions.labels, _nominal_costs(m), strict=True))
-    # costs.lp defaults (constructor.py:448-466) and ask cost 50; reports are no behaviour
+    # costs.lp defaults (constructor.py:448-466) and ask cost 50; reports cost 0
     assert c["look"] == pytest.approx(0.5) and c["lift"] == pytest.approx(11.1)
     assert c["ask"] == pytest.approx(50.0) and c["reinit"] == pytest.approx(10.0)
     assert c["report(t(blue,yes,nil))"] == 0.0

@@ -1,4 +1,4 @@
-"""Query sampling and small runs of the object experiment (synthetic data: seconds, not minutes)."""
+"""Query sampling and small runs of the object experiment (synthetic data: seconds)."""
 
 from __future__ import annotations
 
