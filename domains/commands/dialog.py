@@ -7,9 +7,10 @@ it to ``KB/learned.lp`` (a later run knows it).  Answers the robot cannot
 read count as noise, as in the dissertation; Ctrl-D ends the dialog.
 
 The dialog POMDP and its knowledge-track twin are compiled from ``KB``
-(default: the shipped ``dialog`` KB).  ``--planner pomcp`` (the default)
-plans online from the current belief; ``--planner sarsop`` solves each KB
-version offline once (``--policy-dir`` keeps those policies between runs).
+(default: the shipped ``dialog`` KB).  ``--planner sarsop`` (the default)
+solves each KB version offline once, before its first question
+(``--policy-dir`` keeps those policies between runs); ``--planner pomcp``
+plans online from the current belief (for KBs too large to solve).
 """
 
 from __future__ import annotations
@@ -36,8 +37,10 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--planner",
         choices=("pomcp", "sarsop"),
-        default="pomcp",
-        help="online POMCP (default) or offline SARSOP per KB version",
+        default="sarsop",
+        help="offline SARSOP per KB version (default: on the shipped KB a 10 s "
+        "solve asks about 7 questions and is right 95%% of the time) or online "
+        "POMCP (right as often, about twice the questions)",
     )
     p.add_argument(
         "--simulations",

@@ -143,6 +143,8 @@ def test_kbsdm_dialog_in_a_terminal(kb: Path, tmp_path: Path) -> None:
             str(kb),
             "--max-turns",
             "8",
+            "--planner",
+            "pomcp",  # never consulted here (h = 0): no solve before the greeting
         ],
         env=env,
         encoding="utf-8",
