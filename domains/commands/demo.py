@@ -52,7 +52,10 @@ def register(subparsers: Any) -> None:
         "--scale", type=float, default=1.0,
         help="multiply every section's trial count (default 1; e.g. 0.1 for a quick look)",
     )
-    p.add_argument("--epochs", type=int, default=300, help="LSTM training epochs for LCORPP (default 300)")
+    p.add_argument(
+        "--epochs", type=int, default=60,
+        help="LSTM training epochs for the LCORPP section (default 60; the experiment uses 300)",
+    )
     p.add_argument("--data", default=None, help="the dissertation's data folder (default ../shared/data)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--timeout", type=float, default=30.0, help="solver time limit per model, s (default 30)")
