@@ -224,24 +224,11 @@ class Kernel:
         self._stacked[a] = got
         return got
 
-    def predict_all(self, idx: IntArray, val: FloatArray) -> FloatArray:
-        """Dense ``b @ T[a]`` for every action at once, shape (A, S)."""
-        if self._T_all is None:
-            self._T_all = _csr(sp.hstack(self.T, format="csr"))
-        t = self._T_all
-        starts, ends = t.indptr[idx], t.indptr[idx + 1]
-        lens = ends - starts
-        total = int(lens.sum())
-        offs = np.repeat(starts - np.cumsum(lens) + lens, lens) + np.arange(total)
-        w = t.data[offs] * np.repeat(val, lens)
-        out = np.bincount(t.indices[offs], weights=w, minlength=self.A * self.S)
-        return out.reshape(self.A, self.S)
+    def _weighted_rows(self, idx: IntArray, val: FloatArray) -> tuple[IntArray, FloatArray]:
+        """The nonzeros of the rows ``idx`` of [T[0] | ... | T[A-1]], weighted by ``val``.
 
-    def predict_support(self, idx: IntArray, val: FloatArray) -> tuple[IntArray, FloatArray]:
-        """``b @ T[a]`` for every action on its support only: (support, (A, len(support))).
-
-        The same numbers as :meth:`predict_all` restricted to the states some
-        action can reach, without building a dense (A, S) array.
+        Columns index ``a * S + s'``; summing the weights per column gives
+        ``b @ T[a]`` for every action.
         """
         if self._T_all is None:
             self._T_all = _csr(sp.hstack(self.T, format="csr"))
@@ -250,8 +237,21 @@ class Kernel:
         lens = ends - starts
         total = int(lens.sum())
         offs = np.repeat(starts - np.cumsum(lens) + lens, lens) + np.arange(total)
-        w = t.data[offs] * np.repeat(val, lens)
-        cols = t.indices[offs]
+        return t.indices[offs], t.data[offs] * np.repeat(val, lens)
+
+    def predict_all(self, idx: IntArray, val: FloatArray) -> FloatArray:
+        """Dense ``b @ T[a]`` for every action at once, shape (A, S)."""
+        cols, w = self._weighted_rows(idx, val)
+        out = np.bincount(cols, weights=w, minlength=self.A * self.S)
+        return out.reshape(self.A, self.S)
+
+    def predict_support(self, idx: IntArray, val: FloatArray) -> tuple[IntArray, FloatArray]:
+        """``b @ T[a]`` for every action on its support only: (support, (A, len(support))).
+
+        The same numbers as :meth:`predict_all` restricted to the states some
+        action can reach, without building a dense (A, S) array.
+        """
+        cols, w = self._weighted_rows(idx, val)
         act, st = np.divmod(cols, self.S)
         support, inv = np.unique(st, return_inverse=True)
         m = support.size
