@@ -45,7 +45,7 @@ import tempfile
 import time
 import zlib
 from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -405,18 +405,17 @@ def run_objects(
             raise EngineError(f"unknown agent `{a}`", hint=", ".join(AGENT_NAMES))
     rng = np.random.default_rng(seed)  # objects, queries, trial seeds
     irr_rng = np.random.default_rng([seed, 1])  # irrelevant predicates only
-    own_tmp = None
+    owned = ExitStack()  # a world of its own when none is shared
     if world is None:
-        own_tmp = tempfile.TemporaryDirectory(prefix="kbsdm-objects-")
-        world = _world(
-            dataset,
-            data,
-            np.random.default_rng([seed, 0]),
-            perception=perception,
-            n_folds=n_folds,
-            seed=seed,
-            max_denominator=max_denominator,
-            tmp=Path(own_tmp.name),
+        world = owned.enter_context(
+            open_world(
+                dataset,
+                data,
+                seed=seed,
+                n_folds=n_folds,
+                perception=perception,
+                max_denominator=max_denominator,
+            )
         )
     d = world.d
     candidates = _queryable(d)
@@ -472,8 +471,7 @@ def run_objects(
             if progress is not None:
                 progress(i + 1, trials)
     finally:
-        if own_tmp is not None:
-            own_tmp.cleanup()
+        owned.close()
     condition = {"dataset": dataset, "properties": properties, "irrelevant": irrelevant}
     out = []
     for a in agents:
