@@ -145,7 +145,8 @@ def _records_section(
 ) -> None:
     from domains.records import format_table
 
-    _say(quiet, title, *("  " + line for line in format_table(records, metrics)), *("  " + n for n in notes), "")
+    heading = [title] if title else []
+    _say(quiet, *heading, *("  " + line for line in format_table(records, metrics)), *("  " + n for n in notes), "")
 
 
 def lcorpp_section(
