@@ -5,10 +5,11 @@ The Agg backend is selected explicitly so plotting works without a display.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
-__all__ = ["bar_chart"]
+__all__ = ["bar_chart", "grouped_record_bars", "pyplot"]
 
 
 def bar_chart(
@@ -40,3 +41,60 @@ def bar_chart(
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def pyplot() -> Any:
+    """``matplotlib.pyplot`` with the Agg backend (plots need no display)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _field(record: Mapping[str, Any], key: str) -> Any:
+    return record["agent"] if key == "agent" else record["condition"].get(key)
+
+
+def grouped_record_bars(
+    ax: Any,
+    records: Sequence[Mapping[str, Any]],
+    metric: str,
+    *,
+    x_key: str,
+    x_values: Sequence[Any],
+    group_key: str,
+    group_values: Sequence[Any],
+    group_labels: Sequence[str] | None = None,
+) -> None:
+    """Bars of ``metric`` from tidy records, with their 95 % intervals as error bars.
+
+    One cluster per value of ``x_key`` and one bar per value of ``group_key``
+    in it (each key is ``"agent"`` or a condition key); the first record that
+    matches a pair is drawn, and a pair with no record leaves a gap.
+    """
+    width = 0.8 / max(1, len(group_values))
+    for j, g in enumerate(group_values):
+        pos: list[float] = []
+        mean: list[float] = []
+        below: list[float] = []
+        above: list[float] = []
+        for i, v in enumerate(x_values):
+            m = next(
+                (
+                    r["metrics"].get(metric)
+                    for r in records
+                    if _field(r, x_key) == v and _field(r, group_key) == g
+                ),
+                None,
+            )
+            if m is None:
+                continue
+            pos.append(i + (j - (len(group_values) - 1) / 2) * width)
+            mean.append(m["mean"])
+            below.append(max(m["mean"] - m["ci_low"], 0.0))
+            above.append(max(m["ci_high"] - m["mean"], 0.0))
+        label = group_labels[j] if group_labels is not None else str(g)
+        ax.bar(pos, mean, width, yerr=[below, above], capsize=2, label=label)
+    ax.set_xticks(range(len(x_values)), [str(v) for v in x_values])

@@ -13,6 +13,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from domains.plots import grouped_record_bars, pyplot
+
 __all__ = ["FIGURES", "figures"]
 
 #: File stem -> (title, metrics shown), one panel per metric.
@@ -41,40 +43,21 @@ AGENT_NAMES = {
 
 def figures(records: Sequence[dict[str, Any]], folder: str | Path) -> list[Path]:
     """Write the two figures as PNGs into ``folder``; return their paths."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
-
+    plt = pyplot()
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     sizes = list(dict.fromkeys(r["condition"]["kb_size"] for r in records))
     agents = list(dict.fromkeys(r["agent"] for r in records))
-    by_key = {(r["agent"], r["condition"]["kb_size"]): r for r in records}
-    width = 0.8 / max(1, len(agents))
     paths = []
     for stem, (title, metrics) in FIGURES.items():
         fig, axes = plt.subplots(
             1, len(metrics), figsize=(4.2 * len(metrics), 3.6), squeeze=False
         )
         for ax, name in zip(axes[0], metrics, strict=True):
-            x = np.arange(len(sizes))
-            for k, agent in enumerate(agents):
-                rows = [by_key.get((agent, s)) for s in sizes]
-                mean = [r["metrics"][name]["mean"] if r else np.nan for r in rows]
-                low = [r["metrics"][name]["ci_low"] if r else np.nan for r in rows]
-                high = [r["metrics"][name]["ci_high"] if r else np.nan for r in rows]
-                err = np.array([np.subtract(mean, low), np.subtract(high, mean)])
-                ax.bar(
-                    x + (k - (len(agents) - 1) / 2) * width,
-                    mean,
-                    width,
-                    yerr=np.clip(err, 0, None),
-                    capsize=2,
-                    label=AGENT_NAMES.get(agent, agent),
-                )
-            ax.set_xticks(x, [str(s) for s in sizes])
+            grouped_record_bars(
+                ax, records, name, x_key="kb_size", x_values=sizes, group_key="agent",
+                group_values=agents, group_labels=[AGENT_NAMES.get(a, a) for a in agents],
+            )
             ax.set_xlabel("|KB|")
             ax.set_ylabel(LABELS.get(name, name))
             ax.grid(axis="y", alpha=0.3)

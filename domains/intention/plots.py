@@ -15,16 +15,13 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from domains.plots import grouped_record_bars, pyplot
+
 __all__ = ["batch_lines", "grouped_bars", "strategy_bars"]
 
 
 def _plt() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+    return pyplot()
 
 
 def _metric(records: Sequence[dict[str, Any]], agent: str, name: str, **cond: Any) -> dict[str, float] | None:
@@ -64,19 +61,14 @@ def grouped_bars(
     groups: Sequence[Any], metric: str, title: str, labels: Sequence[str] | None = None,
 ) -> Path:
     """``metric`` per strategy, one bar per value of condition ``key`` (with 95 % intervals)."""
-    import numpy as np
-
     plt = _plt()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig, ax = plt.subplots(figsize=(8, 3.8))
-    width = 0.8 / max(1, len(groups))
-    x = np.arange(len(agents))
-    for j, g in enumerate(groups):
-        ms = [_metric(records, a, metric, **{key: g}) for a in agents]
-        ax.bar(x + (j - (len(groups) - 1) / 2) * width, [0.0 if m is None else m["mean"] for m in ms],
-               width, yerr=_errors(ms), capsize=2, label=str(labels[j] if labels else g))
-    ax.set_xticks(x, list(agents))
+    grouped_record_bars(
+        ax, records, metric, x_key="agent", x_values=list(agents), group_key=key,
+        group_values=list(groups), group_labels=[str(x) for x in labels] if labels else None,
+    )
     ax.set_ylabel(metric)
     ax.legend(title=key)
     ax.grid(axis="y", alpha=0.3)

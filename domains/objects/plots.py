@@ -15,18 +15,15 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from domains.plots import grouped_record_bars, pyplot
+
 __all__ = ["agents_figure", "super_figure"]
 
 METRICS = ("cost", "accuracy", "reward")
 
 
 def _plt() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+    return pyplot()
 
 
 def _err(m: Mapping[str, float]) -> tuple[float, float]:
@@ -45,34 +42,13 @@ def agents_figure(
     fig, axes = plt.subplots(
         1, len(METRICS), figsize=(4.4 * len(METRICS), 3.6), squeeze=False
     )
-    width = 0.8 / max(len(groups), 1)
     for ax, metric in zip(axes[0], METRICS, strict=True):
-        for g, k in enumerate(groups):
-            xs, ys, lo, hi = [], [], [], []
-            for i, a in enumerate(agents):
-                rec = [
-                    r
-                    for r in records
-                    if r["agent"] == a and r["condition"]["properties"] == k
-                ]
-                if not rec:
-                    continue
-                m = rec[0]["metrics"][metric]
-                xs.append(i + (g - (len(groups) - 1) / 2) * width)
-                ys.append(m["mean"])
-                e = _err(m)
-                lo.append(e[0])
-                hi.append(e[1])
-            ax.bar(
-                xs,
-                ys,
-                width,
-                yerr=[lo, hi],
-                capsize=2,
-                label=f"{k} propert{'y' if k == 1 else 'ies'}",
-            )
-        ax.set_xticks(range(len(agents)))
-        ax.set_xticklabels(agents, rotation=30)
+        grouped_record_bars(
+            ax, records, metric, x_key="agent", x_values=agents, group_key="properties",
+            group_values=groups,
+            group_labels=[f"{k} propert{'y' if k == 1 else 'ies'}" for k in groups],
+        )
+        ax.tick_params(axis="x", rotation=30)
         ax.set_title(metric)
         ax.grid(axis="y", alpha=0.3)
     axes[0][0].legend(fontsize=8)

@@ -580,10 +580,9 @@ def table(recs: Iterable[Mapping[str, Any]]) -> str:
 
 def plot(recs: Sequence[Mapping[str, Any]], folder: str | Path) -> list[Path]:
     """PNG plots: cost and success per room and agent; cost against extra objects."""
-    import matplotlib
+    from domains.plots import grouped_record_bars, pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
@@ -597,34 +596,12 @@ def plot(recs: Sequence[Mapping[str, Any]], folder: str | Path) -> list[Path]:
     agents = [a for a in AGENTS if any(r["agent"] == a for r in base)]
     if base:
         fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
-        width = 0.8 / max(len(agents), 1)
         for ax, metric in zip(axes, ("cost", "success"), strict=True):
-            for i, agent in enumerate(agents):
-                ms = [
-                    next(
-                        r["metrics"][metric]
-                        for r in base
-                        if r["agent"] == agent and r["condition"]["room"] == room
-                    )
-                    for room in rooms
-                ]
-                x = np.arange(len(rooms)) + i * width
-                ax.bar(
-                    x,
-                    [m["mean"] for m in ms],
-                    width,
-                    yerr=[
-                        [m["mean"] - m["ci_low"] for m in ms],
-                        [m["ci_high"] - m["mean"] for m in ms],
-                    ],
-                    capsize=2,
-                    label=agent,
-                )
-            ax.set_xticks(
-                np.arange(len(rooms)) + width * (len(agents) - 1) / 2,
-                rooms,
-                rotation=20,
+            grouped_record_bars(
+                ax, base, metric, x_key="room", x_values=rooms,
+                group_key="agent", group_values=agents,
             )
+            ax.tick_params(axis="x", rotation=20)
             ax.set_title(f"{metric} (Table 8.1)")
             ax.grid(axis="y", alpha=0.3)
         axes[0].legend(fontsize=8)
