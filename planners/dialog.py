@@ -55,6 +55,7 @@ __all__ = [
     "UNKNOWN",
     "Decision",
     "DualTrackManager",
+    "LookaheadPolicy",
     "ManagerSettings",
     "OnlinePolicy",
     "PolicyCache",
@@ -381,14 +382,7 @@ class OnlinePolicy:
         digest = model_digest(model)
         entry = self._planners.get(digest)
         if entry is None:
-            live = ~model.terminal
-            term = model.terminal.astype(float)
-            ending = np.array(
-                [
-                    bool(np.allclose((model.T[a] @ term)[live], 1.0))
-                    for a in range(model.n_actions)
-                ]
-            )
+            ending = _ending_actions(model)
             leaf = qmdp_values(Kernel(model)).max(axis=0)
 
             class Pruned(ExplicitSimulator):
@@ -434,6 +428,162 @@ class OnlinePolicy:
             return best_report
         ask = max(questions, key=questions.__getitem__)
         return best_report if float(exact.max()) >= questions[ask] else ask
+
+
+def _ending_actions(model: POMDP) -> np.ndarray:
+    """Actions that end the episode from every live state (the reports)."""
+    live = ~model.terminal
+    term = model.terminal.astype(float)
+    return np.array(
+        [
+            bool(np.allclose((model.T[a] @ term)[live], 1.0))
+            for a in range(model.n_actions)
+        ]
+    )
+
+
+def _dense(m: Any) -> np.ndarray:
+    return np.asarray(m.toarray() if hasattr(m, "toarray") else m, dtype=np.float64)
+
+
+class LookaheadPolicy:
+    """Expectimax over questions with exact Bayes updates (the online planner).
+
+    The dialog track's belief is small and exact, so instead of sampling
+    (:class:`OnlinePolicy`) this planner enumerates: the value of a belief
+    ``b`` at depth ``d`` is
+
+        V_d(b) = max( max_r b . R[r],
+                      max_q b . R[q] + discount * sum_o Pr(o | b, q) V_{d-1}(b^{q,o}) )
+
+    over the reports ``r`` (actions that end the dialog, valued exactly) and
+    the questions ``q``, with ``b^{q,o}`` the exact posterior.  The leaf
+    ``V_0`` is ``leaf``:
+
+    * ``"report"`` (default): the best report at the leaf belief, the value
+      of stopping there -- a lower bound on the optimal value, so the
+      planner asks only while ``depth`` more questions are expected to pay
+      for themselves;
+    * ``"qmdp"``: the Q_MDP upper bound (every state's value as if it were
+      known), the optimistic leaf that makes :class:`OnlinePolicy` ask long.
+
+    Both terms are linear in ``b``, so the recursion runs on unnormalised
+    beliefs (``V(c b) = c V(b)``) and a level of the tree is one batch of
+    matrix products.  Below the root only the ``width`` questions with the
+    best one-step value at the root are expanded (the same set at every
+    inner node), which keeps depth 3 cheap at 10 x 10 requests; ``width``
+    None expands every question.
+    """
+
+    def __init__(
+        self, depth: int = 2, *, leaf: str = "report", width: int | None = 8
+    ) -> None:
+        if depth < 1:
+            raise EngineError(f"the lookahead depth must be at least 1, actual {depth}")
+        if leaf not in ("report", "qmdp"):
+            raise EngineError(
+                f"unknown lookahead leaf `{leaf}`", hint="use report or qmdp"
+            )
+        if width is not None and width < 1:
+            raise EngineError(f"the lookahead width must be at least 1, actual {width}")
+        self.depth = depth
+        self.leaf = leaf
+        self.width = width
+        self._models: dict[str, Any] = {}
+
+    def _prepare(self, model: POMDP) -> dict[str, Any]:
+        digest = model_digest(model)
+        entry = self._models.get(digest)
+        if entry is None:
+            ending = _ending_actions(model)
+            questions = []
+            for a in np.flatnonzero(~ending):
+                t = _dense(model.T[a])
+                z = _dense(model.Z[a])
+                cols = np.flatnonzero(z.sum(axis=0) > 0)
+                identity = bool(np.array_equal(t, np.eye(model.n_states)))
+                questions.append((int(a), None if identity else t, z[:, cols].T))
+            entry = {
+                "reports": np.flatnonzero(ending),
+                "report_R": np.asarray(model.R[ending], dtype=np.float64),
+                "questions": questions,
+                "R": np.asarray(model.R, dtype=np.float64),
+                "discount": float(model.discount),
+            }
+            if self.leaf == "qmdp":
+                from planners.solvers import qmdp_values
+                from planners.solvers.base import Kernel
+
+                entry["Q"] = qmdp_values(Kernel(model))
+            self._models[digest] = entry
+        return entry
+
+    def _leaf(self, entry: dict[str, Any], B: np.ndarray) -> np.ndarray:
+        if self.leaf == "qmdp":
+            return (B @ entry["Q"].T).max(axis=1)
+        return (B @ entry["report_R"].T).max(axis=1)
+
+    def _question_values(
+        self,
+        entry: dict[str, Any],
+        B: np.ndarray,
+        depth: int,
+        questions: list[tuple[int, Any, np.ndarray]],
+        inner: list[tuple[int, Any, np.ndarray]],
+    ) -> np.ndarray:
+        """(N, len(questions)): question values at the (unnormalised) rows of B."""
+        children, sizes = [], []
+        for _, t, zt in questions:
+            reached = B if t is None else B @ t
+            children.append(reached[:, None, :] * zt[None, :, :])
+            sizes.append(zt.shape[0])
+        n = B.shape[0]
+        stacked = np.concatenate(children, axis=1).reshape(-1, B.shape[1])
+        future = self._value(entry, stacked, depth - 1, inner).reshape(n, -1)
+        bounds = np.cumsum([0, *sizes])
+        sums = np.add.reduceat(future, bounds[:-1], axis=1)
+        R = entry["R"][[q for q, _, _ in questions]]
+        return B @ R.T + entry["discount"] * sums
+
+    def _value(
+        self,
+        entry: dict[str, Any],
+        B: np.ndarray,
+        depth: int,
+        inner: list[tuple[int, Any, np.ndarray]],
+    ) -> np.ndarray:
+        if depth == 0:
+            return self._leaf(entry, B)
+        stop = (B @ entry["report_R"].T).max(axis=1)
+        if not inner:
+            return stop
+        q = self._question_values(entry, B, depth, inner, inner)
+        return np.maximum(stop, q.max(axis=1))
+
+    def action_values(self, model: POMDP, belief: Belief) -> dict[int, float]:
+        """Action index -> lookahead value at ``belief`` (reports: exactly b . R)."""
+        entry = self._prepare(model)
+        b = np.asarray(belief.p, dtype=np.float64)[None, :]
+        values = {
+            int(r): float(v)
+            for r, v in zip(entry["reports"], (b @ entry["report_R"].T)[0], strict=True)
+        }
+        questions = entry["questions"]
+        if not questions:
+            return values
+        inner = questions
+        if self.depth > 1 and self.width is not None and len(questions) > self.width:
+            one = self._question_values(entry, b, 1, questions, [])[0]
+            keep = np.argsort(-one, kind="stable")[: self.width]
+            inner = [questions[i] for i in sorted(keep)]
+        q = self._question_values(entry, b, self.depth, questions, inner)[0]
+        values.update({a: float(v) for (a, _, _), v in zip(questions, q, strict=True)})
+        return values
+
+    def __call__(self, model: POMDP, belief: Belief) -> int:
+        values = self.action_values(model, belief)
+        # Highest value; ties go to the lowest action index (deterministic).
+        return max(sorted(values), key=values.__getitem__)
 
 
 class SizeSwitchPolicy:

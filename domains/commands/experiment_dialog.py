@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -59,10 +60,36 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "a 60 s SARSOP solve certifies 16.6 at 65 states, -13.9 at 101)",
     )
     p.add_argument(
+        "--online-planner",
+        default="lookahead",
+        choices=("lookahead", "pomcp"),
+        help="the online planner: expectimax over questions with exact belief "
+        "updates (default) or POMCP with Q_MDP leaves",
+    )
+    p.add_argument(
+        "--depth",
+        type=int,
+        default=3,
+        help="questions looked ahead by the lookahead planner (default 3)",
+    )
+    p.add_argument(
+        "--width",
+        type=int,
+        default=8,
+        help="questions expanded below the root by the lookahead planner (default 8)",
+    )
+    p.add_argument(
+        "--leaf",
+        default="report",
+        choices=("report", "qmdp"),
+        help="lookahead leaf value: the best report at the leaf belief (a lower "
+        "bound, default) or Q_MDP (an upper bound)",
+    )
+    p.add_argument(
         "--simulations",
         type=int,
         default=1000,
-        help="POMCP simulations per turn of the online planner (default 1000)",
+        help="POMCP simulations per turn (--online-planner pomcp; default 1000)",
     )
     p.add_argument(
         "--wh-accuracy",
@@ -96,12 +123,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def make_policy(args: argparse.Namespace):  # a planners.dialog Policy
     """The dialog planner the options ask for (one object serves every KB size)."""
-    from planners.dialog import OnlinePolicy, PolicyCache, SizeSwitchPolicy
+    from planners.dialog import (
+        LookaheadPolicy,
+        OnlinePolicy,
+        PolicyCache,
+        SizeSwitchPolicy,
+    )
 
     offline = PolicyCache(
         solver=args.solver, timeout=args.timeout, seed=args.seed, folder=args.policies
     )
-    online = OnlinePolicy(args.simulations, seed=args.seed)
+    online: Any
+    if args.online_planner == "pomcp":
+        online = OnlinePolicy(args.simulations, seed=args.seed)
+    else:
+        online = LookaheadPolicy(args.depth, leaf=args.leaf, width=args.width)
     if args.planner == "offline":
         return offline
     if args.planner == "online":

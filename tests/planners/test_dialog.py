@@ -268,6 +268,7 @@ def test_online_policy_values_reports_exactly(kb: Path) -> None:
     # 0.99 on (phone, erin): reporting it is worth 0.99*40 - 0.01*40 = 39.2,
     # more than any question can earn (-1.0 + 0.999 * 40 = 38.96): it reports.
     p = np.zeros(model.n_states)
+
     def at(item: str, recipient: str) -> int:
         return model.states.index(
             {"task": "delivery", "item": item, "recipient": recipient}
@@ -295,3 +296,122 @@ def test_size_switch_policy(kb: Path) -> None:
     assert SizeSwitchPolicy(offline, online, 21)(m.model, m.b) == 0
     assert SizeSwitchPolicy(offline, online, 20)(m.model, m.b) == 1
     assert calls == ["offline", "online"]
+
+
+def test_lookahead_one_question_by_hand(kb: Path) -> None:
+    from planners.dialog import LookaheadPolicy
+
+    m = DualTrackManager(kb, policy=never)  # 5 items x 4 recipients (entities.lp)
+    model, b = m.model, m.b
+    q = LookaheadPolicy(1).action_values(model, b)
+    value = {model.actions.label(a): v for a, v in q.items()}
+    # params.lp: report +-40, wh -1.5, confirm -1, yes/no 0.8, discount 0.999;
+    # wh-accuracy 0.80 - 0.01 per value beyond 3: 0.78 (5 items), 0.79 (4).
+    # A report from the uniform belief: 40/20 - 40*19/20 = -36.
+    assert value["report(delivery,coffee,alice)"] == pytest.approx(-36.0)
+    # ask(item): the heard item has posterior 0.78, so the best report is
+    # right with 0.78/4 = 0.195: 80*0.195 - 40 = -24.4 whatever is heard.
+    assert value["ask(item)"] == pytest.approx(-1.5 + 0.999 * -24.4)
+    # ask(recipient): 0.79/5 = 0.158 -> 80*0.158 - 40 = -27.36.
+    assert value["ask(recipient)"] == pytest.approx(-1.5 + 0.999 * -27.36)
+    # confirm(item,coffee): "yes" (prob 0.32) puts 0.04 on each coffee request
+    # (unnormalised), a report worth 0.04*40 - 0.28*40 = -9.6; "no" (0.68)
+    # leaves 0.04 on each other request: 0.04*40 - 0.64*40 = -24.
+    assert value["confirm(item,coffee)"] == pytest.approx(-1.0 + 0.999 * (-9.6 - 24))
+    # The one-valued task is always heard right: asking it only costs.
+    assert value["ask(task)"] == pytest.approx(-1.5 + 0.999 * -36.0)
+    assert model.actions.label(LookaheadPolicy(1)(model, b)) == "ask(item)"
+
+
+def _expectimax(model, belief, depth: int) -> float:
+    """Plain recursive expectimax with normalised Bayes updates (engine.belief)."""
+    from engine.belief import update
+
+    reports = [
+        a
+        for a in range(model.n_actions)
+        if model.actions.label(a).startswith("report(")
+    ]
+    best = max(float(model.R[a] @ belief.p) for a in reports)
+    if depth == 0:
+        return best
+    for a in range(model.n_actions):
+        if a in reports:
+            continue
+        future = 0.0
+        predicted = model.T[a].T @ belief.p
+        prob = np.asarray(model.Z[a].T @ predicted).ravel()
+        for o in np.flatnonzero(prob > 1e-12):
+            future += prob[o] * _expectimax(
+                model, update(model, belief, a, o), depth - 1
+            )
+        best = max(best, float(model.R[a] @ belief.p) + model.discount * future)
+    return best
+
+
+def test_lookahead_matches_plain_expectimax(kb: Path) -> None:
+    from engine.belief import update
+    from planners.dialog import LookaheadPolicy
+
+    m = DualTrackManager(kb, policy=never)
+    model = m.model
+    # A belief after two answers, so that no two questions tie.
+    b = update(
+        model,
+        m.b,
+        model.actions.index("ask(item)"),
+        model.observations.index("heard(item,phone)"),
+    )
+    b = update(
+        model,
+        b,
+        model.actions.index("confirm(recipient,erin)"),
+        model.observations.index("yes"),
+    )
+    fast = LookaheadPolicy(2, width=None).action_values(model, b)
+    for a in (
+        model.actions.index(x)
+        for x in (
+            "ask(item)",
+            "ask(recipient)",
+            "confirm(item,phone)",
+            "confirm(recipient,bob)",
+            "report(delivery,phone,erin)",
+        )
+    ):
+        label = model.actions.label(a)
+        if label.startswith("report("):
+            expected = float(model.R[a] @ b.p)
+        else:
+            predicted = model.T[a].T @ b.p
+            prob = np.asarray(model.Z[a].T @ predicted).ravel()
+            expected = float(model.R[a] @ b.p) + model.discount * sum(
+                prob[o] * _expectimax(model, update(model, b, a, o), 1)
+                for o in np.flatnonzero(prob > 1e-12)
+            )
+        assert fast[a] == pytest.approx(expected, abs=1e-9), label
+
+
+def test_lookahead_reports_when_sure(kb: Path) -> None:
+    from engine.belief import Belief
+    from planners.dialog import LookaheadPolicy
+
+    m = DualTrackManager(kb, policy=never)
+    model = m.model
+    p = np.zeros(model.n_states)
+    p[
+        model.states.index({"task": "delivery", "item": "phone", "recipient": "erin"})
+    ] = 0.99
+    p[model.states.index({"task": "delivery", "item": "apple", "recipient": "bob"})] = (
+        0.01
+    )
+    # Reporting is worth 0.99*40 - 0.01*40 = 39.2; no question can earn more
+    # than -1 + 0.999*40 = 38.96.
+    policy = LookaheadPolicy(3)
+    assert model.actions.label(policy(model, Belief(model.states, p))) == (
+        "report(delivery,phone,erin)"
+    )
+    with pytest.raises(EngineError):
+        LookaheadPolicy(0)
+    with pytest.raises(EngineError):
+        LookaheadPolicy(2, leaf="guess")
