@@ -59,8 +59,9 @@ import numpy as np
 
 from domains.records import mean_metric, record
 from domains.search import KB_DIR, kb_settings
-from domains.search.corpp import commonsense_rules, corpp_prior
+from domains.search.corpp import commonsense_rules, corpp_prior, map_trust
 from domains.search.data import ROOM_SCENES, Scene, load_scenes, load_visual_genome
+from domains.search.network import noisy_posterior
 from domains.search.potentials import (
     RelationModel,
     RelationSpec,
@@ -73,7 +74,6 @@ from domains.search.world import DetectorSpec, World, WorldSpec, detect, make_wo
 from engine.belief import Belief, update
 from engine.compile import compile_kb
 from engine.errors import EngineError, UnknownName, did_you_mean
-from engine.markov import posterior_target_location
 from engine.model import POMDP
 from engine.scene_graph import GlobalSceneGraph, ScenePotentials, parse_facts
 from planners.search import SarpController
@@ -149,6 +149,7 @@ class Setup:
     detector: DetectorSpec
     world_spec: WorldSpec
     rules: dict[str, dict[str, float]]
+    trust: float
     model: POMDP
     policy: Any
     steps: int
@@ -228,14 +229,15 @@ def build_setup(
     all_scenes = load_scenes(data_dir)
     vg = load_visual_genome(data_dir)
     rules = commonsense_rules(kb / "corpp" / "commonsense.plog")
+    trust = map_trust(kb / "corpp" / "commonsense.plog")
     rng = np.random.default_rng([seed, 0])
     spec = RelationSpec.load(kb / "relations.lp")
     world_spec = WorldSpec.load(kb / "world.lp")
-    relations = RelationModel.build(all_scenes, vg, spec, rng, rules)
+    relations = RelationModel.build(all_scenes, vg, spec, rng)
     potentials, n_images = {}, 0
     for room in ROOM_SCENES:
         scenes = [s for s in all_scenes if s.room == room]
-        images = scene_images(scenes, relations, spec.views, world_spec.colocation, rng)
+        images = scene_images(scenes, relations, spec.views, world_spec, rng)
         n_images += len(images)
         if room in rooms:
             potentials[room] = ScenePotentials.from_text(
@@ -267,6 +269,7 @@ def build_setup(
         detector=DetectorSpec.load(kb / "world.lp"),
         world_spec=world_spec,
         rules=rules,
+        trust=trust,
         model=model,
         policy=solve_once(model),
         steps=step_limit(kb / "experiment.lp"),
@@ -345,7 +348,7 @@ def run_pomdp_agent(
     ctrl = setup.controller(model, policy)
     prior = None
     if agent == "corpp":
-        prior_t = corpp_prior(target, locs, world.placement, setup.rules)
+        prior_t = corpp_prior(target, locs, world.map_labels, setup.rules, setup.trust)
         p = np.zeros(model.n_states)
         col_t = model.states.column("target")
         init = np.asarray(model.initial, dtype=float)
@@ -360,6 +363,7 @@ def run_pomdp_agent(
     ]
     s = _state(model, world, target, robot, extras if scaled else ())
     graph = GlobalSceneGraph()
+    visited: list[str] = []
     cost = 0.0
     for step in range(1, setup.steps + 1):
         a = ctrl.act()
@@ -374,12 +378,17 @@ def run_pomdp_agent(
         p_q = None
         if agent == "sarp":
             graph = graph.merge(local)
+            if robot not in visited:
+                visited.append(robot)
             if o.endswith(",detected)"):
-                p_q = posterior_target_location(
+                p_q = noisy_posterior(
                     graph,
+                    visited,
                     setup.potentials[room],
                     target,
                     locs,
+                    accuracy=setup.detector.accuracy,
+                    false_positive=setup.detector.false_positive,
                     hidden=extras,
                     floor=setup.floor,
                     min_relation=setup.min_relation,

@@ -39,11 +39,10 @@ So which objects can appear together is real (the scene lists) while the
 relations and the split of a scene into views are synthetic; ``learned.lp``
 says so in its header.
 
-CORPP's hand-written commonsense rules (``kb/search/corpp/commonsense.plog``,
-e.g. ``pr(near_book = bed) = 8/10``) override step 2 for the types they name:
-such a type is related to its rule partner with the rule's probability when
-the partner is in the scene (``RelationModel.commonsense``).  The worlds thus
-follow the rules CORPP knows; the rules are assumptions, not data.
+No agent's knowledge enters the generator: CORPP's hand-written rules
+(``kb/search/corpp/commonsense.plog``) are general knowledge whose numbers
+differ from whatever the seeded preferences make of a world.  (An earlier
+version made each rule's type follow its rule, so the worlds obeyed CORPP.)
 The simulated worlds (:mod:`domains.search.world`) draw their relations from
 the same model, which is the premise of SARP: the data set is representative
 of the environments.
@@ -56,10 +55,11 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -67,6 +67,9 @@ from domains.search import KB_DIR, kb_settings
 from domains.search.data import Scene, VisualGenome
 from engine.errors import EngineError, KnowledgeError, SourceSpan
 from engine.kb_edit import write_atomic
+
+if TYPE_CHECKING:
+    from domains.search.world import WorldSpec
 
 __all__ = [
     "Image",
@@ -202,12 +205,6 @@ class RelationModel:
     weights: dict[str, dict[str, float]]
     predicate: dict[str, dict[str, str]]
     rate: float
-    #: ``{type: {partner type: probability}}`` from CORPP's commonsense rules
-    #: (:func:`domains.search.corpp.commonsense_rules`): a type with a rule
-    #: is related to that partner with the rule's probability when the
-    #: partner is in the scene (the world follows the rules CORPP knows).
-    commonsense: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
-
     @classmethod
     def build(
         cls,
@@ -215,13 +212,8 @@ class RelationModel:
         vg: VisualGenome,
         spec: RelationSpec,
         seed: int | np.random.Generator | None = None,
-        commonsense: Mapping[str, Mapping[str, float]] | None = None,
     ) -> RelationModel:
-        """Draw the preferences for every ordered pair of types sharing a scene.
-
-        ``commonsense`` (see the attribute) overrides the drawn preference of
-        the types it names; the draws of the other types are unchanged.
-        """
+        """Draw the preferences for every ordered pair of types sharing a scene."""
         rng = np.random.default_rng(seed)
         for p in spec.predicates:
             if p not in vg.predicate_counts:
@@ -245,7 +237,7 @@ class RelationModel:
             ps = rng.choice(len(spec.predicates), size=len(bs), p=pred_p)
             weights[a] = dict(zip(bs, (float(x) for x in w), strict=True))
             predicate[a] = {b: spec.predicates[k] for b, k in zip(bs, ps, strict=True)}
-        return cls(weights, predicate, spec.rate, dict(commonsense or {}))
+        return cls(weights, predicate, spec.rate)
 
     def relations(
         self, objects: Sequence[str], rng: np.random.Generator
@@ -253,20 +245,7 @@ class RelationModel:
         """Synthetic relations of one scene with these object types."""
         objs = sorted(set(objects))
         out = set()
-        present = set(objs)
         for a in objs:
-            rule = self.commonsense.get(a)
-            if rule:
-                u, chosen = rng.random(), None
-                for b, q in sorted(rule.items()):
-                    if b in present and b != a and u < q:
-                        chosen = b
-                        break
-                    u -= q
-                if chosen is not None:
-                    p = self.predicate.get(a, {}).get(chosen, "near")
-                    out.add((a, p, chosen))
-                    continue
             others = [b for b in objs if b != a and b in self.weights.get(a, {})]
             if not others or rng.random() >= self.rate:
                 continue
@@ -282,7 +261,7 @@ def scene_images(
     scenes: Sequence[Scene],
     model: RelationModel,
     views: int,
-    colocation: float,
+    world: WorldSpec | float,
     seed: int | np.random.Generator | None = None,
 ) -> list[Image]:
     """Local views of the scenes: ``views`` images per scene.
@@ -296,11 +275,12 @@ def scene_images(
     """
     from domains.search.world import WorldSpec, make_world
 
+    spec = world if isinstance(world, WorldSpec) else WorldSpec(float(world))
     rng = np.random.default_rng(seed)
     names = tuple(f"view{i}" for i in range(views))
     images = []
     for s in scenes:
-        world = make_world(s, names, model, WorldSpec(colocation), rng)
+        world = make_world(s, names, model, spec, rng)
         for loc in names:
             local = world.local_graph(loc)
             if local.objects:
@@ -366,13 +346,12 @@ def build_learned(
 
     scenes = load_scenes(data_dir, rooms)
     vg = load_visual_genome(data_dir)
-    from domains.search.corpp import commonsense_rules
     from domains.search.world import WorldSpec
 
     spec = RelationSpec.load()
     rng = np.random.default_rng(seed)
-    model = RelationModel.build(scenes, vg, spec, rng, commonsense_rules())
-    images = scene_images(scenes, model, spec.views, WorldSpec.load().colocation, rng)
+    model = RelationModel.build(scenes, vg, spec, rng)
+    images = scene_images(scenes, model, spec.views, WorldSpec.load(), rng)
     out = Path(out) if out is not None else KB_DIR / "learned.lp"
     out.parent.mkdir(parents=True, exist_ok=True)
     header = [

@@ -1,10 +1,13 @@
 """Simulated search environments and a simulated scene-graph detector.
 
 A :class:`World` places the objects of one real AI2-THOR scene list at a
-few discrete locations.  Placement follows the scene's relations, drawn from
-the same :class:`~domains.search.potentials.RelationModel` that filled the
-data set: objects are placed in a seeded random order, and an object whose
-relation partner is already placed goes to the partner's location with
+few discrete locations.  Furniture (``map_furniture/1``) is placed first
+from a semantic map whose labels may be outdated (``map_label_kept/1``); the
+map's labels are kept with the world for CORPP.  Placement follows the
+scene's relations, drawn from the same
+:class:`~domains.search.potentials.RelationModel` that filled the data set:
+objects are placed in a seeded random order, and an object whose relation
+partner is already placed goes to the partner's location with
 probability ``colocation`` (``kb/search/world.lp``), elsewhere uniformly;
 partners are placed before the objects related to them.  A
 relation holds in the world when its two objects share a location.
@@ -22,7 +25,7 @@ same detections.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -38,14 +41,45 @@ __all__ = ["DetectorSpec", "World", "WorldSpec", "detect", "make_world"]
 
 @dataclass(frozen=True)
 class WorldSpec:
-    """Placement setting (``colocation/1`` in ``kb/search/world.lp``)."""
+    """Placement settings (``kb/search/world.lp``).
+
+    Attributes
+    ----------
+    colocation
+        ``colocation/1``: Pr(an object goes to its placed partner's location).
+    furniture
+        ``map_furniture/1``: the large, rarely moved types a semantic map
+        labels (fridge, bed, ...).  They are placed first, from the map.
+    map_kept
+        ``map_label_kept/1``: Pr(a labelled piece of furniture still stands
+        where the map says); otherwise it stands at one of the other
+        locations, uniformly.
+    """
 
     colocation: float
+    furniture: tuple[str, ...] = ()
+    map_kept: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("colocation", "map_kept"):
+            value = getattr(self, name)
+            if not 0.0 <= value <= 1.0:
+                raise EngineError(
+                    f"world setting {name} must be in [0, 1], got {value}"
+                )
 
     @classmethod
     def load(cls, path: str | Path | None = None) -> WorldSpec:
-        got = kb_settings(Path(path) if path else KB_DIR / "world.lp", ["colocation"])
-        return cls(float(got["colocation"]))
+        got = kb_settings(
+            Path(path) if path else KB_DIR / "world.lp",
+            ["colocation", "map_label_kept"],
+            ["map_furniture"],
+        )
+        return cls(
+            float(got["colocation"]),
+            tuple(sorted(got["map_furniture"])),
+            float(got["map_label_kept"]),
+        )
 
 
 @dataclass(frozen=True)
@@ -97,12 +131,17 @@ class World:
         ``{object type: location}``; each type of the scene once.
     relations
         ``(subject, predicate, object)`` triples that hold (co-located).
+    map_labels
+        ``{furniture type: location}``: what the robot's semantic map says
+        (drawn before the world; each piece is still there with probability
+        ``WorldSpec.map_kept``).  Only CORPP reads it; SARP perceives.
     """
 
     scene: str
     locations: tuple[str, ...]
     placement: dict[str, str]
     relations: frozenset[tuple[str, str, str]]
+    map_labels: dict[str, str] = field(default_factory=dict)
 
     def location_of(self, obj: str) -> str:
         """Where ``obj`` is; raises UnknownName with a suggestion."""
@@ -139,6 +178,14 @@ def make_world(
 ) -> World:
     """Place ``scene``'s objects at ``locations`` following its relations.
 
+    First the map: each furniture type of the scene (``spec.furniture``) gets
+    a labelled location, uniformly; the furniture stays there with
+    probability ``spec.map_kept``, else it stands at another location,
+    uniformly (so its location is uniform either way, and the data set's
+    views, built the same way, see no label).  Then the other objects,
+    partners first, as in the module docstring; furniture is not moved
+    towards its own partner.
+
     Raises
     ------
     EngineError
@@ -163,14 +210,24 @@ def make_world(
             obj = partner.get(obj)
         order += reversed(chain)
     placement: dict[str, str] = {}
+    labels: dict[str, str] = {}
+    for obj in sorted(set(scene.objects) & set(spec.furniture)):
+        labels[obj] = locs[int(rng.integers(len(locs)))]
+        if len(locs) == 1 or rng.random() < spec.map_kept:
+            placement[obj] = labels[obj]
+        else:
+            rest = [x for x in locs if x != labels[obj]]
+            placement[obj] = rest[int(rng.integers(len(rest)))]
     for obj in order:
+        if obj in placement:
+            continue
         p = partner.get(obj)
         if p in placement and rng.random() < spec.colocation:
             placement[obj] = placement[p]
         else:
             placement[obj] = locs[int(rng.integers(len(locs)))]
     held = frozenset(r for r in drawn if placement[r[0]] == placement[r[2]])
-    return World(scene.name, locs, dict(sorted(placement.items())), held)
+    return World(scene.name, locs, dict(sorted(placement.items())), held, labels)
 
 
 def detect(

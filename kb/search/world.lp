@@ -25,3 +25,21 @@ detector_false_positive("0.1").
 
 % Pr(a true relation between two detected objects is reported).
 detector_relation_accuracy("0.8").
+
+% ---- the semantic map (CORPP's only view of the world before it looks) -----
+% Large, rarely moved AI2-THOR types that a robot's semantic map labels with
+% their location.  An assumption of this re-implementation: the furniture and
+% fixed appliances among the types of ../shared/data/sarp_scene_graphs.  In
+% each world (domains/search/world.py) every one of them present in the scene
+% gets a labelled location (uniform), and stands there with probability
+% map_label_kept, else at one of the other locations (uniform): the map may be
+% outdated.  The label is what CORPP's rules are applied to; SARP and the
+% uniform POMDP do not read the map.
+map_furniture(arm_chair). map_furniture(bathtub). map_furniture(bed).
+map_furniture(cabinet). map_furniture(coffee_machine).
+map_furniture(coffee_table). map_furniture(counter_top). map_furniture(desk).
+map_furniture(dining_table). map_furniture(dresser). map_furniture(fridge).
+map_furniture(microwave). map_furniture(shelf). map_furniture(side_table).
+map_furniture(sink_basin). map_furniture(sofa). map_furniture(stove_burner).
+map_furniture(television). map_furniture(toilet).
+map_label_kept("0.8").

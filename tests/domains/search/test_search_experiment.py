@@ -7,7 +7,7 @@ import pytest
 
 from domains.commands.experiment_search import _levels
 from domains.search import experiment as E
-from domains.search.corpp import commonsense_rules, corpp_prior
+from domains.search.corpp import commonsense_rules, corpp_prior, map_trust
 from domains.search.data import Scene, VisualGenome
 from domains.search.potentials import (
     RelationModel,
@@ -33,8 +33,8 @@ def setup() -> E.Setup:
     vg = VisualGenome({}, dict.fromkeys(spec.predicates, 1), {})
     rng = np.random.default_rng(0)
     rules = commonsense_rules()
-    relations = RelationModel.build(SCENES, vg, spec, rng, rules)
-    images = scene_images(SCENES, relations, spec.views, 0.85, rng)
+    relations = RelationModel.build(SCENES, vg, spec, rng)
+    images = scene_images(SCENES, relations, spec.views, WorldSpec.load(), rng)
     pots = ScenePotentials.from_text("\n".join(learned_facts(images)))
     model = E.compile_search()
     policy = solve(model, "sarsop", timeout=2, seed=0).policy
@@ -48,6 +48,7 @@ def setup() -> E.Setup:
         detector=DetectorSpec.load(),
         world_spec=WorldSpec.load(),
         rules=rules,
+        trust=map_trust(),
         model=model,
         policy=policy,
         steps=E.step_limit(),
@@ -83,7 +84,7 @@ def test_sarp_biases_only_on_detected(
     """Pr(Q | V) is asked once per Detected observation, never otherwise."""
     calls: list[int] = []
     observations: list[str] = []
-    real = E.posterior_target_location
+    real = E.noisy_posterior
     real_obs = E._observation
 
     def spy(*args, **kwargs):  # type: ignore[no-untyped-def]
@@ -95,7 +96,7 @@ def test_sarp_biases_only_on_detected(
         observations.append(o)
         return local, o
 
-    monkeypatch.setattr(E, "posterior_target_location", spy)
+    monkeypatch.setattr(E, "noisy_posterior", spy)
     monkeypatch.setattr(E, "_observation", spy_obs)
     for t in range(6):
         rng = np.random.default_rng([9, t])
@@ -153,13 +154,19 @@ def test_predefined_sweep_plan(setup: E.Setup) -> None:
 
 def test_corpp_rules_and_prior() -> None:
     rules = commonsense_rules()
-    # kb/search/corpp/commonsense.plog: pr(near_book = bed) = 8/10, the rest elsewhere.
+    # kb/search/corpp/commonsense.plog: pr(near_book = bed) = 8/10, the rest
+    # elsewhere; pr(map_entry = current) = 9/10.
     assert rules["book"] == pytest.approx({"bed": 0.8})
+    assert map_trust() == pytest.approx(0.9)
     locs = ["l1", "l2", "l3", "l4"]
     p = corpp_prior("book", locs, {"bed": "l3"}, rules)
-    # 0.8 at the bed's location, 0.2 spread over the four: 0.85 and 0.05.
+    # trusting the map fully: 0.8 at the bed's label, 0.2 spread over the four.
     assert p == pytest.approx({"l1": 0.05, "l2": 0.05, "l3": 0.85, "l4": 0.05})
-    # no bed in the scene, or no rule for the type: uniform.
+    # trust 0.9: 0.8 * 0.9 + 0.05 = 0.77 at the label; 0.8 * 0.1 / 3 + 0.05 elsewhere.
+    p = corpp_prior("book", locs, {"bed": "l3"}, rules, 0.9)
+    other = 0.8 * 0.1 / 3 + 0.05
+    assert p == pytest.approx({"l1": other, "l2": other, "l3": 0.77, "l4": other})
+    # no bed on the map, or no rule for the type: uniform.
     assert corpp_prior("book", locs, {}, rules) == pytest.approx(
         dict.fromkeys(locs, 0.25)
     )
@@ -168,17 +175,38 @@ def test_corpp_rules_and_prior() -> None:
     )
 
 
-def test_world_follows_the_corpp_rule() -> None:
-    # A rule of probability 1 relates the type to its partner in every scene.
+def test_corpp_reads_the_map_not_the_world(
+    setup: E.Setup, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """CORPP's prior is built from the map's labels, never the true placement."""
+    seen: list[dict[str, str]] = []
+    real = E.corpp_prior
+
+    def spy(target, locations, partner_location, rules, trust):  # type: ignore[no-untyped-def]
+        seen.append(dict(partner_location))
+        return real(target, locations, partner_location, rules, trust)
+
+    monkeypatch.setattr(E, "corpp_prior", spy)
+    # Nothing stays where the map says: every labelled piece has moved.
+    moved = WorldSpec(0.85, ("fridge", "coffee_machine"), 0.0)
+    world = make_world(SCENES[0], setup.locations, setup.relations, moved, 3)
+    assert set(world.map_labels) == {"fridge", "coffee_machine"}
+    for f, where in world.map_labels.items():
+        assert world.location_of(f) != where
+    E.run_pomdp_agent(
+        setup, world, "apple", np.random.default_rng(0), agent="corpp", room="kitchen"
+    )
+    assert seen == [world.map_labels]
+
+
+def test_generator_knows_no_rules() -> None:
+    # The relation generator takes no agent's rules: with rate 0 nothing is
+    # related, whatever kb/search/corpp/commonsense.plog says about apples.
     spec = RelationSpec(("on",), 0.0, 0.2, 1)
     vg = VisualGenome({}, {"on": 1}, {})
-    model = RelationModel.build(SCENES[:1], vg, spec, 0, {"apple": {"fridge": 1.0}})
+    model = RelationModel.build(SCENES[:1], vg, spec, 0)
     rng = np.random.default_rng(0)
-    for _ in range(5):
-        rels = model.relations(OBJECTS, rng)
-        assert {(s, o) for s, _, o in rels} == {
-            ("apple", "fridge")
-        }  # rate 0: nothing else
+    assert all(model.relations(OBJECTS, rng) == frozenset() for _ in range(5))
 
 
 def test_scaling_model_grows_and_levels_parse() -> None:

@@ -100,3 +100,20 @@ def test_kb_settings_errors_name_the_file(tmp_path) -> None:  # type: ignore[no-
         KnowledgeError, match=r"w\.lp:1:1-19: error: `colocation` expects a decimal"
     ):
         kb_settings(path, ["colocation"])
+
+
+def test_map_labels_kept_or_moved(model: RelationModel) -> None:
+    # map_kept 1: furniture stands at its label; 0: never at its label.
+    for seed in range(5):
+        keep = WorldSpec(0.8, ("cabinet", "table"), 1.0)
+        kept = make_world(SCENE, LOCS, model, keep, seed)
+        assert set(kept.map_labels) == {"cabinet", "table"}
+        assert all(kept.placement[f] == loc for f, loc in kept.map_labels.items())
+        move = WorldSpec(0.8, ("cabinet", "table"), 0.0)
+        moved = make_world(SCENE, LOCS, model, move, seed)
+        assert all(moved.placement[f] != loc for f, loc in moved.map_labels.items())
+    # furniture types absent from the scene get no label
+    w = make_world(SCENE, LOCS, model, WorldSpec(0.8, ("bed",), 1.0), 0)
+    assert w.map_labels == {}
+    with pytest.raises(EngineError):
+        WorldSpec(0.8, (), 1.5)

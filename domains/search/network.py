@@ -1,0 +1,200 @@
+"""Pr(Q | V) with the detector in the network: detections are evidence, not facts.
+
+:func:`engine.markov.posterior_target_location` clamps every detected
+instance ``type@location`` to its location, as if perception were perfect.
+With the search domain's detector (``kb/search/world.lp``: an object present
+is seen with probability ``accuracy``, an object of the room that is
+elsewhere is reported with probability ``false_positive``) about a third of
+the detections at a location are false, and a type is often seen at two
+places.  Clamped, each false detection pulls the target with the full CALCphi
+odds ratio, so the posterior is over-confident: measured on 200 kitchen
+worlds after a full sweep, the locations it gave 0.9-1.0 held the target 56 %
+of the time, those it gave 0.0-0.1 held it 10 % of the time
+(docs/experiments/search.md, "Calibration").  With a perfect detector the
+same network is close to calibrated, so the defect is the evidence model, not
+the potentials.
+
+This module builds the same Markov network of CALCphi potentials with one
+hidden location variable ``X_t`` per object type ``t`` seen so far (plus the
+``hidden`` types of the scaling experiment) instead of one clamped variable
+per instance.  Each ``X_t`` gets the likelihood of ``t``'s detection record as
+its unary table: for every location the robot has looked at, ``accuracy``
+(``1 - accuracy``) when ``t`` was (was not) detected there and ``X_t`` is that
+location, ``false_positive`` (``1 - false_positive``) when ``X_t`` is
+another.  These are the detector rates the POMDP's own observation model
+reads (``kb/search/model.lp``), i.e. what the robot knows about its
+detector.  The pairwise tables are CALCphi's ratios scaled for objects
+that each stand at exactly one location (:func:`pair_table`), floored, kept
+only for pairs related in the data (``relation_threshold``).  The target's
+own detections are left out: the POMDP's belief ``b`` already holds them,
+and Algorithm 4 multiplies ``Pr(Q | V)`` into ``b``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+
+import numpy as np
+
+from engine.errors import UnknownName, did_you_mean
+from engine.markov import MarkovNetwork
+from engine.scene_graph import GlobalSceneGraph, ScenePotentials
+
+__all__ = ["detection_likelihood", "noisy_network", "noisy_posterior", "pair_table"]
+
+
+def detection_likelihood(
+    locations: Sequence[str],
+    visited: Iterable[str],
+    seen_at: Iterable[str],
+    accuracy: float,
+    false_positive: float,
+) -> np.ndarray:
+    """``L[x] = Pr(the detection record of one type | the type is at x)``.
+
+    Parameters
+    ----------
+    locations
+        The location names, in order (``x`` ranges over them).
+    visited
+        Locations the robot has perceived (each once; a revisit adds nothing,
+        as the global scene graph's merge adds nothing twice).
+    seen_at
+        Visited locations where the type was detected.
+    accuracy, false_positive
+        The detector's rates (``detector_accuracy``,
+        ``detector_false_positive`` in ``kb/search/world.lp``).
+
+    Examples
+    --------
+    >>> detection_likelihood(["a", "b"], ["a", "b"], ["a"], 0.7, 0.1).round(4).tolist()
+    [0.63, 0.03]
+    """
+    locs = tuple(locations)
+    seen = set(seen_at)
+    out = np.ones(len(locs))
+    for v in sorted(set(visited)):
+        if v not in locs:
+            raise UnknownName(
+                f"visited location `{v}` is not a location",
+                hint=did_you_mean(v, locs),
+            )
+        here = np.array([x == v for x in locs])
+        if v in seen:
+            out *= np.where(here, accuracy, false_positive)
+        else:
+            out *= np.where(here, 1.0 - accuracy, 1.0 - false_positive)
+    return out
+
+
+def noisy_network(
+    graph: GlobalSceneGraph,
+    visited: Iterable[str],
+    potentials: ScenePotentials,
+    target: str,
+    locations: Sequence[str],
+    *,
+    accuracy: float,
+    false_positive: float,
+    hidden: Sequence[str] = (),
+    floor: float = 0.0,
+    min_relation: float = 0.0,
+) -> MarkovNetwork:
+    """The SARP network with one hidden location per seen type (module docstring).
+
+    Variables: ``target`` (Q) and every non-target type detected somewhere
+    in ``graph`` or listed in ``hidden``, all over ``locations``.  A pair of
+    variables gets a table only when the two types have CALCphi potentials,
+    co-occur at least once in the data and pass ``min_relation``.  A type
+    detected at a location on any visit counts as detected there (the global
+    scene graph's union); the likelihood uses one look per location.
+    """
+    locs = tuple(locations)
+    visited = tuple(visited)
+    where: dict[str, list[str]] = {}
+    for _, data in graph.instances():
+        if data["type"] != target:
+            where.setdefault(data["type"], []).append(data["location"])
+    for t in hidden:
+        if t != target:
+            where.setdefault(t, [])
+    types = [target, *sorted(where)]
+    variables = {t: locs for t in types}
+    unary = {
+        t: detection_likelihood(locs, visited, where[t], accuracy, false_positive)
+        for t in types[1:]
+    }
+    pairwise = []
+    for i, a in enumerate(types):
+        for b in types[i + 1 :]:
+            if min_relation > 0.0 and potentials.relation_strength(a, b) < min_relation:
+                continue
+            table = pair_table(potentials, a, b, len(locs), floor)
+            if table is not None:
+                pairwise.append((a, b, table))
+    return MarkovNetwork(variables, pairwise, unary)
+
+
+def pair_table(
+    potentials: ScenePotentials, a: str, b: str, k: int, floor: float = 0.0
+) -> np.ndarray | None:
+    """The pairwise table ``psi(X_a, X_b)`` over ``k`` locations, or None.
+
+    CALCphi gives, over the images (local views) with ``a`` or ``b``:
+    ``together`` (both), ``without(a, b)`` and ``without(b, a)``.  Read per
+    image, ``together / (together + without(a, b))`` is how often ``b`` is
+    at the place where ``a`` is, and ``without(a, b) / (together +
+    without(a, b))`` how often it is at one of the other ``k - 1`` places.
+    With each object at exactly one location the table is therefore
+
+        psi(l, l) = together,
+        psi(l, l') = sqrt(without(a, b) * without(b, a)) / (k - 1)
+
+    (the geometric mean makes it symmetric).  The per-location odds ratio
+    ``together * neither / (without * without)`` of
+    :func:`engine.markov.scene_graph_network` instead multiplies the 2x2
+    table over all ``k`` locations as if they were independent; for two
+    objects that share a location in a fraction ``q`` of the scenes it gives
+    about ``(q / (1 - q) + 0.75)`` times the odds of co-location that the
+    data support (q = 0.85: 145 against 23), which made ``Pr(Q | V)``
+    over-confident even with a perfect detector (docs/experiments/search.md,
+    "Calibration").  None when the types never co-occur in the data (no
+    evidence for co-location) or lack potentials.  Entries under ``floor``
+    are raised to it.
+    """
+    together = potentials.cooccur.get((a, b), potentials.cooccur.get((b, a)))
+    wa, wb = potentials.without.get((a, b)), potentials.without.get((b, a))
+    if together is None or wa is None or wb is None or together == 0.0 or k < 2:
+        return None
+    off = float(np.sqrt(max(wa, floor) * max(wb, floor))) / (k - 1)
+    same = np.eye(k, dtype=bool)
+    return np.where(same, max(together, floor), max(off, floor))
+
+
+def noisy_posterior(
+    graph: GlobalSceneGraph,
+    visited: Iterable[str],
+    potentials: ScenePotentials,
+    target: str,
+    locations: Sequence[str],
+    *,
+    accuracy: float,
+    false_positive: float,
+    hidden: Sequence[str] = (),
+    floor: float = 0.0,
+    min_relation: float = 0.0,
+) -> Mapping[str, float]:
+    """``Pr(Q | V)`` from :func:`noisy_network` (exact where cheap, else loopy)."""
+    net = noisy_network(
+        graph,
+        visited,
+        potentials,
+        target,
+        locations,
+        accuracy=accuracy,
+        false_positive=false_positive,
+        hidden=hidden,
+        floor=floor,
+        min_relation=min_relation,
+    )
+    return net.query(target)

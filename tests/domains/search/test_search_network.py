@@ -1,0 +1,159 @@
+"""Pr(Q | V) with the detector in the network (domains/search/network.py).
+
+Reference values are hand-derived or brute-force enumerations over every
+joint assignment, written here with plain numpy, independent of
+engine.markov.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from domains.search.network import (
+    detection_likelihood,
+    noisy_network,
+    noisy_posterior,
+    pair_table,
+)
+from engine.scene_graph import GlobalSceneGraph, ScenePotentials
+
+LOCS = ("l1", "l2", "l3")
+
+# cup-cabinet: related (potential >= 0.1), together 0.6, without 0.2 / 0.3;
+# cup-plate: related, together 0.3, without 0.4 / 0.3;
+# cabinet-plate: related, together 0.5, without 0.2 / 0.3.
+POTS = ScenePotentials.from_text(
+    """
+    potential(cup, in, cabinet, "0.5").
+    potential(plate, on, cup, "0.2").
+    potential(plate, in, cabinet, "0.4").
+    potential_cooccur(cabinet, cup, "0.6").
+    potential_without(cup, cabinet, "0.2"). potential_without(cabinet, cup, "0.3").
+    potential_neither(cabinet, cup, "2").
+    potential_cooccur(cup, plate, "0.3").
+    potential_without(cup, plate, "0.4"). potential_without(plate, cup, "0.3").
+    potential_cooccur(cabinet, plate, "0.5").
+    potential_without(cabinet, plate, "0.2"). potential_without(plate, cabinet, "0.3").
+    """
+)
+
+
+def _psi(a: str, b: str) -> np.ndarray:
+    """The table of pair_table by hand: together on the diagonal, else
+    sqrt(without * without) / (K - 1)."""
+    t = {("cabinet", "cup"): 0.6, ("cup", "plate"): 0.3, ("cabinet", "plate"): 0.5}
+    w = {
+        ("cup", "cabinet"): 0.2,
+        ("cabinet", "cup"): 0.3,
+        ("cup", "plate"): 0.4,
+        ("plate", "cup"): 0.3,
+        ("cabinet", "plate"): 0.2,
+        ("plate", "cabinet"): 0.3,
+    }
+    key = tuple(sorted((a, b)))
+    off = np.sqrt(w[(a, b)] * w[(b, a)]) / (len(LOCS) - 1)
+    return np.where(np.eye(len(LOCS), dtype=bool), t[key], off)
+
+
+def test_pair_table_by_hand() -> None:
+    got = pair_table(POTS, "cup", "cabinet", 3)
+    # 0.6 on the diagonal; sqrt(0.2 * 0.3) / 2 = 0.122474 elsewhere.
+    assert got is not None
+    assert got[0, 0] == pytest.approx(0.6) and got[0, 1] == pytest.approx(0.1224745)
+    assert pair_table(POTS, "cup", "cabinet", 3, floor=0.7)[0, 1] == pytest.approx(0.7)
+    assert pair_table(POTS, "cup", "vase", 3) is None
+
+
+def test_detection_likelihood_by_hand() -> None:
+    # Looked at l1 and l2, seen at l2 only; accuracy 0.7, false positive 0.1.
+    got = detection_likelihood(LOCS, ["l1", "l2"], ["l2"], 0.7, 0.1)
+    # X = l1: missed at l1 (0.3), false positive at l2 (0.1)   -> 0.03
+    # X = l2: not reported at l1 (0.9), seen at l2 (0.7)        -> 0.63
+    # X = l3: not reported at l1 (0.9), false positive at l2    -> 0.09
+    assert got == pytest.approx([0.03, 0.63, 0.09])
+    # nothing visited: no information
+    assert detection_likelihood(LOCS, [], [], 0.7, 0.1) == pytest.approx([1, 1, 1])
+
+
+def _brute_force(graph_text: str, visited: list[str], acc: float, fp: float) -> dict:
+    """Pr(cup | V) by summing the full joint over cup, cabinet, plate."""
+    g = GlobalSceneGraph.from_text(graph_text)
+    types = ["cup", "cabinet", "plate"]
+    like = {
+        t: detection_likelihood(LOCS, visited, g.locations_of(t), acc, fp)
+        for t in types[1:]
+    }
+    post = np.zeros(len(LOCS))
+    for x in itertools.product(range(len(LOCS)), repeat=3):
+        p = like["cabinet"][x[1]] * like["plate"][x[2]]
+        for i, j in ((0, 1), (0, 2), (1, 2)):
+            p *= _psi(types[i], types[j])[x[i], x[j]]
+        post[x[0]] += p
+    post /= post.sum()
+    return dict(zip(LOCS, post, strict=True))
+
+
+@pytest.mark.parametrize(
+    "text, visited",
+    [
+        ("detected(cabinet, l1). detected(plate, l2).", ["l1", "l2"]),
+        # the cabinet seen twice (one a false positive), the cup itself seen too
+        (
+            "detected(cabinet, l1). detected(cabinet, l3). detected(plate, l1)."
+            " detected(cup, l2).",
+            ["l1", "l2", "l3"],
+        ),
+    ],
+)
+def test_posterior_against_brute_force(text: str, visited: list[str]) -> None:
+    g = GlobalSceneGraph.from_text(text)
+    got = noisy_posterior(
+        g, visited, POTS, "cup", LOCS, accuracy=0.7, false_positive=0.1
+    )
+    want = _brute_force(text, visited, 0.7, 0.1)
+    assert got == pytest.approx(want, abs=1e-9)
+
+
+def test_target_detections_are_left_to_the_pomdp() -> None:
+    """V excludes the target: its detection is the POMDP's observation (in b)."""
+    base = "detected(cabinet, l1)."
+    with_cup = base + " detected(cup, l3)."
+    args = dict(accuracy=0.7, false_positive=0.1)
+    a = noisy_posterior(
+        GlobalSceneGraph.from_text(base), ["l1", "l3"], POTS, "cup", LOCS, **args
+    )
+    b = noisy_posterior(
+        GlobalSceneGraph.from_text(with_cup), ["l1", "l3"], POTS, "cup", LOCS, **args
+    )
+    assert a == pytest.approx(b)
+    net = noisy_network(
+        GlobalSceneGraph.from_text(with_cup), ["l1", "l3"], POTS, "cup", LOCS, **args
+    )
+    assert set(net.variables) == {"cup", "cabinet"}
+
+
+def test_perfect_detector_clamps_the_object() -> None:
+    # accuracy 1, false positive 0, all looked at: the cabinet is at l1 for
+    # sure, so Pr(cup = l) is proportional to psi(l, l1): 0.6 at l1 and
+    # 0.1224745 at l2, l3 -> 0.6 / (0.6 + 2 * 0.1224745) = 0.710102.
+    g = GlobalSceneGraph.from_text("detected(cabinet, l1).")
+    got = noisy_posterior(g, LOCS, POTS, "cup", LOCS, accuracy=1.0, false_positive=0.0)
+    assert got["l1"] == pytest.approx(0.6 / (0.6 + 2 * 0.1224745), abs=1e-6)
+
+
+def test_hidden_types_and_relation_filter() -> None:
+    # a hidden type never seen and nothing looked at adds nothing: uniform.
+    g = GlobalSceneGraph()
+    got = noisy_posterior(
+        g, [], POTS, "cup", LOCS, accuracy=0.7, false_positive=0.1, hidden=["cabinet"]
+    )
+    assert got == pytest.approx(dict.fromkeys(LOCS, 1 / 3))
+    # min_relation above every relation potential: no edges, so uniform too.
+    g = GlobalSceneGraph.from_text("detected(cabinet, l1).")
+    net = noisy_network(
+        g, LOCS, POTS, "cup", LOCS, accuracy=0.7, false_positive=0.1, min_relation=0.9
+    )
+    assert net.query("cup") == pytest.approx(dict.fromkeys(LOCS, 1 / 3))
