@@ -465,7 +465,11 @@ class LookaheadPolicy:
       planner asks only while ``depth`` more questions are expected to pay
       for themselves;
     * ``"qmdp"``: the Q_MDP upper bound (every state's value as if it were
-      known), the optimistic leaf that makes :class:`OnlinePolicy` ask long.
+      known), the optimistic leaf that makes :class:`OnlinePolicy` ask long;
+    * ``"offline"``: the larger of the best report and an offline solve's
+      lower bound (the alpha vectors of ``offline.policy(model)``, e.g. a
+      :class:`PolicyCache`) -- still a lower bound, tighter where the solve
+      certified more than reporting at once.
 
     Both terms are linear in ``b``, so the recursion runs on unnormalised
     beliefs (``V(c b) = c V(b)``) and a level of the tree is one batch of
@@ -476,14 +480,24 @@ class LookaheadPolicy:
     """
 
     def __init__(
-        self, depth: int = 2, *, leaf: str = "report", width: int | None = 8
+        self,
+        depth: int = 2,
+        *,
+        leaf: str = "report",
+        width: int | None = 8,
+        offline: Any = None,
     ) -> None:
         if depth < 1:
             raise EngineError(f"the lookahead depth must be at least 1, actual {depth}")
-        if leaf not in ("report", "qmdp"):
+        if leaf not in ("report", "qmdp", "offline"):
             raise EngineError(
-                f"unknown lookahead leaf `{leaf}`", hint="use report or qmdp"
+                f"unknown lookahead leaf `{leaf}`", hint="use report, qmdp or offline"
             )
+        if leaf == "offline" and offline is None:
+            raise EngineError(
+                "the offline leaf needs an offline planner (offline=PolicyCache(...))"
+            )
+        self.offline = offline
         if width is not None and width < 1:
             raise EngineError(f"the lookahead width must be at least 1, actual {width}")
         self.depth = depth
@@ -515,11 +529,14 @@ class LookaheadPolicy:
                 from planners.solvers.base import Kernel
 
                 entry["Q"] = qmdp_values(Kernel(model))
+            elif self.leaf == "offline":
+                alphas = np.asarray(self.offline.policy(model).alphas, dtype=np.float64)
+                entry["Q"] = np.vstack([entry["report_R"], alphas])
             self._models[digest] = entry
         return entry
 
     def _leaf(self, entry: dict[str, Any], B: np.ndarray) -> np.ndarray:
-        if self.leaf == "qmdp":
+        if self.leaf != "report":
             return (B @ entry["Q"].T).max(axis=1)
         return (B @ entry["report_R"].T).max(axis=1)
 

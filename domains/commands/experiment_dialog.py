@@ -69,8 +69,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--depth",
         type=int,
-        default=3,
-        help="questions looked ahead by the lookahead planner (default 3)",
+        default=2,
+        help="questions looked ahead by the lookahead planner (default 2)",
     )
     p.add_argument(
         "--width",
@@ -81,9 +81,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--leaf",
         default="report",
-        choices=("report", "qmdp"),
+        choices=("report", "qmdp", "offline"),
         help="lookahead leaf value: the best report at the leaf belief (a lower "
-        "bound, default) or Q_MDP (an upper bound)",
+        "bound, default), Q_MDP (an upper bound) or the larger of the best report "
+        "and the offline solve's lower bound (--solver, --timeout, --policies)",
     )
     p.add_argument(
         "--simulations",
@@ -137,7 +138,9 @@ def make_policy(args: argparse.Namespace):  # a planners.dialog Policy
     if args.online_planner == "pomcp":
         online = OnlinePolicy(args.simulations, seed=args.seed)
     else:
-        online = LookaheadPolicy(args.depth, leaf=args.leaf, width=args.width)
+        online = LookaheadPolicy(
+            args.depth, leaf=args.leaf, width=args.width, offline=offline
+        )
     if args.planner == "offline":
         return offline
     if args.planner == "online":

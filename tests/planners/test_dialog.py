@@ -415,3 +415,29 @@ def test_lookahead_reports_when_sure(kb: Path) -> None:
         LookaheadPolicy(0)
     with pytest.raises(EngineError):
         LookaheadPolicy(2, leaf="guess")
+
+
+def test_lookahead_offline_leaf(kb: Path) -> None:
+    from types import SimpleNamespace
+
+    from planners.dialog import LookaheadPolicy
+
+    m = DualTrackManager(kb, policy=never)
+    model, b = m.model, m.b
+    # A stub "offline solve" whose one alpha vector is worth 10 everywhere:
+    # the leaf after any answer is max(best report, 10) = 10, so one question
+    # is worth its cost + 0.999 * 10 (the answers' probabilities sum to 1).
+    flat = SimpleNamespace(alphas=np.full((1, model.n_states), 10.0))
+    stub = SimpleNamespace(policy=lambda _model: flat)
+    q = LookaheadPolicy(1, leaf="offline", offline=stub).action_values(model, b)
+    value = {model.actions.label(a): v for a, v in q.items()}
+    assert value["ask(item)"] == pytest.approx(-1.5 + 9.99)
+    assert value["confirm(item,coffee)"] == pytest.approx(-1.0 + 9.99)
+    # An alpha vector below every report changes nothing (ask(item): -24.4
+    # after the answer, see test_lookahead_one_question_by_hand).
+    low = SimpleNamespace(alphas=np.full((1, model.n_states), -100.0))
+    stub = SimpleNamespace(policy=lambda _model: low)
+    q = LookaheadPolicy(1, leaf="offline", offline=stub).action_values(model, b)
+    assert q[model.actions.index("ask(item)")] == pytest.approx(-1.5 + 0.999 * -24.4)
+    with pytest.raises(EngineError, match="offline"):
+        LookaheadPolicy(2, leaf="offline")
