@@ -19,10 +19,15 @@ time is reported, not fatal).  Usage::
     python bench/solvers.py --sarsop /tmp/sarsop-src/src/pomdpsol --json out.json
 
 Times are wall-clock seconds of this machine under whatever else runs on it;
-compare only numbers measured side by side in one run.  With ``--cpu-clock``
-kbsdm's solvers measure (and limit) CPU seconds of their process instead,
-as pomdpsol's ``--timeout`` and time column do, so that both sides get the
-same work on a loaded machine.
+compare only numbers measured side by side in one run.  With ``--clock cpu``
+(or ``--cpu-clock``) kbsdm's solvers measure (and limit) CPU seconds of their
+process instead, as pomdpsol's ``--timeout`` and time column do, so that both
+sides get the same work on a loaded machine; with ``--clock work`` they count
+deterministic work units (``planners.solvers.base.WORK_RATE`` to the second),
+so kbsdm's columns are the same on every run.  The child processes run with
+one BLAS thread (``OPENBLAS_NUM_THREADS=1`` and the like): pomdpsol is
+single-threaded, and on a loaded machine idle BLAS threads spinning would
+count as CPU time.
 """
 
 from __future__ import annotations
@@ -127,7 +132,7 @@ def time_to(trace: list[tuple[float, ...]], reference: float | None,
 
 
 def run_one(model_path: Path, solvers: list[str], budgets: list[float],
-            ref_lower: float | None) -> dict[str, Any]:
+            ref_lower: float | None, clock: str = "wall") -> dict[str, Any]:
     """Load one model and run each solver once with the largest budget."""
     from engine.errors import EngineError
     from engine.formats import load_model
@@ -154,7 +159,8 @@ def run_one(model_path: Path, solvers: list[str], budgets: list[float],
 
         try:
             t0 = time.perf_counter()
-            res = solve(model, name, timeout=limit, gap=1e-3, seed=0, progress=progress)
+            res = solve(model, name, timeout=limit, gap=1e-3, seed=0, progress=progress,
+                        clock=clock)
             wall = time.perf_counter() - t0
         except (EngineError, MemoryError) as exc:
             out["solvers"][name] = {"error": str(exc).splitlines()[0]}
@@ -167,7 +173,7 @@ def run_one(model_path: Path, solvers: list[str], budgets: list[float],
             "final": {"lower": res.lower, "upper": res.upper, "seconds": res.elapsed,
                       "alphas": res.n_alphas, "beliefs": res.n_beliefs,
                       "converged": bool(res.converged), "wall": wall,
-                      "cpu": trace[-1][3]},
+                      "cpu": trace[-1][3], "clock": res.clock, "work_units": res.work},
             "time_to_reference": time_to(trace, ref_lower),
             "cpu_to_reference": time_to(trace, ref_lower, column=3),
             "trace": [[round(x, 6) for x in row] for row in trace],
@@ -288,7 +294,8 @@ def print_table(report: dict[str, Any], stream: Any = sys.stdout) -> None:
                   f"{ref['upper']:.6g} after {ref['cpu_seconds']:g} CPU s ({ref['stop']}) "
                   "-- from REFERENCE.md, not measured in this run", file=stream)
     print("", file=stream)
-    unit = "CPU" if report.get("cpu_clock") else "wall-clock"
+    unit = {"cpu": "CPU", "work": "work-clock"}.get(
+        report.get("clock") or ("cpu" if report.get("cpu_clock") else "wall"), "wall-clock")
     print(f"L@b/U@b: bounds at the initial belief after b {unit} s; t(ref L): first {unit} "
           "time (s) the lower bound came within 1e-3 of REFERENCE.md's SARSOP lower bound; ratio: CPU s to that point over C++ SARSOP's CPU s, both "
           "measured in this run (C++ times below 0.01 s count as 0.01).", file=stream)
@@ -403,11 +410,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--markdown", action="store_true", help="with --table-from: as Markdown")
     ap.add_argument("--summary", action="store_true",
                     help="with --table-from: one Markdown row per model")
-    ap.add_argument("--cpu-clock", action="store_true",
-                    help="kbsdm's solvers count this process's CPU seconds instead of wall-clock "
-                         "seconds (as pomdpsol does): equal work on a loaded machine")
+    ap.add_argument("--clock", choices=("wall", "cpu", "work"), default="wall",
+                    help="what a second of kbsdm's budgets is: wall-clock (default), this "
+                         "process's CPU seconds (as pomdpsol counts them: equal work on a loaded "
+                         "machine) or deterministic work units (the same numbers on every run)")
+    ap.add_argument("--cpu-clock", action="store_true", help="the same as --clock cpu")
     ap.add_argument("--one", type=Path, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.cpu_clock:
+        args.clock = "cpu"
     if args.table_from is not None:
         saved = json.loads(args.table_from.read_text())
         if args.summary:
@@ -424,12 +435,8 @@ def main(argv: list[str] | None = None) -> int:
     reference = read_reference(args.models_dir / "REFERENCE.md")
 
     if args.one is not None:  # child process: one model, JSON on stdout
-        if args.cpu_clock:
-            # the solvers' clocks (time limits, progress times, phase shares) read
-            # time.perf_counter; in this child process it becomes CPU time
-            time.perf_counter = time.process_time  # type: ignore[assignment]
         ref = reference.get(args.one.name)
-        res = run_one(args.one, solvers, budgets, ref["lower"] if ref else None)
+        res = run_one(args.one, solvers, budgets, ref["lower"] if ref else None, args.clock)
         print("@@RESULT@@" + json.dumps(res))
         return 0
 
@@ -439,7 +446,8 @@ def main(argv: list[str] | None = None) -> int:
         "command": " ".join([Path(sys.argv[0]).name, *(argv if argv is not None else sys.argv[1:])]),
         "machine": machine(), "budgets": budgets, "solvers": solvers,
         "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        "sarsop_cpp": args.sarsop, "cpu_clock": bool(args.cpu_clock), "results": [],
+        "sarsop_cpp": args.sarsop, "cpu_clock": args.clock == "cpu", "clock": args.clock,
+        "results": [],
     }
     for path in models:
         ref = reference.get(path.name)
@@ -450,9 +458,12 @@ def main(argv: list[str] | None = None) -> int:
             limit = max(budgets) * len(solvers) * 1.5 + 600
             cmd = [sys.executable, str(Path(__file__).resolve()), "--one", str(path),
                    "--budgets", ",".join(_key(b) for b in budgets), "--solvers", ",".join(solvers),
-                   "--models-dir", str(args.models_dir), *(["--cpu-clock"] if args.cpu_clock else [])]
+                   "--models-dir", str(args.models_dir), "--clock", args.clock]
+            env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1",
+                       MKL_NUM_THREADS="1")
             try:
-                proc = subprocess.run(cmd, capture_output=True, text=True, timeout=limit)
+                proc = subprocess.run(cmd, capture_output=True, text=True, timeout=limit,
+                                      env=env)
                 line = next((x for x in proc.stdout.splitlines() if x.startswith("@@RESULT@@")), None)
                 if line is None:
                     tail = (proc.stderr.strip().splitlines() or ["no output"])[-1]

@@ -5,6 +5,7 @@ Examples::
     kbsdm solve ../shared/models/Tiger.pomdp -o tiger.npz
     kbsdm solve kb/tiger --solver pbvi --timeout 10 --seed 1 -o tiger.policy
     kbsdm solve Hallway.pomdp --timeout 60 --json
+    kbsdm solve Hallway.pomdp --timeout 10 --clock work -o hallway.npz   # reproducible
 
 MODEL is a ``.pomdp`` (Cassandra), ``.pomdpx`` (APPL) or ``.npz`` model file,
 or a knowledge-base folder (compiled first).  While the solver runs, a
@@ -13,6 +14,10 @@ vectors, beliefs) goes to stderr: rewritten in place when stderr is a
 terminal, one line per update otherwise.  ``--json`` prints the final bounds,
 time and sizes as one JSON object on stdout.  The policy is written with
 ``-o`` (``.npz``: kbsdm, with the model's fingerprint; ``.policy``: SARSOP).
+``--clock`` says what a second of ``--timeout`` is: ``wall`` (default),
+``cpu`` (this process's CPU seconds, as C++ SARSOP counts them) or ``work``
+(a deterministic count of the solver's work: the same model and options give
+the same bounds and policy on every run and machine load).
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ from typing import Any, TextIO
 __all__ = ["ProgressLine", "add_model_options", "load_any_model", "register", "run"]
 
 SOLVER_NAMES = ("sarsop", "pbvi", "perseus", "qmdp", "fib")
+CLOCK_NAMES = ("wall", "cpu", "work")
 MODEL_SUFFIXES = (".pomdp", ".pomdpx", ".npz")
 
 
@@ -123,6 +129,10 @@ class ProgressLine:
             self.stream.flush()
 
 
+def _unit(clock: str) -> str:
+    return {"wall": "s", "cpu": "CPU s", "work": "work s"}.get(clock, "s")
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "solve",
@@ -134,6 +144,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="offline solver (default: sarsop)")
     parser.add_argument("--timeout", type=float, metavar="S", default=None,
                         help="time limit in seconds (default: run to the target gap)")
+    parser.add_argument("--clock", choices=CLOCK_NAMES, default="wall",
+                        help="what a second of --timeout is: wall-clock (default), this "
+                             "process's CPU seconds, or deterministic work units "
+                             "(reproducible runs)")
     parser.add_argument("--gap", type=float, metavar="G", default=1e-3,
                         help="target gap between upper and lower bound (default 1e-3)")
     parser.add_argument("--seed", type=int, metavar="N", default=None,
@@ -164,7 +178,7 @@ def run(args: argparse.Namespace) -> int:
     line = None if args.quiet else ProgressLine(sys.stderr)
     try:
         result = solve(model, args.solver, timeout=args.timeout, gap=args.gap,
-                       seed=args.seed, progress=line)
+                       seed=args.seed, progress=line, clock=args.clock)
     finally:
         if line is not None:
             line.close()
@@ -178,6 +192,8 @@ def run(args: argparse.Namespace) -> int:
             "upper": result.upper,
             "gap": result.upper - result.lower,
             "seconds": round(result.elapsed, 4),
+            "clock": result.clock,
+            "work_units": result.work,
             "alpha_vectors": result.n_alphas,
             "beliefs": result.n_beliefs,
             "converged": bool(result.converged),
@@ -189,7 +205,8 @@ def run(args: argparse.Namespace) -> int:
         status = "target gap reached" if result.converged else "stopped before the target gap"
         print(
             f"{args.model}: {result.solver} lower {result.lower:.6g}  upper {result.upper:.6g}  "
-            f"({status}, {result.elapsed:.2f} s, {result.n_alphas} alpha vectors)"
+            f"({status}, {result.elapsed:.2f} {_unit(result.clock)}, "
+            f"{result.n_alphas} alpha vectors)"
             + (f" -> {args.output}" if args.output else "")
         )
     return 0

@@ -31,13 +31,23 @@ import numpy as np
 
 from engine.errors import SolverError, UnknownName, did_you_mean
 from engine.model import POMDP
-from planners.solvers.base import Kernel, Progress, ProgressClock, SolveResult, check_discount
+from planners.solvers.base import (
+    CLOCKS,
+    WORK_RATE,
+    Kernel,
+    Progress,
+    ProgressClock,
+    SolveResult,
+    charge_kernel,
+    check_discount,
+)
 from planners.solvers.bounds import blind_values, fib_values, qmdp_values
 from planners.solvers.pbvi import PBVI
 from planners.solvers.perseus import Perseus
 from planners.solvers.sarsop import SARSOP
 
 __all__ = [
+    "CLOCKS",
     "FIB",
     "PBVI",
     "QMDP",
@@ -45,6 +55,7 @@ __all__ = [
     "SOLVERS",
     "Perseus",
     "Progress",
+    "WORK_RATE",
     "SolveResult",
     "blind_values",
     "fib_values",
@@ -62,22 +73,25 @@ class _QBound:
     gap: float = 1e-3
     seed: int | None = None
     progress: Callable[[Progress], None] | None = field(default=None, compare=False, repr=False)
+    clock: str = "wall"
     name = "qmdp"
 
-    def _values(self, k: Kernel) -> np.ndarray:
+    def _values(self, k: Kernel, clock: ProgressClock) -> np.ndarray:
         raise NotImplementedError
 
     def solve(self, model: POMDP) -> SolveResult:
         check_discount(model, self.name)
-        clock = ProgressClock(self.timeout, self.progress)
+        clock = ProgressClock(self.timeout, self.progress, kind=self.clock)
         k = Kernel(model)
-        Q = self._values(k)
+        charge_kernel(clock, k)
+        Q = self._values(k, clock)
         upper = float((Q @ k.initial).max())
-        lower = float((blind_values(k) @ k.initial).max())
+        lower = float((blind_values(k, meter=clock.charge) @ k.initial).max())
         clock.report(lower, upper, k.A, 1, final=True)
         policy = k.policy(Q, np.arange(k.A))
         return SolveResult(policy, lower, upper, clock.elapsed, k.A, 1,
-                           upper - lower <= self.gap, self.name, tuple(clock.trace))
+                           upper - lower <= self.gap, self.name, tuple(clock.trace),
+                           clock.kind, clock.work)
 
 
 @dataclass(frozen=True)
@@ -86,8 +100,8 @@ class QMDP(_QBound):
 
     name = "qmdp"
 
-    def _values(self, k: Kernel) -> np.ndarray:
-        return qmdp_values(k)
+    def _values(self, k: Kernel, clock: ProgressClock) -> np.ndarray:
+        return qmdp_values(k, meter=clock.charge)
 
 
 @dataclass(frozen=True)
@@ -96,8 +110,8 @@ class FIB(_QBound):
 
     name = "fib"
 
-    def _values(self, k: Kernel) -> np.ndarray:
-        return fib_values(k)
+    def _values(self, k: Kernel, clock: ProgressClock) -> np.ndarray:
+        return fib_values(k, meter=clock.charge)
 
 
 _CLASSES: dict[str, type] = {"sarsop": SARSOP, "pbvi": PBVI, "perseus": Perseus, "qmdp": QMDP, "fib": FIB}
@@ -129,6 +143,7 @@ def solve(
     gap: float = 1e-3,
     seed: int | None = None,
     progress: Callable[[Progress], None] | None = None,
+    clock: str = "wall",
     **options: Any,
 ) -> SolveResult:
     """Solve ``model`` offline with the named solver.
@@ -140,16 +155,28 @@ def solve(
     solver
         One of :data:`SOLVERS`.
     timeout
-        Wall-clock limit in seconds; None runs to the target gap (or the
-        solver's own iteration limit).
+        Time limit in seconds of ``clock``; None runs to the target gap (or
+        the solver's own iteration limit).
     gap
         Target ``upper - lower`` at the initial belief.
     seed
         Seed of the solver's random choices (PBVI, Perseus).
     progress
-        Called with a :class:`Progress` about every 0.5 s and at the end.
+        Called with a :class:`Progress` about every 0.5 s (of ``clock``) and
+        at the end.
+    clock
+        ``"wall"`` (default): wall-clock seconds; ``"cpu"``: CPU seconds of
+        this process (what C++ SARSOP's ``--timeout`` counts); ``"work"``: a
+        deterministic count of work units, :data:`WORK_RATE` to the second,
+        so the same model and settings give the same bounds and policy on
+        every run (see :class:`~planners.solvers.base.ProgressClock`).
     **options
         Further fields of the solver's settings class (e.g. ``n_beliefs``).
     """
-    cfg = make_solver(solver, timeout=timeout, gap=gap, seed=seed, progress=progress, **options)
+    if clock not in CLOCKS:
+        raise UnknownName(f"unknown solver clock `{clock}`",
+                          details=(f"known clocks: {', '.join(CLOCKS)}",),
+                          hint=did_you_mean(str(clock), CLOCKS))
+    cfg = make_solver(solver, timeout=timeout, gap=gap, seed=seed, progress=progress,
+                      clock=clock, **options)
     return cfg.solve(model)

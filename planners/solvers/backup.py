@@ -15,12 +15,13 @@ dense (n, S) belief set (PBVI, Perseus).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from engine.model import FloatArray, IntArray
-from planners.solvers.base import Kernel
+from planners.solvers.base import CALL, Kernel
 
 __all__ = ["LowerBackup", "Projections", "backup_batch", "backup_point", "build_alpha"]
 
@@ -88,13 +89,22 @@ class Projections:
 
     PBVI and Perseus back up a whole belief set against the same previous
     value function; projecting once per stage makes each backup a few dense
-    products.
+    products.  ``meter`` is called with the work units of the projection and
+    of each backup (see :class:`planners.solvers.base.ProgressClock`).
     """
 
-    def __init__(self, k: Kernel, gamma: FloatArray) -> None:
+    def __init__(self, k: Kernel, gamma: FloatArray,
+                 meter: Callable[[float], None] | None = None) -> None:
         self.k = k
+        self.meter = meter
+        self.K = gamma.shape[0]
+        first = k._M is None
         gT = np.ascontiguousarray(gamma.T)  # (S, K)
         self.g = [[np.asarray(k.M(a, o) @ gT) for o in range(k.O)] for a in range(k.A)]
+        if meter is not None:
+            nnz = sum(k.M(a, o).nnz for a in range(k.A) for o in range(k.O))
+            meter(CALL * 3 * k.A * k.O + 2 * nnz * self.K + 2 * k.A * k.O * k.S * self.K
+                  + (12 * nnz + CALL * 8 * k.A * k.O if first else 0))
 
     def backup(self, beliefs: FloatArray) -> tuple[FloatArray, IntArray, FloatArray]:
         """Back up every row of ``beliefs`` (n, S).
@@ -104,6 +114,9 @@ class Projections:
         """
         k = self.k
         n = beliefs.shape[0]
+        if self.meter is not None:
+            self.meter(k.A * k.O * (CALL * 2.5 + 0.25 * n * k.S * self.K + 4 * n * k.S + n * self.K)
+                       + k.A * (CALL * 8 + 8 * n * k.S))
         best_val = np.full(n, -np.inf)
         best_alpha = np.zeros((n, k.S))
         best_act = np.zeros(n, dtype=np.int64)

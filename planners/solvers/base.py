@@ -26,10 +26,14 @@ from engine.model import POMDP, FloatArray, IntArray
 from planners.policy import AlphaVectorPolicy
 
 __all__ = [
+    "CALL",
+    "CLOCKS",
+    "WORK_RATE",
     "Kernel",
     "Progress",
     "ProgressClock",
     "SolveResult",
+    "charge_kernel",
     "check_discount",
 ]
 
@@ -56,6 +60,9 @@ class SolveResult:
     ``lower`` is ``policy.value(model.initial)`` (a certified lower bound on
     the optimal value at the initial belief); ``upper`` is a certified upper
     bound at the same belief.  ``converged`` says the target gap was reached.
+    ``elapsed`` and the trace's times are seconds of the solve's ``clock``
+    (``wall``, ``cpu`` or ``work``, see :class:`ProgressClock`); ``work`` is
+    the work units counted (under every clock).
     """
 
     policy: AlphaVectorPolicy
@@ -67,6 +74,8 @@ class SolveResult:
     converged: bool
     solver: str
     trace: tuple[Progress, ...]
+    clock: str = "wall"
+    work: float = 0.0
 
     @property
     def gap(self) -> float:
@@ -86,31 +95,84 @@ def check_discount(model: POMDP, solver: str) -> None:
         )
 
 
+#: The kinds of clock a solve can run on (see :class:`ProgressClock`).
+CLOCKS = ("wall", "cpu", "work")
+
+#: Work units per second of the ``work`` clock.  One unit is meant as about a
+#: nanosecond of one core of the reference machine (the 2-core container the
+#: benchmarks of docs/benchmarks.md ran on), so that a work-clock budget of
+#: ``t`` s does roughly what ``t`` CPU seconds do there; the rate is fixed so
+#: that the same model and settings give the same result on every machine.
+WORK_RATE = 1e9
+
+#: Work units charged per numpy call (its fixed interpreter/dispatch cost);
+#: the solvers charge ``CALL * calls + elements`` for each step they take.
+CALL = 4_000.0
+
+
 class ProgressClock:
-    """Wall-clock time, deadline and the ~0.5 s progress callback of one solve."""
+    """Time, deadline and the ~0.5 s progress callback of one solve.
+
+    ``kind`` says what a second is:
+
+    * ``"wall"`` -- wall-clock seconds (``time.perf_counter``);
+    * ``"cpu"`` -- CPU seconds of this process (``time.process_time``), as
+      C++ SARSOP's ``--timeout`` counts them: the same work on a loaded machine;
+    * ``"work"`` -- a deterministic count of work units that the solvers
+      :meth:`charge` for every step they take (array elements touched and
+      numpy calls made, see :data:`CALL`), divided by :data:`WORK_RATE`.  No
+      decision of a solve reads a real clock then, so the same model and
+      settings give the same bounds, alpha vectors and trace on every run
+      and under any load.
+
+    The solvers take every scheduling decision (time limit, phase shares,
+    whether a pruning still fits) from :attr:`elapsed` and :meth:`now` of
+    this object, never from ``time`` directly.  Work is counted under every
+    kind (:attr:`work`), so a wall or CPU run shows how work and time compare.
+    """
 
     def __init__(
         self,
         timeout: float | None,
         progress: Callable[[Progress], None] | None,
         interval: float = 0.5,
+        kind: str = "wall",
     ) -> None:
-        self.start = time.perf_counter()
+        if kind not in CLOCKS:
+            raise SolverError(f"unknown solver clock `{kind}`",
+                              details=(f"known clocks: {', '.join(CLOCKS)}",))
+        self.kind = kind
+        self.work = 0.0
+        self._read: Callable[[], float] = {
+            "wall": time.perf_counter, "cpu": time.process_time, "work": self._work_seconds,
+        }[kind]
+        self.start = self._read()
         self.timeout = timeout
         self.callback = progress
         self.interval = interval
         self.trace: list[Progress] = []
         self._next = self.start + interval
 
+    def _work_seconds(self) -> float:
+        return self.work / WORK_RATE
+
+    def charge(self, units: float) -> None:
+        """Count ``units`` of work done (advances the ``work`` clock)."""
+        self.work += units
+
+    def now(self) -> float:
+        """The clock's current reading in seconds (differences are durations)."""
+        return self._read()
+
     @property
     def elapsed(self) -> float:
-        return time.perf_counter() - self.start
+        return self._read() - self.start
 
     def expired(self) -> bool:
         return self.timeout is not None and self.elapsed >= self.timeout
 
     def due(self) -> bool:
-        return time.perf_counter() >= self._next
+        return self._read() >= self._next
 
     def report(
         self, lower: float, upper: float, n_alphas: int, n_beliefs: int, final: bool = False
@@ -118,10 +180,17 @@ class ProgressClock:
         """Record a report; pass it to the callback when one is due (or ``final``)."""
         p = Progress(self.elapsed, float(lower), float(upper), int(n_alphas), int(n_beliefs))
         self.trace.append(p)
-        if self.callback is not None and (final or self.due()):
+        due = final or self.due()
+        if self.callback is not None and due:
             self.callback(p)
-        if final or self.due():
-            self._next = time.perf_counter() + self.interval
+        if due:
+            self._next = self._read() + self.interval
+
+
+def charge_kernel(clock: ProgressClock, k: Kernel) -> None:
+    """Charge the work of building ``k`` (conversions of T and Z) to ``clock``."""
+    nnz = sum(t.nnz for t in k.T)
+    clock.charge(CALL * 8 * k.A + 20 * nnz + 3 * k.Zs.size)
 
 
 def _csr(m: object) -> sp.csr_array:

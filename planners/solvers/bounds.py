@@ -20,12 +20,31 @@ residual bound ``|r| / (1 - discount)``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from engine.model import POMDP, FloatArray
-from planners.solvers.base import Kernel, check_discount
+from planners.solvers.base import CALL, Kernel, check_discount
+
+#: ``meter(units)`` is called with the work units of each step (see
+#: :class:`planners.solvers.base.ProgressClock`); None counts nothing.
+Meter = Callable[[float], None] | None
+
+#: Work units per nonzero of a sparse LU solve (SuperLU's fill-in is not
+#: known in advance; this is an estimate, fixed so that counts are deterministic).
+LU_UNITS = 40.0
+
+
+def _charge(meter: Meter, calls: float, elements: float) -> None:
+    if meter is not None:
+        meter(CALL * calls + elements)
+
+
+def _t_nnz(k: Kernel) -> int:
+    return int(sum(t.nnz for t in k.T))
 
 __all__ = ["blind_values", "fib_values", "qmdp_values"]
 
@@ -48,7 +67,8 @@ def _scale(k: Kernel) -> float:
     return max(1.0, abs(k.v_min), abs(k.v_max))
 
 
-def qmdp_values(model: POMDP | Kernel, *, max_iter: int = MAX_ITER) -> FloatArray:
+def qmdp_values(model: POMDP | Kernel, *, max_iter: int = MAX_ITER,
+                meter: Meter = None) -> FloatArray:
     """QMDP Q-values, shape (A, S); ``max_a Q[a] @ b`` bounds V*(b) from above.
 
     Parameters
@@ -57,14 +77,18 @@ def qmdp_values(model: POMDP | Kernel, *, max_iter: int = MAX_ITER) -> FloatArra
         A POMDP with discount below 1 (or its :class:`Kernel`).
     max_iter
         Cap on value-iteration sweeps; the result is an upper bound either way.
+    meter
+        Called with the work units of each sweep (for a solver's work clock).
     """
     k = _kernel(model, "qmdp")
     g = k.discount
     if _use_pi(k):
-        return _shift_up(k, _qmdp_pi(k), _qmdp_step)
+        return _shift_up(k, _qmdp_pi(k, meter), _qmdp_step, meter)
     Q = np.full((k.A, k.S), k.v_max)  # >= Q* (terminal rewards are 0 <= max R)
     tol = VI_TOL * _scale(k)
+    sweep = 2 * _t_nnz(k) + 8 * k.A * k.S
     for _ in range(max_iter):
+        _charge(meter, 3 * k.A + 5, sweep)
         V = Q.max(axis=0)
         Qn = np.stack([k.R[a] + g * (k.T[a] @ V) for a in range(k.A)])
         Qn = np.minimum(Qn, Q)  # monotone from above; guards rounding
@@ -75,15 +99,23 @@ def qmdp_values(model: POMDP | Kernel, *, max_iter: int = MAX_ITER) -> FloatArra
     return Q
 
 
-def fib_values(model: POMDP | Kernel, *, max_iter: int = MAX_ITER) -> FloatArray:
-    """Fast-informed-bound Q-values, shape (A, S); an upper bound tighter than QMDP."""
+def fib_values(model: POMDP | Kernel, *, max_iter: int = MAX_ITER,
+               meter: Meter = None) -> FloatArray:
+    """Fast-informed-bound Q-values, shape (A, S); an upper bound tighter than QMDP.
+
+    ``meter`` is called with the work units of each sweep (see :func:`qmdp_values`).
+    """
     k = _kernel(model, "fib")
     g = k.discount
-    Q = qmdp_values(k, max_iter=max_iter)
+    Q = qmdp_values(k, max_iter=max_iter, meter=meter)
     if _use_pi(k):
-        return _shift_up(k, _fib_pi(k, Q), _fib_step)
+        return _shift_up(k, _fib_pi(k, Q, meter), _fib_step, meter)
     tol = VI_TOL * _scale(k)
-    if k.A * k.O * k.S * k.S <= DENSE_FIB:
+    A, S, n_obs = k.A, k.S, k.O
+    if A * n_obs * S * S <= DENSE_FIB:
+        _charge(meter, 4 * A + 10, 3 * A * n_obs * S * S)
+        sweep = 0.5 * A * n_obs * S * S * A + 3 * A * n_obs * S * A + 4 * A * S
+        calls = 10.0
         T = np.stack([t.toarray() for t in k.T])  # (A, S, S)
         Z = np.stack(k.Z)  # (A, S, O)
         MZ = T[:, None, :, :] * np.transpose(Z, (0, 2, 1))[:, :, None, :]  # (A, O, S, S)
@@ -94,6 +126,11 @@ def fib_values(model: POMDP | Kernel, *, max_iter: int = MAX_ITER) -> FloatArray
             return k.R + g * (MZ2 @ Q.T).reshape(k.A, k.O, k.S, k.A).max(axis=3).sum(axis=1)
     else:
         stacks = [k.stacked_M(a) for a in range(k.A)]
+        nnz = sum(m.nnz for m, _, _ in stacks)
+        rows_ = sum(m.shape[0] for m, _, _ in stacks)
+        _charge(meter, 20 * A, 12 * nnz)
+        sweep = 2 * nnz * A + 3 * rows_ * A + 4 * A * S
+        calls = 5.0 * A + 5
 
         def step(Q: FloatArray) -> FloatArray:
             QT = np.ascontiguousarray(Q.T)
@@ -104,6 +141,7 @@ def fib_values(model: POMDP | Kernel, *, max_iter: int = MAX_ITER) -> FloatArray
             return k.R + g * np.stack(rows)
 
     for _ in range(max_iter):
+        _charge(meter, calls, sweep)
         Qn = np.minimum(step(Q), Q)
         delta = float(np.abs(Qn - Q).max())
         Q = Qn
@@ -137,13 +175,14 @@ def _fib_step(k: Kernel, Q: FloatArray) -> FloatArray:
     return k.R + k.discount * np.stack(rows)
 
 
-def _shift_up(k: Kernel, Q: FloatArray, step: object) -> FloatArray:
+def _shift_up(k: Kernel, Q: FloatArray, step: object, meter: Meter = None) -> FloatArray:
     """``Q + max(H Q - Q)^+ / (1 - discount)``: then ``H U <= U``, so ``U`` bounds the fixed point."""
+    _charge(meter, 6 * k.A, 4 * _t_nnz(k) * k.O + 4 * k.A * k.S)
     r = float((step(k, Q) - Q).max())  # type: ignore[operator]
     return Q + max(r, 0.0) / (1.0 - k.discount) + 1e-12 * _scale(k)
 
 
-def _qmdp_pi(k: Kernel) -> FloatArray:
+def _qmdp_pi(k: Kernel, meter: Meter = None) -> FloatArray:
     """Policy iteration on the underlying MDP."""
     S, g = k.S, k.discount
     T_stack = sp.vstack(k.T, format="csr")
@@ -152,6 +191,8 @@ def _qmdp_pi(k: Kernel) -> FloatArray:
     pi = np.argmax(k.R, axis=0)
     Q = np.zeros((k.A, S))
     for _ in range(200):
+        _charge(meter, 3 * k.A + 20, LU_UNITS * (_t_nnz(k) / k.A + S) + 2 * _t_nnz(k)
+                + 8 * k.A * S)
         rows = pi * S + np.arange(S)
         V = np.asarray(spla.spsolve((eye - g * T_stack[rows]).tocsc(), R_flat[rows])).ravel()
         Q = np.stack([k.R[a] + g * (k.T[a] @ V) for a in range(k.A)])
@@ -162,13 +203,17 @@ def _qmdp_pi(k: Kernel) -> FloatArray:
     return Q
 
 
-def _fib_pi(k: Kernel, Q: FloatArray) -> FloatArray:
+def _fib_pi(k: Kernel, Q: FloatArray, meter: Meter = None) -> FloatArray:
     """Policy iteration for FIB: fix the maximising a' per (a, s, o), solve, improve."""
     S, A, O, g = k.S, k.A, k.O, k.discount
     coo = [[k.M(a, o).tocoo() for o in range(O)] for a in range(A)]
     eye = sp.identity(A * S, format="csc")
     choice = None
+    m_nnz = sum(c.nnz for row in coo for c in row)
+    _charge(meter, 6 * A * O, 12 * m_nnz)
     for _ in range(200):
+        _charge(meter, 12 * A * O + 20,
+                LU_UNITS * (m_nnz + A * S) + 2 * m_nnz * A + 8 * A * O * S * A + 10 * m_nnz)
         QT = np.ascontiguousarray(Q.T)
         scores = [[np.asarray(k.M(a, o) @ QT) for o in range(O)] for a in range(A)]  # (S, A')
         new = np.array([[sc.argmax(axis=1) for sc in row] for row in scores])  # (A, O, S)
@@ -196,13 +241,17 @@ def _fib_pi(k: Kernel, Q: FloatArray) -> FloatArray:
     return Q
 
 
-def blind_values(model: POMDP | Kernel) -> FloatArray:
-    """Blind-policy vectors, shape (A, S): row a is a lower bound on the value of playing a forever."""
+def blind_values(model: POMDP | Kernel, *, meter: Meter = None) -> FloatArray:
+    """Blind-policy vectors, shape (A, S): row a is a lower bound on the value of playing a forever.
+
+    ``meter`` is called with the work units of each solve (see :func:`qmdp_values`).
+    """
     k = _kernel(model, "blind")
     g = k.discount
     out = np.empty((k.A, k.S))
     eye = sp.identity(k.S, format="csc")
     for a in range(k.A):
+        _charge(meter, 15, LU_UNITS * (k.T[a].nnz + k.S) + 8 * k.S)
         lhs = (eye - g * k.T[a]).tocsc()
         alpha = np.asarray(spla.spsolve(lhs, k.R[a]), dtype=np.float64).ravel()
         if not np.all(np.isfinite(alpha)):

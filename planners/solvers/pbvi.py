@@ -18,11 +18,13 @@ import numpy as np
 from engine.model import POMDP, FloatArray
 from planners.solvers.backup import Projections
 from planners.solvers.base import (
+    CALL,
     Kernel,
     Progress,
     ProgressClock,
     SolveResult,
     VectorArchive,
+    charge_kernel,
     check_discount,
 )
 from planners.solvers.bounds import blind_values, fib_values
@@ -45,8 +47,11 @@ def improve_sweep(
     the sweep stops when the time is up; the beliefs not reached keep their
     old best vector (so the value at every belief still never decreases).
     """
-    proj = Projections(k, gamma)
+    meter = None if clock is None else clock.charge
+    proj = Projections(k, gamma, meter)
     n = beliefs.shape[0]
+    if meter is not None:
+        meter(CALL * 12 + 0.5 * n * k.S * gamma.shape[0] + 14 * n * k.S)
     old_scores = beliefs @ gamma.T
     old_best = old_scores.argmax(axis=1)
     old_v = old_scores[np.arange(n), old_best]
@@ -68,7 +73,11 @@ def improve_sweep(
 
 @dataclass(frozen=True)
 class PBVI:
-    """PBVI settings: ``n_iterations`` backup sweeps, set grown every ``sweeps`` up to ``n_beliefs``."""
+    """PBVI settings: ``n_iterations`` backup sweeps, set grown every ``sweeps`` up to ``n_beliefs``.
+
+    ``clock`` is what a second of ``timeout`` is (``"wall"``, ``"cpu"`` or the
+    deterministic ``"work"``; see :class:`planners.solvers.base.ProgressClock`).
+    """
 
     timeout: float | None = None
     gap: float = 1e-3
@@ -77,14 +86,16 @@ class PBVI:
     n_iterations: int = 60
     n_beliefs: int = 256
     sweeps: int = 6
+    clock: str = "wall"
 
     def solve(self, model: POMDP) -> SolveResult:
         check_discount(model, "pbvi")
-        clock = ProgressClock(self.timeout, self.progress)
+        clock = ProgressClock(self.timeout, self.progress, kind=self.clock)
         k = Kernel(model)
+        charge_kernel(clock, k)
         rng = np.random.default_rng(self.seed)
-        upper = float((fib_values(k) @ k.initial).max())
-        gamma = blind_values(k)
+        upper = float((fib_values(k, meter=clock.charge) @ k.initial).max())
+        gamma = blind_values(k, meter=clock.charge)
         acts = np.arange(k.A, dtype=np.int64)
         B = k.initial[None, :].copy()
         converged = False
@@ -93,7 +104,7 @@ class PBVI:
         archive = VectorArchive(gamma, acts)
         for it in range(self.n_iterations):
             if it and it % self.sweeps == 0 and len(B) < self.n_beliefs:
-                B = self._expand(k, B, rng)
+                B = self._expand(k, B, rng, clock)
             gamma, acts = improve_sweep(k, gamma, acts, B, clock)
             archive.add(gamma, acts)
             lower = float((gamma @ k.initial).max())
@@ -109,15 +120,18 @@ class PBVI:
         clock.report(lower, upper, len(gamma), len(B), final=True)
         policy = k.policy(gamma, acts)
         return SolveResult(policy, lower, upper, clock.elapsed, len(gamma), len(B),
-                           converged, "pbvi", tuple(clock.trace))
+                           converged, "pbvi", tuple(clock.trace), clock.kind, clock.work)
 
-    def _expand(self, k: Kernel, B: FloatArray, rng: np.random.Generator) -> FloatArray:
+    def _expand(self, k: Kernel, B: FloatArray, rng: np.random.Generator,
+                clock: ProgressClock) -> FloatArray:
         new = []
         for b in B:
-            cands = [c for a in range(k.A) if (c := successor(k, b, a, rng)) is not None]
+            cands = [c for a in range(k.A)
+                     if (c := successor(k, b, a, rng, clock.charge)) is not None]
             if not cands:
                 continue
             pool = np.vstack([B, *new]) if new else B
+            clock.charge(CALL * (3 + 4 * len(cands)) + 4 * pool.size * (len(cands) + 1))
             dist = [float(np.abs(pool - c).sum(axis=1).min()) for c in cands]
             j = int(np.argmax(dist))
             if dist[j] > 1e-9:

@@ -18,11 +18,13 @@ import numpy as np
 from engine.model import POMDP
 from planners.solvers.backup import Projections
 from planners.solvers.base import (
+    CALL,
     Kernel,
     Progress,
     ProgressClock,
     SolveResult,
     VectorArchive,
+    charge_kernel,
     check_discount,
 )
 from planners.solvers.bounds import blind_values, fib_values
@@ -33,7 +35,11 @@ __all__ = ["Perseus"]
 
 @dataclass(frozen=True)
 class Perseus:
-    """Perseus settings: ``n_beliefs`` random-walk beliefs, at most ``n_iterations`` stages."""
+    """Perseus settings: ``n_beliefs`` random-walk beliefs, at most ``n_iterations`` stages.
+
+    ``clock`` is what a second of ``timeout`` is (``"wall"``, ``"cpu"`` or the
+    deterministic ``"work"``; see :class:`planners.solvers.base.ProgressClock`).
+    """
 
     timeout: float | None = None
     gap: float = 1e-3
@@ -42,25 +48,28 @@ class Perseus:
     n_iterations: int = 200
     n_beliefs: int = 500
     tol: float = 1e-9
+    clock: str = "wall"
 
     def solve(self, model: POMDP) -> SolveResult:
         check_discount(model, "perseus")
-        clock = ProgressClock(self.timeout, self.progress)
+        clock = ProgressClock(self.timeout, self.progress, kind=self.clock)
         k = Kernel(model)
+        charge_kernel(clock, k)
         rng = np.random.default_rng(self.seed)
-        upper = float((fib_values(k) @ k.initial).max())
+        upper = float((fib_values(k, meter=clock.charge) @ k.initial).max())
         # at most a quarter of the time limit for collecting the belief set
         B = random_walk_beliefs(k, self.n_beliefs, rng, stop=lambda: clock.timeout is not None
-                                and clock.elapsed >= 0.25 * clock.timeout)
-        gamma = blind_values(k)
+                                and clock.elapsed >= 0.25 * clock.timeout, meter=clock.charge)
+        gamma = blind_values(k, meter=clock.charge)
         acts = np.arange(k.A, dtype=np.int64)
         lower = float((gamma @ k.initial).max())
         clock.report(lower, upper, len(gamma), len(B))
         archive = VectorArchive(gamma, acts)
         converged = False
         for _ in range(self.n_iterations):
+            clock.charge(CALL * 8 + 0.5 * B.size * len(gamma) + 2 * len(B) * len(gamma))
             old_v = (B @ gamma.T).max(axis=1)
-            proj = Projections(k, gamma)
+            proj = Projections(k, gamma, clock.charge)
             new_g, new_a = [], []
             cur = np.full(len(B), -np.inf)
             done = np.zeros(len(B), dtype=bool)
@@ -79,6 +88,7 @@ class Perseus:
                 new_g.append(alpha[0])
                 new_a.append(int(a[0]))
                 cur = np.maximum(cur, B @ alpha[0])
+                clock.charge(CALL * 14 + 2 * B.size + 8 * len(B))
                 done[i] = True
                 todo = np.flatnonzero((cur < old_v - slack) & ~done)
             if cut:  # keep the old set too: values at the beliefs never decrease
@@ -102,4 +112,4 @@ class Perseus:
         clock.report(lower, upper, len(gamma), len(B), final=True)
         policy = k.policy(gamma, acts)
         return SolveResult(policy, lower, upper, clock.elapsed, len(gamma), len(B),
-                           converged, "perseus", tuple(clock.trace))
+                           converged, "perseus", tuple(clock.trace), clock.kind, clock.work)

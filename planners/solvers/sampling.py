@@ -7,13 +7,19 @@ from collections.abc import Callable
 import numpy as np
 
 from engine.model import FloatArray
-from planners.solvers.base import Kernel
+from planners.solvers.base import CALL, Kernel
+
+#: ``meter(units)`` gets the work units of each step (see ProgressClock), or None.
+Meter = Callable[[float], None] | None
 
 __all__ = ["random_walk_beliefs", "successor"]
 
 
-def successor(k: Kernel, b: FloatArray, a: int, rng: np.random.Generator) -> FloatArray | None:
+def successor(k: Kernel, b: FloatArray, a: int, rng: np.random.Generator,
+              meter: Meter = None) -> FloatArray | None:
     """Sample ``o ~ p(o | b, a)`` and return ``tau(b, a, o)`` (None if ``b`` is terminal-only)."""
+    if meter is not None:
+        meter(CALL * 10 + 2 * k.TT[a].nnz + 4 * k.S * k.O + 2 * k.S)
     pred = np.asarray(k.TT[a] @ b)
     joint = pred[:, None] * k.Z[a]
     p = joint.sum(axis=0)
@@ -25,12 +31,14 @@ def successor(k: Kernel, b: FloatArray, a: int, rng: np.random.Generator) -> Flo
 
 
 def random_walk_beliefs(k: Kernel, n: int, rng: np.random.Generator, horizon: int = 50,
-                        stop: Callable[[], bool] | None = None) -> FloatArray:
+                        stop: Callable[[], bool] | None = None,
+                        meter: Meter = None) -> FloatArray:
     """``n`` distinct beliefs met by uniformly random actions from ``b0`` (Perseus's set).
 
     A walk restarts from ``b0`` after ``horizon`` steps or when it reaches a
     terminal-only belief.  ``stop()`` true ends the collection early (each
     step costs O(S) on large models; a time limit must leave room to solve).
+    ``meter`` is called with the work units of each step.
     """
     out = [k.initial.copy()]
     seen = {np.round(k.initial, 9).tobytes()}
@@ -42,7 +50,9 @@ def random_walk_beliefs(k: Kernel, n: int, rng: np.random.Generator, horizon: in
             break
         tries += 1
         stale += 1
-        nxt = successor(k, b, int(rng.integers(k.A)), rng)
+        nxt = successor(k, b, int(rng.integers(k.A)), rng, meter)
+        if meter is not None:
+            meter(CALL * 8 + 3 * k.S)  # rounding, hashing, terminal test
         steps += 1
         if nxt is None or steps >= horizon or (k.model.terminal.any() and nxt[k.model.terminal].sum() > 1 - 1e-12):
             b, steps = k.initial.copy(), 0

@@ -48,7 +48,6 @@ of valid upper values (or FIB); nothing is extrapolated.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -59,15 +58,17 @@ import scipy.sparse.linalg as spla
 from engine.model import POMDP, FloatArray, IntArray
 from planners.solvers.backup import build_alpha
 from planners.solvers.base import (
+    CALL,
     IMPROVE_TOL,
     Kernel,
     Progress,
     ProgressClock,
     SolveResult,
+    charge_kernel,
     check_discount,
     sparse_belief,
 )
-from planners.solvers.bounds import blind_values, fib_values
+from planners.solvers.bounds import LU_UNITS, blind_values, fib_values
 from planners.solvers.upper import Sawtooth
 
 __all__ = ["SARSOP"]
@@ -84,7 +85,7 @@ class SARSOP:
     Parameters
     ----------
     timeout
-        Wall-clock limit in seconds (None: run until the gap is reached).
+        Time limit in seconds of ``clock`` (None: run until the gap is reached).
     gap
         Target ``upper - lower`` at the initial belief.
     seed
@@ -121,6 +122,10 @@ class SARSOP:
         that block's vectors (and the untagged ones).  Beliefs are always
         stored over their support, which for a MOMDP is the hidden part ``y``
         of one ``x`` after the first step: ``b(y | x)``.
+    clock
+        What a second of ``timeout`` and of the phase shares is: ``"wall"``,
+        ``"cpu"`` or ``"work"`` (deterministic; see
+        :class:`planners.solvers.base.ProgressClock`).
     """
 
     timeout: float | None = None
@@ -138,12 +143,15 @@ class SARSOP:
     graph_share: float = 0.5
     refresh_leaves: bool = True
     momdp: bool = True
+    clock: str = "wall"
 
     def solve(self, model: POMDP) -> SolveResult:
         """Run SARSOP on ``model`` until the gap or the timeout is reached."""
         check_discount(model, "sarsop")
-        clock = ProgressClock(self.timeout, self.progress)
-        return _Run(Kernel(model), self, clock).run()
+        clock = ProgressClock(self.timeout, self.progress, kind=self.clock)
+        k = Kernel(model)
+        charge_kernel(clock, k)
+        return _Run(k, self, clock).run()
 
 
 class _Grid:
@@ -230,9 +238,10 @@ class _Eval:
 class _Run:
     def __init__(self, k: Kernel, cfg: SARSOP, clock: ProgressClock) -> None:
         self.k, self.cfg, self.clock = k, cfg, clock
-        fib = fib_values(k)
-        self.upper = Sawtooth(fib.max(axis=0), fib)
-        blind = blind_values(k)
+        self.charge = clock.charge
+        fib = fib_values(k, meter=clock.charge)
+        self.upper = Sawtooth(fib.max(axis=0), fib, meter=clock.charge)
+        blind = blind_values(k, meter=clock.charge)
         self.gamma = np.array(blind)
         self.acts = np.arange(k.A, dtype=np.int64)
         self.tags = np.full(k.A, -1, dtype=np.int64)  # observable block a vector was made for
@@ -259,6 +268,7 @@ class _Run:
     # -- bounds -------------------------------------------------------------
     def lower_at(self, n: int) -> float:
         idx, val = self.nodes.idx[n], self.nodes.val[n]
+        self.charge(CALL * 4 + 2 * self.n_alpha * idx.size)
         if self.n_active == self.n_alpha:
             return float((self.gamma[: self.n_alpha, idx] @ val).max())
         return float((self.gamma[np.ix_(self.active_rows(), idx)] @ val).max())
@@ -305,6 +315,8 @@ class _Run:
             ids[i] = self.nodes.get(support[m], W[i][m], float(u0[i]))
         g = _Grid(support, J, p, kept, ids, rest, k.R[:, idx] @ val, act, obs)
         size = J.size + g.W.size
+        self.charge(CALL * (30 + 4 * kept.size) + 3 * pred.size + 4 * J.size + 3 * g.W.size
+                    + 3 * k.A * idx.size)
         if first_time and self.nodes.cached + size <= CACHE_FLOATS:
             self.nodes.grid[n] = g
             self.nodes.cached += size
@@ -335,6 +347,8 @@ class _Run:
         ql = g.rb + k.discount * np.bincount(g.act, weights=colmax, minlength=k.A)
         if rows is not None:
             best = rows[best]
+        self.charge(CALL * 24 + 0.5 * Gs.size * vals.shape[1] + Gs.size + 3 * vals.size
+                    + 2 * self.n_alpha)
         return _Eval(g, qu, ql, u, colmax, best)
 
     # -- backups ------------------------------------------------------------
@@ -350,6 +364,7 @@ class _Run:
         if e.ql[a] > lo + IMPROVE_TOL:
             cols = np.flatnonzero(e.grid.act == a)
             alpha = build_alpha(k, self.gamma[: self.n_alpha], a, e.best[cols], e.grid.obs[cols])
+            self.charge(CALL * 14 + 4 * k.S * cols.size + 2 * k.T[a].nnz + 2 * k.S)
             kids = np.zeros(k.O, dtype=np.int64)  # unlisted observations follow vector 0
             kids[e.grid.obs[cols]] = e.best[cols]
             self.add_alpha(alpha, a, self.node_tag(n), kids)
@@ -398,7 +413,9 @@ class _Run:
         U = self.nodes.upper[:N].copy()
         const = const.ravel()
         tol = IMPROVE_TOL * max(1.0, abs(k.v_max), abs(k.v_min))
+        self.charge(CALL * (8 + 5 * E.size) + 12 * P.nnz + 2 * N)
         for _ in range(iters):
+            self.charge(CALL * 8 + 2 * P.nnz + 8 * E.size * k.A + 4 * E.size)
             new = (const + k.discount * (P @ U)).reshape(E.size, k.A).max(axis=1)
             new = np.minimum(new, U[E])
             change = float((U[E] - new).max())
@@ -406,6 +423,7 @@ class _Run:
             if change <= tol:
                 break
         better = np.flatnonzero(U[E] < self.nodes.upper[E] - IMPROVE_TOL)
+        self.charge(CALL * 4 * better.size)
         for n in E[better].tolist():
             self.set_upper(n, float(U[n]))
 
@@ -427,6 +445,7 @@ class _Run:
                 return
             part = leaves[c0 : c0 + chunk].tolist()
             idxs = [nodes.idx[n] for n in part]
+            self.charge(CALL * (10 + len(part) // 4) + 8 * sum(x.size for x in idxs))
             support = np.unique(np.concatenate(idxs))
             W = np.zeros((len(part), support.size))
             for r, n in enumerate(part):
@@ -484,6 +503,8 @@ class _Run:
             info.append((g, best, colmax, g.kept[has], child[has], g.p[g.kept[has]]))
             sc = G[:, sup[i]] @ nodes.val[n]
             Vf[ptr[i] : ptr[i + 1]] = G[int(np.argmax(sc)), sup[i]]
+            self.charge(CALL * 20 + 0.5 * vals.size * g.support.size + 3 * vals.size
+                        + 3 * G.shape[0] * (g.support.size + sup[i].size))
         base = np.bincount(owner, weights=Vf * vflat, minlength=E.size)
         lnode = base.copy()
         acts = np.zeros(E.size, dtype=np.int64)
@@ -537,12 +558,15 @@ class _Run:
                 if st_.any():
                     np.add.at(cflat, row[st_], wv[st_] * G[-1 - tgt[st_], sp_[ee[st_]]])
                 rflat[ptr[i] : ptr[i + 1]] = k.R[a, sup[i]]
+                self.charge(CALL * 45 + 8 * w.size + 4 * g.J.shape[1])
             P = sp.csr_array(
                 (np.concatenate(data) if data else np.zeros(0),
                  (np.concatenate(rows) if rows else np.zeros(0, dtype=np.int64),
                   np.concatenate(cols) if cols else np.zeros(0, dtype=np.int64))),
                 shape=(total, total))
             const = rflat + gd * cflat
+            self.charge(CALL * 10 + 12 * P.nnz + 4 * total
+                        + iters * (CALL * 3 + 2 * P.nnz + 3 * total))
             for _ in range(iters):
                 Vf = const + gd * (P @ Vf)
             lnode = np.bincount(owner, weights=Vf * vflat, minlength=E.size)
@@ -578,6 +602,8 @@ class _Run:
         fi = np.flatnonzero(inc[owner])
         Pc = P[fi][:, fi]
         lhs = (sp.identity(fi.size, format="csc") - gd * Pc).tocsc()
+        self.charge(CALL * (20 + 6 * C.size) + LU_UNITS * lhs.nnz + 3 * C.size * k.S
+                    + 10 * owner.size)
         V = np.asarray(spla.spsolve(lhs, const[fi]), dtype=np.float64).ravel()
         if not np.all(np.isfinite(V)):
             return
@@ -656,6 +682,7 @@ class _Run:
                 continue
             sub = self.nodes.suboptimal[n]
             ids = g.ids if sub is None else g.ids[~sub[g.act[g.kept]]]
+            self.charge(CALL * 3 + 150 * ids.size)
             for c in ids.tolist():
                 if c not in seen:
                     seen.add(c)
@@ -675,6 +702,8 @@ class _Run:
         rep = np.arange(K, dtype=np.int64)
         if best.size == 0 or K * best.size * self.k.S > budget:
             return rep
+        self.charge(CALL * (4 + K // max(1, budget // max(1, best.size * self.k.S * 8)))
+                    + 1.5 * K * best.size * self.k.S)
         G = self.gamma[:K]
         Gb = G[best]
         step = max(1, budget // max(1, best.size * self.k.S * 8))
@@ -692,7 +721,7 @@ class _Run:
         a continuation that a maximal vector dominates pointwise is replaced
         by it first (see :meth:`dominating`), which keeps the policy small.
         """
-        t0 = time.perf_counter()
+        t0 = self.clock.now()
         which = self.reachable()
         B = self.nodes.matrix(self.k.S, which)
         G = self.gamma[: self.n_alpha]
@@ -701,6 +730,8 @@ class _Run:
         # the max over the active vectors is the max over all at every graph belief
         # met at the last pruning (the root included), so only they compete
         act = self.active_rows()
+        self.charge(CALL * 12 + 0.5 * act.size * (B.size if isinstance(B, np.ndarray) else B.nnz)
+                    + 4 * B.shape[0] * act.size + 3 * self.n_alpha * self.k.S)
         mask = np.zeros(self.n_alpha, dtype=bool)
         mask[act[np.asarray(B @ G[act].T).argmax(axis=1)]] = True
         best = mask.copy()
@@ -727,7 +758,7 @@ class _Run:
         self._rows = None
         self.n_alpha = int(keep.size)
         self.last_prune = max(self.n_active, 16)
-        self.prune_time = time.perf_counter() - t0
+        self.prune_time = self.clock.now() - t0
 
     # -- sampling -----------------------------------------------------------
     def trial(self, eps: float, by_lower: bool = False) -> None:
@@ -760,6 +791,7 @@ class _Run:
             # would only iterate the same bounds slowly)
             ok = g.ids != n
             back = np.array([last.get(int(c), -1) for c in g.ids.tolist()], dtype=np.int64)
+            self.charge(CALL * 30 + 150 * g.ids.size)
             ok &= (back < 0) | (gd ** (depth + 1 - back) * self.cfg.cycle_growth <= 1.0)
             acts = g.act[g.kept]
             open_q = np.where(np.bincount(acts[ok], minlength=k.A) > 0,
@@ -817,7 +849,7 @@ class _Run:
             ratios = cfg.trial_ratio if isinstance(cfg.trial_ratio, tuple) else (cfg.trial_ratio,)
             eps = max(cfg.gap, ratios[n_trials % len(ratios)] * (up - lo))
             n_trials += 1
-            t0 = time.perf_counter()
+            t0 = clock.now()
             # two kinds of trial: along the upper bound's actions (SARSOP/HSVI) and,
             # with `mixed_trials`, along the lower bound's (the policy's own beliefs);
             # the kind that has shrunk the root gap faster per second runs, the
@@ -829,14 +861,14 @@ class _Run:
                     kind = 1 - kind
             self.trial(eps, by_lower=bool(kind))
             self.maybe_prune()
-            dt = time.perf_counter() - t0
+            dt = clock.now() - t0
             t_trials += dt
             lo2, up2 = self.root_bounds()
             rate[kind] = 0.7 * rate[kind] + 0.3 * ((up - lo) - (up2 - lo2)) / max(dt, 1e-6)
             room = clock.timeout is None or clock.elapsed + t_graph < clock.timeout
             if (cfg.graph_iters and t_graph * (1 - cfg.graph_share) <= cfg.graph_share * t_trials
                     and room):
-                t0 = time.perf_counter()
+                t0 = clock.now()
                 self.graph_upper(cfg.graph_iters)
                 n_phase += 1
                 # the controller phase is skipped most of the time once it stops paying
@@ -846,7 +878,7 @@ class _Run:
                     gain = self.root_bounds()[0] - before
                     idle_lower = 0 if gain > IMPROVE_TOL else idle_lower + 1
                 self.maybe_prune()
-                t_graph = time.perf_counter() - t0
+                t_graph = clock.now() - t0
                 t_trials = 0.0
         # optional (only makes the policy smaller), so only within 2 % of the limit
         if clock.timeout is None or clock.elapsed + self.prune_time <= 1.02 * clock.timeout:
@@ -857,5 +889,5 @@ class _Run:
         return SolveResult(
             policy=policy, lower=lo, upper=up, elapsed=clock.elapsed,
             n_alphas=self.n_alpha, n_beliefs=len(self.nodes), converged=converged,
-            solver="sarsop", trace=tuple(clock.trace),
+            solver="sarsop", trace=tuple(clock.trace), clock=clock.kind, work=clock.work,
         )

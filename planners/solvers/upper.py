@@ -19,9 +19,12 @@ one gather / ``minimum.reduceat`` computes every ``phi``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from engine.model import FloatArray, IntArray
+from planners.solvers.base import CALL
 
 __all__ = ["Sawtooth"]
 
@@ -62,9 +65,15 @@ class Sawtooth:
         Upper bounds at the simplex vertices, shape (S,).
     hyperplanes
         Extra upper-bound hyperplanes (the FIB Q-vectors), shape (A, S).
+    meter
+        Called with the work units of each evaluation (elements touched plus
+        :data:`~planners.solvers.base.CALL` per numpy call; see
+        :class:`planners.solvers.base.ProgressClock`).
     """
 
-    def __init__(self, corners: FloatArray, hyperplanes: FloatArray) -> None:
+    def __init__(self, corners: FloatArray, hyperplanes: FloatArray,
+                 meter: Callable[[float], None] | None = None) -> None:
+        self.meter = meter
         self.c = np.array(corners, dtype=np.float64)
         self.H = np.asarray(hyperplanes, dtype=np.float64)
         self.S = self.c.shape[0]
@@ -91,6 +100,7 @@ class Sawtooth:
         cb = float(self.c[idx] @ val)
         hb = float((self.H[:, idx] @ val).max())
         n = self.v.n
+        self._charge(6, idx.size * (self.H.shape[0] + 1))
         if n == 0:
             return min(cb, hb)
         if self.dense:
@@ -102,6 +112,7 @@ class Sawtooth:
         try:
             a1, a2 = self.anchor1.view(), self.anchor2.view()
             cand = np.flatnonzero((w[a1] > 0) & (w[a2] > 0) & (w[self.anchor3.view()] > 0))
+            self._charge(8, 6 * n)
             if cand.size == 0:
                 return min(cb, hb)
             ptr = self.ptr.view()
@@ -113,6 +124,7 @@ class Sawtooth:
             ratio = w[self.idx.buf[offs]] / self.val.buf[offs]
             phi = np.minimum.reduceat(ratio, first)
             saw = cb + min(0.0, float((phi * self.delta.buf[cand]).min()))
+            self._charge(12, 6 * total + 4 * cand.size)
         finally:
             w[idx] = 0.0
         return min(saw, hb)
@@ -129,7 +141,12 @@ class Sawtooth:
                 ratio = Wfull[:, None, :] * self.Pinv[None, c0:c1, :]  # 0 * inf -> nan, ignored
                 phi = np.fmin.reduce(ratio, axis=2)
                 best = np.minimum(best, (phi * delta[c0:c1]).min(axis=1))
+                self._charge(5, 3 * m * (c1 - c0) * self.S)
         return best
+
+    def _charge(self, calls: int, elements: float) -> None:
+        if self.meter is not None:
+            self.meter(CALL * calls + elements)
 
     def values(self, support: IntArray, W: FloatArray) -> FloatArray:
         """Upper bounds at the rows of ``W`` (m, len(support)), beliefs over ``support``.
@@ -140,6 +157,7 @@ class Sawtooth:
         cb = W @ self.c[support]
         hb = (W @ self.H[:, support].T).max(axis=1)
         n = self.v.n
+        self._charge(6, W.size * (self.H.shape[0] + 1))
         if n == 0 or m == 0:
             return np.minimum(cb, hb)
         if self.dense:
@@ -158,6 +176,7 @@ class Sawtooth:
                 return np.minimum(cb, hb)
             mask = (Wz[:, p1[live]] > 0) & (Wz[:, p2[live]] > 0) & (Wz[:, p3[live]] > 0)
             jj, li = np.nonzero(mask)
+            self._charge(12, 6 * n + 8 * m * live.size)
             if jj.size == 0:
                 return np.minimum(cb, hb)
             ii = live[li]
@@ -173,6 +192,7 @@ class Sawtooth:
             gain = phi * self.delta.buf[ii]
             best = np.zeros(m)
             np.minimum.at(best, jj, gain)
+            self._charge(14, 8 * total + 10 * jj.size)
         finally:
             pos[support] = -1
         return np.minimum(cb + best, hb)
