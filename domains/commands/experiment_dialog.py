@@ -116,6 +116,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="instead of dialogs: each size's model sizes, compile time and "
         "(offline planner) the solve's bounds and time",
     )
+    p.add_argument(
+        "--batches",
+        type=int,
+        default=0,
+        metavar="K",
+        help="also report each metric's standard deviation over K consecutive "
+        "batches of the trials (the original experiments: 5 batches)",
+    )
     p.add_argument("--plot", default=None, metavar="DIR", help="write PNG plots to DIR")
     p.add_argument(
         "--json", action="store_true", help="one JSON record per (agent, KB size)"
@@ -199,6 +207,7 @@ def run_experiment(args: argparse.Namespace) -> int:
             policy=lambda _size: planner,
             progress=progress,
             overrides=overrides,
+            batches=args.batches,
         )
     print(
         json_lines(records) if args.json else table(records),

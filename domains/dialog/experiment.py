@@ -253,29 +253,63 @@ def _accuracy(outcomes: Sequence[tuple[int, int, int, int]]) -> float:
     return float((tp + tn) / len(outcomes))
 
 
+def _per_trial(trials: Sequence[Trial]) -> dict[str, list[float]]:
+    """The per-trial metrics (their means are the reported values)."""
+    return {
+        "success": [
+            float(t.correct and ((t.needed is not None) == bool(t.augmented)))
+            for t in trials
+        ],
+        "qa_cost": [t.qa_cost for t in trials],
+        "reward": [t.reward for t in trials],
+        "turns": [float(t.turns) for t in trials],
+    }
+
+
+def _point_values(trials: Sequence[Trial]) -> dict[str, float]:
+    """Every metric's value on one set of trials."""
+    values = {k: float(np.mean(v)) for k, v in _per_trial(trials).items()}
+    outcomes = [_outcome(t) for t in trials]
+    values["f1"] = _f1(outcomes)
+    values["accuracy"] = _accuracy(outcomes)
+    return values
+
+
 def summarise(
-    trials: Sequence[Trial], rng: np.random.Generator, resamples: int = 1000
+    trials: Sequence[Trial],
+    rng: np.random.Generator,
+    resamples: int = 1000,
+    batches: int = 0,
 ) -> dict[str, dict[str, float]]:
     """Metric -> {mean, ci_low, ci_high, n} (:mod:`domains.records`).
 
     Per-trial metrics get Student-t intervals; F1 and accuracy, statistics of
     the whole trial set, a percentile bootstrap with ``resamples`` draws.
+    With ``batches`` >= 2 the trials are also cut into that many consecutive
+    batches of (nearly) equal size and each metric gets ``batch_std``, the
+    standard deviation of its value over the batches (numpy's default,
+    ddof = 0) and ``batches`` -- the variability the original experiments
+    reported (5 batches of 2000 dialogs in PR 4).
     """
     from domains.records import bootstrap_metric, mean_metric
 
-    success = [
-        float(t.correct and ((t.needed is not None) == bool(t.augmented)))
-        for t in trials
-    ]
     out: dict[str, dict[str, float]] = {
-        "success": mean_metric(success),
-        "qa_cost": mean_metric([t.qa_cost for t in trials]),
-        "reward": mean_metric([t.reward for t in trials]),
-        "turns": mean_metric([float(t.turns) for t in trials]),
+        k: mean_metric(v) for k, v in _per_trial(trials).items()
     }
     outcomes = [_outcome(t) for t in trials]
     out["f1"] = bootstrap_metric(_f1, outcomes, rng, resamples=resamples)
     out["accuracy"] = bootstrap_metric(_accuracy, outcomes, rng, resamples=resamples)
+    if batches >= 2:
+        if batches > len(trials):
+            raise EngineError(
+                f"cannot cut {len(trials)} trials into {batches} batches",
+                hint="use at most as many batches as trials",
+            )
+        cuts = np.array_split(np.arange(len(trials)), batches)
+        per_batch = [_point_values([trials[i] for i in cut]) for cut in cuts]
+        for name, metric in out.items():
+            metric["batch_std"] = float(np.std([v[name] for v in per_batch]))
+            metric["batches"] = batches
     return out
 
 
@@ -290,6 +324,7 @@ def run(
     progress: Callable[[int, int], None] | None = None,
     source: Path | None = None,
     overrides: Mapping[str, str] | None = None,
+    batches: int = 0,
 ) -> list[dict[str, Any]]:
     """Tidy records, one per (agent, KB size), in the issue's JSON shape.
 
@@ -297,7 +332,8 @@ def run(
     KB version, :class:`planners.dialog.PolicyCache`).  Every agent of one
     size meets the same goals and user randomness (common random numbers).
     ``overrides`` switches selector facts of the KB (:data:`SELECTORS`);
-    they are part of each record's condition.
+    they are part of each record's condition.  ``batches`` >= 2 adds each
+    metric's standard deviation over that many batches (:func:`summarise`).
     """
     from domains.records import record
     from engine.compile import compile_kb
@@ -345,7 +381,9 @@ def run(
                     if progress is not None:
                         progress(done, total)
                 _reset(kb)
-                metrics = summarise(results, np.random.default_rng([seed, size, 7]))
+                metrics = summarise(
+                    results, np.random.default_rng([seed, size, 7]), batches=batches
+                )
                 condition = {
                     "kb_size": size,
                     "share_unknown": share_unknown,
@@ -429,7 +467,10 @@ def table(records: Sequence[dict[str, Any]]) -> str:
         cells = [str(r["condition"]["kb_size"]), r["agent"]]
         for n in names:
             m = r["metrics"][n]
-            cells.append(f"{m['mean']:.3f} [{m['ci_low']:.3f}, {m['ci_high']:.3f}]")
+            cell = f"{m['mean']:.3f} [{m['ci_low']:.3f}, {m['ci_high']:.3f}]"
+            if "batch_std" in m:
+                cell += f" sd {m['batch_std']:.3f}"
+            cells.append(cell)
         rows.append(cells)
     widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
     return "".join(

@@ -83,6 +83,27 @@ def test_summarise_by_hand() -> None:
     assert half == pytest.approx(3.182446 * sd / 2)
 
 
+def test_batch_std_by_hand() -> None:
+    trials = [
+        Trial("recipient", ("recipient",), True, 5.0, 35.0, 5),  # TP, success
+        Trial(None, (), True, 3.0, 37.0, 3),  # TN, success
+        Trial(None, ("item",), True, 4.0, 36.0, 4),  # FP, no success
+        Trial("item", (), False, 6.0, -46.0, 6),  # FN
+    ]
+    m = summarise(trials, np.random.default_rng(0), resamples=10, batches=2)
+    # Batches (TP, TN) and (FP, FN): F1 1 and 0, success 1 and 0, turns 4 and
+    # 5, rewards 36 and -5: population sd = half the difference.
+    assert m["f1"]["batch_std"] == pytest.approx(0.5)
+    assert m["success"]["batch_std"] == pytest.approx(0.5)
+    assert m["accuracy"]["batch_std"] == pytest.approx(0.5)
+    assert m["turns"]["batch_std"] == pytest.approx(0.5)
+    assert m["reward"]["batch_std"] == pytest.approx(20.5)
+    assert m["reward"]["batches"] == 2 and m["reward"]["mean"] == pytest.approx(15.5)
+    assert "batch_std" not in summarise(trials, np.random.default_rng(0), 10)["f1"]
+    with pytest.raises(EngineError, match="batches"):
+        summarise(trials, np.random.default_rng(0), resamples=10, batches=5)
+
+
 def test_same_seed_same_numbers() -> None:
     policy = lambda size: confirming_policy  # noqa: E731
     a = run(4, 3, kb_sizes=(10,), policy=policy)
