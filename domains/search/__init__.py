@@ -6,18 +6,20 @@
   CALCphi (the dissertation's Algorithm 5), written to ``kb/search/learned.lp``;
 * :mod:`domains.search.world` -- simulated environments built from real scene
   lists and a simulated detector producing local scene graphs;
+* :mod:`domains.search.network` -- Pr(Q | V) with the detector's noise in
+  the Markov network (detections are evidence, not facts);
+* :mod:`domains.search.calibration` -- reliability of Pr(Q | V);
 * :mod:`domains.search.corpp` -- CORPP's prior from the P-log rules of
-  ``kb/search/corpp/commonsense.plog``;
+  ``kb/search/corpp/commonsense.plog`` applied to a semantic map;
 * :mod:`domains.search.experiment` -- the SARP loop (Algorithm 4) and its
   baselines, Table 8.1 and Fig. 8.5 (``kbsdm experiment search``).
 
-The Markov network and Pr(Q | V) are in :mod:`engine.markov`; scene-graph
-facts in :mod:`engine.scene_graph`.
+The Markov network and its inference are in :mod:`engine.markov`;
+scene-graph facts in :mod:`engine.scene_graph`.
 
 How the pieces fit (what the SARP loop does at each step)::
 
-    from domains.search import KB_DIR, data, potentials, world
-    from engine.markov import posterior_target_location
+    from domains.search import KB_DIR, data, network, potentials, world
     from engine.scene_graph import GlobalSceneGraph, ScenePotentials
 
     scenes = data.load_scenes(args.data, ["kitchen"])          # real object lists
@@ -26,11 +28,14 @@ How the pieces fit (what the SARP loop does at each step)::
         potentials.RelationSpec.load(), seed)                   # synthetic relations
     env = world.make_world(scenes[0], locations, model, world.WorldSpec.load(), rng)
     pots = ScenePotentials.load(KB_DIR / "learned.lp")         # CALCphi, generated
-    graph = GlobalSceneGraph()
-    graph = graph.merge(world.detect(env, robot_at, world.DetectorSpec.load(), rng))
-    p_q = posterior_target_location(graph, pots, target, locations,
-                                    floor=potentials.potential_floor(),
-                                    min_relation=potentials.relation_threshold())
+    det = world.DetectorSpec.load()
+    graph, visited = GlobalSceneGraph(), [robot_at]
+    graph = graph.merge(world.detect(env, robot_at, det, rng))
+    p_q = network.noisy_posterior(graph, visited, pots, target, locations,
+                                  accuracy=det.accuracy,
+                                  false_positive=det.false_positive,
+                                  floor=potentials.potential_floor(),
+                                  min_relation=potentials.relation_threshold())
     # on Detected: b'(s) = eta * p_q[target location of s] * b(s); else b' = b
 
 ``kb/search/learned.lp`` is derived from the data set, which carries no

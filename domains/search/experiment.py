@@ -10,11 +10,13 @@ relations that steer the placement are SYNTHETIC, see
     Algorithm 4: the search POMDP's policy acts on ``b'``; at each location
     :func:`~domains.search.world.detect` gives a local scene graph, merged
     into the global one; on a Detected observation ``b' = eta * Pr(Q | V) *
-    b`` with ``Pr(Q | V)`` from the Markov network of CALCphi potentials
-    (:func:`engine.markov.posterior_target_location`); otherwise ``b' = b``.
+    b`` with ``Pr(Q | V)`` from the Markov network of CALCphi potentials, the
+    detections entering it as noisy evidence
+    (:func:`domains.search.network.noisy_posterior`); otherwise ``b' = b``.
 ``corpp``
-    The same POMDP and policy from CORPP's prior (P-log rules of
-    ``kb/search/corpp/commonsense.plog``, :mod:`domains.search.corpp`); no
+    The same POMDP and policy from CORPP's prior: the P-log rules of
+    ``kb/search/corpp/commonsense.plog`` applied to the world's semantic
+    map, whose labels may be outdated (:mod:`domains.search.corpp`); no
     scene-graph reasoning.
 ``uniform``
     The same POMDP and policy from its own uniform prior.

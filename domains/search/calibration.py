@@ -1,0 +1,142 @@
+"""Reliability of SARP's Pr(Q | V): is the probability it gives a location right?
+
+For ``trials`` simulated worlds per room type (the experiment's own worlds,
+potentials and detector, :func:`domains.search.experiment.build_setup`), the
+robot looks at every location once, merges the local scene graphs and asks
+Pr(Q | V).  Every (location, probability) pair goes into a bin of width 0.2;
+a calibrated posterior puts the target in a bin's locations as often as the
+bin's mean probability says.  Two posteriors are compared:
+
+``clamped``
+    :func:`engine.markov.posterior_target_location`: each detection clamped
+    to its location, odds-ratio tables;
+``noisy``
+    :func:`domains.search.network.noisy_posterior`: the detector's rates in
+    the network, tables scaled for one location per object (what the
+    experiment uses);
+
+each with the shipped detector and with a perfect one.  Run::
+
+    python -m domains.search.calibration --trials 200 --seed 0 --rooms kitchen,bedroom
+
+The worlds are synthetic (see :mod:`domains.search.potentials`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+__all__ = ["main", "reliability"]
+
+BINS = 5
+
+
+def reliability(
+    setup: Any, room: str, trials: int, seed: int, *, noisy: bool, perfect: bool
+) -> dict[str, Any]:
+    """Argmax accuracy, mean Pr(true location) and the binned reliability table."""
+    from domains.search.network import noisy_posterior
+    from domains.search.world import DetectorSpec, detect, make_world
+    from engine.markov import posterior_target_location
+    from engine.scene_graph import GlobalSceneGraph
+
+    det = DetectorSpec(1.0, 0.0, 1.0) if perfect else setup.detector
+    locs = setup.locations
+    rng = np.random.default_rng([seed, 7, sum(ord(c) for c in room)])
+    probs, hits, top = [], [], []
+    for _ in range(trials):
+        scenes = setup.scenes[room]
+        scene = scenes[int(rng.integers(len(scenes)))]
+        targets = [t for t in setup.targets[room] if t in scene.objects]
+        target = targets[int(rng.integers(len(targets)))]
+        world = make_world(scene, locs, setup.relations, setup.world_spec, rng)
+        graph = GlobalSceneGraph()
+        for loc in locs:
+            graph = graph.merge(detect(world, loc, det, rng))
+        kw = dict(floor=setup.floor, min_relation=setup.min_relation)
+        pots = setup.potentials[room]
+        if noisy:
+            p = noisy_posterior(
+                graph,
+                locs,
+                pots,
+                target,
+                locs,
+                accuracy=det.accuracy,
+                false_positive=det.false_positive,
+                **kw,
+            )
+        else:
+            p = posterior_target_location(graph, pots, target, locs, **kw)
+        true = world.location_of(target)
+        probs += [p[x] for x in locs]
+        hits += [x == true for x in locs]
+        top.append(max(locs, key=lambda x: p[x]) == true)
+    pr, hit = np.array(probs), np.array(hits, dtype=float)
+    idx = np.clip((pr * BINS).astype(int), 0, BINS - 1)
+    rows = [
+        {
+            "bin": f"{b / BINS:.1f}-{(b + 1) / BINS:.1f}",
+            "n": int((idx == b).sum()),
+            "mean_p": float(pr[idx == b].mean()),
+            "frequency": float(hit[idx == b].mean()),
+        }
+        for b in range(BINS)
+        if (idx == b).any()
+    ]
+    return {
+        "argmax_accuracy": float(np.mean(top)),
+        "mean_p_true": float(pr[hit == 1].mean()),
+        "bins": rows,
+    }
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Print the reliability tables (markdown) for both posteriors and detectors."""
+    from domains.search.experiment import build_setup
+    from engine.errors import EngineError
+
+    ap = argparse.ArgumentParser(
+        prog="python -m domains.search.calibration", description=__doc__.splitlines()[0]
+    )
+    ap.add_argument("--trials", type=int, default=200)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--rooms", default="kitchen,bedroom")
+    ap.add_argument("--data", default=None, metavar="DIR")
+    args = ap.parse_args(argv)
+    rooms = [r for r in args.rooms.split(",") if r]
+    try:
+        setup = build_setup(args.data, rooms, args.seed, timeout=1.0)
+    except EngineError as exc:
+        print(exc.render(), file=sys.stderr)
+        return 1
+    print(
+        "| room | posterior | detector | argmax acc. | mean Pr(true) | bins: "
+        "mean Pr -> frequency (n) |"
+    )
+    print("|---|---|---|---|---|---|")
+    for room in rooms:
+        for noisy in (False, True):
+            for perfect in (False, True):
+                r = reliability(
+                    setup, room, args.trials, args.seed, noisy=noisy, perfect=perfect
+                )
+                cells = "; ".join(
+                    f"{b['mean_p']:.2f} -> {b['frequency']:.2f} ({b['n']})"
+                    for b in r["bins"]
+                )
+                print(
+                    f"| {room} | {'noisy' if noisy else 'clamped'} | "
+                    f"{'perfect' if perfect else 'shipped'} | "
+                    f"{r['argmax_accuracy']:.3f} | {r['mean_p_true']:.3f} | {cells} |"
+                )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
