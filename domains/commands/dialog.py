@@ -9,8 +9,10 @@ read count as noise, as in the dissertation; Ctrl-D ends the dialog.
 The dialog POMDP and its knowledge-track twin are compiled from ``KB``
 (default: the shipped ``dialog`` KB).  ``--planner sarsop`` (the default)
 solves each KB version offline once, before its first question
-(``--policy-dir`` keeps those policies between runs); ``--planner pomcp``
-plans online from the current belief (for KBs too large to solve).
+(``--policy-dir`` keeps those policies between runs); ``--planner
+lookahead`` plans online from the current belief by expectimax over the next
+questions (``--depth``; for KBs too large to solve), ``--planner pomcp`` by
+Monte Carlo tree search.
 """
 
 from __future__ import annotations
@@ -36,11 +38,18 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument(
         "--planner",
-        choices=("pomcp", "sarsop"),
+        choices=("pomcp", "sarsop", "lookahead"),
         default="sarsop",
         help="offline SARSOP per KB version (default: on the shipped KB a 10 s "
-        "solve asks about 7 questions and is right 95%% of the time) or online "
-        "POMCP (right as often, about twice the questions)",
+        "solve asks about 7 questions and is right 95%% of the time), online "
+        "expectimax over the next questions (lookahead), or online POMCP "
+        "(right as often, about twice the questions)",
+    )
+    p.add_argument(
+        "--depth",
+        type=int,
+        default=2,
+        help="questions looked ahead by --planner lookahead (default 2)",
     )
     p.add_argument(
         "--simulations",
@@ -84,6 +93,7 @@ def run(args: argparse.Namespace) -> int:
     from engine.knowledge import resolve_kb
     from planners.dialog import (
         DualTrackManager,
+        LookaheadPolicy,
         ManagerSettings,
         OnlinePolicy,
         PolicyCache,
@@ -103,6 +113,8 @@ def run(args: argparse.Namespace) -> int:
         policy: Any = PolicyCache(
             timeout=args.timeout, seed=args.seed, folder=args.policy_dir
         )
+    elif args.planner == "lookahead":
+        policy = LookaheadPolicy(args.depth)
     else:
         if args.simulations < 1:
             raise EngineError("--simulations must be at least 1")

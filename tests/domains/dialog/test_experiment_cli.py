@@ -27,3 +27,28 @@ def test_experiment_dialog_json_lines(capsys) -> None:
 def test_experiment_dialog_rejects_bad_sizes(capsys) -> None:
     assert main(["experiment", "dialog", "--kb-sizes", "ten"]) == 1
     assert "--kb-sizes must be integers" in capsys.readouterr().err
+
+
+def test_experiment_dialog_planner_options() -> None:
+    import argparse
+
+    from domains.commands.experiment_dialog import add_arguments, make_policy
+    from planners.dialog import (
+        LookaheadPolicy,
+        OnlinePolicy,
+        PolicyCache,
+        SizeSwitchPolicy,
+    )
+
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    online = make_policy(parser.parse_args(["--planner", "online", "--depth", "3"]))
+    assert isinstance(online, LookaheadPolicy)
+    assert (online.depth, online.leaf, online.width) == (3, "report", 8)
+    pomcp = ["--planner", "online", "--online-planner", "pomcp", "--simulations", "7"]
+    assert make_policy(parser.parse_args(pomcp)).n_simulations == 7
+    assert isinstance(make_policy(parser.parse_args(pomcp)), OnlinePolicy)
+    auto = make_policy(parser.parse_args(["--planner", "auto", "--leaf", "offline"]))
+    assert isinstance(auto, SizeSwitchPolicy) and auto.max_offline_states == 80
+    assert isinstance(auto.offline, PolicyCache) and auto.online.offline is auto.offline
+    assert isinstance(make_policy(parser.parse_args([])), PolicyCache)
