@@ -28,6 +28,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from domains import SOLVE_CLOCK
+
 #: Tiger's optimal value at discount 0.95 (../shared/models/REFERENCE.md).
 TIGER_OPTIMUM = 19.3713
 
@@ -225,7 +227,7 @@ def tiger_section(*, timeout: float, seed: int, quiet: bool) -> dict[str, Any]:
     from planners.solvers import solve
 
     model = compile_kb(shipped_kb("tiger"))
-    result = solve(model, "sarsop", timeout=timeout, gap=1e-3, seed=seed)
+    result = solve(model, "sarsop", timeout=timeout, gap=1e-3, seed=seed, clock=SOLVE_CLOCK)
     _say(
         quiet,
         "7. Tiger from kb/tiger: SARSOP bounds "

@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from domains import SOLVE_CLOCK
 from engine.belief import Belief
 from engine.model import POMDP
 
@@ -222,7 +223,8 @@ def run_corpp(
     def policy_for(prior: Belief) -> Any:
         key = tuple(np.round(prior.p, 12))
         if key not in policies:
-            result = solve(model.replace(initial=prior.p), "sarsop", timeout=solver_timeout, gap=gap, seed=seed)
+            result = solve(model.replace(initial=prior.p), "sarsop", timeout=solver_timeout, gap=gap, seed=seed,
+                           clock=SOLVE_CLOCK)
             policies[key] = result.policy
             converged.append(result.converged)
         return policies[key]

@@ -47,6 +47,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from domains import SOLVE_CLOCK
+
 __all__ = [
     "AGENTS",
     "KNOWLEDGE_FILES",
@@ -232,7 +234,8 @@ class Planner:
         key = round(float(p), 12)
         prior = _prior(self.model, {POSITIVE: key, NEGATIVE: 1.0 - key})
         if key not in self.policies:
-            result = solve(self.model.replace(initial=prior.p), "sarsop", timeout=self.timeout, gap=self.gap, seed=self.seed)
+            result = solve(self.model.replace(initial=prior.p), "sarsop", timeout=self.timeout, gap=self.gap,
+                           seed=self.seed, clock=SOLVE_CLOCK)
             self.policies[key] = result.policy
             self.converged.append(bool(result.converged))
         return self.policies[key], prior

@@ -52,6 +52,7 @@ from typing import Any
 
 import numpy as np
 
+from domains import SOLVE_CLOCK
 from domains.objects.baselines import AGENTS, make_agent, run_trial
 from domains.objects.data import (
     SINAPOV14,
@@ -450,7 +451,7 @@ def run_objects(
                 t0 = time.perf_counter()
                 target = GAP_SHARE * float(np.max(model.R)) if gap is None else gap
                 policy = solve(
-                    model, "sarsop", timeout=timeout, gap=target, seed=seed
+                    model, "sarsop", timeout=timeout, gap=target, seed=seed, clock=SOLVE_CLOCK
                 ).policy
                 seconds = time.perf_counter() - t0
                 cache[key] = (model, policy, fold.settings, seconds)
