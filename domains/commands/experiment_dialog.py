@@ -114,7 +114,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--models",
         action="store_true",
         help="instead of dialogs: each size's model sizes, compile time and "
-        "(offline planner) the solve's bounds and time",
+        "the offline solve's bounds and time or the online planner's time per call",
     )
     p.add_argument(
         "--batches",
@@ -180,7 +180,8 @@ def run_experiment(args: argparse.Namespace) -> int:
         from domains.dialog.experiment import model_sizes
 
         offline = planner if args.planner == "offline" else None
-        for row in model_sizes(sizes, offline, overrides=overrides):
+        online = planner if args.planner == "online" else None
+        for row in model_sizes(sizes, offline, overrides=overrides, online=online):
             print(
                 json.dumps(row)
                 if args.json

@@ -398,14 +398,21 @@ def model_sizes(
     policy: Callable[[Any], Any] | None = None,
     *,
     overrides: Mapping[str, str] | None = None,
+    online: Policy | None = None,
+    repeats: int = 5,
 ) -> list[dict[str, Any]]:
     """Per KB size: the dialog and knowledge-track models' sizes and compile time.
 
     With ``policy`` (a :class:`planners.dialog.PolicyCache`) the dialog model
-    is also solved, and the row gets the solve's bounds and seconds.
+    is also solved, and the row gets the solve's bounds and seconds.  With
+    ``online`` (an online planner) the row gets ``plan_ms``, the median
+    time of ``repeats`` planning calls at the belief after the opening
+    request was heard as the first item and recipient (the first call per
+    model, which prepares the planner, is timed apart as ``prepare_ms``).
     """
     import time
 
+    from engine.belief import Belief, update
     from planners.dialog import _compile
 
     rows = []
@@ -429,6 +436,25 @@ def model_sizes(
                 if model_digest(model) in stats:
                     _, lower, upper, seconds = stats[model_digest(model)]
                     row.update(lower=lower, upper=upper, solve_s=seconds)
+            if online is not None:
+                b = Belief.initial(model)
+                for factor in ("item", "recipient"):
+                    first = model.states.factor(factor).values[0]
+                    b = update(
+                        model,
+                        b,
+                        model.actions.index(f"ask({factor})"),
+                        model.observations.index(f"heard({factor},{first})"),
+                    )
+                times = []
+                for _ in range(repeats + 1):
+                    start = time.perf_counter()
+                    online(model, b)
+                    times.append(time.perf_counter() - start)
+                row.update(
+                    prepare_ms=1000 * times[0],
+                    plan_ms=1000 * float(np.median(times[1:])),
+                )
             rows.append(row)
     return rows
 

@@ -170,3 +170,20 @@ def test_model_sizes_by_hand() -> None:
     # 3 + 9 + 16 actions, 9 + 3 observations.
     assert (row["knowledge_states"], row["knowledge_actions"]) == (17, 28)
     assert row["knowledge_observations"] == 12
+
+
+def test_model_sizes_time_the_online_planner() -> None:
+    from domains.dialog.experiment import model_sizes
+
+    beliefs = []
+
+    def planner(model, b) -> int:
+        beliefs.append(b)
+        return 0
+
+    (row,) = model_sizes([10], online=planner, repeats=3)
+    assert row["plan_ms"] >= 0 and row["prepare_ms"] >= 0 and len(beliefs) == 4
+    # The belief planned from: i0 and r0 heard once each (accuracy 0.8 for 3
+    # values, params.lp): 0.8 * 0.8 on (i0, r0).
+    top = beliefs[0].marginal("item")["i0"] * beliefs[0].marginal("recipient")["r0"]
+    assert top == pytest.approx(0.64)
