@@ -41,7 +41,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["EXIT", "LAYOUTS", "RockSample"]
+__all__ = ["EXIT", "LAYOUTS", "RockSample", "RockSamplePrior"]
 
 #: The absorbing state after leaving the grid to the east.
 EXIT = ("exit",)
@@ -93,6 +93,10 @@ class RockSample:
     p_good: float = 0.5
     _rock_at: dict[tuple[int, int], int] = field(init=False, repr=False, compare=False)
     _accuracy: tuple[tuple[float, ...], ...] = field(init=False, repr=False, compare=False)
+    # Precomputed per cell (x * n + y), for the simulator's inner loop.
+    _legal: tuple[tuple[int, ...], ...] = field(init=False, repr=False, compare=False)
+    _moves_checks: tuple[tuple[int, ...], ...] = field(init=False, repr=False, compare=False)
+    _sample: int = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         rocks = tuple((int(x), int(y)) for x, y in self.rocks)
@@ -116,6 +120,25 @@ class RockSample:
                 row.append((1.0 + eta) / 2.0)
             acc.append(tuple(row))
         object.__setattr__(self, "_accuracy", tuple(acc))
+        k, n = len(rocks), self.n
+        object.__setattr__(self, "_sample", 4 + k)
+        legal, moves_checks = [], []
+        for cell in range(n * n):
+            x, y = divmod(cell, n)
+            acts = [EAST]
+            if y + 1 < n:
+                acts.append(NORTH)
+            if y > 0:
+                acts.append(SOUTH)
+            if x > 0:
+                acts.append(WEST)
+            acts.extend(range(4, 4 + k))
+            moves_checks.append(tuple(sorted(acts)))
+            if (x, y) in self._rock_at:
+                acts.append(4 + k)
+            legal.append(tuple(sorted(acts)))
+        object.__setattr__(self, "_legal", tuple(legal))
+        object.__setattr__(self, "_moves_checks", tuple(moves_checks))
 
     @classmethod
     def standard(cls, n: int, k: int, **options: Any) -> RockSample:
@@ -138,7 +161,7 @@ class RockSample:
 
     @property
     def sample_action(self) -> int:
-        return 4 + self.k
+        return self._sample
 
     @property
     def action_labels(self) -> tuple[str, ...]:
@@ -188,7 +211,7 @@ class RockSample:
             if x > 0:
                 return (x - 1, y, good), "none", 0.0, False
             return s, "none", self.illegal_reward, False
-        if a == self.sample_action:
+        if a == self._sample:
             i = self._rock_at.get((x, y))
             if i is None:
                 return s, "none", self.illegal_reward, False
@@ -196,7 +219,7 @@ class RockSample:
                 return (x, y, good & ~(1 << i)), "none", self.good_reward, False
             return s, "none", self.bad_reward, False
         i = a - 4
-        if not 0 <= i < self.k:
+        if not 0 <= i < self._sample - 4:
             raise IndexError(f"action {a} out of range (RockSample has {self.n_actions})")
         truth = good >> i & 1
         if rng.random() >= self._accuracy[x * n + y][i]:
@@ -207,18 +230,7 @@ class RockSample:
         """Moves that stay on the grid (east always), checks, sample on a rock."""
         if s == EXIT:
             return (EAST,)
-        x, y, _ = s
-        acts = [EAST]
-        if y + 1 < self.n:
-            acts.append(NORTH)
-        if y > 0:
-            acts.append(SOUTH)
-        if x > 0:
-            acts.append(WEST)
-        acts.extend(range(4, 4 + self.k))
-        if (x, y) in self._rock_at:
-            acts.append(self.sample_action)
-        return tuple(sorted(acts))
+        return self._legal[s[0] * self.n + s[1]]
 
     def perturb(self, s: Any, rng: Any) -> Any:
         """The state with one random rock's value flipped (particle reinvigoration)."""
@@ -240,8 +252,262 @@ class RockSample:
         x, y, good = s
         i = self._rock_at.get((x, y))
         if i is not None and good >> i & 1:
-            return self.sample_action
+            return self._sample
         if rng.random() < 0.5:
             return EAST
-        acts = [a for a in self.legal_actions(s) if a != self.sample_action]
+        acts = self._moves_checks[x * self.n + y]
         return acts[min(int(rng.random() * len(acts)), len(acts) - 1)]
+
+
+class RockSamplePrior:
+    """Silver & Veness's preferred actions for RockSample (a POMCP ``ActionPrior``).
+
+    The rule set of the preferred-action generator of Silver & Veness's POMCP
+    code (``ROCKSAMPLE::GeneratePreferred``), on a summary of the history.
+    For each rock the summary keeps ``count`` (+1 per "good", -1 per "bad"
+    reading), ``measured`` (number of checks), whether a check was made
+    standing on the rock (distance 0: the sensor is exact, the reading
+    decides the rock) and whether the rock was sampled ("collected").  A rock
+    is *believed good* when ``count > 0``, *possibly good* when
+    ``count >= 0``.  In order:
+
+    1. On an uncollected rock believed good: sample, and nothing else.
+    2. If no uncollected rock is possibly good: east (head for the exit), and
+       nothing else.
+    3. Otherwise the moves towards uncollected possibly-good rocks: north /
+       south / west when some such rock lies strictly north / south / west
+       (and the move stays on the grid), east when one lies strictly east;
+       plus a check of every uncollected rock whose readings are not yet
+       decisive: fewer than ``max_checks`` (5) checks, ``|count| <
+       decisive_count`` (2), and never read from distance 0.
+
+    The result may be empty (e.g. on a possibly-good rock whose exact
+    reading netted count 0): then no action is preferred.  The preferred
+    actions depend on the history only (the rover's position is a function of
+    it, tracked in the summary from the layout's start), never on the
+    sampled state's hidden rock values.
+
+    The summary is packed into one integer, so that the search hashes and
+    updates it cheaply.  Its low bits are all the rules read: x and y (x == n
+    after the exit) and, per rock, bit masks ``collected``, ``believed good``
+    (count > 0), ``possibly good`` (count >= 0) and ``checkable`` (not yet
+    decisive), kept up to date by :meth:`advance`; they key a memo of the
+    preferred actions.  Above them: the ``exact`` mask and per rock ``count``
+    (offset, exact within +-255, far beyond any episode's length) and
+    ``measured`` (saturating at ``max_checks``, the only value the rules
+    compare it with).  :meth:`decode` unpacks it.
+    """
+
+    _COUNT_BITS = 9
+    _COUNT_OFFSET = 1 << 8
+
+    def __init__(self, rs: RockSample, *, max_checks: int = 5, decisive_count: int = 2,
+                 cache_size: int = 1 << 18) -> None:
+        if max_checks < 1 or decisive_count < 1:
+            raise ValueError("max_checks and decisive_count must be at least 1")
+        self.rs = rs
+        self.max_checks = int(max_checks)
+        self.decisive_count = int(decisive_count)
+        self._cache_size = int(cache_size)
+        self._preferred: dict[int, tuple[int, ...]] = {}
+        k = rs.k
+        self._pb = pb = rs.n.bit_length()  # bits of x and of y (x may be n: exited)
+        self._col = 2 * pb  # offsets of the masks: collected, good, possible, checkable, exact
+        self._goo = self._col + k
+        self._pos = self._goo + k
+        self._chk = self._pos + k
+        self._exa = self._chk + k
+        self._key = (1 << self._exa) - 1  # the bits the rules read
+        self._cnt = self._exa + k  # offset of count_0
+        self._mb = self.max_checks.bit_length()
+        self._mea = self._cnt + self._COUNT_BITS * k  # offset of measured_0
+        self._at = {rx | ry << pb: i for i, (rx, ry) in enumerate(rs.rocks)}
+        # Rocks strictly north / south / east / west of each row / column.
+        self._north = [sum(1 << i for i, (_, ry) in enumerate(rs.rocks) if ry > y)
+                       for y in range(rs.n)]
+        self._south = [sum(1 << i for i, (_, ry) in enumerate(rs.rocks) if ry < y)
+                       for y in range(rs.n)]
+        self._east = [sum(1 << i for i, (rx, _) in enumerate(rs.rocks) if rx > x)
+                      for x in range(rs.n + 1)]
+        self._west = [sum(1 << i for i, (rx, _) in enumerate(rs.rocks) if rx < x)
+                      for x in range(rs.n + 1)]
+
+    # -- packing -------------------------------------------------------------------
+    def encode(self, x: int, y: int, collected: int, exact: int, counts: Any,
+               measured: Any) -> int:
+        """The summary of the given fields (``measured`` saturates at ``max_checks``)."""
+        pb, cb, mb = self._pb, self._COUNT_BITS, self._mb
+        h = x | y << pb | collected << self._col | exact << self._exa
+        for i, c in enumerate(counts):
+            h |= (c + self._COUNT_OFFSET) << (self._cnt + cb * i)
+        for i, m in enumerate(measured):
+            h |= min(m, self.max_checks) << (self._mea + mb * i)
+        for i in range(self.rs.k):
+            h = self._refresh(h, i)
+        return h
+
+    def decode(self, h: int) -> tuple[int, int, int, int, tuple[int, ...], tuple[int, ...]]:
+        """``(x, y, collected, exact, counts, measured)`` of a summary."""
+        pb, k, cb, mb = self._pb, self.rs.k, self._COUNT_BITS, self._mb
+        pm, km, cm, mm = (1 << pb) - 1, (1 << k) - 1, (1 << cb) - 1, (1 << mb) - 1
+        counts = tuple((h >> (self._cnt + cb * i) & cm) - self._COUNT_OFFSET for i in range(k))
+        measured = tuple(h >> (self._mea + mb * i) & mm for i in range(k))
+        return (h & pm, h >> pb & pm, h >> self._col & km, h >> self._exa & km, counts, measured)
+
+    def _refresh(self, h: int, i: int) -> int:
+        """``h`` with rock i's good / possible / checkable bits recomputed from its fields."""
+        c = (h >> (self._cnt + self._COUNT_BITS * i) & ((1 << self._COUNT_BITS) - 1)) \
+            - self._COUNT_OFFSET
+        m = h >> (self._mea + self._mb * i) & ((1 << self._mb) - 1)
+        exact = h >> (self._exa + i) & 1
+        bits = ((c > 0) << self._goo | (c >= 0) << self._pos
+                | (not exact and m < self.max_checks and abs(c) < self.decisive_count)
+                << self._chk) << i
+        clear = (1 << self._goo | 1 << self._pos | 1 << self._chk) << i
+        return (h & ~clear) | bits
+
+    # -- the ActionPrior protocol ------------------------------------------------------
+    def start(self) -> int:
+        """The summary of the empty history: at the start, nothing read or sampled."""
+        k = self.rs.k
+        return self.encode(self.rs.start[0], self.rs.start[1], 0, 0, [0] * k, [0] * k)
+
+    def advance(self, h: int, a: int, o: Any) -> int:
+        """The summary after action ``a`` with observation ``o``."""
+        rs, pb = self.rs, self._pb
+        pm = (1 << pb) - 1
+        x, y = h & pm, h >> pb & pm
+        if a == EAST:
+            return h + 1  # x == n: left the grid
+        if a == NORTH:
+            return h + (1 << pb) if y + 1 < rs.n else h
+        if a == SOUTH:
+            return h - (1 << pb) if y > 0 else h
+        if a == WEST:
+            return h - 1 if x > 0 else h
+        if a == rs._sample:
+            i = self._at.get(h & ((1 << 2 * pb) - 1))
+            return h | 1 << (self._col + i) if i is not None else h
+        i = a - 4
+        if o == "good":
+            h += 1 << (self._cnt + self._COUNT_BITS * i)
+        elif o == "bad":
+            h -= 1 << (self._cnt + self._COUNT_BITS * i)
+        shift = self._mea + self._mb * i
+        if (h >> shift & ((1 << self._mb) - 1)) < self.max_checks:
+            h += 1 << shift
+        if rs.rocks[i] == (x, y):
+            h |= 1 << (self._exa + i)
+        return self._refresh(h, i)
+
+    def preferred(self, h: int, s: Any = None) -> tuple[int, ...]:
+        """The preferred actions at summary ``h`` (rules 1-3 of the class docstring)."""
+        key = h & self._key
+        hit = self._preferred.get(key)
+        if hit is not None:
+            return hit
+        if len(self._preferred) >= self._cache_size:
+            self._preferred.clear()
+        rs, pb = self.rs, self._pb
+        n, k, km = rs.n, rs.k, (1 << rs.k) - 1
+        x, y = h & ((1 << pb) - 1), h >> pb & ((1 << pb) - 1)
+        live = ~(h >> self._col) & km  # not collected
+        good = h >> self._goo & live
+        possible = h >> self._pos & live
+        checkable = h >> self._chk & live
+        here = self._at.get(x | y << pb) if x < n else None
+        out: tuple[int, ...]
+        if here is not None and good >> here & 1:
+            out = (rs._sample,)
+        elif not possible:
+            out = (EAST,)
+        else:
+            acts = []
+            if x < n:
+                if possible & self._north[y] and y + 1 < n:
+                    acts.append(NORTH)
+                if possible & self._east[x]:
+                    acts.append(EAST)
+                if possible & self._south[y] and y > 0:
+                    acts.append(SOUTH)
+                if possible & self._west[x] and x > 0:
+                    acts.append(WEST)
+            acts.extend(4 + i for i in range(k) if checkable >> i & 1)
+            out = tuple(acts)
+        self._preferred[key] = out
+        return out
+
+    def rollout(self, s: Any, h: int, depth: int, max_depth: int, gamma: float,
+                rng: Any) -> float:
+        """Discounted return of the informed rollout from ``s`` at summary ``h``.
+
+        The same computation as POMCP's generic preferred-action rollout
+        (uniform over :meth:`preferred`, over the legal actions when none is
+        preferred; :meth:`RockSample.step` for the dynamics; :meth:`advance`
+        for the summary), with the same random draws in the same order, fused
+        into one loop because the search spends most of its time here (tests
+        compare the two).
+        """
+        rs = self.rs
+        n, sample, rock_at, accuracy, legal = rs.n, rs._sample, rs._rock_at, rs._accuracy, rs._legal
+        good_r, bad_r, exit_r, illegal_r = (rs.good_reward, rs.bad_reward, rs.exit_reward,
+                                            rs.illegal_reward)
+        rand = rng.random
+        preferred_get, preferred = self._preferred.get, self.preferred
+        ystep, col, key, advance = 1 << self._pb, self._col, self._key, self.advance
+        total, weight = 0.0, 1.0
+        while depth < max_depth:
+            acts = preferred_get(h & key)
+            if acts is None:
+                acts = preferred(h)
+            x, y, good = s
+            if not acts:
+                acts = legal[x * n + y]
+            a = acts[int(rand() * len(acts))]
+            r = 0.0
+            if a == EAST:
+                if x + 1 < n:
+                    s = (x + 1, y, good)
+                    h += 1
+                else:
+                    total += weight * exit_r
+                    break
+            elif a == NORTH:
+                if y + 1 < n:
+                    s = (x, y + 1, good)
+                    h += ystep
+                else:
+                    r = illegal_r
+            elif a == SOUTH:
+                if y > 0:
+                    s = (x, y - 1, good)
+                    h -= ystep
+                else:
+                    r = illegal_r
+            elif a == WEST:
+                if x > 0:
+                    s = (x - 1, y, good)
+                    h -= 1
+                else:
+                    r = illegal_r
+            elif a == sample:
+                i = rock_at.get((x, y))
+                if i is None:
+                    r = illegal_r
+                else:
+                    h |= 1 << (col + i)
+                    if good >> i & 1:
+                        s = (x, y, good & ~(1 << i))
+                        r = good_r
+                    else:
+                        r = bad_r
+            else:
+                i = a - 4
+                truth = good >> i & 1
+                if rand() >= accuracy[x * n + y][i]:
+                    truth = 1 - truth
+                h = advance(h, a, "good" if truth else "bad")
+            total += weight * r
+            weight *= gamma
+            depth += 1
+        return total

@@ -5,8 +5,19 @@ to :meth:`POMCP.act` runs ``n_simulations`` simulations: a state is drawn
 from the root belief, the tree of action-observation histories is descended
 with UCB1 (UCT), one new node is added per simulation, and its value is
 estimated with a rollout policy (uniformly random over the legal actions,
-the QMDP action of the sampled state, or a callable).  The root's best action
-is returned.  After the real observation the matching child becomes the new
+the QMDP action of the sampled state, a callable, or -- with domain knowledge
+-- uniformly random over the *preferred actions*).  The root's best action
+is returned.
+
+Domain knowledge enters as Silver & Veness's "preferred actions": an
+:class:`ActionPrior` (or a plain callable ``(history, state) -> actions``,
+wrapped in :class:`HistoryPrior`) names, for a history and a sampled state,
+the actions worth trying.  When a tree node is created its preferred actions
+start with ``prior_count`` visits of value ``prior_value`` and the others with
+none (UCB1 tries every unvisited action once first); the informed rollout
+(``rollout="preferred"``) picks uniformly among the preferred actions, among
+the legal ones when there are none.  Without a prior the search is the plain
+POMCP.  After the real observation the matching child becomes the new
 root; its belief is the set of states the simulations carried through it,
 topped up by rejection sampling (particle reinvigoration) when too few arrived.
 
@@ -30,6 +41,7 @@ L. Kocsis and C. Szepesvári.  Bandit based Monte-Carlo planning.  ECML 2006.
 from __future__ import annotations
 
 import bisect
+import itertools
 import math
 import time
 from collections.abc import Callable, Hashable, Mapping, Sequence
@@ -42,9 +54,13 @@ from engine.belief import Belief, update
 from engine.errors import EngineError, ImpossibleObservation, SolverError
 from engine.model import POMDP, FloatArray
 
-__all__ = ["POMCP", "ExplicitSimulator", "FastRandom", "GenerativeModel"]
+__all__ = ["POMCP", "ActionPrior", "ExplicitSimulator", "FastRandom", "GenerativeModel",
+           "HistoryPrior"]
 
 RolloutPolicy = Callable[[Any, np.random.Generator], int]
+#: A history: the (action, observation) pairs since the episode started.
+History = tuple[tuple[int, Hashable], ...]
+PreferredFn = Callable[[History, Any], Sequence[int]]
 
 
 @runtime_checkable
@@ -80,21 +96,15 @@ class FastRandom:
     Generative models receive this object as their ``rng``.
     """
 
-    __slots__ = ("_buf", "_i", "generator")
+    __slots__ = ("generator", "random")
 
     def __init__(self, generator: np.random.Generator, block: int = 8192) -> None:
         self.generator = generator
-        self._buf: list[float] = generator.random(block).tolist()
-        self._i = 0
-
-    def random(self) -> float:
-        """One uniform draw in [0, 1)."""
-        i = self._i
-        if i >= len(self._buf):
-            self._buf = self.generator.random(len(self._buf)).tolist()
-            i = 0
-        self._i = i + 1
-        return self._buf[i]
+        # An endless C-level iterator over blocks of draws; ``random()`` is its
+        # ``__next__`` (no Python frame per draw).
+        blocks = iter(lambda: generator.random(block).tolist(), None)
+        #: One uniform draw in [0, 1).
+        self.random: Callable[[], float] = itertools.chain.from_iterable(blocks).__next__
 
     def integers(self, low: int, high: int | None = None, size: Any = None, **kw: Any) -> Any:
         """A uniform integer in [0, low) or [low, high), like Generator.integers.
@@ -108,6 +118,53 @@ class FastRandom:
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self.generator, name)
+
+
+@runtime_checkable
+class ActionPrior(Protocol):
+    """Domain knowledge as preferred actions (Silver & Veness 2010, sec. 5).
+
+    The knowledge reads the history through a *summary* that the planner
+    carries along each simulated path (one per tree node, updated step by step
+    in rollouts), so that a long history is not rescanned at every step:
+
+    ``start()``
+        The summary of the empty history (the episode's start).
+    ``advance(h, a, o)``
+        The summary after action ``a`` and observation ``o`` followed ``h``.
+    ``preferred(h, s)``
+        The preferred actions at summary ``h`` in the sampled state ``s``
+        (may be empty: then no action is preferred).
+    """
+
+    def start(self) -> Hashable: ...
+
+    def advance(self, h: Any, a: int, o: Hashable) -> Any: ...
+
+    def preferred(self, h: Any, s: Any) -> Sequence[int]: ...
+
+
+class HistoryPrior:
+    """A callable ``fn(history, state) -> actions`` as an :class:`ActionPrior`.
+
+    The summary is the history itself, the tuple of (action, observation)
+    pairs since the episode started; simple, but each step copies it, so a
+    domain with long episodes should give a compact summary instead.
+    """
+
+    __slots__ = ("fn",)
+
+    def __init__(self, fn: PreferredFn) -> None:
+        self.fn = fn
+
+    def start(self) -> History:
+        return ()
+
+    def advance(self, h: History, a: int, o: Hashable) -> History:
+        return (*h, (int(a), o))
+
+    def preferred(self, h: History, s: Any) -> Sequence[int]:
+        return self.fn(h, s)
 
 
 class _RowSampler:
@@ -179,23 +236,25 @@ class ExplicitSimulator:
         return sp_, o, self._R[a][s], self._terminal[sp_]
 
 
-class _QNode:
-    __slots__ = ("children", "n", "q")
-
-    def __init__(self) -> None:
-        self.n = 0
-        self.q = 0.0
-        self.children: dict[Hashable, _VNode] = {}
-
-
 class _VNode:
-    __slots__ = ("actions", "children", "n", "particles")
+    """A history node; its actions' statistics are parallel lists (cheaper than objects).
 
-    def __init__(self) -> None:
+    ``qn[i]``, ``qv[i]``: visit count and mean return of ``actions[i]``;
+    ``kids[i]``: that action's observation -> child node (None until tried).
+    ``actions`` is None until the node is expanded.
+    """
+
+    __slots__ = ("actions", "h", "kids", "n", "particles", "qn", "qv", "untried")
+
+    def __init__(self, h: Any = None) -> None:
         self.n = 0
-        self.actions: Sequence[int] | None = None
-        self.children: list[_QNode] | None = None
+        self.actions: tuple[int, ...] | None = None
+        self.qn: list[int] = []
+        self.qv: list[float] = []
+        self.kids: list[dict[Hashable, _VNode] | None] = []
         self.particles: list[Any] = []
+        self.untried: list[int] = []  # actions not yet visited (no prior count)
+        self.h = h  # the prior's history summary (None without a prior)
 
 
 def _mdp_q_values(model: POMDP, tolerance: float = 1e-6, max_iter: int = 10_000) -> FloatArray:
@@ -239,7 +298,9 @@ class POMCP:
     rollout
         ``"random"`` (uniform over legal actions), ``"qmdp"`` (the action
         maximising Q_MDP(s, a) at the sampled state; explicit models only),
-        or a callable ``(state, rng) -> action``.
+        ``"preferred"`` (uniform over ``prior``'s preferred actions, over the
+        legal actions where none is preferred: Silver & Veness's informed
+        rollout; needs ``prior``), or a callable ``(state, rng) -> action``.
     leaf
         Optional value estimate of a new node instead of a rollout:
         ``"qmdp"`` (max_a Q_MDP(s, a), explicit models only) or a callable
@@ -255,6 +316,14 @@ class POMCP:
         ``"particles"`` or, for explicit models, ``"exact"`` (the Bayes filter
         of :mod:`engine.belief`; states for the search are drawn from it).
         Default: exact for explicit models, particles otherwise.
+    prior
+        Domain knowledge: an :class:`ActionPrior`, or a callable
+        ``(history, state) -> preferred actions`` (wrapped in
+        :class:`HistoryPrior`).  None: plain POMCP.
+    prior_count, prior_value
+        Visit count and value a preferred action starts with in a new tree
+        node (non-preferred legal actions start unvisited).  Silver &
+        Veness's code defaults to 10 and 1.0.
     reinvigoration
         Fraction of ``n_particles`` the belief is topped up to after each
         observation, by rejection sampling (and ``perturb``, if the model has
@@ -291,6 +360,9 @@ class POMCP:
         n_particles: int = 1000,
         belief: str | None = None,
         reinvigoration: float = 1.0 / 16.0,
+        prior: ActionPrior | PreferredFn | None = None,
+        prior_count: int = 10,
+        prior_value: float = 1.0,
         seed: int | np.random.Generator | None = None,
     ) -> None:
         if isinstance(model, POMDP):
@@ -331,7 +403,26 @@ class POMCP:
         self._legal = getattr(self.sim, "legal_actions", None)
         self._perturb = getattr(self.sim, "perturb", None)
         self._qmdp: FloatArray | None = None
-        self._rollout = self._make_rollout(rollout)
+        if prior is not None and not isinstance(prior, ActionPrior):
+            if not callable(prior):
+                raise SolverError(
+                    f"prior must be an ActionPrior or a callable, actual `{type(prior).__name__}`",
+                    hint="give start(), advance(h, a, o), preferred(h, s), or fn(history, state)",
+                )
+            prior = HistoryPrior(prior)
+        self.prior: ActionPrior | None = prior
+        if prior_count < 0:
+            raise SolverError(f"prior_count must be at least 0, actual {prior_count}")
+        self.prior_count = int(prior_count)
+        self.prior_value = float(prior_value)
+        self._informed = rollout == "preferred"
+        if self._informed and prior is None:
+            raise SolverError("the preferred-action rollout needs a prior",
+                              hint="give prior=... (an ActionPrior or fn(history, state))")
+        self._rollout = self._make_rollout("random" if self._informed else rollout)
+        # A prior may give rollout(s, h, depth, max_depth, gamma, rng): a faster
+        # equivalent of the generic preferred-action rollout (same draws).
+        self._fused_rollout = getattr(prior, "rollout", None) if self._informed else None
         self._leaf = self._make_leaf(leaf)
         self.rng = np.random.default_rng(seed)
         self._fast = FastRandom(self.rng)
@@ -371,7 +462,8 @@ class POMCP:
 
             return qmdp_policy
         raise SolverError(
-            f"unknown rollout policy `{rollout}`", hint="use `random`, `qmdp` or a callable"
+            f"unknown rollout policy `{rollout}`",
+            hint="use `random`, `qmdp`, `preferred` or a callable"
         )
 
     def _make_leaf(self, leaf: str | Callable[[Any], float] | None) -> Callable[[Any], float] | None:
@@ -401,7 +493,7 @@ class POMCP:
             self.rng = np.random.default_rng(seed)
             self._fast = FastRandom(self.rng)
         self._fast = FastRandom(self.rng)
-        self._root = _VNode()
+        self._root = _VNode(self.prior.start() if self.prior is not None else None)
         self._last_action = None
         if self.model is not None and (prior is None or not _is_particles(prior)):
             b = _as_belief(self.model, prior)
@@ -441,16 +533,16 @@ class POMCP:
         sample = self._root_sampler(self.n_simulations)
         start = time.perf_counter()
         n = 0
+        simulate = self._simulate
         for n in range(1, self.n_simulations + 1):
-            s = sample(n - 1)
-            self._simulate(s, root, 0)
+            simulate(sample(n - 1), root)
             if self.time_limit is not None and time.perf_counter() - start >= self.time_limit:
                 break
-        assert root.children is not None and root.actions is not None
+        assert root.actions is not None
         best, best_q = -1, -math.inf
-        for i, q in enumerate(root.children):
-            if q.n > 0 and q.q > best_q:
-                best, best_q = i, q.q
+        for i, (n_i, q_i) in enumerate(zip(root.qn, root.qv, strict=True)):
+            if n_i > 0 and q_i > best_q:
+                best, best_q = i, q_i
         if best < 0:  # pragma: no cover - every search visits an action
             best = 0
         a = int(root.actions[best])
@@ -468,9 +560,9 @@ class POMCP:
     def action_values(self) -> dict[int, tuple[float, int]]:
         """After :meth:`act`: per searched action, (Q estimate, visit count)."""
         root = self._root
-        if root.children is None or root.actions is None:
+        if root.actions is None:
             return {}
-        return {int(a): (q.q, q.n) for a, q in zip(root.actions, root.children, strict=True)}
+        return {int(a): (q, n) for a, q, n in zip(root.actions, root.qv, root.qn, strict=True)}
 
     def observe(self, o: Hashable, *, action: int | None = None) -> None:
         """Move the root to the child of (last action, ``o``); refresh the belief.
@@ -489,9 +581,12 @@ class POMCP:
             o = self.model.observations.index(o)
         old = self._root
         child: _VNode | None = None
-        if old.children is not None and old.actions is not None and a in old.actions:
-            child = old.children[list(old.actions).index(a)].children.get(o)
-        new = child if child is not None else _VNode()
+        if old.actions is not None and a in old.actions:
+            kids = old.kids[old.actions.index(a)]
+            child = kids.get(o) if kids is not None else None
+        if child is None:
+            child = _VNode(self.prior.advance(old.h, a, o) if self.prior is not None else None)
+        new = child
         if self._exact is not None:
             assert self.model is not None
             self._exact = update(self.model, self._exact, a, int(o))  # type: ignore[arg-type]
@@ -514,53 +609,90 @@ class POMCP:
 
     def _expand(self, node: _VNode, s: Any) -> None:
         acts: Sequence[int] = self._legal(s) if self._legal is not None else range(self.n_actions)
-        node.actions = tuple(int(a) for a in acts)
-        node.children = [_QNode() for _ in node.actions]
+        actions = acts if type(acts) is tuple else tuple(int(a) for a in acts)
+        m = len(actions)
+        node.actions = actions
+        node.qn = qn = [0] * m
+        node.qv = qv = [0.0] * m
+        node.kids = [None] * m
+        untried = list(range(m))
+        prior = self.prior
+        if prior is not None and self.prior_count > 0:
+            count, value = self.prior_count, self.prior_value
+            for a in prior.preferred(node.h, s):
+                if a in actions:  # a preferred action that is not legal here is ignored
+                    i = actions.index(a)
+                    if qn[i] == 0:
+                        qn[i] = count
+                        qv[i] = value
+                        untried.remove(i)
+        node.untried = untried
 
-    def _select(self, node: _VNode) -> int:
-        children = node.children
-        assert children is not None
-        unvisited = [i for i, q in enumerate(children) if q.n == 0]
-        if unvisited:
-            return unvisited[self._fast.integers(len(unvisited))]
-        log_n = math.log(node.n) if node.n > 0 else 0.0
-        c = self.exploration
-        best, best_v = 0, -math.inf
-        for i, q in enumerate(children):
-            v = q.q + c * math.sqrt(log_n / q.n)
-            if v > best_v:
-                best, best_v = i, v
-        return best
+    def _simulate(self, s: Any, root: _VNode) -> None:
+        """One simulation from state ``s``: descend, expand one node, roll out, back up.
 
-    def _simulate(self, s: Any, node: _VNode, depth: int) -> float:
-        if depth >= self.max_depth:
-            return 0.0
-        if node.children is None:
-            self._expand(node, s)
+        Iterative (no recursion): the path's (node, action node, reward) are
+        kept and the discounted return is backed up along them at the end.
+        A new node counts one visit and is valued by a rollout (or ``leaf``);
+        a terminal step is worth its reward; the depth limit is worth 0.
+        """
+        step, rng, gamma, c = self.sim.step, self._fast, self.discount, self.exploration
+        prior = self.prior
+        max_depth, sqrt = self.max_depth, math.sqrt
+        path: list[tuple[_VNode, int, float]] = []
+        node, depth, value = root, 0, 0.0
+        while depth < max_depth:
+            actions = node.actions
+            if actions is None:
+                self._expand(node, s)
+                node.n += 1
+                if self._leaf is not None:
+                    value = self._leaf(s)
+                elif self._informed:
+                    fused = self._fused_rollout
+                    value = (fused(s, node.h, depth, max_depth, gamma, rng) if fused is not None
+                             else self._rollout_informed(s, node.h, depth))
+                else:
+                    value = self._rollout_from(s, depth)
+                break
+            untried = node.untried
+            if untried:  # UCB1: an unvisited action first, uniformly at random
+                j = int(rng.random() * len(untried))
+                i = untried[j]
+                untried[j] = untried[-1]
+                untried.pop()
+            else:
+                cl = c * math.sqrt(math.log(node.n)) if node.n > 1 else 0.0
+                i, best_v, k = 0, -math.inf, 0
+                for q, n_k in zip(node.qv, node.qn):
+                    v = q + cl / sqrt(n_k)
+                    if v > best_v:
+                        i, best_v = k, v
+                    k += 1
+            a = actions[i]
+            sp_, o, r, done = step(s, a, rng)
+            kids = node.kids[i]
+            if kids is None:
+                kids = node.kids[i] = {}
+            child = kids.get(o)
+            if child is None:
+                child = _VNode(prior.advance(node.h, a, o) if prior is not None else None)
+                kids[o] = child
+            if depth == 0 and not done:
+                child.particles.append(sp_)
+            path.append((node, i, float(r)))
+            if done:
+                child.n += 1
+                break
+            node, s = child, sp_
+            depth += 1
+        for node, i, r in reversed(path):
+            value = r + gamma * value
             node.n += 1
-            if self._leaf is not None:
-                return self._leaf(s)
-            return self._rollout_from(s, depth)
-        i = self._select(node)
-        assert node.actions is not None
-        a = node.actions[i]
-        sp_, o, r, done = self.sim.step(s, a, self._fast)
-        qnode = node.children[i]  # type: ignore[index]
-        child = qnode.children.get(o)
-        if child is None:
-            child = _VNode()
-            qnode.children[o] = child
-        if depth == 0 and not done:
-            child.particles.append(sp_)
-        if done:
-            total = float(r)
-            child.n += 1
-        else:
-            total = float(r) + self.discount * self._simulate(sp_, child, depth + 1)
-        node.n += 1
-        qnode.n += 1
-        qnode.q += (total - qnode.q) / qnode.n
-        return total
+            qn = node.qn
+            n_i = qn[i] = qn[i] + 1
+            qv = node.qv
+            qv[i] += (value - qv[i]) / n_i
 
     def _rollout_from(self, s: Any, depth: int) -> float:
         total, weight = 0.0, 1.0
@@ -573,6 +705,32 @@ class POMCP:
             depth += 1
             if done:
                 break
+        return total
+
+    def _rollout_informed(self, s: Any, h: Any, depth: int) -> float:
+        """Rollout uniformly over the prior's preferred actions (legal ones if none).
+
+        A prior with a ``rollout(s, h, depth, max_depth, gamma, rng)`` method
+        is used instead (a domain's fused loop; it must draw the same).
+        """
+        total, weight = 0.0, 1.0
+        gamma, step, rng = self.discount, self.sim.step, self._fast
+        prior, fallback = self.prior, self._rollout
+        assert prior is not None
+        preferred, advance = prior.preferred, prior.advance
+        while depth < self.max_depth:
+            acts = preferred(h, s)
+            if acts:
+                a = acts[int(rng.random() * len(acts))]
+            else:
+                a = fallback(s, rng)
+            s, o, r, done = step(s, a, rng)
+            total += weight * r
+            weight *= gamma
+            depth += 1
+            if done:
+                break
+            h = advance(h, a, o)
         return total
 
     # -- belief -----------------------------------------------------------------------
