@@ -10,10 +10,22 @@ set against
   ``bench/solvers.py --json`` file is given with ``--solvers-json``;
 * the figures Silver & Veness (2010, Table 1) publish for POMCP.
 
+Two kinds of search (``--knowledge``, both may be given):
+
+``plain``
+    UCT over the legal actions, rollouts with ``--rollout`` (by default
+    :meth:`RockSample.rollout_policy`).
+``preferred``
+    Silver & Veness's domain knowledge: :class:`domains.rocksample.RockSamplePrior`
+    as the tree prior (a preferred action starts a new node with
+    ``--prior-count`` visits of value ``--prior-value``) and as the rollout
+    policy (uniform over the preferred actions).
+
 Usage::
 
     python bench/pomcp.py                                # both sizes
-    python bench/pomcp.py --sizes 7x8 --episodes 50 --simulations 1000 --json out.json
+    python bench/pomcp.py --sizes 7x8 --episodes 50 --simulations 1024,4096 \
+        --knowledge plain,preferred --json out.json
     python bench/pomcp.py --quick                        # a short smoke run
 
 Times are wall-clock seconds of this machine under whatever else runs on it.
@@ -66,15 +78,20 @@ def kbsdm_lower(path: Path | None, model_name: str) -> dict[str, Any] | None:
 
 
 def run(n: int, k: int, *, episodes: int, simulations: int, rollout: str, seed: int,
-        n_particles: int, chunk: int = 5, on_chunk: Any = None) -> dict[str, Any]:
+        n_particles: int, chunk: int = 5, on_chunk: Any = None, knowledge: str = "plain",
+        prior_count: int = 10, prior_value: float = 20.0) -> dict[str, Any]:
     """Episodes in chunks of ``chunk`` (chunk i uses seed ``seed + i``).
+
+    ``knowledge``: ``"plain"`` (rollouts with ``rollout``) or ``"preferred"``
+    (the preferred-action prior in the tree and in the rollouts; ``rollout``
+    is then not used).
 
     ``on_chunk(partial_row)`` is called after each chunk so that a long run
     leaves partial results behind.
     """
     import numpy as np
 
-    from domains.rocksample import RockSample
+    from domains.rocksample import RockSample, RockSamplePrior
     from planners.simulate import confidence_interval, simulate
     from planners.solvers.pomcp import POMCP
 
@@ -87,8 +104,13 @@ def run(n: int, k: int, *, episodes: int, simulations: int, rollout: str, seed: 
     row: dict[str, Any] = {}
     for i, start in enumerate(range(0, episodes, chunk)):
         m = min(chunk, episodes - start)
-        planner = POMCP(rs, n_simulations=simulations, rollout=policy,
-                        exploration=rs.reward_range, n_particles=n_particles, seed=seed + i)
+        if knowledge == "preferred":
+            options: dict[str, Any] = {"prior": RockSamplePrior(rs), "rollout": "preferred",
+                                       "prior_count": prior_count, "prior_value": prior_value}
+        else:
+            options = {"rollout": policy}
+        planner = POMCP(rs, n_simulations=simulations, exploration=rs.reward_range,
+                        n_particles=n_particles, seed=seed + i, **options)
         result = simulate(rs, planner, episodes=m, seed=seed + i)
         returns.extend(float(x) for x in result.returns)
         lengths.extend(int(x) for x in result.lengths)
@@ -98,7 +120,11 @@ def run(n: int, k: int, *, episodes: int, simulations: int, rollout: str, seed: 
         row = {
             "size": [n, k], "states": rs.n_states, "episodes": len(returns),
             "episodes_planned": episodes, "simulations_per_step": simulations,
-            "rollout": rollout, "particles": n_particles, "seed": seed, "chunk": chunk,
+            "knowledge": knowledge,
+            "rollout": "preferred" if knowledge == "preferred" else rollout,
+            "prior": ({"count": prior_count, "value": prior_value}
+                      if knowledge == "preferred" else None),
+            "particles": n_particles, "seed": seed, "chunk": chunk,
             "mean": mean, "half_width": half, "ci95": [mean - half, mean + half],
             "std": float(np.std(returns, ddof=1)) if len(returns) > 1 else 0.0,
             "mean_length": float(np.mean(lengths)),
@@ -115,7 +141,15 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--sizes", default="7x8,11x11", help="comma-separated NxK (default 7x8,11x11)")
     ap.add_argument("--episodes", type=int, default=30)
-    ap.add_argument("--simulations", type=int, default=1000, help="POMCP simulations per step")
+    ap.add_argument("--simulations", default="1000",
+                    help="POMCP simulations per step; comma-separated for several runs")
+    ap.add_argument("--knowledge", default="plain",
+                    help="comma-separated: plain, preferred (see the module docstring)")
+    ap.add_argument("--prior-count", type=int, default=10,
+                    help="visits a preferred action starts with (Silver & Veness: 10)")
+    ap.add_argument("--prior-value", type=float, default=20.0,
+                    help="value a preferred action starts with (default 20: about the optimal "
+                         "value at the start, optimistic for most nodes)")
     ap.add_argument("--particles", type=int, default=1000)
     ap.add_argument("--rollout", choices=("heuristic", "random"), default="heuristic",
                     help="rollout policy: RockSample.rollout_policy or uniform legal actions")
@@ -127,15 +161,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="7x8, 2 episodes, 100 simulations")
     args = ap.parse_args(argv)
     if args.quick:
-        args.sizes, args.episodes, args.simulations = "7x8", 2, 100
+        args.sizes, args.episodes, args.simulations = "7x8", 2, "100"
     sizes = [tuple(int(v) for v in s.lower().split("x")) for s in args.sizes.split(",")]
+    budgets = [int(v) for v in str(args.simulations).split(",")]
+    kinds = [v.strip() for v in args.knowledge.split(",")]
+    for kind in kinds:
+        if kind not in ("plain", "preferred"):
+            ap.error(f"--knowledge: unknown `{kind}` (use plain, preferred)")
     report: dict[str, Any] = {
         "command": " ".join([Path(sys.argv[0]).name, *(argv if argv is not None else sys.argv[1:])]),
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count(),
                     "load_average_at_start": list(os.getloadavg())},
         "results": [],
     }
-    for n, k in sizes:
+    configs = [(n, k, b, kind) for n, k in sizes for b in budgets for kind in kinds]
+    for n, k, budget, kind in configs:
         pub = PUBLISHED.get((n, k), {})
         model_name = pub.get("model", f"RockSample_{n}_{k}.pomdpx")
         extra = {"offline_lower_reference": reference_lower(model_name),
@@ -148,18 +188,20 @@ def main(argv: list[str] | None = None) -> int:
                 report["results"] = [*done, {**partial, **extra}]
                 args.json.write_text(json.dumps(report, indent=1))
 
-        row = run(n, k, episodes=args.episodes, simulations=args.simulations,
+        row = run(n, k, episodes=args.episodes, simulations=budget,
                   rollout=args.rollout, seed=args.seed, n_particles=args.particles,
-                  chunk=args.chunk, on_chunk=save)
+                  chunk=args.chunk, on_chunk=save, knowledge=kind,
+                  prior_count=args.prior_count, prior_value=args.prior_value)
         report["results"] = [*done, {**row, **extra}]
-        print(f"[{time.strftime('%H:%M:%S')}] RockSample({n},{k}) done", file=sys.stderr, flush=True)
+        print(f"[{time.strftime('%H:%M:%S')}] RockSample({n},{k}) {budget} {kind}: "
+              f"{row['mean']:.2f} ± {row['half_width']:.2f}", file=sys.stderr, flush=True)
         if args.json:
             args.json.write_text(json.dumps(report, indent=1))
-    print(f"{'instance':16} {'states':>8} {'sims':>6} {'episodes':>8} {'mean':>8} {'95% CI':>18} "
+    print(f"{'instance':16} {'states':>8} {'knowledge':>9} {'sims':>6} {'episodes':>8} {'mean':>8} {'95% CI':>18} "
           f"{'CPU s/step':>10} {'SARSOP L (REF)':>14} {'kbsdm L':>8} {'published POMCP':>16}")
     for r in report["results"]:
         kb = r["offline_lower_kbsdm"]
-        print(f"{'RockSample(%d,%d)' % tuple(r['size']):16} {r['states']:>8} "
+        print(f"{'RockSample(%d,%d)' % tuple(r['size']):16} {r['states']:>8} {r['knowledge']:>9} "
               f"{r['simulations_per_step']:>6} {r['episodes']:>8} {r['mean']:>8.3f} "
               f"[{r['ci95'][0]:7.3f}, {r['ci95'][1]:7.3f}] {r['cpu_seconds_per_step']:>10.3f} "
               f"{r['offline_lower_reference'] or float('nan'):>14.4f} "
