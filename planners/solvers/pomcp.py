@@ -663,12 +663,11 @@ class POMCP:
                 untried.pop()
             else:
                 cl = c * math.sqrt(math.log(node.n)) if node.n > 1 else 0.0
-                i, best_v, k = 0, -math.inf, 0
-                for q, n_k in zip(node.qv, node.qn):
+                i, best_v = 0, -math.inf
+                for k, (q, n_k) in enumerate(zip(node.qv, node.qn, strict=True)):
                     v = q + cl / sqrt(n_k)
                     if v > best_v:
                         i, best_v = k, v
-                    k += 1
             a = actions[i]
             sp_, o, r, done = step(s, a, rng)
             kids = node.kids[i]
@@ -720,10 +719,7 @@ class POMCP:
         preferred, advance = prior.preferred, prior.advance
         while depth < self.max_depth:
             acts = preferred(h, s)
-            if acts:
-                a = acts[int(rng.random() * len(acts))]
-            else:
-                a = fallback(s, rng)
+            a = acts[int(rng.random() * len(acts))] if acts else fallback(s, rng)
             s, o, r, done = step(s, a, rng)
             total += weight * r
             weight *= gamma

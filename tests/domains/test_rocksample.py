@@ -1,0 +1,104 @@
+"""RockSample's preferred actions (Silver & Veness 2010), hand-derived on tiny layouts."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from domains.rocksample import EAST, NORTH, SOUTH, WEST, RockSample, RockSamplePrior
+from planners.solvers.pomcp import FastRandom
+
+CHECK_A, CHECK_B = 4, 5  # check_0, check_1 with two rocks
+SAMPLE = 6
+
+
+@pytest.fixture
+def two_rocks() -> tuple[RockSample, RockSamplePrior]:
+    # 3 x 3 grid, rock A = 0 at (2, 1) (east of the start), rock B = 1 at
+    # (0, 0) (south of it), start (0, 1).
+    rs = RockSample(3, rocks=((2, 1), (0, 0)), start=(0, 1))
+    return rs, RockSamplePrior(rs)
+
+
+def test_summary_round_trip(two_rocks) -> None:
+    _, pr = two_rocks
+    h = pr.encode(1, 2, 0b01, 0b10, (-3, 4), (2, 9))
+    # measured saturates at max_checks = 5 (the only value the rules compare it with)
+    assert pr.decode(h) == (1, 2, 0b01, 0b10, (-3, 4), (2, 5))
+    assert pr.decode(pr.start()) == (0, 1, 0, 0, (0, 0), (0, 0))
+
+
+def test_preferred_at_the_start(two_rocks) -> None:
+    _, pr = two_rocks
+    # Both rocks possibly good (count 0).  A lies east, B south (y 0 < 1);
+    # nothing north; west is off the grid.  Neither rock is decided: check both.
+    assert pr.preferred(pr.start()) == (EAST, SOUTH, CHECK_A, CHECK_B)
+
+
+def test_bad_readings_turn_the_rover_east(two_rocks) -> None:
+    _, pr = two_rocks
+    h = pr.start()
+    h = pr.advance(pr.advance(h, CHECK_A, "bad"), CHECK_A, "bad")
+    # A: count -2 -> neither possibly good nor checkable; B still open, south.
+    assert pr.preferred(h) == (SOUTH, CHECK_B)
+    h = pr.advance(pr.advance(h, CHECK_B, "bad"), CHECK_B, "bad")
+    # No rock possibly good: head east (the exit), nothing else.
+    assert pr.preferred(h) == (EAST,)
+
+
+def test_exact_reading_sample_and_collect(two_rocks) -> None:
+    _, pr = two_rocks
+    h = pr.advance(pr.start(), SOUTH, "none")  # onto B at (0, 0)
+    assert pr.decode(h)[:2] == (0, 0)
+    # On B, count 0: not yet believed good.  A (2, 1) lies north and east.
+    assert pr.preferred(h) == (NORTH, EAST, CHECK_A, CHECK_B)
+    good = pr.advance(h, CHECK_B, "good")  # distance 0: exact
+    assert pr.preferred(good) == (SAMPLE,)  # rule 1: believed good, on it
+    collected = pr.advance(good, SAMPLE, "none")
+    # B collected: only A remains (north, east, check A).
+    assert pr.preferred(collected) == (NORTH, EAST, CHECK_A)
+    bad = pr.advance(h, CHECK_B, "bad")
+    # An exact "bad": B is not possibly good and never checked again.
+    assert pr.preferred(bad) == (NORTH, EAST, CHECK_A)
+
+
+def test_measurement_cap(two_rocks) -> None:
+    _, pr = two_rocks
+    h = pr.start()
+    for o in ("good", "bad", "good", "bad", "good", "bad"):
+        h = pr.advance(h, CHECK_A, o)
+    # count 0 but six checks (>= 5): A no longer checked, still possibly good.
+    assert pr.decode(h)[4] == (0, 0)
+    assert pr.preferred(h) == (EAST, SOUTH, CHECK_B)
+
+
+def test_walls_and_exit_in_the_summary(two_rocks) -> None:
+    _, pr = two_rocks
+    h = pr.advance(pr.start(), WEST, "none")  # x = 0: the move fails
+    assert pr.decode(h)[:2] == (0, 1)
+    for _ in range(3):
+        h = pr.advance(h, EAST, "none")
+    assert pr.decode(h)[0] == 3  # x == n: left the grid
+
+
+def test_fused_rollout_matches_the_generic_one() -> None:
+    # The fused loop must draw the same numbers and return the same value
+    # as POMCP's generic preferred-action rollout over RockSample.step.
+    from planners.solvers.pomcp import POMCP
+
+    rs = RockSample(5, rocks=((1, 1), (3, 2), (4, 4)), start=(0, 2))
+    pr = RockSamplePrior(rs)
+
+    class Generic:  # the same knowledge without the fused rollout
+        start, advance, preferred = pr.start, pr.advance, pr.preferred
+
+    planner = POMCP(rs, prior=Generic(), rollout="preferred", seed=0)
+    assert planner._fused_rollout is None
+    for seed in range(30):
+        s = rs.initial_state(FastRandom(np.random.default_rng(seed)))
+        h = pr.start()
+        planner._fast = FastRandom(np.random.default_rng(100 + seed))
+        generic = planner._rollout_informed(s, h, 0)
+        fused = pr.rollout(s, h, 0, planner.max_depth, rs.discount,
+                           FastRandom(np.random.default_rng(100 + seed)))
+        assert fused == generic, seed
