@@ -16,6 +16,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from domains.commands.options import add_run_options
+
 #: name -> (module, one-line description)
 EXPERIMENTS: dict[str, tuple[str, str]] = {
     "corpp": (
@@ -71,23 +73,16 @@ def _usage(parser: argparse.ArgumentParser) -> int:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--trials", type=int, default=200, help="simulated trials (default 200)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    add_run_options(p, trials=200, trials_help="simulated trials", timeout=30.0,
+                    timeout_help="per policy (each is solved to gap 1e-3 first)", plot=False,
+                    json_help="print the results as one JSON document")
     p.add_argument("--kb", default=None, help="knowledge base folder (default: the shipped one)")
-    p.add_argument(
-        "--timeout", type=float, default=30.0,
-        help="solver time limit per policy, s (each is solved to gap 1e-3)",
-    )
     p.add_argument("--out", default="out", help="folder for plots (default out/)")
-    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
 
 
 def run_experiment(args: argparse.Namespace) -> int:
     from domains.commands.demo import corpp_section
-    from engine.errors import EngineError
 
-    if args.trials < 1:
-        raise EngineError("--trials must be at least 1")
     result = corpp_section(
         kb=args.kb, trials=args.trials, seed=args.seed, timeout=args.timeout,
         out=Path(args.out), quiet=args.json,

@@ -26,12 +26,14 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from domains.commands.options import add_run_options
+
 __all__ = ["add_arguments", "run_experiment"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--trials", type=int, default=200, help="simulated people (measured per batch with --augment; default 200)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    add_run_options(p, trials=200, trials_help="simulated people (measured per batch with --augment)",
+                    timeout=30.0, timeout_help="per policy (gap 1e-3)")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--data", metavar="DIR", default=None,
                      help="shared data folder or the folder with interposx.csv (default ../shared/data)")
@@ -49,11 +51,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--folds", type=int, default=5, help="cross-validation folds (default 5)")
     p.add_argument("--pseudocount", type=int, default=0,
                    help="write (N+A)/(D+2A) classifier rates instead of N/D (default 0)")
-    p.add_argument("--timeout", type=float, default=30.0, help="solver time per policy, s (gap 1e-3)")
     p.add_argument("--cache", default=None, metavar="DIR",
                    help="cache of cross-validation outputs and generated rules (default out/cache/intention)")
-    p.add_argument("--plot", default=None, metavar="DIR", help="write PNG plots to DIR")
-    p.add_argument("--json", action="store_true", help="one JSON record per (agent, condition)")
 
 
 def _fmt(m: dict[str, Any], digits: int = 3) -> str:
@@ -119,8 +118,6 @@ def run_experiment(args: argparse.Namespace) -> int:
     from domains.records import write_records
     from engine.errors import EngineError
 
-    if args.trials < 1:
-        raise EngineError(f"--trials must be at least 1; got {args.trials}")
     for f in args.partial:
         if not 0.0 < f <= 1.0:
             raise EngineError(f"--partial lies in (0, 1]; got {f}")

@@ -27,6 +27,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from domains.commands.options import add_run_options
 from engine.errors import EngineError
 
 DEFAULT_DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "mpi"
@@ -72,8 +73,8 @@ def add_arguments(exp: argparse.ArgumentParser) -> None:
     exp.add_argument(
         "--dataset", choices=["sinapov14", "thomason16"], default="sinapov14"
     )
-    exp.add_argument("--trials", type=int, default=200, help="trials per condition")
-    exp.add_argument("--seed", type=int, default=0)
+    add_run_options(exp, trials=200, trials_help="trials per condition", timeout=5.0,
+                    timeout_help="of SARSOP per policy")
     exp.add_argument(
         "--properties",
         type=int,
@@ -97,20 +98,10 @@ def add_arguments(exp: argparse.ArgumentParser) -> None:
     )
     exp.add_argument("--folds", type=int, default=4, help="object folds (default 4)")
     exp.add_argument(
-        "--timeout",
-        type=float,
-        default=5.0,
-        help="SARSOP limit per policy, s (default 5)",
-    )
-    exp.add_argument(
         "--gap",
         type=float,
         default=None,
         help="SARSOP target gap at b0 (default 1 %% of the report reward)",
-    )
-    exp.add_argument("--json", action="store_true", help="tidy records, one per line")
-    exp.add_argument(
-        "--plot", default=None, metavar="DIR", help="write PNG figures here"
     )
 
 
@@ -171,8 +162,6 @@ def run_experiment(args: argparse.Namespace) -> int:
     from domains.objects import experiment as ex
     from domains.records import write_records
 
-    if args.trials < 1:
-        raise EngineError(f"--trials must be at least 1, actual {args.trials}")
     if args.irrelevant is not None and args.irrelevant < 0:
         raise EngineError(f"--irrelevant must be >= 0, actual {args.irrelevant}")
     if args.properties is not None:

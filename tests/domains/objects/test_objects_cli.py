@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from engine.cli import main
 
 
@@ -24,10 +26,11 @@ def test_unknown_word_exits_1(capsys):
 
 
 def test_experiment_refuses_zero_trials(capsys):
-    assert (
-        main(["experiment", "objects", "--dataset", "thomason16", "--trials", "0"]) == 1
-    )
-    assert "--trials must be at least 1" in capsys.readouterr().err
+    # argparse's usage error: exit status 2 and the option named in the message
+    with pytest.raises(SystemExit) as exc:
+        main(["experiment", "objects", "--dataset", "thomason16", "--trials", "0"])
+    assert exc.value.code == 2
+    assert "argument --trials: must be at least 1, got 0" in capsys.readouterr().err
 
 
 def _rec(agent, k, irr, reward):

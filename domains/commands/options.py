@@ -1,0 +1,51 @@
+"""The options every experiment command shares: trials, seed, solve budget, output.
+
+One place defines them so that their names, checks and help texts agree
+across ``kbsdm experiment NAME`` (and ``kbsdm objects experiment``): in
+particular ``--timeout`` is a budget on the solver's deterministic work clock
+(:data:`domains.SOLVE_CLOCK`), which every experiment uses so that the same
+seed gives the same numbers on any machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+__all__ = ["add_run_options", "positive_int"]
+
+
+def positive_int(text: str) -> int:
+    """An argparse type: an integer of at least 1 (trial counts, episodes)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got `{text}`") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
+def add_run_options(
+    p: argparse.ArgumentParser,
+    *,
+    trials: int,
+    trials_help: str,
+    timeout: float | None = None,
+    timeout_help: str = "per policy",
+    plot: bool = True,
+    json_help: str = "print tidy records, one JSON object per (agent, condition)",
+) -> None:
+    """Add ``--trials``, ``--seed``, ``--timeout`` (when ``timeout`` is given),
+    ``--json`` and ``--plot DIR`` (when ``plot``) to an experiment's parser."""
+    p.add_argument("--trials", type=positive_int, default=trials,
+                   help=f"{trials_help} (default {trials})")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    if timeout is not None:
+        p.add_argument(
+            "--timeout", type=float, default=timeout, metavar="S",
+            help=f"solver budget {timeout_help}: S seconds of the deterministic work clock, "
+            f"about S CPU seconds of the development machine (default {timeout:g})",
+        )
+    p.add_argument("--json", action="store_true", help=json_help)
+    if plot:
+        p.add_argument("--plot", default=None, metavar="DIR", help="write PNG figures to DIR")
