@@ -5,11 +5,36 @@ The Agg backend is selected explicitly so plotting works without a display.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-__all__ = ["bar_chart", "grouped_record_bars", "pyplot"]
+__all__ = ["bar_chart", "figure", "grouped_record_bars", "pyplot"]
+
+
+@contextmanager
+def figure(
+    path: str | Path, nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float], title: str = ""
+) -> Iterator[tuple[Any, Any]]:
+    """A figure of ``nrows`` x ``ncols`` panels, saved as a PNG at ``path`` on leaving.
+
+    Yields ``(fig, axes)`` with ``axes`` always a 2-D array; the folder is
+    created, the figure gets ``title`` and a tight layout, is written at 120
+    dpi and closed (also when drawing fails, so no figure leaks).
+    """
+    plt = pyplot()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig, axes = plt.subplots(nrows, ncols, figsize=figsize, squeeze=False)
+    try:
+        yield fig, axes
+        if title:
+            fig.suptitle(title)
+        fig.tight_layout()
+        fig.savefig(path, dpi=120)
+    finally:
+        plt.close(fig)
 
 
 def bar_chart(
@@ -21,26 +46,14 @@ def bar_chart(
     title: str = "",
 ) -> Path:
     """One panel per series (e.g. cost, F1), bars per label; returns the path."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig, axes = plt.subplots(1, len(series), figsize=(4.2 * len(series), 3.4), squeeze=False)
-    for ax, (name, values) in zip(axes[0], series.items(), strict=True):
-        err = (errors or {}).get(name)
-        ax.bar(list(labels), list(values), yerr=None if err is None else list(err), capsize=3, color="#4C72B0")
-        ax.set_title(name)
-        ax.tick_params(axis="x", rotation=30)
-        ax.grid(axis="y", alpha=0.3)
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    with figure(path, 1, len(series), figsize=(4.2 * len(series), 3.4), title=title) as (_, axes):
+        for ax, (name, values) in zip(axes[0], series.items(), strict=True):
+            err = (errors or {}).get(name)
+            ax.bar(list(labels), list(values), yerr=None if err is None else list(err), capsize=3, color="#4C72B0")
+            ax.set_title(name)
+            ax.tick_params(axis="x", rotation=30)
+            ax.grid(axis="y", alpha=0.3)
+    return Path(path)
 
 
 def pyplot() -> Any:

@@ -15,13 +15,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from domains.plots import grouped_record_bars, pyplot
+from domains.plots import figure, grouped_record_bars
 
 __all__ = ["batch_lines", "grouped_bars", "strategy_bars"]
-
-
-def _plt() -> Any:
-    return pyplot()
 
 
 def _metric(records: Sequence[dict[str, Any]], agent: str, name: str, **cond: Any) -> dict[str, float] | None:
@@ -39,21 +35,15 @@ def _errors(ms: Sequence[dict[str, float] | None]) -> list[list[float]]:
 
 def strategy_bars(path: str | Path, records: Sequence[dict[str, Any]], agents: Sequence[str], title: str) -> Path:
     """F1 (left) and interaction cost (right) per strategy, with 95 % intervals."""
-    plt = _plt()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
-    for ax, name, label in ((axes[0], "f1", "F1 score"), (axes[1], "cost", "interaction cost")):
-        ms = [_metric(records, a, name) for a in agents]
-        ax.bar(list(agents), [0.0 if m is None else m["mean"] for m in ms], yerr=_errors(ms), capsize=3, color="#4C72B0")
-        ax.set_ylabel(label)
-        ax.grid(axis="y", alpha=0.3)
-        ax.tick_params(axis="x", rotation=30)
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    with figure(path, 1, 2, figsize=(9, 3.6), title=title) as (_, axes):
+        for ax, name, label in ((axes[0][0], "f1", "F1 score"), (axes[0][1], "cost", "interaction cost")):
+            ms = [_metric(records, a, name) for a in agents]
+            ax.bar(list(agents), [0.0 if m is None else m["mean"] for m in ms], yerr=_errors(ms), capsize=3,
+                   color="#4C72B0")
+            ax.set_ylabel(label)
+            ax.grid(axis="y", alpha=0.3)
+            ax.tick_params(axis="x", rotation=30)
+    return Path(path)
 
 
 def grouped_bars(
@@ -61,22 +51,17 @@ def grouped_bars(
     groups: Sequence[Any], metric: str, title: str, labels: Sequence[str] | None = None,
 ) -> Path:
     """``metric`` per strategy, one bar per value of condition ``key`` (with 95 % intervals)."""
-    plt = _plt()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig, ax = plt.subplots(figsize=(8, 3.8))
-    grouped_record_bars(
-        ax, records, metric, x_key="agent", x_values=list(agents), group_key=key,
-        group_values=list(groups), group_labels=[str(x) for x in labels] if labels else None,
-    )
-    ax.set_ylabel(metric)
-    ax.legend(title=key)
-    ax.grid(axis="y", alpha=0.3)
-    ax.set_title(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    with figure(path, figsize=(8, 3.8)) as (_, axes):
+        ax = axes[0][0]
+        grouped_record_bars(
+            ax, records, metric, x_key="agent", x_values=list(agents), group_key=key,
+            group_values=list(groups), group_labels=[str(x) for x in labels] if labels else None,
+        )
+        ax.set_ylabel(metric)
+        ax.legend(title=key)
+        ax.grid(axis="y", alpha=0.3)
+        ax.set_title(title)
+    return Path(path)
 
 
 def batch_lines(
@@ -84,25 +69,20 @@ def batch_lines(
     metric: str, title: str,
 ) -> Path:
     """``metric`` per batch for each strategy, with 95 % intervals as bands."""
-    plt = _plt()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig, ax = plt.subplots(figsize=(6.5, 3.8))
-    for a in agents:
-        pts = [(b, _metric(records, a, metric, batch=b)) for b in batches]
-        pts = [(b, m) for b, m in pts if m is not None]
-        if not pts:
-            continue
-        bs = [b for b, _ in pts]
-        ax.plot(bs, [m["mean"] for _, m in pts], marker="o", label=a)
-        ax.fill_between(bs, [m["ci_low"] for _, m in pts], [m["ci_high"] for _, m in pts], alpha=0.15)
-    ax.set_xticks(list(batches))
-    ax.set_xlabel("batch")
-    ax.set_ylabel(metric)
-    ax.legend()
-    ax.grid(alpha=0.3)
-    ax.set_title(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    with figure(path, figsize=(6.5, 3.8)) as (_, axes):
+        ax = axes[0][0]
+        for a in agents:
+            pts = [(b, _metric(records, a, metric, batch=b)) for b in batches]
+            pts = [(b, m) for b, m in pts if m is not None]
+            if not pts:
+                continue
+            bs = [b for b, _ in pts]
+            ax.plot(bs, [m["mean"] for _, m in pts], marker="o", label=a)
+            ax.fill_between(bs, [m["ci_low"] for _, m in pts], [m["ci_high"] for _, m in pts], alpha=0.15)
+        ax.set_xticks(list(batches))
+        ax.set_xlabel("batch")
+        ax.set_ylabel(metric)
+        ax.legend()
+        ax.grid(alpha=0.3)
+        ax.set_title(title)
+    return Path(path)

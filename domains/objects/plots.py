@@ -15,15 +15,11 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from domains.plots import grouped_record_bars, pyplot
+from domains.plots import figure, grouped_record_bars
 
 __all__ = ["agents_figure", "super_figure"]
 
 METRICS = ("cost", "accuracy", "reward")
-
-
-def _plt() -> Any:
-    return pyplot()
 
 
 def _err(m: Mapping[str, float]) -> tuple[float, float]:
@@ -34,64 +30,38 @@ def agents_figure(
     path: str | Path, records: Sequence[Mapping[str, Any]], *, title: str = ""
 ) -> Path:
     """Grouped bars: agents x number of properties, one panel per metric."""
-    plt = _plt()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     agents = list(dict.fromkeys(r["agent"] for r in records))
     groups = sorted({r["condition"]["properties"] for r in records})
-    fig, axes = plt.subplots(
-        1, len(METRICS), figsize=(4.4 * len(METRICS), 3.6), squeeze=False
-    )
-    for ax, metric in zip(axes[0], METRICS, strict=True):
-        grouped_record_bars(
-            ax, records, metric, x_key="agent", x_values=agents, group_key="properties",
-            group_values=groups,
-            group_labels=[f"{k} propert{'y' if k == 1 else 'ies'}" for k in groups],
-        )
-        ax.tick_params(axis="x", rotation=30)
-        ax.set_title(metric)
-        ax.grid(axis="y", alpha=0.3)
-    axes[0][0].legend(fontsize=8)
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    with figure(path, 1, len(METRICS), figsize=(4.4 * len(METRICS), 3.6), title=title) as (_, axes):
+        for ax, metric in zip(axes[0], METRICS, strict=True):
+            grouped_record_bars(
+                ax, records, metric, x_key="agent", x_values=agents, group_key="properties",
+                group_values=groups,
+                group_labels=[f"{k} propert{'y' if k == 1 else 'ies'}" for k in groups],
+            )
+            ax.tick_params(axis="x", rotation=30)
+            ax.set_title(metric)
+            ax.grid(axis="y", alpha=0.3)
+        axes[0][0].legend(fontsize=8)
+    return Path(path)
 
 
 def super_figure(
     path: str | Path, records: Sequence[Mapping[str, Any]], *, title: str = ""
 ) -> Path:
     """MOMDP reward, accuracy and policy seconds against irrelevant predicates."""
-    plt = _plt()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     recs = sorted(
         (r for r in records if r["agent"] == "momdp"),
         key=lambda r: r["condition"]["irrelevant"],
     )
     names = ("reward", "accuracy", "policy_seconds")
-    fig, axes = plt.subplots(
-        1, len(names), figsize=(4.4 * len(names), 3.4), squeeze=False
-    )
     xs = [r["condition"]["irrelevant"] for r in recs]
-    for ax, metric in zip(axes[0], names, strict=True):
-        ys = [r["metrics"][metric]["mean"] for r in recs]
-        errs = [_err(r["metrics"][metric]) for r in recs]
-        ax.errorbar(
-            xs,
-            ys,
-            yerr=[[e[0] for e in errs], [e[1] for e in errs]],
-            marker="o",
-            capsize=3,
-        )
-        ax.set_xlabel("irrelevant predicates in the model")
-        ax.set_title(metric)
-        ax.grid(alpha=0.3)
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    with figure(path, 1, len(names), figsize=(4.4 * len(names), 3.4), title=title) as (_, axes):
+        for ax, metric in zip(axes[0], names, strict=True):
+            ys = [r["metrics"][metric]["mean"] for r in recs]
+            errs = [_err(r["metrics"][metric]) for r in recs]
+            ax.errorbar(xs, ys, yerr=[[e[0] for e in errs], [e[1] for e in errs]], marker="o", capsize=3)
+            ax.set_xlabel("irrelevant predicates in the model")
+            ax.set_title(metric)
+            ax.grid(alpha=0.3)
+    return Path(path)
