@@ -27,10 +27,11 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from domains import SHARED_DATA
 from domains.commands.options import add_run_options
 from engine.errors import EngineError
 
-DEFAULT_DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "mpi"
+DEFAULT_DATA = SHARED_DATA / "mpi"
 
 
 def register(subparsers: Any) -> None:

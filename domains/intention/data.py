@@ -102,7 +102,9 @@ class TrajectoryDataset:
 
 def default_data_dir() -> Path:
     """The shared data folder beside the repository: ``<repo>/../shared/data``."""
-    return Path(__file__).resolve().parents[2].parent / "shared" / "data"
+    from domains import SHARED_DATA
+
+    return SHARED_DATA
 
 
 def find_dataset_dir(data_dir: str | Path | None = None) -> Path:

@@ -52,7 +52,7 @@ from typing import Any
 
 import numpy as np
 
-from domains import SOLVE_CLOCK
+from domains import SHARED_DATA, SOLVE_CLOCK
 from domains.objects.baselines import AGENTS, make_agent, run_trial
 from domains.objects.data import (
     SINAPOV14,
@@ -554,11 +554,7 @@ def demo_records(
     data set of :mod:`domains.objects.synthetic` learned on the spot.
     10 trials took 16 s of CPU (46 s wall on the loaded 2-core machine).
     """
-    root = (
-        Path(data)
-        if data is not None
-        else Path(__file__).resolve().parents[2].parent / "shared" / "data" / "mpi"
-    )
+    root = Path(data) if data is not None else SHARED_DATA / "mpi"
     if (root / SINAPOV14 / "confusion_matrices_train12.csv").is_file():
         return run_objects(
             "sinapov14",
