@@ -7,7 +7,9 @@ with UCB1 (UCT), one new node is added per simulation, and its value is
 estimated with a rollout policy (uniformly random over the legal actions,
 the QMDP action of the sampled state, a callable, or -- with domain knowledge
 -- uniformly random over the *preferred actions*).  The root's best action
-is returned.
+is returned.  After the real observation the matching child becomes the new
+root; its belief is the set of states the simulations carried through it,
+topped up by rejection sampling (particle reinvigoration) when too few arrived.
 
 Domain knowledge enters as Silver & Veness's "preferred actions": an
 :class:`ActionPrior` (or a plain callable ``(history, state) -> actions``,
@@ -16,10 +18,10 @@ the actions worth trying.  When a tree node is created its preferred actions
 start with ``prior_count`` visits of value ``prior_value`` and the others with
 none (UCB1 tries every unvisited action once first); the informed rollout
 (``rollout="preferred"``) picks uniformly among the preferred actions, among
-the legal ones when there are none.  Without a prior the search is the plain
-POMCP.  After the real observation the matching child becomes the new
-root; its belief is the set of states the simulations carried through it,
-topped up by rejection sampling (particle reinvigoration) when too few arrived.
+the legal ones when there are none.  This is the "smart" knowledge level of
+Silver & Veness's released code (``SIMULATOR::Prior`` and ``SelectRandom``;
+there the counts and values default to 10 and 1.0).  Without a prior the
+search is the plain POMCP.
 
 The planner needs only a generative model (:class:`GenerativeModel`):
 ``initial_state(rng)`` and ``step(s, a, rng) -> (sp, o, r, done)``.  An
