@@ -19,7 +19,8 @@ each with the shipped detector and with a perfect one.  Run::
 
     python -m domains.search.calibration --trials 200 --seed 0 --rooms kitchen,bedroom
 
-The worlds are synthetic (see :mod:`domains.search.potentials`).
+It also prints how often CORPP's hand-written rules hold in the same worlds
+(:func:`rule_hits`).  The worlds are synthetic (see :mod:`domains.search.potentials`).
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["main", "reliability"]
+__all__ = ["main", "reliability", "rule_hits"]
 
 BINS = 5
 
@@ -96,6 +97,37 @@ def reliability(
     }
 
 
+def rule_hits(setup: Any, room: str, trials: int, seed: int) -> dict[str, float]:
+    """How often CORPP's rules hold in the simulated worlds of one room type.
+
+    ``at_label``: the target stands at the location the map labels with its
+    rule partner; ``at_partner``: it stands with the partner itself; ``map``:
+    the partner stands at its label.  Compare with the rules' 0.7 / 0.8.
+    """
+    from domains.search.world import make_world
+
+    rng = np.random.default_rng([seed, 8, sum(ord(c) for c in room)])
+    at_label = at_partner = kept = n = 0
+    for _ in range(trials):
+        scenes = setup.scenes[room]
+        scene = scenes[int(rng.integers(len(scenes)))]
+        targets = [t for t in setup.targets[room] if t in scene.objects]
+        target = targets[int(rng.integers(len(targets)))]
+        world = make_world(
+            scene, setup.locations, setup.relations, setup.world_spec, rng
+        )
+        for partner in setup.rules.get(target, {}):
+            if partner not in world.map_labels:
+                continue
+            n += 1
+            here = world.location_of(target)
+            at_label += here == world.map_labels[partner]
+            at_partner += here == world.location_of(partner)
+            kept += world.location_of(partner) == world.map_labels[partner]
+    n = max(n, 1)
+    return {"at_label": at_label / n, "at_partner": at_partner / n, "map": kept / n}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Print the reliability tables (markdown) for both posteriors and detectors."""
     from domains.search.experiment import build_setup
@@ -135,6 +167,17 @@ def main(argv: Sequence[str] | None = None) -> int:
                     f"{'perfect' if perfect else 'shipped'} | "
                     f"{r['argmax_accuracy']:.3f} | {r['mean_p_true']:.3f} | {cells} |"
                 )
+    print()
+    print(
+        "| room | target at its rule partner's map label | target with the "
+        "partner | partner at its label |"
+    )
+    print("|---|---|---|---|")
+    for room in rooms:
+        h = rule_hits(setup, room, args.trials, args.seed)
+        print(
+            f"| {room} | {h['at_label']:.3f} | {h['at_partner']:.3f} | {h['map']:.3f} |"
+        )
     return 0
 
 

@@ -239,7 +239,9 @@ def build_setup(
     potentials, n_images = {}, 0
     for room in ROOM_SCENES:
         scenes = [s for s in all_scenes if s.room == room]
-        images = scene_images(scenes, relations, spec.views, world_spec, rng)
+        images = scene_images(
+            scenes, relations, spec.views, world_spec, rng, spec.placements
+        )
         n_images += len(images)
         if room in rooms:
             potentials[room] = ScenePotentials.from_text(

@@ -169,6 +169,9 @@ class RelationSpec:
     concentration: float
     views: int
     path: str = ""
+    #: ``placements_per_scene/1``: how many times each scene is placed
+    #: (each placement gives ``views`` images).
+    placements: int = 1
 
     @classmethod
     def load(cls, path: str | Path | None = None) -> RelationSpec:
@@ -176,7 +179,12 @@ class RelationSpec:
         path = Path(path) if path is not None else KB_DIR / "relations.lp"
         got = kb_settings(
             path,
-            ["relation_rate", "partner_concentration", "views_per_scene"],
+            [
+                "relation_rate",
+                "partner_concentration",
+                "views_per_scene",
+                "placements_per_scene",
+            ],
             ["relation_predicate"],
         )
         preds = tuple(got["relation_predicate"])
@@ -185,12 +193,19 @@ class RelationSpec:
                 "no `relation_predicate/1` fact", span=SourceSpan(str(path), 1)
             )
         views = int(float(got["views_per_scene"]))
+        placements = int(float(got["placements_per_scene"]))
+        if views < 1 or placements < 1:
+            raise KnowledgeError(
+                "`views_per_scene` and `placements_per_scene` must be at least 1",
+                span=SourceSpan(str(path), 1),
+            )
         return cls(
             preds,
             float(got["relation_rate"]),
             float(got["partner_concentration"]),
             views,
             str(path),
+            placements,
         )
 
 
@@ -263,8 +278,11 @@ def scene_images(
     views: int,
     world: WorldSpec | float,
     seed: int | np.random.Generator | None = None,
+    placements: int = 1,
 ) -> list[Image]:
-    """Local views of the scenes: ``views`` images per scene.
+    """Local views of the scenes: ``views`` images per placement of a scene.
+
+    Each scene is placed ``placements`` times (``placements_per_scene``).
 
     Each scene's real object list is placed at ``views`` locations by
     :func:`domains.search.world.make_world` (synthetic relations and
@@ -279,7 +297,7 @@ def scene_images(
     rng = np.random.default_rng(seed)
     names = tuple(f"view{i}" for i in range(views))
     images = []
-    for s in scenes:
+    for s in [s for s in scenes for _ in range(placements)]:
         world = make_world(s, names, model, spec, rng)
         for loc in names:
             local = world.local_graph(loc)
@@ -351,7 +369,9 @@ def build_learned(
     spec = RelationSpec.load()
     rng = np.random.default_rng(seed)
     model = RelationModel.build(scenes, vg, spec, rng)
-    images = scene_images(scenes, model, spec.views, WorldSpec.load(), rng)
+    images = scene_images(
+        scenes, model, spec.views, WorldSpec.load(), rng, spec.placements
+    )
     out = Path(out) if out is not None else KB_DIR / "learned.lp"
     out.parent.mkdir(parents=True, exist_ok=True)
     header = [
