@@ -156,5 +156,8 @@ def test_compiles_next_to_a_generated_learned_lp(tmp_path: Path, model: POMDP) -
 
     kb = tmp_path / "search"
     shutil.copytree(KB, kb)
-    build_learned(SHARED / "data", 0, out=kb / "learned.lp")
+    # one room type, one placement per scene: quick, and enough to have a file
+    build_learned(
+        SHARED / "data", 0, out=kb / "learned.lp", rooms=["bathroom"], placements=1
+    )
     assert model.digest() == compile_kb(kb).digest()

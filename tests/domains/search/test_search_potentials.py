@@ -110,8 +110,10 @@ def test_learned_lp_is_reproducible(tmp_path: Path) -> None:
 
     if not (default_data_dir() / SUBDIR).is_dir():
         pytest.skip("../shared/data/sarp_scene_graphs is absent")
-    first = build_learned(None, seed=0, out=tmp_path / "a" / "learned.lp")
-    second = build_learned(None, seed=0, out=tmp_path / "b" / "learned.lp")
+    # one bathroom placement per scene keeps the test quick
+    kw = dict(seed=0, rooms=["bathroom"], placements=1)
+    first = build_learned(None, out=tmp_path / "a" / "learned.lp", **kw)
+    second = build_learned(None, out=tmp_path / "b" / "learned.lp", **kw)
     assert first.read_text() == second.read_text()
     assert "SYNTHETIC" in first.read_text()
 
@@ -119,7 +121,14 @@ def test_learned_lp_is_reproducible(tmp_path: Path) -> None:
 def test_docstring_examples_hold() -> None:
     import doctest
 
+    import domains.search.corpp
+    import domains.search.network
     import domains.search.potentials
 
-    result = doctest.testmod(domains.search.potentials)
-    assert result.attempted > 0 and result.failed == 0
+    for module in (
+        domains.search.potentials,
+        domains.search.network,
+        domains.search.corpp,
+    ):
+        result = doctest.testmod(module)
+        assert result.attempted > 0 and result.failed == 0, module.__name__
