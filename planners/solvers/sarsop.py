@@ -53,6 +53,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
+import scipy.sparse.csgraph as csgraph
 import scipy.sparse.linalg as spla
 
 from engine.model import POMDP, FloatArray, IntArray
@@ -107,7 +108,9 @@ class SARSOP:
         threshold ``eps / discount^t`` has grown by this factor since; it
         never follows a self-loop.
     prune_growth
-        Prune alpha vectors when their number has grown by this factor.
+        Prune alpha vectors when their number has grown by this factor...
+    prune_share
+        ...and the last pruning took at most this fraction of the time since.
     graph_iters
         Sweeps of each whole-graph phase (upper-bound value iteration and
         controller evaluation over the cached belief graph).
@@ -122,6 +125,9 @@ class SARSOP:
         that block's vectors (and the untagged ones).  Beliefs are always
         stored over their support, which for a MOMDP is the hidden part ``y``
         of one ``x`` after the first step: ``b(y | x)``.
+    adaptive_lower
+        Run the controller phase only while it raises the root's lower bound
+        at least as fast per second as the trials do (and every third phase).
     clock
         What a second of ``timeout`` and of the phase shares is: ``"wall"``,
         ``"cpu"`` or ``"work"`` (deterministic; see
@@ -135,6 +141,7 @@ class SARSOP:
     trial_ratio: float | tuple[float, ...] = (0.5, 0.2)
     max_depth: int = 2000
     prune_growth: float = 1.5
+    prune_share: float = 0.1
     graph_iters: int = 50
     fresh_descent: bool = False
     cycle_growth: float = 2.0
@@ -143,6 +150,7 @@ class SARSOP:
     graph_share: float = 0.5
     refresh_leaves: bool = True
     momdp: bool = True
+    adaptive_lower: bool = True
     clock: str = "wall"
 
     def solve(self, model: POMDP) -> SolveResult:
@@ -185,10 +193,17 @@ class _Nodes:
         self.val: list[FloatArray] = []
         self.upper = np.zeros(1024)
         self.slot = np.full(1024, -1, dtype=np.int64)
+        # sawtooth version at which each node's upper value was last read in full
+        # (see planners.solvers.upper: later reads need only the points changed since)
+        self.stamp = np.zeros(1024, dtype=np.int64)
         self.grid: list[_Grid | None] = []
         self.suboptimal: list[np.ndarray | None] = []
         self.index: dict[bytes, int] = {}
         self.cached = 0
+        # every node's belief as one CSR matrix, extended as nodes are added
+        self._ptr = np.zeros(1, dtype=np.int64)
+        self._ind = np.zeros(0, dtype=np.int64)
+        self._dat = np.zeros(0)
 
     def __len__(self) -> int:
         return len(self.idx)
@@ -204,6 +219,7 @@ class _Nodes:
             if n == self.upper.shape[0]:
                 self.upper = np.concatenate([self.upper, np.zeros(n)])
                 self.slot = np.concatenate([self.slot, np.full(n, -1, dtype=np.int64)])
+                self.stamp = np.concatenate([self.stamp, np.zeros(n, dtype=np.int64)])
             self.upper[n] = upper
             self.grid.append(None)
             self.suboptimal.append(None)
@@ -211,12 +227,17 @@ class _Nodes:
             self.upper[n] = min(self.upper[n], upper)
         return n
 
-    def matrix(self, S: int, which: list[int]) -> sp.csr_array:
-        lens = np.array([self.idx[n].size for n in which], dtype=np.int64)
-        ptr = np.concatenate([[0], np.cumsum(lens)])
-        ind = np.concatenate([self.idx[n] for n in which])
-        dat = np.concatenate([self.val[n] for n in which])
-        return sp.csr_array((dat, ind, ptr), shape=(len(which), S))
+    def matrix(self, S: int, which: IntArray) -> sp.csr_array:
+        """The beliefs of nodes ``which`` as rows of a CSR matrix (n, S)."""
+        done = self._ptr.size - 1
+        if done < len(self.idx):
+            new = range(done, len(self.idx))
+            lens = np.array([self.idx[n].size for n in new], dtype=np.int64)
+            self._ptr = np.concatenate([self._ptr, self._ptr[-1] + np.cumsum(lens)])
+            self._ind = np.concatenate([self._ind, *(self.idx[n] for n in new)])
+            self._dat = np.concatenate([self._dat, *(self.val[n] for n in new)])
+        full = sp.csr_array((self._dat, self._ind, self._ptr), shape=(len(self.idx), S))
+        return full[np.asarray(which, dtype=np.int64)]
 
 
 #: Look-aheads are cached per node while their total size stays below this
@@ -259,6 +280,7 @@ class _Run:
         self.block: IntArray | None = None if xi is None else np.asarray(xi, dtype=np.int64)
         self.last_prune = max(k.A, 16)
         self.prune_time = 0.0
+        self.pruned_at = clock.now()
         self.leaf_cursor = 0
         self.nodes = _Nodes()
         idx, val = sparse_belief(k.initial)
@@ -313,6 +335,7 @@ class _Run:
         for i in range(kept.size):
             m = W[i] > 0
             ids[i] = self.nodes.get(support[m], W[i][m], float(u0[i]))
+        self.nodes.stamp[ids] = self.upper.version  # u0: a full read
         g = _Grid(support, J, p, kept, ids, rest, k.R[:, idx] @ val, act, obs)
         size = J.size + g.W.size
         self.charge(CALL * (30 + 4 * kept.size) + 3 * pred.size + 4 * J.size + 3 * g.W.size
@@ -333,8 +356,10 @@ class _Run:
         # upper: sawtooth at every kept successor, at once
         u = self.nodes.upper[g.ids]
         if fresh and g.kept.size:
-            u = np.minimum(u, self.upper.values(g.support, g.W))
+            since = int(self.nodes.stamp[g.ids].min())
+            u = np.minimum(u, self.upper.values(g.support, g.W, since))
             self.nodes.upper[g.ids] = u
+            self.nodes.stamp[g.ids] = self.upper.version
         acts = g.act[g.kept]
         qu = g.rb + k.discount * (np.bincount(acts, weights=g.p[g.kept] * u, minlength=k.A) + g.rest)
         # lower: best alpha vector at every successor, at once
@@ -450,8 +475,9 @@ class _Run:
             W = np.zeros((len(part), support.size))
             for r, n in enumerate(part):
                 W[r, np.searchsorted(support, idxs[r])] = nodes.val[n]
-            u = self.upper.values(support, W)
+            u = self.upper.values(support, W, int(nodes.stamp[part].min()))
             nodes.upper[part] = np.minimum(nodes.upper[part], u)
+            nodes.stamp[part] = self.upper.version
 
     def graph_lower(self, iters: int, rounds: int = 1) -> None:
         """Policy iteration of a finite-state controller read off the belief graph.
@@ -510,6 +536,11 @@ class _Run:
         acts = np.zeros(E.size, dtype=np.int64)
         succs = np.full((E.size, O), -1, dtype=np.int64)
         vmin = k.v_min
+        # a successor node whose value ties the best static vector there is linked
+        # to (its controller state), not to the vector: the link is what lets the
+        # evaluation propagate improvements around the graph (policy iteration);
+        # a static vector would only ever give a one-step backup
+        tie = IMPROVE_TOL * max(1.0, abs(k.v_min), abs(k.v_max))
         P = const = None
         for _ in range(rounds):
             if self.clock.expired():
@@ -522,7 +553,7 @@ class _Run:
                     return
                 cv = colmax.copy()
                 cand = p * lnode[child]
-                use = cand > cv[ccols]
+                use = cand >= cv[ccols] - tie
                 cv[ccols[use]] = cand[use]
                 a = int(np.argmax(g.rb + gd * np.bincount(g.act, weights=cv, minlength=k.A)))
                 acts[i] = a
@@ -667,27 +698,31 @@ class _Run:
         clock = self.clock
         if clock.timeout is not None and clock.elapsed + self.prune_time >= clock.timeout:
             return  # the last pruning took longer than the time left
-        if self.n_active > max(self.cfg.prune_growth * self.last_prune, self.last_prune + 64):
-            self.prune()
+        if self.n_active <= max(self.cfg.prune_growth * self.last_prune, self.last_prune + 64):
+            return
+        # and at most `prune_share` of the time goes to pruning
+        if self.prune_time > self.cfg.prune_share * (clock.now() - self.pruned_at):
+            return
+        self.prune()
 
-    def reachable(self) -> list[int]:
-        """Nodes reachable from the root through actions not known to be sub-optimal."""
-        seen = {self.root}
-        stack = [self.root]
-        O = self.k.O
-        while stack:
-            n = stack.pop()
+    def reachable(self) -> IntArray:
+        """Nodes reachable from the root through actions not known to be sub-optimal (sorted)."""
+        src, dst = [], []
+        for n in self.expanded().tolist():
             g = self.nodes.grid[n]
-            if g is None:
-                continue
             sub = self.nodes.suboptimal[n]
             ids = g.ids if sub is None else g.ids[~sub[g.act[g.kept]]]
-            self.charge(CALL * 3 + 150 * ids.size)
-            for c in ids.tolist():
-                if c not in seen:
-                    seen.add(c)
-                    stack.append(c)
-        return sorted(seen)
+            src.append(np.full(ids.size, n, dtype=np.int64))
+            dst.append(ids)
+        N = len(self.nodes)
+        if not src:
+            return np.array([self.root], dtype=np.int64)
+        s_, d_ = np.concatenate(src), np.concatenate(dst)
+        self.charge(CALL * (4 * len(src) + 10) + 20 * s_.size + 4 * N)
+        adj = sp.csr_array((np.ones(s_.size), (s_, d_)), shape=(N, N))
+        order = csgraph.breadth_first_order(adj, self.root, directed=True,
+                                            return_predecessors=False)
+        return np.sort(np.asarray(order, dtype=np.int64))
 
     def dominating(self, best: IntArray, budget: int = 50_000_000) -> IntArray:
         """``rep[j]``: a vector of ``best`` that is pointwise >= vector ``j`` (``j`` if none).
@@ -758,7 +793,8 @@ class _Run:
         self._rows = None
         self.n_alpha = int(keep.size)
         self.last_prune = max(self.n_active, 16)
-        self.prune_time = self.clock.now() - t0
+        self.pruned_at = self.clock.now()
+        self.prune_time = self.pruned_at - t0
 
     # -- sampling -----------------------------------------------------------
     def trial(self, eps: float, by_lower: bool = False) -> None:
@@ -837,6 +873,8 @@ class _Run:
         t_trials, t_graph = 0.0, 0.0
         n_trials = n_phase = idle_lower = 0
         rate = [0.0, 0.0]  # root-gap shrinkage per second of each trial kind (smoothed)
+        # root lower-bound gain per second of trials and of the controller phase
+        lrate_trials, lrate_ctrl = 0.0, np.inf
         while True:
             lo, up = self.root_bounds()
             if up - lo <= cfg.gap:
@@ -865,18 +903,30 @@ class _Run:
             t_trials += dt
             lo2, up2 = self.root_bounds()
             rate[kind] = 0.7 * rate[kind] + 0.3 * ((up - lo) - (up2 - lo2)) / max(dt, 1e-6)
+            lrate_trials = 0.7 * lrate_trials + 0.3 * (lo2 - lo) / max(dt, 1e-6)
             room = clock.timeout is None or clock.elapsed + t_graph < clock.timeout
             if (cfg.graph_iters and t_graph * (1 - cfg.graph_share) <= cfg.graph_share * t_trials
                     and room):
                 t0 = clock.now()
                 self.graph_upper(cfg.graph_iters)
                 n_phase += 1
-                # the controller phase is skipped most of the time once it stops paying
-                if idle_lower < 4 or n_phase % 2 == 0:
+                # the controller phase is skipped most of the time once it stops paying:
+                # after four phases without gain, or (`adaptive_lower`) while it raises
+                # the root's lower bound more slowly per second than the trials do;
+                # it still runs every third phase so that its rate stays measured
+                if cfg.adaptive_lower:
+                    run_ctrl = lrate_ctrl >= lrate_trials or n_phase % 3 == 0
+                else:
+                    run_ctrl = idle_lower < 4 or n_phase % 2 == 0
+                if run_ctrl:
                     before = self.root_bounds()[0]
+                    t1 = clock.now()
                     self.graph_lower(cfg.graph_iters, cfg.graph_rounds)
                     gain = self.root_bounds()[0] - before
                     idle_lower = 0 if gain > IMPROVE_TOL else idle_lower + 1
+                    g_rate = gain / max(clock.now() - t1, 1e-6)
+                    lrate_ctrl = g_rate if not np.isfinite(lrate_ctrl) else (
+                        0.5 * lrate_ctrl + 0.5 * g_rate)
                 self.maybe_prune()
                 t_graph = clock.now() - t0
                 t_trials = 0.0

@@ -15,6 +15,16 @@ Evaluation is vectorised over the points: only points whose two "anchor"
 states (the first and the heaviest state of the support) lie in ``supp b`` can
 give ``phi > 0``, so a cheap test on the anchors selects the candidates and
 one gather / ``minimum.reduceat`` computes every ``phi``.
+
+Incremental reads: point values and corners only ever decrease, so a cached
+upper value ``u`` read at :attr:`Sawtooth.version` ``t`` stays valid, and
+``min(u, c @ b, saw over the points changed since t)`` is a valid bound too;
+``values(..., since=t)`` evaluates only those points, and the caller takes
+the minimum with its cached value.  Without a corner change since ``t`` this
+is exactly as tight as a full read.  A corner ``c[s]`` lowered by ``d``
+lowers point ``i``'s term at ``b`` by ``d (b(s) - phi_i b_i(s))``; the points
+whose support holds ``s`` are marked changed, the others' (smaller) share is
+picked up at the node's next full read (new look-aheads read in full).
 """
 
 from __future__ import annotations
@@ -32,8 +42,8 @@ __all__ = ["Sawtooth"]
 #: Up to this many states the points are also stored densely and evaluated
 #: with contiguous array operations (beliefs there usually have wide supports).
 DENSE_S = 512
-#: Elements per chunk of the dense (beliefs x points x states) ratio tensor.
-CHUNK = 1 << 21
+#: Elements per chunk of the dense (states x beliefs x points) ratio tensor.
+CHUNK = 1 << 18
 
 
 class _Grow:
@@ -74,6 +84,9 @@ class Sawtooth:
     def __init__(self, corners: FloatArray, hyperplanes: FloatArray,
                  meter: Callable[[float], None] | None = None) -> None:
         self.meter = meter
+        #: counts changes (points added or lowered, corners lowered)
+        self.version = 0
+        self.changed = _Grow(np.int64)  # version of each point's last change
         self.c = np.array(corners, dtype=np.float64)
         self.H = np.asarray(hyperplanes, dtype=np.float64)
         self.S = self.c.shape[0]
@@ -129,41 +142,57 @@ class Sawtooth:
             w[idx] = 0.0
         return min(saw, hb)
 
-    def _dense_gain(self, Wfull: FloatArray) -> FloatArray:
-        """min_i phi_i delta_i per row of ``Wfull`` (m, S), dense form."""
-        m, n = Wfull.shape[0], self.v.n
+    def _dense_gain(self, Wfull: FloatArray, sel: IntArray | None = None) -> FloatArray:
+        """min_i phi_i delta_i per row of ``Wfull`` (m, S), dense form (points ``sel``: all)."""
+        m = Wfull.shape[0]
+        n = self.v.n if sel is None else sel.size
         best = np.zeros(m)
         step = max(1, CHUNK // max(1, m * self.S))
-        delta = self.delta.buf
+        delta = self.delta.buf[: self.v.n] if sel is None else self.delta.buf[sel]
+        Pinv = self.Pinv[: self.v.n] if sel is None else self.Pinv[sel]
+        Wt = np.ascontiguousarray(Wfull.T)[:, :, None]  # (S, m, 1)
         with np.errstate(invalid="ignore"):
             for c0 in range(0, n, step):
                 c1 = min(n, c0 + step)
-                ratio = Wfull[:, None, :] * self.Pinv[None, c0:c1, :]  # 0 * inf -> nan, ignored
-                phi = np.fmin.reduce(ratio, axis=2)
+                # (S, m, points): the minimum over the leading axis runs over
+                # contiguous rows (about twice as fast as over the last axis)
+                ratio = Wt * Pinv[c0:c1].T[:, None, :]  # 0 * inf -> nan, ignored
+                phi = np.fmin.reduce(ratio, axis=0)
                 best = np.minimum(best, (phi * delta[c0:c1]).min(axis=1))
                 self._charge(5, 3 * m * (c1 - c0) * self.S)
         return best
+
+    def since(self, t: int | None) -> IntArray | None:
+        """The points changed after version ``t`` (None: all points)."""
+        if t is None:
+            return None
+        return np.flatnonzero(self.changed.view() > t)
 
     def _charge(self, calls: int, elements: float) -> None:
         if self.meter is not None:
             self.meter(CALL * calls + elements)
 
-    def values(self, support: IntArray, W: FloatArray) -> FloatArray:
+    def values(self, support: IntArray, W: FloatArray, since: int | None = None) -> FloatArray:
         """Upper bounds at the rows of ``W`` (m, len(support)), beliefs over ``support``.
 
         Vectorised over beliefs and points at once (see the module docstring).
+        With ``since``, only the points changed after that :attr:`version` are
+        read (unless a corner changed since): the result is then an upper
+        bound whose minimum with a value cached at version ``since`` is at
+        least as tight as a full read.
         """
         m = W.shape[0]
         cb = W @ self.c[support]
         hb = (W @ self.H[:, support].T).max(axis=1)
-        n = self.v.n
+        sel = self.since(since)
+        n = self.v.n if sel is None else sel.size
         self._charge(6, W.size * (self.H.shape[0] + 1))
         if n == 0 or m == 0:
             return np.minimum(cb, hb)
         if self.dense:
             Wfull = np.zeros((m, self.S))
             Wfull[:, support] = W
-            return np.minimum(cb + self._dense_gain(Wfull), hb)
+            return np.minimum(cb + self._dense_gain(Wfull, sel), hb)
         pos = self._pos
         pos[support] = np.arange(support.size)
         try:
@@ -171,7 +200,12 @@ class Sawtooth:
             p1 = pos[self.anchor1.view()]
             p2 = pos[self.anchor2.view()]
             p3 = pos[self.anchor3.view()]
-            live = np.flatnonzero((p1 >= 0) & (p2 >= 0) & (p3 >= 0))
+            ok = (p1 >= 0) & (p2 >= 0) & (p3 >= 0)
+            if sel is not None:
+                keep = np.zeros(ok.size, dtype=bool)
+                keep[sel] = True
+                ok &= keep
+            live = np.flatnonzero(ok)
             if live.size == 0:
                 return np.minimum(cb, hb)
             mask = (Wz[:, p1[live]] > 0) & (Wz[:, p2[live]] > 0) & (Wz[:, p3[live]] > 0)
@@ -204,7 +238,16 @@ class Sawtooth:
             if v < self.c[s]:
                 self.c[s] = v
                 self._refresh()
+                self.version += 1
+                n = self.v.n
+                if n:
+                    hit = np.flatnonzero(self.idx.view() == s)
+                    pts = np.searchsorted(self.ptr.view(), hit, side="right") - 1
+                    self.changed.buf[pts] = self.version
+                    self._charge(4, 2 * self.idx.n)
             return -1
+        self.version += 1
+        self.changed.extend(np.array([self.version], dtype=np.int64))
         self.idx.extend(idx)
         self.val.extend(val)
         self.ptr.extend(np.array([self.idx.n], dtype=np.int64))
@@ -228,6 +271,8 @@ class Sawtooth:
         if v < self.v.buf[slot]:
             self.delta.buf[slot] += v - self.v.buf[slot]
             self.v.buf[slot] = v
+            self.version += 1
+            self.changed.buf[slot] = self.version
 
     def set_many(self, slots: IntArray, v: FloatArray) -> None:
         """Vectorised :meth:`lower_point` for many slots at once."""
@@ -235,6 +280,8 @@ class Sawtooth:
         new = np.minimum(cur, v)
         self.delta.buf[slots] += new - cur
         self.v.buf[slots] = new
+        self.version += 1
+        self.changed.buf[slots[new < cur]] = self.version
 
     def _refresh(self) -> None:
         """Recompute every ``v_i - c @ b_i`` after a corner changed."""

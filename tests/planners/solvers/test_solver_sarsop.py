@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -81,8 +82,14 @@ def test_closes_the_precision_rows(name: str) -> None:
     r = solve(_load(name), "sarsop", gap=1e-3, timeout=40)
     assert r.converged, (r.lower, r.upper)
     assert r.upper - r.lower <= 1e-3 + 1e-12
-    # both intervals contain V*(b0): they overlap
-    assert r.lower <= up_ref + 1e-6 and r.upper >= lo_ref - 1e-6
+    # both intervals contain V*(b0): they overlap, up to REFERENCE.md's printing
+    # precision (6 significant digits: half a unit of the last one)
+    assert r.lower <= up_ref + _printed(up_ref) and r.upper >= lo_ref - _printed(lo_ref)
+
+
+def _printed(x: float) -> float:
+    """Half a unit of the 6th significant digit of ``x`` (how REFERENCE.md rounds)."""
+    return 0.5 * 10.0 ** (math.floor(math.log10(abs(x))) - 5) if x else 0.0
 
 
 @pytest.mark.parametrize("name", sorted(TIMEOUT))
