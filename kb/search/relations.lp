@@ -31,9 +31,9 @@ views_per_scene("5").
 % How many times each real scene list is placed for the data set (each
 % placement gives views_per_scene images): 30 scenes x 20 x 5 = 3000 images
 % per room type.  With one placement (150 images) the CALCphi ratios of the
-% rarer pairs rest on a handful of images, and the spurious associations make
+% rarer pairs rest on a handful of images, and the spurious associations made
 % Pr(Q | V) over-confident: locations given 0.4-0.6 held the target 34 % of
-% the time in 300 kitchen worlds; with 20 placements the reliability bins
-% match (docs/experiments/search.md, "Calibration").  Visual Genome, the
+% the time in 300 kitchen worlds; with 20 placements the bins matched far
+% better (docs/experiments/search.md, "Calibration").  Visual Genome, the
 % dissertation's data set, has about 108 000 images.
 placements_per_scene("20").
