@@ -275,6 +275,7 @@ class _Run:
         self.active = np.ones(k.A, dtype=bool)
         self.n_active = k.A
         self._rows: IntArray | None = None
+        self._by_tag: dict[int, list[int]] | None = None
         self.n_alpha = k.A
         xi = k.model.observable_index() if (k.model.is_momdp and cfg.momdp) else None
         self.block: IntArray | None = None if xi is None else np.asarray(xi, dtype=np.int64)
@@ -669,10 +670,32 @@ class _Run:
         """
         if self.block is None:
             return None if self.n_active == self.n_alpha else self.active_rows()
+        x = self.block[support]
+        if x[0] == x[-1] and np.all(x == x[0]):
+            # one block (every belief after the first step): the active vectors of
+            # that block and the untagged ones, kept per tag as vectors are added
+            by = self.by_tag()
+            mine, free = by.get(int(x[0])), by.get(-1)
+            parts = [np.asarray(p, dtype=np.int64) for p in (free, mine) if p]
+            if not parts:
+                return None
+            rows = parts[0] if len(parts) == 1 else np.sort(np.concatenate(parts))
+            return rows
         tags = self.tags[: self.n_alpha]
-        blocks = np.unique(self.block[support])
+        blocks = np.unique(x)
         rows = np.flatnonzero(((tags < 0) | np.isin(tags, blocks)) & self.active[: self.n_alpha])
         return rows if rows.size else None
+
+    def by_tag(self) -> dict[int, list[int]]:
+        """Active vector indices per tag (-1: untagged), ascending; rebuilt after pruning."""
+        if self._by_tag is None:
+            rows = np.flatnonzero(self.active[: self.n_alpha])
+            tags = self.tags[rows]
+            order = np.argsort(tags, kind="stable")
+            cut = np.flatnonzero(np.diff(tags[order])) + 1
+            self._by_tag = {int(tags[g[0]]): rows[g].tolist()
+                            for g in np.split(order, cut) if g.size}
+        return self._by_tag
 
     def add_alpha(self, alpha: FloatArray, a: int, tag: int, kids: IntArray) -> int:
         """Append ``alpha`` (action ``a``, continuation vectors ``kids`` per observation)."""
@@ -687,6 +710,8 @@ class _Run:
         self.gamma[self.n_alpha] = alpha
         self.acts[self.n_alpha] = a
         self.tags[self.n_alpha] = tag
+        if self._by_tag is not None:
+            self._by_tag.setdefault(tag, []).append(self.n_alpha)
         self.kids[self.n_alpha] = kids
         self.active[self.n_alpha] = True
         self.n_active += 1
@@ -791,6 +816,7 @@ class _Run:
         self.active[: keep.size] = best[keep]
         self.n_active = int(best.sum())
         self._rows = None
+        self._by_tag = None
         self.n_alpha = int(keep.size)
         self.last_prune = max(self.n_active, 16)
         self.pruned_at = self.clock.now()

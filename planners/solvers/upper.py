@@ -159,7 +159,7 @@ class Sawtooth:
                 ratio = Wt * Pinv[c0:c1].T[:, None, :]  # 0 * inf -> nan, ignored
                 phi = np.fmin.reduce(ratio, axis=0)
                 best = np.minimum(best, (phi * delta[c0:c1]).min(axis=1))
-                self._charge(5, 3 * m * (c1 - c0) * self.S)
+                self._charge(5, 1.5 * m * (c1 - c0) * self.S)
         return best
 
     def since(self, t: int | None) -> IntArray | None:
