@@ -673,9 +673,11 @@ def demo_records(
 ) -> list[dict[str, Any]]:
     """A small run for ``kbsdm demo``: tidy records of all four agents, no scaling.
 
-    ``trials`` per room type (25, the default, took 17 s on the shared 2-core
-    container: about 10 s of data loading and CALCphi, the solve's
-    ``timeout``, then the trials); see :func:`build_setup` for ``policies``.
+    ``trials`` per room type (25, the default, took 18 s of CPU and 32 s of
+    wall time on the shared 2-core container with a saved policy: data
+    loading and CALCphi over 3000 images per room type, the solve's
+    ``timeout`` when no policy is saved, then the trials); see
+    :func:`build_setup` for ``policies``.
     """
     setup = build_setup(data_dir, rooms, seed, timeout=timeout, policies=policies)
     return records(run(setup, trials, seed), seed)

@@ -412,10 +412,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="comma-separated room types whose scenes make the data set (default "
         "all four; the search experiment builds one data set per room type)",
     )
+    parser.add_argument(
+        "--placements",
+        type=int,
+        default=None,
+        help="placements per scene (default placements_per_scene in "
+        "kb/search/relations.lp)",
+    )
     args = parser.parse_args(argv)
     rooms = args.rooms.split(",") if args.rooms else None
     try:
-        out = build_learned(args.data, args.seed, args.out, rooms)
+        out = build_learned(args.data, args.seed, args.out, rooms, args.placements)
     except EngineError as exc:
         print(exc.render(), file=sys.stderr)
         return 1
