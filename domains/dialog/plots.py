@@ -55,8 +55,14 @@ def figures(records: Sequence[dict[str, Any]], folder: str | Path) -> list[Path]
         )
         for ax, name in zip(axes[0], metrics, strict=True):
             grouped_record_bars(
-                ax, records, name, x_key="kb_size", x_values=sizes, group_key="agent",
-                group_values=agents, group_labels=[AGENT_NAMES.get(a, a) for a in agents],
+                ax,
+                records,
+                name,
+                x_key="kb_size",
+                x_values=sizes,
+                group_key="agent",
+                group_values=agents,
+                group_labels=[AGENT_NAMES.get(a, a) for a in agents],
             )
             ax.set_xlabel("|KB|")
             ax.set_ylabel(LABELS.get(name, name))
