@@ -473,10 +473,12 @@ class LookaheadPolicy:
 
     Both terms are linear in ``b``, so the recursion runs on unnormalised
     beliefs (``V(c b) = c V(b)``) and a level of the tree is one batch of
-    matrix products.  Below the root only the ``width`` questions with the
-    best one-step value at the root are expanded (the same set at every
-    inner node), which keeps depth 3 cheap at 10 x 10 requests; ``width``
-    None expands every question.
+    matrix products.  ``width`` None (the default) expands every question
+    at every node; a number expands below the root only the ``width``
+    questions with the best one-step value at the root (the same set at
+    every inner node), which makes depth 3 cheap at 10 x 10 requests but
+    prunes questions that pay only after another one: with width 8 the
+    planner stopped early (docs/experiments/dialog.md, section 4.2).
     """
 
     def __init__(
@@ -484,7 +486,7 @@ class LookaheadPolicy:
         depth: int = 2,
         *,
         leaf: str = "report",
-        width: int | None = 8,
+        width: int | None = None,
         offline: Any = None,
     ) -> None:
         if depth < 1:

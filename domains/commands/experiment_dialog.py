@@ -75,8 +75,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--width",
         type=int,
-        default=8,
-        help="questions expanded below the root by the lookahead planner (default 8)",
+        default=None,
+        help="questions expanded below the root by the lookahead planner (default: "
+        "all; a smaller width prunes to the best after one step, which made the "
+        "planner stop early)",
     )
     p.add_argument(
         "--leaf",

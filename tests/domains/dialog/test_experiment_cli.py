@@ -44,7 +44,9 @@ def test_experiment_dialog_planner_options() -> None:
     add_arguments(parser)
     online = make_policy(parser.parse_args(["--planner", "online", "--depth", "3"]))
     assert isinstance(online, LookaheadPolicy)
-    assert (online.depth, online.leaf, online.width) == (3, "report", 8)
+    assert (online.depth, online.leaf, online.width) == (3, "report", None)
+    narrow = make_policy(parser.parse_args(["--planner", "online", "--width", "4"]))
+    assert narrow.width == 4
     pomcp = ["--planner", "online", "--online-planner", "pomcp", "--simulations", "7"]
     assert make_policy(parser.parse_args(pomcp)).n_simulations == 7
     assert isinstance(make_policy(parser.parse_args(pomcp)), OnlinePolicy)
