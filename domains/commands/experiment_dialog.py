@@ -57,7 +57,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         type=int,
         default=80,
         help="largest dialog model solved offline under --planner auto (default 80: "
-        "a 60 s SARSOP solve certifies 16.6 at 65 states, -13.9 at 101)",
+        "a 60 s SARSOP solve certifies 24.0 at 65 states, -13.9 at 101)",
     )
     p.add_argument(
         "--online-planner",
