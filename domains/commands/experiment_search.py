@@ -50,7 +50,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--timeout",
         type=float,
         default=10.0,
-        help="solver time per POMDP, s (default 10)",
+        help="solver time per POMDP, in work seconds of the deterministic "
+        "work clock, domains.SOLVE_CLOCK (default 10)",
     )
     p.add_argument(
         "--kb",
@@ -63,9 +64,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--policies",
         default=None,
         metavar="DIR",
-        help="reuse solved policies from DIR (saved there on the first run): "
-        "the solver "
-        "stops on a time limit, so this makes reruns repeat the numbers exactly",
+        help="reuse solved policies from DIR (saved there on the first run), "
+        "which skips the solves",
     )
     p.add_argument("--plot", default=None, metavar="DIR", help="write PNG plots to DIR")
     p.add_argument(

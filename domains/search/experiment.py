@@ -59,6 +59,7 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
+from domains import SOLVE_CLOCK
 from domains.records import mean_metric, record
 from domains.search import KB_DIR, kb_settings
 from domains.search.corpp import commonsense_rules, corpp_prior, map_trust
@@ -207,13 +208,13 @@ def build_setup(
     The data set is every scene of all four room types (as in
     ``python -m domains.search.potentials``); the trials use ``rooms``.
 
-    The solver stops at a wall-clock limit, so two solves can give slightly
-    different policies.  With ``policies`` (a folder), each policy is saved
-    there as ``search-<model digest>.npz`` and loaded on the next run, so a
-    rerun with the same seed repeats the numbers exactly; everything else is
-    seeded.  ``kb`` is the knowledge folder (default ``kb/search``): a copy
-    with other numbers (detector rates in ``world.lp``, say) runs the same
-    experiment on them.
+    The solver runs on :data:`domains.SOLVE_CLOCK` (deterministic work
+    units), so the same model and ``timeout`` give the same policy whatever
+    the load.  With ``policies`` (a folder), each policy is also saved there
+    as ``search-<solver>-<clock>-<model digest>.npz`` and loaded on the next
+    run, which skips the solve; everything else is seeded.  ``kb`` is the
+    knowledge folder (default ``kb/search``): a copy with other numbers
+    (detector rates in ``world.lp``, say) runs the same experiment on them.
     """
     from planners.solvers import solve
 
@@ -253,10 +254,11 @@ def build_setup(
 
         path = None
         if policies is not None:
-            path = Path(policies) / f"search-{solver}-{m.digest()[:16]}.npz"
+            name = f"search-{solver}-{SOLVE_CLOCK}-{m.digest()[:16]}.npz"
+            path = Path(policies) / name
             if path.exists():
                 return load_policy(path, m)
-        policy = solve(m, solver, timeout=timeout, seed=seed).policy
+        policy = solve(m, solver, timeout=timeout, seed=seed, clock=SOLVE_CLOCK).policy
         if path is not None:
             path.parent.mkdir(parents=True, exist_ok=True)
             save_policy(path, policy, m)
