@@ -13,17 +13,20 @@ variable elimination with a min-fill order, all marginals; skipped where the
 elimination order's largest table exceeds 2**22 entries), the time of loopy BP
 (all marginals), its iterations, and its largest error against exact.
 
-Part 2 (SARP): global scene graphs of 20, 60 and 120 objects from simulated
-worlds of real AI2-THOR scenes (``kb/search/learned.lp`` potentials, 8
-locations, perfect object detection).  n instances are drawn from the merged
-graphs of as many random scenes as needed; the first gives the target type,
-the next n/2 are observed instances (evidence), and the types of the rest
-are hidden location variables, so the conditioned network is dense and
-loopy.  Reported: time per ``infer`` call on that network (median of
-``--repeat``), the method ``auto`` chose, treewidth bound after
-conditioning.  A last, smaller case (16 objects, 4 locations) is small
-enough to solve exactly; its row gives loopy BP's largest error against
-exact on a SARP network (``auto`` itself picks exact there).
+Part 2 (SARP): the Pr(Q | V) network the search experiment queries
+(``domains.search.network.noisy_network``: one hidden location per object
+type seen, the detector's rates as unary likelihoods, CALCphi tables built
+in memory as the experiment builds them from the seed) on kitchen global
+scene graphs of about 20, 60 and 120 object instances, merged from full
+sweeps of simulated worlds of real AI2-THOR kitchen scenes with the shipped
+noisy detector (``kb/search/world.lp``), 8 locations.  Reported: time per
+``infer`` call (median of ``--repeat``), the method ``auto`` chose, the
+treewidth bound; as the baseline, measured in the same run on the same
+graph, the engine's perfect-perception network
+(``engine.markov.scene_graph_network``, every detection clamped) and the
+ratio of the two times.  Where the clique tables fit (2^22 entries), the row
+also gives loopy BP's largest error against exact; the last row keeps every
+related pair (no ``relation_threshold``), which makes the network loopy.
 
 Nothing is memoized between timed calls.  The numbers are synthetic draws, not
 domain knowledge.
@@ -110,55 +113,64 @@ def part1(seed: int, repeat: int) -> list[dict[str, object]]:
 
 
 def part2(seed: int, repeat: int, data_dir: str | None) -> list[dict[str, object]]:
+    """SARP's Pr(Q | V) on kitchen global scene graphs of about 20, 60 and 120 objects."""
     from domains.search import KB_DIR, data
-    from domains.search import potentials as pots_mod
+    from domains.search.experiment import search_targets
+    from domains.search.network import noisy_network
+    from domains.search.potentials import (
+        RelationModel,
+        RelationSpec,
+        learned_facts,
+        potential_floor,
+        relation_threshold,
+        scene_images,
+    )
     from domains.search.world import DetectorSpec, WorldSpec, detect, make_world
     from engine.scene_graph import GlobalSceneGraph, ScenePotentials
 
-    scenes = data.load_scenes(data_dir)
-    vg = data.load_visual_genome(data_dir)
-    model = pots_mod.RelationModel.build(scenes, vg, pots_mod.RelationSpec.load(), seed)
-    pots = ScenePotentials.load(KB_DIR / "learned.lp")
+    room = "kitchen"
     rng = np.random.default_rng(seed)
-    perfect = DetectorSpec(1.0, 0.0, DetectorSpec.load().relation_accuracy)
+    all_scenes = data.load_scenes(data_dir)
+    vg = data.load_visual_genome(data_dir)
+    spec, world_spec = RelationSpec.load(), WorldSpec.load()
+    relations = RelationModel.build(all_scenes, vg, spec, rng)
+    scenes = [sc for sc in all_scenes if sc.room == room]
+    images = scene_images(scenes, relations, spec.views, world_spec, rng, spec.placements)
+    pots = ScenePotentials.from_text("\n".join(learned_facts(images)), path=f"<CALCphi {room}>")
+    floor, min_rel = potential_floor(KB_DIR / "network.lp"), relation_threshold(KB_DIR / "network.lp")
+    detector = DetectorSpec.load()
+    target = search_targets()[room][0]
     rows = []
-    for n, n_locs in ((20, 8), (60, 8), (120, 8), (16, 4)):
+    # n: instances at least; the last row keeps every related pair (no relation threshold)
+    for n, n_locs, threshold in ((20, 8, min_rel), (60, 8, min_rel), (120, 8, min_rel), (60, 8, 0.0)):
         locs = tuple(f"l{i}" for i in range(1, n_locs + 1))
-        graph, k = GlobalSceneGraph(), 0
-        while (
-            len(graph) < n
-        ):  # merge worlds of random scenes until n instances are seen
-            scene = scenes[int(rng.integers(len(scenes)))]
-            world = make_world(scene, locs, model, WorldSpec.load(), rng)
-            for loc in locs:
-                graph = graph.merge(detect(world, loc, perfect, rng))
+        graph, k, visited = GlobalSceneGraph(), 0, []
+        while len(graph) < n:  # look at location after location of random kitchen worlds
+            world = make_world(scenes[int(rng.integers(len(scenes)))], locs, relations, world_spec, rng)
             k += 1
-        nodes = sorted(graph.graph.nodes)
-        picked = [nodes[i] for i in rng.permutation(len(nodes))[:n]]
-        kinds = graph.graph.nodes
-        target = kinds[picked[0]]["type"]
-        observed = [v for v in picked[1 : n // 2 + 1] if kinds[v]["type"] != target]
-        seen_types = {kinds[v]["type"] for v in observed} | {target}
-        hidden = sorted({kinds[v]["type"] for v in picked[n // 2 + 1 :]} - seen_types)
-        kept = GlobalSceneGraph(graph.graph.subgraph(observed).copy())
-        net, evidence = scene_graph_network(
-            kept, pots, target, locs, hidden=hidden, floor=0.01
-        )
-        t, result = timed(
-            lambda net=net, ev=evidence: net.infer(ev, method="auto"), repeat
-        )
+            for loc in locs:
+                graph = graph.merge(detect(world, loc, detector, rng))
+                visited += [loc] if loc not in visited else []
+                if len(graph) >= n:
+                    break
+        net = noisy_network(graph, visited, pots, target, locs, accuracy=detector.accuracy,
+                            false_positive=detector.false_positive, floor=floor, min_relation=threshold)
+        t_noisy, result = timed(lambda net=net: net.infer(method="auto"), repeat)
+        # baseline in the same run: the engine's network with every detection clamped
+        clamped, evidence = scene_graph_network(graph, pots, target, locs, floor=floor,
+                                                min_relation=threshold)
+        t_clamped, _ = timed(lambda c=clamped, ev=evidence: c.infer(ev, method="auto"), repeat)
         err = None
         if float(n_locs) ** (result.treewidth + 1) <= EXACT_CAP:
-            exact = net.infer(evidence, method="exact").marginals
-            loopy = net.infer(evidence, method="loopy").marginals
+            exact = net.infer(method="exact").marginals
+            loopy = net.infer(method="loopy").marginals
             err = max(abs(exact[v][x] - loopy[v][x]) for v in exact for x in exact[v])
         rows.append(
             {
-                "objects": n,
+                "objects": len(graph),
                 "locations": n_locs,
-                "max_abs_error": err,
-                "observed_instances": len(evidence),
-                "hidden": len(hidden),
+                "visited": len(visited),
+                "relation_threshold": threshold,
                 "scenes": k,
                 "variables": len(net.variables),
                 "edges": net.graph.number_of_edges(),
@@ -166,7 +178,10 @@ def part2(seed: int, repeat: int, data_dir: str | None) -> list[dict[str, object
                 "method": result.method,
                 "iterations": result.iterations,
                 "converged": result.converged,
-                "query_s": t,
+                "query_s": t_noisy,
+                "clamped_query_s": t_clamped,
+                "ratio": t_noisy / t_clamped if t_clamped > 0 else None,
+                "max_abs_error": err,
             }
         )
     return rows
@@ -202,15 +217,17 @@ def main() -> int:
         )
     print()
     print(
-        "| objects | locations | observed instances | hidden | variables | edges | tw bound | method | iters | s per query | max abs err |"
+        "| objects | locations | visited | relation threshold | variables | edges | tw bound | method | iters | s per query "
+        "| clamped s (baseline) | ratio | loopy vs exact err |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in r2:
         err = "-" if r["max_abs_error"] is None else f"{r['max_abs_error']:.1e}"
+        ratio = "-" if r["ratio"] is None else f"{r['ratio']:.2f}"
         print(
-            f"| {r['objects']} | {r['locations']} | {r['observed_instances']} | {r['hidden']} | "
-            f"{r['variables']} | {r['edges']} | {r['treewidth_bound']} | {r['method']} | "
-            f"{r['iterations']} | {r['query_s']:.4f} | {err} |"
+            f"| {r['objects']} | {r['locations']} | {r['visited']} | {r['relation_threshold']:g} | {r['variables']} | {r['edges']} | "
+            f"{r['treewidth_bound']} | {r['method']} | {r['iterations']} | {r['query_s']:.4f} | "
+            f"{r['clamped_query_s']:.4f} | {ratio} | {err} |"
         )
     return 0
 

@@ -771,6 +771,11 @@ def posterior_target_location(
     :func:`scene_graph_network`; with no observed object that has
     potentials with the target the result is uniform.
 
+    Every detection is taken as a fact (perfect perception).  Under a noisy
+    detector that makes the posterior over-confident; the search experiment
+    therefore queries :func:`domains.search.network.noisy_posterior`, which
+    models the detector's rates (docs/experiments/search.md, "Calibration").
+
     Parameters
     ----------
     graph
