@@ -13,15 +13,12 @@ from __future__ import annotations
 import argparse
 import sys
 
+from domains.commands.options import add_run_options
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--trials",
-        type=int,
-        default=100,
-        help="trials per room type and level (default 100)",
-    )
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    add_run_options(p, trials=100, trials_help="trials per room type and level", timeout=10.0,
+                    timeout_help="per POMDP")
     p.add_argument(
         "--rooms",
         default="kitchen,living_room,bedroom,bathroom",
@@ -47,13 +44,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="offline solver (default sarsop)",
     )
     p.add_argument(
-        "--timeout",
-        type=float,
-        default=10.0,
-        help="solver time per POMDP, in work seconds of the deterministic "
-        "work clock, domains.SOLVE_CLOCK (default 10)",
-    )
-    p.add_argument(
         "--kb",
         default=None,
         metavar="DIR",
@@ -66,10 +56,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="DIR",
         help="reuse solved policies from DIR (saved there on the first run), "
         "which skips the solves",
-    )
-    p.add_argument("--plot", default=None, metavar="DIR", help="write PNG plots to DIR")
-    p.add_argument(
-        "--json", action="store_true", help="one JSON record per (agent, condition)"
     )
 
 
@@ -95,8 +81,6 @@ def run_experiment(args: argparse.Namespace) -> int:
     from domains.search.experiment import build_setup, plot, records, run, table
     from engine.errors import EngineError
 
-    if args.trials < 1:
-        raise EngineError("--trials must be at least 1")
     rooms = [r.strip() for r in args.rooms.split(",") if r.strip()]
     if not rooms:
         raise EngineError("--rooms names no room type")

@@ -97,8 +97,10 @@ class SceneGraphData:
 
 
 def default_data_dir() -> Path:
-    """``../shared/data`` beside the repository root."""
-    return Path(__file__).resolve().parents[2].parent / "shared" / "data"
+    """``../shared/data`` beside the repository root (:data:`domains.SHARED_DATA`)."""
+    from domains import SHARED_DATA
+
+    return SHARED_DATA
 
 
 def _folder(data_dir: str | Path | None) -> Path:
