@@ -49,7 +49,8 @@ if str(REPO) not in sys.path:
 REFERENCE = REPO.parent / "shared" / "models" / "REFERENCE.md"
 
 #: Silver & Veness (2010), Table 1: POMCP's mean discounted return (± s.e.)
-#: on RockSample, with the model file that holds the same instance.
+#: on RockSample, with the model file that holds the same instance.  Quoted
+#: from issue 4; not verified against the paper here (its table was not found).
 PUBLISHED = {
     (7, 8): {"pomcp": "20.71 ± 0.21", "model": "RockSample_7_8.pomdpx"},
     (11, 11): {"pomcp": "20.01 ± 0.23", "model": "RockSample_11_11.pomdpx"},
