@@ -8,8 +8,10 @@ import pytest
 from planners.solvers.upper import Sawtooth
 
 
-def _belief(rng: np.random.Generator, S: int, k: int) -> tuple[np.ndarray, np.ndarray]:
-    idx = np.sort(rng.choice(S, size=k, replace=False)).astype(np.int64)
+def _belief(rng: np.random.Generator, within: np.ndarray,
+            k: int) -> tuple[np.ndarray, np.ndarray]:
+    # points inside the beliefs' support, so that every point can give a gain
+    idx = np.sort(rng.choice(within, size=k, replace=False)).astype(np.int64)
     val = rng.random(k) + 0.05
     return idx, val / val.sum()
 
@@ -19,11 +21,11 @@ def test_since_reads_match_full_reads(S: int) -> None:
     rng = np.random.default_rng(S)
     corners = 10.0 + rng.random(S)
     saw = Sawtooth(corners, np.full((1, S), 50.0))
-    for _ in range(40):
-        idx, val = _belief(rng, S, int(rng.integers(2, min(S, 8))))
-        saw.add(idx, val, float(corners[idx] @ val) - rng.random())
     support = np.arange(S, dtype=np.int64) if S <= 20 else np.sort(
-        rng.choice(S, size=20, replace=False)).astype(np.int64)
+        rng.choice(S, size=12, replace=False)).astype(np.int64)
+    for _ in range(40):
+        idx, val = _belief(rng, support, int(rng.integers(2, 8)))
+        saw.add(idx, val, float(corners[idx] @ val) - rng.random())
     W = rng.random((6, support.size)) + 0.01
     W /= W.sum(axis=1, keepdims=True)
     t = saw.version
@@ -33,7 +35,7 @@ def test_since_reads_match_full_reads(S: int) -> None:
     for slot in rng.choice(len(saw), size=5, replace=False):
         saw.lower_point(int(slot), float(saw.v.buf[slot]) - 0.5)
     for _ in range(5):
-        idx, val = _belief(rng, S, int(rng.integers(2, min(S, 8))))
+        idx, val = _belief(rng, support, int(rng.integers(2, 8)))
         saw.add(idx, val, float(saw.c[idx] @ val) - 2 * rng.random())
     part = saw.values(support, W, since=t)
     full = saw.values(support, W)
