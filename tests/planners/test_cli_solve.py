@@ -33,9 +33,11 @@ def test_solve_json_and_policy_file(model_file: Path, tmp_path: Path, capsys) ->
     report = json.loads(captured.out)
     assert set(report) >= {"lower", "upper", "seconds", "alpha_vectors", "beliefs",
                            "converged", "solver", "policy"}
-    # Tiger's optimum at discount 0.95 is 19.3713 to 4 decimals (REFERENCE.md):
-    # the certified bounds bracket it within the default gap 1e-3.
-    assert report["lower"] <= 19.3713 + 5e-5 and report["upper"] >= 19.3713 - 5e-5
+    # Tiger's optimum at discount 0.95 is 19.3713 in REFERENCE.md, cut (not
+    # rounded) to 4 decimals: it lies in [19.3713, 19.3714] (19.37136837 by
+    # exact value iteration); the certified bounds bracket that interval's
+    # ends within the default gap 1e-3.
+    assert report["lower"] <= 19.3713 + 1e-4 and report["upper"] >= 19.3713
     assert report["upper"] - report["lower"] <= 1e-3 + 1e-12
     assert report["converged"] is True and report["solver"] == "sarsop"
     assert report["alpha_vectors"] >= 1 and out.exists()
