@@ -34,9 +34,9 @@ def test_solve_json_and_policy_file(model_file: Path, tmp_path: Path, capsys) ->
     assert set(report) >= {"lower", "upper", "seconds", "alpha_vectors", "beliefs",
                            "converged", "solver", "policy"}
     # Tiger's optimum at discount 0.95 is 19.3713 in REFERENCE.md, cut (not
-    # rounded) to 4 decimals: it lies in [19.3713, 19.3714] (19.37136837 by
-    # exact value iteration); the certified bounds bracket that interval's
-    # ends within the default gap 1e-3.
+    # rounded) to 4 decimals: it lies in [19.3713, 19.3714] (certified lower
+    # and upper bounds 19.37136837 / 19.371368375 at gap 1e-9); the bounds
+    # here bracket that interval's ends within the default gap 1e-3.
     assert report["lower"] <= 19.3713 + 1e-4 and report["upper"] >= 19.3713
     assert report["upper"] - report["lower"] <= 1e-3 + 1e-12
     assert report["converged"] is True and report["solver"] == "sarsop"
