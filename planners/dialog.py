@@ -275,10 +275,15 @@ class PolicyCache:
 
     Parameters
     ----------
-    solver, timeout, gap, seed
-        Passed to :func:`planners.solvers.solve`.
+    solver, timeout, gap, seed, clock
+        Passed to :func:`planners.solvers.solve`; ``clock="work"`` (what the
+        experiments use, :data:`domains.SOLVE_CLOCK`) makes a solve cut by
+        ``timeout`` deterministic, the wall clock (default) suits a person
+        waiting for the interactive agent.
     folder
-        Optional folder for policy files (``<digest>.npz``) shared between runs.
+        Optional folder for policy files shared between runs:
+        ``<digest>.npz`` for wall-clock solves, ``<digest>-<clock>.npz``
+        otherwise.
     """
 
     def __init__(
@@ -289,8 +294,10 @@ class PolicyCache:
         gap: float = 1e-2,
         seed: int | None = 0,
         folder: str | Path | None = None,
+        clock: str = "wall",
     ) -> None:
         self.solver = solver
+        self.clock = clock
         self.timeout = timeout
         self.gap = gap
         self.seed = seed
@@ -307,7 +314,8 @@ class PolicyCache:
             return self._policies[digest]
         from planners.policy_files import load_policy, save_policy
 
-        path = self.folder / f"{digest[:32]}.npz" if self.folder is not None else None
+        name = f"{digest[:32]}.npz" if self.clock == "wall" else f"{digest[:32]}-{self.clock}.npz"
+        path = self.folder / name if self.folder is not None else None
         policy = None
         if path is not None and path.exists():
             try:
@@ -318,7 +326,8 @@ class PolicyCache:
             from planners.solvers import solve
 
             result = solve(
-                model, self.solver, timeout=self.timeout, gap=self.gap, seed=self.seed
+                model, self.solver, timeout=self.timeout, gap=self.gap, seed=self.seed,
+                clock=self.clock,
             )
             policy = result.policy
             self.solves += 1

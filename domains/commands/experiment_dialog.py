@@ -13,12 +13,14 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from domains import SOLVE_CLOCK
+from domains.commands.options import add_run_options
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--trials", type=int, default=200, help="dialogs per agent and KB size"
-    )
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    add_run_options(p, trials=200, trials_help="dialogs per agent and KB size", timeout=10.0,
+                    timeout_help="per dialog model (KB version)",
+                    json_help="one JSON record per (agent, KB size)")
     p.add_argument(
         "--kb-sizes",
         default="17,26,37",
@@ -35,9 +37,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default="sarsop",
         choices=("sarsop", "pbvi", "perseus"),
         help="offline solver of the dialog policies (default sarsop)",
-    )
-    p.add_argument(
-        "--timeout", type=float, default=10.0, help="solver time per model, s"
     )
     p.add_argument(
         "--policies",
@@ -126,10 +125,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="also report each metric's standard deviation over K consecutive "
         "batches of the trials (the original experiments: 5 batches)",
     )
-    p.add_argument("--plot", default=None, metavar="DIR", help="write PNG plots to DIR")
-    p.add_argument(
-        "--json", action="store_true", help="one JSON record per (agent, KB size)"
-    )
 
 
 def make_policy(args: argparse.Namespace):  # a planners.dialog Policy
@@ -142,7 +137,8 @@ def make_policy(args: argparse.Namespace):  # a planners.dialog Policy
     )
 
     offline = PolicyCache(
-        solver=args.solver, timeout=args.timeout, seed=args.seed, folder=args.policies
+        solver=args.solver, timeout=args.timeout, seed=args.seed, folder=args.policies,
+        clock=SOLVE_CLOCK,
     )
     online: Any
     if args.online_planner == "pomcp":

@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from domains import SOLVE_CLOCK
 from engine.errors import EngineError
 from engine.knowledge import GENERATED_FILE, KB_ROOT
 from planners.dialog import DualTrackManager, ManagerSettings, Policy
@@ -363,7 +364,7 @@ def run(
             entities = {
                 f: space.factor(f).values for f in ("task", "item", "recipient")
             }
-            planner = policy(size) if policy is not None else PolicyCache(seed=seed)
+            planner = policy(size) if policy is not None else PolicyCache(seed=seed, clock=SOLVE_CLOCK)
             for agent in agents:
                 settings = replace(base, trigger=AGENTS[agent])
                 goal_rng = np.random.default_rng([seed, size])
@@ -473,7 +474,7 @@ def demo(trials: int = 40, seed: int = 0, kb_size: int = 10) -> list[dict[str, A
         trials,
         seed,
         (kb_size,),
-        policy=lambda _size: PolicyCache(timeout=2.0, seed=seed),
+        policy=lambda _size: PolicyCache(timeout=2.0, seed=seed, clock=SOLVE_CLOCK),
     )
 
 
