@@ -279,6 +279,11 @@ def write_sarsop_policy(
 def read_sarsop_policy(path: str | os.PathLike[str], model: POMDP) -> AlphaVectorPolicy:
     """Read a SARSOP ``.policy`` file as a policy for ``model``.
 
+    A MOMDP's policy is read in either layout SARSOP writes: one plane per
+    observed value over the hidden values (a factored ``.pomdpx``), or whole
+    vectors over every state (``numObsValue="1"``, a MOMDP solved as a plain
+    POMDP: a ``.pomdp`` file or the joint form of a ``.pomdpx``).
+
     Raises
     ------
     PolicyFileError
@@ -307,6 +312,12 @@ def read_sarsop_policy(path: str | os.PathLike[str], model: POMDP) -> AlphaVecto
         raise PolicyFileError(f"policy `{p}` has no <AlphaVector> element")
     xs, ys, n_x, n_y = _momdp_layout(model)
     length = _int_attr(av, "vectorLength", p)
+    if model.is_momdp and length == model.n_states and av.get("numObsValue", "1").strip() == "1":
+        # a MOMDP that was solved as a plain POMDP: the joint form of a .pomdpx
+        # (what engine.formats writes for a model with special states such as
+        # `term`, see engine.formats.pomdpx), or a .pomdp file of the same model
+        S = model.n_states
+        xs, ys, n_x, n_y = np.zeros(S, dtype=np.int64), np.arange(S, dtype=np.int64), 1, S
     if length != n_y:
         what = "hidden state values" if model.is_momdp else "states"
         raise PolicyFileError(

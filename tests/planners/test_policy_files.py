@@ -188,3 +188,27 @@ def test_momdp_uses_obs_value(tmp_path: Path) -> None:
             b[list(x_states)] = [w, 1 - w]
             assert back.value(b) == pytest.approx(pol.value(b))
             assert back.action(b) == pol.action(b)
+
+
+def test_momdp_reads_a_policy_of_whole_vectors(tmp_path: Path) -> None:
+    # A MOMDP solved as a plain POMDP (a .pomdp file, or the joint form of a
+    # .pomdpx that engine.formats writes for models with special states):
+    # SARSOP writes whole vectors over every state, numObsValue="1".
+    m = momdp()
+    vectors = [([1.0, 2.0, 3.0, 4.0], 0), ([4.0, 3.0, 2.0, 1.0], 1)]
+    body = "".join(
+        f'<Vector action="{a}" obsValue="0">{" ".join(map(str, v))} </Vector>\n'
+        for v, a in vectors
+    )
+    path = tmp_path / "joint.policy"
+    path.write_text(
+        '<?xml version="1.0" encoding="ISO-8859-1"?>\n<Policy version="0.1" type="value">\n'
+        f'<AlphaVector vectorLength="4" numObsValue="1" numVectors="2">\n{body}'
+        "</AlphaVector> </Policy>\n",
+        encoding="latin-1",
+    )
+    back = read_sarsop_policy(path, m)
+    np.testing.assert_array_equal(back.alphas, [v for v, _ in vectors])
+    b = np.array([0.1, 0.2, 0.3, 0.4])  # by hand: 3.0 against 2.0, so vector 0
+    assert back.value(b) == pytest.approx(3.0)
+    assert back.action(b) == 0
