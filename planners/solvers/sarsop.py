@@ -363,6 +363,8 @@ class _Run:
         #: counts prunings (they renumber the vectors; see best_at's cache)
         self._epoch = 0
         self._root_set: set[int] = set()
+        #: whether the close of the gap has been reported (see :meth:`report_close`)
+        self._closed = False
         if cfg.initial_observed and self.block is not None:
             xs = self.block[idx]
             if xs.min() != xs.max():
@@ -1351,6 +1353,29 @@ class _Run:
             if self.root_bounds()[0] - before <= IMPROVE_TOL:
                 return
 
+    def report_close(self, bounds: tuple[float, float] | None = None) -> None:
+        """Report the close of the gap at the moment a step closes it (once per solve).
+
+        Called after each trial and each graph phase: the loop notices the close
+        only at its top, after the phases and pruning still to come in that turn,
+        so the report here is what the close's time is.  It charges nothing and
+        changes nothing the solve computes (the bounds are read as
+        :meth:`root_bounds` reads them, without its charge; ``bounds``: already
+        read there); it only appends a progress report.  With several roots
+        (``initial_observed``) only the loop's own reading is used.
+        """
+        if self._closed:
+            return
+        if bounds is None:
+            if len(self.roots) > 1:
+                return
+            bounds = (float(self.root_val[: self.n_alpha].max()),
+                      float(self.nodes.upper[self.root]))
+        lo, up = bounds
+        if up - lo <= self.cfg.gap:
+            self._closed = True
+            self.clock.report(lo, up, self.n_alpha, len(self.nodes), final=True)
+
     def run(self) -> SolveResult:
         cfg, clock = self.cfg, self.clock
         converged = False
@@ -1370,6 +1395,7 @@ class _Run:
             lo, up = self.root_bounds()
             if up - lo <= cfg.gap:
                 converged = True
+                self.report_close((lo, up))
                 break
             if clock.expired():
                 break
@@ -1389,6 +1415,7 @@ class _Run:
                 if n_trials % 4 == 0:
                     kind = 1 - kind
             self.trial(eps, by_lower=bool(kind))
+            self.report_close()
             self.maybe_prune()
             dt = clock.now() - t0
             t_trials += dt
@@ -1404,6 +1431,7 @@ class _Run:
                     r = (gap_mark - g0) / max(t_trials, 1e-9)
                     trate = r if trate is None else 0.5 * trate + 0.5 * r
                 self.graph_upper(cfg.graph_iters, extra=0.5 * t_trials)
+                self.report_close()
                 n_phase += 1
                 # the controller phase is skipped most of the time once it stops paying:
                 # after four phases without gain, or (`adaptive_lower`) while it raises
@@ -1422,6 +1450,7 @@ class _Run:
                     before = self.root_bounds()[0]
                     t1 = clock.now()
                     self.graph_lower(cfg.graph_iters, cfg.graph_rounds)
+                    self.report_close()
                     gain = self.root_bounds()[0] - before
                     idle_lower = 0 if gain > IMPROVE_TOL else idle_lower + 1
                     g_rate = gain / max(clock.now() - t1, 1e-6)
