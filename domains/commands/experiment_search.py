@@ -40,8 +40,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--solver",
         default="sarsop",
-        choices=("sarsop", "pbvi", "perseus"),
-        help="offline solver (default sarsop)",
+        choices=("sarsop", "pbvi", "perseus", "file"),
+        help="offline solver (default sarsop); `file` solves nothing and reads each "
+        "POMDP's SARSOP .policy from --policies DIR (see --export-models)",
+    )
+    p.add_argument(
+        "--export-models",
+        default=None,
+        metavar="DIR",
+        help="write the search POMDP of each --extra-objects level to DIR as "
+        "search-<digest>.pomdpx and exit (to solve them with another solver, e.g. "
+        "C++ SARSOP's pomdpsol, whose search-<digest>.policy files --solver file "
+        "--policies DIR then reads)",
     )
     p.add_argument(
         "--kb",
@@ -85,6 +95,12 @@ def run_experiment(args: argparse.Namespace) -> int:
     if not rooms:
         raise EngineError("--rooms names no room type")
     levels = _levels(args.extra_objects)
+    if args.export_models:
+        from domains.search.experiment import export_models
+
+        for path in export_models(args.export_models, levels, kb=args.kb):
+            print(path)
+        return 0
     print(
         "loading data, CALCphi potentials, solving the search POMDP ...",
         file=sys.stderr,

@@ -272,6 +272,63 @@ class Setup:
         return self.scaled[k]
 
 
+#: ``solver`` of :func:`build_setup` that solves nothing: each POMDP's policy
+#: is read from a SARSOP ``.policy`` file (see :func:`external_policy`).
+EXTERNAL = "file"
+
+
+def model_file_stem(m: POMDP) -> str:
+    """The name, without suffix, under which ``m`` and its policy are exchanged."""
+    return f"search-{m.digest()[:16]}"
+
+
+def export_models(
+    folder: str | Path, levels: Sequence[int], kb: str | Path | None = None
+) -> list[Path]:
+    """Write the search POMDP of each scaling level as ``.pomdpx`` into ``folder``.
+
+    For solving them with another program (C++ SARSOP's ``pomdpsol``, say):
+    a policy it writes as ``<same stem>.policy`` beside the model is what
+    ``solver="file"`` reads back.  The name carries the model's digest, so a
+    policy can only be matched with the model it was computed for.
+    """
+    from engine.formats import save_model
+
+    kb = Path(kb) if kb is not None else KB_DIR
+    out = Path(folder)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for k in levels:
+        m = compile_search(kb, extra_objects=k)
+        path = out / f"{model_file_stem(m)}.pomdpx"
+        save_model(m, path)
+        paths.append(path)
+    return paths
+
+
+def external_policy(m: POMDP, folder: str | Path | None) -> Any:
+    """The policy of ``m`` that another solver wrote as ``<stem>.policy`` in ``folder``."""
+    from planners.policy_files import read_sarsop_policy
+
+    if folder is None:
+        raise EngineError(
+            "--solver file reads each POMDP's policy from the --policies folder",
+            hint="add --policies DIR (the folder --export-models wrote)",
+        )
+    path = Path(folder) / f"{model_file_stem(m)}.policy"
+    if not path.exists():
+        raise EngineError(
+            f"no policy `{path}` for the search POMDP with {m.n_states} states",
+            hint=(
+                f"write the model with --export-models {folder}, solve "
+                f"{path.with_suffix('.pomdpx').name} there and save the policy as {path.name} "
+                f"(pomdpsol: `pomdpsol --timeout 30 {path.with_suffix('.pomdpx').name} "
+                f"-o {path.name}`)"
+            ),
+        )
+    return read_sarsop_policy(path, m)
+
+
 def build_setup(
     data_dir: str | Path | None,
     rooms: Sequence[str],
@@ -291,9 +348,12 @@ def build_setup(
     units), so the same model and ``timeout`` give the same policy whatever
     the load.  With ``policies`` (a folder), each policy is also saved there
     as ``search-<solver>-<clock>-<model digest>.npz`` and loaded on the next
-    run, which skips the solve; everything else is seeded.  ``kb`` is the
-    knowledge folder (default ``kb/search``): a copy with other numbers
-    (detector rates in ``world.lp``, say) runs the same experiment on them.
+    run, which skips the solve; everything else is seeded.  ``solver="file"``
+    solves nothing and reads each policy from ``policies`` instead
+    (:func:`external_policy`, the models written by :func:`export_models`).
+    ``kb`` is the knowledge folder (default ``kb/search``): a copy with other
+    numbers (detector rates in ``world.lp``, say) runs the same experiment on
+    them.
     """
     from planners.solvers import solve
 
@@ -345,6 +405,8 @@ def build_setup(
     def solve_once(m: POMDP) -> Any:
         from planners.policy_files import load_policy, save_policy
 
+        if solver == EXTERNAL:
+            return external_policy(m, policies)
         path = None
         if policies is not None:
             name = f"search-{solver}-{SOLVE_CLOCK}-{m.digest()[:16]}.npz"

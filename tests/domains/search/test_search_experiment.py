@@ -268,3 +268,27 @@ def test_report_time_splits_partition_the_reports(setup: E.Setup) -> None:
         assert 0 <= d["lowered_missed_there"] <= d["lowered"] <= d["n"]
         if agent == "uniform":
             assert set(r["agreement"]) == {"none"} and d["n"] == 0
+
+
+def test_exported_models_and_external_policies(setup: E.Setup, tmp_path) -> None:
+    # --export-models / --solver file: a model written for another solver reads
+    # back as the same model, and a SARSOP .policy saved beside it under the same
+    # stem is the policy the experiment then uses.
+    from engine.formats import load_model
+    from engine.formats._common import model_differences
+    from planners.policy_files import save_policy
+
+    paths = E.export_models(tmp_path, [0, 1])
+    base, one = E.compile_search(), E.compile_search(extra_objects=1)
+    assert [p.name for p in paths] == [
+        f"{E.model_file_stem(base)}.pomdpx", f"{E.model_file_stem(one)}.pomdpx"
+    ]
+    assert not model_differences(load_model(paths[0]), base)
+    with pytest.raises(EngineError) as info:
+        E.external_policy(base, tmp_path)
+    assert "--export-models" in str(info.value)
+    save_policy(tmp_path / f"{E.model_file_stem(base)}.policy", setup.policy, base)
+    read = E.external_policy(base, tmp_path)
+    b0 = np.asarray(base.initial, dtype=float)
+    assert read.value(b0) == pytest.approx(setup.policy.value(b0), abs=1e-9)
+    assert read.action(b0) == setup.policy.action(b0)
