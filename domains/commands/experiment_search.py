@@ -101,10 +101,8 @@ def run_experiment(args: argparse.Namespace) -> int:
         for path in export_models(args.export_models, levels, kb=args.kb):
             print(path)
         return 0
-    print(
-        "loading data, CALCphi potentials, solving the search POMDP ...",
-        file=sys.stderr,
-    )
+    step = "reading its policies" if args.solver == "file" else "solving the search POMDP"
+    print(f"loading data, CALCphi potentials, {step} ...", file=sys.stderr)
     setup = build_setup(
         args.data,
         rooms,
