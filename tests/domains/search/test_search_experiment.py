@@ -292,3 +292,27 @@ def test_exported_models_and_external_policies(setup: E.Setup, tmp_path) -> None
     b0 = np.asarray(base.initial, dtype=float)
     assert read.value(b0) == pytest.approx(setup.policy.value(b0), abs=1e-9)
     assert read.action(b0) == setup.policy.action(b0)
+
+
+
+def test_cli_exports_models_and_refuses_a_missing_policy(tmp_path, capsys) -> None:
+    from pathlib import Path
+
+    from domains.search.data import SUBDIR
+    from engine.cli import main
+
+    folder = tmp_path / "models"
+    argv = ["experiment", "search", "--export-models", str(folder), "--extra-objects", "1"]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out.split()
+    assert len(printed) == 2  # levels 0 and 1
+    assert sorted(printed) == sorted(str(p) for p in folder.glob("search-*.pomdpx"))
+    # --solver file with no policy there: an error that names the export step
+    shared = Path(__file__).resolve().parents[3].parent / "shared" / "data"
+    if not (shared / SUBDIR).is_dir():
+        pytest.skip("../shared/data/sarp_scene_graphs is absent")
+    status = main(["experiment", "search", "--solver", "file", "--policies", str(folder),
+                   "--trials", "1", "--rooms", "kitchen", "--data", str(shared)])
+    assert status == 1
+    err = capsys.readouterr().err
+    assert "no policy" in err and "--export-models" in err
