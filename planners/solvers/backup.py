@@ -66,21 +66,25 @@ def backup_point(
 
 
 def build_alpha(
-    k: Kernel, gamma: FloatArray, a: int, best: IntArray, obs: IntArray | None = None
+    k: Kernel, gamma: FloatArray, a: int, best: IntArray, obs: IntArray | None = None,
+    zo: tuple[FloatArray, FloatArray] | None = None,
 ) -> FloatArray:
     """``R[a] + discount * T[a] @ sum_o Z[a][:, o] * gamma[k_o]``.
 
     ``best[j]`` is the vector chosen after observation ``obs[j]`` (``obs``
     None: after every observation in order).  Observations not listed get
     vector 0: they are impossible from the belief being backed up, and any
-    vector keeps the result the value of a plan.
+    vector keeps the result the value of a plan.  ``zo``: ``Z[a][:, obs]``
+    and ``max(1 - its row sums, 0)`` if the caller has them already.
     """
-    Z = k.Z[a]
     if obs is None:
-        w = (Z * gamma[best].T).sum(axis=1)
+        w = (k.Z[a] * gamma[best].T).sum(axis=1)
     else:
-        Zo = Z[:, obs]
-        w = (Zo * gamma[best].T).sum(axis=1) + gamma[0] * np.clip(1.0 - Zo.sum(axis=1), 0.0, None)
+        if zo is None:
+            Zo = k.Z[a][:, obs]
+            zo = (Zo, np.maximum(1.0 - Zo.sum(axis=1), 0.0))  # (np.clip at 0 is this maximum)
+        Zo, rest = zo
+        w = (Zo * gamma[best].T).sum(axis=1) + gamma[0] * rest
     return k.R[a] + k.discount * k.T_matvec(a, w)
 
 

@@ -36,6 +36,7 @@ __all__ = [
     "charge_kernel",
     "check_discount",
     "csr_entries",
+    "csr_kernel",
     "eye_minus",
     "matvec",
 ]
@@ -243,6 +244,19 @@ def matvec(P: sp.csr_array) -> Callable[[FloatArray], FloatArray]:
     return mv
 
 
+def csr_kernel(P: sp.csr_array, x: FloatArray) -> Callable[..., None] | None:
+    """The kernel :func:`matvec` calls, where it applies to ``P @ x`` (else None).
+
+    ``kernel(M, N, P.indptr, P.indices, P.data, x, out)`` adds ``P @ x`` to a
+    zeroed ``out`` of shape (M,): the same floats as ``@``.  For a loop that
+    multiplies the same matrix many times into a buffer of its own.
+    """
+    if (_csr_matvec is None or P.dtype != np.float64 or P.format != "csr"
+            or x.dtype != np.float64 or x.shape != (P.shape[1],)):
+        return None
+    return _csr_matvec
+
+
 def _csr(m: object) -> sp.csr_array:
     out = sp.csr_array(m, dtype=np.float64)
     out.sum_duplicates()
@@ -282,7 +296,7 @@ class Kernel:
         self.r_max = float(self.R.max())
         self._M: list[list[sp.csr_array]] | None = None
         self._M_stack: sp.csr_array | None = None
-        self._T_all: sp.csr_array | None = None
+        self._T_all: tuple[IntArray, IntArray, FloatArray] | None = None
         self._stacked: list | None = None
         self.Zs: FloatArray = np.stack(self.Z)  # (A, S, O)
         self._sparse_z: bool | None = None
@@ -418,13 +432,34 @@ class Kernel:
         ``b @ T[a]`` for every action.
         """
         if self._T_all is None:
-            self._T_all = _csr(sp.hstack(self.T, format="csr"))
-        t = self._T_all
-        starts, ends = t.indptr[idx], t.indptr[idx + 1]
+            self._T_all = self._hstack_T()
+        indptr, indices, data = self._T_all
+        starts, ends = indptr[idx], indptr[idx + 1]
         lens = ends - starts
         total = int(lens.sum())
         offs = np.repeat(starts - np.cumsum(lens) + lens, lens) + np.arange(total)
-        return t.indices[offs], t.data[offs] * np.repeat(val, lens)
+        return indices[offs], data[offs] * np.repeat(val, lens)
+
+    def _hstack_T(self) -> tuple[IntArray, IntArray, FloatArray]:
+        """(indptr, indices, data) of ``_csr(sp.hstack(self.T, format="csr"))``.
+
+        Every ``T[a]`` is canonical (sorted, no repeats), so row ``s`` of the
+        stack is row ``s`` of ``T[0]``, then of ``T[1]`` (columns shifted by
+        ``S``), and so on: already canonical.  Formed from T's arrays by a
+        stable sort on (row, action), without scipy's stacking and checks (the
+        same entries in the same order; the indices as int64).
+        """
+        S = self.S
+        lens = [np.diff(t.indptr) for t in self.T]
+        rows = np.concatenate([np.repeat(np.arange(S), ln) for ln in lens])
+        acts = np.concatenate([np.full(t.nnz, a, dtype=np.int64) for a, t in enumerate(self.T)])
+        order = np.argsort(rows * self.A + acts, kind="stable")
+        indices = np.concatenate([t.indices.astype(np.int64) + a * S
+                                  for a, t in enumerate(self.T)])[order]
+        data = np.concatenate([t.data for t in self.T])[order]
+        indptr = np.zeros(S + 1, dtype=np.int64)
+        np.cumsum(np.bincount(rows, minlength=S), out=indptr[1:])
+        return indptr, indices, data
 
     def predict_all(self, idx: IntArray, val: FloatArray) -> FloatArray:
         """Dense ``b @ T[a]`` for every action at once, shape (A, S)."""

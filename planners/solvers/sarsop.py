@@ -69,6 +69,7 @@ from planners.solvers.base import (
     charge_kernel,
     check_discount,
     csr_entries,
+    csr_kernel,
     eye_minus,
     matvec,
     sparse_belief,
@@ -78,6 +79,12 @@ from planners.solvers.bounds import LU_UNITS, blind_values, fib_values
 from planners.solvers.upper import Sawtooth
 
 __all__ = ["SARSOP"]
+
+# the ufuncs' reductions themselves (what ndarray.max / .min / .sum call, without the
+# method's Python wrapper; on 1-d arrays the same reduction, so the same floats)
+_MAX = np.maximum.reduce
+_MIN = np.minimum.reduce
+_SUM = np.add.reduce
 
 #: Successor beliefs less likely than this are not added to the belief graph;
 #: their share of an upper-bound backup uses the (valid) FIB/corner bound.
@@ -212,8 +219,8 @@ class _Grid:
     ``sum_o p_o U`` over dropped (tiny-probability) successors.
     """
 
-    __slots__ = ("J", "W", "act", "best", "hull", "ids", "kact", "kept", "kp", "obs", "p",
-                 "parts", "rb", "rest", "steps", "support")
+    __slots__ = ("J", "W", "act", "best", "by_act", "hull", "id_list", "ids", "kact", "kept",
+                 "kp", "obs", "p", "parts", "rb", "rest", "saw", "steps", "support", "zo")
 
     def __init__(self, support: IntArray, J: FloatArray, p: FloatArray, kept: IntArray,
                  ids: IntArray, rest: FloatArray, rb: FloatArray, act: IntArray,
@@ -235,6 +242,46 @@ class _Grid:
         self.best: tuple[int, int, IntArray, FloatArray] | None = None
         #: the controller phase's one-step data per action (see :meth:`_Run.step_of`)
         self.steps: dict[int, tuple[IntArray, IntArray, IntArray, FloatArray, int]] | None = None
+        #: ``ids.tolist()`` (formed on first use by a trial)
+        self.id_list: list[int] | None = None
+        #: per action, the index arrays a trial and a backup take of it (see :meth:`of_act`)
+        self.by_act: dict[int, tuple[IntArray, IntArray, FloatArray, IntArray, IntArray]
+                          ] | None = None
+        #: per action, :func:`build_alpha`'s observation factors (see :meth:`zo_of`)
+        self.zo: dict[int, tuple[FloatArray, FloatArray]] | None = None
+        #: the sawtooth read's arrays of these successors (``prep`` of Sawtooth.values)
+        self.saw: dict = {}
+
+    def of_act(self, a: int) -> tuple[IntArray, IntArray, FloatArray, IntArray, IntArray]:
+        """Action ``a``'s share of the look-ahead, formed once per (grid, action).
+
+        ``(sel, cols, p[cols], acol, obs[acol])``: ``sel`` the kept successors
+        of ``a`` (positions in ``kept``), ``cols`` their columns, ``acol``
+        every column of ``a``: the same arrays the trial's and the backup's
+        expressions formed on each use.
+        """
+        got = self.by_act.get(a) if self.by_act is not None else None
+        if got is None:
+            if self.by_act is None:
+                self.by_act = {}
+            sel = (self.kact == a).nonzero()[0]
+            cols = self.kept[sel]
+            acol = (self.act == a).nonzero()[0]
+            got = self.by_act[a] = (sel, cols, self.p[cols], acol, self.obs[acol])
+        return got
+
+    def zo_of(self, a: int, Z: FloatArray, obs: IntArray) -> tuple[FloatArray, FloatArray]:
+        """``Z[:, obs]`` and ``max(1 - its row sums, 0)`` (``Z``: ``Z[a]``, ``obs``:
+        :meth:`of_act`'s), as :func:`build_alpha` forms them; kept while small."""
+        got = self.zo.get(a) if self.zo is not None else None
+        if got is None:
+            Zo = Z[:, obs]
+            got = (Zo, np.maximum(1.0 - Zo.sum(axis=1), 0.0))
+            if Zo.size <= 4096:
+                if self.zo is None:
+                    self.zo = {}
+                self.zo[a] = got
+        return got
 
 
 class _Nodes:
@@ -380,6 +427,8 @@ class _Run:
                 self.roots, self.root_p = roots, np.array(ps)
                 self.root = roots[int(np.argmax(self.root_p))]
                 self._root_set = set(roots)
+        #: lower_at's plain case: no observable blocks and one root (no cache)
+        self._plain = self.bsets is None and not self._root_set
 
     # -- bounds -------------------------------------------------------------
     def best_vector(self, n: int) -> int:
@@ -405,6 +454,13 @@ class _Run:
         charges the work of the product it saves, so work-clock runs are the
         same with or without the cache.
         """
+        if self._plain:  # one root, no observable blocks: the product below, uncached
+            idx = self.nodes.idx[n]
+            na = self.n_alpha
+            self.charge(CALL * 4 + 2 * na * idx.size)
+            if self.n_active == na:
+                return float(_MAX(self.gamma[:na, idx] @ self.nodes.val[n]))
+            return float(_MAX(self.gamma[:na, idx][self.active_rows()] @ self.nodes.val[n]))
         hit = self._lo_cache.get(n)
         if hit is not None and hit[0] == self._lo_version:
             self.charge(hit[2])
@@ -449,7 +505,7 @@ class _Run:
             self.charge(CALL * (3 + len(self.roots)) + 4 * len(self.roots))
             return float(lo), up
         self.charge(CALL + self.n_alpha)
-        return float(self.root_val[: self.n_alpha].max()), float(self.nodes.upper[self.root])
+        return float(_MAX(self.root_val[: self.n_alpha])), float(self.nodes.upper[self.root])
 
     def final_lower(self) -> float:
         """The certified lower bound as the policy computes it (a max over every vector)."""
@@ -494,7 +550,8 @@ class _Run:
         hull = None
         if kept.size:
             hull = self.upper.hull(support, W)
-            u0 = self.upper.values(support, W, hull=hull)
+            saw: dict = {}
+            u0 = self.upper.values(support, W, hull=hull, prep=saw)
         else:
             u0 = np.zeros(0)
         if kept.size:
@@ -508,6 +565,7 @@ class _Run:
         g = _Grid(support, J, p, kept, ids, rest, k.R[:, idx] @ val, act, obs, W)
         if hull is not None:
             g.hull = (self.upper.c_version, *hull)
+            g.saw = saw
         size = J.size + g.W.size
         self.charge(CALL * (30 + 4 * kept.size) + 3 * pred.size + 4 * J.size + 3 * g.W.size
                     + (CALL * 12 + 16 * touched if touched else 0)
@@ -524,20 +582,25 @@ class _Run:
         sawtooth set; otherwise their cached (older, still valid) values are used.
         """
         k = self.k
-        g = self.grid(n)
+        nodes = self.nodes
+        g = nodes.grid[n]
+        if g is None:
+            g = self.grid(n)
+        ids = g.ids
         # upper: sawtooth at every kept successor, at once
-        u = self.nodes.upper[g.ids]
-        if fresh and g.kept.size:
-            since = int(self.nodes.stamp[g.ids].min())
+        u = nodes.upper[ids]
+        if fresh and ids.size:
+            since = int(_MIN(nodes.stamp[ids]))
+            up = self.upper
             h = g.hull
-            if h is None or h[0] != self.upper.c_version:
-                h = g.hull = (self.upper.c_version, *self.upper.hull(g.support, g.W))
-            u = np.minimum(u, self.upper.values(g.support, g.W, since, hull=h[1:]))
-            self.nodes.upper[g.ids] = u
-            self.nodes.stamp[g.ids] = self.upper.version
+            if h is None or h[0] != up.c_version:
+                h = g.hull = (up.c_version, *up.hull(g.support, g.W))
+            u = np.minimum(u, up.values(g.support, g.W, since, hull=h[1:], prep=g.saw))
+            nodes.upper[ids] = u
+            nodes.stamp[ids] = up.version
         qu = g.rb + k.discount * (np.bincount(g.kact, weights=g.kp * u, minlength=k.A) + g.rest)
         # lower: best alpha vector at every successor, at once
-        best, colmax = self.best_at(g)
+        best, colmax = self._best_flat(g, 1.0) if self.block is None else self.best_at(g)
         ql = g.rb + k.discount * np.bincount(g.act, weights=colmax, minlength=k.A)
         self.charge(CALL * 12 + 2 * self.n_alpha)
         return _Eval(g, qu, ql, u, colmax, best)
@@ -691,18 +754,20 @@ class _Run:
     def backup(self, n: int) -> _Eval:
         e = self.evaluate(n)
         k = self.k
-        idx, val = self.nodes.idx[n], self.nodes.val[n]
-        u_new = float(e.qu.max())
+        u_new = float(_MAX(e.qu))
         if u_new < self.nodes.upper[n] - IMPROVE_TOL:
             self.set_upper(n, u_new)
         a = int(e.ql.argmax())
         lo = self.lower_at(n)
         if e.ql[a] > lo + IMPROVE_TOL:
-            cols = (e.grid.act == a).nonzero()[0]
-            alpha = build_alpha(k, self.gamma[: self.n_alpha], a, e.best[cols], e.grid.obs[cols])
+            g = e.grid
+            cols, obs = g.of_act(a)[3:]  # the columns of action a and their observations
+            best = e.best[cols]
+            alpha = build_alpha(k, self.gamma[: self.n_alpha], a, best, obs,
+                                zo=g.zo_of(a, k.Z[a], obs))
             self.charge(CALL * 14 + 4 * k.S * cols.size + 2 * k.T[a].nnz + 2 * k.S)
             kids = np.zeros(k.O, dtype=np.int64)  # unlisted observations follow vector 0
-            kids[e.grid.obs[cols]] = e.best[cols]
+            kids[obs] = best
             self.add_alpha(alpha, a, self.node_tag(n), kids)
             lo = max(lo, float(e.ql[a]))
         self.nodes.suboptimal[n] = e.qu < lo - IMPROVE_TOL
@@ -753,21 +818,37 @@ class _Run:
         const = const.ravel()
         tol = IMPROVE_TOL * max(1.0, abs(k.v_max), abs(k.v_min))
         self.charge(CALL * (8 + 5 * E.size) + 12 * P.nnz + 2 * N)
-        t0 = self.clock.now()
-        mv = matvec(P)
+        clock = self.clock
+        t0 = clock.now()
         units = CALL * 8 + 2 * P.nnz + 8 * E.size * k.A + 4 * E.size
         shape = (E.size, k.A)
         gd = k.discount
         UE = U[E]  # U at E, kept equal to it (the same floats, one gather fewer a sweep)
+        # P @ U by the kernel scipy's ``@`` runs (see base.matvec), into one zeroed
+        # buffer reused by every sweep (a new zeroed array each time before: the same floats)
+        kern = csr_kernel(P, U)
+        if kern is not None:
+            xbuf = np.zeros(P.shape[0])
+            xview = xbuf.reshape(shape)
+            rows_, cols_ = P.shape
+            ip, ix, dx = P.indptr, P.indices, P.data
+        else:
+            mv = matvec(P)
         for it in range(20 * iters):
-            if it >= iters and (extra <= 0.0 or self.clock.now() - t0 >= extra):
+            if it >= iters and (extra <= 0.0 or clock.now() - t0 >= extra):
                 break
-            self.charge(units)
-            x = mv(U)  # const + discount * (P @ U), in place (the same floats)
+            clock.charge(units)
+            if kern is not None:
+                xbuf.fill(0.0)
+                kern(rows_, cols_, ip, ix, dx, U, xbuf)
+                x = xbuf
+            else:
+                x = mv(U)
+            # const + discount * (P @ U), in place (the same floats)
             x *= gd
             x += const
             # (the ufuncs' reductions themselves: the same max and minimum, fewer calls)
-            new = np.maximum.reduce(x.reshape(shape), axis=1)
+            new = np.maximum.reduce(xview if kern is not None else x.reshape(shape), axis=1)
             np.minimum(new, UE, out=new)
             change = float(np.maximum.reduce(UE - new))
             U[E] = UE = new
@@ -1271,14 +1352,16 @@ class _Run:
         path = [n]
         last = {n: 0}  # depth at which the trial last passed each belief
         depth = 0
-        while depth < self.cfg.max_depth and not self.clock.expired():
-            e = self.evaluate(n, fresh=self.cfg.fresh_descent)
-            lo_b = max(float(e.ql.max()), self.lower_at(n))
-            up_b = min(float(self.nodes.upper[n]), float(e.qu.max()))
+        cfg, clock, nodes = self.cfg, self.clock, self.nodes
+        max_depth, fresh, growth = cfg.max_depth, cfg.fresh_descent, cfg.cycle_growth
+        while depth < max_depth and not clock.expired():
+            e = self.evaluate(n, fresh=fresh)
+            lo_b = max(float(_MAX(e.ql)), self.lower_at(n))
+            up_b = min(float(nodes.upper[n]), float(_MAX(e.qu)))
             # a Bellman backup of valid upper values: record it now, so that a
             # belief met again on this path (a cycle of the belief graph, e.g.
             # an action that teaches nothing) is seen with its lowered bound
-            self.nodes.upper[n] = up_b
+            nodes.upper[n] = up_b
             thresh = eps * gd ** (-depth)
             if up_b - lo_b <= thresh:
                 break
@@ -1291,20 +1374,23 @@ class _Run:
             # it hardly grows, and going round a cycle of the belief graph again
             # would only iterate the same bounds slowly)
             ok = g.ids != n
-            back = [last.get(c, -1) for c in g.ids.tolist()]
+            idl = g.id_list
+            if idl is None:
+                idl = g.id_list = g.ids.tolist()
+            back = [last.get(c, -1) for c in idl]
             self.charge(CALL * 30 + 150 * g.ids.size)
             if back and max(back) >= 0:  # (else every successor is new to this trial)
                 back = np.array(back, dtype=np.int64)
-                ok &= (back < 0) | (gd ** (depth + 1 - back) * self.cfg.cycle_growth <= 1.0)
+                ok &= (back < 0) | (gd ** (depth + 1 - back) * growth <= 1.0)
             acts = g.kact
             open_q = np.where(np.bincount(acts[ok], minlength=k.A) > 0,
                               e.ql if by_lower else e.qu, -np.inf)
             a = int(open_q.argmax())
             if not math.isfinite(open_q[a]):
                 break
-            sel = (acts == a).nonzero()[0]
-            cols = g.kept[sel]
-            p = g.p[cols]
+            # (sel: the kept successors of a, cols: their columns, p: their
+            # probabilities, acol: every column of a; formed once per grid and action)
+            sel, cols, p, acol, _ = g.of_act(a)
             u = e.u_child[sel]
             lval = e.colmax[cols] / p
             nxt = thresh / gd
@@ -1318,7 +1404,7 @@ class _Run:
             # (Python floats: the same IEEE operations as numpy's scalars, with
             # overflow to inf and no warnings to silence)
             pj, rba = float(p[j]), float(g.rb[a])
-            others_l = float(e.colmax[g.act == a].sum()) - pj * float(lval[j])
+            others_l = float(_SUM(e.colmax[acol])) - pj * float(lval[j])
             others_u = float(p @ u) - pj * float(u[j]) + float(g.rest[a])
             lo_t = (lo_p - rba - gd * others_l) / (gd * pj)
             up_t = (up_p - rba - gd * others_u) / (gd * pj)

@@ -38,6 +38,11 @@ from planners.solvers.base import CALL
 
 __all__ = ["Sawtooth"]
 
+# the ufuncs' reductions themselves (what ndarray.min / .all call, without the
+# method's Python wrapper: the same reductions)
+_MIN = np.minimum.reduce
+_ALL = np.logical_and.reduce
+
 
 #: Up to this many states the points are also stored densely and evaluated
 #: with contiguous array operations (beliefs there usually have wide supports).
@@ -49,6 +54,10 @@ CHUNK = 1 << 18
 #: whole ratio tensor is formed (contiguous, faster for wide supports: Hallway's
 #: points cover ~70 % of its 60 states, RockSample (4,4)'s ~4 % of 257).
 GATHER_FILL = 0.5
+#: The dense read keeps the arrays it forms from a caller's beliefs (``prep``,
+#: see :meth:`Sawtooth._dense_gain`) while they hold at most this many elements
+#: in all (about 80 MB); only speed depends on it.
+PREP_FLOATS = 10_000_000
 
 
 class _Grow:
@@ -66,6 +75,16 @@ class _Grow:
             self.buf = new
         self.buf[self.n : m] = x
         self.n = m
+
+    def push(self, x: float) -> None:
+        """Append one element (what ``extend`` of a one-element array does)."""
+        n = self.n
+        if n == self.buf.shape[0]:
+            new = np.zeros(2 * n, dtype=self.buf.dtype)
+            new[:n] = self.buf[:n]
+            self.buf = new
+        self.buf[n] = x
+        self.n = n + 1
 
     def view(self) -> np.ndarray:
         return self.buf[: self.n]
@@ -117,9 +136,12 @@ class Sawtooth:
         self.anchor1 = _Grow(np.int64)
         self.anchor2 = _Grow(np.int64)
         self.anchor3 = _Grow(np.int64)
+        #: the three anchors again as the rows of one array (one gather for all three)
+        self.anchors = np.zeros((3, 1024), dtype=np.int64)
         # small state spaces: points also kept dense as 1 / b_i (inf off the support)
         self.dense = self.S <= DENSE_S
         self.Pinv = np.full((64 if self.dense else 0, self.S), np.inf)
+        self._prepped = 0  # elements held in callers' ``prep`` dicts
         #: the points per block of their first state (``block`` given, sparse form)
         self.block = None if block is None or self.dense else np.asarray(block, dtype=np.int64)
         nb = int(self.block.max()) + 1 if self.block is not None and self.block.size else 0
@@ -141,7 +163,7 @@ class Sawtooth:
     def value(self, idx: IntArray, val: FloatArray) -> float:
         """Upper bound at the sparse belief ``b[idx] = val``."""
         cb = float(self.c[idx] @ val)
-        hb = float((self.H[:, idx] @ val).max())
+        hb = float(np.maximum.reduce(self.H[:, idx] @ val))
         n = self.v.n
         self._charge(6, idx.size * (self.H.shape[0] + 1))
         if n == 0:
@@ -182,14 +204,16 @@ class Sawtooth:
         and touches far fewer elements, but it is charged as the dense form
         it replaced, so that work-clock runs are unchanged by it.
         """
-        if self.meter is None:
+        meter = self.meter
+        if meter is None:
             return
-        step = max(1, CHUNK // max(1, m * self.S))
-        for c0 in range(0, n, step):
-            self._charge(5, 1.5 * m * (min(n, c0 + step) - c0) * self.S)
+        S = self.S
+        step = max(1, CHUNK // max(1, m * S))
+        for c0 in range(0, n, step):  # (what _charge(5, ...) charges, chunk by chunk)
+            meter(CALL * 5 + 1.5 * m * (min(n, c0 + step) - c0) * S)
 
     def _dense_gain(self, support: IntArray, W: FloatArray,
-                    sel: IntArray | None = None) -> FloatArray:
+                    sel: IntArray | None = None, prep: dict | None = None) -> FloatArray:
         """min_i phi_i delta_i per row of ``W`` (m, len(support)), points ``sel`` (None: all).
 
         ``phi_i = min over s in supp(b_i) of b(s) / b_i(s)``, as the product
@@ -197,70 +221,95 @@ class Sawtooth:
         the same products the dense ratio tensor formed (there every other
         state gave ``inf`` or ``nan``, which its ``fmin`` passed over), so the
         same values, gathered over the points' supports only (RockSample
-        (4,4): ~11 of 257 states per point).
+        (4,4): ~11 of 257 states per point).  ``prep``: a dict the caller
+        keeps with the same ``support`` and ``W`` (the arrays formed here from
+        them only, kept there for the next read of the same beliefs).
         """
         m = W.shape[0]
         n = self.v.n if sel is None else sel.size
         if self.idx.n > GATHER_FILL * self.v.n * self.S:
-            Wfull = np.zeros((m, self.S))
-            Wfull[:, support] = W
-            return self._full_gain(Wfull, sel)
+            Wt = prep.get("f") if prep is not None else None
+            if Wt is None:
+                Wfull = np.zeros((m, self.S))
+                Wfull[:, support] = W
+                Wt = np.ascontiguousarray(Wfull.T)[:, :, None]  # (S, m, 1)
+                if prep is not None and self._prepped + Wt.size <= PREP_FLOATS:
+                    self._prepped += Wt.size
+                    prep["f"] = Wt
+            return self._full_gain(Wt, sel)
         self._dense_charge(m, n)
         best = np.zeros(m)
         if n == 0 or m == 0:
             return best
         ptr = self.ptr.view()
+        got = prep.get("g") if prep is not None else None
+        if got is None:
+            # the support's positions, and the rows with a zero column appended
+            # (column -1 is zero)
+            Wz = np.concatenate([W, np.zeros((m, 1))], axis=1)
+            got = (np.arange(support.size), Wz > 0, Wz.ravel(), Wz.shape[1])
+            size = 2 * Wz.size + support.size
+            if prep is not None and self._prepped + size <= PREP_FLOATS:
+                self._prepped += size
+                prep["g"] = got
+        at, Wp, Wf, width = got
         pos = self._pos
-        pos[support] = np.arange(support.size)
+        pos[support] = at
         try:
-            Wz = np.concatenate([W, np.zeros((m, 1))], axis=1)  # column -1 is zero
-            Wp = Wz > 0
-            Wf, width = Wz.ravel(), Wz.shape[1]
-            # only (belief, point) pairs whose three anchor states are positive in
-            # the belief can have phi > 0; every other pair's product phi * delta
-            # is a zero, which cannot lower ``best`` below its initial 0 (the
-            # points' deltas are finite), so the minima are those of every pair
-            pts = np.arange(n) if sel is None else sel
-            per = max(1, CHUNK // max(1, 4 * m))
-            for c0 in range(0, n, per):
-                part = pts[c0 : c0 + per]
-                q1 = pos[self.anchor1.buf[part]]
-                q2 = pos[self.anchor2.buf[part]]
-                q3 = pos[self.anchor3.buf[part]]
-                ok = (q1 >= 0) & (q2 >= 0) & (q3 >= 0)
-                if not ok.all():
-                    part, q1, q2, q3 = part[ok], q1[ok], q2[ok], q3[ok]
-                if part.size == 0:
-                    continue
-                jj, li = (Wp[:, q1] & Wp[:, q2] & Wp[:, q3]).nonzero()
-                if jj.size == 0:
-                    continue
-                ii = part[li]
-                starts = ptr[ii]
-                lens = ptr[ii + 1] - starts
-                first = np.cumsum(lens) - lens
-                offs = np.repeat(starts - first, lens) + np.arange(int(first[-1] + lens[-1]))
-                # the same products b(s) * (1 / b_i(s)) as the full gather, pair by pair
-                # (flat indices: a state off the support, position -1, gives j * width - 1,
-                # the zero column of row j - 1, or for j = 0 the array's last entry, also
-                # a zero column: the same zero as the 2-d gather's column -1)
-                ratio = (Wf[np.repeat(jj * width, lens) + pos[self.idx.buf[offs]]]
-                         * self.inv.buf[offs])
-                phi = np.minimum.reduceat(ratio, first)
-                np.minimum.at(best, jj, phi * self.delta.buf[ii])
+            return self._gather_gain(pos, Wp, Wf, width, m, n, sel, best, ptr)
         finally:
             pos[support] = -1
+
+    def _gather_gain(self, pos: IntArray, Wp: np.ndarray, Wf: FloatArray, width: int,
+                     m: int, n: int, sel: IntArray | None, best: FloatArray,
+                     ptr: IntArray) -> FloatArray:
+        """:meth:`_dense_gain`'s pairs: ``pos`` the support's positions (-1 off it),
+        ``Wp`` / ``Wf`` / ``width`` the rows with the zero column (mask, flat, width)."""
+        anchors = self.anchors
+        # only (belief, point) pairs whose three anchor states are positive in
+        # the belief can have phi > 0; every other pair's product phi * delta
+        # is a zero, which cannot lower ``best`` below its initial 0 (the
+        # points' deltas are finite), so the minima are those of every pair
+        pts = np.arange(n) if sel is None else sel
+        per = max(1, CHUNK // max(1, 4 * m))
+        for c0 in range(0, n, per):
+            part = pts[c0 : c0 + per]
+            q = pos[anchors[:, part]]  # (3, points): the anchors' positions
+            ok = _MIN(q, axis=0) >= 0  # all three on the support
+            if not _ALL(ok):
+                part, q = part[ok], q[:, ok]
+            if part.size == 0:
+                continue
+            # all three anchors positive in the belief
+            jj, li = _ALL(Wp[:, q], axis=1).nonzero()
+            if jj.size == 0:
+                continue
+            ii = part[li]
+            starts = ptr[ii]
+            lens = ptr[ii + 1] - starts
+            first = np.cumsum(lens) - lens
+            offs = np.repeat(starts - first, lens) + np.arange(int(first[-1] + lens[-1]))
+            # the same products b(s) * (1 / b_i(s)) as the full gather, pair by pair
+            # (flat indices: a state off the support, position -1, gives j * width - 1,
+            # the zero column of row j - 1, or for j = 0 the array's last entry, also
+            # a zero column: the same zero as the 2-d gather's column -1)
+            ratio = (Wf[np.repeat(jj * width, lens) + pos[self.idx.buf[offs]]]
+                     * self.inv.buf[offs])
+            phi = np.minimum.reduceat(ratio, first)
+            np.minimum.at(best, jj, phi * self.delta.buf[ii])
         return best
 
-    def _full_gain(self, Wfull: FloatArray, sel: IntArray | None = None) -> FloatArray:
-        """:meth:`_dense_gain` over the dense ratio tensor (wide point supports)."""
-        m = Wfull.shape[0]
+    def _full_gain(self, Wt: FloatArray, sel: IntArray | None = None) -> FloatArray:
+        """:meth:`_dense_gain` over the dense ratio tensor (wide point supports).
+
+        ``Wt``: the beliefs as ``(S, m, 1)`` (rows of the dense (m, S) matrix).
+        """
+        m = Wt.shape[1]
         n = self.v.n if sel is None else sel.size
         best = np.zeros(m)
         step = max(1, CHUNK // max(1, m * self.S))
         delta = self.delta.buf[: self.v.n] if sel is None else self.delta.buf[sel]
         Pinv = self.Pinv[: self.v.n] if sel is None else self.Pinv[sel]
-        Wt = np.ascontiguousarray(Wfull.T)[:, :, None]  # (S, m, 1)
         with np.errstate(invalid="ignore"):
             for c0 in range(0, n, step):
                 c1 = min(n, c0 + step)
@@ -292,7 +341,8 @@ class Sawtooth:
         return W @ self.c[support], (W @ self.H[:, support].T).max(axis=1)
 
     def values(self, support: IntArray, W: FloatArray, since: int | None = None,
-               hull: tuple[FloatArray, FloatArray] | None = None) -> FloatArray:
+               hull: tuple[FloatArray, FloatArray] | None = None,
+               prep: dict | None = None) -> FloatArray:
         """Upper bounds at the rows of ``W`` (m, len(support)), beliefs over ``support``.
 
         Vectorised over beliefs and points at once (see the module docstring).
@@ -301,7 +351,8 @@ class Sawtooth:
         bound whose minimum with a value cached at version ``since`` is at
         least as tight as a full read.  ``hull``: :meth:`hull` of the same
         rows, computed at the current :attr:`c_version` (charged as if
-        recomputed, so work-clock runs do not depend on it).
+        recomputed, so work-clock runs do not depend on it).  ``prep``: a dict
+        kept by the caller with these beliefs (see :meth:`_dense_gain`).
         """
         m = W.shape[0]
         cb, hb = self.hull(support, W) if hull is None else hull
@@ -318,7 +369,7 @@ class Sawtooth:
         if n == 0 or m == 0:
             return np.minimum(cb, hb)
         if self.dense:
-            return np.minimum(cb + self._dense_gain(support, W, sel), hb)
+            return np.minimum(cb + self._dense_gain(support, W, sel, prep), hb)
         pos = self._pos
         pos[support] = np.arange(support.size)
         try:
@@ -385,17 +436,25 @@ class Sawtooth:
                     self._charge(4, 2 * self.idx.n)
             return -1
         self.version += 1
-        self.changed.extend(np.array([self.version], dtype=np.int64))
+        self.changed.push(self.version)
         self.idx.extend(idx)
         self.val.extend(val)
-        if self.dense:
-            self.inv.extend(1.0 / val)
-        self.ptr.extend(np.array([self.idx.n], dtype=np.int64))
-        self.v.extend(np.array([v]))
-        self.delta.extend(np.array([v - float(self.c[idx] @ val)]))
-        self.anchor1.extend(np.array([idx[0]]))
-        self.anchor2.extend(np.array([idx[int(np.argmax(val))]]))
-        self.anchor3.extend(np.array([idx[-1]]))
+        inv = 1.0 / val if self.dense else None
+        if inv is not None:
+            self.inv.extend(inv)
+        self.ptr.push(self.idx.n)
+        self.v.push(v)
+        self.delta.push(v - float(self.c[idx] @ val))
+        a1, a2, a3 = int(idx[0]), int(idx[int(val.argmax())]), int(idx[-1])
+        self.anchor1.push(a1)
+        self.anchor2.push(a2)
+        self.anchor3.push(a3)
+        row = self.v.n - 1
+        if row >= self.anchors.shape[1]:
+            grow = np.zeros((3, 2 * self.anchors.shape[1]), dtype=np.int64)
+            grow[:, :row] = self.anchors[:, :row]
+            self.anchors = grow
+        self.anchors[:, row] = (a1, a2, a3)
         if self.block is not None:
             self._by_block[int(self.block[idx[0]])].extend(np.array([self.v.n - 1]))
         if self.dense:
@@ -405,7 +464,7 @@ class Sawtooth:
                 grow[:row] = self.Pinv[:row]
                 self.Pinv = grow
             self.Pinv[row] = np.inf
-            self.Pinv[row, idx] = 1.0 / val
+            self.Pinv[row, idx] = inv
         return self.v.n - 1
 
     def lower_point(self, slot: int, v: float) -> None:
