@@ -35,6 +35,7 @@ __all__ = [
     "SolveResult",
     "charge_kernel",
     "check_discount",
+    "coo_to_csr",
     "csr_entries",
     "csr_kernel",
     "eye_minus",
@@ -255,6 +256,39 @@ def csr_kernel(P: sp.csr_array, x: FloatArray) -> Callable[..., None] | None:
             or x.dtype != np.float64 or x.shape != (P.shape[1],)):
         return None
     return _csr_matvec
+
+
+def coo_to_csr(rows: IntArray, cols: IntArray, data: FloatArray,
+               shape: tuple[int, int]) -> sp.csr_array:
+    """``sp.csr_array((data, (rows, cols)), shape=shape)`` for positive ``data``.
+
+    scipy places the entries row by row in input order, sorts each row's
+    columns (``std::sort``, which on at most 16 entries is an insertion sort,
+    so stable) and adds repeated entries in that order.  Here: a stable sort
+    on (row, column), then each run of repeats summed left to right
+    (``np.add.at`` from 0.0, exact for positive values).  The same arrays,
+    without the COO round trip; where a row with repeats has more than 16
+    entries (scipy's order of the repeats is then its sort's), or a value is
+    not positive, scipy forms it.
+    """
+    M = shape[0]
+    order = np.lexsort((cols, rows))
+    r, c, d = rows[order], cols[order], data[order]
+    counts = np.bincount(r, minlength=M)
+    if c.size > 1:
+        dup = (c[1:] == c[:-1]) & (r[1:] == r[:-1])
+        if dup.any():
+            if int(counts.max()) > 16 or not bool((d > 0).all()):
+                return sp.csr_array((data, (rows, cols)), shape=shape)
+            first = np.concatenate([[True], ~dup])
+            grp = np.cumsum(first) - 1
+            summed = np.zeros(int(grp[-1]) + 1)
+            np.add.at(summed, grp, d)
+            r, c, d = r[first], c[first], summed
+            counts = np.bincount(r, minlength=M)
+    indptr = np.zeros(M + 1, dtype=np.int64)
+    np.cumsum(counts, out=indptr[1:])
+    return sp.csr_array((d, c, indptr), shape=shape)
 
 
 def _csr(m: object) -> sp.csr_array:

@@ -68,6 +68,7 @@ from planners.solvers.base import (
     SolveResult,
     charge_kernel,
     check_discount,
+    coo_to_csr,
     csr_entries,
     csr_kernel,
     eye_minus,
@@ -558,9 +559,10 @@ class _Run:
             # the rounding of every successor at once (elementwise: the same keys)
             Wr = np.round(W, 12)
             pos = W > 0
-        for i in range(kept.size):
-            m = pos[i]
-            ids[i] = self.nodes.get(support[m], W[i][m], float(u0[i]), Wr[i][m])
+            get = self.nodes.get
+            for i, ui in enumerate(u0.tolist()):
+                m = pos[i]
+                ids[i] = get(support[m], W[i][m], ui, Wr[i][m])
         self.nodes.stamp[ids] = self.upper.version  # u0: a full read
         g = _Grid(support, J, p, kept, ids, rest, k.R[:, idx] @ val, act, obs, W)
         if hull is not None:
@@ -810,8 +812,9 @@ class _Run:
             data.append(g.kp)
             const[i] = g.rb + k.discount * g.rest
         N = len(self.nodes)
-        P = sp.csr_array((np.concatenate(data), (np.concatenate(rows), np.concatenate(cols))),
-                         shape=(E.size * k.A, N))
+        # (positive entries: coo_to_csr forms what sp.csr_array((data, (rows, cols))) does)
+        P = coo_to_csr(np.concatenate(rows), np.concatenate(cols), np.concatenate(data),
+                       (E.size * k.A, N))
         if self.cfg.refresh_leaves:
             self.refresh_leaves(E)
         U = self.nodes.upper[:N].copy()
@@ -1011,7 +1014,8 @@ class _Run:
             if st_.any():
                 np.add.at(cflat, row[st_], wv[st_] * G[-1 - tgt[st_], spe[st_]])
             rflat = k.R[acts[owner], sflat]
-            P = sp.csr_array((data, (rows, cols)), shape=(total, total))
+            # (positive entries: the arrays of sp.csr_array((data, (rows, cols))))
+            P = coo_to_csr(rows, cols, data, (total, total))
             const = rflat + gd * cflat
             self.charge(CALL * 10 + 12 * P.nnz + 4 * total
                         + iters * (CALL * 3 + 2 * P.nnz + 3 * total))
@@ -1106,12 +1110,18 @@ class _Run:
         flat[fi] = V
         new_index = np.full(len(El), -1, dtype=np.int64)
         new_index[C] = self.n_alpha + np.arange(C.size)
-        for i in C.tolist():
-            alpha = np.full(k.S, k.v_min)
-            alpha[sup[i]] = flat[ptr[i] : ptr[i + 1]]
-            succ = succs[i]
-            kids = np.where(succ >= 0, new_index[np.maximum(succ, 0)], -1 - succ)
-            self.add_alpha(alpha, int(acts[i]), self.node_tag(El[i]), kids)
+        # every new vector at once (row r: node C[r]; the same entries, kids and
+        # order as one node at a time)
+        Cl = C.tolist()
+        alphas = np.full((C.size, k.S), k.v_min)
+        lens = (ptr[1:] - ptr[:-1])[C]
+        alphas[np.repeat(np.arange(C.size), lens), np.concatenate([sup[i] for i in Cl])] = (
+            flat[np.concatenate([np.arange(ptr[i], ptr[i + 1]) for i in Cl])])
+        succ = succs[C]
+        kids = np.where(succ >= 0, new_index[np.maximum(succ, 0)], -1 - succ)
+        # (node_tag charges nothing here: graph_lower's best_vector has read every
+        # node's tag already, so the charges come in add_alpha's order)
+        self.add_alphas(alphas, acts[C], [self.node_tag(El[i]) for i in Cl], kids)
 
     def node_tag(self, n: int) -> int:
         """The observable block of node ``n``'s belief, or -1 (no MOMDP, or several blocks)."""
@@ -1189,6 +1199,50 @@ class _Run:
         self.n_alpha += 1
         self._lo_version += 1
         return self.n_alpha - 1
+
+    def add_alphas(self, alphas: FloatArray, acts: IntArray, tags: list[int],
+                   kids: IntArray) -> None:
+        """:meth:`add_alpha` for every row of ``alphas`` in order (the same arrays,
+        values at the root and charges, with fewer calls)."""
+        c = alphas.shape[0]
+        n = self.n_alpha
+        if n + c > self.gamma.shape[0]:
+            cap = self.gamma.shape[0]
+            while n + c > cap:
+                cap *= 2  # (add_alpha doubles the capacity each time it is full)
+            extra = cap - self.gamma.shape[0]
+            grow = np.empty((cap, self.k.S))
+            grow[:n] = self.gamma[:n]
+            self.gamma = grow
+            self.acts = np.concatenate([self.acts, np.zeros(extra, dtype=np.int64)])
+            self.tags = np.concatenate([self.tags, np.full(extra, -1, dtype=np.int64)])
+            self.kids = np.concatenate([self.kids, np.zeros((extra, self.kids.shape[1]),
+                                                            dtype=self.kids.dtype)])
+            self.active = np.concatenate([self.active, np.zeros(extra, dtype=bool)])
+            self.root_val = np.concatenate([self.root_val, np.zeros(extra)])
+        self.gamma[n : n + c] = alphas
+        r_idx = self.nodes.idx[self.root]
+        r_val = self.nodes.val[self.root]
+        units = CALL * 2 + 2 * r_idx.size
+        bs = self.bsets
+        by = self._by_tag
+        for j in range(c):
+            # (one product per vector, as add_alpha: a matrix product could round differently)
+            self.root_val[n + j] = alphas[j][r_idx] @ r_val
+            self.charge(units)
+            tag = tags[j]
+            if by is not None:
+                by.setdefault(tag, []).append(n + j)
+            if bs is not None:
+                self.charge(CALL * 2 + 2 * bs.append(n + j, alphas[j], tag))
+        self.acts[n : n + c] = acts
+        self.tags[n : n + c] = tags
+        self.kids[n : n + c] = kids
+        self.active[n : n + c] = True
+        self.n_active += c
+        self._rows = None
+        self.n_alpha += c
+        self._lo_version += c
 
     def maybe_prune(self) -> None:
         clock = self.clock
