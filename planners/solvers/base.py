@@ -174,7 +174,8 @@ class ProgressClock:
         return self._read() - self.start
 
     def expired(self) -> bool:
-        return self.timeout is not None and self.elapsed >= self.timeout
+        # (elapsed, read without the property's call)
+        return self.timeout is not None and self._read() - self.start >= self.timeout
 
     def due(self) -> bool:
         return self._read() >= self._next
@@ -286,12 +287,23 @@ def coo_to_csr(rows: IntArray, cols: IntArray, data: FloatArray,
             np.add.at(summed, grp, d)
             r, c, d = r[first], c[first], summed
             counts = np.bincount(r, minlength=M)
-    indptr = np.zeros(M + 1, dtype=np.int64)
+    # (scipy's index type: that of the coordinates given)
+    idx = np.promote_types(rows.dtype, cols.dtype)
+    indptr = np.zeros(M + 1, dtype=idx)
     np.cumsum(counts, out=indptr[1:])
-    return sp.csr_array((d, c, indptr), shape=shape)
+    return sp.csr_array((d, c.astype(idx, copy=False), indptr), shape=shape)
 
 
 def _csr(m: object) -> sp.csr_array:
+    if isinstance(m, np.ndarray) and m.ndim == 2 and m.dtype == np.float64:
+        # what scipy's conversion of a dense array forms: the nonzeros in row-major
+        # order (already canonical), without its COO round trip
+        # (and its index type: int32 where the entries and columns fit)
+        r, c = m.nonzero()
+        idx = np.int32 if max(r.size, m.shape[1]) <= np.iinfo(np.int32).max else np.int64
+        indptr = np.zeros(m.shape[0] + 1, dtype=idx)
+        np.cumsum(np.bincount(r, minlength=m.shape[0]), out=indptr[1:])
+        return sp.csr_array((m[r, c], c.astype(idx), indptr), shape=m.shape)
     out = sp.csr_array(m, dtype=np.float64)
     out.sum_duplicates()
     out.sort_indices()

@@ -27,7 +27,14 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from engine.model import POMDP, FloatArray
-from planners.solvers.base import CALL, Kernel, check_discount, csr_entries, eye_minus
+from planners.solvers.base import (
+    CALL,
+    Kernel,
+    check_discount,
+    coo_to_csr,
+    csr_entries,
+    eye_minus,
+)
 
 #: ``meter(units)`` is called with the work units of each step (see
 #: :class:`planners.solvers.base.ProgressClock`); None counts nothing.
@@ -174,7 +181,7 @@ def _use_pi(k: Kernel) -> bool:
 
 def _qmdp_step(k: Kernel, Q: FloatArray) -> FloatArray:
     V = Q.max(axis=0)
-    return np.stack([k.R[a] + k.discount * (k.T[a] @ V) for a in range(k.A)])
+    return np.stack([k.R[a] + k.discount * k.T_matvec(a, V) for a in range(k.A)])
 
 
 def _fib_step(k: Kernel, Q: FloatArray) -> FloatArray:
@@ -204,9 +211,12 @@ def _shift_up(k: Kernel, Q: FloatArray, step: object, meter: Meter = None) -> Fl
 def _qmdp_pi(k: Kernel, meter: Meter = None) -> FloatArray:
     """Policy iteration on the underlying MDP."""
     S, g = k.S, k.discount
-    T_stack = sp.vstack(k.T, format="csr")
+    # the arrays of sp.vstack(k.T, format="csr"): the matrices' rows one after another
+    t_ptr = np.concatenate([[0], *(t.indptr[1:].astype(np.int64) + off for t, off in
+                                   zip(k.T, np.cumsum([0] + [t.nnz for t in k.T[:-1]])))])
+    t_ind = np.concatenate([t.indices for t in k.T])
+    t_dat = np.concatenate([t.data for t in k.T])
     R_flat = k.R.ravel()
-    t_ptr, t_ind, t_dat = T_stack.indptr, T_stack.indices, T_stack.data
     pi = np.argmax(k.R, axis=0)
     Q = np.zeros((k.A, S))
     for _ in range(200):
@@ -218,7 +228,7 @@ def _qmdp_pi(k: Kernel, meter: Meter = None) -> FloatArray:
         offs = np.repeat(starts - np.cumsum(lens) + lens, lens) + np.arange(int(lens.sum()))
         lhs = eye_minus(g, np.repeat(np.arange(S), lens), t_ind[offs], t_dat[offs], S)
         V = np.asarray(spla.spsolve(lhs, R_flat[rows])).ravel()
-        Q = np.stack([k.R[a] + g * (k.T[a] @ V) for a in range(k.A)])
+        Q = np.stack([k.R[a] + g * k.T_matvec(a, V) for a in range(k.A)])
         new = np.where(Q[pi, np.arange(S)] >= Q.max(axis=0) - 1e-12, pi, Q.argmax(axis=0))
         if np.array_equal(new, pi):
             break
@@ -256,7 +266,8 @@ def _fib_pi(k: Kernel, Q: FloatArray, meter: Meter = None) -> FloatArray:
                 break
         choice = new
         cols = choice.reshape(-1)[coo.row] * S + coo.col
-        P = sp.csr_array((coo.data, (base_rows, cols)), shape=(A * S, A * S))
+        # (positive entries: the arrays of sp.csr_array((coo.data, (base_rows, cols))))
+        P = coo_to_csr(base_rows, cols, coo.data, (A * S, A * S))
         lhs = eye_minus(g, *csr_entries(P), A * S)  # (I - g P) as scipy forms it
         Q = np.asarray(spla.spsolve(lhs, k.R.ravel())).ravel().reshape(A, S)
     return Q
@@ -276,7 +287,7 @@ def blind_values(model: POMDP | Kernel, *, meter: Meter = None) -> FloatArray:
         alpha = np.asarray(spla.spsolve(lhs, k.R[a]), dtype=np.float64).ravel()
         if not np.all(np.isfinite(alpha)):
             alpha = np.full(k.S, k.v_min)
-        resid = k.R[a] + g * (k.T[a] @ alpha) - alpha
+        resid = k.R[a] + g * k.T_matvec(a, alpha) - alpha
         slack = float(np.abs(resid).max()) / (1.0 - g)
         out[a] = alpha - slack - 1e-12 * _scale(k)
     return out

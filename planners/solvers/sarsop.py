@@ -86,6 +86,7 @@ __all__ = ["SARSOP"]
 _MAX = np.maximum.reduce
 _MIN = np.minimum.reduce
 _SUM = np.add.reduce
+_ANY = np.logical_or.reduce
 
 #: Successor beliefs less likely than this are not added to the belief graph;
 #: their share of an upper-bound backup uses the (valid) FIB/corner bound.
@@ -221,7 +222,8 @@ class _Grid:
     """
 
     __slots__ = ("J", "W", "act", "best", "by_act", "hull", "id_list", "ids", "kact", "kept",
-                 "kp", "obs", "p", "parts", "rb", "rest", "saw", "steps", "support", "zo")
+                 "kp", "obs", "p", "parts", "rb", "rest", "saw", "steps", "support", "zo",
+                 "cols")
 
     def __init__(self, support: IntArray, J: FloatArray, p: FloatArray, kept: IntArray,
                  ids: IntArray, rest: FloatArray, rb: FloatArray, act: IntArray,
@@ -252,6 +254,8 @@ class _Grid:
         self.zo: dict[int, tuple[FloatArray, FloatArray]] | None = None
         #: the sawtooth read's arrays of these successors (``prep`` of Sawtooth.values)
         self.saw: dict = {}
+        #: ``np.arange`` of the number of columns (formed on first use)
+        self.cols: IntArray | None = None
 
     def of_act(self, a: int) -> tuple[IntArray, IntArray, FloatArray, IntArray, IntArray]:
         """Action ``a``'s share of the look-ahead, formed once per (grid, action).
@@ -682,15 +686,18 @@ class _Run:
             if vals.shape[0] == 1:  # one new vector (the usual case): no argmax needed
                 v = vals[0]
                 up = v > colmax
-                if up.any():
+                if _ANY(up):
                     best, colmax = best.copy(), colmax.copy()
                     best[up] = n0
                     colmax[up] = v[up]
             else:
                 b = vals.argmax(axis=0)
-                v = vals[b, np.arange(C)]
+                ar = g.cols
+                if ar is None:
+                    ar = g.cols = np.arange(C)
+                v = vals[b, ar]
                 up = v > colmax
-                if up.any():
+                if _ANY(up):
                     best, colmax = best.copy(), colmax.copy()
                     best[up] = n0 + b[up]
                     colmax[up] = v[up]
