@@ -313,13 +313,19 @@ class _Nodes:
         return len(self.idx)
 
     def get(self, idx: IntArray, val: FloatArray, upper: float,
-            rounded: FloatArray | None = None) -> int:
-        """The node of belief ``b[idx] = val`` (added if new); ``rounded``: ``np.round(val, 12)``."""
+            rounded: FloatArray | None = None, views: bool = False) -> int:
+        """The node of belief ``b[idx] = val`` (added if new); ``rounded``: ``np.round(val, 12)``.
+
+        ``views``: ``idx`` and ``val`` are views into larger arrays; a new node
+        keeps copies of them (arrays of its own, as a fancy index forms them).
+        """
         key = idx.tobytes() + (np.round(val, 12) if rounded is None else rounded).tobytes()
         n = self.index.get(key)
         if n is None:
             n = len(self.idx)
             self.index[key] = n
+            if views:
+                idx, val = idx.copy(), val.copy()
             self.idx.append(idx)
             self.val.append(val)
             if n == self.upper.shape[0]:
@@ -562,11 +568,16 @@ class _Run:
         if kept.size:
             # the rounding of every successor at once (elementwise: the same keys)
             Wr = np.round(W, 12)
-            pos = W > 0
+            # every successor's support entries at once (row-major: successor i's
+            # entries are those of its row's mask, in order), then one slice each
+            r, c = (W > 0).nonzero()
+            s_all, w_all, wr_all = support[c], W[r, c], Wr[r, c]
             get = self.nodes.get
-            for i, ui in enumerate(u0.tolist()):
-                m = pos[i]
-                ids[i] = get(support[m], W[i][m], ui, Wr[i][m])
+            a0 = 0
+            for i, (b0, ui) in enumerate(zip(np.cumsum(np.bincount(r, minlength=kept.size))
+                                             .tolist(), u0.tolist())):
+                ids[i] = get(s_all[a0:b0], w_all[a0:b0], ui, wr_all[a0:b0], views=True)
+                a0 = b0
         self.nodes.stamp[ids] = self.upper.version  # u0: a full read
         g = _Grid(support, J, p, kept, ids, rest, k.R[:, idx] @ val, act, obs, W)
         if hull is not None:

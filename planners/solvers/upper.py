@@ -358,14 +358,16 @@ class Sawtooth:
         cb, hb = self.hull(support, W) if hull is None else hull
         pts = None if self.dense else self._candidates(support)
         if pts is None:
-            sel = self.since(since)
+            # (self.since(since), inline)
+            sel = None if since is None else (self.changed.buf[: self.changed.n] > since).nonzero()[0]
             n = self.v.n if sel is None else sel.size
         else:
             # (n: the count the unindexed read works on, for the same work charge)
             n = self.v.n if since is None else int(np.count_nonzero(self.changed.view() > since))
             if since is not None:
                 pts = pts[self.changed.buf[pts] > since]
-        self._charge(6, W.size * (self.H.shape[0] + 1))
+        if self.meter is not None:  # (self._charge(6, ...), inline)
+            self.meter(CALL * 6 + W.size * (self.H.shape[0] + 1))
         if n == 0 or m == 0:
             return np.minimum(cb, hb)
         if self.dense:
