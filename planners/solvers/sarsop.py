@@ -223,7 +223,7 @@ class _Grid:
 
     __slots__ = ("J", "W", "act", "best", "by_act", "hull", "id_list", "ids", "kact", "kept",
                  "kp", "obs", "p", "parts", "rb", "rest", "saw", "steps", "support", "zo",
-                 "cols")
+                 "cols", "qc")
 
     def __init__(self, support: IntArray, J: FloatArray, p: FloatArray, kept: IntArray,
                  ids: IntArray, rest: FloatArray, rb: FloatArray, act: IntArray,
@@ -256,6 +256,8 @@ class _Grid:
         self.saw: dict = {}
         #: ``np.arange`` of the number of columns (formed on first use)
         self.cols: IntArray | None = None
+        #: ``rb + discount * rest``, the upper-bound sweep's constant (first use)
+        self.qc: FloatArray | None = None
 
     def of_act(self, a: int) -> tuple[IntArray, IntArray, FloatArray, IntArray, IntArray]:
         """Action ``a``'s share of the look-ahead, formed once per (grid, action).
@@ -300,6 +302,8 @@ class _Nodes:
         # sawtooth version at which each node's upper value was last read in full
         # (see planners.solvers.upper: later reads need only the points changed since)
         self.stamp = np.zeros(1024, dtype=np.int64)
+        #: whether each node's look-ahead is cached (``grid[n] is not None``)
+        self.has_grid = np.zeros(1024, dtype=bool)
         self.grid: list[_Grid | None] = []
         self.suboptimal: list[np.ndarray | None] = []
         self.index: dict[bytes, int] = {}
@@ -332,6 +336,7 @@ class _Nodes:
                 self.upper = np.concatenate([self.upper, np.zeros(n)])
                 self.slot = np.concatenate([self.slot, np.full(n, -1, dtype=np.int64)])
                 self.stamp = np.concatenate([self.stamp, np.zeros(n, dtype=np.int64)])
+                self.has_grid = np.concatenate([self.has_grid, np.zeros(n, dtype=bool)])
             self.upper[n] = upper
             self.grid.append(None)
             self.suboptimal.append(None)
@@ -589,6 +594,7 @@ class _Run:
                     + 3 * k.A * idx.size)
         if first_time and self.nodes.cached + size <= CACHE_FLOATS:
             self.nodes.grid[n] = g
+            self.nodes.has_grid[n] = True
             self.nodes.cached += size
         return g
 
@@ -805,7 +811,9 @@ class _Run:
 
     # -- whole-graph sweeps --------------------------------------------------
     def expanded(self) -> IntArray:
-        return np.array([n for n, g in enumerate(self.nodes.grid) if g is not None], dtype=np.int64)
+        """The nodes with a cached look-ahead, ascending."""
+        nodes = self.nodes
+        return nodes.has_grid[: len(nodes)].nonzero()[0]
 
     def graph_upper(self, iters: int, extra: float = 0.0) -> None:
         """Value iteration of the upper bound over the cached belief graph.
@@ -821,18 +829,19 @@ class _Run:
         E = self.expanded()
         if E.size == 0:
             return
-        rows, cols, data = [], [], []
-        const = np.empty((E.size, k.A))
-        for i, n in enumerate(E.tolist()):
-            g = self.nodes.grid[n]
-            rows.append(i * k.A + g.kact)
-            cols.append(g.ids)
-            data.append(g.kp)
-            const[i] = g.rb + k.discount * g.rest
+        # node i's entries: rows i * A + action, columns its successors, in node order
+        grids = [self.nodes.grid[n] for n in E.tolist()]
+        nk = np.array([g.kact.size for g in grids], dtype=np.int64)
+        rows = np.repeat(np.arange(E.size, dtype=np.int64) * k.A, nk)
+        rows += np.concatenate([g.kact for g in grids])
+        for g in grids:
+            if g.qc is None:
+                g.qc = g.rb + k.discount * g.rest  # (fixed per look-ahead)
+        const = np.stack([g.qc for g in grids])  # (E, A)
         N = len(self.nodes)
         # (positive entries: coo_to_csr forms what sp.csr_array((data, (rows, cols))) does)
-        P = coo_to_csr(np.concatenate(rows), np.concatenate(cols), np.concatenate(data),
-                       (E.size * k.A, N))
+        P = coo_to_csr(rows, np.concatenate([g.ids for g in grids]),
+                       np.concatenate([g.kp for g in grids]), (E.size * k.A, N))
         if self.cfg.refresh_leaves:
             self.refresh_leaves(E)
         U = self.nodes.upper[:N].copy()
@@ -1275,23 +1284,30 @@ class _Run:
 
     def reachable(self) -> IntArray:
         """Nodes reachable from the root through actions not known to be sub-optimal (sorted)."""
-        src, dst = [], []
-        for n in self.expanded().tolist():
-            g = self.nodes.grid[n]
-            sub = self.nodes.suboptimal[n]
-            ids = g.ids if sub is None else g.ids[~sub[g.kact]]
-            src.append(np.full(ids.size, n, dtype=np.int64))
-            dst.append(ids)
+        E = self.expanded()
         N = len(self.nodes)
         roots = np.asarray(self.roots, dtype=np.int64)
-        if not src:
+        if E.size == 0:
             return np.sort(roots)
-        # a virtual source N before every root
-        src.append(np.full(roots.size, N, dtype=np.int64))
-        dst.append(roots)
-        s_, d_ = np.concatenate(src), np.concatenate(dst)
-        self.charge(CALL * (4 * len(src) + 10) + 20 * s_.size + 4 * N)
-        adj = sp.csr_array((np.ones(s_.size), (s_, d_)), shape=(N + 1, N + 1))
+        # every expanded node's successors in node order (each node's in its own
+        # order), less those of actions known to be sub-optimal there; then a
+        # virtual source N before every root: the edges one node at a time gave
+        nodes = self.nodes
+        grids = [nodes.grid[n] for n in E.tolist()]
+        nk = np.array([g.ids.size for g in grids], dtype=np.int64)
+        owner = np.repeat(np.arange(E.size), nk)
+        ids_all = np.concatenate([g.ids for g in grids])
+        kact_all = np.concatenate([g.kact for g in grids])
+        subs = [nodes.suboptimal[n] for n in E.tolist()]
+        sub = np.zeros((E.size, self.k.A), dtype=bool)
+        have = [i for i, x in enumerate(subs) if x is not None]
+        if have:
+            sub[have] = np.stack([subs[i] for i in have])
+        keep = ~sub[owner, kact_all]
+        s_ = np.concatenate([E[owner[keep]], np.full(roots.size, N, dtype=np.int64)])
+        d_ = np.concatenate([ids_all[keep], roots])
+        self.charge(CALL * (4 * (E.size + 1) + 10) + 20 * s_.size + 4 * N)
+        adj = coo_to_csr(s_, d_, np.ones(s_.size), (N + 1, N + 1))
         order = csgraph.breadth_first_order(adj, N, directed=True,
                                             return_predecessors=False)
         order = np.asarray(order, dtype=np.int64)
