@@ -163,16 +163,25 @@ def rule_strengths(path: str | Path | None = None) -> str:
     return got[0]
 
 
-def compile_search(kb: Path = KB_DIR, extra_objects: int = 0) -> POMDP:
-    """The search POMDP, with ``extra_objects`` hidden object factors ``x1..xk``."""
+def compile_search(
+    kb: Path = KB_DIR, extra_objects: int = 0, report_stake: int | None = None
+) -> POMDP:
+    """The search POMDP, with ``extra_objects`` hidden object factors ``x1..xk``.
+
+    ``report_stake``: a report's +-stake (the run-time parameter of
+    ``kb/search/model.lp``; None: the KB's own, the dissertation's 100).
+    """
     files = [kb / f for f in BASE_FILES]
+    params = None if report_stake is None else {"report_stake": str(int(report_stake))}
     if not extra_objects:
-        return compile_kb(files)
+        return compile_kb(files, params=params)
     with tempfile.TemporaryDirectory() as tmp:
         facts = Path(tmp) / "extra_objects.lp"
         names = "; ".join(f"x{i}" for i in range(1, extra_objects + 1))
         facts.write_text(f"extra_object({names}).\n", encoding="utf-8")
-        return compile_kb([*files, kb / "scaling" / "extra_objects.lp", facts])
+        return compile_kb(
+            [*files, kb / "scaling" / "extra_objects.lp", facts], params=params
+        )
 
 
 # ---------------------------------------------------------------------- setup
@@ -197,6 +206,8 @@ class Setup:
     solve: Callable[[POMDP], Any]
     scaled: dict[int, tuple[POMDP, Any]] = field(default_factory=dict)
     kb: Path = KB_DIR
+    #: the report's +-stake the models were compiled with (None: the KB's, 100)
+    report_stake: int | None = None
     #: SARP's detection likelihood counts every look (revisits included,
     #: :func:`domains.search.network.look_likelihood`); False: one look per
     #: location, the global scene graph's union.
@@ -267,7 +278,7 @@ class Setup:
         if k == 0:
             return self.model, self.policy
         if k not in self.scaled:
-            m = compile_search(self.kb, extra_objects=k)
+            m = compile_search(self.kb, extra_objects=k, report_stake=self.report_stake)
             self.scaled[k] = (m, self.solve(m))
         return self.scaled[k]
 
@@ -338,6 +349,7 @@ def build_setup(
     timeout: float = 10.0,
     policies: str | Path | None = None,
     kb: str | Path | None = None,
+    report_stake: int | None = None,
 ) -> Setup:
     """Load the data, build the CALCphi potentials and solve the POMDP once.
 
@@ -353,7 +365,8 @@ def build_setup(
     (:func:`external_policy`, the models written by :func:`export_models`).
     ``kb`` is the knowledge folder (default ``kb/search``): a copy with other
     numbers (detector rates in ``world.lp``, say) runs the same experiment on
-    them.
+    them.  ``report_stake``: compile the POMDPs with a report's +-stake other
+    than the KB's (:func:`compile_search`).
     """
     from planners.solvers import solve
 
@@ -419,7 +432,7 @@ def build_setup(
             save_policy(path, policy, m)
         return policy
 
-    model = compile_search(kb)
+    model = compile_search(kb, report_stake=report_stake)
     return Setup(
         scenes={r: tuple(s for s in all_scenes if s.room == r) for r in rooms},
         targets={r: targets[r] for r in rooms},
@@ -438,6 +451,7 @@ def build_setup(
         solve=solve_once,
         presence={r: presence_rates([s for s in all_scenes if s.room == r]) for r in rooms},
         kb=kb,
+        report_stake=report_stake,
         relation_floor=relation_ratio_floor(kb / "network.lp"),
     )
 

@@ -13,8 +13,15 @@
 
 % ---- numbers (the dissertation's, ../shared/original-parameters.md) -------
 move_cost(-10).          % reward per unit of distance moved
-report_reward(100).      % report(L) with the target at L
-report_penalty(-100).    % report(L) with the target elsewhere
+% report(L): +S with the target at L, -S with the target elsewhere.  S is the
+% dissertation's 100 unless the run-time parameter `report_stake` says
+% otherwise (`kbsdm compile kb/search --set report_stake=70`): the cost-success
+% frontier of domains.search.frontier solves the model at several stakes.
+#external param(report_stake, S) : S = 1..1000.
+report_stake(S) :- param(report_stake, S).
+report_stake(100) :- not param(report_stake, _).
+report_reward(S) :- report_stake(S).
+report_penalty(-S) :- report_stake(S).
 % go(L) to a location that is not a neighbour leaves the robot where it is
 % (the compiler's self-loop for an illegal action; its observation is taken
 % again at the robot's location) and costs one move.  The SARP prototype does

@@ -20,14 +20,20 @@ SHARED = ROOT / "../shared"
 
 
 def kb_facts(*files: str) -> dict[str, list[tuple]]:
-    """Ground kb/search files with clingo alone (independent of the compiler)."""
+    """Ground kb/search files with clingo alone (independent of the compiler).
+
+    The atoms that hold without run-time parameters: the facts of the
+    grounding (run-time parameters are externals, left open by a plain
+    grounding), and what follows from them in the one stable model.
+    """
     ctl = clingo.Control(["--warn=none"])
     for f in files:
         ctl.load(str(KB / f))
     ctl.ground([("base", [])])
+    held: list[clingo.Symbol] = []
+    ctl.solve(on_model=lambda m: held.extend(m.symbols(atoms=True)))
     out: dict[str, list[tuple]] = {}
-    for atom in ctl.symbolic_atoms:
-        sym = atom.symbol
+    for sym in held:
         args = tuple(
             a.string
             if a.type == clingo.SymbolType.String
@@ -161,3 +167,18 @@ def test_compiles_next_to_a_generated_learned_lp(tmp_path: Path, model: POMDP) -
         SHARED / "data", 0, out=kb / "learned.lp", rooms=["bathroom"], placements=1
     )
     assert model.digest() == compile_kb(kb).digest()
+
+
+def test_report_stake_parameter() -> None:
+    # `--set report_stake=S`: reports pay +-S; without it the KB's +-100, the
+    # same model as with report_stake=100 (same digest, which names the
+    # experiment's saved policies).
+    from domains.search.experiment import compile_search
+
+    base, stake = compile_search(), compile_search(report_stake=70)
+    a = base.actions.labels.index("report(kitchen)")
+    assert sorted(set(base.R[a][: base.n_states - 1].tolist())) == [-100.0, 100.0]
+    assert sorted(set(stake.R[a][: stake.n_states - 1].tolist())) == [-70.0, 70.0]
+    g = base.actions.labels.index("go(hall)")
+    np.testing.assert_array_equal(base.R[g], stake.R[g])  # moves cost the same
+    assert base.digest() == compile_search(report_stake=100).digest()
