@@ -231,8 +231,13 @@ def plot(
     out = Path(folder)
     out.mkdir(parents=True, exist_ok=True)
     panels = [*rooms, "all"]
-    fig, axes = plt.subplots(1, len(panels), figsize=(3.4 * len(panels), 3.4), squeeze=False)
-    for ax, room in zip(axes[0], panels):
+    ncols = min(3, len(panels))
+    nrows = -(-len(panels) // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(4.0 * ncols, 3.6 * nrows), squeeze=False)
+    flat = axes.ravel()
+    for ax in flat[len(panels):]:
+        ax.set_visible(False)
+    for ax, room in zip(flat, panels):
         rs = rooms if room == "all" else [room]
         for agent, style in (("sarp", "o-"), ("corpp", "s-"), ("uniform", "^-"), ("predefined", "x")):
             if (agent, rs[0], stakes[0]) not in outcomes:
@@ -251,9 +256,9 @@ def plot(
                                     textcoords="offset points")
         ax.set_title(room)
         ax.set_xlabel("success")
+        ax.set_ylabel("cost")
         ax.grid(alpha=0.3)
-    axes[0][0].set_ylabel("cost")
-    axes[0][0].legend(fontsize=7)
+    flat[0].legend(fontsize=7)
     fig.suptitle("cost against success as the report's stake varies (SARP's stakes marked)",
                  fontsize=9)
     fig.tight_layout()
