@@ -139,9 +139,12 @@ def paired_bootstrap(
             draws[i].append(-np.inf if row["saving"] is None else row["saving"])
             sarp_draws[i].append(np.inf if row["sarp_cost"] is None else row["sarp_cost"])
     for row, d, sd in zip(rows, draws, sarp_draws):
-        lo, hi = np.percentile(d, [2.5, 97.5]) if n_boot else (np.nan, np.nan)
+        # (a limit interpolated next to an infinite draw is not a number; the
+        # table prints it as "-")
+        with np.errstate(invalid="ignore"):
+            lo, hi = np.percentile(d, [2.5, 97.5]) if n_boot else (np.nan, np.nan)
+            slo, shi = np.percentile(sd, [2.5, 97.5]) if n_boot else (np.nan, np.nan)
         row["saving_ci"] = [float(lo), float(hi)]
-        slo, shi = np.percentile(sd, [2.5, 97.5]) if n_boot else (np.nan, np.nan)
         row["sarp_cost_ci"] = [float(slo), float(shi)]
     return rows
 
@@ -312,8 +315,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
             for r in rows:
-                fh.write(json.dumps({"experiment": "search_frontier", "seed": args.seed,
-                                     "trials": args.trials, **r}) + "\n")
+                rec = {"experiment": "search_frontier", "seed": args.seed,
+                       "trials": args.trials, **r}
+                for key in ("saving_ci", "sarp_cost_ci"):  # strict JSON: no NaN / inf
+                    rec[key] = [x if np.isfinite(x) else None for x in rec[key]]
+                fh.write(json.dumps(rec) + "\n")
     if args.plot:
         print(f"plot: {plot(outcomes, stakes, rooms, args.plot)}", file=sys.stderr)
     return 0

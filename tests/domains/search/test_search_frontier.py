@@ -59,3 +59,36 @@ def test_paired_bootstrap_is_seeded_and_brackets_the_estimate() -> None:
     first = next(r for r in a if r["room"] == "kitchen" and r["stake"] == 1)
     lo, hi = first["saving_ci"]
     assert lo <= first["saving"] <= hi and lo < hi
+
+
+def test_cli_rejects_bad_stakes(capsys) -> None:
+    from domains.search.frontier import main
+
+    assert main(["--stakes", "seventy"]) == 1
+    assert "--stakes must be integers" in capsys.readouterr().err
+    assert main(["--stakes", "0,100"]) == 1
+    assert "1..1000" in capsys.readouterr().err
+
+
+def test_cli_runs_on_the_shared_data(tmp_path, capsys) -> None:
+    import json
+    from pathlib import Path
+
+    from domains.search.data import SUBDIR
+    from domains.search.frontier import main
+
+    shared = Path(__file__).resolve().parents[3].parent / "shared" / "data"
+    if not (shared / SUBDIR).is_dir():
+        pytest.skip("../shared/data/sarp_scene_graphs is absent")
+    out = tmp_path / "rows.jsonl"
+    argv = ["--trials", "4", "--stakes", "70,100", "--timeout", "0.3", "--rooms", "kitchen",
+            "--bootstrap", "5", "--data", str(shared), "--json", str(out)]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "| kitchen | sarp |" in printed and "SARP cost at that success" in printed
+    rows = [json.loads(line) for line in out.read_text().splitlines()]
+    # kitchen and all, two baselines, two stakes
+    assert len(rows) == 8 and {r["stake"] for r in rows} == {70, 100}
+    for r in rows:
+        if r["sarp_cost"] is not None:
+            assert r["saving"] == pytest.approx(r["cost"] - r["sarp_cost"])
