@@ -160,14 +160,25 @@ def run_stakes(
     policies: str | Path | None,
     progress: Callable[[int], None] | None = None,
 ) -> dict[tuple[str, str, int], tuple[np.ndarray, np.ndarray]]:
-    """Per-trial (costs, hits) of every agent, room type and stake."""
-    from domains.search.experiment import build_setup, run
+    """Per-trial (costs, hits) of every agent, room type and stake.
 
+    The data, potentials and worlds are built once (they do not depend on
+    the stake); each stake gets its own compiled POMDP and policy.
+    """
+    from dataclasses import replace
+
+    from domains.search.experiment import build_setup, compile_search, run
+
+    base = build_setup(
+        data_dir, rooms, seed, timeout=timeout, policies=policies, report_stake=stakes[0]
+    )
     out: dict[tuple[str, str, int], tuple[np.ndarray, np.ndarray]] = {}
     for stake in stakes:
-        setup = build_setup(
-            data_dir, rooms, seed, timeout=timeout, policies=policies, report_stake=stake
-        )
+        setup = base
+        if stake != base.report_stake:
+            model = compile_search(base.kb, report_stake=stake)
+            setup = replace(base, model=model, policy=base.solve(model), report_stake=stake,
+                            scaled={}, cache={})
         res = run(setup, trials, seed, progress=progress)
         for (agent, room, _k), outs in res.items():
             out[(agent, room, stake)] = (
