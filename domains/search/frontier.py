@@ -237,48 +237,39 @@ def plot(
     folder: str | Path,
 ) -> Path:
     """Cost against success per room type, one line per agent over the stakes (PNG)."""
-    import matplotlib
+    from domains.plots import figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out = Path(folder)
-    out.mkdir(parents=True, exist_ok=True)
+    path = Path(folder) / "search_frontier.png"
     panels = [*rooms, "all"]
     ncols = min(3, len(panels))
     nrows = -(-len(panels) // ncols)
-    fig, axes = plt.subplots(nrows, ncols, figsize=(4.0 * ncols, 3.6 * nrows), squeeze=False)
-    flat = axes.ravel()
-    for ax in flat[len(panels):]:
-        ax.set_visible(False)
-    for ax, room in zip(flat, panels):
-        rs = rooms if room == "all" else [room]
-        for agent, style in (("sarp", "o-"), ("corpp", "s-"), ("uniform", "^-"), ("predefined", "x")):
-            if (agent, rs[0], stakes[0]) not in outcomes:
-                continue
-            xs, ys = [], []
-            for s in stakes:
-                c = np.concatenate([outcomes[(agent, r, s)][0] for r in rs])
-                h = np.concatenate([outcomes[(agent, r, s)][1] for r in rs])
-                xs.append(h.mean())
-                ys.append(c.mean())
-            ax.plot(xs, ys, style, label=agent, markersize=4)
-            if agent != "predefined":
-                for s, x, y in zip(stakes, xs, ys):
-                    if agent == "sarp":
+    title = "cost against success as the report's stake varies (SARP's stakes marked)"
+    with figure(path, nrows, ncols, figsize=(4.0 * ncols, 3.6 * nrows), title=title) as (_, axes):
+        flat = axes.ravel()
+        for ax in flat[len(panels):]:
+            ax.set_visible(False)
+        for ax, room in zip(flat, panels):
+            rs = rooms if room == "all" else [room]
+            for agent, style in (("sarp", "o-"), ("corpp", "s-"), ("uniform", "^-"),
+                                 ("predefined", "x")):
+                if (agent, rs[0], stakes[0]) not in outcomes:
+                    continue
+                xs, ys = [], []
+                for s in stakes:
+                    c = np.concatenate([outcomes[(agent, r, s)][0] for r in rs])
+                    h = np.concatenate([outcomes[(agent, r, s)][1] for r in rs])
+                    xs.append(h.mean())
+                    ys.append(c.mean())
+                ax.plot(xs, ys, style, label=agent, markersize=4)
+                if agent == "sarp":
+                    for s, x, y in zip(stakes, xs, ys):
                         ax.annotate(str(s), (x, y), fontsize=6, xytext=(2, -8),
                                     textcoords="offset points")
-        ax.set_title(room)
-        ax.set_xlabel("success")
-        ax.set_ylabel("cost")
-        ax.grid(alpha=0.3)
-    flat[0].legend(fontsize=7)
-    fig.suptitle("cost against success as the report's stake varies (SARP's stakes marked)",
-                 fontsize=9)
-    fig.tight_layout()
-    path = out / "search_frontier.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+            ax.set_title(room)
+            ax.set_xlabel("success")
+            ax.set_ylabel("cost")
+            ax.grid(alpha=0.3)
+        flat[0].legend(fontsize=7)
     return path
 
 
