@@ -643,6 +643,10 @@ def sparse_belief(p: FloatArray) -> tuple[IntArray, FloatArray]:
     return idx.astype(np.int64), np.asarray(p[idx], dtype=np.float64)
 
 
+#: Floats of alpha vectors a :class:`VectorArchive` may hold (400 MB).
+ARCHIVE_FLOATS = 50_000_000
+
+
 class VectorArchive:
     """Every alpha vector a point-based solver has produced, without repeats.
 
@@ -656,10 +660,24 @@ class VectorArchive:
     def __init__(self, gamma: FloatArray, actions: IntArray) -> None:
         self._g: list[FloatArray] = [np.asarray(gamma, dtype=np.float64)]
         self._a: list[IntArray] = [np.asarray(actions, dtype=np.int64)]
+        self.floats = self._g[0].size
 
     def add(self, gamma: FloatArray, actions: IntArray) -> None:
-        self._g.append(np.asarray(gamma, dtype=np.float64))
-        self._a.append(np.asarray(actions, dtype=np.int64))
+        """Keep ``gamma`` too (nothing is stored when it repeats the last set added)."""
+        g, a = np.asarray(gamma, dtype=np.float64), np.asarray(actions, dtype=np.int64)
+        if np.array_equal(g, self._g[-1]) and np.array_equal(a, self._a[-1]):
+            return
+        self._g.append(g)
+        self._a.append(a)
+        self.floats += g.size
+
+    def full(self) -> bool:
+        """Whether the archive holds :data:`ARCHIVE_FLOATS` or more (the solver then stops).
+
+        Every set must be kept for the policy to earn its bound, so a long
+        run on a large model ends here rather than run out of memory.
+        """
+        return self.floats >= ARCHIVE_FLOATS
 
     def vectors(self) -> tuple[FloatArray, IntArray]:
         """(alphas, actions) of the union, one row per distinct (vector, action)."""

@@ -6,6 +6,10 @@ set.  Each sweep backs up every belief against the previous vectors and keeps,
 per belief, the better of the new vector and the old best one, so the value at
 every belief of the set never decreases.  The lower bound starts from the
 blind-policy vectors; the reported upper bound is FIB's at ``b0``.
+
+PBVI is an anytime algorithm: it alternates backups and expansions until the
+time limit or the target gap, or until the set can grow no more and a sweep
+no longer raises the value at any of its beliefs (by more than ``tol``).
 """
 
 from __future__ import annotations
@@ -36,16 +40,27 @@ __all__ = ["PBVI", "improve_sweep"]
 #: Beliefs backed up between two looks at the clock.
 CHUNK = 32
 
+#: Floats the projections of one sweep may hold (A * O matrices of S x vectors,
+#: at most one vector per belief): with ``n_beliefs`` None the set grows while a
+#: doubled set stays within it (200 MB).
+PROJECTION_FLOATS = 25_000_000
+
+#: The set's size without a time limit and without ``n_beliefs`` (the reachable
+#: beliefs of most models are infinitely many: the set must stop somewhere).
+UNTIMED_BELIEFS = 256
+
 
 def improve_sweep(
     k: Kernel, gamma: FloatArray, acts: np.ndarray, beliefs: FloatArray,
     clock: ProgressClock | None = None,
-) -> tuple[FloatArray, np.ndarray]:
+) -> tuple[FloatArray, np.ndarray, float]:
     """One backup of every belief; per belief the better of new and old best vector (deduplicated).
 
     With ``clock``, the beliefs are backed up in chunks of :data:`CHUNK` and
     the sweep stops when the time is up; the beliefs not reached keep their
     old best vector (so the value at every belief still never decreases).
+    Returns the new set, its actions and the largest rise of the value at a
+    belief (0 when none rose).
     """
     meter = None if clock is None else clock.charge
     proj = Projections(k, gamma, meter)
@@ -66,27 +81,43 @@ def improve_sweep(
     use_new = new_v > old_v
     out = np.where(use_new[:, None], new, gamma[old_best])
     out_a = np.where(use_new, new_a, acts[old_best])
+    gain = float(np.max(np.where(use_new, new_v - old_v, 0.0)))
     _, keep = np.unique(np.round(out, 10), axis=0, return_index=True)
     keep.sort()
-    return out[keep], out_a[keep]
+    return out[keep], out_a[keep], gain
 
 
 @dataclass(frozen=True)
 class PBVI:
-    """PBVI settings: ``n_iterations`` backup sweeps, set grown every ``sweeps`` up to ``n_beliefs``.
+    """PBVI settings: backup sweeps, the set grown every ``sweeps`` of them.
 
-    ``clock`` is what a second of ``timeout`` is (``"wall"``, ``"cpu"`` or the
-    deterministic ``"work"``; see :class:`planners.solvers.base.ProgressClock`).
+    ``n_iterations``: at most this many sweeps (None: no cap; the run ends at
+    ``timeout``, at ``gap`` or at convergence on a set that can grow no more).
+    ``n_beliefs``: at most this many beliefs (None: while the projections of
+    a doubled set fit :data:`PROJECTION_FLOATS`, and without a ``timeout`` at
+    most :data:`UNTIMED_BELIEFS`).  ``tol``: a sweep that raises no belief's
+    value by more than ``tol`` (times ``max(1, |value|)``) on a set that can
+    grow no more ends the run.  ``clock`` is what a second of ``timeout`` is
+    (``"wall"``, ``"cpu"`` or the deterministic ``"work"``; see
+    :class:`planners.solvers.base.ProgressClock`).
     """
 
     timeout: float | None = None
     gap: float = 1e-3
     seed: int | None = None
     progress: Callable[[Progress], None] | None = field(default=None, compare=False, repr=False)
-    n_iterations: int = 60
-    n_beliefs: int = 256
+    n_iterations: int | None = None
+    n_beliefs: int | None = None
     sweeps: int = 6
+    tol: float = 1e-9
     clock: str = "wall"
+
+    def belief_cap(self, k: Kernel) -> int:
+        """The most beliefs the set may hold (see ``n_beliefs``)."""
+        if self.n_beliefs is not None:
+            return self.n_beliefs
+        cap = max(1, PROJECTION_FLOATS // max(1, k.A * k.O * k.S))
+        return cap if self.timeout is not None else min(cap, UNTIMED_BELIEFS)
 
     def solve(self, model: POMDP) -> SolveResult:
         check_discount(model, "pbvi")
@@ -102,18 +133,27 @@ class PBVI:
         lower = float((gamma @ k.initial).max())
         clock.report(lower, upper, len(gamma), len(B))
         archive = VectorArchive(gamma, acts)
-        for it in range(self.n_iterations):
-            if it and it % self.sweeps == 0 and len(B) < self.n_beliefs:
-                B = self._expand(k, B, rng, clock)
-            gamma, acts = improve_sweep(k, gamma, acts, B, clock)
+        cap = self.belief_cap(k)
+        full = False  # the last expansion added no belief, or the set is at its cap
+        it = 0
+        while self.n_iterations is None or it < self.n_iterations:
+            if it and it % self.sweeps == 0:
+                n0 = len(B)
+                if n0 < cap:
+                    B = self._expand(k, B, rng, clock, cap)
+                full = len(B) == n0 or len(B) >= cap
+            gamma, acts, gain = improve_sweep(k, gamma, acts, B, clock)
             archive.add(gamma, acts)
             lower = float((gamma @ k.initial).max())
             clock.report(lower, upper, len(gamma), len(B))
+            it += 1
             if upper - lower <= self.gap:
                 converged = True
                 break
-            if clock.expired():
+            if clock.expired() or archive.full():
                 break
+            if full and gain <= self.tol * max(1.0, abs(lower)):
+                break  # the values at a set that cannot grow have converged
         # the union of all sets: closed under continuations (see VectorArchive)
         gamma, acts = archive.vectors()
         lower = float((gamma @ k.initial).max())
@@ -123,9 +163,11 @@ class PBVI:
                            converged, "pbvi", tuple(clock.trace), clock.kind, clock.work)
 
     def _expand(self, k: Kernel, B: FloatArray, rng: np.random.Generator,
-                clock: ProgressClock) -> FloatArray:
+                clock: ProgressClock, cap: int) -> FloatArray:
         new = []
-        for b in B:
+        for i, b in enumerate(B):
+            if i % 16 == 15 and clock.expired():
+                break  # (the distance test below grows with the set)
             cands = [c for a in range(k.A)
                      if (c := successor(k, b, a, rng, clock.charge)) is not None]
             if not cands:
@@ -136,6 +178,6 @@ class PBVI:
             j = int(np.argmax(dist))
             if dist[j] > 1e-9:
                 new.append(cands[j][None, :])
-            if len(B) + len(new) >= self.n_beliefs:
+            if len(B) + len(new) >= cap:
                 break
         return np.vstack([B, *new]) if new else B

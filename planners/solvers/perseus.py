@@ -6,6 +6,13 @@ belief of the set has a value no lower than before; beliefs already improved
 by an earlier backup of the stage are skipped.  Values at the set are
 therefore non-decreasing from stage to stage.  Lower bound from the blind
 vectors; the reported upper bound is FIB's at ``b0``.
+
+A stage may raise no value at all (its first backup can already be the best
+vector everywhere, e.g. at the blind vectors of a maze whose reward lies far
+away), which does not mean the values have converged: then every belief is
+backed up once against the stage's vectors, and the run ends only if none of
+those backups raises a value by more than ``tol`` (the Bellman residual on the
+set); otherwise the improving vectors join the set and the stages go on.
 """
 
 from __future__ import annotations
@@ -37,15 +44,18 @@ __all__ = ["Perseus"]
 class Perseus:
     """Perseus settings: ``n_beliefs`` random-walk beliefs, at most ``n_iterations`` stages.
 
-    ``clock`` is what a second of ``timeout`` is (``"wall"``, ``"cpu"`` or the
-    deterministic ``"work"``; see :class:`planners.solvers.base.ProgressClock`).
+    ``n_iterations`` None: no cap; the run ends at ``timeout``, at ``gap`` or
+    when a full backup of the set raises no value by more than ``tol`` (times
+    ``max(1, |value|)``).  ``clock`` is what a second of ``timeout`` is
+    (``"wall"``, ``"cpu"`` or the deterministic ``"work"``; see
+    :class:`planners.solvers.base.ProgressClock`).
     """
 
     timeout: float | None = None
     gap: float = 1e-3
     seed: int | None = None
     progress: Callable[[Progress], None] | None = field(default=None, compare=False, repr=False)
-    n_iterations: int = 200
+    n_iterations: int | None = None
     n_beliefs: int = 500
     tol: float = 1e-9
     clock: str = "wall"
@@ -66,7 +76,9 @@ class Perseus:
         clock.report(lower, upper, len(gamma), len(B))
         archive = VectorArchive(gamma, acts)
         converged = False
-        for _ in range(self.n_iterations):
+        it = 0
+        while self.n_iterations is None or it < self.n_iterations:
+            it += 1
             clock.charge(CALL * 8 + 0.5 * B.size * len(gamma) + 2 * len(B) * len(gamma))
             old_v = (B @ gamma.T).max(axis=1)
             proj = Projections(k, gamma, clock.charge)
@@ -100,12 +112,30 @@ class Perseus:
             archive.add(gamma, acts)
             lower = float((gamma @ k.initial).max())
             clock.report(lower, upper, len(gamma), len(B))
-            change = float(((B @ gamma.T).max(axis=1) - old_v).max())
+            clock.charge(CALL * 6 + 2 * B.size * len(gamma))
+            now_v = (B @ gamma.T).max(axis=1)
+            change = float((now_v - old_v).max())
             if upper - lower <= self.gap:
                 converged = True
                 break
-            if change <= self.tol or cut or clock.expired():
+            if cut or clock.expired() or archive.full():
                 break
+            if change <= self.tol * max(1.0, abs(lower)):
+                # no value rose in this stage: back every belief up once; the
+                # run has converged on the set only if none of them rises either
+                alphas, a_new, v_new = Projections(k, gamma, clock.charge).backup(B)
+                rise = v_new - now_v
+                up = rise > self.tol * np.maximum(1.0, np.abs(now_v))
+                if not up.any():
+                    break
+                gamma = np.vstack([gamma, alphas[up]])
+                acts = np.concatenate([acts, a_new[up]])
+                archive.add(gamma, acts)
+                lower = float((gamma @ k.initial).max())
+                clock.report(lower, upper, len(gamma), len(B))
+                if upper - lower <= self.gap:
+                    converged = True
+                    break
         # the union of all sets: closed under continuations (see VectorArchive)
         gamma, acts = archive.vectors()
         lower = float((gamma @ k.initial).max())

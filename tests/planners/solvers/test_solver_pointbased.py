@@ -1,11 +1,18 @@
-"""PBVI and Perseus on Tiger (optimum 19.3713, /work/shared/models/REFERENCE.md)."""
+"""PBVI and Perseus on Tiger (optimum 19.3713, /work/shared/models/REFERENCE.md) and cheese."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
+import numpy as np
 import pytest
 from tiger_model import tiger
 
-from planners.solvers import PBVI, Perseus, solve
+from engine.formats import load_model
+from planners.solvers import PBVI, Perseus, base, solve
+from planners.solvers.base import Kernel, VectorArchive
+from planners.solvers.bounds import blind_values
+from planners.solvers.pbvi import PROJECTION_FLOATS, UNTIMED_BELIEFS
 
 
 @pytest.mark.parametrize("cfg", [PBVI(seed=1, n_iterations=200, n_beliefs=64),
@@ -23,3 +30,66 @@ def test_same_seed_same_result() -> None:
     a = solve(tiger(), "perseus", seed=3, n_iterations=12, n_beliefs=50)
     b = solve(tiger(), "perseus", seed=3, n_iterations=12, n_beliefs=50)
     assert a.lower == b.lower and len(a.policy) == len(b.policy)
+
+
+# -- anytime runs: the time limit, not a fixed count of sweeps, ends them -------------
+
+SHARED = Path(__file__).resolve().parents[3].parent / "shared"
+
+
+def _load(name: str):
+    if not (SHARED / "models").is_dir():
+        pytest.skip("../shared/models is absent")
+    return load_model(SHARED / "models" / name)
+
+
+@pytest.mark.parametrize("solver", ["pbvi", "perseus"])
+def test_baselines_reach_the_cheese_optimum_and_stop_once_converged(solver: str) -> None:
+    # cheese.95: C++ SARSOP's bounds 3.48525 / 3.48624 (REFERENCE.md, 'precision'),
+    # so V*(b0) lies between them.  From the blind vectors (0.2366 at b0) the reward
+    # is many steps away: Perseus's first stages raise no value (its first backup is
+    # the best vector everywhere), which once ended the run at the blind bound, and
+    # PBVI once stopped after 60 sweeps.
+    m = _load("cheese.95.POMDP")
+    r = solve(m, solver, timeout=30, seed=0, clock="work")
+    assert 3.48525 - 1e-3 <= r.lower <= 3.48624 + 1e-9
+    assert r.elapsed < 30  # converged on its set, not stopped by the limit
+    assert not r.converged  # (the FIB upper bound, 3.79, is far from the target gap)
+    assert r.policy.value(m.initial) == pytest.approx(r.lower)
+
+
+def test_perseus_goes_on_after_a_stage_without_a_rise() -> None:
+    # the same run capped at the stages the old rule allowed (it stopped at the
+    # first stage without a rise): the blind bound; uncapped, far above it
+    m = _load("cheese.95.POMDP")
+    blind = float((blind_values(m) @ m.initial).max())
+    short = solve(m, "perseus", seed=0, n_iterations=1, clock="work", timeout=30)
+    assert short.lower == pytest.approx(blind)
+    assert solve(m, "perseus", seed=0, clock="work", timeout=30).lower > blind + 3.0
+
+
+def test_pbvi_belief_set_grows_with_the_time_it_is_given() -> None:
+    m = tiger()
+    assert PBVI().belief_cap(Kernel(m)) == UNTIMED_BELIEFS  # no limit: a finite set
+    assert PBVI(timeout=1.0).belief_cap(Kernel(m)) == PROJECTION_FLOATS // (3 * 2 * 2)
+    assert PBVI(n_beliefs=7, timeout=1.0).belief_cap(Kernel(m)) == 7
+    r = solve(m, "pbvi", seed=1, n_beliefs=7, timeout=5, clock="work")
+    assert r.n_beliefs <= 7
+
+
+def test_vector_archive_keeps_a_repeated_set_once_and_stops_at_its_size(monkeypatch) -> None:
+    g = np.array([[1.0, 2.0], [0.5, 3.0]])
+    a = np.array([0, 1])
+    arch = VectorArchive(g, a)
+    arch.add(g.copy(), a.copy())
+    assert arch.floats == 4 and len(arch.vectors()[0]) == 2
+    arch.add(g + 1.0, a)
+    assert arch.floats == 8 and len(arch.vectors()[0]) == 4
+    monkeypatch.setattr(base, "ARCHIVE_FLOATS", 8)
+    assert arch.full()
+    # a solve whose archive fills stops at once, with a bound its policy still earns
+    m = tiger()
+    monkeypatch.setattr(base, "ARCHIVE_FLOATS", 200)
+    r = solve(m, "pbvi", seed=1, timeout=5, clock="work")
+    assert r.elapsed < 1.0 and not r.converged
+    assert r.policy.value(m.initial) == pytest.approx(r.lower)
