@@ -646,6 +646,11 @@ def sparse_belief(p: FloatArray) -> tuple[IntArray, FloatArray]:
 #: Floats of alpha vectors a :class:`VectorArchive` may hold (400 MB).
 ARCHIVE_FLOATS = 50_000_000
 
+#: Element comparisons :meth:`VectorArchive.vectors` may make to drop dominated
+#: vectors, and per chunk of them (a boolean array of that many elements).
+PRUNE_TESTS = 300_000_000
+PRUNE_CHUNK = 4_000_000
+
 
 class VectorArchive:
     """Every alpha vector a point-based solver has produced, without repeats.
@@ -679,10 +684,32 @@ class VectorArchive:
         """
         return self.floats >= ARCHIVE_FLOATS
 
-    def vectors(self) -> tuple[FloatArray, IntArray]:
-        """(alphas, actions) of the union, one row per distinct (vector, action)."""
-        g = np.vstack(self._g)
-        a = np.concatenate(self._a)
+    def vectors(self, budget: float = PRUNE_TESTS) -> tuple[FloatArray, IntArray]:
+        """(alphas, actions) of the union, without repeats and without dominated old vectors.
+
+        A vector of an earlier set that some vector of the last set is
+        pointwise at least as large as is dropped: a vector continuing with it
+        is still at most its backup with the larger one in its place (``T``
+        and ``Z`` are non-negative), so the greedy policy still earns the
+        bound, and the max at every belief is unchanged.  At most ``budget``
+        element comparisons are made (a long run's archive is mostly the
+        same values, converging, set after set: most of it goes).
+        """
+        last_g, last_a = self._g[-1], self._a[-1]
+        old_g = np.vstack(self._g[:-1]) if len(self._g) > 1 else last_g[:0]
+        old_a = np.concatenate(self._a[:-1]) if len(self._a) > 1 else last_a[:0]
+        if old_g.shape[0] and last_g.shape[0]:
+            S = last_g.shape[1]
+            step = max(1, int(PRUNE_CHUNK // max(1, last_g.shape[0] * S)))
+            n_test = min(old_g.shape[0], int(budget // max(1, last_g.shape[0] * S)))
+            dominated = np.zeros(old_g.shape[0], dtype=bool)
+            for c0 in range(0, n_test, step):
+                c1 = min(n_test, c0 + step)
+                ge = (last_g[None, :, :] >= old_g[c0:c1, None, :]).all(axis=2)
+                dominated[c0:c1] = ge.any(axis=1)
+            old_g, old_a = old_g[~dominated], old_a[~dominated]
+        g = np.vstack([old_g, last_g])
+        a = np.concatenate([old_a, last_a])
         # exact repeats only: merging near-equal vectors could lower the bound
         # at some belief (by rounding), below a value already reported
         key = np.hstack([g, a[:, None].astype(np.float64)])

@@ -83,7 +83,7 @@ def test_vector_archive_keeps_a_repeated_set_once_and_stops_at_its_size(monkeypa
     arch = VectorArchive(g, a)
     arch.add(g.copy(), a.copy())
     assert arch.floats == 4 and len(arch.vectors()[0]) == 2
-    arch.add(g + 1.0, a)
+    arch.add(np.array([[2.0, 1.0], [0.4, 2.9]]), a)  # dominates neither old vector
     assert arch.floats == 8 and len(arch.vectors()[0]) == 4
     monkeypatch.setattr(base, "ARCHIVE_FLOATS", 8)
     assert arch.full()
@@ -93,3 +93,15 @@ def test_vector_archive_keeps_a_repeated_set_once_and_stops_at_its_size(monkeypa
     r = solve(m, "pbvi", seed=1, timeout=5, clock="work")
     assert r.elapsed < 1.0 and not r.converged
     assert r.policy.value(m.initial) == pytest.approx(r.lower)
+
+
+def test_vector_archive_drops_old_vectors_the_last_set_dominates() -> None:
+    g = np.array([[1.0, 2.0], [0.5, 3.0], [3.0, -1.0]])
+    arch = VectorArchive(g, np.array([0, 1, 2]))
+    last = np.array([[1.0, 2.1], [0.5, 3.0]])  # >= the first two old vectors pointwise
+    arch.add(last, np.array([0, 1]))
+    kept, acts = arch.vectors()
+    assert {tuple(v) for v in kept} == {(1.0, 2.1), (0.5, 3.0), (3.0, -1.0)}
+    assert sorted(acts.tolist()) == [0, 1, 2]
+    # with no comparisons allowed nothing is dropped (only the exact repeat goes)
+    assert len(arch.vectors(budget=0)[0]) == 4
