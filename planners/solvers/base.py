@@ -651,6 +651,9 @@ ARCHIVE_FLOATS = 50_000_000
 PRUNE_TESTS = 300_000_000
 PRUNE_CHUNK = 4_000_000
 
+#: The most kept vectors (the newest) an older vector is compared with.
+DOMINATORS = 4096
+
 
 class VectorArchive:
     """Every alpha vector a point-based solver has produced, without repeats.
@@ -687,29 +690,38 @@ class VectorArchive:
     def vectors(self, budget: float = PRUNE_TESTS) -> tuple[FloatArray, IntArray]:
         """(alphas, actions) of the union, without repeats and without dominated old vectors.
 
-        A vector of an earlier set that some vector of the last set is
-        pointwise at least as large as is dropped: a vector continuing with it
-        is still at most its backup with the larger one in its place (``T``
-        and ``Z`` are non-negative), so the greedy policy still earns the
-        bound, and the max at every belief is unchanged.  At most ``budget``
-        element comparisons are made (a long run's archive is mostly the
-        same values, converging, set after set: most of it goes).
+        The last set is kept whole.  Going back set by set, a vector that a
+        vector already kept (of a later set) is pointwise at least as large
+        as is dropped: a vector continuing with it is still at most its
+        backup with the larger one in its place (``T`` and ``Z`` are
+        non-negative), so the greedy policy still earns the bound, and the
+        max at every belief is unchanged.  Each is compared with at most the
+        :data:`DOMINATORS` newest kept vectors, and at most ``budget``
+        element comparisons are made in all (a long run's archive is mostly
+        the same values converging set after set: most of it goes).
         """
-        last_g, last_a = self._g[-1], self._a[-1]
-        old_g = np.vstack(self._g[:-1]) if len(self._g) > 1 else last_g[:0]
-        old_a = np.concatenate(self._a[:-1]) if len(self._a) > 1 else last_a[:0]
-        if old_g.shape[0] and last_g.shape[0]:
-            S = last_g.shape[1]
-            step = max(1, int(PRUNE_CHUNK // max(1, last_g.shape[0] * S)))
-            n_test = min(old_g.shape[0], int(budget // max(1, last_g.shape[0] * S)))
-            dominated = np.zeros(old_g.shape[0], dtype=bool)
-            for c0 in range(0, n_test, step):
-                c1 = min(n_test, c0 + step)
-                ge = (last_g[None, :, :] >= old_g[c0:c1, None, :]).all(axis=2)
-                dominated[c0:c1] = ge.any(axis=1)
-            old_g, old_a = old_g[~dominated], old_a[~dominated]
-        g = np.vstack([old_g, last_g])
-        a = np.concatenate([old_a, last_a])
+        kept_g, kept_a = [self._g[-1]], [self._a[-1]]
+        dom = self._g[-1][-DOMINATORS:]
+        left = float(budget)
+        for g_old, a_old in zip(reversed(self._g[:-1]), reversed(self._a[:-1])):
+            if g_old.shape[0] == 0:
+                continue
+            if dom.shape[0] and left > 0:
+                per = dom.shape[0] * dom.shape[1]
+                n_test = min(g_old.shape[0], int(left // per))
+                left -= n_test * per
+                step = max(1, int(PRUNE_CHUNK // per))
+                drop = np.zeros(g_old.shape[0], dtype=bool)
+                for c0 in range(0, n_test, step):
+                    c1 = min(n_test, c0 + step)
+                    drop[c0:c1] = (dom[None, :, :] >= g_old[c0:c1, None, :]).all(axis=2).any(axis=1)
+                g_old, a_old = g_old[~drop], a_old[~drop]
+            if g_old.shape[0]:
+                kept_g.append(g_old)
+                kept_a.append(a_old)
+                dom = np.vstack([dom, g_old])[-DOMINATORS:]
+        g = np.vstack(kept_g[::-1])
+        a = np.concatenate(kept_a[::-1])
         # exact repeats only: merging near-equal vectors could lower the bound
         # at some belief (by rounding), below a value already reported
         key = np.hstack([g, a[:, None].astype(np.float64)])

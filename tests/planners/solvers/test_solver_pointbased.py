@@ -105,3 +105,25 @@ def test_vector_archive_drops_old_vectors_the_last_set_dominates() -> None:
     assert sorted(acts.tolist()) == [0, 1, 2]
     # with no comparisons allowed nothing is dropped (only the exact repeat goes)
     assert len(arch.vectors(budget=0)[0]) == 4
+
+
+def test_vector_archive_pruning_keeps_a_dominating_vector_for_every_vector() -> None:
+    # sets that creep upwards as a converging run's do, plus noise: every vector of
+    # every set must still be dominated by (or be) a kept one, and the max at any
+    # belief is the max over the whole union (checked by brute force)
+    rng = np.random.default_rng(5)
+    full = rng.normal(size=(6, 4))
+    sets = [full]
+    for _ in range(12):
+        full = full + rng.uniform(-0.05, 0.2, size=full.shape)
+        sets.append(full[rng.permutation(6)[: int(rng.integers(3, 7))]])
+    arch = VectorArchive(sets[0], np.zeros(len(sets[0]), dtype=np.int64))
+    for g in sets[1:]:
+        arch.add(g, np.zeros(len(g), dtype=np.int64))
+    kept, _ = arch.vectors()
+    union = np.vstack(sets)
+    assert len(kept) < len(union)
+    for v in union:
+        assert (kept >= v).all(axis=1).any()
+    B = rng.dirichlet(np.ones(4), size=500)
+    assert np.array_equal((B @ kept.T).max(axis=1), (B @ union.T).max(axis=1))
