@@ -41,8 +41,8 @@ __all__ = ["PBVI", "improve_sweep"]
 CHUNK = 32
 
 #: Floats the projections of one sweep may hold (A * O matrices of S x vectors,
-#: at most one vector per belief): with ``n_beliefs`` None the set grows while a
-#: doubled set stays within it (200 MB).
+#: at most one vector per belief): with ``n_beliefs`` None the set grows up to
+#: PROJECTION_FLOATS / (A * O * S) beliefs (200 MB).
 PROJECTION_FLOATS = 25_000_000
 
 #: The set's size without a time limit and without ``n_beliefs`` (the reachable
@@ -93,8 +93,9 @@ class PBVI:
 
     ``n_iterations``: at most this many sweeps (None: no cap; the run ends at
     ``timeout``, at ``gap`` or at convergence on a set that can grow no more).
-    ``n_beliefs``: at most this many beliefs (None: while the projections of
-    a doubled set fit :data:`PROJECTION_FLOATS`, and without a ``timeout`` at
+    ``n_beliefs``: at most this many beliefs (None: as many as keep a sweep's
+    projections, ``A * O * S`` floats per vector and at most one vector per
+    belief, within :data:`PROJECTION_FLOATS`, and without a ``timeout`` at
     most :data:`UNTIMED_BELIEFS`).  ``tol``: a sweep that raises no belief's
     value by more than ``tol`` (times ``max(1, |value|)``) on a set that can
     grow no more ends the run.  ``clock`` is what a second of ``timeout`` is
@@ -164,7 +165,16 @@ class PBVI:
 
     def _expand(self, k: Kernel, B: FloatArray, rng: np.random.Generator,
                 clock: ProgressClock, cap: int) -> FloatArray:
-        new = []
+        """Pineau et al.'s SSEA: per belief, the sampled successor farthest (L1) from the set.
+
+        The set grows by at most one belief per belief (it at most doubles)
+        and stops at ``cap``; each candidate is compared with the set as it
+        grows, including the beliefs added before it in this expansion.
+        """
+        n0 = len(B)
+        pool = np.empty((min(cap, 2 * n0), k.S))
+        pool[:n0] = B
+        m = n0
         for i, b in enumerate(B):
             if i % 16 == 15 and clock.expired():
                 break  # (the distance test below grows with the set)
@@ -172,12 +182,13 @@ class PBVI:
                      if (c := successor(k, b, a, rng, clock.charge)) is not None]
             if not cands:
                 continue
-            pool = np.vstack([B, *new]) if new else B
-            clock.charge(CALL * (3 + 4 * len(cands)) + 4 * pool.size * (len(cands) + 1))
-            dist = [float(np.abs(pool - c).sum(axis=1).min()) for c in cands]
+            clock.charge(CALL * (3 + 4 * len(cands)) + 4 * m * k.S * (len(cands) + 1))
+            C = np.array(cands)  # (candidates, S)
+            dist = np.abs(pool[:m][None, :, :] - C[:, None, :]).sum(axis=2).min(axis=1)
             j = int(np.argmax(dist))
             if dist[j] > 1e-9:
-                new.append(cands[j][None, :])
-            if len(B) + len(new) >= cap:
+                pool[m] = C[j]
+                m += 1
+            if m >= cap:
                 break
-        return np.vstack([B, *new]) if new else B
+        return pool[:m].copy() if m > n0 else B
