@@ -14,13 +14,14 @@ no longer raises the value at any of its beliefs (by more than ``tol``).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from engine.model import POMDP, FloatArray
-from planners.solvers.backup import Projections
+from planners.solvers.backup import Projections, build_alpha
 from planners.solvers.base import (
     CALL,
     Kernel,
@@ -40,9 +41,10 @@ __all__ = ["PBVI", "improve_sweep"]
 #: Beliefs backed up between two looks at the clock.
 CHUNK = 32
 
-#: Floats the projections of one sweep may hold (A * O matrices of S x vectors,
-#: at most one vector per belief): with ``n_beliefs`` None the set grows up to
-#: PROJECTION_FLOATS / (A * O * S) beliefs (200 MB).
+#: Floats (200 MB) a sweep's arrays may hold: the projections (A * O matrices of
+#: S x vectors; past this a sweep backs each belief up over its support
+#: instead) and, with ``n_beliefs`` None, the set, its vectors and their scores
+#: (at most PROJECTION_FLOATS / (2 S) and sqrt(PROJECTION_FLOATS) beliefs).
 PROJECTION_FLOATS = 25_000_000
 
 #: The set's size without a time limit and without ``n_beliefs`` (the reachable
@@ -63,7 +65,11 @@ def improve_sweep(
     belief (0 when none rose).
     """
     meter = None if clock is None else clock.charge
-    proj = Projections(k, gamma, meter)
+    # the projections hold A * O * S floats per vector; past the budget (models
+    # with many observations, e.g. a .pomdpx whose observable state is observed)
+    # every belief is backed up on its own over its support instead
+    proj = (Projections(k, gamma, meter)
+            if k.A * k.O * k.S * gamma.shape[0] <= PROJECTION_FLOATS else None)
     n = beliefs.shape[0]
     if meter is not None:
         meter(CALL * 12 + 0.5 * n * k.S * gamma.shape[0] + 14 * n * k.S)
@@ -76,8 +82,12 @@ def improve_sweep(
     for c0 in range(0, n, CHUNK):
         if clock is not None and c0 and clock.expired():
             break
-        new[c0 : c0 + CHUNK], new_a[c0 : c0 + CHUNK], new_v[c0 : c0 + CHUNK] = proj.backup(
-            beliefs[c0 : c0 + CHUNK])
+        if proj is not None:
+            new[c0 : c0 + CHUNK], new_a[c0 : c0 + CHUNK], new_v[c0 : c0 + CHUNK] = proj.backup(
+                beliefs[c0 : c0 + CHUNK])
+            continue
+        for i in range(c0, min(n, c0 + CHUNK)):
+            new[i], new_a[i], new_v[i] = backup_sparse(k, gamma, beliefs[i], meter)
     use_new = new_v > old_v
     out = np.where(use_new[:, None], new, gamma[old_best])
     out_a = np.where(use_new, new_a, acts[old_best])
@@ -87,16 +97,46 @@ def improve_sweep(
     return out[keep], out_a[keep], gain
 
 
+def backup_sparse(k: Kernel, gamma: FloatArray, b: FloatArray,
+                  meter: Callable[[float], None] | None = None) -> tuple[FloatArray, int, float]:
+    """The point-based backup of one dense belief over its support: (vector, action, value).
+
+    The same backup as :meth:`Projections.backup` (the best vector per
+    action and observation at the successor, the best action at ``b``), with
+    work and memory in the belief's reachable support rather than ``A * O *
+    S`` per vector.
+    """
+    idx = np.flatnonzero(b)
+    val = b[idx]
+    K = gamma.shape[0]
+    best_q, best_a, best_k = -np.inf, 0, None
+    rb = k.R[:, idx] @ val
+    units = CALL * (6 + 8 * k.A) + 2 * k.A * idx.size
+    for a in range(k.A):
+        pred = k.predict(idx, val, a)
+        nz = np.flatnonzero(pred)
+        joint = pred[nz, None] * k.Z[a][nz]  # (n, O): the unnormalised successors
+        vals = gamma[:, nz] @ joint  # (K, O)
+        pick = vals.argmax(axis=0)
+        q = float(rb[a]) + k.discount * float(vals[pick, np.arange(k.O)].sum())
+        units += 4 * nz.size * k.O + 2 * K * nz.size * k.O + 3 * K * k.O
+        if q > best_q:
+            best_q, best_a, best_k = q, a, pick
+    alpha = build_alpha(k, gamma, best_a, best_k)
+    if meter is not None:
+        meter(units + CALL * 6 + 4 * k.S * k.O + 2 * k.T[best_a].nnz + 2 * k.S)
+    return alpha, best_a, float(alpha @ b)
+
+
 @dataclass(frozen=True)
 class PBVI:
     """PBVI settings: backup sweeps, the set grown every ``sweeps`` of them.
 
     ``n_iterations``: at most this many sweeps (None: no cap; the run ends at
     ``timeout``, at ``gap`` or at convergence on a set that can grow no more).
-    ``n_beliefs``: at most this many beliefs (None: as many as keep a sweep's
-    projections, ``A * O * S`` floats per vector and at most one vector per
-    belief, within :data:`PROJECTION_FLOATS`, and without a ``timeout`` at
-    most :data:`UNTIMED_BELIEFS`).  ``tol``: a sweep that raises no belief's
+    ``n_beliefs``: at most this many beliefs (None: as many as keep the set,
+    its vectors and their scores within :data:`PROJECTION_FLOATS`, and
+    without a ``timeout`` at most :data:`UNTIMED_BELIEFS`).  ``tol``: a sweep that raises no belief's
     value by more than ``tol`` (times ``max(1, |value|)``) on a set that can
     grow no more ends the run.  ``clock`` is what a second of ``timeout`` is
     (``"wall"``, ``"cpu"`` or the deterministic ``"work"``; see
@@ -117,7 +157,9 @@ class PBVI:
         """The most beliefs the set may hold (see ``n_beliefs``)."""
         if self.n_beliefs is not None:
             return self.n_beliefs
-        cap = max(1, PROJECTION_FLOATS // max(1, k.A * k.O * k.S))
+        # the set and as many vectors (S floats each), and the sweep's scores of
+        # every belief against every vector, within the budget
+        cap = max(1, min(PROJECTION_FLOATS // (2 * k.S), math.isqrt(PROJECTION_FLOATS)))
         return cap if self.timeout is not None else min(cap, UNTIMED_BELIEFS)
 
     def solve(self, model: POMDP) -> SolveResult:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -9,10 +10,11 @@ import pytest
 from tiger_model import tiger
 
 from engine.formats import load_model
-from planners.solvers import PBVI, Perseus, base, solve
+from planners.solvers import PBVI, Perseus, base, pbvi, solve
+from planners.solvers.backup import Projections
 from planners.solvers.base import Kernel, VectorArchive
 from planners.solvers.bounds import blind_values
-from planners.solvers.pbvi import PROJECTION_FLOATS, UNTIMED_BELIEFS
+from planners.solvers.pbvi import PROJECTION_FLOATS, UNTIMED_BELIEFS, backup_sparse
 
 
 @pytest.mark.parametrize("cfg", [PBVI(seed=1, n_iterations=200, n_beliefs=64),
@@ -71,7 +73,7 @@ def test_perseus_goes_on_after_a_stage_without_a_rise() -> None:
 def test_pbvi_belief_set_grows_with_the_time_it_is_given() -> None:
     m = tiger()
     assert PBVI().belief_cap(Kernel(m)) == UNTIMED_BELIEFS  # no limit: a finite set
-    assert PBVI(timeout=1.0).belief_cap(Kernel(m)) == PROJECTION_FLOATS // (3 * 2 * 2)
+    assert PBVI(timeout=1.0).belief_cap(Kernel(m)) == math.isqrt(PROJECTION_FLOATS)
     assert PBVI(n_beliefs=7, timeout=1.0).belief_cap(Kernel(m)) == 7
     r = solve(m, "pbvi", seed=1, n_beliefs=7, timeout=5, clock="work")
     assert r.n_beliefs <= 7
@@ -127,3 +129,31 @@ def test_vector_archive_pruning_keeps_a_dominating_vector_for_every_vector() -> 
         assert (kept >= v).all(axis=1).any()
     B = rng.dirichlet(np.ones(4), size=500)
     assert np.array_equal((B @ kept.T).max(axis=1), (B @ union.T).max(axis=1))
+
+
+def test_sparse_backup_is_the_projection_backup() -> None:
+    # the per-belief backup over the support (models whose projections would not
+    # fit) against the projected one, on 4x3 (11 states, 6 observations) and random
+    # sparse and dense beliefs, with the blind vectors and a PBVI set
+    m = _load("4x3.95.POMDP")
+    k = Kernel(m)
+    rng = np.random.default_rng(2)
+    for gamma in (blind_values(k), solve(m, "pbvi", seed=0, n_iterations=8).policy.alphas):
+        gamma = np.asarray(gamma)
+        proj = Projections(k, gamma)
+        for _ in range(40):
+            b = rng.dirichlet(np.ones(k.S) * rng.choice([0.1, 1.0]))
+            b[rng.random(k.S) < 0.3] = 0.0
+            b /= b.sum()
+            alpha, a, v = backup_sparse(k, gamma, b)
+            pa, pact, pv = proj.backup(b[None, :])
+            assert v == pytest.approx(float(pv[0]), abs=1e-10)
+            assert alpha @ b == pytest.approx(float(pa[0] @ b), abs=1e-10)
+
+
+def test_pbvi_without_room_for_projections_finds_the_same_bound(monkeypatch) -> None:
+    m = _load("cheese.95.POMDP")
+    ref = solve(m, "pbvi", seed=0, timeout=30, clock="work")
+    monkeypatch.setattr(pbvi, "PROJECTION_FLOATS", 100)  # projections never fit
+    r = solve(m, "pbvi", seed=0, timeout=30, clock="work", n_beliefs=ref.n_beliefs)
+    assert r.lower == pytest.approx(ref.lower, abs=1e-9)
