@@ -23,7 +23,14 @@ import numpy as np
 from engine.model import FloatArray, IntArray
 from planners.solvers.base import CALL, Kernel
 
-__all__ = ["LowerBackup", "Projections", "backup_batch", "backup_point", "build_alpha"]
+__all__ = ["PROJECTION_FLOATS", "LowerBackup", "Projections", "backup_batch", "backup_point",
+           "backup_sparse", "build_alpha", "projections_fit"]
+
+#: Floats (200 MB) the projections of a vector set may hold (A * O matrices of
+#: S x vectors): past this PBVI and Perseus back each belief up over its support
+#: (:func:`backup_sparse`).  PBVI's set, with ``n_beliefs`` None, keeps its
+#: beliefs, vectors and scores within it too.
+PROJECTION_FLOATS = 25_000_000
 
 
 @dataclass
@@ -145,3 +152,39 @@ def backup_batch(
 ) -> tuple[FloatArray, IntArray, FloatArray]:
     """Back up every row of ``beliefs`` (n, S) against ``gamma`` (K, S); see :class:`Projections`."""
     return Projections(k, gamma).backup(beliefs)
+
+
+def projections_fit(k: Kernel, n_vectors: int) -> bool:
+    """Whether the projections of ``n_vectors`` vectors fit :data:`PROJECTION_FLOATS`."""
+    return k.A * k.O * k.S * n_vectors <= PROJECTION_FLOATS
+
+
+def backup_sparse(k: Kernel, gamma: FloatArray, b: FloatArray,
+                  meter: Callable[[float], None] | None = None) -> tuple[FloatArray, int, float]:
+    """The point-based backup of one dense belief over its support: (vector, action, value).
+
+    The same backup as :meth:`Projections.backup` (the best vector per
+    action and observation at the successor, the best action at ``b``), with
+    work and memory in the belief's reachable support rather than ``A * O *
+    S`` per vector.
+    """
+    idx = np.flatnonzero(b)
+    val = b[idx]
+    K = gamma.shape[0]
+    best_q, best_a, best_k = -np.inf, 0, None
+    rb = k.R[:, idx] @ val
+    units = CALL * (6 + 8 * k.A) + 2 * k.A * idx.size
+    for a in range(k.A):
+        pred = k.predict(idx, val, a)
+        nz = np.flatnonzero(pred)
+        joint = pred[nz, None] * k.Z[a][nz]  # (n, O): the unnormalised successors
+        vals = gamma[:, nz] @ joint  # (K, O)
+        pick = vals.argmax(axis=0)
+        q = float(rb[a]) + k.discount * float(vals[pick, np.arange(k.O)].sum())
+        units += 4 * nz.size * k.O + 2 * K * nz.size * k.O + 3 * K * k.O
+        if q > best_q:
+            best_q, best_a, best_k = q, a, pick
+    alpha = build_alpha(k, gamma, best_a, best_k)
+    if meter is not None:
+        meter(units + CALL * 6 + 4 * k.S * k.O + 2 * k.T[best_a].nnz + 2 * k.S)
+    return alpha, best_a, float(alpha @ b)

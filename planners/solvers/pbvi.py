@@ -21,7 +21,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from engine.model import POMDP, FloatArray
-from planners.solvers.backup import Projections, build_alpha
+from planners.solvers import backup
+from planners.solvers.backup import Projections, backup_sparse
 from planners.solvers.base import (
     CALL,
     Kernel,
@@ -41,11 +42,6 @@ __all__ = ["PBVI", "improve_sweep"]
 #: Beliefs backed up between two looks at the clock.
 CHUNK = 32
 
-#: Floats (200 MB) a sweep's arrays may hold: the projections (A * O matrices of
-#: S x vectors; past this a sweep backs each belief up over its support
-#: instead) and, with ``n_beliefs`` None, the set, its vectors and their scores
-#: (at most PROJECTION_FLOATS / (2 S) and sqrt(PROJECTION_FLOATS) beliefs).
-PROJECTION_FLOATS = 25_000_000
 
 #: The set's size without a time limit and without ``n_beliefs`` (the reachable
 #: beliefs of most models are infinitely many: the set must stop somewhere).
@@ -69,7 +65,7 @@ def improve_sweep(
     # with many observations, e.g. a .pomdpx whose observable state is observed)
     # every belief is backed up on its own over its support instead
     proj = (Projections(k, gamma, meter)
-            if k.A * k.O * k.S * gamma.shape[0] <= PROJECTION_FLOATS else None)
+            if backup.projections_fit(k, gamma.shape[0]) else None)
     n = beliefs.shape[0]
     if meter is not None:
         meter(CALL * 12 + 0.5 * n * k.S * gamma.shape[0] + 14 * n * k.S)
@@ -97,37 +93,6 @@ def improve_sweep(
     return out[keep], out_a[keep], gain
 
 
-def backup_sparse(k: Kernel, gamma: FloatArray, b: FloatArray,
-                  meter: Callable[[float], None] | None = None) -> tuple[FloatArray, int, float]:
-    """The point-based backup of one dense belief over its support: (vector, action, value).
-
-    The same backup as :meth:`Projections.backup` (the best vector per
-    action and observation at the successor, the best action at ``b``), with
-    work and memory in the belief's reachable support rather than ``A * O *
-    S`` per vector.
-    """
-    idx = np.flatnonzero(b)
-    val = b[idx]
-    K = gamma.shape[0]
-    best_q, best_a, best_k = -np.inf, 0, None
-    rb = k.R[:, idx] @ val
-    units = CALL * (6 + 8 * k.A) + 2 * k.A * idx.size
-    for a in range(k.A):
-        pred = k.predict(idx, val, a)
-        nz = np.flatnonzero(pred)
-        joint = pred[nz, None] * k.Z[a][nz]  # (n, O): the unnormalised successors
-        vals = gamma[:, nz] @ joint  # (K, O)
-        pick = vals.argmax(axis=0)
-        q = float(rb[a]) + k.discount * float(vals[pick, np.arange(k.O)].sum())
-        units += 4 * nz.size * k.O + 2 * K * nz.size * k.O + 3 * K * k.O
-        if q > best_q:
-            best_q, best_a, best_k = q, a, pick
-    alpha = build_alpha(k, gamma, best_a, best_k)
-    if meter is not None:
-        meter(units + CALL * 6 + 4 * k.S * k.O + 2 * k.T[best_a].nnz + 2 * k.S)
-    return alpha, best_a, float(alpha @ b)
-
-
 @dataclass(frozen=True)
 class PBVI:
     """PBVI settings: backup sweeps, the set grown every ``sweeps`` of them.
@@ -135,7 +100,7 @@ class PBVI:
     ``n_iterations``: at most this many sweeps (None: no cap; the run ends at
     ``timeout``, at ``gap`` or at convergence on a set that can grow no more).
     ``n_beliefs``: at most this many beliefs (None: as many as keep the set,
-    its vectors and their scores within :data:`PROJECTION_FLOATS`, and
+    its vectors and their scores within :data:`planners.solvers.backup.PROJECTION_FLOATS`, and
     without a ``timeout`` at most :data:`UNTIMED_BELIEFS`).  ``tol``: a sweep that raises no belief's
     value by more than ``tol`` (times ``max(1, |value|)``) on a set that can
     grow no more ends the run.  ``clock`` is what a second of ``timeout`` is
@@ -159,7 +124,8 @@ class PBVI:
             return self.n_beliefs
         # the set and as many vectors (S floats each), and the sweep's scores of
         # every belief against every vector, within the budget
-        cap = max(1, min(PROJECTION_FLOATS // (2 * k.S), math.isqrt(PROJECTION_FLOATS)))
+        budget = backup.PROJECTION_FLOATS
+        cap = max(1, min(budget // (2 * k.S), math.isqrt(budget)))
         return cap if self.timeout is not None else min(cap, UNTIMED_BELIEFS)
 
     def solve(self, model: POMDP) -> SolveResult:

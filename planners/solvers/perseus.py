@@ -23,7 +23,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from engine.model import POMDP
-from planners.solvers.backup import Projections
+from planners.solvers import backup
+from planners.solvers.backup import Projections, backup_sparse
 from planners.solvers.base import (
     CALL,
     Kernel,
@@ -81,7 +82,8 @@ class Perseus:
             it += 1
             clock.charge(CALL * 8 + 0.5 * B.size * len(gamma) + 2 * len(B) * len(gamma))
             old_v = (B @ gamma.T).max(axis=1)
-            proj = Projections(k, gamma, clock.charge)
+            # (past the projections' memory budget, each belief over its support)
+            proj = Projections(k, gamma, clock.charge) if backup.projections_fit(k, len(gamma)) else None
             new_g, new_a = [], []
             cur = np.full(len(B), -np.inf)
             done = np.zeros(len(B), dtype=bool)
@@ -93,7 +95,11 @@ class Perseus:
                     cut = True  # time is up inside the stage
                     break
                 i = int(rng.choice(todo))
-                alpha, a, v = proj.backup(B[i : i + 1])
+                if proj is not None:
+                    alpha, a, v = proj.backup(B[i : i + 1])
+                else:
+                    one, a0, v0 = backup_sparse(k, gamma, B[i], clock.charge)
+                    alpha, a, v = one[None, :], np.array([a0]), np.array([v0])
                 if v[0] < old_v[i]:
                     j = int(np.argmax(gamma @ B[i]))
                     alpha, a = gamma[j : j + 1], acts[j : j + 1]
@@ -123,7 +129,13 @@ class Perseus:
             if change <= self.tol * max(1.0, abs(lower)):
                 # no value rose in this stage: back every belief up once; the
                 # run has converged on the set only if none of them rises either
-                alphas, a_new, v_new = Projections(k, gamma, clock.charge).backup(B)
+                if backup.projections_fit(k, len(gamma)):
+                    alphas, a_new, v_new = Projections(k, gamma, clock.charge).backup(B)
+                else:
+                    rows = [backup_sparse(k, gamma, b, clock.charge) for b in B]
+                    alphas = np.array([r[0] for r in rows])
+                    a_new = np.array([r[1] for r in rows], dtype=np.int64)
+                    v_new = np.array([r[2] for r in rows])
                 rise = v_new - now_v
                 up = rise > self.tol * np.maximum(1.0, np.abs(now_v))
                 if not up.any():

@@ -10,11 +10,12 @@ import pytest
 from tiger_model import tiger
 
 from engine.formats import load_model
-from planners.solvers import PBVI, Perseus, base, pbvi, solve
+from planners.solvers import PBVI, Perseus, backup, base, solve
 from planners.solvers.backup import Projections
 from planners.solvers.base import Kernel, VectorArchive
 from planners.solvers.bounds import blind_values
-from planners.solvers.pbvi import PROJECTION_FLOATS, UNTIMED_BELIEFS, backup_sparse
+from planners.solvers.backup import PROJECTION_FLOATS, backup_sparse
+from planners.solvers.pbvi import UNTIMED_BELIEFS
 
 
 @pytest.mark.parametrize("cfg", [PBVI(seed=1, n_iterations=200, n_beliefs=64),
@@ -151,9 +152,10 @@ def test_sparse_backup_is_the_projection_backup() -> None:
             assert alpha @ b == pytest.approx(float(pa[0] @ b), abs=1e-10)
 
 
-def test_pbvi_without_room_for_projections_finds_the_same_bound(monkeypatch) -> None:
+@pytest.mark.parametrize("solver", ["pbvi", "perseus"])
+def test_without_room_for_projections_the_same_bound_is_found(solver: str, monkeypatch) -> None:
     m = _load("cheese.95.POMDP")
-    ref = solve(m, "pbvi", seed=0, timeout=30, clock="work")
-    monkeypatch.setattr(pbvi, "PROJECTION_FLOATS", 100)  # projections never fit
-    r = solve(m, "pbvi", seed=0, timeout=30, clock="work", n_beliefs=ref.n_beliefs)
+    ref = solve(m, solver, seed=0, timeout=30, clock="work")
+    monkeypatch.setattr(backup, "PROJECTION_FLOATS", 100)  # projections never fit
+    r = solve(m, solver, seed=0, timeout=30, clock="work", n_beliefs=ref.n_beliefs)
     assert r.lower == pytest.approx(ref.lower, abs=1e-9)
