@@ -100,10 +100,11 @@ class PBVI:
     ``n_iterations``: at most this many sweeps (None: no cap; the run ends at
     ``timeout``, at ``gap`` or at convergence on a set that can grow no more).
     ``n_beliefs``: at most this many beliefs (None: as many as keep the set,
-    its vectors and their scores within :data:`planners.solvers.backup.PROJECTION_FLOATS`, and
-    without a ``timeout`` at most :data:`UNTIMED_BELIEFS`).  ``tol``: a sweep that raises no belief's
-    value by more than ``tol`` (times ``max(1, |value|)``) on a set that can
-    grow no more ends the run.  ``clock`` is what a second of ``timeout`` is
+    its vectors and their scores within
+    :data:`planners.solvers.backup.PROJECTION_FLOATS`, and without a
+    ``timeout`` at most :data:`UNTIMED_BELIEFS`).  ``tol``: a sweep that
+    raises no belief's value by more than ``tol`` (times ``max(1, |value|)``)
+    on a set that can grow no more ends the run.  ``clock`` is what a second of ``timeout`` is
     (``"wall"``, ``"cpu"`` or the deterministic ``"work"``; see
     :class:`planners.solvers.base.ProgressClock`).
     """

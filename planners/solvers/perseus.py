@@ -83,7 +83,8 @@ class Perseus:
             clock.charge(CALL * 8 + 0.5 * B.size * len(gamma) + 2 * len(B) * len(gamma))
             old_v = (B @ gamma.T).max(axis=1)
             # (past the projections' memory budget, each belief over its support)
-            proj = Projections(k, gamma, clock.charge) if backup.projections_fit(k, len(gamma)) else None
+            fit = backup.projections_fit(k, len(gamma))
+            proj = Projections(k, gamma, clock.charge) if fit else None
             new_g, new_a = [], []
             cur = np.full(len(B), -np.inf)
             done = np.zeros(len(B), dtype=bool)
