@@ -24,6 +24,9 @@ the observable factors is seen before the first action, one root per value:
 the number APPL's ``pomdpsol`` reports for a ``.pomdpx`` model whose initial
 belief spans several observable values (e.g. TagAvoid's robot cell); such a
 policy is run from the initial belief conditioned on the seen value.
+PBVI and Perseus are anytime: they use the whole ``--timeout`` unless the
+gap closes or their values converge on their belief set first (without a
+time limit PBVI's set stops at 256 beliefs).
 """
 
 from __future__ import annotations
@@ -149,7 +152,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--solver", choices=SOLVER_NAMES, default="sarsop",
                         help="offline solver (default: sarsop)")
     parser.add_argument("--timeout", type=float, metavar="S", default=None,
-                        help="time limit in seconds (default: run to the target gap)")
+                        help="time limit in seconds (default: run to the target gap; pbvi "
+                             "and perseus, whose upper bound is fixed, until converged on "
+                             "their belief set)")
     parser.add_argument("--clock", choices=CLOCK_NAMES, default="wall",
                         help="what a second of --timeout is: wall-clock (default), this "
                              "process's CPU seconds, or deterministic work units "
