@@ -134,3 +134,16 @@ def test_point_based_baselines_are_certified_too(dialog: POMDP, solver: str) -> 
     r = assert_certified(dialog, timeout=3.0, solver=solver)
     res = simulate(dialog, r.policy, episodes=100, steps=300, seed=0)
     assert res.mean >= r.lower - res.half_width, (res.mean, res.half_width, r.lower)
+
+
+@pytest.mark.parametrize("solver", ["pbvi", "perseus"])
+def test_point_based_baselines_backing_up_over_supports_are_certified(
+    dialog: POMDP, solver: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # the per-belief backups a model too large for projections gets (backup_sparse)
+    from planners.solvers import backup
+
+    monkeypatch.setattr(backup, "PROJECTION_FLOATS", 100)
+    r = assert_certified(dialog, timeout=1.5, solver=solver, clock="work")
+    res = simulate(dialog, r.policy, episodes=100, steps=300, seed=0)
+    assert res.mean >= r.lower - res.half_width, (res.mean, res.half_width, r.lower)
