@@ -36,6 +36,7 @@ Usage::
     python bench/pomcp.py --quick                        # a short smoke run
     python bench/pomcp.py --paired exact.json particles.json   # per-episode differences
     python bench/pomcp.py --adjust run.json              # mean adjusted for good rocks
+    python bench/pomcp.py --join part1.json part2.json --json run.json   # a run made in parts
 
 Times are wall-clock seconds of this machine under whatever else runs on it.
 """
@@ -215,6 +216,85 @@ def paired_difference(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
             "same_return": int(np.sum(np.abs(diff) < 1e-9))}
 
 
+#: Row fields two parts of one run must share (besides seeds that continue).
+_SAME_SETTINGS = ("size", "simulations_per_step", "knowledge", "rollout", "prior", "belief",
+                  "particles", "reinvigorate", "transforms_per_step", "chunk")
+
+
+def join_rows(parts: list[dict[str, Any]]) -> dict[str, Any]:
+    """One row from rows of one run made in parts: the episodes of a single longer run.
+
+    Chunk ``i`` of a run plays with seed ``seed + i``, so a part started at
+    ``--seed s + c`` (``c`` the chunks before it) plays the very episodes the
+    one-go run plays from its chunk ``c`` on.  The parts must share every
+    setting, and each but the last must end on a whole chunk with its next
+    part's seed continuing its chunks; the returns are concatenated and the
+    statistics recomputed (times summed).
+
+    Raises
+    ------
+    ValueError
+        The parts differ in a setting, or a seed does not continue.
+    """
+    import numpy as np
+
+    from planners.simulate import confidence_interval
+
+    if not parts:
+        raise ValueError("nothing to join")
+    first = parts[0]
+    for prev, part in zip(parts, parts[1:]):
+        for key in _SAME_SETTINGS:
+            if part.get(key) != first.get(key):
+                raise ValueError(f"parts of different runs: {key} {first.get(key)} vs "
+                                 f"{part.get(key)}")
+        chunk, done = prev["chunk"], prev["episodes"]
+        if done % chunk:
+            raise ValueError(f"a part of {done} episodes does not end on a whole chunk of "
+                             f"{chunk}: the next part cannot continue it")
+        if part["seed"] != prev["seed"] + done // chunk:
+            raise ValueError(f"seed {part['seed']} does not continue a part of {done} "
+                             f"episodes from seed {prev['seed']} (expected "
+                             f"{prev['seed'] + done // chunk})")
+    returns = [x for part in parts for x in part["returns"]]
+    lengths = [x for part in parts for x in part["lengths"]]
+    mean, half = confidence_interval(returns)
+    cpu = sum(part["cpu_seconds"] for part in parts)
+    row = {key: first[key] for key in first if key not in ("returns", "lengths")}
+    row.update({
+        "episodes": len(returns), "episodes_planned": len(returns),
+        "mean": mean, "half_width": half, "ci95": [mean - half, mean + half],
+        "std": float(np.std(returns, ddof=1)) if len(returns) > 1 else 0.0,
+        "mean_length": float(np.mean(lengths)),
+        "seconds": round(sum(part["seconds"] for part in parts), 1),
+        "cpu_seconds": round(cpu, 1),
+        "cpu_seconds_per_step": round(cpu / max(sum(lengths), 1), 4),
+        "returns": returns, "lengths": lengths,
+        "joined_from": [{"seed": part["seed"], "episodes": part["episodes"]} for part in parts],
+    })
+    return row
+
+
+def _join(paths: list[Path], out: Path) -> None:
+    reports = [json.loads(path.read_text()) for path in paths]
+    n_rows = {len(r["results"]) for r in reports}
+    if len(n_rows) != 1:
+        raise SystemExit("--join: the reports hold different numbers of rows")
+    try:
+        rows = [join_rows([r["results"][i] for r in reports]) for i in range(n_rows.pop())]
+    except ValueError as exc:
+        raise SystemExit(f"--join: {exc}") from None
+    joined = {"command": " | ".join(r["command"] for r in reports),
+              "machine": reports[0]["machine"], "joined": [str(p) for p in paths],
+              "results": rows}
+    out.write_text(json.dumps(joined, indent=1))
+    for r in rows:
+        print(f"RockSample({r['size'][0]},{r['size'][1]}) {r['simulations_per_step']} "
+              f"{r['knowledge']} {r.get('belief', 'particles')} seed {r['seed']}: "
+              f"{r['episodes']} episodes, mean {r['mean']:.3f} "
+              f"[{r['ci95'][0]:.3f}, {r['ci95'][1]:.3f}] -> {out}")
+
+
 def world_good_rocks(n: int, k: int, *, seed: int, chunk: int, episodes: int) -> list[int]:
     """Number of good rocks in each episode's world, as :func:`run` plays them.
 
@@ -342,7 +422,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--adjust", nargs="+", type=Path, metavar="RUN.json",
                     help="run nothing: each row's mean adjusted for the number of good rocks "
                          "in its worlds (regression on good rocks - k/2)")
+    ap.add_argument("--join", nargs="+", type=Path, metavar="PART.json",
+                    help="run nothing: join reports of one run made in parts (each part's "
+                         "--seed continuing the chunks before it) into the --json file")
     args = ap.parse_args(argv)
+    if args.join:
+        if args.json is None:
+            ap.error("--join needs --json OUT (where the joined report goes)")
+        _join(args.join, args.json)
+        return 0
     if args.paired:
         _print_paired(*args.paired)
         return 0

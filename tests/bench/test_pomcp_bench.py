@@ -72,3 +72,41 @@ def test_adjusted_mean_removes_the_good_rock_effect() -> None:
     assert d["slope_per_good_rock"] == pytest.approx(2.0)
     assert d["half_width"] == pytest.approx(0.0, abs=1e-9)
     assert d["mean_good_rocks"] == pytest.approx(sum(good) / 10)
+
+
+def test_a_run_made_in_parts_joins_into_the_one_go_run() -> None:
+    from bench.pomcp import join_rows
+
+    opts = {"simulations": 8, "rollout": "heuristic", "chunk": 2, "knowledge": "preferred",
+            "belief": "exact"}
+    whole = run(7, 8, episodes=4, seed=3, **opts)
+    parts = [run(7, 8, episodes=2, seed=3, **opts), run(7, 8, episodes=2, seed=4, **opts)]
+    joined = join_rows(parts)
+    assert joined["returns"] == whole["returns"] and joined["lengths"] == whole["lengths"]
+    assert joined["episodes"] == 4 and joined["seed"] == 3
+    assert joined["mean"] == pytest.approx(whole["mean"], abs=1e-4)  # (rounded returns)
+    assert joined["half_width"] == pytest.approx(whole["half_width"], abs=1e-4)
+    with pytest.raises(ValueError, match="does not continue"):
+        join_rows([parts[0], {**parts[1], "seed": 5}])
+    with pytest.raises(ValueError, match="different runs: simulations_per_step"):
+        join_rows([parts[0], {**parts[1], "simulations_per_step": 16}])
+    with pytest.raises(ValueError, match="whole chunk"):
+        join_rows([{**parts[0], "episodes": 3}, parts[1]])
+
+
+def test_join_command_writes_the_joined_report(tmp_path) -> None:
+    import json
+
+    from bench.pomcp import main
+
+    paths = []
+    for seed in (0, 1):
+        out = tmp_path / f"p{seed}.json"
+        assert main(["--sizes", "7x8", "--episodes", "1", "--simulations", "8", "--chunk", "1",
+                     "--seed", str(seed), "--json", str(out)]) == 0
+        paths.append(out)
+    joined = tmp_path / "all.json"
+    assert main(["--join", *map(str, paths), "--json", str(joined)]) == 0
+    rows = json.loads(joined.read_text())["results"]
+    singles = [json.loads(p.read_text())["results"][0]["returns"][0] for p in paths]
+    assert len(rows) == 1 and rows[0]["returns"] == singles
