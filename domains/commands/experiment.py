@@ -20,6 +20,10 @@ from domains.commands.options import add_run_options
 
 #: name -> (module, one-line description)
 EXPERIMENTS: dict[str, tuple[str, str]] = {
+    "all": (
+        "domains.commands.experiment_all",
+        "every table of the README's Results section, one run after another (about 1.5 h)",
+    ),
     "corpp": (
         "domains.commands.experiment",
         "CORPP/LCORPP strategies on simulated passers-by (kb/intention)",

@@ -1,0 +1,172 @@
+"""``kbsdm experiment all``: every table of the README's Results section, in one command.
+
+The headline runs of the dissertation's experiments, at the trial counts and
+budgets the README and ``docs/experiments/`` quote, one after the other:
+
+* LCORPP on the real trajectories, full and quarter tracks (``intention``);
+* object-property identification on Sinapov14 (two and three properties)
+  and Thomason16 (``objects``);
+* SARP object search, Table 8.1 (``search``);
+* the dual-track dialog agent, offline policies at |KB| = 17, 26, 37 and
+  the online planner at 65 and 101 (``dialog``).
+
+Each runs as its own ``kbsdm experiment ...`` process (a failing run is
+reported and the others go on), with ``--json`` records written to
+``OUT/NAME.jsonl``, its figures to ``OUT/NAME/`` and its solved policies
+cached in ``OUT/policies/NAME/`` (a second run reuses them; the work clock
+makes a fresh solve give the same policy anyway).  The summary tables go to
+``OUT/summary.md`` and to the screen.  The full set takes about an hour and
+a half on 2 cores; ``--scale 0.05`` runs every part small for a look,
+``--only`` a few of the parts, ``--dry-run`` prints the commands.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+__all__ = ["PARTS", "Part", "add_arguments", "commands", "run_experiment"]
+
+
+@dataclass(frozen=True)
+class Part:
+    """One headline run: ``kbsdm experiment`` + ``args`` at ``trials`` trials."""
+
+    name: str
+    experiment: str
+    trials: int
+    args: tuple[str, ...]
+    #: what the run's ``--data`` is: the data root, its ``mpi`` folder, or none
+    data: str | None = None
+    #: whether the experiment caches solved policies (``--policies DIR``)
+    policies: bool = False
+    #: the metrics the summary table shows
+    metrics: tuple[str, ...] = ()
+
+
+#: The README's Results, in its order (commands as quoted there and in docs/experiments/).
+PARTS: tuple[Part, ...] = (
+    Part("intention", "intention", 5000, ("--knowledge", "high", "medium", "low"),
+         data="root", metrics=("f1", "cost")),
+    Part("intention-quarter", "intention", 5000,
+         ("--knowledge", "high", "medium", "low", "--partial", "0.25"),
+         data="root", metrics=("f1", "cost")),
+    Part("objects-sinapov14-2", "objects", 400, ("--dataset", "sinapov14", "--properties", "2"),
+         data="mpi", metrics=("accuracy", "cost", "reward")),
+    Part("objects-sinapov14-3", "objects", 400, ("--dataset", "sinapov14", "--properties", "3"),
+         data="mpi", metrics=("accuracy", "cost", "reward")),
+    Part("objects-thomason16", "objects", 100, ("--dataset", "thomason16",),
+         data="mpi", metrics=("accuracy", "cost", "reward")),
+    Part("search", "search", 1500, ("--timeout", "30"), data="root", policies=True,
+         metrics=("cost", "success")),
+    Part("dialog", "dialog", 3000, ("--kb-sizes", "17,26,37", "--timeout", "60"),
+         policies=True, metrics=("f1", "success", "reward")),
+    Part("dialog-online", "dialog", 500,
+         ("--kb-sizes", "65,101", "--planner", "online", "--batches", "5"),
+         metrics=("f1", "success", "reward")),
+)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--seed", type=int, default=0, help="random seed of every run (default 0)")
+    p.add_argument("--out", default="out/results", metavar="DIR",
+                   help="folder for records, figures, policies and summary (default out/results)")
+    p.add_argument("--data", default=None, metavar="DIR",
+                   help="the shared data folder (default ../shared/data)")
+    p.add_argument("--scale", type=float, default=1.0,
+                   help="multiply every run's trials (default 1: the README's counts)")
+    p.add_argument("--only", default=None, metavar="NAMES",
+                   help="comma-separated parts to run: " + ", ".join(x.name for x in PARTS))
+    p.add_argument("--dry-run", action="store_true",
+                   help="print the commands and run nothing")
+
+
+def _selected(only: str | None) -> list[Part]:
+    from engine.errors import EngineError, did_you_mean
+
+    if not only:
+        return list(PARTS)
+    names = {x.name for x in PARTS}
+    wanted = [w.strip() for w in only.split(",") if w.strip()]
+    for w in wanted:
+        if w not in names:
+            raise EngineError(f"--only: no part `{w}`; the parts are "
+                              f"{', '.join(x.name for x in PARTS)}",
+                              hint=did_you_mean(w, sorted(names)))
+    return [x for x in PARTS if x.name in wanted]
+
+
+def commands(parts: list[Part], *, seed: int, out: Path, data: Path | None,
+             scale: float) -> list[tuple[Part, list[str]]]:
+    """The ``kbsdm`` argument lists of ``parts`` (without the program name)."""
+    if not scale > 0:
+        from engine.errors import EngineError
+
+        raise EngineError(f"--scale must be positive, actual {scale}")
+    runs = []
+    for part in parts:
+        trials = max(1, round(part.trials * scale))
+        argv = ["experiment", part.experiment, "--trials", str(trials), "--seed", str(seed),
+                *part.args, "--json", "--plot", str(out / part.name)]
+        if part.data is not None and data is not None:
+            argv += ["--data", str(data / "mpi" if part.data == "mpi" else data)]
+        if part.policies:
+            argv += ["--policies", str(out / "policies" / part.name)]
+        runs.append((part, argv))
+    return runs
+
+
+def _summary(part: Part, path: Path) -> list[str]:
+    from domains.records import format_table
+
+    records = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    present = [m for m in part.metrics if any(m in r["metrics"] for r in records)]
+    if not present:  # (metrics named otherwise: show what there is)
+        present = sorted({m for r in records for m in r["metrics"]})
+    return format_table(records, present)
+
+
+def run_experiment(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    data = Path(args.data) if args.data else None
+    runs = commands(_selected(args.only), seed=args.seed, out=out, data=data, scale=args.scale)
+    if args.dry_run:
+        for _, argv in runs:
+            print(shlex.join(["kbsdm", *argv]))
+        return 0
+    out.mkdir(parents=True, exist_ok=True)
+    summary = [f"# kbsdm experiment all (seed {args.seed}, scale {args.scale:g})", ""]
+    failed = []
+    for i, (part, argv) in enumerate(runs, 1):
+        (out / part.name).mkdir(parents=True, exist_ok=True)
+        if part.policies:
+            (out / "policies" / part.name).mkdir(parents=True, exist_ok=True)
+        line = shlex.join(["kbsdm", *argv])
+        print(f"[{i}/{len(runs)}] {line}", file=sys.stderr, flush=True)
+        records = out / f"{part.name}.jsonl"
+        t0 = time.perf_counter()
+        with records.open("w") as fh:
+            rc = subprocess.call([sys.executable, "-m", "engine", *argv], stdout=fh)
+        wall = time.perf_counter() - t0
+        summary += [f"## {part.name}", "", f"`{line}` ({wall / 60:.1f} min wall)", ""]
+        if rc != 0:
+            failed.append(part.name)
+            summary += [f"failed with exit status {rc} (records so far: {records})", ""]
+            print(f"  {part.name}: failed (exit status {rc})", file=sys.stderr)
+            continue
+        table = _summary(part, records)
+        summary += ["```", *table, "```", ""]
+        print("\n".join(table) + "\n", flush=True)
+    (out / "summary.md").write_text("\n".join(summary))
+    print(f"records, figures and policies in {out}/; the tables in {out / 'summary.md'}",
+          file=sys.stderr)
+    if failed:
+        print(f"failed: {', '.join(failed)}", file=sys.stderr)
+        return 1
+    return 0

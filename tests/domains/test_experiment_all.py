@@ -1,0 +1,101 @@
+"""``kbsdm experiment all``: the README's headline runs, one command."""
+
+from __future__ import annotations
+
+import json
+import re
+import shlex
+from pathlib import Path
+
+import pytest
+
+from domains.commands import experiment_all
+from domains.commands.experiment_all import PARTS, Part, commands
+from engine.cli import main
+from engine.errors import EngineError
+
+ROOT = Path(__file__).resolve().parents[2]
+DATA = ROOT.parent / "shared" / "data"
+
+
+def _readme_commands() -> list[list[str]]:
+    """The ``kbsdm experiment ...`` commands quoted in the README's Results section."""
+    text = (ROOT / "README.md").read_text()
+    results = text.split("## Results", 1)[1].split("\n## ", 1)[0]
+    quoted = re.findall(r"`(kbsdm experiment [^`]+)`", results.replace("\n", " "))
+    out = []
+    for q in quoted:
+        q = re.sub(r"\s+", " ", q)
+        if "NAME" in q:
+            continue
+        base = re.sub(r"\[([^\]]*)\]", "", q).split()  # the optional part left out
+        out.append(base)
+        for opt in re.findall(r"\[([^\]]*)\]", q):
+            out.append(base + opt.split())
+    return out
+
+
+def test_every_readme_results_command_is_a_part() -> None:
+    # each command the README quotes for a table is run by `all` with the same
+    # options (and only --json, --plot, --data, --policies added)
+    runs = [argv for _, argv in commands(list(PARTS), seed=0, out=Path("o"), data=None, scale=1)]
+    added = {"--json", "--plot", "--policies", "--data"}
+
+    def core(argv: list[str]) -> list[str]:
+        out, skip = [], False
+        for tok in argv:
+            if skip:
+                skip = False
+                continue
+            if tok in added:
+                skip = tok != "--json"
+                continue
+            out.append(tok)
+        return out
+
+    quoted = _readme_commands()
+    assert len(quoted) >= 5  # intention (x2), objects, search, dialog
+    for q in quoted:
+        want = q[1:]  # without "kbsdm"
+        assert any(sorted(core(r)) == sorted(want) for r in runs), shlex.join(q)
+
+
+def test_scale_data_and_policies() -> None:
+    runs = dict((p.name, argv) for p, argv in
+                commands(list(PARTS), seed=3, out=Path("res"), data=Path("D"), scale=0.01))
+    s = runs["search"]
+    assert s[s.index("--trials") + 1] == "15" and s[s.index("--seed") + 1] == "3"
+    assert s[s.index("--data") + 1] == "D" and s[s.index("--policies") + 1] == "res/policies/search"
+    o = runs["objects-thomason16"]
+    assert o[o.index("--data") + 1] == str(Path("D") / "mpi") and o[o.index("--trials") + 1] == "1"
+    assert "--data" not in runs["dialog"] and "--policies" in runs["dialog"]
+    with pytest.raises(EngineError, match="--scale must be positive"):
+        commands(list(PARTS), seed=0, out=Path("o"), data=None, scale=0)
+
+
+def test_unknown_part_is_named(capsys) -> None:
+    assert main(["experiment", "all", "--only", "serch", "--dry-run"]) != 0
+    err = capsys.readouterr().err
+    assert "no part `serch`" in err and "search" in err
+
+
+def test_a_run_writes_records_and_a_summary_and_reports_a_failure(tmp_path, monkeypatch) -> None:
+    if not (DATA / "sarp_scene_graphs").is_dir():
+        pytest.skip("../shared/data is absent")
+    parts = (
+        Part("search", "search", 2, ("--timeout", "1", "--rooms", "kitchen"), data="root",
+             policies=True, metrics=("cost", "success")),
+        Part("broken", "search", 2, ("--rooms", "attic"), data="root"),
+    )
+    monkeypatch.setattr(experiment_all, "PARTS", parts)
+    out = tmp_path / "res"
+    rc = main(["experiment", "all", "--out", str(out), "--data", str(DATA)])
+    assert rc == 1  # the broken part failed; the good one ran
+    records = [json.loads(x) for x in (out / "search.jsonl").read_text().splitlines()]
+    agents = {r["agent"] for r in records}
+    assert {"sarp", "corpp", "uniform", "predefined"} <= agents
+    assert all(r["metrics"]["cost"]["n"] == 2 for r in records if r["condition"]["room"] == "kitchen")
+    summary = (out / "summary.md").read_text()
+    assert "## search" in summary and "sarp" in summary
+    assert "## broken" in summary and "failed with exit status" in summary
+    assert any((out / "policies" / "search").iterdir())  # the solved policy, cached
