@@ -4,7 +4,7 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: setup demo test bench clean
+.PHONY: setup demo results test bench clean
 
 $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -15,6 +15,10 @@ setup: $(BIN)/.installed
 
 demo: setup
 	$(BIN)/kbsdm demo
+
+# every table of the README's Results section (about 1.5 h on 2 cores), in out/results/
+results: setup
+	$(BIN)/kbsdm experiment all
 
 test: setup
 	$(BIN)/python -m pytest
