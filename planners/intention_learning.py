@@ -19,8 +19,18 @@ mini-batch order) from torch generators seeded from ``seed``, inside
 ``torch.random.fork_rng`` so the caller's global torch state is untouched, and
 runs with ``torch.use_deterministic_algorithms(True)``.  On CPU with a fixed
 thread count the same seed gives the same weights and the same confusion
-matrix.  torch is imported inside the functions, so importing this module is
-cheap.
+matrix on one machine; across machines the floats also depend on the
+processor's vector instructions (ATen picks AVX2 or AVX-512 kernels, MKL its
+own code path), and a small training set amplifies a last-bit difference
+into a different local optimum (the 123 LCORPP trajectories: 1, 2, 4 or 7
+of 60 uninterested walkers misclassified under four such settings, same
+seed).  So before torch is first imported the process defaults to the
+portable numerics, ``ATEN_CPU_CAPABILITY=default`` (scalar kernels) and
+``MKL_CBWR=COMPATIBLE`` (MKL's conditional numerical reproducibility), which
+give the same numbers on any x86-64 processor with the same torch build, at
+about 15 % more training time; an environment that sets either variable
+keeps its own value (see :data:`PORTABLE_NUMERICS`).  torch is imported
+inside the functions, so importing this module is cheap.
 
 Label convention: label 1 is intention ``interested``, label 0 is
 ``not_interested``.
@@ -28,6 +38,8 @@ Label convention: label 1 is intention ``interested``, label 0 is
 
 from __future__ import annotations
 
+import os
+import sys
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -232,10 +244,36 @@ def _torch_seed(seed: int, *stream: int) -> int:
     return int(np.random.SeedSequence([seed, *stream]).generate_state(1, dtype=np.uint64)[0] >> 1)
 
 
+#: Environment defaults set before torch is first imported (see the module docstring).
+PORTABLE_NUMERICS = {"ATEN_CPU_CAPABILITY": "default", "MKL_CBWR": "COMPATIBLE"}
+
+
+def numerics() -> dict[str, str]:
+    """The values of :data:`PORTABLE_NUMERICS`' variables training runs (or will run) under.
+
+    ``"native"``: torch was imported before with the variable unset (the
+    processor's own kernels).  Part of the cache key of cross-validations, so
+    runs under different numerics are not mixed.
+    """
+    imported = "torch" in sys.modules
+    return {name: os.environ.get(name, "native" if imported else value)
+            for name, value in PORTABLE_NUMERICS.items()}
+
+
+def _import_torch() -> Any:
+    """torch, with :data:`PORTABLE_NUMERICS` in the environment when this is its first import."""
+    if "torch" not in sys.modules:
+        for name, value in PORTABLE_NUMERICS.items():
+            os.environ.setdefault(name, value)
+    import torch
+
+    return torch
+
+
 @contextmanager
 def _deterministic(threads: int | None) -> Iterator[Any]:
     """Deterministic algorithms, optional thread count and a private RNG, restored on exit."""
-    import torch
+    torch = _import_torch()
 
     was_deterministic = torch.are_deterministic_algorithms_enabled()
     old_threads = torch.get_num_threads()

@@ -30,7 +30,12 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from planners.intention_learning import ConfusionMatrix, LSTMSettings, cross_validate
+from planners.intention_learning import (
+    ConfusionMatrix,
+    LSTMSettings,
+    cross_validate,
+    numerics,
+)
 
 __all__ = ["OutOfFold", "default_cache_dir", "out_of_fold"]
 
@@ -75,7 +80,8 @@ def _key(x: NDArray[np.float64], y: NDArray[np.int64], folds: int, seed: int, s:
     h.update(np.ascontiguousarray(x, dtype=np.float64).tobytes())
     h.update(str(x.shape).encode())
     h.update(np.ascontiguousarray(y, dtype=np.int64).tobytes())
-    h.update(json.dumps({"folds": folds, "seed": seed, **asdict(s)}, sort_keys=True).encode())
+    h.update(json.dumps({"folds": folds, "seed": seed, **asdict(s), "numerics": numerics()},
+                        sort_keys=True).encode())
     return h.hexdigest()[:20]
 
 

@@ -9,6 +9,7 @@ import pytest
 
 from domains.intention.synthetic import synthetic_dataset
 from planners.intention_learning import (
+    PORTABLE_NUMERICS,
     ConfusionMatrix,
     LSTMSettings,
     cross_validate,
@@ -111,3 +112,42 @@ def test_predict_uses_the_threshold(easy) -> None:
     assert model.predict(easy.points[:10]).tolist() == [1] * 10  # every Pr > 0
     p = model.predict_proba(easy.points[:10])
     assert p.shape == (10,) and np.all((p > 0) & (p < 1))
+
+
+_PROBE = """
+import json, os, sys
+import numpy as np
+from planners.intention_learning import LSTMSettings, numerics, train
+before = numerics()
+x = np.random.default_rng(0).normal(size=(6, 5, 2)); y = np.array([0, 1] * 3)
+train(x, y, settings=LSTMSettings(hidden_size=4, epochs=1, threads=1), seed=0)
+import torch
+print(json.dumps({"before": before, "after": numerics(),
+                  "capability": torch.backends.cpu.get_cpu_capability(),
+                  "mkl": os.environ.get("MKL_CBWR")}))
+"""
+
+
+def _probe(env: dict[str, str]) -> dict:
+    import json
+    import os
+    import subprocess
+    import sys
+
+    clean = {k: v for k, v in os.environ.items() if k not in PORTABLE_NUMERICS}
+    out = subprocess.run([sys.executable, "-c", _PROBE], env={**clean, **env}, check=True,
+                         capture_output=True, text=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def test_training_runs_on_the_portable_numerics_unless_told_otherwise() -> None:
+    # a fresh process: the first torch import happens under ATen's scalar kernels and
+    # MKL's compatible mode (the same floats on any x86-64 processor), and the cache
+    # key's record of them (numerics()) says so before and after
+    got = _probe({})
+    assert got["capability"] == "DEFAULT" and got["mkl"] == "COMPATIBLE"
+    assert got["before"] == got["after"] == PORTABLE_NUMERICS
+    # an environment's own choice is kept
+    own = _probe({"ATEN_CPU_CAPABILITY": "avx2", "MKL_CBWR": "AVX2"})
+    assert own["capability"] == "AVX2" and own["mkl"] == "AVX2"
+    assert own["after"] == {"ATEN_CPU_CAPABILITY": "avx2", "MKL_CBWR": "AVX2"}
