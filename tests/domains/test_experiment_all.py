@@ -26,7 +26,7 @@ def _readme_commands() -> list[list[str]]:
     out = []
     for q in quoted:
         q = re.sub(r"\s+", " ", q)
-        if "NAME" in q:
+        if "NAME" in q or q.split()[2] == "all":  # (the general form; this command itself)
             continue
         base = re.sub(r"\[([^\]]*)\]", "", q).split()  # the optional part left out
         out.append(base)
