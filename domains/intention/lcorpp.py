@@ -496,8 +496,9 @@ def demo_records(
     returns the tidy records of :func:`run_intention` (one per strategy).  The
     cross-validation is cached (``cache_dir``, default ``out/cache/intention``):
     the first call with a given ``seed`` and ``epochs`` trains five networks
-    (300 epochs: about 80 s of CPU), later calls read the cache and take about
-    10 s for 100 trials, nearly all of it solving the 19 policies.
+    (300 epochs: about 14 s of CPU on the development container), later calls
+    read the cache and take a few seconds for 100 trials, nearly all of it
+    solving the 19 policies.
     """
     return run_intention(
         IntentionConfig(trials=trials, seed=seed, data=data, epochs=epochs, solver_timeout=10.0,
