@@ -24,7 +24,7 @@ from engine.model import FloatArray, IntArray
 from planners.solvers.base import CALL, Kernel
 
 __all__ = ["PROJECTION_FLOATS", "LowerBackup", "Projections", "backup_batch", "backup_point",
-           "backup_sparse", "build_alpha", "projections_fit"]
+           "backup_rows", "backup_sparse", "build_alpha", "projections_fit"]
 
 #: Floats (200 MB) the projections of a vector set may hold (A * O matrices of
 #: S x vectors): past this PBVI and Perseus back each belief up over its support
@@ -188,3 +188,19 @@ def backup_sparse(k: Kernel, gamma: FloatArray, b: FloatArray,
     if meter is not None:
         meter(units + CALL * 6 + 4 * k.S * k.O + 2 * k.T[best_a].nnz + 2 * k.S)
     return alpha, best_a, float(alpha @ b)
+
+
+def backup_rows(k: Kernel, gamma: FloatArray, beliefs: FloatArray,
+                meter: Callable[[float], None] | None = None,
+                proj: Projections | None = None) -> tuple[FloatArray, IntArray, FloatArray]:
+    """Back up every row of ``beliefs`` (n, S): with ``proj`` (the projections of
+    ``gamma``) when given, else each over its support (:func:`backup_sparse`).
+
+    Returns the new vectors (n, S), their actions (n,) and their values at the beliefs (n,).
+    """
+    if proj is not None:
+        return proj.backup(beliefs)
+    rows = [backup_sparse(k, gamma, b, meter) for b in beliefs]
+    return (np.array([r[0] for r in rows]).reshape(len(rows), k.S),
+            np.array([r[1] for r in rows], dtype=np.int64),
+            np.array([r[2] for r in rows], dtype=np.float64))

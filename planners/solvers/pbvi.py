@@ -22,7 +22,7 @@ import numpy as np
 
 from engine.model import POMDP, FloatArray
 from planners.solvers import backup
-from planners.solvers.backup import Projections, backup_sparse
+from planners.solvers.backup import Projections, backup_rows
 from planners.solvers.base import (
     CALL,
     Kernel,
@@ -78,12 +78,8 @@ def improve_sweep(
     for c0 in range(0, n, CHUNK):
         if clock is not None and c0 and clock.expired():
             break
-        if proj is not None:
-            new[c0 : c0 + CHUNK], new_a[c0 : c0 + CHUNK], new_v[c0 : c0 + CHUNK] = proj.backup(
-                beliefs[c0 : c0 + CHUNK])
-            continue
-        for i in range(c0, min(n, c0 + CHUNK)):
-            new[i], new_a[i], new_v[i] = backup_sparse(k, gamma, beliefs[i], meter)
+        new[c0 : c0 + CHUNK], new_a[c0 : c0 + CHUNK], new_v[c0 : c0 + CHUNK] = backup_rows(
+            k, gamma, beliefs[c0 : c0 + CHUNK], meter, proj)
     use_new = new_v > old_v
     out = np.where(use_new[:, None], new, gamma[old_best])
     out_a = np.where(use_new, new_a, acts[old_best])

@@ -24,7 +24,7 @@ import numpy as np
 
 from engine.model import POMDP
 from planners.solvers import backup
-from planners.solvers.backup import Projections, backup_sparse
+from planners.solvers.backup import Projections, backup_rows
 from planners.solvers.base import (
     CALL,
     Kernel,
@@ -96,11 +96,7 @@ class Perseus:
                     cut = True  # time is up inside the stage
                     break
                 i = int(rng.choice(todo))
-                if proj is not None:
-                    alpha, a, v = proj.backup(B[i : i + 1])
-                else:
-                    one, a0, v0 = backup_sparse(k, gamma, B[i], clock.charge)
-                    alpha, a, v = one[None, :], np.array([a0]), np.array([v0])
+                alpha, a, v = backup_rows(k, gamma, B[i : i + 1], clock.charge, proj)
                 if v[0] < old_v[i]:
                     j = int(np.argmax(gamma @ B[i]))
                     alpha, a = gamma[j : j + 1], acts[j : j + 1]
@@ -130,13 +126,9 @@ class Perseus:
             if change <= self.tol * max(1.0, abs(lower)):
                 # no value rose in this stage: back every belief up once; the
                 # run has converged on the set only if none of them rises either
-                if backup.projections_fit(k, len(gamma)):
-                    alphas, a_new, v_new = Projections(k, gamma, clock.charge).backup(B)
-                else:
-                    rows = [backup_sparse(k, gamma, b, clock.charge) for b in B]
-                    alphas = np.array([r[0] for r in rows])
-                    a_new = np.array([r[1] for r in rows], dtype=np.int64)
-                    v_new = np.array([r[2] for r in rows])
+                projected = (Projections(k, gamma, clock.charge)
+                             if backup.projections_fit(k, len(gamma)) else None)
+                alphas, a_new, v_new = backup_rows(k, gamma, B, clock.charge, projected)
                 rise = v_new - now_v
                 up = rise > self.tol * np.maximum(1.0, np.abs(now_v))
                 if not up.any():
