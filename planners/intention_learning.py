@@ -26,9 +26,10 @@ into a different local optimum (the 123 LCORPP trajectories: 1, 2, 4 or 7
 of 60 uninterested walkers misclassified under four such settings, same
 seed).  So before torch is first imported the process defaults to the
 portable numerics, ``ATEN_CPU_CAPABILITY=default`` (scalar kernels) and
-``MKL_CBWR=COMPATIBLE`` (MKL's conditional numerical reproducibility), which
-give the same numbers on any x86-64 processor with the same torch build, at
-about 15 % more training time; an environment that sets either variable
+``MKL_CBWR=COMPATIBLE`` (MKL's conditional numerical reproducibility), meant
+to give the same numbers on any x86-64 processor with the same torch build
+(what MKL documents for that mode; one processor type was at hand to check
+it), at about 15 % more training time; an environment that sets either variable
 keeps its own value (see :data:`PORTABLE_NUMERICS`).  torch is imported
 inside the functions, so importing this module is cheap.
 

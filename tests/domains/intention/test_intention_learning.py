@@ -142,7 +142,7 @@ def _probe(env: dict[str, str]) -> dict:
 
 def test_training_runs_on_the_portable_numerics_unless_told_otherwise() -> None:
     # a fresh process: the first torch import happens under ATen's scalar kernels and
-    # MKL's compatible mode (the same floats on any x86-64 processor), and the cache
+    # MKL's compatible mode (meant to give the same floats on any x86-64 processor), and the cache
     # key's record of them (numerics()) says so before and after
     got = _probe({})
     assert got["capability"] == "DEFAULT" and got["mkl"] == "COMPATIBLE"
