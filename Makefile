@@ -16,7 +16,7 @@ setup: $(BIN)/.installed
 demo: setup
 	$(BIN)/kbsdm demo
 
-# every table of the README's Results section (about 20 min on 2 cores), in out/results/
+# every table of the README's Results section (about 25 min on 2 cores), in out/results/
 results: setup
 	$(BIN)/kbsdm experiment all
 

@@ -22,7 +22,7 @@ from domains.commands.options import add_run_options
 EXPERIMENTS: dict[str, tuple[str, str]] = {
     "all": (
         "domains.commands.experiment_all",
-        "every table of the README's Results section, one run after another (about 20 min)",
+        "every table of the README's Results section, one run after another (about 25 min)",
     ),
     "corpp": (
         "domains.commands.experiment",

@@ -6,7 +6,8 @@ budgets the README and ``docs/experiments/`` quote, one after the other:
 * LCORPP on the real trajectories, full and quarter tracks (``intention``);
 * object-property identification on Sinapov14 (two and three properties)
   and Thomason16 (``objects``);
-* SARP object search, Table 8.1 (``search``);
+* SARP object search, Table 8.1 (``search``) and Fig. 8.5's extra objects
+  (``search-scaling``);
 * the dual-track dialog agent, offline policies at |KB| = 17, 26, 37 and
   the online planner at 65 and 101 (``dialog``).
 
@@ -15,8 +16,8 @@ reported and the others go on), with ``--json`` records written to
 ``OUT/NAME.jsonl``, its figures to ``OUT/NAME/`` and its solved policies
 cached in ``OUT/policies/NAME/`` (a second run reuses them; the work clock
 makes a fresh solve give the same policy anyway).  The summary tables go to
-``OUT/summary.md`` and to the screen.  The full set took 20 minutes on the
-2-core development container (24 Dec 2026); ``--scale 0.05`` runs every part small for a look,
+``OUT/summary.md`` and to the screen.  The full set took about 25 minutes on
+the 2-core development container (24 Dec 2026); ``--scale 0.05`` runs every part small for a look,
 ``--only`` a few of the parts, ``--dry-run`` prints the commands.
 """
 
@@ -66,6 +67,8 @@ PARTS: tuple[Part, ...] = (
          data="mpi", metrics=("accuracy", "cost", "reward")),
     Part("search", "search", 1500, ("--timeout", "30"), data="root", policies=True,
          metrics=("cost", "success")),
+    Part("search-scaling", "search", 1500, ("--timeout", "30", "--extra-objects", "1,2,3"),
+         data="root", policies=True, metrics=("cost", "success")),
     Part("dialog", "dialog", 3000, ("--kb-sizes", "17,26,37", "--timeout", "60"),
          policies=True, metrics=("f1", "success", "reward")),
     Part("dialog-online", "dialog", 500,
