@@ -174,11 +174,12 @@ def run_experiment(args: argparse.Namespace) -> int:
             failed.append(part.name)
             summary += [f"failed with exit status {rc} (records so far: {records})", ""]
             print(f"  {part.name}: failed (exit status {rc})", file=sys.stderr)
-            continue
-        table = _summary(part, records)
-        summary += ["```", *table, "```", ""]
-        print("\n".join(table) + "\n", flush=True)
-    (out / "summary.md").write_text("\n".join(summary))
+        else:
+            table = _summary(part, records)
+            summary += ["```", *table, "```", ""]
+            print("\n".join(table) + "\n", flush=True)
+        # after every part, so that an interrupted run keeps the tables it made
+        (out / "summary.md").write_text("\n".join(summary))
     print(f"records, figures and policies in {out}/; the tables in {out / 'summary.md'}",
           file=sys.stderr)
     if failed:
