@@ -78,10 +78,13 @@ class Perseus:
         archive = VectorArchive(gamma, acts)
         converged = False
         it = 0
+        values = None  # the set's values at B, when known for the current gamma
         while self.n_iterations is None or it < self.n_iterations:
             it += 1
-            clock.charge(CALL * 8 + 0.5 * B.size * len(gamma) + 2 * len(B) * len(gamma))
-            old_v = (B @ gamma.T).max(axis=1)
+            if values is None:
+                clock.charge(CALL * 8 + 0.5 * B.size * len(gamma) + 2 * len(B) * len(gamma))
+                values = (B @ gamma.T).max(axis=1)
+            old_v = values
             # (past the projections' memory budget, each belief over its support)
             fit = backup.projections_fit(k, len(gamma))
             proj = Projections(k, gamma, clock.charge) if fit else None
@@ -116,7 +119,7 @@ class Perseus:
             lower = float((gamma @ k.initial).max())
             clock.report(lower, upper, len(gamma), len(B))
             clock.charge(CALL * 6 + 2 * B.size * len(gamma))
-            now_v = (B @ gamma.T).max(axis=1)
+            now_v = values = (B @ gamma.T).max(axis=1)  # (the next stage's old values too)
             change = float((now_v - old_v).max())
             if upper - lower <= self.gap:
                 converged = True
@@ -135,6 +138,7 @@ class Perseus:
                     break
                 gamma = np.vstack([gamma, alphas[up]])
                 acts = np.concatenate([acts, a_new[up]])
+                values = None
                 archive.add(gamma, acts)
                 lower = float((gamma @ k.initial).max())
                 clock.report(lower, upper, len(gamma), len(B))
