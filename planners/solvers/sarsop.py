@@ -27,6 +27,14 @@ value iteration of the upper bound over the cached belief graph, and policy
 iteration of the finite-state controller the graph defines, whose evaluation
 yields new (valid) alpha vectors for every node at once.
 
+Some models reach only finitely many beliefs (Tiger: 35 once beliefs within
+1e-12 count as one; mini-hall2: 18).  Once a search from the few leaves of
+the belief graph finds that expanding them would leave no belief outside it,
+the graph is a finite MDP and is solved exactly (:meth:`_Run.close_graph`):
+policy iteration over its nodes, the upper bound its value plus the Bellman
+residual over ``1 - discount``, the lower bound the exact value of the
+greedy controller.  The gap closes to rounding in one phase.
+
 Pruning: actions whose upper Q is below the belief's lower bound are never
 sampled (sub-optimal branches), and alpha vectors that are not maximal at any
 belief reachable under not-pruned actions are dropped when the set has grown
@@ -87,6 +95,7 @@ _MAX = np.maximum.reduce
 _MIN = np.minimum.reduce
 _SUM = np.add.reduce
 _ANY = np.logical_or.reduce
+_ALL = np.logical_and.reduce
 
 #: Successor beliefs less likely than this are not added to the belief graph;
 #: their share of an upper-bound backup uses the (valid) FIB/corner bound.
@@ -308,6 +317,8 @@ class _Nodes:
         self.suboptimal: list[np.ndarray | None] = []
         self.index: dict[bytes, int] = {}
         self.cached = 0
+        #: cached look-aheads that left a successor out (below MIN_PROB)
+        self.dropping = 0
         # every node's belief as one CSR matrix, extended as nodes are added
         self._ptr = np.zeros(1, dtype=np.int64)
         self._ind = np.zeros(0, dtype=np.int64)
@@ -357,6 +368,9 @@ class _Nodes:
         return full[np.asarray(which, dtype=np.int64)]
 
 
+#: :meth:`_Run.close_graph` checks the graph for closure only with at most this many leaves
+CLOSE_LEAVES = 8
+
 #: Look-aheads are cached per node while their total size stays below this
 #: many floats (about 400 MB); beyond it they are recomputed on each visit.
 CACHE_FLOATS = 50_000_000
@@ -365,6 +379,21 @@ CACHE_FLOATS = 50_000_000
 #: its total size stays below this many array elements (about 80 MB); only
 #: speed depends on it.
 STEP_FLOATS = 10_000_000
+
+
+def successor_entries(support: IntArray, W: FloatArray
+                      ) -> tuple[IntArray, FloatArray, FloatArray, list[int]]:
+    """Successor beliefs ``W`` (rows, over ``support``) as the graph's node keys read them.
+
+    Every successor's support entries at once (row-major: successor i's
+    entries are those of its row's mask, in order): their states, values
+    and values rounded to 12 decimals (the node key; elementwise, so the
+    same keys as one row at a time), and where each row's entries end.
+    """
+    Wr = np.round(W, 12)
+    r, c = (W > 0).nonzero()
+    ends = np.cumsum(np.bincount(r, minlength=W.shape[0])).tolist()
+    return support[c], W[r, c], Wr[r, c], ends
 
 
 class _Eval:
@@ -428,6 +457,10 @@ class _Run:
         self._root_set: set[int] = set()
         #: whether the close of the gap has been reported (see :meth:`report_close`)
         self._closed = False
+        #: whether the graph has been solved, and its size at the last check
+        #: (see :meth:`close_graph`)
+        self._solved_graph = False
+        self._checked_at = 0
         if cfg.initial_observed and self.block is not None:
             xs = self.block[idx]
             if xs.min() != xs.max():
@@ -548,12 +581,8 @@ class _Run:
             return g
         k = self.k
         idx, val = self.nodes.idx[n], self.nodes.val[n]
-        support, pred = k.predict_support(idx, val)  # (A, len(support))
-        J, nzc, touched = k.joint(support, pred)
-        p = J.sum(axis=0)
+        support, pred, J, nzc, touched, p, kept, drop = self.successors(idx, val)
         act, obs = nzc // k.O, nzc % k.O
-        kept = (p > MIN_PROB).nonzero()[0]
-        drop = (p <= MIN_PROB).nonzero()[0]
         rest = np.zeros(k.A)
         if drop.size:
             jd = J[:, drop]
@@ -571,16 +600,10 @@ class _Run:
         else:
             u0 = np.zeros(0)
         if kept.size:
-            # the rounding of every successor at once (elementwise: the same keys)
-            Wr = np.round(W, 12)
-            # every successor's support entries at once (row-major: successor i's
-            # entries are those of its row's mask, in order), then one slice each
-            r, c = (W > 0).nonzero()
-            s_all, w_all, wr_all = support[c], W[r, c], Wr[r, c]
+            s_all, w_all, wr_all, ends = successor_entries(support, W)
             get = self.nodes.get
             a0 = 0
-            for i, (b0, ui) in enumerate(zip(np.cumsum(np.bincount(r, minlength=kept.size))
-                                             .tolist(), u0.tolist())):
+            for i, (b0, ui) in enumerate(zip(ends, u0.tolist())):
                 ids[i] = get(s_all[a0:b0], w_all[a0:b0], ui, wr_all[a0:b0], views=True)
                 a0 = b0
         self.nodes.stamp[ids] = self.upper.version  # u0: a full read
@@ -596,7 +619,55 @@ class _Run:
             self.nodes.grid[n] = g
             self.nodes.has_grid[n] = True
             self.nodes.cached += size
+            self.nodes.dropping += bool(drop.size)
         return g
+
+    def successors(self, idx: IntArray, val: FloatArray
+                   ) -> tuple[IntArray, FloatArray, FloatArray, IntArray, int,
+                              FloatArray, IntArray, IntArray]:
+        """The unnormalised successors of belief ``b[idx] = val`` (see :class:`_Grid`), uncharged.
+
+        (support, pred, J, the pairs' column codes, the elements touched,
+        the observation probabilities, the kept and the dropped columns.)
+        """
+        k = self.k
+        support, pred = k.predict_support(idx, val)  # (A, len(support))
+        J, nzc, touched = k.joint(support, pred)
+        p = J.sum(axis=0)
+        kept = (p > MIN_PROB).nonzero()[0]
+        drop = (p <= MIN_PROB).nonzero()[0]
+        return support, pred, J, nzc, touched, p, kept, drop
+
+    def reach_closes(self, leaves: IntArray, budget: int) -> bool:
+        """Whether expanding ``leaves`` and what they lead to closes the graph
+        with at most ``budget`` new beliefs.
+
+        A breadth-first search in the order in which :meth:`close_graph`
+        would then expand them (so the same beliefs stand for the rounded
+        keys), reading the graph's keys and adding and charging nothing.
+        """
+        nodes = self.nodes
+        index = nodes.index
+        seen: set[bytes] = set()
+        queue = [(nodes.idx[n], nodes.val[n]) for n in leaves.tolist()]
+        at = 0
+        while at < len(queue):
+            idx, val = queue[at]
+            at += 1
+            support, _, J, _, _, p, kept, drop = self.successors(idx, val)
+            if drop.size:
+                return False
+            s_all, w_all, wr_all, ends = successor_entries(support, (J[:, kept] / p[kept]).T)
+            a0 = 0
+            for b0 in ends:
+                key = s_all[a0:b0].tobytes() + wr_all[a0:b0].tobytes()
+                if key not in index and key not in seen:
+                    if len(seen) >= budget:
+                        return False
+                    seen.add(key)
+                    queue.append((s_all[a0:b0], w_all[a0:b0]))
+                a0 = b0
+        return True
 
     def evaluate(self, n: int, fresh: bool = True) -> _Eval:
         """Look one step ahead of node ``n``.
@@ -815,6 +886,97 @@ class _Run:
         nodes = self.nodes
         return nodes.has_grid[: len(nodes)].nonzero()[0]
 
+    def close_graph(self) -> bool:
+        """Solve the belief graph exactly once it can hold every reachable belief.
+
+        The graph is closed when every node has a cached look-ahead, none of
+        which left a successor out (below :data:`MIN_PROB`): it is then a
+        finite MDP whose optimal value is the POMDP's at each of its beliefs
+        (Tiger, mini-hall2: 35 and 18 beliefs), and :meth:`solve_graph`
+        closes the gap.  Checked when the graph has at most
+        :data:`CLOSE_LEAVES` leaves and has doubled since the last check:
+        a search from the leaves (:meth:`reach_closes`, at most twice as many
+        new beliefs as the graph holds) reads the graph without changing it;
+        only when it finds the reachable set closed are the beliefs added,
+        expanded and the graph solved.  A check that fails charges nothing
+        and changes nothing, so runs on models with unbounded reachable
+        belief sets are what they were without it.  Returns whether the
+        graph was solved.
+        """
+        nodes = self.nodes
+        N = len(nodes)
+        if self._solved_graph or N < 2 * self._checked_at or nodes.dropping:
+            return False
+        leaves = (~nodes.has_grid[:N]).nonzero()[0]
+        if leaves.size > CLOSE_LEAVES:
+            return False
+        self._checked_at = N
+        if not self.reach_closes(leaves, 2 * N):
+            return False
+        n = int(leaves[0]) if leaves.size else N
+        while n < len(nodes):
+            if nodes.grid[n] is None:
+                self.grid(n)
+                if nodes.grid[n] is None:
+                    return False  # (look-ahead cache full)
+            n += 1
+        if nodes.dropping:
+            return False
+        self.solve_graph()
+        return True
+
+    def solve_graph(self) -> None:
+        """Solve the closed belief graph exactly (see :meth:`close_graph`).
+
+        Policy iteration over the graph's nodes (a finite MDP) gives the
+        optimal value ``V`` at every node and a greedy action for each; the
+        nodes' upper bounds become ``V`` plus the Bellman residual over
+        ``1 - discount`` (the contraction bound, so they stay certified
+        whatever the rounding), and the controller playing those actions is
+        evaluated exactly by :meth:`graph_lower` (lower bound).  The gap at
+        the root then closes in one phase instead of by sweeps and trials.
+        """
+        self._solved_graph = True
+        k, nodes = self.k, self.nodes
+        A, gd = k.A, k.discount
+        N = len(nodes)
+        grids = [nodes.grid[n] for n in range(N)]
+        nk = np.array([g.kact.size for g in grids], dtype=np.int64)
+        rows = np.repeat(np.arange(N, dtype=np.int64) * A, nk)
+        rows += np.concatenate([g.kact for g in grids])
+        P = coo_to_csr(rows, np.concatenate([g.ids for g in grids]),
+                       np.concatenate([g.kp for g in grids]), (N * A, N))
+        const = (np.stack([g.rb for g in grids]) + gd * np.stack([g.rest for g in grids])).ravel()
+        Q = (const + gd * (P @ nodes.upper[:N])).reshape(N, A)
+        acts = Q.argmax(axis=1)
+        tol = IMPROVE_TOL * max(1.0, abs(k.v_max), abs(k.v_min))
+        units = CALL * (20 + 4 * N) + 12 * P.nnz
+        V = None
+        for _ in range(4 * N + 10):  # (policy iteration ends far sooner)
+            if self.clock.expired():
+                break
+            sel = np.arange(N, dtype=np.int64) * A + acts
+            Ppi = P[sel]
+            lhs = eye_minus(gd, *csr_entries(Ppi), N)
+            V = np.asarray(spla.spsolve(lhs, const[sel]), dtype=np.float64).ravel()
+            Q = (const + gd * (P @ V)).reshape(N, A)
+            units += CALL * 12 + LU_UNITS * lhs.nnz + 4 * P.nnz
+            better = Q.argmax(axis=1)
+            gain = Q[np.arange(N), better] - Q[np.arange(N), acts]
+            change = gain > tol
+            if not _ANY(change) or not np.all(np.isfinite(V)):
+                break
+            acts = np.where(change, better, acts)
+        self.charge(units)
+        if V is None or not np.all(np.isfinite(V)):
+            return
+        # any V: ||V* - V|| <= ||T V - V|| / (1 - discount) (T a contraction)
+        resid = float(_MAX(np.abs(Q.max(axis=1) - V)))
+        U = V + resid / (1.0 - gd) + 1e-12 * max(1.0, abs(k.v_min), abs(k.v_max))
+        for n in (U < nodes.upper[:N] - IMPROVE_TOL).nonzero()[0].tolist():
+            self.set_upper(n, float(U[n]))
+        self.graph_lower(0, 1, fixed_acts=acts)
+
     def graph_upper(self, iters: int, extra: float = 0.0) -> None:
         """Value iteration of the upper bound over the cached belief graph.
 
@@ -918,7 +1080,8 @@ class _Run:
             nodes.upper[part] = np.minimum(nodes.upper[part], u)
             nodes.stamp[part] = self.upper.version
 
-    def graph_lower(self, iters: int, rounds: int = 1) -> None:
+    def graph_lower(self, iters: int, rounds: int = 1,
+                    fixed_acts: IntArray | None = None) -> None:
         """Policy iteration of a finite-state controller read off the belief graph.
 
         Each cached node is a controller state.  Improvement: the node plays
@@ -932,6 +1095,9 @@ class _Run:
         the nodes whose value improves.  Those nodes and every controller
         state they lead to are then evaluated exactly and added together
         (:meth:`add_controller`), each with its successors as continuations.
+        ``fixed_acts`` (a closed graph, see :meth:`solve_graph`): node ``E[i]``
+        plays ``fixed_acts[i]`` and control always passes to the successor's
+        controller state; the whole controller is evaluated exactly.
         """
         k = self.k
         O, S, gd = k.O, k.S, k.discount
@@ -1002,13 +1168,17 @@ class _Run:
         for _ in range(rounds):
             if self.clock.expired():
                 break
-            cv = colmax_all.copy()
-            cand = p_link * lnode[child]
-            use = cand >= cv[ccols] - tie
-            cv[ccols[use]] = cand[use]
-            q = rb_all + gd * np.bincount(ncol * k.A + act_all, weights=cv,
-                                          minlength=E.size * k.A).reshape(E.size, k.A)
-            acts = q.argmax(axis=1)
+            if fixed_acts is not None:
+                use = np.ones(ccols.size, dtype=bool)
+                acts = fixed_acts
+            else:
+                cv = colmax_all.copy()
+                cand = p_link * lnode[child]
+                use = cand >= cv[ccols] - tie
+                cv[ccols[use]] = cand[use]
+                q = rb_all + gd * np.bincount(ncol * k.A + act_all, weights=cv,
+                                              minlength=E.size * k.A).reshape(E.size, k.A)
+                acts = q.argmax(axis=1)
             # successors: static alpha k encoded as -1-k, then the links to nodes
             succs = np.full((E.size, O), -1, dtype=np.int64)
             ca = (act_all == acts[ncol]).nonzero()[0]
@@ -1052,7 +1222,10 @@ class _Run:
                 Vf *= gd
                 Vf += const
             lnode = np.bincount(owner, weights=Vf * vflat, minlength=E.size)
-        improving = (lnode > base + IMPROVE_TOL).nonzero()[0]
+        # (fixed_acts: the whole controller, evaluated exactly; a truncated
+        # evaluation from the old vectors may not show its gain yet)
+        improving = (np.arange(E.size) if fixed_acts is not None
+                     else (lnode > base + IMPROVE_TOL).nonzero()[0])
         if improving.size == 0 or P is None:
             return
         self.add_controller(improving, succs, acts, P, const, owner, ptr, sup, El)
@@ -1597,6 +1770,9 @@ class _Run:
             rate[kind] = 0.7 * rate[kind] + 0.3 * ((up - lo) - (up2 - lo2)) / max(dt, 1e-6)
             lrate_trials = 0.7 * lrate_trials + 0.3 * (lo2 - lo) / max(dt, 1e-6)
             room = clock.timeout is None or clock.elapsed + t_graph < clock.timeout
+            if cfg.graph_iters and room and self.close_graph():
+                self.report_close()
+                continue
             if (cfg.graph_iters and t_graph * (1 - share) <= share * t_trials
                     and room):
                 t0 = clock.now()
