@@ -368,8 +368,10 @@ class _Nodes:
         return full[np.asarray(which, dtype=np.int64)]
 
 
-#: :meth:`_Run.close_graph` checks the graph for closure only with at most this many leaves
+#: :meth:`_Run.close_graph` checks the graph for closure only with at most this many
+#: leaves, and its search adds at most this many beliefs (and twice the graph's size)
 CLOSE_LEAVES = 8
+CLOSE_SEARCH = 4096
 
 #: Look-aheads are cached per node while their total size stays below this
 #: many floats (about 400 MB); beyond it they are recomputed on each visit.
@@ -896,7 +898,8 @@ class _Run:
         closes the gap.  Checked when the graph has at most
         :data:`CLOSE_LEAVES` leaves and has doubled since the last check:
         a search from the leaves (:meth:`reach_closes`, at most twice as many
-        new beliefs as the graph holds) reads the graph without changing it;
+        new beliefs as the graph holds and :data:`CLOSE_SEARCH`; its work is
+        not charged, so it is kept small) reads the graph without changing it;
         only when it finds the reachable set closed are the beliefs added,
         expanded and the graph solved.  A check that fails charges nothing
         and changes nothing, so runs on models with unbounded reachable
@@ -911,7 +914,7 @@ class _Run:
         if leaves.size > CLOSE_LEAVES:
             return False
         self._checked_at = N
-        if not self.reach_closes(leaves, 2 * N):
+        if not self.reach_closes(leaves, min(2 * N, CLOSE_SEARCH)):
             return False
         n = int(leaves[0]) if leaves.size else N
         while n < len(nodes):
