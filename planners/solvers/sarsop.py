@@ -430,6 +430,10 @@ class _Run:
         self.active = np.ones(k.A, dtype=bool)
         self.n_active = k.A
         self._rows: IntArray | None = None
+        #: the active vectors' rows as one matrix (see :meth:`active_gamma`): a
+        #: buffer whose first ``_ga_n`` rows are ``gamma[active_rows()[:_ga_n]]``
+        self._ga: FloatArray | None = None
+        self._ga_n = 0
         self._by_tag: dict[int, list[int]] | None = None
         self.n_alpha = k.A
         self.block: IntArray | None = None if xi is None else np.asarray(xi, dtype=np.int64)
@@ -511,7 +515,7 @@ class _Run:
             self.charge(CALL * 4 + 2 * na * idx.size)
             if self.n_active == na:
                 return float(_MAX(self.gamma[:na, idx] @ self.nodes.val[n]))
-            return float(_MAX(self.gamma[:na, idx][self.active_rows()] @ self.nodes.val[n]))
+            return float(_MAX(self.active_gamma().take(idx, axis=1) @ self.nodes.val[n]))
         hit = self._lo_cache.get(n)
         if hit is not None and hit[0] == self._lo_version:
             self.charge(hit[2])
@@ -537,7 +541,7 @@ class _Run:
             if self.n_active == self.n_alpha:
                 v = float((self.gamma[: self.n_alpha, idx] @ val).max())
             else:
-                v = float((self.gamma[: self.n_alpha, idx][self.active_rows()] @ val).max())
+                v = float((self.active_gamma().take(idx, axis=1) @ val).max())
         if n in self._root_set:
             self._lo_cache[n] = (self._lo_version, v, units)
         return v
@@ -547,6 +551,35 @@ class _Run:
         if self._rows is None:
             self._rows = np.flatnonzero(self.active[: self.n_alpha])
         return self._rows
+
+    def active_gamma(self) -> FloatArray:
+        """``gamma[active_rows()]``, kept between prunings.
+
+        ``active_gamma().take(cols, axis=1)`` is the C-ordered matrix
+        ``gamma[:n_alpha, cols][active_rows()]`` (same values, same layout,
+        so the same products) with one gather (``[:, cols]`` would give it in
+        Fortran order, which changes the BLAS call).
+
+        Vectors are only appended between prunings, each one active, so the
+        active rows grow by the newest vectors at the end; the rows added
+        since the last call are copied in, not the whole set gathered again.
+        """
+        na, n = self.n_active, self._ga_n
+        ga = self._ga
+        if ga is None or ga.shape[0] < na:
+            grow = np.empty((max(2 * na, 64), self.k.S))
+            if ga is None:
+                n = 0
+            else:
+                grow[:n] = ga[:n]
+            ga = self._ga = grow
+        if n < na:
+            if n == 0:
+                ga[:na] = self.gamma[self.active_rows()]
+            else:  # the newest vectors, all active
+                ga[n:na] = self.gamma[self.n_alpha - (na - n) : self.n_alpha]
+            self._ga_n = na
+        return ga[:na]
 
     def root_bounds(self) -> tuple[float, float]:
         if len(self.roots) > 1:
@@ -794,10 +827,11 @@ class _Run:
             self.charge(CALL * 12 + 0.5 * Gs.size * C + gather * Gs.size + 4 * vals.size)
         else:
             rows = None if self.n_active == self.n_alpha else self.active_rows()
-            # (the columns first, then the rows: the same C-ordered matrix as
-            # gamma[np.ix_(rows, support)], so the same product, gathered faster)
+            # (the active rows kept as one matrix, then the columns: the same
+            # C-ordered matrix as gamma[np.ix_(rows, support)], so the same
+            # product, gathered faster)
             Gs = (self.gamma[: self.n_alpha, g.support] if rows is None
-                  else self.gamma[: self.n_alpha, g.support][rows])
+                  else self.active_gamma().take(g.support, axis=1))
             vals = Gs @ g.J  # (K, A*O)
             best = vals.argmax(axis=0)
             colmax = vals[best, np.arange(C)]
@@ -1596,6 +1630,7 @@ class _Run:
         self.active[: keep.size] = best[keep]
         self.n_active = int(best.sum())
         self._rows = None
+        self._ga_n = 0
         self._by_tag = None
         if self.bsets is not None:
             self.bsets.valid = False
