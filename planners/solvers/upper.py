@@ -42,6 +42,12 @@ __all__ = ["Sawtooth"]
 # method's Python wrapper: the same reductions)
 _MIN = np.minimum.reduce
 _ALL = np.logical_and.reduce
+_AND = np.bitwise_and.reduce
+_OR = np.bitwise_or.reduce
+
+#: ``1 << j`` for the 64 bits of a word (:meth:`Sawtooth._dense_gain`'s belief masks)
+_BIT = np.left_shift(np.uint64(1), np.arange(64, dtype=np.uint64))
+_NOBIT = np.uint64(0)
 
 
 #: Up to this many states the points are also stored densely and evaluated
@@ -127,6 +133,8 @@ class Sawtooth:
         self._pos = np.full(self.S, -1, dtype=np.int64)
         self.ptr = _Grow(np.int64)
         self.ptr.extend(np.zeros(1, dtype=np.int64))
+        #: each point's support size (``ptr[i + 1] - ptr[i]``)
+        self.plen = _Grow(np.int64)
         self.idx = _Grow(np.int64, 4096)
         self.val = _Grow(np.float64, 4096)
         #: ``1 / val`` (the dense read's factors, see :meth:`_dense_gain`)
@@ -242,6 +250,24 @@ class Sawtooth:
         if n == 0 or m == 0:
             return best
         ptr = self.ptr.view()
+        if m <= 64:
+            got = prep.get("b") if prep is not None else None
+            if got is None:
+                # per state: its position in the support (-1 off it) and which
+                # rows are positive there (bit j: row j); the rows with a zero
+                # column appended (column -1 is zero)
+                S = self.S
+                Wz = np.concatenate([W, np.zeros((m, 1))], axis=1)
+                posg = np.full(S, -1, dtype=np.int64)
+                posg[support] = np.arange(support.size)
+                bits = np.zeros(S, dtype=np.uint64)
+                bits[support] = _OR(np.where(W > 0, _BIT[:m, None], _NOBIT), axis=0)
+                got = (posg, bits, Wz)
+                size = Wz.size + 2 * S
+                if prep is not None and self._prepped + size <= PREP_FLOATS:
+                    self._prepped += size
+                    prep["b"] = got
+            return self._gather_bits(*got, m, n, sel, best, ptr)
         got = prep.get("g") if prep is not None else None
         if got is None:
             # the support's positions, and the rows with a zero column appended
@@ -295,6 +321,47 @@ class Sawtooth:
             # a zero column: the same zero as the 2-d gather's column -1)
             ratio = (Wf[np.repeat(jj * width, lens) + pos[self.idx.buf[offs]]]
                      * self.inv.buf[offs])
+            phi = np.minimum.reduceat(ratio, first)
+            np.minimum.at(best, jj, phi * self.delta.buf[ii])
+        return best
+
+    def _gather_bits(self, posg: IntArray, bits: np.ndarray, Wz: FloatArray, m: int, n: int,
+                     sel: IntArray | None, best: FloatArray, ptr: IntArray) -> FloatArray:
+        """:meth:`_gather_gain` for at most 64 rows, with the rows' signs as bit masks.
+
+        ``posg``: the support's positions per state (-1 off it); ``bits``: per
+        state, bit ``j`` set where row ``j`` is positive (none off the
+        support); ``Wz``: the rows with the zero column.  A pair (row, point)
+        is live where the point's three anchors' masks share the row's bit:
+        the pairs :meth:`_gather_gain` keeps, in the same order (by row, then
+        point), with the same products, minima and updates of ``best``.
+        """
+        anchors = self.anchors
+        masks = _BIT[:m, None]
+        plen = self.plen.buf
+        per = max(1, CHUNK // max(1, 4 * m))
+        for c0 in range(0, n, per):
+            if sel is None:  # (the points c0 .. c1 - 1)
+                live = _AND(bits[anchors[:, c0 : min(n, c0 + per)]], axis=0)
+            else:
+                part = sel[c0 : c0 + per]
+                live = _AND(bits[anchors[:, part]], axis=0)
+            if live.size > 16:  # (the masks of the points with a live pair only)
+                nz = live.nonzero()[0]
+                jj, li = (live[nz] & masks).nonzero()
+                li = nz[li]
+            else:
+                jj, li = (live & masks).nonzero()
+            if jj.size == 0:
+                continue
+            ii = (li + c0 if c0 else li) if sel is None else part[li]
+            starts = ptr[ii]
+            lens = plen[ii]
+            first = lens.cumsum() - lens
+            offs = (starts - first).repeat(lens) + np.arange(int(first[-1] + lens[-1]))
+            # the same products b(s) * (1 / b_i(s)) (a state off the support:
+            # column -1, the zero column)
+            ratio = Wz[jj.repeat(lens), posg[self.idx.buf[offs]]] * self.inv.buf[offs]
             phi = np.minimum.reduceat(ratio, first)
             np.minimum.at(best, jj, phi * self.delta.buf[ii])
         return best
@@ -445,6 +512,7 @@ class Sawtooth:
         if inv is not None:
             self.inv.extend(inv)
         self.ptr.push(self.idx.n)
+        self.plen.push(idx.size)
         self.v.push(v)
         self.delta.push(v - float(self.c[idx] @ val))
         a1, a2, a3 = int(idx[0]), int(idx[int(val.argmax())]), int(idx[-1])
