@@ -457,6 +457,8 @@ class _Run:
         self.root_p = np.ones(1)
         # lower_at's cache of the roots' values, valid while _lo_version is unchanged
         self._lo_cache: dict[int, tuple[int, float, float]] = {}
+        #: the same for every node, in lower_at's plain case: (_lo_version, value)
+        self._lo_plain: dict[int, tuple[int, float]] = {}
         self._lo_version = 0
         #: counts prunings (they renumber the vectors; see best_at's cache)
         self._epoch = 0
@@ -507,15 +509,24 @@ class _Run:
         The roots' values are cached until the vector set changes (the
         ``initial_observed`` roots are read several times per trial); a hit
         charges the work of the product it saves, so work-clock runs are the
-        same with or without the cache.
+        same with or without the cache.  Without observable blocks and with
+        one root, every node's last value is kept the same way (a trial reads
+        each belief of its path twice, on the way down and at its backup,
+        often with no vector added in between).
         """
-        if self._plain:  # one root, no observable blocks: the product below, uncached
+        if self._plain:  # one root, no observable blocks: the product below
             idx = self.nodes.idx[n]
             na = self.n_alpha
             self.charge(CALL * 4 + 2 * na * idx.size)
+            hit = self._lo_plain.get(n)
+            if hit is not None and hit[0] == self._lo_version:
+                return hit[1]
             if self.n_active == na:
-                return float(_MAX(self.gamma[:na, idx] @ self.nodes.val[n]))
-            return float(_MAX(self.active_gamma().take(idx, axis=1) @ self.nodes.val[n]))
+                v = float(_MAX(self.gamma[:na, idx] @ self.nodes.val[n]))
+            else:
+                v = float(_MAX(self.active_gamma().take(idx, axis=1) @ self.nodes.val[n]))
+            self._lo_plain[n] = (self._lo_version, v)
+            return v
         hit = self._lo_cache.get(n)
         if hit is not None and hit[0] == self._lo_version:
             self.charge(hit[2])
