@@ -250,6 +250,8 @@ class Sawtooth:
         if n == 0 or m == 0:
             return best
         ptr = self.ptr.view()
+        if m == 1:
+            return self._gather_one(support, W[0], n, sel, best, ptr)
         if m <= 64:
             got = prep.get("b") if prep is not None else None
             if got is None:
@@ -323,6 +325,41 @@ class Sawtooth:
                      * self.inv.buf[offs])
             phi = np.minimum.reduceat(ratio, first)
             np.minimum.at(best, jj, phi * self.delta.buf[ii])
+        return best
+
+    def _gather_one(self, support: IntArray, b: FloatArray, n: int, sel: IntArray | None,
+                    best: FloatArray, ptr: IntArray) -> FloatArray:
+        """:meth:`_gather_bits` for one belief ``b`` (over ``support``).
+
+        The belief is spread over the states' work array (zero off its
+        support), which gives the same tests of the anchors (positive there)
+        and the same factors ``b(s)`` (the zero column's zeros off the
+        support) without the per-state masks and positions.
+        """
+        w = self._work
+        w[support] = b
+        try:
+            anchors = self.anchors
+            plen = self.plen.buf
+            per = max(1, CHUNK // 4)
+            for c0 in range(0, n, per):
+                if sel is None:
+                    live = _ALL(w[anchors[:, c0 : min(n, c0 + per)]] > 0, axis=0)
+                else:
+                    part = sel[c0 : c0 + per]
+                    live = _ALL(w[anchors[:, part]] > 0, axis=0)
+                li = live.nonzero()[0]
+                if li.size == 0:
+                    continue
+                ii = (li + c0 if c0 else li) if sel is None else part[li]
+                starts = ptr[ii]
+                lens = plen[ii]
+                first = lens.cumsum() - lens
+                offs = (starts - first).repeat(lens) + np.arange(int(first[-1] + lens[-1]))
+                phi = np.minimum.reduceat(w[self.idx.buf[offs]] * self.inv.buf[offs], first)
+                np.minimum.at(best, np.zeros(ii.size, dtype=np.intp), phi * self.delta.buf[ii])
+        finally:
+            w[support] = 0.0
         return best
 
     def _gather_bits(self, posg: IntArray, bits: np.ndarray, Wz: FloatArray, m: int, n: int,
