@@ -232,7 +232,7 @@ class _Grid:
 
     __slots__ = ("J", "W", "act", "best", "by_act", "hull", "id_list", "ids", "kact", "kept",
                  "kp", "obs", "p", "parts", "rb", "rest", "saw", "steps", "support", "zo",
-                 "cols", "qc")
+                 "cols", "qc", "ql")
 
     def __init__(self, support: IntArray, J: FloatArray, p: FloatArray, kept: IntArray,
                  ids: IntArray, rest: FloatArray, rb: FloatArray, act: IntArray,
@@ -267,6 +267,9 @@ class _Grid:
         self.cols: IntArray | None = None
         #: ``rb + discount * rest``, the upper-bound sweep's constant (first use)
         self.qc: FloatArray | None = None
+        #: (colmax, ql) of the last :meth:`_Run.evaluate`: its lower-bound Q values,
+        #: kept while :meth:`_Run._best_flat` returns the same (read-only) colmax
+        self.ql: tuple[FloatArray, FloatArray] | None = None
 
     def of_act(self, a: int) -> tuple[IntArray, IntArray, FloatArray, IntArray, IntArray]:
         """Action ``a``'s share of the look-ahead, formed once per (grid, action).
@@ -337,23 +340,66 @@ class _Nodes:
         key = idx.tobytes() + (np.round(val, 12) if rounded is None else rounded).tobytes()
         n = self.index.get(key)
         if n is None:
-            n = len(self.idx)
-            self.index[key] = n
             if views:
                 idx, val = idx.copy(), val.copy()
-            self.idx.append(idx)
-            self.val.append(val)
-            if n == self.upper.shape[0]:
-                self.upper = np.concatenate([self.upper, np.zeros(n)])
-                self.slot = np.concatenate([self.slot, np.full(n, -1, dtype=np.int64)])
-                self.stamp = np.concatenate([self.stamp, np.zeros(n, dtype=np.int64)])
-                self.has_grid = np.concatenate([self.has_grid, np.zeros(n, dtype=bool)])
-            self.upper[n] = upper
-            self.grid.append(None)
-            self.suboptimal.append(None)
+            n = self._add(key, idx, val, upper)
         else:
             self.upper[n] = min(self.upper[n], upper)
         return n
+
+    def _add(self, key: bytes, idx: IntArray, val: FloatArray, upper: float) -> int:
+        """Add the node of key ``key`` (new), belief ``b[idx] = val`` (arrays it keeps)."""
+        n = len(self.idx)
+        self.index[key] = n
+        self.idx.append(idx)
+        self.val.append(val)
+        if n == self.upper.shape[0]:
+            self._grow(n)
+        self.upper[n] = upper
+        self.grid.append(None)
+        self.suboptimal.append(None)
+        return n
+
+    def _grow(self, n: int) -> None:
+        """Double the per-node arrays (``n`` nodes held)."""
+        self.upper = np.concatenate([self.upper, np.zeros(n)])
+        self.slot = np.concatenate([self.slot, np.full(n, -1, dtype=np.int64)])
+        self.stamp = np.concatenate([self.stamp, np.zeros(n, dtype=np.int64)])
+        self.has_grid = np.concatenate([self.has_grid, np.zeros(n, dtype=bool)])
+
+    def get_all(self, s_all: IntArray, w_all: FloatArray, wr_all: FloatArray,
+                ends: list[int], uppers: list[float]) -> IntArray:
+        """:meth:`get` of every successor of :func:`successor_entries`, in order.
+
+        Successor ``i`` is entries ``ends[i - 1]:ends[i]`` of the arrays, with
+        upper bound ``uppers[i]``.  Its key is sliced from the bytes of the
+        whole arrays (the same bytes as its views' ``tobytes``); a new node
+        keeps copies of its entries, as ``get(..., views=True)`` does.
+        """
+        sb, wb = s_all.tobytes(), wr_all.tobytes()
+        si, wi = s_all.itemsize, wr_all.itemsize
+        index, idx_l, val_l, grid_l, sub_l = self.index, self.idx, self.val, self.grid, self.suboptimal
+        out = []
+        a0 = 0
+        for b0, ui in zip(ends, uppers):
+            key = sb[si * a0 : si * b0] + wb[wi * a0 : wi * b0]
+            n = index.get(key)
+            if n is None:  # (_add, inline)
+                n = len(idx_l)
+                index[key] = n
+                idx_l.append(s_all[a0:b0].copy())
+                val_l.append(w_all[a0:b0].copy())
+                if n == self.upper.shape[0]:
+                    self._grow(n)
+                self.upper[n] = ui
+                grid_l.append(None)
+                sub_l.append(None)
+            else:
+                upper = self.upper
+                upper[n] = min(upper[n], ui)
+            out.append(n)
+            a0 = b0
+        return np.array(out, dtype=np.int64)
 
     def matrix(self, S: int, which: IntArray) -> sp.csr_array:
         """The beliefs of nodes ``which`` as rows of a CSR matrix (n, S)."""
@@ -636,7 +682,6 @@ class _Run:
                                (self.upper.H[:, support] @ jd).max(axis=0))
             np.add.at(rest, act[drop], bound)
         first_time = self.nodes.grid[n] is None and len(self.nodes.idx) > 0
-        ids = np.empty(kept.size, dtype=np.int64)
         W = (J[:, kept] / p[kept]).T
         hull = None
         if kept.size:
@@ -646,12 +691,9 @@ class _Run:
         else:
             u0 = np.zeros(0)
         if kept.size:
-            s_all, w_all, wr_all, ends = successor_entries(support, W)
-            get = self.nodes.get
-            a0 = 0
-            for i, (b0, ui) in enumerate(zip(ends, u0.tolist())):
-                ids[i] = get(s_all[a0:b0], w_all[a0:b0], ui, wr_all[a0:b0], views=True)
-                a0 = b0
+            ids = self.nodes.get_all(*successor_entries(support, W), u0.tolist())
+        else:
+            ids = np.empty(0, dtype=np.int64)
         self.nodes.stamp[ids] = self.upper.version  # u0: a full read
         g = _Grid(support, J, p, kept, ids, rest, k.R[:, idx] @ val, act, obs, W)
         if hull is not None:
@@ -741,7 +783,12 @@ class _Run:
         qu = g.rb + k.discount * (np.bincount(g.kact, weights=g.kp * u, minlength=k.A) + g.rest)
         # lower: best alpha vector at every successor, at once
         best, colmax = self._best_flat(g, 1.0) if self.block is None else self.best_at(g)
-        ql = g.rb + k.discount * np.bincount(g.act, weights=colmax, minlength=k.A)
+        got = g.ql
+        if got is not None and got[0] is colmax:  # (the same read-only colmax: the same ql)
+            ql = got[1]
+        else:
+            ql = g.rb + k.discount * np.bincount(g.act, weights=colmax, minlength=k.A)
+            g.ql = (colmax, ql)
         self.charge(CALL * 12 + 2 * self.n_alpha)
         return _Eval(g, qu, ql, u, colmax, best)
 
@@ -845,7 +892,10 @@ class _Run:
                   else self.active_gamma().take(g.support, axis=1))
             vals = Gs @ g.J  # (K, A*O)
             best = vals.argmax(axis=0)
-            colmax = vals[best, np.arange(C)]
+            ar = g.cols
+            if ar is None:
+                ar = g.cols = np.arange(C)
+            colmax = vals[best, ar]
             if rows is not None:
                 best = rows[best]
             self.charge(CALL * 12 + 0.5 * Gs.size * C + gather * Gs.size + 3 * vals.size)
@@ -1105,6 +1155,8 @@ class _Run:
         Batched, and round-robin over the leaves from one phase to the next.
         """
         nodes = self.nodes
+        S = self.k.S
+        where = None  # (positions in the support per state, formed on first use)
         mask = np.ones(len(nodes), dtype=bool)
         mask[E] = False
         leaves = np.flatnonzero(mask)
@@ -1117,13 +1169,26 @@ class _Run:
                 return
             part = leaves[c0 : c0 + chunk].tolist()
             idxs = [nodes.idx[n] for n in part]
-            self.charge(CALL * (10 + len(part) // 4) + 8 * sum(x.size for x in idxs))
+            sizes = [x.size for x in idxs]
+            self.charge(CALL * (10 + len(part) // 4) + 8 * sum(sizes))
             flat = np.concatenate(idxs)
-            support = np.unique(flat)
+            if S <= 64 * flat.size + 4096:
+                # (np.unique's sorted states and searchsorted's positions, by a
+                # mark per state instead of a sort, as Kernel.predict_support)
+                seen = np.zeros(S, dtype=bool)
+                seen[flat] = True
+                support = seen.nonzero()[0]
+                if where is None:
+                    where = np.empty(S, dtype=np.int64)
+                where[support] = np.arange(support.size)
+                at = where[flat]
+            else:
+                support = np.unique(flat)
+                at = np.searchsorted(support, flat)
             W = np.zeros((len(part), support.size))
             # (every leaf's row at once: the same entries as one row at a time)
-            rows = np.repeat(np.arange(len(part)), [x.size for x in idxs])
-            W[rows, np.searchsorted(support, flat)] = np.concatenate([nodes.val[n] for n in part])
+            rows = np.repeat(np.arange(len(part)), sizes)
+            W[rows, at] = np.concatenate([nodes.val[n] for n in part])
             u = self.upper.values(support, W, int(nodes.stamp[part].min()))
             nodes.upper[part] = np.minimum(nodes.upper[part], u)
             nodes.stamp[part] = self.upper.version
