@@ -503,8 +503,10 @@ class _Run:
         self.root_p = np.ones(1)
         # lower_at's cache of the roots' values, valid while _lo_version is unchanged
         self._lo_cache: dict[int, tuple[int, float, float]] = {}
-        #: the same for every node, in lower_at's plain case: (_lo_version, value)
-        self._lo_plain: dict[int, tuple[int, float]] = {}
+        #: the same for every node, in lower_at's plain case: the values read at
+        #: _lo_version ``_lo_plain_at`` (only those: the dict is cleared when it changes)
+        self._lo_plain: dict[int, float] = {}
+        self._lo_plain_at = -1
         self._lo_version = 0
         #: counts prunings (they renumber the vectors; see best_at's cache)
         self._epoch = 0
@@ -564,14 +566,19 @@ class _Run:
             idx = self.nodes.idx[n]
             na = self.n_alpha
             self.charge(CALL * 4 + 2 * na * idx.size)
-            hit = self._lo_plain.get(n)
-            if hit is not None and hit[0] == self._lo_version:
-                return hit[1]
+            got = self._lo_plain
+            if self._lo_plain_at != self._lo_version:  # (older values: all stale)
+                got.clear()
+                self._lo_plain_at = self._lo_version
+            else:
+                v = got.get(n)
+                if v is not None:
+                    return v
             if self.n_active == na:
                 v = float(_MAX(self.gamma[:na, idx] @ self.nodes.val[n]))
             else:
                 v = float(_MAX(self.active_gamma().take(idx, axis=1) @ self.nodes.val[n]))
-            self._lo_plain[n] = (self._lo_version, v)
+            got[n] = v
             return v
         hit = self._lo_cache.get(n)
         if hit is not None and hit[0] == self._lo_version:
