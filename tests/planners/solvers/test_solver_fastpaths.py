@@ -146,3 +146,34 @@ def test_fib_step_on_m_stack_is_the_per_action_step(seed: int) -> None:
     from planners.solvers.bounds import _fib_step
 
     assert _fib_step(k, Q).tobytes() == ref.tobytes()
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_kept_active_matrix_and_node_value_cache_change_nothing(
+        seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The active vectors kept as one matrix between prunings and the per-node cache of
+    ``lower_at`` give the run of the plain gathers and products, bit for bit."""
+    m = _model(seed)
+    got = solve(m, "sarsop", timeout=0.3, clock="work")
+    pruned: list[int] = []
+    orig_prune = sarsop_mod._Run.prune
+
+    def counted(self: sarsop_mod._Run, final: bool = False) -> None:
+        pruned.append(int(final))
+        orig_prune(self, final)
+
+    orig_lower = sarsop_mod._Run.lower_at
+
+    def uncached(self: sarsop_mod._Run, n: int) -> float:
+        self._lo_plain.clear()
+        return orig_lower(self, n)
+
+    monkeypatch.setattr(sarsop_mod._Run, "prune", counted)
+    monkeypatch.setattr(sarsop_mod._Run, "lower_at", uncached)
+    monkeypatch.setattr(sarsop_mod._Run, "active_gamma",
+                        lambda self: self.gamma[: self.n_alpha][self.active_rows()])
+    ref = solve(m, "sarsop", timeout=0.3, clock="work")
+    assert pruned.count(0) >= 1  # prunings during the run: the active set was a subset
+    assert got.trace == ref.trace and got.work == ref.work
+    assert np.array_equal(got.policy.alphas, ref.policy.alphas)
+    assert np.array_equal(got.policy.actions, ref.policy.actions)

@@ -47,10 +47,13 @@ def test_gather_equals_full_tensor_and_formula(seed: int, monkeypatch: pytest.Mo
     saw, points, rng = _setup(seed)
     S = saw.S
     # beliefs over a part of the states (some points inside, some not) and over all
-    for width in (8, 20, S):
+    # (rows: one belief, a few, 64 and 65: the read's one-belief, per-state bit-mask and
+    # general gathers, whose boundary is 64 rows)
+    for width, m in ((8, 7), (20, 7), (S, 7), (20, 1), (S, 1), (20, 64), (20, 65)):
         support = np.sort(rng.choice(S, size=width, replace=False)).astype(np.int64)
-        W = rng.random((7, width)) + 0.01
-        W[:, ::3] *= rng.random((7, W[:, ::3].shape[1])) < 0.5  # zeros inside the support
+        W = rng.random((m, width)) + 0.01
+        W[:, ::3] *= rng.random((m, W[:, ::3].shape[1])) < 0.5  # zeros inside the support
+        W[:, 0] = np.maximum(W[:, 0], 0.01)  # (no row all zero)
         W /= W.sum(axis=1, keepdims=True)
         sel = np.flatnonzero(rng.random(len(saw)) < 0.5)
         monkeypatch.setattr(upper, "GATHER_FILL", 2.0)  # always gather
