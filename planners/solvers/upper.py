@@ -50,6 +50,16 @@ _BIT = np.left_shift(np.uint64(1), np.arange(64, dtype=np.uint64))
 _NOBIT = np.uint64(0)
 
 
+def _entries(ii: IntArray, ptr: IntArray, plen: IntArray
+             ) -> tuple[IntArray, IntArray, IntArray]:
+    """Points ``ii``'s stored entries, concatenated: (their counts, where each
+    point's run starts in the concatenation, the entries' offsets in the store)."""
+    lens = plen[ii]
+    first = lens.cumsum() - lens
+    offs = (ptr[ii] - first).repeat(lens) + np.arange(int(first[-1] + lens[-1]))
+    return lens, first, offs
+
+
 #: Up to this many states the points are also stored densely and evaluated
 #: with contiguous array operations (beliefs there usually have wide supports).
 DENSE_S = 512
@@ -352,10 +362,7 @@ class Sawtooth:
                 if li.size == 0:
                     continue
                 ii = (li + c0 if c0 else li) if sel is None else part[li]
-                starts = ptr[ii]
-                lens = plen[ii]
-                first = lens.cumsum() - lens
-                offs = (starts - first).repeat(lens) + np.arange(int(first[-1] + lens[-1]))
+                lens, first, offs = _entries(ii, ptr, plen)
                 phi = np.minimum.reduceat(w[self.idx.buf[offs]] * self.inv.buf[offs], first)
                 np.minimum.at(best, np.zeros(ii.size, dtype=np.intp), phi * self.delta.buf[ii])
         finally:
@@ -392,10 +399,7 @@ class Sawtooth:
             if jj.size == 0:
                 continue
             ii = (li + c0 if c0 else li) if sel is None else part[li]
-            starts = ptr[ii]
-            lens = plen[ii]
-            first = lens.cumsum() - lens
-            offs = (starts - first).repeat(lens) + np.arange(int(first[-1] + lens[-1]))
+            lens, first, offs = _entries(ii, ptr, plen)
             # the same products b(s) * (1 / b_i(s)) (a state off the support:
             # column -1, the zero column)
             ratio = Wz[jj.repeat(lens), posg[self.idx.buf[offs]]] * self.inv.buf[offs]
