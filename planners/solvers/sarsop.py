@@ -57,7 +57,7 @@ of valid upper values (or FIB); nothing is extrapolated.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -376,29 +376,16 @@ class _Nodes:
         whole arrays (the same bytes as its views' ``tobytes``); a new node
         keeps copies of its entries, as ``get(..., views=True)`` does.
         """
-        sb, wb = s_all.tobytes(), wr_all.tobytes()
-        si, wi = s_all.itemsize, wr_all.itemsize
-        index, idx_l, val_l, grid_l, sub_l = self.index, self.idx, self.val, self.grid, self.suboptimal
+        index = self.index
         out = []
-        a0 = 0
-        for b0, ui in zip(ends, uppers):
-            key = sb[si * a0 : si * b0] + wb[wi * a0 : wi * b0]
+        for (a0, b0, key), ui in zip(successor_keys(s_all, wr_all, ends), uppers):
             n = index.get(key)
-            if n is None:  # (_add, inline)
-                n = len(idx_l)
-                index[key] = n
-                idx_l.append(s_all[a0:b0].copy())
-                val_l.append(w_all[a0:b0].copy())
-                if n == self.upper.shape[0]:
-                    self._grow(n)
-                self.upper[n] = ui
-                grid_l.append(None)
-                sub_l.append(None)
+            if n is None:
+                n = self._add(key, s_all[a0:b0].copy(), w_all[a0:b0].copy(), ui)
             else:
                 upper = self.upper
                 upper[n] = min(upper[n], ui)
             out.append(n)
-            a0 = b0
         return np.array(out, dtype=np.int64)
 
     def matrix(self, S: int, which: IntArray) -> sp.csr_array:
@@ -442,6 +429,22 @@ def successor_entries(support: IntArray, W: FloatArray
     r, c = (W > 0).nonzero()
     ends = np.cumsum(np.bincount(r, minlength=W.shape[0])).tolist()
     return support[c], W[r, c], Wr[r, c], ends
+
+
+def successor_keys(s_all: IntArray, wr_all: FloatArray, ends: list[int]
+                   ) -> Iterator[tuple[int, int, bytes]]:
+    """Each successor of :func:`successor_entries`: (its first entry, its end, its node key).
+
+    The key is the bytes of its states then of its rounded values (what
+    :meth:`_Nodes.get` forms from them), sliced from the bytes of the whole
+    arrays.
+    """
+    sb, wb = s_all.tobytes(), wr_all.tobytes()
+    si, wi = s_all.itemsize, wr_all.itemsize
+    a0 = 0
+    for b0 in ends:
+        yield a0, b0, sb[si * a0 : si * b0] + wb[wi * a0 : wi * b0]
+        a0 = b0
 
 
 class _Eval:
@@ -753,15 +756,12 @@ class _Run:
             if drop.size:
                 return False
             s_all, w_all, wr_all, ends = successor_entries(support, (J[:, kept] / p[kept]).T)
-            a0 = 0
-            for b0 in ends:
-                key = s_all[a0:b0].tobytes() + wr_all[a0:b0].tobytes()
+            for a0, b0, key in successor_keys(s_all, wr_all, ends):
                 if key not in index and key not in seen:
                     if len(seen) >= budget:
                         return False
                     seen.add(key)
                     queue.append((s_all[a0:b0], w_all[a0:b0]))
-                a0 = b0
         return True
 
     def evaluate(self, n: int, fresh: bool = True) -> _Eval:
