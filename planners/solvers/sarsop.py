@@ -320,7 +320,9 @@ class _Nodes:
         self.suboptimal: list[np.ndarray | None] = []
         self.index: dict[bytes, int] = {}
         self.cached = 0
-        #: cached look-aheads that left a successor out (below MIN_PROB)
+        #: cached look-aheads (nodes with ``has_grid``), and those of them that
+        #: left a successor out (below MIN_PROB)
+        self.n_grid = 0
         self.dropping = 0
         # every node's belief as one CSR matrix, extended as nodes are added
         self._ptr = np.zeros(1, dtype=np.int64)
@@ -716,6 +718,7 @@ class _Run:
         if first_time and self.nodes.cached + size <= CACHE_FLOATS:
             self.nodes.grid[n] = g
             self.nodes.has_grid[n] = True
+            self.nodes.n_grid += 1
             self.nodes.cached += size
             self.nodes.dropping += bool(drop.size)
         return g
@@ -1010,11 +1013,10 @@ class _Run:
         """
         nodes = self.nodes
         N = len(nodes)
-        if self._solved_graph or N < 2 * self._checked_at or nodes.dropping:
+        if (self._solved_graph or N < 2 * self._checked_at or nodes.dropping
+                or N - nodes.n_grid > CLOSE_LEAVES):
             return False
         leaves = (~nodes.has_grid[:N]).nonzero()[0]
-        if leaves.size > CLOSE_LEAVES:
-            return False
         self._checked_at = N
         if not self.reach_closes(leaves, min(2 * N, CLOSE_SEARCH)):
             return False
