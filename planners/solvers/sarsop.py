@@ -332,21 +332,16 @@ class _Nodes:
     def __len__(self) -> int:
         return len(self.idx)
 
-    def get(self, idx: IntArray, val: FloatArray, upper: float,
-            rounded: FloatArray | None = None, views: bool = False) -> int:
-        """The node of belief ``b[idx] = val`` (added if new); ``rounded``: ``np.round(val, 12)``.
+    def get(self, idx: IntArray, val: FloatArray, upper: float) -> int:
+        """The node of belief ``b[idx] = val`` (added if new; it keeps these arrays).
 
-        ``views``: ``idx`` and ``val`` are views into larger arrays; a new node
-        keeps copies of them (arrays of its own, as a fancy index forms them).
+        (The look-aheads' successors go through :meth:`get_all`.)
         """
-        key = idx.tobytes() + (np.round(val, 12) if rounded is None else rounded).tobytes()
+        key = idx.tobytes() + np.round(val, 12).tobytes()
         n = self.index.get(key)
         if n is None:
-            if views:
-                idx, val = idx.copy(), val.copy()
-            n = self._add(key, idx, val, upper)
-        else:
-            self.upper[n] = min(self.upper[n], upper)
+            return self._add(key, idx, val, upper)
+        self.upper[n] = min(self.upper[n], upper)
         return n
 
     def _add(self, key: bytes, idx: IntArray, val: FloatArray, upper: float) -> int:

@@ -364,7 +364,7 @@ class Sawtooth:
                 ii = (li + c0 if c0 else li) if sel is None else part[li]
                 lens, first, offs = _entries(ii, ptr, plen)
                 phi = np.minimum.reduceat(w[self.idx.buf[offs]] * self.inv.buf[offs], first)
-                np.minimum.at(best, np.zeros(ii.size, dtype=np.intp), phi * self.delta.buf[ii])
+                best[0] = min(best[0], float(_MIN(phi * self.delta.buf[ii])))
         finally:
             w[support] = 0.0
         return best
