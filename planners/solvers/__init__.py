@@ -18,7 +18,9 @@ What ``lower`` and ``upper`` mean per solver:
   ``b0``.
 
 Only :mod:`engine.model`, :mod:`engine.belief`, :mod:`engine.errors`,
-:mod:`engine.spaces`, :mod:`planners.policy`, numpy and scipy are imported here.
+:mod:`engine.spaces`, :mod:`planners.policy`, numpy and scipy are imported here
+(and threadpoolctl, by work-clock solves: see
+:func:`~planners.solvers.base.one_blas_thread_on_work_clock`).
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ from planners.solvers.base import (
     SolveResult,
     charge_kernel,
     check_discount,
+    one_blas_thread_on_work_clock,
 )
 from planners.solvers.bounds import blind_values, fib_values, qmdp_values
 from planners.solvers.pbvi import PBVI
@@ -79,6 +82,7 @@ class _QBound:
     def _values(self, k: Kernel, clock: ProgressClock) -> np.ndarray:
         raise NotImplementedError
 
+    @one_blas_thread_on_work_clock
     def solve(self, model: POMDP) -> SolveResult:
         check_discount(model, self.name)
         clock = ProgressClock(self.timeout, self.progress, kind=self.clock)

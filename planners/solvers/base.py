@@ -14,9 +14,11 @@ would be infinite, so :func:`check_discount` raises :class:`SolverError`.
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any, TypeVar
 
 import numpy as np
 import scipy.sparse as sp
@@ -40,6 +42,7 @@ __all__ = [
     "csr_kernel",
     "eye_minus",
     "matvec",
+    "one_blas_thread_on_work_clock",
 ]
 
 #: Numerical slack: a new alpha vector or upper-bound point is kept only if it
@@ -109,6 +112,43 @@ CLOCKS = ("wall", "cpu", "work")
 #: ``t`` s does roughly what ``t`` CPU seconds do there; the rate is fixed so
 #: that the same model and settings give the same result on every machine.
 WORK_RATE = 1e9
+
+_Solve = TypeVar("_Solve", bound=Callable[..., Any])
+
+#: threadpoolctl's controller of the BLAS libraries numpy and scipy loaded,
+#: made at the first work-clock solve (when both are loaded).
+_BLAS_CONTROLLER: Any = None
+
+
+def one_blas_thread_on_work_clock(solve: _Solve) -> _Solve:
+    """Run a solver's ``solve(model)`` on one BLAS thread when its clock is ``"work"``.
+
+    A multi-threaded BLAS splits a matrix product's sums by its thread
+    count, so with OpenBLAS's default (one thread per core) a few final
+    alpha vectors differ in their last bit between machines with different
+    core counts (zmdp-hallway2: 5 of 1308 by 1e-17, 2 threads against 1), and
+    a tie can then go the other way.  The work clock promises the same
+    result on every machine, so its solves run single-threaded (on the
+    2-core development container 5 % more wall time on RockSample (7,8),
+    TagAvoid and Hallway2, half the CPU time).  The wall and CPU clocks
+    leave BLAS as the environment set it.  Processor-specific BLAS kernels
+    can still round differently; this removes only the thread count.
+    """
+
+    @functools.wraps(solve)
+    def wrapped(self: Any, *args: Any, **kwargs: Any) -> Any:
+        if getattr(self, "clock", None) != "work":
+            return solve(self, *args, **kwargs)
+        global _BLAS_CONTROLLER
+        if _BLAS_CONTROLLER is None:
+            from threadpoolctl import ThreadpoolController
+
+            _BLAS_CONTROLLER = ThreadpoolController()
+        with _BLAS_CONTROLLER.limit(limits=1, user_api="blas"):
+            return solve(self, *args, **kwargs)
+
+    return wrapped  # type: ignore[return-value]
+
 
 #: Work units charged per numpy call (its fixed interpreter/dispatch cost);
 #: the solvers charge ``CALL * calls + elements`` for each step they take.

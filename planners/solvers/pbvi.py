@@ -32,6 +32,7 @@ from planners.solvers.base import (
     VectorArchive,
     charge_kernel,
     check_discount,
+    one_blas_thread_on_work_clock,
 )
 from planners.solvers.bounds import blind_values, fib_values
 from planners.solvers.sampling import successor
@@ -125,6 +126,7 @@ class PBVI:
         cap = max(1, min(budget // (2 * k.S), math.isqrt(budget)))
         return cap if self.timeout is not None else min(cap, UNTIMED_BELIEFS)
 
+    @one_blas_thread_on_work_clock
     def solve(self, model: POMDP) -> SolveResult:
         check_discount(model, "pbvi")
         clock = ProgressClock(self.timeout, self.progress, kind=self.clock)

@@ -34,6 +34,7 @@ from planners.solvers.base import (
     VectorArchive,
     charge_kernel,
     check_discount,
+    one_blas_thread_on_work_clock,
 )
 from planners.solvers.bounds import blind_values, fib_values
 from planners.solvers.sampling import random_walk_beliefs
@@ -61,6 +62,7 @@ class Perseus:
     tol: float = 1e-9
     clock: str = "wall"
 
+    @one_blas_thread_on_work_clock
     def solve(self, model: POMDP) -> SolveResult:
         check_discount(model, "perseus")
         clock = ProgressClock(self.timeout, self.progress, kind=self.clock)

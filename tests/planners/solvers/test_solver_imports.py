@@ -1,4 +1,7 @@
-"""planners/solvers imports only the model types, numpy and scipy (STYLE.md, module boundaries)."""
+"""planners/solvers imports only the model types, numpy and scipy (STYLE.md, module boundaries).
+
+(And threadpoolctl, which pins BLAS to one thread in work-clock solves.)
+"""
 
 from __future__ import annotations
 
@@ -8,7 +11,7 @@ from pathlib import Path
 
 SOLVERS = Path(__file__).resolve().parents[3] / "planners" / "solvers"
 ALLOWED = ("engine.model", "engine.belief", "engine.errors", "engine.spaces", "planners.policy",
-           "planners.solvers", "numpy", "scipy", "torch", "__future__")
+           "planners.solvers", "numpy", "scipy", "torch", "threadpoolctl", "__future__")
 STDLIB_OK = set(sys.stdlib_module_names)
 FORBIDDEN = ("clingo", "problog", "engine.compile", "engine.asp")
 
