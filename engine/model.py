@@ -76,6 +76,16 @@ def _row_sums(m: Matrix) -> FloatArray:
     return np.asarray(m.sum(axis=1)).ravel()
 
 
+def _finite_rows(m: Matrix) -> FloatArray:
+    """Whether each row of ``m`` holds only finite entries (NaN and inf are not probabilities)."""
+    if sp.issparse(m):
+        c = m.tocoo()
+        ok = np.ones(m.shape[0], dtype=bool)
+        ok[c.row[~np.isfinite(c.data)]] = False
+        return ok
+    return np.all(np.isfinite(m), axis=1)
+
+
 def _min_value(m: Matrix) -> float:
     if sp.issparse(m):
         return float(m.data.min()) if m.nnz else 0.0
@@ -292,6 +302,15 @@ class POMDP:
                         f"{kind} matrix of action `{self.actions.label(a)}` must have "
                         f"shape ({S}, {cols}), actual {m.shape}"
                     )
+                finite = _finite_rows(m)
+                if not finite.all():
+                    s = int(np.nonzero(~finite)[0][0])
+                    what = "next state" if kind == "observation" else "state"
+                    raise self._fail(
+                        f"{kind} probabilities include a non-finite entry (nan or inf)",
+                        kind, a, s,
+                        f"action `{self.actions.label(a)}`, {what} `{self.states.label(s)}`",
+                    )
                 if _min_value(m) < 0:
                     rows = np.nonzero(_row_min(m) < 0)[0]
                     s = int(rows[0])
@@ -310,6 +329,11 @@ class POMDP:
                         f"`{self.states.label(s)}`: sum = {sums[s]:.12g}"
                         + (f" ({bad.size} rows in all)" if bad.size > 1 else ""),
                     )
+        if not np.all(np.isfinite(self.initial)):
+            raise self._fail(
+                "initial belief has a non-finite entry (nan or inf)", "initial", -1, -1,
+                f"state `{self.states.label(int(np.nonzero(~np.isfinite(self.initial))[0][0]))}`",
+            )
         if np.any(self.initial < -atol) or abs(self.initial.sum() - 1.0) > atol:
             raise self._fail(
                 "initial belief is not a probability distribution", "initial", -1, -1,

@@ -52,6 +52,9 @@ class AlphaVectorPolicy:
             raise SolverError("policy has no alpha vectors")
         if actions.min() < 0 or actions.max() >= len(self.action_labels):
             raise SolverError("policy names an action the model does not have")
+        if not np.all(np.isfinite(alphas)):
+            k = int(np.nonzero(~np.isfinite(alphas).all(axis=1))[0][0])
+            raise SolverError(f"alpha vector {k} of the policy has a non-finite entry (nan or inf)")
         alphas.setflags(write=False)
         actions.setflags(write=False)
         object.__setattr__(self, "alphas", alphas)

@@ -47,13 +47,14 @@ planning by approximating optimally reachable belief spaces.  RSS 2008.
 
 from __future__ import annotations
 
+import math
 import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
 
-from engine.errors import SolverError
+from engine.errors import SolverError, SourceSpan
 from engine.model import POMDP, FloatArray, IntArray
 from planners.policy import AlphaVectorPolicy
 
@@ -295,9 +296,13 @@ def read_sarsop_policy(path: str | os.PathLike[str], model: POMDP) -> AlphaVecto
         root = ET.parse(p).getroot()
     except FileNotFoundError:
         raise PolicyFileError(f"policy file `{p}` does not exist") from None
+    except OSError as exc:
+        raise PolicyFileError(f"cannot read policy file `{p}`: {exc.strerror or exc}") from None
     except ET.ParseError as exc:
         line, col = exc.position
-        raise PolicyFileError(f"{p}:{line}:{col + 1}: malformed policy XML: {exc}") from None
+        reason = str(exc).split(":", 1)[0]  # (expat's text without its own "line L, column C")
+        raise PolicyFileError(f"malformed policy XML: {reason}",
+                              span=SourceSpan(str(p), line, col + 1)) from None
     if _local(root.tag) != "Policy":
         raise PolicyFileError(f"`{p}` is not a SARSOP policy (root element `{root.tag}`)")
     if root.get("type", "value") != "value":
@@ -348,6 +353,8 @@ def read_sarsop_policy(path: str | os.PathLike[str], model: POMDP) -> AlphaVecto
                 vals = np.array((el.text or "").split(), dtype=np.float64)
             except ValueError:
                 raise PolicyFileError(f"policy `{p}` has a non-numeric vector entry") from None
+            if not np.all(np.isfinite(vals)):
+                raise PolicyFileError(f"policy `{p}` has a non-finite vector entry (nan or inf)")
             if vals.shape != (n_y,):
                 raise PolicyFileError(
                     f"policy `{p}` has a vector with {vals.size} entries, expected {n_y}"
@@ -358,7 +365,12 @@ def read_sarsop_policy(path: str | os.PathLike[str], model: POMDP) -> AlphaVecto
                 parts = (entry.text or "").split()
                 if len(parts) != 2:
                     raise PolicyFileError(f"policy `{p}` has a malformed <Entry>")
-                i, v = int(parts[0]), float(parts[1])
+                try:
+                    i, v = int(parts[0]), float(parts[1])
+                except ValueError:
+                    raise PolicyFileError(f"policy `{p}` has a non-numeric <Entry>") from None
+                if not math.isfinite(v):
+                    raise PolicyFileError(f"policy `{p}` has a non-finite vector entry (nan or inf)")
                 if not 0 <= i < n_y:
                     raise PolicyFileError(f"policy `{p}` has an entry index {i} out of range")
                 vec[i] = v

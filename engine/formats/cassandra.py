@@ -134,11 +134,17 @@ class _Parser:
         return self.sets[key]
 
     def numbers(self, tokens: Sequence[str], line: int, what: str) -> np.ndarray:
+        """``tokens`` as floats; every number of the format is finite (no nan, inf, 1e400)."""
         try:
-            return np.array([float(t) for t in tokens], dtype=np.float64)
+            vals = np.array([float(t) for t in tokens], dtype=np.float64)
         except ValueError:
             bad = next(t for t in tokens if not _is_number(t))
             raise ModelError(f"expected a number in {what}, found `{bad}`", span=self.span(line)) from None
+        if not np.all(np.isfinite(vals)):
+            bad = tokens[int(np.nonzero(~np.isfinite(vals))[0][0])]
+            raise ModelError(f"expected a finite number in {what}, found `{bad}`",
+                             span=self.span(line))
+        return vals
 
     def probs(self, tokens: Sequence[str], line: int, n: int, what: str) -> np.ndarray:
         if len(tokens) != n:
@@ -210,6 +216,9 @@ class _Parser:
             vals = self.numbers(tokens, line, "discount")
             if vals.size != 1:
                 raise ModelError("`discount:` takes one number", span=self.span(line))
+            if not 0.0 < vals[0] <= 1.0:
+                raise ModelError(f"discount must lie in (0, 1], actual {float(vals[0])!r}",
+                                 span=self.span(line))
             self.discount = float(vals[0])
         elif kw == "values":
             if tokens not in (["reward"], ["cost"]):

@@ -58,6 +58,7 @@ Numbers are written with ``repr`` precision, without exponents.
 
 from __future__ import annotations
 
+import math
 import re
 import xml.parsers.expat
 from collections.abc import Sequence
@@ -292,7 +293,11 @@ class _Reader:
                 values = _values(node, "s", self.path)
                 i = len(self.factors)
                 self.factors.append(Factor(_factor_name(prev, curr), values))
-                self.fully.append(node.attrs.get("fullyObs", "false").strip().lower() == "true")
+                flag = node.attrs.get("fullyObs", "false").strip().lower()
+                if flag not in ("true", "false"):
+                    raise ModelError(f'fullyObs must be "true" or "false", found "{flag}"',
+                                     span=self.span(node.line))
+                self.fully.append(flag == "true")
                 self.prev.append(self.add(_Var(prev, "prev", values, i), line))
                 self.curr.append(self.add(_Var(curr, "curr", values, i), line))
             elif node.tag == "ObsVar":
@@ -399,7 +404,7 @@ class _Reader:
             words = tnode.text.split() if tnode is not None else []
             if len(words) == 1 and _is_number(words[0]):
                 v = float(words[0])
-                if not probability or 0.0 <= v <= 1.0 + ATOL:
+                if math.isfinite(v) and (not probability or 0.0 <= v <= 1.0 + ATOL):
                     cell = [var.value(tok, espan) for tok, var in zip(tokens, dims, strict=True)]
                     if table is not None:
                         table[tuple(cell)] = v
@@ -438,6 +443,9 @@ class _Reader:
             except ValueError:
                 bad = next(w for w in words if not _is_number(w))
                 raise ModelError(f"expected a number in <{tag}>, found `{bad}`", span=tspan) from None
+            if not np.all(np.isfinite(flat)):
+                bad_w = words[int(np.nonzero(~np.isfinite(flat))[0][0])]
+                raise ModelError(f"expected a finite number in <{tag}>, found `{bad_w}`", span=tspan)
             if flat.size == 1:
                 vals = flat.reshape([1] * len(slice_dims)) if slice_dims else flat[0]
             elif flat.size == n_dash:
@@ -604,6 +612,9 @@ class _Reader:
             discount = float(disc_node.text.strip())
         except ValueError:
             raise ModelError("<Discount> must be a number", span=self.span(disc_node.line)) from None
+        if not 0.0 < discount <= 1.0:
+            raise ModelError(f"discount must lie in (0, 1], actual {discount!r}",
+                             span=self.span(disc_node.line))
         prev_vals = {v.name: states.table[:, v.index] for v in self.prev}
         curr_vals = {v.name: states.table[:, v.index] for v in self.curr}
 

@@ -300,3 +300,41 @@ def test_zmdp_terminal_lines(name: str) -> None:
     # already absorbing with zero reward, so the tensors are the same.
     same = model_differences(with_e.replace(name="x"), without.replace(name="x", terminal=with_e.terminal))
     assert same == []
+
+
+def _tiger_with(old: str, new: str, statement: str) -> tuple[str, int]:
+    """Tiger's text with one replacement, and the line of the statement holding it."""
+    assert old in TIGER
+    text = TIGER.replace(old, new, 1)
+    return text, text[: text.index(statement)].count("\n") + 1
+
+
+@pytest.mark.parametrize(("old", "new", "statement", "what"), [
+    ("0.85 0.15", "nan 0.15", "O:listen", "a `O:` matrix"),    # an observation row
+    ("0.15 0.85", "0.15 inf", "O:listen", "a `O:` matrix"),
+    ("T:listen\nidentity", "T:listen\n1 0\nnan 1", "T:listen", "a `T:` matrix"),
+    ("* : * -1", "* : * 1e400", "R:listen", "a reward"),           # overflows to inf
+    ("tiger-right : * : * -100", "tiger-right : * : * -inf", "R:open-right : tiger-right", "a reward"),
+])
+def test_non_finite_numbers_are_rejected_at_their_statement(old: str, new: str, statement: str,
+                                                             what: str) -> None:
+    # nan compares false with every bound, so a range check alone lets it through
+    # and the solver then reports nan bounds (QA report D7); a matrix is reported
+    # at its statement's line, as its other errors are
+    text, line = _tiger_with(old, new, statement)
+    with pytest.raises(ModelError) as err:
+        parse_pomdp(text, "t.pomdp")
+    assert str(err.value).startswith(f"t.pomdp:{line}: error: expected a finite number in {what}")
+
+
+def test_non_finite_start_and_discount_are_rejected_at_their_line() -> None:
+    text = TIGER.replace("observations: obs-left obs-right\n",
+                         "observations: obs-left obs-right\nstart: nan 1\n")
+    with pytest.raises(ModelError, match=r"t.pomdp:6: error: expected a finite number in `start:`, found `nan`"):
+        parse_pomdp(text, "t.pomdp")
+    for bad in ("1.5", "0", "-0.5"):
+        text = "# a comment\n\n" + TIGER.replace("discount: 0.95", f"discount: {bad}")
+        with pytest.raises(ModelError, match=rf"t.pomdp:3: error: discount must lie in \(0, 1\], actual {float(bad)!r}"):
+            parse_pomdp(text, "t.pomdp")
+    with pytest.raises(ModelError, match=r"t.pomdp:1: error: expected a finite number in discount, found `nan`"):
+        parse_pomdp(TIGER.replace("discount: 0.95", "discount: nan"), "t.pomdp")

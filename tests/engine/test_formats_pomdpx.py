@@ -229,3 +229,29 @@ def test_momdp_with_flat_observations_keeps_fully_observable_variables() -> None
     assert '"augment":false' in text
     back = parse_pomdpx(text)
     assert model_differences(back, m) == []
+
+
+@pytest.mark.parametrize(("old", "new", "tag"), [
+    ("<ProbTable>0.2 0.8</ProbTable>", "<ProbTable>nan 0.8</ProbTable>", "ProbTable"),
+    ("<ProbTable>0.5</ProbTable></Entry>\n<Entry><Instance>move shut 1 shut",
+     "<ProbTable>nan</ProbTable></Entry>\n<Entry><Instance>move shut 1 shut", "ProbTable"),  # one-cell fast path
+    ("<ValueTable>-1</ValueTable>", "<ValueTable>-inf</ValueTable>", "ValueTable"),
+    ("<ValueTable>0 10</ValueTable>", "<ValueTable>0 nan</ValueTable>", "ValueTable"),
+])
+def test_non_finite_numbers_are_rejected_at_their_line(old: str, new: str, tag: str) -> None:
+    assert old in DOOR
+    bad = DOOR.replace(old, new, 1)
+    with pytest.raises(ModelError) as err:
+        parse_pomdpx(bad, "d.pomdpx")
+    line = _line_of(bad, new.split("\n")[0])
+    assert str(err.value).startswith(f"d.pomdpx:{line}: error: expected a finite number in <{tag}>")
+
+
+def test_discount_and_fully_obs_flag_are_checked_at_their_line() -> None:
+    bad = DOOR.replace("<Discount>0.9</Discount>", "<Discount>1.5</Discount>")
+    with pytest.raises(ModelError, match=r"d.pomdpx:3: error: discount must lie in \(0, 1\], actual 1.5"):
+        parse_pomdpx(bad, "d.pomdpx")
+    bad = DOOR.replace('fullyObs="true"', 'fullyObs="maybe"')
+    line = _line_of(bad, 'fullyObs="maybe"')
+    with pytest.raises(ModelError, match=rf'd.pomdpx:{line}: error: fullyObs must be "true" or "false", found "maybe"'):
+        parse_pomdpx(bad, "d.pomdpx")

@@ -129,3 +129,29 @@ def test_sparse_and_dense_storage() -> None:
     assert sp.issparse(m.T[0])  # density 1/200 < 10 %
     assert not sp.issparse(m.Z[0])
     np.testing.assert_array_equal(m.dense_T(), T)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_non_finite_probabilities_are_rejected(bad: float) -> None:
+    # nan passes every comparison-based check (negative? sum off by more than
+    # atol?) since each comparison with it is false; it must be caught by name
+    T, Z, _ = _arrays()
+    T[0, 1] = [bad, 1.0]
+    with pytest.raises(ModelError, match=r"transition probabilities include a non-finite entry"):
+        _build(T=T)
+    S = 200  # stored sparse (density below 10 %), the other branch of the check
+    Ts = np.zeros((1, S, S))
+    Ts[0, np.arange(S), (np.arange(S) + 1) % S] = 1.0
+    Ts[0, 7, 8] = bad
+    with pytest.raises(ModelError, match=r"transition probabilities include a non-finite entry") as err:
+        explicit_pomdp(states=[f"s{i}" for i in range(S)], actions=["go"], observations=["o"],
+                       transition=Ts, observation=np.ones((1, S, 1)), reward=np.zeros((1, S)),
+                       discount=0.9)
+    assert "action `go`, state `s7`" in str(err.value)
+    T, Z, _ = _arrays()
+    Z[0, 0] = [0.85, bad]
+    with pytest.raises(ModelError, match=r"observation probabilities include a non-finite entry") as err:
+        _build(Z=Z)
+    assert "action `listen`, next state `left`" in str(err.value)
+    with pytest.raises(ModelError, match=r"initial belief has a non-finite entry"):
+        _build(initial=[bad, 1.0])

@@ -212,3 +212,35 @@ def test_momdp_reads_a_policy_of_whole_vectors(tmp_path: Path) -> None:
     b = np.array([0.1, 0.2, 0.3, 0.4])  # by hand: 3.0 against 2.0, so vector 0
     assert back.value(b) == pytest.approx(3.0)
     assert back.action(b) == 0
+
+
+def test_non_finite_and_non_numeric_vector_entries_are_refused(model, tmp_path: Path) -> None:
+    # a nan vector entry used to load, and simulate then ran its greedy policy
+    # as if nothing were wrong (QA report D7)
+    path = tmp_path / "nan.policy"
+    path.write_text(SARSOP_TIGER.replace("19.3711 19.3711 ", "nan 19.3711 ", 1), encoding="latin-1")
+    with pytest.raises(PolicyFileError, match=r"non-finite vector entry \(nan or inf\)"):
+        load_policy(path, model)
+    for entry, message in (("0 inf", "non-finite vector entry"), ("x 19.3711", "non-numeric <Entry>")):
+        text = SARSOP_TIGER.replace(
+            '<Vector action="0" obsValue="0">19.3711 19.3711 </Vector>',
+            f'<SparseVector action="0" obsValue="0"><Entry>{entry}</Entry></SparseVector>',
+        )
+        path.write_text(text, encoding="latin-1")
+        with pytest.raises(PolicyFileError, match=message):
+            load_policy(path, model)
+    with pytest.raises(Exception, match=r"alpha vector 1 of the policy has a non-finite entry"):
+        AlphaVectorPolicy(np.array([[0.0, 1.0], [np.nan, 0.0]]), np.array([0, 1]), ("a", "b"), "d")
+
+
+def test_malformed_xml_is_reported_at_its_line_and_column(model, tmp_path: Path) -> None:
+    bad = tmp_path / "bad.policy"
+    bad.write_text("<Policy>\n<AlphaVector", encoding="latin-1")
+    with pytest.raises(PolicyFileError) as err:
+        load_policy(bad, model)
+    assert str(err.value).startswith(f"{bad}:2:")
+    assert ": error: malformed policy XML: unclosed token" in str(err.value)
+    folder = tmp_path / "folder.policy"
+    folder.mkdir()
+    with pytest.raises(PolicyFileError, match="cannot read policy file"):
+        load_policy(folder, model)
