@@ -187,7 +187,8 @@ class _Parser:
             if m is None:
                 if kw is None:
                     raise ModelError(
-                        f"expected a statement (`discount:`, `states:`, `T:`, ...), found `{raw.split()[0]}`",
+                        "expected a statement (`discount:`, `states:`, `T:`, ...), "
+                        f"found `{_shown(raw.split()[0])}`",
                         span=self.span(lineno),
                     )
                 extra.extend(raw.split())
@@ -637,6 +638,14 @@ class _Parser:
                 raise ModelError(exc.message, span=self.span(1), details=exc.details,
                                  notes=exc.notes, hint=exc.hint) from None
             raise
+
+
+def _shown(token: str, limit: int = 40) -> str:
+    """``token`` as an error message may print it: control and non-ASCII characters
+    escaped (a binary file must not write to the terminal), at most ``limit`` characters."""
+    text = token.encode("ascii", "backslashreplace").decode("ascii")
+    text = "".join(c if c.isprintable() else f"\\x{ord(c):02x}" for c in text)
+    return text if len(text) <= limit else text[:limit] + "..."
 
 
 def _is_number(token: str) -> bool:

@@ -338,3 +338,13 @@ def test_non_finite_start_and_discount_are_rejected_at_their_line() -> None:
             parse_pomdp(text, "t.pomdp")
     with pytest.raises(ModelError, match=r"t.pomdp:1: error: expected a finite number in discount, found `nan`"):
         parse_pomdp(TIGER.replace("discount: 0.95", "discount: nan"), "t.pomdp")
+
+
+def test_a_binary_file_is_not_echoed_raw() -> None:
+    # control characters in the message would reach the terminal (QA report D18)
+    with pytest.raises(ModelError) as err:
+        parse_pomdp("\x1b[2J\x07" + "z" * 100 + "\n", "b.pomdp")
+    text = str(err.value)
+    assert text.startswith("b.pomdp:1: error: expected a statement")
+    assert "\x1b" not in text and "\x07" not in text
+    assert "found `\\x1b[2J\\x07zzz" in text and text.rstrip().endswith("...`")
