@@ -212,13 +212,18 @@ class POMDP:
         for space in (self.states, self.actions, self.observations):
             h.update("\x1f".join(space.labels).encode())
             h.update(b"\x1e")
+        # the values, not their storage: stored zeros are dropped and -0.0 is
+        # hashed as 0.0 (a `values: cost` file negates a zero cost; a saved and
+        # reloaded model writes it as `0`, and its policies must still load)
         for m in (*self.T, *self.Z):
             coo = sp.coo_array(m) if sp.issparse(m) else sp.coo_array(np.asarray(m))
-            order = np.lexsort((coo.col, coo.row))
-            h.update(np.ascontiguousarray(coo.row[order], dtype=np.int64).tobytes())
-            h.update(np.ascontiguousarray(coo.col[order], dtype=np.int64).tobytes())
-            h.update(np.round(coo.data[order], 12).tobytes())
-        h.update(np.round(self.R, 12).tobytes())
+            nz = coo.data != 0
+            row, col, data = coo.row[nz], coo.col[nz], coo.data[nz]
+            order = np.lexsort((col, row))
+            h.update(np.ascontiguousarray(row[order], dtype=np.int64).tobytes())
+            h.update(np.ascontiguousarray(col[order], dtype=np.int64).tobytes())
+            h.update((np.round(data[order], 12) + 0.0).tobytes())
+        h.update((np.round(self.R, 12) + 0.0).tobytes())
         h.update(self.terminal.tobytes())
         h.update(repr(round(self.discount, 12)).encode())
         return h.hexdigest()

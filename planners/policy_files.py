@@ -37,6 +37,16 @@ the factors in the pomdpx order, as the pomdpx reader builds them.  On
 reading, entries of a plane for other observed values get the worst-case
 value ``min R / (1 - discount)``, which keeps the set a lower bound.
 
+So a MOMDP's ``.policy`` round trip is exact only at beliefs on one observed
+value ``x`` (every belief after the first observation, and an initial belief
+with a known ``x``): each of kbsdm's vectors spans every ``x``, a SARSOP plane
+only one, and at a belief spread over several ``x`` (TagAvoid.pomdpx's
+initial belief, 29 robot cells) a vector read back is worth its own plane's
+share plus the worst case elsewhere, a valid but much weaker lower bound
+(TagAvoid, 2 work-seconds: -6.54 from the ``.npz``, -193.3 read back from
+the ``.policy``).  Keep ``.npz`` for kbsdm's own use; ``.policy`` is for
+SARSOP's tools, which see ``x0`` before acting (``--initial-observed``).
+
 References
 ----------
 H. Kurniawati, D. Hsu, W. S. Lee.  SARSOP: Efficient point-based POMDP
@@ -50,6 +60,7 @@ from __future__ import annotations
 import math
 import os
 import xml.etree.ElementTree as ET
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -199,7 +210,7 @@ def read_npz(path: str | os.PathLike[str], model: POMDP) -> AlphaVectorPolicy:
             digest = str(data["model_digest"])
     except FileNotFoundError:
         raise PolicyFileError(f"policy file `{p}` does not exist") from None
-    except (ValueError, OSError) as exc:  # not a zip / object arrays
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:  # not a zip, cut short, object arrays
         raise PolicyFileError(f"cannot read policy file `{p}`: {exc}") from None
     if digest != model.digest():
         raise _different_model(p, digest, model)

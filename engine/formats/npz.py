@@ -109,7 +109,7 @@ def read_npz(path: str | Path) -> POMDP:
     try:
         with np.load(path, allow_pickle=False) as npz:
             data = {k: npz[k] for k in npz.files}
-    except (OSError, ValueError, zipfile.BadZipFile) as exc:
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
         raise ModelError(f"cannot read the model archive: {exc}", span=where) from None
     if "header" not in data:
         raise ModelError("not a kbsdm model archive (no `header` member)", span=where)

@@ -61,3 +61,9 @@ def test_not_a_model_archive(tmp_path: Path) -> None:
         read_npz(tmp_path / "junk.npz")
     with pytest.raises(ModelError, match="does not exist"):
         load_model(tmp_path / "missing.npz")
+
+
+def test_an_empty_model_archive_is_refused_cleanly(tmp_path: Path) -> None:
+    (tmp_path / "empty.npz").write_bytes(b"")  # numpy raises EOFError
+    with pytest.raises(ModelError, match=r"empty.npz:1: error: cannot read the model archive"):
+        read_npz(tmp_path / "empty.npz")

@@ -155,3 +155,23 @@ def test_non_finite_probabilities_are_rejected(bad: float) -> None:
     assert "action `listen`, next state `left`" in str(err.value)
     with pytest.raises(ModelError, match=r"initial belief has a non-finite entry"):
         _build(initial=[bad, 1.0])
+
+
+def test_digest_is_of_the_values_not_their_storage() -> None:
+    # a `values: cost` file negates a zero cost to -0.0; saved and reloaded it
+    # reads `0` and its policies must still load (QA report: the digest hashed
+    # the sign bit); a stored zero of a sparse matrix is no transition either
+    m = _build()
+    R = np.array(m.R, dtype=float)
+    R[0, 0] = 0.0
+    R_neg = R.copy()
+    R_neg[0, 0] = -0.0
+    zero, negzero = m.replace(R=R), m.replace(R=R_neg)
+    assert np.signbit(negzero.R[0, 0]) and not np.signbit(zero.R[0, 0])
+    assert zero.digest() == negzero.digest()
+    T = [sp.csr_array(np.asarray(t.toarray() if sp.issparse(t) else t)) for t in m.T]
+    stored = sp.csr_array((np.array([1.0, 0.0, 1.0]), np.array([0, 1, 1]), np.array([0, 2, 3])),
+                          shape=(2, 2))
+    assert stored.nnz == 3 and np.array_equal(stored.toarray(), np.eye(2))
+    assert m.replace(T=(stored, T[1])).digest() == m.replace(T=(sp.csr_array(np.eye(2)), T[1])).digest()
+    assert zero.digest() != m.replace(R=R + 1.0).digest()  # (and values still count)

@@ -244,3 +244,32 @@ def test_malformed_xml_is_reported_at_its_line_and_column(model, tmp_path: Path)
     folder.mkdir()
     with pytest.raises(PolicyFileError, match="cannot read policy file"):
         load_policy(folder, model)
+
+
+def test_momdp_policy_file_is_weaker_at_beliefs_over_several_observed_values(tmp_path: Path) -> None:
+    # A SARSOP plane holds one observed value; read back, the other values get
+    # min R / (1 - discount).  Every real alpha vector lies above that floor, so
+    # each vector read back is pointwise at most the one written: a lower bound
+    # still, exact on one observed value, weaker across several (module docstring).
+    m = momdp()
+    floor = float(np.min(m.R)) / (1.0 - m.discount)
+    rng = np.random.default_rng(1)
+    pol = AlphaVectorPolicy.for_model(m, floor + rng.uniform(1, 5, size=(3, 4)), np.array([0, 1, 1]))
+    back = load_policy(save_policy(tmp_path / "m.policy", pol, m), m)
+    mixed = np.array([0.25, 0.25, 0.25, 0.25])  # half on pos=a, half on pos=b
+    assert back.value(mixed) < pol.value(mixed) - 1.0
+    for b in rng.dirichlet(np.ones(4), size=20):
+        assert back.value(b) <= pol.value(b) + 1e-12
+
+
+def test_broken_npz_archives_are_refused_cleanly(policy, model, tmp_path: Path) -> None:
+    good = save_policy(tmp_path / "p.npz", policy, model).read_bytes()
+    cases = {
+        "empty.npz": b"",                      # EOFError inside numpy
+        "cut.npz": good[: len(good) // 2],     # zipfile.BadZipFile
+        "flipped.npz": good[:300] + bytes([good[300] ^ 0xFF]) + good[301:],  # bad CRC
+    }
+    for name, data in cases.items():
+        (tmp_path / name).write_bytes(data)
+        with pytest.raises(PolicyFileError, match=r"cannot read policy file"):
+            load_policy(tmp_path / name, model)
