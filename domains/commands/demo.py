@@ -29,6 +29,12 @@ from pathlib import Path
 from typing import Any
 
 from domains import SOLVE_CLOCK
+from engine.commands._options import (
+    choice_list,
+    positive_float,
+    positive_int,
+    seed,
+)
 
 #: Tiger's optimal value at discount 0.95 (../shared/models/REFERENCE.md).
 TIGER_OPTIMUM = 19.3713
@@ -44,24 +50,27 @@ def register(subparsers: Any) -> None:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--trials", type=int, default=200, help="CORPP trials (default 200)")
-    p.add_argument("--episodes", type=int, default=40, help="dialog trials per agent (default 40)")
+    p.add_argument("--trials", type=positive_int, default=200, help="CORPP trials (default 200)")
+    p.add_argument("--episodes", type=positive_int, default=40,
+                   help="dialog trials per agent (default 40)")
     p.add_argument(
-        "--sections", default=",".join(SECTIONS),
+        "--sections", type=choice_list(SECTIONS, what="section"), default=list(SECTIONS),
         help=f"comma-separated sections to run (default all: {','.join(SECTIONS)})",
     )
     p.add_argument(
-        "--scale", type=float, default=1.0,
+        "--scale", type=positive_float, default=1.0,
         help="multiply every section's trial count (default 1; e.g. 0.1 for a quick look)",
     )
     p.add_argument(
-        "--epochs", type=int, default=60,
+        "--epochs", type=positive_int, default=60,
         help="LSTM training epochs for the LCORPP section (default 60; the experiment uses 300)",
     )
     p.add_argument("--data", default=None, help="the dissertation's data folder (default ../shared/data)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--timeout", type=float, default=30.0, help="solver time limit per model, s (default 30)")
-    p.add_argument("--out", default="out", help="folder for plots (default out/)")
+    p.add_argument("--seed", type=seed, default=0, help="random seed (default 0)")
+    p.add_argument("--timeout", type=positive_float, default=30.0,
+                   help="solver time limit per model, s (default 30)")
+    p.add_argument("--out", default="out",
+                   help="folder for plots (default out/)")
     p.add_argument("--json", action="store_true", help="print one JSON object at the end")
     p.set_defaults(run=run)
 
@@ -243,7 +252,7 @@ def run(args: argparse.Namespace) -> int:
     quiet = bool(args.json)
     out = Path(args.out)
     data = Path(args.data) if args.data else default_data_dir()
-    wanted = _sections(args.sections)
+    wanted = set(args.sections)
     scale = args.scale
 
     def n(default: int) -> int:
@@ -275,10 +284,3 @@ def run(args: argparse.Namespace) -> int:
         print()
     return 0
 
-
-def _sections(text: str) -> set[str]:
-    names = {s.strip() for s in text.split(",") if s.strip()}
-    unknown = names - set(SECTIONS)
-    if unknown:
-        raise SystemExit(f"kbsdm demo: unknown section(s) {', '.join(sorted(unknown))}; choose from {', '.join(SECTIONS)}")
-    return names

@@ -21,6 +21,8 @@ import argparse
 import sys
 from typing import Any
 
+from engine.commands._options import positive_float, positive_int, seed
+
 
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
@@ -47,31 +49,31 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument(
         "--depth",
-        type=int,
+        type=positive_int,
         default=2,
         help="questions looked ahead by --planner lookahead (default 2)",
     )
     p.add_argument(
         "--simulations",
-        type=int,
+        type=positive_int,
         default=1000,
         help="POMCP simulations per question (default 1000)",
     )
     p.add_argument(
         "--timeout",
-        type=float,
+        type=positive_float,
         default=10.0,
         help="SARSOP time per KB version, seconds (default 10)",
     )
     p.add_argument(
         "--seed",
-        type=int,
+        type=seed,
         default=0,
         help="seed of the solver and of the noise for unreadable answers",
     )
     p.add_argument(
         "--max-turns",
-        type=int,
+        type=positive_int,
         default=None,
         help="report the most likely request after N turns (default: KB's max_turns)",
     )
@@ -106,8 +108,6 @@ def run(args: argparse.Namespace) -> int:
         )
     settings = ManagerSettings.from_kb(root)
     if args.max_turns is not None:
-        if args.max_turns < 1:
-            raise EngineError("--max-turns must be at least 1")
         settings = dataclasses.replace(settings, max_turns=args.max_turns)
     if args.planner == "sarsop":
         policy: Any = PolicyCache(
@@ -116,8 +116,6 @@ def run(args: argparse.Namespace) -> int:
     elif args.planner == "lookahead":
         policy = LookaheadPolicy(args.depth)
     else:
-        if args.simulations < 1:
-            raise EngineError("--simulations must be at least 1")
         policy = OnlinePolicy(args.simulations, seed=args.seed)
     print("(reading the knowledge base...)", flush=True)
     manager = DualTrackManager(root, policy=policy, settings=settings)

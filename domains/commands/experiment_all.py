@@ -33,6 +33,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from engine.commands._options import positive_float, seed
+
 __all__ = ["PARTS", "Part", "add_arguments", "commands", "run_experiment"]
 
 
@@ -78,12 +80,12 @@ PARTS: tuple[Part, ...] = (
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--seed", type=int, default=0, help="random seed of every run (default 0)")
+    p.add_argument("--seed", type=seed, default=0, help="random seed of every run (default 0)")
     p.add_argument("--out", default="out/results", metavar="DIR",
                    help="folder for records, figures, policies and summary (default out/results)")
     p.add_argument("--data", default=None, metavar="DIR",
                    help="the shared data folder (default ../shared/data)")
-    p.add_argument("--scale", type=float, default=1.0,
+    p.add_argument("--scale", type=positive_float, default=1.0,
                    help="multiply every run's trials (default 1: the README's counts)")
     p.add_argument("--only", default=None, metavar="NAMES",
                    help="comma-separated parts to run: " + ", ".join(x.name for x in PARTS))

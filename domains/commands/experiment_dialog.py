@@ -9,12 +9,41 @@ at each KB size with common random numbers.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 from typing import Any
 
 from domains import SOLVE_CLOCK
 from domains.commands.options import add_run_options
+from engine.commands._options import (
+    non_negative_int,
+    positive_int,
+    probability,
+)
+
+
+def kb_sizes(text: str) -> list[int]:
+    """An argparse type for ``--kb-sizes``: a comma list of sizes n*n + 1, n >= 2.
+
+    Checked at parse time so that ``--kb-sizes 0`` is a usage error, not a
+    failure after the first sizes' dialogs have run.
+    """
+    try:
+        sizes = [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"must be comma-separated whole numbers, got `{text}`"
+        ) from None
+    if not sizes:
+        raise argparse.ArgumentTypeError("names no KB size")
+    for size in sizes:
+        n = math.isqrt(max(size - 1, 0))
+        if n < 2 or n * n + 1 != size:
+            raise argparse.ArgumentTypeError(
+                f"KB size {size} is not n*n + 1 for n >= 2 (e.g. 10, 17, 26, 37, 101)"
+            )
+    return sizes
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -23,12 +52,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                     json_help="one JSON record per (agent, KB size)")
     p.add_argument(
         "--kb-sizes",
-        default="17,26,37",
+        type=kb_sizes,
+        default=[17, 26, 37],
         help="comma-separated |KB| values n*n+1 (default 17,26,37)",
     )
     p.add_argument(
         "--share-unknown",
-        type=float,
+        type=probability,
         default=0.5,
         help="share of requests that name an unknown entity (default 0.5)",
     )
@@ -53,7 +83,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--max-offline-states",
-        type=int,
+        type=non_negative_int,
         default=80,
         help="largest dialog model solved offline under --planner auto (default 80: "
         "a 60 s SARSOP solve certifies 24.0 at 65 states, -13.9 at 101)",
@@ -67,13 +97,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--depth",
-        type=int,
+        type=positive_int,
         default=2,
         help="questions looked ahead by the lookahead planner (default 2)",
     )
     p.add_argument(
         "--width",
-        type=int,
+        type=positive_int,
         default=None,
         help="questions expanded below the root by the lookahead planner (default: "
         "all; a smaller width prunes to the best after one step, which made the "
@@ -89,7 +119,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--simulations",
-        type=int,
+        type=positive_int,
         default=1000,
         help="POMCP simulations per turn (--online-planner pomcp; default 1000)",
     )
@@ -128,7 +158,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--batches",
-        type=int,
+        type=non_negative_int,
         default=0,
         metavar="K",
         help="also report each metric's standard deviation over K consecutive "
@@ -167,14 +197,7 @@ def run_experiment(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from domains.dialog.experiment import json_lines, plot, run, table
-    from engine.errors import EngineError
-
-    try:
-        sizes = [int(x) for x in args.kb_sizes.split(",") if x.strip()]
-    except ValueError:
-        raise EngineError(
-            f"--kb-sizes must be integers, actual `{args.kb_sizes}`"
-        ) from None
+    sizes = args.kb_sizes
     overrides = {}
     if args.wh_accuracy:
         overrides["wh_accuracy_form"] = args.wh_accuracy

@@ -28,6 +28,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from engine.commands._options import seed
+
 __all__ = ["register", "run"]
 
 
@@ -48,7 +50,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--synthetic", type=int, metavar="N", help="use N synthetic walkers instead of data"
     )
     parser.add_argument("--folds", type=int, default=5, metavar="K", help="folds (default 5)")
-    parser.add_argument("--seed", type=int, default=0, metavar="S", help="seed (default 0)")
+    parser.add_argument("--seed", type=seed, default=0, metavar="S", help="seed (default 0)")
     parser.add_argument(
         "--epochs", type=int, default=300, metavar="E", help="training epochs (default 300)"
     )

@@ -29,6 +29,7 @@ from typing import Any
 
 from domains import SHARED_DATA
 from domains.commands.options import add_run_options
+from engine.commands._options import non_negative_int, positive_float, seed
 from engine.errors import EngineError
 
 DEFAULT_DATA = SHARED_DATA / "mpi"
@@ -50,7 +51,7 @@ def register(subparsers: Any) -> None:
     learn.add_argument(
         "--write-kb", required=True, help="folder for the generated learned.lp"
     )
-    learn.add_argument("--seed", type=int, default=0)
+    learn.add_argument("--seed", type=seed, default=0)
     learn.set_defaults(run=_learn)
     query = sub.add_parser("query", help="build and solve the MOMDP of a query phrase")
     query.add_argument("phrase")
@@ -61,7 +62,7 @@ def register(subparsers: Any) -> None:
         help="extra KB folder (e.g. one written by `learn`); repeatable",
     )
     query.add_argument("--dataset", choices=["sinapov14", "thomason16"], default=None)
-    query.add_argument("--timeout", type=float, default=5.0)
+    query.add_argument("--timeout", type=positive_float, default=5.0)
     query.add_argument("--json", action="store_true")
     query.set_defaults(run=_query)
     exp = sub.add_parser("experiment", help="the held-out description experiment")
@@ -85,7 +86,7 @@ def add_arguments(exp: argparse.ArgumentParser) -> None:
     )
     exp.add_argument(
         "--irrelevant",
-        type=int,
+        type=non_negative_int,
         default=None,
         metavar="N",
         help="super-MOMDP: the MOMDP with 0..N irrelevant predicates (2 queried)",
@@ -163,8 +164,6 @@ def run_experiment(args: argparse.Namespace) -> int:
     from domains.objects import experiment as ex
     from domains.records import write_records
 
-    if args.irrelevant is not None and args.irrelevant < 0:
-        raise EngineError(f"--irrelevant must be >= 0, actual {args.irrelevant}")
     if args.properties is not None:
         ks = [args.properties]
     elif args.irrelevant is not None:

@@ -11,18 +11,9 @@ from __future__ import annotations
 
 import argparse
 
+from engine.commands._options import positive_float, positive_int, seed
+
 __all__ = ["add_run_options", "positive_int"]
-
-
-def positive_int(text: str) -> int:
-    """An argparse type: an integer of at least 1 (trial counts, episodes)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got `{text}`") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
-    return value
 
 
 def add_run_options(
@@ -39,10 +30,10 @@ def add_run_options(
     ``--json`` and ``--plot DIR`` (when ``plot``) to an experiment's parser."""
     p.add_argument("--trials", type=positive_int, default=trials,
                    help=f"{trials_help} (default {trials})")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--seed", type=seed, default=0, help="random seed (default 0)")
     if timeout is not None:
         p.add_argument(
-            "--timeout", type=float, default=timeout, metavar="S",
+            "--timeout", type=positive_float, default=timeout, metavar="S",
             help=f"solver budget {timeout_help}: S seconds of the deterministic work clock, "
             f"about S CPU seconds of the development machine (default {timeout:g})",
         )

@@ -1,8 +1,29 @@
-"""Options several tasks share."""
+"""Options and argparse value types several tasks share.
+
+The value types turn a bad option value (``--seed -1``, ``--timeout nan``,
+``--episodes 0``) into an argparse usage error: exit status 2 and the
+message ``kbsdm TASK: error: argument --seed: must be at least 0, got -1``
+under the task's own usage line, before any work starts.  Every task in
+``engine``, ``planners`` and ``domains`` uses these (the dependency rule lets
+``planners`` and ``domains`` import ``engine``, never the reverse).
+"""
 
 from __future__ import annotations
 
 import argparse
+import math
+from collections.abc import Callable, Sequence
+
+__all__ = [
+    "add_loading_options",
+    "choice_list",
+    "non_negative_float",
+    "non_negative_int",
+    "positive_float",
+    "positive_int",
+    "probability",
+    "seed",
+]
 
 
 def add_loading_options(parser: argparse.ArgumentParser) -> None:
@@ -18,3 +39,106 @@ def add_loading_options(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="allow #script blocks in knowledge files (they run arbitrary code)",
     )
+
+
+def _whole_number(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected a whole number, got `{text}`"
+        ) from None
+
+
+def _finite_number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got `{text}`") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got `{text}`")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """An argparse type: an integer of at least 1 (trial counts, episodes, depths)."""
+    value = _whole_number(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
+def non_negative_int(text: str) -> int:
+    """An argparse type: an integer of at least 0."""
+    value = _whole_number(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be at least 0, got {value}")
+    return value
+
+
+def seed(text: str) -> int:
+    """An argparse type for ``--seed``: a non-negative integer.
+
+    numpy's generators take only seeds >= 0; refusing a negative one here
+    gives a usage error instead of a traceback deep inside a solver.
+    """
+    value = _whole_number(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(
+            f"must be a whole number of at least 0, got {value}"
+        )
+    return value
+
+
+def positive_float(text: str) -> float:
+    """An argparse type: a finite number greater than 0 (time limits, scales)."""
+    value = _finite_number(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be greater than 0, got {text}")
+    return value
+
+
+def non_negative_float(text: str) -> float:
+    """An argparse type: a finite number of at least 0 (gaps, tolerances)."""
+    value = _finite_number(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be at least 0, got {text}")
+    return value
+
+
+def probability(text: str) -> float:
+    """An argparse type: a number in [0, 1] (shares, thresholds)."""
+    value = _finite_number(text)
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"must lie in [0, 1], got {text}")
+    return value
+
+
+def choice_list(
+    choices: Sequence[str], *, what: str = "name"
+) -> Callable[[str], list[str]]:
+    """An argparse type: a comma-separated, non-empty list of ``choices``.
+
+    The result keeps the order given, without repeats.  An unknown name or an
+    empty list is a usage error that lists the choices (with a did-you-mean).
+    """
+    from engine.errors import did_you_mean
+
+    def parse(text: str) -> list[str]:
+        names = list(dict.fromkeys(s.strip() for s in text.split(",") if s.strip()))
+        if not names:
+            raise argparse.ArgumentTypeError(
+                f"names no {what}; choose from {', '.join(choices)}"
+            )
+        for name in names:
+            if name not in choices:
+                hint = did_you_mean(name, choices)
+                raise argparse.ArgumentTypeError(
+                    f"unknown {what} `{name}`; choose from {', '.join(choices)}"
+                    + (f". {hint}" if hint else "")
+                )
+        return names
+
+    parse.__name__ = f"{what} list"  # argparse names the type in some messages
+    return parse
+

@@ -35,12 +35,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from engine.commands.compile import _evidence, parse_pairs, resolve_kb
+    from engine.commands.compile import parse_pairs, prior_evidence, resolve_kb
     from engine.compile import check_kb
 
     kb = resolve_kb(args.kb)
+    params = parse_pairs(args.params, "parameter")
     problems = check_kb(
-        kb, params=parse_pairs(args.params, "parameter"), prior_evidence=_evidence(args.evidence)
+        kb, params=params, prior_evidence=prior_evidence(kb, args.evidence, params)
     )
     if args.json:
         print(json.dumps({

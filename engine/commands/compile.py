@@ -16,10 +16,18 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import time
 from pathlib import Path
 
-__all__ = ["add_kb_options", "parse_pairs", "register", "resolve_kb", "run"]
+__all__ = [
+    "add_kb_options",
+    "parse_pairs",
+    "prior_evidence",
+    "register",
+    "resolve_kb",
+    "run",
+]
 
 
 def add_kb_options(parser: argparse.ArgumentParser) -> None:
@@ -87,6 +95,43 @@ def _evidence(items: list[str]) -> dict[str, str]:
     return out
 
 
+#: ``initial(plog).`` as a line of :func:`engine.compile.ground_text`.
+_PLOG_PRIOR = re.compile(r"^initial\(plog\)\.", re.M)
+
+
+def prior_evidence(
+    kb: Path, items: list[str], params: dict[str, list[str]]
+) -> dict[str, str]:
+    """The ``--evidence`` pairs, refused when the KB has no P-log prior.
+
+    Evidence only reaches the P-log reasoner of ``initial(plog).``; for any
+    other KB it would be silently ignored, so that is an error.  The KB is
+    grounded once more for the test, only when evidence is given.
+
+    Raises
+    ------
+    EngineError
+        A malformed or repeated pair, or a KB without ``initial(plog).``.
+    """
+    from engine.errors import EngineError
+
+    evidence = _evidence(items)
+    if evidence:
+        from engine.compile import ground_text
+
+        try:
+            text = ground_text(kb, params=params)
+        except EngineError:
+            return evidence  # compile / check report the KB's own errors
+        if not _PLOG_PRIOR.search(text):
+            raise EngineError(
+                f"--evidence applies to a KB whose initial belief comes from P-log, "
+                f"but {kb} has no `initial(plog).`",
+                hint="drop --evidence, or say `initial(plog).` in the KB's model",
+            )
+    return evidence
+
+
 def run(args: argparse.Namespace) -> int:
     from engine.compile import compile_kb, ground_text
 
@@ -97,7 +142,8 @@ def run(args: argparse.Namespace) -> int:
         if not (args.json or args.output):
             return 0
     start = time.perf_counter()
-    model = compile_kb(kb, params=params, prior_evidence=_evidence(args.evidence))
+    evidence = prior_evidence(kb, args.evidence, params)
+    model = compile_kb(kb, params=params, prior_evidence=evidence)
     seconds = time.perf_counter() - start
     if args.output:
         from engine.formats import save_model

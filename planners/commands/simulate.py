@@ -16,6 +16,8 @@ from __future__ import annotations
 import argparse
 import json
 
+from engine.commands._options import positive_int, seed
+
 __all__ = ["register", "run"]
 
 
@@ -30,13 +32,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_model_options(parser)
     parser.add_argument("policy", metavar="POLICY",
                         help="a .npz or .policy file, or `pomcp` (online planner)")
-    parser.add_argument("--episodes", type=int, default=100, metavar="N",
+    parser.add_argument("--episodes", type=positive_int, default=100, metavar="N",
                         help="number of episodes (default 100)")
-    parser.add_argument("--seed", type=int, default=0, metavar="S",
+    parser.add_argument("--seed", type=seed, default=0, metavar="S",
                         help="seed of the run (default 0)")
-    parser.add_argument("--steps", type=int, default=None, metavar="T",
+    parser.add_argument("--steps", type=positive_int, default=None, metavar="T",
                         help="steps per episode (default: until discount**t < 1e-3)")
-    parser.add_argument("--simulations", type=int, default=1000, metavar="K",
+    parser.add_argument("--simulations", type=positive_int, default=1000, metavar="K",
                         help="POMCP simulations per step (default 1000)")
     parser.add_argument("--rollout", choices=("random", "qmdp"), default="random",
                         help="POMCP rollout policy (default random)")
@@ -45,14 +47,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from engine.errors import EngineError
-    from planners.commands.solve import load_any_model
+    from planners.commands.solve import load_any_model, refuse_set_for_model_file
     from planners.simulate import simulate
 
-    if args.episodes < 1:
-        raise EngineError(f"--episodes must be at least 1, actual {args.episodes}")
-    if args.steps is not None and args.steps < 1:
-        raise EngineError(f"--steps must be at least 1, actual {args.steps}")
+    refuse_set_for_model_file(args)
     model = load_any_model(args.model, args.params)
     if args.policy.lower() == "pomcp":
         from planners.solvers.pomcp import POMCP

@@ -39,7 +39,17 @@ import time
 from pathlib import Path
 from typing import Any, TextIO
 
-__all__ = ["ProgressLine", "add_model_options", "load_any_model", "register", "run"]
+from engine.commands._options import non_negative_float, positive_float, seed
+
+__all__ = [
+    "ProgressLine",
+    "add_model_options",
+    "is_model_file",
+    "load_any_model",
+    "refuse_set_for_model_file",
+    "register",
+    "run",
+]
 
 SOLVER_NAMES = ("sarsop", "pbvi", "perseus", "qmdp", "fib")
 CLOCK_NAMES = ("wall", "cpu", "work")
@@ -58,6 +68,22 @@ def add_model_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def is_model_file(text: str) -> bool:
+    """Whether MODEL names a model file (by suffix) rather than a knowledge base."""
+    path = Path(text)
+    return path.suffix.lower() in MODEL_SUFFIXES and not path.is_dir()
+
+
+def refuse_set_for_model_file(args: argparse.Namespace) -> None:
+    """A usage error when ``--set`` is given for a model file, which has no
+    parameters: the option would otherwise be silently ignored."""
+    if args.params and is_model_file(args.model):
+        args._parser.error(
+            f"--set applies to a knowledge base, but {args.model} is a model file "
+            "(its numbers are fixed); drop --set or give the KB folder"
+        )
+
+
 def load_any_model(text: str, params: list[str] | None = None) -> Any:
     """A model file (by suffix) or a knowledge base (compiled), as a POMDP.
 
@@ -70,7 +96,12 @@ def load_any_model(text: str, params: list[str] | None = None) -> Any:
     from engine.errors import EngineError, ModelError
 
     path = Path(text)
-    if path.suffix.lower() in MODEL_SUFFIXES and not path.is_dir():
+    if is_model_file(text):
+        if params:
+            raise EngineError(
+                f"--set applies to a knowledge base, but `{text}` is a model file",
+                hint="drop --set or give the KB folder",
+            )
         if not path.exists():
             raise ModelError(f"model file `{text}` does not exist")
         from engine.formats import load_model
@@ -151,7 +182,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_model_options(parser)
     parser.add_argument("--solver", choices=SOLVER_NAMES, default="sarsop",
                         help="offline solver (default: sarsop)")
-    parser.add_argument("--timeout", type=float, metavar="S", default=None,
+    parser.add_argument("--timeout", type=positive_float, metavar="S", default=None,
                         help="time limit in seconds (default: run to the target gap; pbvi "
                              "and perseus, whose upper bound is fixed, until converged on "
                              "their belief set)")
@@ -159,9 +190,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="what a second of --timeout is: wall-clock (default), this "
                              "process's CPU seconds, or deterministic work units "
                              "(reproducible runs)")
-    parser.add_argument("--gap", type=float, metavar="G", default=1e-3,
+    parser.add_argument("--gap", type=non_negative_float, metavar="G", default=1e-3,
                         help="target gap between upper and lower bound (default 1e-3)")
-    parser.add_argument("--seed", type=int, metavar="N", default=None,
+    parser.add_argument("--seed", type=seed, metavar="N", default=None,
                         help="seed of the solver's random choices")
     parser.add_argument("--initial-observed", action="store_true",
                         help="sarsop on a MOMDP whose initial belief spans several observable "
@@ -181,10 +212,6 @@ def run(args: argparse.Namespace) -> int:
     from planners.policy_files import save_policy
     from planners.solvers import solve
 
-    if args.timeout is not None and not args.timeout > 0:
-        raise EngineError(f"--timeout must be positive, actual {args.timeout}")
-    if not args.gap >= 0:
-        raise EngineError(f"--gap must not be negative, actual {args.gap}")
     if args.output and Path(args.output).suffix.lower() not in (".npz", ".policy"):
         raise EngineError(
             f"cannot tell the policy format of `{args.output}` from its suffix",
@@ -195,6 +222,7 @@ def run(args: argparse.Namespace) -> int:
             f"--initial-observed applies to the sarsop solver, not `{args.solver}`",
             hint="drop --initial-observed or use --solver sarsop",
         )
+    refuse_set_for_model_file(args)
     options = {"initial_observed": True} if args.initial_observed else {}
     model = load_any_model(args.model, args.params)
     line = None if args.quiet else ProgressLine(sys.stderr)

@@ -29,3 +29,66 @@ def test_run_options_defaults_and_optional_parts():
     add_run_options(bare, trials=1, trials_help="trials", plot=False)
     names = vars(bare.parse_args([]))
     assert "timeout" not in names and "plot" not in names
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["dialog", "--seed", "-1"], "argument --seed: must be a whole number of at least 0"),
+        (["dialog", "--depth", "0"], "argument --depth: must be at least 1"),
+        (["dialog", "--max-turns", "0"], "argument --max-turns: must be at least 1"),
+        (["dialog", "--timeout", "0"], "argument --timeout: must be greater than 0"),
+        (["dialog", "--timeout", "-3"], "argument --timeout: must be greater than 0"),
+        (["objects", "query", "blue", "--timeout", "-1"], "argument --timeout: must be"),
+        (["objects", "learn", "--write-kb", ".", "--seed", "-1"], "argument --seed: must be"),
+        (["learn-intention", "--seed", "-1"], "argument --seed: must be a whole number"),
+        (["experiment", "all", "--scale", "0"], "argument --scale: must be greater than 0"),
+        (["experiment", "all", "--seed", "-1"], "argument --seed: must be"),
+        (["experiment", "corpp", "--seed", "-1"], "argument --seed: must be"),
+        (["experiment", "dialog", "--seed", "-1"], "argument --seed: must be"),
+        (["experiment", "objects", "--seed", "-1"], "argument --seed: must be"),
+        (["experiment", "search", "--seed", "-1"], "argument --seed: must be"),
+        (["experiment", "intention", "--seed", "-1"], "argument --seed: must be"),
+        (["experiment", "corpp", "--timeout", "nan"], "argument --timeout: expected a finite"),
+        (["experiment", "dialog", "--kb-sizes", "0"], "argument --kb-sizes: KB size 0 is not"),
+        (["experiment", "dialog", "--kb-sizes", "ten"], "argument --kb-sizes: must be comma"),
+        (["experiment", "dialog", "--kb-sizes", "11"], "argument --kb-sizes: KB size 11 is not"),
+        (["experiment", "dialog", "--share-unknown", "2"], "argument --share-unknown: must lie"),
+        (["demo", "--sections", "bogus"], "argument --sections: unknown section `bogus`"),
+        (["demo", "--sections", ""], "argument --sections: names no section"),
+        (["demo", "--sections", "dialg"], "Did you mean `dialog`?"),
+        (["demo", "--trials", "0"], "argument --trials: must be at least 1, got 0"),
+        (["demo", "--episodes", "-1"], "argument --episodes: must be at least 1"),
+        (["demo", "--scale", "-1"], "argument --scale: must be greater than 0"),
+        (["demo", "--scale", "nan"], "argument --scale: expected a finite number"),
+        (["demo", "--seed", "-1"], "argument --seed: must be"),
+    ],
+    ids=lambda v: " ".join(v) if isinstance(v, list) else None,
+)
+def test_bad_option_values_are_usage_errors(argv, message, capsys) -> None:
+    """A bad value exits 2 under the (sub)task's own usage, before any work."""
+    from engine.cli import main
+
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+    task = " ".join(a for a in argv[:2] if not a.startswith("-") and a not in ("blue", "."))
+    assert f"kbsdm {task}: error: " in err
+
+
+def test_documented_invocations_still_parse() -> None:
+    """The README's and docs/experiments.md's option values stay valid."""
+    from engine.cli import build_parser
+
+    parser = build_parser()
+    args = parser.parse_args(["demo", "--sections", "tiger,reasoning", "--scale", "0.1"])
+    assert set(args.sections) == {"tiger", "reasoning"} and args.scale == 0.1
+    args = parser.parse_args(["demo"])
+    assert args.sections == ["reasoning", "corpp", "lcorpp", "dialog", "objects", "search", "tiger"]
+    args = parser.parse_args(["experiment", "dialog", "--kb-sizes", "17,26,37", "--seed", "0"])
+    assert args.kb_sizes == [17, 26, 37]
+    assert parser.parse_args(["experiment", "dialog"]).kb_sizes == [17, 26, 37]
+    args = parser.parse_args(["experiment", "all", "--scale", "0.05", "--dry-run"])
+    assert args.scale == 0.05 and args.dry_run

@@ -85,11 +85,8 @@ def test_user_errors_exit_1(model_file: Path, tmp_path: Path, capsys) -> None:
     assert "error: model file" in capsys.readouterr().err
     assert main(["solve", str(model_file), "-o", str(tmp_path / "p.txt")]) == 1
     assert "cannot tell the policy format" in capsys.readouterr().err
-    assert main(["solve", str(model_file), "--timeout", "-1"]) == 1
-    assert "--timeout must be positive" in capsys.readouterr().err
     assert main(["simulate", str(model_file), str(tmp_path / "none.npz")]) == 1
     assert "does not exist" in capsys.readouterr().err
-    assert main(["simulate", str(model_file), "x.npz", "--episodes", "0"]) == 1
 
 
 def test_usage_errors_exit_2(model_file: Path) -> None:
@@ -99,6 +96,37 @@ def test_usage_errors_exit_2(model_file: Path) -> None:
     with pytest.raises(SystemExit) as info:
         main(["simulate", str(model_file)])  # POLICY missing
     assert info.value.code == 2
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["solve", "M", "--timeout", "0"], "argument --timeout: must be greater than 0, got 0"),
+        (["solve", "M", "--timeout", "-1"], "argument --timeout: must be greater than 0"),
+        (["solve", "M", "--timeout", "nan"], "argument --timeout: expected a finite number"),
+        (["solve", "M", "--gap", "-1"], "argument --gap: must be at least 0, got -1"),
+        (["solve", "M", "--solver", "pbvi", "--seed", "-1"], "argument --seed: must be"),
+        (["simulate", "M", "pomcp", "--episodes", "0"], "argument --episodes: must be at least 1"),
+        (["simulate", "M", "pomcp", "--episodes", "-1"], "argument --episodes: must be at least 1"),
+        (["simulate", "M", "pomcp", "--steps", "0"], "argument --steps: must be at least 1"),
+        (["simulate", "M", "pomcp", "--simulations", "0"], "argument --simulations: must be"),
+        (["simulate", "M", "pomcp", "--seed", "-1"], "argument --seed: must be a whole number"),
+        (["solve", "M", "--set", "track=knowledge"], "--set applies to a knowledge base"),
+        (["simulate", "M", "pomcp", "--set", "a=b"], "--set applies to a knowledge base"),
+    ],
+    ids=lambda v: " ".join(v) if isinstance(v, list) else None,
+)
+def test_bad_option_values_are_usage_errors(
+    model_file: Path, argv: list[str], message: str, capsys
+) -> None:
+    """Every bad value exits 2 with the task's own usage, before any work."""
+    argv = [str(model_file) if a == "M" else a for a in argv]
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert f"kbsdm {argv[0]}: error: {message}" in err
+    assert "Traceback" not in err
 
 
 def test_simulate_with_pomcp(model_file: Path, capsys) -> None:

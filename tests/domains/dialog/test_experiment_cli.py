@@ -25,8 +25,12 @@ def test_experiment_dialog_json_lines(capsys) -> None:
 
 
 def test_experiment_dialog_rejects_bad_sizes(capsys) -> None:
-    assert main(["experiment", "dialog", "--kb-sizes", "ten"]) == 1
-    assert "--kb-sizes must be integers" in capsys.readouterr().err
+    import pytest
+
+    with pytest.raises(SystemExit) as info:
+        main(["experiment", "dialog", "--kb-sizes", "ten"])
+    assert info.value.code == 2
+    assert "argument --kb-sizes: must be comma-separated" in capsys.readouterr().err
 
 
 def test_experiment_dialog_planner_options() -> None:

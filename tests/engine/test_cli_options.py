@@ -1,0 +1,83 @@
+"""The shared argparse value types (engine/commands/_options.py) and the
+option checks of ``kbsdm compile`` / ``check`` that use them."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import pytest
+
+from engine.cli import main
+from engine.commands._options import (
+    choice_list,
+    non_negative_float,
+    non_negative_int,
+    positive_float,
+    positive_int,
+    probability,
+    seed,
+)
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+@pytest.mark.parametrize(
+    "parse, text, expected",
+    [
+        (positive_int, "3", 3),
+        (non_negative_int, "0", 0),
+        (seed, "0", 0),
+        (seed, "123456789012345678901234567890", 123456789012345678901234567890),
+        (positive_float, "0.5", 0.5),
+        (positive_float, "1e-3", 1e-3),
+        (non_negative_float, "0", 0.0),
+        (probability, "1", 1.0),
+    ],
+)
+def test_types_accept_valid_values(parse, text, expected) -> None:
+    assert parse(text) == expected
+
+
+@pytest.mark.parametrize(
+    "parse, text, message",
+    [
+        (positive_int, "0", "must be at least 1, got 0"),
+        (positive_int, "1.5", "expected a whole number, got `1.5`"),
+        (non_negative_int, "-1", "must be at least 0, got -1"),
+        (seed, "-1", "must be a whole number of at least 0, got -1"),
+        (seed, "x", "expected a whole number"),
+        (positive_float, "0", "must be greater than 0, got 0"),
+        (positive_float, "-3", "must be greater than 0, got -3"),
+        (positive_float, "nan", "expected a finite number, got `nan`"),
+        (positive_float, "inf", "expected a finite number, got `inf`"),
+        (positive_float, "soon", "expected a number, got `soon`"),
+        (non_negative_float, "-1", "must be at least 0, got -1"),
+        (probability, "1.5", r"must lie in \[0, 1\], got 1.5"),
+    ],
+)
+def test_types_refuse_with_the_reason(parse, text, message) -> None:
+    with pytest.raises(argparse.ArgumentTypeError, match=message):
+        parse(text)
+
+
+def test_choice_list() -> None:
+    parse = choice_list(("a", "bb", "ccc"), what="part")
+    assert parse("bb, a,bb") == ["bb", "a"]
+    with pytest.raises(argparse.ArgumentTypeError, match="names no part"):
+        parse(" , ")
+    with pytest.raises(argparse.ArgumentTypeError, match="unknown part `cc`.*Did you mean `ccc`"):
+        parse("a,cc")
+
+
+@pytest.mark.parametrize("task", ["compile", "check"])
+def test_evidence_without_a_plog_prior_is_an_error(task: str, capsys, monkeypatch) -> None:
+    """--evidence only reaches `initial(plog).`; elsewhere it is refused, not ignored."""
+    monkeypatch.chdir(REPO)
+    assert main([task, "kb/tiger", "--evidence", "time=morning"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(
+        "error: --evidence applies to a KB whose initial belief comes from P-log, "
+        "but kb/tiger has no `initial(plog).`"
+    )
+    assert main([task, "kb/intention", "--evidence", "time=morning"]) == 0
