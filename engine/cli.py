@@ -6,13 +6,18 @@ Task modules import their heavy dependencies (clingo, ProbLog, torch, the
 solvers) inside ``run`` so that ``kbsdm --help`` stays fast.
 
 Exit status: 0 on success, 1 on a user error (an :class:`EngineError`,
-printed to stderr in the ``path:line:col: error: ...`` form), 2 on a usage
-error (argparse).  Internal bugs are not caught: they crash with a traceback.
+printed to stderr in the ``path:line:col: error: ...`` form, or a file the
+system refused to read or write, printed as ``error: cannot write PATH:
+Permission denied``), 2 on a usage error (argparse; option values are
+checked there, so a bad ``--seed`` or an ``-o`` in a missing folder is found
+before the work starts).  Internal bugs are not caught: they crash with a
+traceback.  ``--debug`` shows the traceback of the errors it does catch.
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import os
 import sys
@@ -20,7 +25,7 @@ from collections.abc import Sequence
 
 from engine.errors import EngineError
 
-__all__ = ["build_parser", "main"]
+__all__ = ["build_parser", "describe_os_error", "main"]
 
 #: Task modules in the order ``kbsdm --help`` lists them.  A module may live
 #: outside ``engine`` (planner-level tasks such as ``solve``): the front end
@@ -73,6 +78,46 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: errno values that can only come from writing (or creating) a file.
+_WRITE_ERRORS = frozenset(
+    {errno.ENOSPC, errno.EROFS, errno.EDQUOT, errno.EFBIG, errno.ETXTBSY}
+)
+
+
+def _verb(exc: OSError, path: str) -> str:
+    """What the program was doing with ``path`` when ``exc`` came: a best guess
+    from the error and the file's state, since an OSError does not say."""
+    if exc.errno in _WRITE_ERRORS:
+        return "write"
+    if exc.errno == errno.EEXIST:
+        return "create"
+    if exc.errno in (errno.EACCES, errno.EPERM):
+        if not os.path.lexists(path):
+            return "create"  # a new file in a folder we may not write
+        if not os.access(path, os.R_OK):
+            return "read"
+        return "write"
+    if exc.errno == errno.ENOENT and not os.path.isdir(os.path.dirname(path) or "."):
+        return "write"  # into a folder that does not exist
+    return "open"
+
+
+def describe_os_error(exc: OSError) -> str:
+    """A one-line message for a file-system error: what failed, where, and why.
+
+    ``error: cannot write out/p.npz: No space left on device``; a rename names
+    both paths; an error without a path (a full disk during ``write``) keeps
+    only the reason.  ``e.filename`` / ``e.strerror`` are used as given.
+    """
+    reason = exc.strerror or str(exc) or type(exc).__name__
+    if exc.filename is None:
+        return f"error: a file operation failed: {reason}"
+    path = os.fsdecode(exc.filename)
+    if exc.filename2 is not None:
+        return f"error: cannot move {path} to {os.fsdecode(exc.filename2)}: {reason}"
+    return f"error: cannot {_verb(exc, path)} {path}: {reason}"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one task; return its exit status."""
     # The solvers do many small matrix products, for which several BLAS
@@ -90,6 +135,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.debug:
             raise
         print(exc.render(), file=sys.stderr)
+        return 1
+    except BrokenPipeError:
+        # The reader of our output went away (`kbsdm ... | head`): not an
+        # error to report; keep Python from failing again at exit.
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, ValueError):  # stdout is not a real file
+            pass
+        return 1
+    except OSError as exc:
+        if args.debug:
+            raise
+        print(describe_os_error(exc), file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)

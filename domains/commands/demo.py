@@ -31,6 +31,7 @@ from typing import Any
 from domains import SOLVE_CLOCK
 from engine.commands._options import (
     choice_list,
+    output_folder,
     positive_float,
     positive_int,
     seed,
@@ -69,7 +70,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--seed", type=seed, default=0, help="random seed (default 0)")
     p.add_argument("--timeout", type=positive_float, default=30.0,
                    help="solver time limit per model, s (default 30)")
-    p.add_argument("--out", default="out",
+    p.add_argument("--out", type=output_folder, default="out",
                    help="folder for plots (default out/)")
     p.add_argument("--json", action="store_true", help="print one JSON object at the end")
     p.set_defaults(run=run)

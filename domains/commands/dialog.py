@@ -21,7 +21,7 @@ import argparse
 import sys
 from typing import Any
 
-from engine.commands._options import positive_float, positive_int, seed
+from engine.commands._options import output_folder, positive_float, positive_int, seed
 
 
 def register(subparsers: Any) -> None:
@@ -79,6 +79,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument(
         "--policy-dir",
+        type=output_folder,
         default=None,
         help="folder that keeps solved policies between runs",
     )

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from domains.commands.options import add_run_options
+from engine.commands._options import output_folder
 
 #: name -> (module, one-line description)
 EXPERIMENTS: dict[str, tuple[str, str]] = {
@@ -81,7 +82,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                     timeout_help="per policy (each is solved to gap 1e-3 first)", plot=False,
                     json_help="print the results as one JSON document")
     p.add_argument("--kb", default=None, help="knowledge base folder (default: the shipped one)")
-    p.add_argument("--out", default="out", help="folder for plots (default out/)")
+    p.add_argument("--out", type=output_folder, default="out", help="folder for plots (default out/)")
 
 
 def run_experiment(args: argparse.Namespace) -> int:

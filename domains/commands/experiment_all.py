@@ -33,7 +33,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from engine.commands._options import positive_float, seed
+from engine.commands._options import output_folder, positive_float, seed
 
 __all__ = ["PARTS", "Part", "add_arguments", "commands", "run_experiment"]
 
@@ -81,7 +81,7 @@ PARTS: tuple[Part, ...] = (
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=seed, default=0, help="random seed of every run (default 0)")
-    p.add_argument("--out", default="out/results", metavar="DIR",
+    p.add_argument("--out", type=output_folder, default="out/results", metavar="DIR",
                    help="folder for records, figures, policies and summary (default out/results)")
     p.add_argument("--data", default=None, metavar="DIR",
                    help="the shared data folder (default ../shared/data)")

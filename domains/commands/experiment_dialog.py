@@ -18,6 +18,7 @@ from domains import SOLVE_CLOCK
 from domains.commands.options import add_run_options
 from engine.commands._options import (
     non_negative_int,
+    output_folder,
     positive_int,
     probability,
 )
@@ -70,6 +71,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--policies",
+        type=output_folder,
         default=None,
         metavar="DIR",
         help="keep the solved policies in DIR (one file per KB version) and reuse them",

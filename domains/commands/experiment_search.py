@@ -14,6 +14,7 @@ import argparse
 import sys
 
 from domains.commands.options import add_run_options
+from engine.commands._options import output_folder
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -46,6 +47,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--export-models",
+        type=output_folder,
         default=None,
         metavar="DIR",
         help="write the search POMDP of each --extra-objects level to DIR as "
@@ -62,6 +64,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--policies",
+        type=output_folder,
         default=None,
         metavar="DIR",
         help="reuse solved policies from DIR (saved there on the first run), "

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import argparse
 
-from engine.commands._options import positive_float, positive_int, seed
+from engine.commands._options import output_folder, positive_float, positive_int, seed
 
 __all__ = ["add_run_options", "positive_int"]
 
@@ -39,4 +39,4 @@ def add_run_options(
         )
     p.add_argument("--json", action="store_true", help=json_help)
     if plot:
-        p.add_argument("--plot", default=None, metavar="DIR", help="write PNG figures to DIR")
+        p.add_argument("--plot", type=output_folder, default=None, metavar="DIR", help="write PNG figures to DIR")

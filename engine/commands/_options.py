@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 from collections.abc import Callable, Sequence
 
 __all__ = [
@@ -19,6 +20,8 @@ __all__ = [
     "choice_list",
     "non_negative_float",
     "non_negative_int",
+    "output_file",
+    "output_folder",
     "positive_float",
     "positive_int",
     "probability",
@@ -142,3 +145,43 @@ def choice_list(
     parse.__name__ = f"{what} list"  # argparse names the type in some messages
     return parse
 
+
+def output_file(text: str) -> str:
+    """An argparse type for a file a task writes at its end (``-o FILE``).
+
+    Checked before the work starts, so that a long solve or compile is not
+    lost to a path that cannot be written: the path must not be a folder and
+    its folder must exist and be writable.  Returns the text as given.
+    """
+    from pathlib import Path
+
+    path = Path(text)
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"cannot write {text}: it is a folder")
+    folder = path.parent
+    if not folder.is_dir():
+        reason = "is not a folder" if folder.exists() else "does not exist"
+        raise argparse.ArgumentTypeError(
+            f"cannot write {text}: the folder {folder} {reason}"
+        )
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise argparse.ArgumentTypeError(
+            f"cannot write {text}: the folder {folder} is not writable"
+        )
+    return text
+
+
+def output_folder(text: str) -> str:
+    """An argparse type for a folder a task creates and writes into.
+
+    The folder may be missing (the task creates it) but must not be an
+    existing file; found before the run instead of at its end.
+    """
+    from pathlib import Path
+
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(
+            f"{text} is a file, not a folder; give a folder (it is created if missing)"
+        )
+    return text

@@ -20,6 +20,8 @@ import re
 import time
 from pathlib import Path
 
+from engine.commands._options import output_file
+
 __all__ = [
     "add_kb_options",
     "parse_pairs",
@@ -51,7 +53,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     add_kb_options(parser)
     parser.add_argument(
-        "-o", "--output", metavar="FILE",
+        "-o", "--output", metavar="FILE", type=output_file,
         help="write the model (.pomdp Cassandra, .pomdpx APPL, .npz exact)",
     )
     parser.add_argument("--json", action="store_true", help="print sizes and time as JSON")

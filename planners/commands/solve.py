@@ -39,7 +39,7 @@ import time
 from pathlib import Path
 from typing import Any, TextIO
 
-from engine.commands._options import non_negative_float, positive_float, seed
+from engine.commands._options import non_negative_float, output_file, positive_float, seed
 
 __all__ = [
     "ProgressLine",
@@ -199,7 +199,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                              "values: the agent sees the starting value before it acts (one "
                              "root per value, as APPL SARSOP treats .pomdpx models); the "
                              "bounds are on the mean over that value")
-    parser.add_argument("-o", "--output", metavar="POLICY",
+    parser.add_argument("-o", "--output", metavar="POLICY", type=output_file,
                         help="write the policy (.npz kbsdm, .policy SARSOP XML)")
     parser.add_argument("--json", action="store_true",
                         help="print final bounds, time and sizes as JSON")

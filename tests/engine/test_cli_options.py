@@ -13,6 +13,8 @@ from engine.commands._options import (
     choice_list,
     non_negative_float,
     non_negative_int,
+    output_file,
+    output_folder,
     positive_float,
     positive_int,
     probability,
@@ -68,6 +70,21 @@ def test_choice_list() -> None:
         parse(" , ")
     with pytest.raises(argparse.ArgumentTypeError, match="unknown part `cc`.*Did you mean `ccc`"):
         parse("a,cc")
+
+
+def test_output_paths(tmp_path: Path) -> None:
+    (tmp_path / "file.txt").write_text("x")
+    assert output_file(str(tmp_path / "new.pomdp")) == str(tmp_path / "new.pomdp")
+    with pytest.raises(argparse.ArgumentTypeError, match="the folder .*missing does not exist"):
+        output_file(str(tmp_path / "missing" / "x.pomdp"))
+    with pytest.raises(argparse.ArgumentTypeError, match="it is a folder"):
+        output_file(str(tmp_path))
+    with pytest.raises(argparse.ArgumentTypeError, match="file.txt is not a folder"):
+        output_file(str(tmp_path / "file.txt" / "x.pomdp"))
+    assert output_folder(str(tmp_path / "new")) == str(tmp_path / "new")
+    assert output_folder(str(tmp_path)) == str(tmp_path)
+    with pytest.raises(argparse.ArgumentTypeError, match="is a file, not a folder"):
+        output_folder(str(tmp_path / "file.txt"))
 
 
 @pytest.mark.parametrize("task", ["compile", "check"])

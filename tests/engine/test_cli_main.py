@@ -1,0 +1,130 @@
+"""The ``kbsdm`` entry point itself: its error net and how usage errors are
+reported (engine/cli.py)."""
+
+from __future__ import annotations
+
+import errno
+import os
+from pathlib import Path
+
+import pytest
+
+from engine.cli import describe_os_error, main
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture()
+def kb(tmp_path: Path) -> Path:
+    root = tmp_path / "kb"
+    root.mkdir()
+    (root / "entities.lp").write_text("sort(recipient).\nrecipient(alice).\n")
+    return root
+
+
+def _fail_with(monkeypatch: pytest.MonkeyPatch, exc: OSError) -> None:
+    def add_entity(*args: object, **kwargs: object) -> bool:
+        raise exc
+
+    monkeypatch.setattr("engine.kb_edit.add_entity", add_entity)
+
+
+@pytest.mark.parametrize(
+    "exc, message",
+    [
+        (
+            PermissionError(errno.EACCES, "Permission denied", "{kb}/.learned.lp.lock"),
+            "error: cannot create {kb}/.learned.lp.lock: Permission denied",
+        ),
+        (
+            OSError(errno.ENOSPC, "No space left on device", "{kb}/.learned.lp.tmp"),
+            "error: cannot write {kb}/.learned.lp.tmp: No space left on device",
+        ),
+        (
+            OSError(errno.ENOSPC, "No space left on device"),
+            "error: a file operation failed: No space left on device",
+        ),
+        (
+            FileExistsError(errno.EEXIST, "File exists", "{kb}/entities.lp"),
+            "error: cannot create {kb}/entities.lp: File exists",
+        ),
+        (
+            PermissionError(errno.EACCES, "Permission denied", "{kb}/a.tmp", None, "{kb}/b"),
+            "error: cannot move {kb}/a.tmp to {kb}/b: Permission denied",
+        ),
+    ],
+    ids=["permission", "disk-full", "disk-full-no-path", "exists", "rename"],
+)
+def test_os_errors_are_one_line_and_exit_1(
+    kb: Path, monkeypatch: pytest.MonkeyPatch, capsys, exc: OSError, message: str
+) -> None:
+    """A file the system refuses is a user's problem, not a traceback (QA D4)."""
+    exc.filename = exc.filename and exc.filename.format(kb=kb)
+    exc.filename2 = exc.filename2 and exc.filename2.format(kb=kb)
+    _fail_with(monkeypatch, exc)
+    assert main(["kb", "add", str(kb), "recipient", "hank"]) == 1
+    err = capsys.readouterr().err
+    assert err == message.format(kb=kb) + "\n"
+
+
+def test_debug_shows_the_traceback_of_os_errors(
+    kb: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    _fail_with(monkeypatch, PermissionError(errno.EACCES, "Permission denied", str(kb)))
+    with pytest.raises(PermissionError):
+        main(["--debug", "kb", "add", str(kb), "recipient", "hank"])
+
+
+def test_describe_os_error_guesses_read_for_an_unreadable_path(tmp_path: Path) -> None:
+    folder = tmp_path / "unreadable"
+    folder.mkdir()
+    folder.chmod(0)
+    try:
+        exc = PermissionError(errno.EACCES, "Permission denied", str(folder))
+        expected = "read" if not os.access(folder, os.R_OK) else "write"  # root reads it
+        assert describe_os_error(exc) == f"error: cannot {expected} {folder}: Permission denied"
+    finally:
+        folder.chmod(0o755)
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
+def test_kb_add_into_a_read_only_folder(kb: Path, capsys) -> None:
+    kb.chmod(0o555)
+    try:
+        assert main(["kb", "add", str(kb), "recipient", "hank"]) == 1
+    finally:
+        kb.chmod(0o755)
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: cannot create {kb}/") and "Permission denied" in err
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["compile", "kb/tiger", "-o", "/nonexistent/x.pomdp"],
+         "cannot write /nonexistent/x.pomdp: the folder /nonexistent does not exist"),
+        (["compile", "kb/tiger", "-o", "kb"], "cannot write kb: it is a folder"),
+        (["solve", "kb/tiger", "-o", "/nonexistent/p.npz"],
+         "cannot write /nonexistent/p.npz: the folder /nonexistent does not exist"),
+        (["solve", "kb/tiger", "-o", "README.md/p.policy"],
+         "cannot write README.md/p.policy: the folder README.md is not a folder"),
+        (["dialog", "--policy-dir", "README.md"], "README.md is a file, not a folder"),
+        (["experiment", "corpp", "--out", "README.md"], "README.md is a file, not a folder"),
+        (["experiment", "dialog", "--plot", "README.md"], "README.md is a file, not a folder"),
+        (["experiment", "dialog", "--policies", "README.md"], "is a file, not a folder"),
+        (["experiment", "all", "--out", "README.md"], "README.md is a file, not a folder"),
+        (["experiment", "search", "--export-models", "README.md"], "is a file, not a folder"),
+        (["demo", "--out", "README.md"], "README.md is a file, not a folder"),
+    ],
+    ids=lambda v: " ".join(v) if isinstance(v, list) else None,
+)
+def test_output_paths_are_checked_before_the_work(
+    argv: list[str], message: str, capsys, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """An unwritable -o / --out is a usage error at once, not after the solve."""
+    monkeypatch.chdir(REPO)
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
