@@ -28,7 +28,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from engine.commands._options import seed
+from engine.commands._options import folder_problem, seed
 
 __all__ = ["register", "run"]
 
@@ -126,12 +126,13 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         _usage(args, str(exc))
 
-    if args.write_kb and not Path(args.write_kb).is_dir():
+    problem = folder_problem(args.write_kb) if args.write_kb else None
+    if problem is not None:
         from engine.errors import EngineError
 
         raise EngineError(  # before training, which takes minutes
-            f"knowledge folder `{args.write_kb}` does not exist",
-            hint="pass the KB folder, e.g. --write-kb kb/intention",
+            f"knowledge folder `{args.write_kb}` {problem}",
+            hint="pass an existing, writable KB folder, e.g. --write-kb kb/intention",
         )
     if args.synthetic is not None:
         dataset = synthetic_dataset(args.synthetic, length=args.length, seed=args.seed)

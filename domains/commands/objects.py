@@ -29,7 +29,7 @@ from typing import Any
 
 from domains import SHARED_DATA
 from domains.commands.options import add_run_options
-from engine.commands._options import non_negative_int, positive_float, seed
+from engine.commands._options import folder_problem, non_negative_int, positive_float, seed
 from engine.errors import EngineError
 
 DEFAULT_DATA = SHARED_DATA / "mpi"
@@ -112,9 +112,11 @@ def _learn(args: argparse.Namespace) -> int:
     from planners.objects import learn_perception, write_learned
 
     folder = Path(args.write_kb)
-    if not folder.is_dir():
+    problem = folder_problem(folder)
+    if problem is not None:
         raise EngineError(
-            f"knowledge folder `{folder}` does not exist", hint="create it first"
+            f"knowledge folder `{folder}` {problem}",
+            hint="give an existing, writable KB folder (create it first)",
         )
     d = load_dataset(args.dataset, args.data)
     p = learn_perception(d.contexts, d.labels, d.predicates, seed=args.seed)

@@ -18,6 +18,7 @@ from collections.abc import Callable, Sequence
 __all__ = [
     "add_loading_options",
     "choice_list",
+    "folder_problem",
     "non_negative_float",
     "non_negative_int",
     "output_file",
@@ -185,3 +186,18 @@ def output_folder(text: str) -> str:
             f"{text} is a file, not a folder; give a folder (it is created if missing)"
         )
     return text
+
+
+def folder_problem(path: str | os.PathLike[str]) -> str | None:
+    """Why files cannot be written into the existing folder ``path``, or None.
+
+    For options naming a knowledge folder a task writes into at its end
+    (``--write-kb``): checked before the work so it is not lost.
+    """
+    if not os.path.lexists(path):
+        return "does not exist"
+    if not os.path.isdir(path):
+        return "is not a folder"
+    if not os.access(path, os.W_OK | os.X_OK):
+        return "is not writable"
+    return None

@@ -98,3 +98,12 @@ def test_evidence_without_a_plog_prior_is_an_error(task: str, capsys, monkeypatc
         "but kb/tiger has no `initial(plog).`"
     )
     assert main([task, "kb/intention", "--evidence", "time=morning"]) == 0
+
+
+def test_folder_problem(tmp_path: Path) -> None:
+    from engine.commands._options import folder_problem
+
+    (tmp_path / "f").write_text("x")
+    assert folder_problem(tmp_path) is None
+    assert folder_problem(tmp_path / "f") == "is not a folder"
+    assert folder_problem(tmp_path / "none") == "does not exist"

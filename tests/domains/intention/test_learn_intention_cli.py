@@ -57,6 +57,17 @@ def test_missing_kb_folder_is_reported_before_training(
     )
 
 
+def test_a_file_as_kb_folder_is_named_so_before_training(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    good = tmp_path / "good.lp"
+    good.write_text("a.\n")
+    assert main(["learn-intention", *QUICK, "--write-kb", str(good)]) == 1
+    assert capsys.readouterr().err.startswith(
+        f"error: knowledge folder `{good}` is not a folder"
+    )
+
+
 def test_malformed_data_file_is_reported_with_its_location(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -55,3 +55,13 @@ def test_figures_are_pngs(tmp_path):
     )
     for path in (p, q):
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_learn_names_a_file_given_as_kb_folder(tmp_path, capsys) -> None:
+    """`--write-kb FILE` says the path is not a folder (it exists)."""
+    good = tmp_path / "good.lp"
+    good.write_text("a.\n")
+    assert main(["objects", "learn", "--write-kb", str(good)]) == 1
+    assert capsys.readouterr().err.startswith(f"error: knowledge folder `{good}` is not a folder")
+    assert main(["objects", "learn", "--write-kb", str(tmp_path / "none")]) == 1
+    assert capsys.readouterr().err.startswith("error: knowledge folder `")
