@@ -118,6 +118,33 @@ def describe_os_error(exc: OSError) -> str:
     return f"error: cannot {_verb(exc, path)} {path}: {reason}"
 
 
+def _selected_parser(
+    parser: argparse.ArgumentParser, args: argparse.Namespace
+) -> argparse.ArgumentParser:
+    """The innermost (sub)task parser that ``args`` chose (``kbsdm kb add``'s)."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            name = getattr(args, action.dest, None)
+            if name in action.choices:
+                return _selected_parser(action.choices[name], args)
+    return parser
+
+
+def _parse(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.Namespace:
+    """Parse ``argv``; unknown arguments are a usage error of the task they follow.
+
+    argparse leaves them to the top-level parser, which prints its own usage
+    (``kbsdm [-h] ... TASK``) rather than the task's; the user needs the task's.
+    """
+    args, extras = parser.parse_known_args(argv)
+    if extras:
+        task = getattr(args, "task", None)
+        before_task = task is None or argv.index(extras[0]) < argv.index(task)
+        owner = parser if before_task else _selected_parser(parser, args)
+        owner.error(f"unrecognized arguments: {' '.join(extras)}")
+    return args
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one task; return its exit status."""
     # The solvers do many small matrix products, for which several BLAS
@@ -125,7 +152,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     # one thread unless the user chose otherwise.  Set before numpy loads.
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     parser = build_parser()
-    args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
+    args = _parse(parser, list(sys.argv[1:] if argv is None else argv))
     if getattr(args, "run", None) is None:
         parser.print_help(sys.stderr)
         return 2

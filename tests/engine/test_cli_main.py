@@ -128,3 +128,30 @@ def test_output_paths_are_checked_before_the_work(
     assert info.value.code == 2
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    "argv, usage, prefix",
+    [
+        (["compile", "kb/tiger", "--frobnicate"], "usage: kbsdm compile", "kbsdm compile"),
+        (["query", "kb/dialog", "--batch", "b.txt", "item(X)"], "usage: kbsdm query",
+         "kbsdm query"),
+        (["kb", "add", "kb/dialog", "recipient", "zoe", "extra"], "usage: kbsdm kb add",
+         "kbsdm kb add"),
+        (["experiment", "corpp", "--bogus"], "usage: kbsdm experiment corpp",
+         "kbsdm experiment corpp"),
+        (["--frobnicate", "compile", "kb/tiger"], "usage: kbsdm [-h]", "kbsdm"),
+    ],
+    ids=["compile", "query", "kb-add", "experiment", "top-level"],
+)
+def test_unrecognized_arguments_get_the_task_usage(
+    argv: list[str], usage: str, prefix: str, capsys, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Unknown arguments are reported by the parser of the task they follow (QA D18)."""
+    monkeypatch.chdir(REPO)
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith(usage)
+    assert f"\n{prefix}: error: unrecognized arguments: {argv[-1] if prefix != 'kbsdm' else argv[0]}" in err
