@@ -12,6 +12,9 @@ Permission denied``), 2 on a usage error (argparse; option values are
 checked there, so a bad ``--seed`` or an ``-o`` in a missing folder is found
 before the work starts).  Internal bugs are not caught: they crash with a
 traceback.  ``--debug`` shows the traceback of the errors it does catch.
+
+Every ``--json`` output is strict JSON (:mod:`engine.commands._json`): a
+number that is not finite is written as ``null``, never ``NaN``.
 """
 
 from __future__ import annotations

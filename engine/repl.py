@@ -40,7 +40,6 @@ REPL input
 
 from __future__ import annotations
 
-import json
 import os
 import re
 import signal
@@ -689,5 +688,8 @@ def _interactive(
 
 
 def answers_json(answer: Answer) -> str:
-    """One JSON line for an answer (``kbsdm query --json``)."""
-    return json.dumps(answer.to_json(), sort_keys=False)
+    """One JSON line for an answer (``kbsdm query --json``); strict JSON, a
+    non-finite number is ``null``."""
+    from engine.commands._json import dumps
+
+    return dumps(answer.to_json(), sort_keys=False)

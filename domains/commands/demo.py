@@ -23,12 +23,12 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import json
 import sys
 from pathlib import Path
 from typing import Any
 
 from domains import SOLVE_CLOCK
+from engine.commands import _json
 from engine.commands._options import (
     choice_list,
     output_folder,
@@ -281,7 +281,7 @@ def run(args: argparse.Namespace) -> int:
     if "tiger" in wanted:
         report |= tiger_section(timeout=args.timeout, seed=args.seed, quiet=quiet)
     if quiet:
-        json.dump(report, sys.stdout, indent=2)
+        print(_json.dumps(report, indent=2), end="")
         print()
     return 0
 

@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import json
 import sys
 from pathlib import Path
 from typing import Any
 
 from domains.commands.options import add_run_options
+from engine.commands import _json
 from engine.commands._options import output_folder
 
 #: name -> (module, one-line description)
@@ -93,6 +93,6 @@ def run_experiment(args: argparse.Namespace) -> int:
         out=Path(args.out), quiet=args.json,
     )
     if args.json:
-        json.dump(result, sys.stdout, indent=2)
+        print(_json.dumps(result, indent=2), end="")
         print()
     return 0

@@ -16,6 +16,7 @@ from typing import Any
 
 from domains import SOLVE_CLOCK
 from domains.commands.options import add_run_options
+from engine.commands import _json
 from engine.commands._options import (
     non_negative_int,
     output_folder,
@@ -198,7 +199,7 @@ def make_policy(args: argparse.Namespace):  # a planners.dialog Policy
 def run_experiment(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from domains.dialog.experiment import json_lines, plot, run, table
+    from domains.dialog.experiment import plot, run, table
     sizes = args.kb_sizes
     overrides = {}
     if args.wh_accuracy:
@@ -209,15 +210,13 @@ def run_experiment(args: argparse.Namespace) -> int:
         overrides["knowledge_confirmation"] = args.knowledge_confirmation
     planner = make_policy(args)
     if args.models:
-        import json
-
         from domains.dialog.experiment import model_sizes
 
         offline = planner if args.planner == "offline" else None
         online = planner if args.planner == "online" else None
         for row in model_sizes(sizes, offline, overrides=overrides, online=online):
             print(
-                json.dumps(row)
+                _json.dumps(row)
                 if args.json
                 else "  ".join(
                     f"{k}={v:.2f}" if isinstance(v, float) else f"{k}={v}"
@@ -244,10 +243,10 @@ def run_experiment(args: argparse.Namespace) -> int:
             overrides=overrides,
             batches=args.batches,
         )
-    print(
-        json_lines(records) if args.json else table(records),
-        end="" if args.json else "\n",
-    )
+    if args.json:
+        _json.write_lines(records, sys.stdout, sort_keys=True)
+    else:
+        print(table(records))
     offline = getattr(planner, "offline", planner)
     for states, lower, upper, seconds in getattr(offline, "stats", {}).values():
         print(

@@ -115,7 +115,7 @@ def run_experiment(args: argparse.Namespace) -> int:
 
     from domains.intention.augment import run_augmented
     from domains.intention.lcorpp import IntentionConfig, run_intention
-    from domains.records import write_records
+    from engine.commands._json import write_lines
     from engine.errors import EngineError
 
     for f in args.partial:
@@ -143,7 +143,7 @@ def run_experiment(args: argparse.Namespace) -> int:
         else:
             records = run_intention(config, progress=progress, status=status, info=info)
     if args.json:
-        write_records(records, sys.stdout)
+        write_lines(records, sys.stdout)
         for line in table([], info).splitlines():  # what the records do not hold, to stderr
             if not line.startswith("knowledge "):
                 print(line, file=sys.stderr)

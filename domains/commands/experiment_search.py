@@ -90,7 +90,7 @@ def _levels(text: str) -> list[int]:
 def run_experiment(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from domains.records import write_records
+    from engine.commands._json import write_lines
     from domains.search.experiment import build_setup, plot, records, run, table
     from engine.errors import EngineError
 
@@ -123,7 +123,7 @@ def run_experiment(args: argparse.Namespace) -> int:
         )
     recs = records(outcomes, args.seed)
     if args.json:
-        write_records(recs, sys.stdout)
+        write_lines(recs, sys.stdout)
     else:
         print(table(recs))
     if args.plot:

@@ -23,11 +23,11 @@ walkers (resampled to ``--length`` samples).  The classifier sees the last
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
 
+from engine.commands import _json
 from engine.commands._options import folder_problem, seed
 
 __all__ = ["register", "run"]
@@ -199,7 +199,7 @@ def run(args: argparse.Namespace) -> int:
             },
             "written": written,
         }
-        print(json.dumps(record))
+        print(_json.dumps(record))
         return 0
 
     print(f"data: {source}: {len(dataset)} trajectories "

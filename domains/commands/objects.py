@@ -22,13 +22,13 @@ properties (default: 2 and 3 for Sinapov14, 1, 2 and 3 for Thomason16);
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
 
 from domains import SHARED_DATA
 from domains.commands.options import add_run_options
+from engine.commands import _json
 from engine.commands._options import folder_problem, non_negative_int, positive_float, seed
 from engine.errors import EngineError
 
@@ -150,7 +150,7 @@ def _query(args: argparse.Namespace) -> int:
         "first_action": first,
     }
     if args.json:
-        print(json.dumps(out))
+        print(_json.dumps(out))
     else:
         print(
             f"query {', '.join(preds)}: {out['states']} states, {out['actions']} actions; "
@@ -164,7 +164,7 @@ def run_experiment(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from domains.objects import experiment as ex
-    from domains.records import write_records
+    from engine.commands._json import write_lines
 
     if args.properties is not None:
         ks = [args.properties]
@@ -239,7 +239,7 @@ def run_experiment(args: argparse.Namespace) -> int:
             )
         print(f"wrote {path}", file=sys.stderr)
     if args.json:
-        write_records(records, sys.stdout)
+        write_lines(records, sys.stdout)
         return 0
     print(
         f"{args.dataset}, {args.trials} trials per condition, seed {args.seed}, "

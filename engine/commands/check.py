@@ -15,8 +15,9 @@ compiles.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
+
+from engine.commands import _json
 
 __all__ = ["register", "run"]
 
@@ -44,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
         kb, params=params, prior_evidence=prior_evidence(kb, args.evidence, params)
     )
     if args.json:
-        print(json.dumps({
+        print(_json.dumps({
             "kb": str(kb),
             "ok": not problems,
             "problems": [

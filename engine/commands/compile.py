@@ -15,11 +15,11 @@ the P-log reasoner when the KB says ``initial(plog).``
 from __future__ import annotations
 
 import argparse
-import json
 import re
 import time
 from pathlib import Path
 
+from engine.commands import _json
 from engine.commands._options import output_file
 
 __all__ = [
@@ -162,7 +162,7 @@ def run(args: argparse.Namespace) -> int:
         }
         if args.output:
             report["output"] = args.output
-        print(json.dumps(report))
+        print(_json.dumps(report))
     elif not args.text:
         print(
             f"{kb}: {sizes['states']} states, {sizes['actions']} actions, "

@@ -11,7 +11,8 @@ are never rewritten (see :mod:`engine.kb_edit`)::
 from __future__ import annotations
 
 import argparse
-import json
+
+from engine.commands import _json
 
 __all__ = ["register"]
 
@@ -89,7 +90,7 @@ def _list(args: argparse.Namespace) -> int:
 
     entities = list_entities(_root(args.kb), args.sort)
     if args.json:
-        print(json.dumps(entities))
+        print(_json.dumps(entities))
     else:
         print(
             format_table(

@@ -8,14 +8,15 @@ Examples::
 
 POLICY is a ``.npz`` (kbsdm; refused for a different model) or ``.policy``
 (SARSOP) file, or the word ``pomcp`` for the online POMCP planner.  The same
-``--seed`` gives the same numbers.
+``--seed`` gives the same numbers.  ``--json`` output is strict JSON: a number
+that is not finite (the 95 % interval of a single episode) is ``null``.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 
+from engine.commands import _json
 from engine.commands._options import positive_int, seed
 
 __all__ = ["register", "run"]
@@ -42,7 +43,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="POMCP simulations per step (default 1000)")
     parser.add_argument("--rollout", choices=("random", "qmdp"), default="random",
                         help="POMCP rollout policy (default random)")
-    parser.add_argument("--json", action="store_true", help="print the result as JSON")
+    parser.add_argument("--json", action="store_true",
+                        help="print the result as JSON (a non-finite number, such as the "
+                        "interval of one episode, is null)")
     parser.set_defaults(run=run, _parser=parser)
 
 
@@ -76,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
             from engine.belief import Belief
 
             report["policy_value"] = float(agent.value(Belief.initial(model)))
-        print(json.dumps(report))
+        print(_json.dumps(report))
     else:
         print(
             f"{args.model} with {args.policy}: mean discounted return {result.mean:.4f} "

@@ -32,13 +32,13 @@ time limit PBVI's set stops at 256 beliefs).
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
 from pathlib import Path
 from typing import Any, TextIO
 
+from engine.commands import _json
 from engine.commands._options import non_negative_float, output_file, positive_float, seed
 
 __all__ = [
@@ -251,7 +251,7 @@ def run(args: argparse.Namespace) -> int:
             "states": model.n_states,
             "policy": args.output,
         }
-        print(json.dumps(report))
+        print(_json.dumps(report))
     else:
         status = "target gap reached" if result.converged else "stopped before the target gap"
         print(
