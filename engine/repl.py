@@ -40,6 +40,7 @@ REPL input
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import re
 import signal
@@ -229,11 +230,36 @@ class Session:
         return self.knowledge().root
 
     def load(self, path: str | Path) -> Knowledge:
-        """Add a file or KB folder to the session (the program is rebuilt)."""
+        """Add a file or KB folder to the session, all or nothing.
+
+        The new file set is loaded and grounded as the session would (with
+        the asserted facts and externals), and its P-log files compiled when
+        the new path brings some; only then does the session switch to it.
+        On any error the session is unchanged, so a file with a syntax error
+        cannot break every later query and ``:reload``.
+        """
         resolved = resolve_kb(path)
-        load_kb(resolved)  # check it before changing anything
-        self.paths.append(resolved)
-        return self.reload()
+        candidate = dataclasses.replace(
+            self,
+            paths=[*self.paths, resolved],
+            facts=list(self.facts),
+            externals=dict(self.externals),
+            _knowledge=None,
+            _asp=None,
+            _plog=None,
+            _words_cache=None,
+        )
+        knowledge = candidate.knowledge()
+        candidate.asp()
+        old_plog = set(self._knowledge.plog_files) if self._knowledge else set()
+        if set(knowledge.plog_files) - old_plog:
+            candidate.plog()
+        self.paths = candidate.paths
+        self._knowledge = knowledge
+        self._asp = candidate._asp
+        self._plog = candidate._plog
+        self._words_cache = None
+        return knowledge
 
     def reload(self) -> Knowledge:
         """Read all files again; asserted facts and externals are kept."""

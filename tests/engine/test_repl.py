@@ -394,3 +394,30 @@ def test_probabilistic_lines(kb: Path) -> None:
     assert len(lines) == 2
     assert lines[0].startswith("error: unknown attribute `coins`")
     assert lines[1].startswith("<query>:1:")
+
+
+# ---------------------------------------------- robustness (QA D2, D3)
+def test_failed_load_leaves_the_session_unchanged(kb: Path, tmp_path: Path) -> None:
+    """A file that does not parse is refused at :load, once; nothing else breaks."""
+    bad = tmp_path / "syn.lp"
+    bad.write_text("item(a).\nitem(b) :- \n")
+    session = Session.open(kb)
+    status, out, err = run_lines(
+        session, f":load {bad}\n?- item(coffee).\n:reload\nitem(X).\n"
+    )
+    assert status == 0
+    assert err.splitlines() == [f"{bad}:3:1-2: error: syntax error, unexpected EOF"]
+    assert out.splitlines() == ["yes", "reloaded 1 files", "X", "------", "coffee",
+                                "tea", "(2 answers)"]
+    assert session.paths == [kb]
+
+
+def test_failed_load_of_plog_is_refused_too(kb: Path, tmp_path: Path) -> None:
+    pytest.importorskip("engine.plog")
+    bad = tmp_path / "bad.plog"
+    bad.write_text("coins = {heads, tails}.\ncoin : coins\n")
+    session = Session.open(kb)
+    with pytest.raises(EngineError):
+        session.load(bad)
+    assert session.paths == [kb] and session.knowledge().plog_files == ()
+    assert session.ask("item(coffee)").render() == "yes"
