@@ -28,7 +28,7 @@ from collections.abc import Sequence
 
 from engine.errors import EngineError
 
-__all__ = ["build_parser", "describe_os_error", "main"]
+__all__ = ["build_parser", "describe_os_error", "main", "os_error_message"]
 
 #: Task modules in the order ``kbsdm --help`` lists them.  A module may live
 #: outside ``engine`` (planner-level tasks such as ``solve``): the front end
@@ -105,20 +105,25 @@ def _verb(exc: OSError, path: str) -> str:
     return "open"
 
 
-def describe_os_error(exc: OSError) -> str:
-    """A one-line message for a file-system error: what failed, where, and why.
+def os_error_message(exc: OSError) -> str:
+    """What failed, where and why, for a file-system error (no ``error:``).
 
-    ``error: cannot write out/p.npz: No space left on device``; a rename names
-    both paths; an error without a path (a full disk during ``write``) keeps
-    only the reason.  ``e.filename`` / ``e.strerror`` are used as given.
+    ``cannot write out/p.npz: No space left on device``; a rename names both
+    paths; an error without a path (a full disk during ``write``) keeps only
+    the reason.  ``e.filename`` / ``e.strerror`` are used as given.
     """
     reason = exc.strerror or str(exc) or type(exc).__name__
     if exc.filename is None:
-        return f"error: a file operation failed: {reason}"
+        return f"a file operation failed: {reason}"
     path = os.fsdecode(exc.filename)
     if exc.filename2 is not None:
-        return f"error: cannot move {path} to {os.fsdecode(exc.filename2)}: {reason}"
-    return f"error: cannot {_verb(exc, path)} {path}: {reason}"
+        return f"cannot move {path} to {os.fsdecode(exc.filename2)}: {reason}"
+    return f"cannot {_verb(exc, path)} {path}: {reason}"
+
+
+def describe_os_error(exc: OSError) -> str:
+    """The diagnostic line of a file-system error: ``error: cannot write ...``."""
+    return f"error: {os_error_message(exc)}"
 
 
 def _selected_parser(

@@ -36,6 +36,12 @@ REPL input
 ``:why``                     the full diagnostic of the last error
 ``:help`` ``:quit``          this text; leave (Ctrl-D does too)
 ===========================  ==================================================
+
+No input ends the session: a user error prints its first line, a file the
+system refuses ``error: cannot read PATH: reason``, a line that is not UTF-8
+an error line, and a bug ``internal error: ...`` (``kbsdm --debug repl``
+prints its traceback).  ``:load`` changes the session only when the new file
+set grounds.
 """
 
 from __future__ import annotations
@@ -45,6 +51,7 @@ import os
 import re
 import signal
 import sys
+import traceback
 import warnings
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
@@ -452,6 +459,23 @@ class Session:
         return sorted(w for w in words if w)
 
 
+def _check_utf8(text: str) -> str:
+    """``text``, refused when it holds bytes that were not UTF-8.
+
+    Such bytes arrive as lone surrogates (Python's ``surrogateescape``),
+    which clingo and the history file cannot encode.
+    """
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError as exc:
+        raw = text[exc.start].encode("utf-8", "surrogateescape")
+        raise EngineError(
+            f"the input is not valid UTF-8 text: byte 0x{raw.hex()} at column {exc.start + 1}",
+            hint="type or pipe in UTF-8 text",
+        ) from None
+    return text
+
+
 def _variables_of(program: Any, text: str) -> tuple[str, ...]:
     body = text.strip().removeprefix("?-").strip().rstrip(".")
     try:
@@ -465,29 +489,65 @@ class _Repl:
     """The command interpreter, independent of the terminal."""
 
     def __init__(
-        self, session: Session, out: Callable[[str], None], err: Callable[[str], None]
+        self,
+        session: Session,
+        out: Callable[[str], None],
+        err: Callable[[str], None],
+        *,
+        debug: bool = False,
     ) -> None:
         self.session = session
         self.out = out
         self.err = err
+        self.debug = debug
         self.last_error: EngineError | None = None
         self.done = False
 
     def handle(self, line: str) -> None:
-        """Run one input line; user errors are printed, never raised."""
+        """Run one input line; no error ends the session.
+
+        User errors print their first line (``:why`` shows the rest); a file
+        the system refuses prints ``error: cannot read PATH: reason``; text
+        that is not UTF-8 an error line; any other exception, a bug, one
+        ``internal error:`` line (its traceback with ``kbsdm --debug repl``).
+        KeyboardInterrupt passes through to the loop, which cancels the line.
+        """
         text = line.strip()
         if not text or text.startswith("%"):
             return
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", EngineWarning)
-            try:
-                self._dispatch(text)
-            except EngineError as exc:
-                self.last_error = exc
-                self.err(exc.first_line())
+            self.guard(lambda: self._dispatch(_check_utf8(text)))
             for warning in caught:
                 if issubclass(warning.category, EngineWarning):
                     self.err(str(warning.message))
+
+    def guard(self, action: Callable[[], object]) -> None:
+        """Run ``action``; print any error it raises as one line, raise none."""
+        try:
+            action()
+        except EngineError as exc:
+            self._report(exc)
+        except OSError as exc:
+            from engine.cli import os_error_message
+
+            self._report(EngineError(os_error_message(exc)))
+        except UnicodeError as exc:
+            self._report(EngineError(f"text that is not valid UTF-8: {exc}"))
+        except Exception as exc:  # a bug: say so, keep the session
+            self._internal_error(exc)
+
+    def _report(self, exc: EngineError) -> None:
+        self.last_error = exc
+        self.err(exc.first_line())
+
+    def _internal_error(self, exc: Exception) -> None:
+        if self.debug:
+            self.err("".join(traceback.format_exception(exc)).rstrip())
+        message = str(exc).splitlines()[0] if str(exc) else ""
+        self.err(f"internal error: {type(exc).__name__}: {message}".rstrip(": "))
+        if not self.debug:
+            self.err("note: this is a bug; `kbsdm --debug repl` shows its traceback")
 
     def _dispatch(self, text: str) -> None:
         if not text.startswith(":"):
@@ -611,12 +671,15 @@ def run_repl(
     stdout: IO[str] | None = None,
     stderr: IO[str] | None = None,
     interactive: bool | None = None,
+    debug: bool = False,
 ) -> int:
     """Run the REPL until end of input or ``:quit``; return the exit status.
 
     With a terminal on both ends the prompt_toolkit front end is used (history
     file ``$KBSDM_HISTORY`` or ``~/.kbsdm_history``, tab completion); otherwise
-    lines are read one by one from ``stdin``.
+    lines are read one by one from ``stdin`` (bytes that are not UTF-8 give
+    an error line, not the end of the session).  ``debug`` prints the
+    traceback of internal errors.
     """
     stdin = stdin or sys.stdin
     stdout = stdout or sys.stdout
@@ -628,20 +691,19 @@ def run_repl(
     def err(text: str) -> None:
         print(text, file=stderr, flush=True)
 
-    repl = _Repl(session, out, err)
+    repl = _Repl(session, out, err, debug=debug)
     if interactive is None:
         interactive = stdin.isatty() and stdout.isatty()
     if interactive:
         out(_banner(session))
     if session.paths:  # report a broken KB at once, but keep running
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", EngineWarning)
-                session.asp()
-        except EngineError as exc:
-            repl.last_error = exc
-            err(exc.first_line())
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", EngineWarning)
+            repl.guard(session.asp)
     if not interactive:
+        reconfigure = getattr(stdin, "reconfigure", None)
+        if callable(reconfigure):  # keep undecodable bytes for an error line
+            reconfigure(errors="surrogateescape")
         for line in stdin:
             try:
                 repl.handle(line)

@@ -29,4 +29,4 @@ def run(args: argparse.Namespace) -> int:
     session = Session.open(
         args.kb or None, allow_scripts=args.allow_scripts, include_lib=args.lib
     )
-    return run_repl(session)
+    return run_repl(session, debug=args.debug)

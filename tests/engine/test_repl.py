@@ -421,3 +421,84 @@ def test_failed_load_of_plog_is_refused_too(kb: Path, tmp_path: Path) -> None:
         session.load(bad)
     assert session.paths == [kb] and session.knowledge().plog_files == ()
     assert session.ask("item(coffee)").render() == "yes"
+
+
+def test_os_errors_and_bugs_do_not_end_the_session(
+    kb: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    lock = str(kb / ".learned.lp.lock")
+
+    def refused(self, sort: str, name: str):
+        raise PermissionError(13, "Permission denied", lock)
+
+    def buggy(self, text: str):
+        raise RuntimeError("boom\nsecond line")
+
+    monkeypatch.setattr(Session, "add_entity", refused)
+    monkeypatch.setattr(Session, "marginal", buggy)
+    status, out, err = run_lines(
+        Session.open(kb), ":add recipient zoe\n:marginal coin\n:why\nitem(coffee).\n"
+    )
+    assert status == 0
+    assert err.splitlines() == [
+        f"error: cannot create {lock}: Permission denied",
+        "internal error: RuntimeError: boom",
+        "note: this is a bug; `kbsdm --debug repl` shows its traceback",
+    ]
+    assert out.splitlines() == [f"error: cannot create {lock}: Permission denied", "yes"]
+
+
+def test_debug_prints_the_traceback_of_a_bug(kb: Path, monkeypatch) -> None:
+    monkeypatch.setattr(Session, "marginal", lambda self, text: 1 / 0)
+    out, err = io.StringIO(), io.StringIO()
+    status = run_repl(Session.open(kb), stdin=io.StringIO(":marginal x\nitem(tea).\n"),
+                      stdout=out, stderr=err, interactive=False, debug=True)
+    assert status == 0 and out.getvalue() == "yes\n"
+    assert err.getvalue().startswith("Traceback (most recent call last):")
+    assert err.getvalue().rstrip().endswith("internal error: ZeroDivisionError: division by zero")
+
+
+def test_non_utf8_piped_input_is_an_error_line(kb: Path) -> None:
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    proc = subprocess.run(
+        [sys.executable, "-m", "engine", "repl", str(kb)],
+        input=b"item(\xe9).\n:assert caf\xe9.\nitem(coffee).\n",
+        capture_output=True,
+        env=env,
+        timeout=60,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.decode().splitlines() == ["yes"]
+    assert proc.stderr.decode().splitlines() == [
+        "error: the input is not valid UTF-8 text: byte 0xe9 at column 6",
+        "error: the input is not valid UTF-8 text: byte 0xe9 at column 12",
+    ]
+
+
+def test_non_utf8_typed_input_is_an_error_line(kb: Path, tmp_path: Path) -> None:
+    pexpect = pytest.importorskip("pexpect")
+    env = {
+        **os.environ,
+        "TERM": "xterm",
+        "KBSDM_HISTORY": str(tmp_path / "history"),
+        "PYTHONPATH": str(REPO),
+        "PROMPT_TOOLKIT_NO_CPR": "1",
+    }
+    child = pexpect.spawn(
+        sys.executable, ["-m", "engine", "repl", str(kb)], env=env, timeout=30,
+        dimensions=(40, 120), cwd=str(tmp_path),
+    )
+    try:
+        child.expect(b"Type :help for help")
+        settle(child)
+        child.send(b"?- item(\xe9).\r")
+        child.expect(rb"error: the input is not valid UTF-8 text: byte 0xe9 at column 9")
+        settle(child)
+        child.sendline(b"item(coffee).")
+        child.expect(rb"yes\r\n")
+        settle(child)
+        child.sendcontrol("d")
+        child.expect(pexpect.EOF)
+    finally:
+        child.close()
+    assert child.exitstatus == 0
