@@ -6,13 +6,21 @@ Task modules import their heavy dependencies (clingo, ProbLog, torch, the
 solvers) inside ``run`` so that ``kbsdm --help`` stays fast.
 
 Exit status: 0 on success, 1 on a user error (an :class:`EngineError`,
-printed to stderr in the ``path:line:col: error: ...`` form), 2 on a usage
-error (argparse).  Internal bugs are not caught: they crash with a traceback.
+printed to stderr in the ``path:line:col: error: ...`` form, or a file the
+system refused to read or write, printed as ``error: cannot write PATH:
+Permission denied``), 2 on a usage error (argparse; option values are
+checked there, so a bad ``--seed`` or an ``-o`` in a missing folder is found
+before the work starts).  Internal bugs are not caught: they crash with a
+traceback.  ``--debug`` shows the traceback of the errors it does catch.
+
+Every ``--json`` output is strict JSON (:mod:`engine.commands._json`): a
+number that is not finite is written as ``null``, never ``NaN``.
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import os
 import sys
@@ -20,7 +28,7 @@ from collections.abc import Sequence
 
 from engine.errors import EngineError
 
-__all__ = ["build_parser", "main"]
+__all__ = ["build_parser", "describe_os_error", "main", "os_error_message"]
 
 #: Task modules in the order ``kbsdm --help`` lists them.  A module may live
 #: outside ``engine`` (planner-level tasks such as ``solve``): the front end
@@ -73,6 +81,78 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: errno values that can only come from writing (or creating) a file.
+_WRITE_ERRORS = frozenset(
+    {errno.ENOSPC, errno.EROFS, errno.EDQUOT, errno.EFBIG, errno.ETXTBSY}
+)
+
+
+def _verb(exc: OSError, path: str) -> str:
+    """What the program was doing with ``path`` when ``exc`` came: a best guess
+    from the error and the file's state, since an OSError does not say."""
+    if exc.errno in _WRITE_ERRORS:
+        return "write"
+    if exc.errno == errno.EEXIST:
+        return "create"
+    if exc.errno in (errno.EACCES, errno.EPERM):
+        if not os.path.lexists(path):
+            return "create"  # a new file in a folder we may not write
+        if not os.access(path, os.R_OK):
+            return "read"
+        return "write"
+    if exc.errno == errno.ENOENT and not os.path.isdir(os.path.dirname(path) or "."):
+        return "write"  # into a folder that does not exist
+    return "open"
+
+
+def os_error_message(exc: OSError) -> str:
+    """What failed, where and why, for a file-system error (no ``error:``).
+
+    ``cannot write out/p.npz: No space left on device``; a rename names both
+    paths; an error without a path (a full disk during ``write``) keeps only
+    the reason.  ``e.filename`` / ``e.strerror`` are used as given.
+    """
+    reason = exc.strerror or str(exc) or type(exc).__name__
+    if exc.filename is None:
+        return f"a file operation failed: {reason}"
+    path = os.fsdecode(exc.filename)
+    if exc.filename2 is not None:
+        return f"cannot move {path} to {os.fsdecode(exc.filename2)}: {reason}"
+    return f"cannot {_verb(exc, path)} {path}: {reason}"
+
+
+def describe_os_error(exc: OSError) -> str:
+    """The diagnostic line of a file-system error: ``error: cannot write ...``."""
+    return f"error: {os_error_message(exc)}"
+
+
+def _selected_parser(
+    parser: argparse.ArgumentParser, args: argparse.Namespace
+) -> argparse.ArgumentParser:
+    """The innermost (sub)task parser that ``args`` chose (``kbsdm kb add``'s)."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            name = getattr(args, action.dest, None)
+            if name in action.choices:
+                return _selected_parser(action.choices[name], args)
+    return parser
+
+
+def _parse(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.Namespace:
+    """Parse ``argv``; unknown arguments are a usage error of the task they follow.
+
+    argparse leaves them to the top-level parser, which prints its own usage
+    (``kbsdm [-h] ... TASK``) rather than the task's; the user needs the task's.
+    """
+    args, extras = parser.parse_known_args(argv)
+    if extras:
+        task = getattr(args, "task", None)
+        before_task = task is None or argv.index(extras[0]) < argv.index(task)
+        owner = parser if before_task else _selected_parser(parser, args)
+        owner.error(f"unrecognized arguments: {' '.join(extras)}")
+    return args
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one task; return its exit status."""
     # The solvers do many small matrix products, for which several BLAS
@@ -80,7 +160,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     # one thread unless the user chose otherwise.  Set before numpy loads.
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     parser = build_parser()
-    args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
+    args = _parse(parser, list(sys.argv[1:] if argv is None else argv))
     if getattr(args, "run", None) is None:
         parser.print_help(sys.stderr)
         return 2
@@ -90,6 +170,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.debug:
             raise
         print(exc.render(), file=sys.stderr)
+        return 1
+    except BrokenPipeError:
+        # The reader of our output went away (`kbsdm ... | head`): not an
+        # error to report; keep Python from failing again at exit.
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, ValueError):  # stdout is not a real file
+            pass
+        return 1
+    except OSError as exc:
+        if args.debug:
+            raise
+        print(describe_os_error(exc), file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)

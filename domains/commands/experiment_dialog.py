@@ -9,12 +9,43 @@ at each KB size with common random numbers.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 from typing import Any
 
 from domains import SOLVE_CLOCK
 from domains.commands.options import add_run_options
+from engine.commands import _json
+from engine.commands._options import (
+    non_negative_int,
+    output_folder,
+    positive_int,
+    probability,
+)
+
+
+def kb_sizes(text: str) -> list[int]:
+    """An argparse type for ``--kb-sizes``: a comma list of sizes n*n + 1, n >= 2.
+
+    Checked at parse time so that ``--kb-sizes 0`` is a usage error, not a
+    failure after the first sizes' dialogs have run.
+    """
+    try:
+        sizes = [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"must be comma-separated whole numbers, got `{text}`"
+        ) from None
+    if not sizes:
+        raise argparse.ArgumentTypeError("names no KB size")
+    for size in sizes:
+        n = math.isqrt(max(size - 1, 0))
+        if n < 2 or n * n + 1 != size:
+            raise argparse.ArgumentTypeError(
+                f"KB size {size} is not n*n + 1 for n >= 2 (e.g. 10, 17, 26, 37, 101)"
+            )
+    return sizes
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -23,12 +54,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                     json_help="one JSON record per (agent, KB size)")
     p.add_argument(
         "--kb-sizes",
-        default="17,26,37",
+        type=kb_sizes,
+        default=[17, 26, 37],
         help="comma-separated |KB| values n*n+1 (default 17,26,37)",
     )
     p.add_argument(
         "--share-unknown",
-        type=float,
+        type=probability,
         default=0.5,
         help="share of requests that name an unknown entity (default 0.5)",
     )
@@ -40,6 +72,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--policies",
+        type=output_folder,
         default=None,
         metavar="DIR",
         help="keep the solved policies in DIR (one file per KB version) and reuse them",
@@ -53,7 +86,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--max-offline-states",
-        type=int,
+        type=non_negative_int,
         default=80,
         help="largest dialog model solved offline under --planner auto (default 80: "
         "a 60 s SARSOP solve certifies 24.0 at 65 states, -13.9 at 101)",
@@ -67,13 +100,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--depth",
-        type=int,
+        type=positive_int,
         default=2,
         help="questions looked ahead by the lookahead planner (default 2)",
     )
     p.add_argument(
         "--width",
-        type=int,
+        type=positive_int,
         default=None,
         help="questions expanded below the root by the lookahead planner (default: "
         "all; a smaller width prunes to the best after one step, which made the "
@@ -89,7 +122,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--simulations",
-        type=int,
+        type=positive_int,
         default=1000,
         help="POMCP simulations per turn (--online-planner pomcp; default 1000)",
     )
@@ -128,7 +161,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--batches",
-        type=int,
+        type=non_negative_int,
         default=0,
         metavar="K",
         help="also report each metric's standard deviation over K consecutive "
@@ -166,15 +199,8 @@ def make_policy(args: argparse.Namespace):  # a planners.dialog Policy
 def run_experiment(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from domains.dialog.experiment import json_lines, plot, run, table
-    from engine.errors import EngineError
-
-    try:
-        sizes = [int(x) for x in args.kb_sizes.split(",") if x.strip()]
-    except ValueError:
-        raise EngineError(
-            f"--kb-sizes must be integers, actual `{args.kb_sizes}`"
-        ) from None
+    from domains.dialog.experiment import plot, run, table
+    sizes = args.kb_sizes
     overrides = {}
     if args.wh_accuracy:
         overrides["wh_accuracy_form"] = args.wh_accuracy
@@ -184,15 +210,13 @@ def run_experiment(args: argparse.Namespace) -> int:
         overrides["knowledge_confirmation"] = args.knowledge_confirmation
     planner = make_policy(args)
     if args.models:
-        import json
-
         from domains.dialog.experiment import model_sizes
 
         offline = planner if args.planner == "offline" else None
         online = planner if args.planner == "online" else None
         for row in model_sizes(sizes, offline, overrides=overrides, online=online):
             print(
-                json.dumps(row)
+                _json.dumps(row)
                 if args.json
                 else "  ".join(
                     f"{k}={v:.2f}" if isinstance(v, float) else f"{k}={v}"
@@ -219,10 +243,10 @@ def run_experiment(args: argparse.Namespace) -> int:
             overrides=overrides,
             batches=args.batches,
         )
-    print(
-        json_lines(records) if args.json else table(records),
-        end="" if args.json else "\n",
-    )
+    if args.json:
+        _json.write_lines(records, sys.stdout, sort_keys=True)
+    else:
+        print(table(records))
     offline = getattr(planner, "offline", planner)
     for states, lower, upper, seconds in getattr(offline, "stats", {}).values():
         print(

@@ -14,6 +14,7 @@ import argparse
 import sys
 
 from domains.commands.options import add_run_options
+from engine.commands._options import output_folder
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -46,6 +47,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--export-models",
+        type=output_folder,
         default=None,
         metavar="DIR",
         help="write the search POMDP of each --extra-objects level to DIR as "
@@ -62,6 +64,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--policies",
+        type=output_folder,
         default=None,
         metavar="DIR",
         help="reuse solved policies from DIR (saved there on the first run), "
@@ -87,7 +90,7 @@ def _levels(text: str) -> list[int]:
 def run_experiment(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from domains.records import write_records
+    from engine.commands._json import write_lines
     from domains.search.experiment import build_setup, plot, records, run, table
     from engine.errors import EngineError
 
@@ -120,7 +123,7 @@ def run_experiment(args: argparse.Namespace) -> int:
         )
     recs = records(outcomes, args.seed)
     if args.json:
-        write_records(recs, sys.stdout)
+        write_lines(recs, sys.stdout)
     else:
         print(table(recs))
     if args.plot:

@@ -23,10 +23,12 @@ walkers (resampled to ``--length`` samples).  The classifier sees the last
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
+
+from engine.commands import _json
+from engine.commands._options import folder_problem, seed
 
 __all__ = ["register", "run"]
 
@@ -48,7 +50,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--synthetic", type=int, metavar="N", help="use N synthetic walkers instead of data"
     )
     parser.add_argument("--folds", type=int, default=5, metavar="K", help="folds (default 5)")
-    parser.add_argument("--seed", type=int, default=0, metavar="S", help="seed (default 0)")
+    parser.add_argument("--seed", type=seed, default=0, metavar="S", help="seed (default 0)")
     parser.add_argument(
         "--epochs", type=int, default=300, metavar="E", help="training epochs (default 300)"
     )
@@ -124,12 +126,13 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         _usage(args, str(exc))
 
-    if args.write_kb and not Path(args.write_kb).is_dir():
+    problem = folder_problem(args.write_kb) if args.write_kb else None
+    if problem is not None:
         from engine.errors import EngineError
 
         raise EngineError(  # before training, which takes minutes
-            f"knowledge folder `{args.write_kb}` does not exist",
-            hint="pass the KB folder, e.g. --write-kb kb/intention",
+            f"knowledge folder `{args.write_kb}` {problem}",
+            hint="pass an existing, writable KB folder, e.g. --write-kb kb/intention",
         )
     if args.synthetic is not None:
         dataset = synthetic_dataset(args.synthetic, length=args.length, seed=args.seed)
@@ -196,7 +199,7 @@ def run(args: argparse.Namespace) -> int:
             },
             "written": written,
         }
-        print(json.dumps(record))
+        print(_json.dumps(record))
         return 0
 
     print(f"data: {source}: {len(dataset)} trajectories "

@@ -22,13 +22,14 @@ properties (default: 2 and 3 for Sinapov14, 1, 2 and 3 for Thomason16);
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
 
 from domains import SHARED_DATA
 from domains.commands.options import add_run_options
+from engine.commands import _json
+from engine.commands._options import folder_problem, non_negative_int, positive_float, seed
 from engine.errors import EngineError
 
 DEFAULT_DATA = SHARED_DATA / "mpi"
@@ -50,7 +51,7 @@ def register(subparsers: Any) -> None:
     learn.add_argument(
         "--write-kb", required=True, help="folder for the generated learned.lp"
     )
-    learn.add_argument("--seed", type=int, default=0)
+    learn.add_argument("--seed", type=seed, default=0)
     learn.set_defaults(run=_learn)
     query = sub.add_parser("query", help="build and solve the MOMDP of a query phrase")
     query.add_argument("phrase")
@@ -61,7 +62,7 @@ def register(subparsers: Any) -> None:
         help="extra KB folder (e.g. one written by `learn`); repeatable",
     )
     query.add_argument("--dataset", choices=["sinapov14", "thomason16"], default=None)
-    query.add_argument("--timeout", type=float, default=5.0)
+    query.add_argument("--timeout", type=positive_float, default=5.0)
     query.add_argument("--json", action="store_true")
     query.set_defaults(run=_query)
     exp = sub.add_parser("experiment", help="the held-out description experiment")
@@ -85,7 +86,7 @@ def add_arguments(exp: argparse.ArgumentParser) -> None:
     )
     exp.add_argument(
         "--irrelevant",
-        type=int,
+        type=non_negative_int,
         default=None,
         metavar="N",
         help="super-MOMDP: the MOMDP with 0..N irrelevant predicates (2 queried)",
@@ -111,9 +112,11 @@ def _learn(args: argparse.Namespace) -> int:
     from planners.objects import learn_perception, write_learned
 
     folder = Path(args.write_kb)
-    if not folder.is_dir():
+    problem = folder_problem(folder)
+    if problem is not None:
         raise EngineError(
-            f"knowledge folder `{folder}` does not exist", hint="create it first"
+            f"knowledge folder `{folder}` {problem}",
+            hint="give an existing, writable KB folder (create it first)",
         )
     d = load_dataset(args.dataset, args.data)
     p = learn_perception(d.contexts, d.labels, d.predicates, seed=args.seed)
@@ -147,7 +150,7 @@ def _query(args: argparse.Namespace) -> int:
         "first_action": first,
     }
     if args.json:
-        print(json.dumps(out))
+        print(_json.dumps(out))
     else:
         print(
             f"query {', '.join(preds)}: {out['states']} states, {out['actions']} actions; "
@@ -161,10 +164,8 @@ def run_experiment(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from domains.objects import experiment as ex
-    from domains.records import write_records
+    from engine.commands._json import write_lines
 
-    if args.irrelevant is not None and args.irrelevant < 0:
-        raise EngineError(f"--irrelevant must be >= 0, actual {args.irrelevant}")
     if args.properties is not None:
         ks = [args.properties]
     elif args.irrelevant is not None:
@@ -238,7 +239,7 @@ def run_experiment(args: argparse.Namespace) -> int:
             )
         print(f"wrote {path}", file=sys.stderr)
     if args.json:
-        write_records(records, sys.stdout)
+        write_lines(records, sys.stdout)
         return 0
     print(
         f"{args.dataset}, {args.trials} trials per condition, seed {args.seed}, "

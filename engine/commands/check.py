@@ -15,8 +15,9 @@ compiles.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
+
+from engine.commands import _json
 
 __all__ = ["register", "run"]
 
@@ -35,15 +36,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from engine.commands.compile import _evidence, parse_pairs, resolve_kb
+    from engine.commands.compile import parse_pairs, prior_evidence, resolve_kb
     from engine.compile import check_kb
 
     kb = resolve_kb(args.kb)
+    params = parse_pairs(args.params, "parameter")
     problems = check_kb(
-        kb, params=parse_pairs(args.params, "parameter"), prior_evidence=_evidence(args.evidence)
+        kb, params=params, prior_evidence=prior_evidence(kb, args.evidence, params)
     )
     if args.json:
-        print(json.dumps({
+        print(_json.dumps({
             "kb": str(kb),
             "ok": not problems,
             "problems": [
