@@ -130,9 +130,12 @@ def one_blas_thread_on_work_clock(solve: _Solve) -> _Solve:
     a tie can then go the other way.  The work clock promises the same
     result on every machine, so its solves run single-threaded (on the
     2-core development container 5 % more wall time on RockSample (7,8),
-    TagAvoid and Hallway2, half the CPU time).  The wall and CPU clocks
-    leave BLAS as the environment set it.  Processor-specific BLAS kernels
-    can still round differently; this removes only the thread count.
+    TagAvoid and Hallway2, half the CPU time).  The ``kbsdm`` command
+    already starts BLAS with one thread unless ``OPENBLAS_NUM_THREADS`` is
+    set; this also covers library callers and a user's own setting.  The
+    wall and CPU clocks leave BLAS as the environment set it.
+    Processor-specific BLAS kernels can still round differently; this
+    removes only the thread count.
     """
 
     @functools.wraps(solve)
