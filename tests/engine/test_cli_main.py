@@ -87,13 +87,21 @@ def test_describe_os_error_guesses_read_for_an_unreadable_path(tmp_path: Path) -
         folder.chmod(0o755)
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
-def test_kb_add_into_a_read_only_folder(kb: Path, capsys) -> None:
-    kb.chmod(0o555)
-    try:
-        assert main(["kb", "add", str(kb), "recipient", "hank"]) == 1
-    finally:
-        kb.chmod(0o755)
+def test_kb_add_into_a_read_only_folder(kb: Path, capsys, monkeypatch) -> None:
+    # a read-only folder, as the system reports it: root ignores chmod 555,
+    # so the refusal is made by os.open itself for files created in `kb`
+    real_open = os.open
+
+    def refuse(path, flags, *args, **kwargs):
+        if str(path).startswith(str(kb)) and flags & os.O_CREAT:
+            raise PermissionError(errno.EACCES, "Permission denied", str(path))
+        return real_open(path, flags, *args, **kwargs)
+
+    before = {f.name: f.read_bytes() for f in kb.iterdir() if f.is_file()}
+    monkeypatch.setattr(os, "open", refuse)
+    assert main(["kb", "add", str(kb), "recipient", "hank"]) == 1
+    monkeypatch.undo()
+    assert {f.name: f.read_bytes() for f in kb.iterdir() if f.is_file()} == before
     err = capsys.readouterr().err
     assert err.startswith(f"error: cannot create {kb}/") and "Permission denied" in err
 
