@@ -15,12 +15,12 @@ which have no per-trial value to average.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable, Mapping, Sequence
 from typing import IO, Any, TypeVar
 
 import numpy as np
 
+from engine.commands._json import dumps as strict_json
 from planners.simulate import confidence_interval
 
 __all__ = ["bootstrap_metric", "format_table", "mean_metric", "record", "write_records"]
@@ -89,9 +89,9 @@ def record(
 
 
 def write_records(records: Sequence[Mapping[str, Any]], out: IO[str]) -> None:
-    """Print records as JSON lines, one object per line."""
+    """Print records as JSON lines, one object per line (non-finite numbers as null)."""
     for r in records:
-        out.write(json.dumps(r, sort_keys=False) + "\n")
+        out.write(strict_json(r, sort_keys=False) + "\n")
     out.flush()
 
 

@@ -485,10 +485,11 @@ def demo(trials: int = 40, seed: int = 0, kb_size: int = 10) -> list[dict[str, A
 
 # ------------------------------------------------------------------ output
 def json_lines(records: Sequence[dict[str, Any]]) -> str:
-    """One JSON object per line per (agent, condition) (the ``--json`` output)."""
-    import json
+    """One JSON object per line per (agent, condition) (the ``--json`` output;
+    non-finite numbers as null)."""
+    from engine.commands._json import dumps
 
-    return "".join(json.dumps(r, sort_keys=True) + "\n" for r in records)
+    return "".join(dumps(r, sort_keys=True) + "\n" for r in records)
 
 
 def table(records: Sequence[dict[str, Any]]) -> str:

@@ -57,3 +57,14 @@ def test_format_table_shows_varying_conditions_and_half_widths() -> None:
     assert lines[0].split() == ["size", "agent", "f1", "cost"]  # `fixed` does not vary
     assert lines[2].split() == ["17", "p", "0.500", "±", "0.100", "-"]
     assert len(lines) == 2 + 4
+
+
+def test_written_records_are_strict_json() -> None:
+    # one trial gives no interval; NaN is not JSON and `jq` refuses the whole line
+    r = record("e", "a", {"room": "x"}, {"cost": {"mean": 1.0, "ci_low": float("nan"),
+                                                  "ci_high": float("inf"), "n": 1}}, seed=0)
+    out = io.StringIO()
+    write_records([r], out)
+    line = out.getvalue()
+    back = json.loads(line, parse_constant=lambda c: pytest.fail(f"non-JSON constant {c}"))
+    assert back["metrics"]["cost"] == {"mean": 1.0, "ci_low": None, "ci_high": None, "n": 1}
