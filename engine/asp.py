@@ -36,6 +36,7 @@ import re
 import threading
 import warnings
 from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import clingo
@@ -52,7 +53,7 @@ from engine.errors import (
     UnknownName,
 )
 
-__all__ = ["AspProgram", "parse_atom", "parse_message"]
+__all__ = ["AspProgram", "check_file", "check_text", "parse_atom", "parse_message"]
 
 #: Atoms the adapter adds for its own bookkeeping start with this prefix and
 #: never appear in results.
@@ -131,6 +132,229 @@ def parse_message(
         elif line.strip():
             details.append(_clean_detail(line.strip()))
     return span, kind, message.rstrip(), details, notes
+
+
+# ---------------------------------------------------------------- lexical check
+#: clingo's integers are 32-bit: a literal outside this range wraps silently
+#: (``99999999999`` is read as 1215752191).
+INT_MIN, INT_MAX = -(2**31), 2**31 - 1
+
+#: clingo's tokens as far as the check needs them.  Strings follow clingo's
+#: lexer exactly (escapes ``\\"``, ``\\\\`` and ``\\n`` only, no newline): a
+#: quote that does not start a valid string is a character of its own, and
+#: the text after it is code again, as clingo reads it.
+_TOKEN = re.compile(
+    r"""(?P<space>[ \t\r\n\f\v]+)
+      | (?P<block>%\*)
+      | (?P<comment>%[^\n]*)
+      | (?P<string>"(?:[^\\"\n]|\\[\\"n])*")
+      | (?P<script>\#script\b)
+      | (?P<directive>\#[A-Za-z_]+)
+      | (?P<name>[_']*[A-Za-z][A-Za-z0-9_']*)
+      | (?P<number>0x[0-9A-Fa-f]+|0o[0-7]+|0b[01]+|0|[1-9][0-9]*)
+      | (?P<ascii>[\x00-\x7f])
+      | (?P<other>.)""",
+    re.VERBOSE | re.DOTALL,
+)
+_BLOCK_EDGE = re.compile(r"%\*|\*%")
+_SCRIPT_END = re.compile(r"#end\s*\.")
+_OPERAND_END = frozenset({"name", "number", "string"})
+
+_NON_ASCII_HINT = (
+    "clingo names and numbers are ASCII; write other text in a quoted string "
+    '(`item("café")`) or in a comment'
+)
+
+
+@dataclass(frozen=True, slots=True)
+class _Problem:
+    """A lexical problem at ``text[start:end]``."""
+
+    start: int
+    end: int
+    message: str
+    hint: str
+    details: tuple[str, ...] = ()
+
+
+@dataclass
+class _Scan:
+    """What one pass over ASP text found: the first problem, the includes."""
+
+    problem: _Problem | None = None
+    includes: list[str] = field(default_factory=list)
+
+
+def _skip_block_comment(text: str, pos: int) -> int:
+    """The end of a ``%* ... *%`` comment opened before ``pos`` (they nest)."""
+    depth = 1
+    while depth:
+        edge = _BLOCK_EDGE.search(text, pos)
+        if edge is None:
+            return len(text)  # unterminated: clingo reports it
+        depth += 1 if edge.group() == "%*" else -1
+        pos = edge.end()
+    return pos
+
+
+def _character(ch: str) -> str:
+    """``'é' (U+00E9)``, or the byte of a surrogate escape (undecodable input)."""
+    code = ord(ch)
+    if 0xDC80 <= code <= 0xDCFF:
+        return f"byte 0x{code - 0xDC00:02x} (the text is not UTF-8)"
+    shown = f"'{ch}' " if ch.isprintable() else ""
+    return f"character {shown}(U+{code:04X})"
+
+
+def _scan(text: str) -> _Scan:
+    """One pass over ASP text the way clingo's lexer reads it.
+
+    Finds the first character clingo cannot take (a non-ASCII one outside
+    strings and comments: clingo's message about it would carry a broken
+    UTF-8 sequence, which crashes its Python binding) and the first integer
+    literal outside 32 bits; collects ``#include "file".`` targets.
+    """
+    scan = _Scan()
+    recent: list[tuple[str, str]] = []  # the last two significant tokens
+    pos = 0
+    while pos < len(text):
+        match = _TOKEN.match(text, pos)
+        assert match is not None  # `other` matches any character
+        kind, token, start, pos = match.lastgroup, match.group(), match.start(), match.end()
+        if kind in ("space", "comment"):
+            continue
+        if kind == "block":
+            pos = _skip_block_comment(text, pos)
+            continue
+        if kind == "script":
+            end = _SCRIPT_END.search(text, pos)
+            pos = len(text) if end is None else end.end()
+            continue
+        if kind == "other":
+            scan.problem = _Problem(
+                start, pos, f"unexpected {_character(token)}", _NON_ASCII_HINT
+            )
+            return scan
+        if kind == "number":
+            scan.problem = _number_problem(token, start, pos, recent)
+            if scan.problem is not None:
+                return scan
+        if kind == "string" and recent and recent[-1] == ("directive", "#include"):
+            scan.includes.append(token[1:-1].replace('\\"', '"').replace("\\\\", "\\"))
+        recent = [*recent[-1:], (kind or "", token)]
+    return scan
+
+
+def _number_problem(
+    token: str, start: int, end: int, recent: list[tuple[str, str]]
+) -> _Problem | None:
+    """The problem with an integer literal that does not fit in 32 bits, if any."""
+    value = int(token, 0)
+    if value <= INT_MAX:
+        return None
+    negated = bool(recent) and recent[-1] == ("ascii", "-") and (
+        len(recent) < 2
+        or (recent[-2][0] not in _OPERAND_END and recent[-2][1] not in (")", "_"))
+    )
+    if negated and -value >= INT_MIN:
+        return None
+    shown = f"-{token}" if negated else token
+    return _Problem(
+        start - 1 if negated else start,
+        end,
+        f"integer {shown} is out of range",
+        f'write it as a quoted string ("{shown}"); the model vocabulary reads '
+        'numbers in strings exactly ("0.85", "17/20")',
+        (
+            f"clingo integers are 32-bit ({INT_MIN} to {INT_MAX}); "
+            "a larger literal would silently wrap around",
+        ),
+    )
+
+
+def _problem_error(problem: _Problem, text: str, label: str, column: int) -> KBSyntaxError:
+    line = text.count("\n", 0, problem.start) + 1
+    line_start = text.rfind("\n", 0, problem.start) + 1
+    shift = column if line == 1 else 0
+    col = problem.start - line_start + 1 + shift
+    end_col = problem.end - line_start + 1 + shift
+    return KBSyntaxError(
+        problem.message,
+        span=SourceSpan(label, line, col, None, end_col),
+        details=problem.details,
+        hint=problem.hint,
+    )
+
+
+def check_text(text: str, label: str, *, column: int = 0) -> list[str]:
+    """Refuse ASP text that clingo would crash on or read wrongly.
+
+    clingo's identifiers and numbers are ASCII and its integers 32-bit.  A
+    non-ASCII character outside strings and comments makes clingo report an
+    error that its Python binding cannot decode (the process aborts), and an
+    integer literal beyond 32 bits wraps around silently; both are reported
+    here, before clingo sees the text.  Strings and comments may hold any
+    text.
+
+    Parameters
+    ----------
+    text
+        ASP program text (or a query body, a term).
+    label
+        How diagnostics name the text: a path, ``<query>``, ...
+    column
+        Columns to add on the first line (text cut out of a longer line).
+
+    Returns
+    -------
+    list of str
+        The files named by ``#include "file".`` directives, as written.
+
+    Raises
+    ------
+    KBSyntaxError
+        At the offending character or literal, with a hint.
+
+    Examples
+    --------
+    >>> check_text('item("café"). % café', "x.lp")
+    []
+    >>> check_text("item(café).", "x.lp")
+    Traceback (most recent call last):
+    ...
+    engine.errors.KBSyntaxError: x.lp:1:9-10: error: unexpected character 'é' (U+00E9)
+    hint: clingo names and numbers are ASCII; write other text in a quoted string (`item("café")`) or in a comment
+    """
+    scan = _scan(text)
+    if scan.problem is not None:
+        raise _problem_error(scan.problem, text, label, column)
+    return scan.includes
+
+
+def check_file(path: str | Path, *, _seen: set[Path] | None = None) -> None:
+    """:func:`check_text` for a file and the files it includes.
+
+    Raises
+    ------
+    KBSyntaxError
+        The file is not UTF-8, or :func:`check_text` refuses its text.
+    EngineError
+        The file cannot be read.
+    """
+    from engine.knowledge import read_text
+
+    path = Path(path)
+    seen = set() if _seen is None else _seen
+    key = path.resolve()
+    if key in seen:
+        return
+    seen.add(key)
+    for name in check_text(read_text(path), str(path)):
+        # clingo looks beside the including file first, then in the working folder
+        for candidate in (path.parent / name, Path(name)):
+            if candidate.is_file():
+                check_file(candidate, _seen=seen)
+                break
 
 
 class _Source:
@@ -225,6 +449,7 @@ class AspProgram:
         for path in files:
             if not path.is_file():
                 raise no_such_path(path)
+            check_file(path)
             paths.append(str(path))
         self._parse(lambda cb: ast.parse_files(paths, cb, logger=self._log), None)
 
@@ -252,6 +477,7 @@ class AspProgram:
         KBSyntaxError
             The text does not parse; the location is ``label:line:col``.
         """
+        check_text(text, label)
         self._add(text, name=name, params=params, label=label, offset=0)
 
     def _add(
@@ -642,6 +868,7 @@ class AspProgram:
         KBSyntaxError
             The body does not parse.
         """
+        check_text(body, "<query>", column=lead)
         found: list[str] = []
         statements: list[ast.AST] = []
         prefix = ":- "
@@ -822,6 +1049,7 @@ def _to_symbol(value: object) -> clingo.Symbol:
     if isinstance(value, int):
         return clingo.Number(value)
     if isinstance(value, str):
+        check_text(value, "<term>")
         return clingo.parse_term(value)
     raise TypeError(f"cannot use {value!r} as a program parameter")
 
@@ -831,12 +1059,15 @@ def parse_atom(atom: str | clingo.Symbol) -> clingo.Symbol:
 
     Raises
     ------
+    KBSyntaxError
+        A character or integer clingo cannot read (:func:`check_text`).
     EngineError
         The text is not a ground atom.
     """
     if isinstance(atom, clingo.Symbol):
         return atom
     text = atom.strip().rstrip(".").strip()
+    check_text(text, "<atom>")
     try:
         symbol = clingo.parse_term(text, logger=lambda *_: None)
     except RuntimeError:

@@ -92,11 +92,12 @@ def _unary_facts(path: Path) -> list[tuple[str, str, SourceSpan]]:
     """``(predicate, constant, span)`` for each unary fact in an ASP file.
 
     The file is parsed with clingo's parser (no grounding), so a syntax error
-    is reported with its location.
+    is reported with its location; :func:`engine.asp.check_file` first refuses
+    text clingo cannot read (not UTF-8, non-ASCII names, 64-bit integers).
     """
     from clingo import ast
 
-    from engine.asp import parse_message
+    from engine.asp import check_file, parse_message
     from engine.errors import KBSyntaxError
 
     found: list[tuple[str, str, SourceSpan]] = []
@@ -126,6 +127,7 @@ def _unary_facts(path: Path) -> list[tuple[str, str, SourceSpan]]:
                         )
                     )
 
+    check_file(path)
     try:
         ast.parse_files([str(path)], visit, logger=lambda _c, m: messages.append(m))
     except RuntimeError as exc:

@@ -21,7 +21,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from engine.errors import EngineError, UnknownName, did_you_mean
+from engine.errors import (
+    EngineError,
+    KBSyntaxError,
+    SourceSpan,
+    UnknownName,
+    did_you_mean,
+)
 
 if TYPE_CHECKING:
     from engine.asp import AspProgram
@@ -30,8 +36,10 @@ __all__ = [
     "GENERATED_FILE",
     "KB_ROOT",
     "Knowledge",
+    "decode_text",
     "load_kb",
     "no_such_path",
+    "read_text",
     "resolve_kb",
     "shipped_kb",
 ]
@@ -82,11 +90,11 @@ class Knowledge:
 
 
 class _PathError(EngineError):
-    """``path: error: no such knowledge file or folder`` (no line number)."""
+    """``path: error: message`` about a whole file (no line number)."""
 
-    def __init__(self, path: str) -> None:
+    def __init__(self, path: str, message: str = "no such knowledge file or folder") -> None:
         self.path = path
-        super().__init__("no such knowledge file or folder")
+        super().__init__(message)
 
     def first_line(self) -> str:
         return f"{self.path}: error: {self.message}"
@@ -95,6 +103,59 @@ class _PathError(EngineError):
 def no_such_path(path: str | Path) -> EngineError:
     """The error for a knowledge path that does not exist."""
     return _PathError(str(path))
+
+
+def decode_text(data: bytes, label: str) -> str:
+    """``data`` decoded as UTF-8, the one encoding of knowledge and query files.
+
+    Parameters
+    ----------
+    data
+        The bytes of a file (or of standard input).
+    label
+        How diagnostics name the source (a path, ``<stdin>``).
+
+    Raises
+    ------
+    KBSyntaxError
+        At the line and column of the first byte that is not UTF-8, so that a
+        Latin-1 file is refused where it is wrong rather than deep inside
+        clingo or ProbLog.
+    """
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        start = exc.start
+        line_start = data.rfind(b"\n", 0, start) + 1
+        line = data.count(b"\n", 0, start) + 1
+        column = len(data[line_start:start].decode("utf-8", errors="replace")) + 1
+        raise KBSyntaxError(
+            f"invalid UTF-8 byte 0x{data[start]:02x}",
+            span=SourceSpan(label, line, column),
+            hint="knowledge and query files must be UTF-8 text; convert the file "
+            "(e.g. `iconv -f latin1 -t utf-8`)",
+        ) from None
+
+
+def read_text(path: str | Path) -> str:
+    """The text of a knowledge or query file, which must be UTF-8.
+
+    Raises
+    ------
+    KBSyntaxError
+        The file is not UTF-8 (located at the first bad byte).
+    EngineError
+        ``path: error: cannot read the file: <reason>`` when the file cannot
+        be read (missing, unreadable, a folder).
+    """
+    try:
+        data = Path(path).read_bytes()
+    except FileNotFoundError:
+        raise no_such_path(path) from None
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        raise _PathError(str(path), f"cannot read the file: {reason}") from None
+    return decode_text(data, str(path))
 
 
 #: A knowledge file that stands in for another one in the same folder says so

@@ -102,6 +102,9 @@ def parse_facts(text: str, path: str) -> list[Fact]:
     import clingo
     from clingo import ast
 
+    from engine.asp import check_text
+
+    check_text(text, path)  # before clingo: it crashes on non-ASCII names
     facts: list[Fact] = []
     errors: list[str] = []
 

@@ -30,7 +30,7 @@ import numpy as np
 import numpy.typing as npt
 from clingo import ast
 
-from engine.asp import parse_message
+from engine.asp import check_file, check_text, parse_message
 from engine.errors import (
     EngineError,
     KBContractError,
@@ -403,6 +403,8 @@ def ground_program(
         With clingo's location; every syntax error of the files is listed
         (the first in the message, the others as ``details``).
     """
+    for path in lp_files:
+        check_file(path)
     messages: list[str] = []
     ctl = clingo.Control(logger=lambda _code, text: messages.append(text), message_limit=1000)
     observer = _Observer()
@@ -488,15 +490,28 @@ def _param_symbols(params: Mapping[str, str | Sequence[str]]) -> list[clingo.Sym
     out: list[clingo.Symbol] = []
     for name, values in params.items():
         for value in [values] if isinstance(values, str) else values:
+            text = f"param({name}, {value})"
+            details: list[str] = []
             try:
-                term = clingo.parse_term(f"param({name}, {value})", logger=lambda *_: None)
-            except RuntimeError:
+                check_text(text, "<param>")
+                term = clingo.parse_term(text, logger=lambda *_: None)
+            except (KBSyntaxError, RuntimeError) as exc:
+                if isinstance(exc, KBSyntaxError):
+                    details.append(exc.message)
                 raise EngineError(
-                    f"cannot read `{name}={value}` as a parameter",
+                    f"cannot read `{_printable(name)}={_printable(value)}` as a parameter",
+                    details=details,
                     hint="write NAME=VALUE with clingo terms, e.g. `track=knowledge`",
                 ) from None
             out.append(term)
     return out
+
+
+def _printable(text: str) -> str:
+    """``text`` with undecodable bytes (surrogate escapes) shown as ``\\xNN``."""
+    return "".join(
+        f"\\x{ord(c) - 0xDC00:02x}" if 0xDC80 <= ord(c) <= 0xDCFF else c for c in text
+    )
 
 
 def _combined(messages: list[str], cls: type[KnowledgeError]) -> KnowledgeError:

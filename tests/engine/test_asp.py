@@ -9,7 +9,7 @@ from pathlib import Path
 import clingo
 import pytest
 
-from engine.asp import AspProgram, parse_message
+from engine.asp import AspProgram, check_text, parse_atom, parse_message
 from engine.errors import (
     EngineError,
     EngineWarning,
@@ -389,3 +389,97 @@ def test_a_cancelled_hard_search_stops() -> None:
     finally:
         timer.cancel()
         signal.signal(signal.SIGINT, previous)
+
+
+# ------------------------------------------------ text clingo cannot read (D1, D9)
+# Reference behaviour: clingo names and numbers are ASCII and its integers
+# 32-bit.  Before this check, a non-ASCII name made clingo's Python binding
+# raise UnicodeDecodeError from its message callback ("PANIC: exception in
+# nothrow scope"), and `x(99999999999).` was read as x(1215752191).  Now both
+# are kbsdm syntax errors at the offending character or literal.
+@pytest.mark.parametrize(
+    "text",
+    [
+        'item("café").',
+        "item(a). % café",
+        "%* café %* nested *% still a comment *% item(a).",
+        'item("say \\"é\\"").',
+        "item(a).\n#script (python)\n# café\n#end.\n",
+        "x(2147483647). y(-2147483648). z(X) :- X = -2147483648.",
+    ],
+    ids=["string", "line-comment", "nested-block", "escaped-quote", "script", "int32-edges"],
+)
+def test_check_text_accepts_non_ascii_in_strings_and_comments(text: str) -> None:
+    assert check_text(text, "x.lp") == []
+
+
+@pytest.mark.parametrize(
+    ("text", "first_line"),
+    [
+        ("item(café).", "x.lp:1:9-10: error: unexpected character 'é' (U+00E9)"),
+        ('a.\n"open b(é).', "x.lp:2:9-10: error: unexpected character 'é' (U+00E9)"),
+        ("x(99999999999).", "x.lp:1:3-14: error: integer 99999999999 is out of range"),
+        ("x(0x80000000).", "x.lp:1:3-13: error: integer 0x80000000 is out of range"),
+        ("x(-2147483649).", "x.lp:1:3-14: error: integer -2147483649 is out of range"),
+        ("p(X) :- X = 3-2147483648.", "x.lp:1:15-25: error: integer 2147483648 is out of range"),
+        ("item(caf\udce9).", "x.lp:1:9-10: error: unexpected byte 0xe9 (the text is not UTF-8)"),
+    ],
+    ids=["utf8", "after-unterminated-quote", "big", "hex", "negative", "binary-minus", "surrogate"],
+)
+def test_check_text_refuses_what_clingo_cannot_read(text: str, first_line: str) -> None:
+    with pytest.raises(KBSyntaxError) as info:
+        check_text(text, "x.lp")
+    assert info.value.first_line() == first_line
+    assert info.value.hint
+
+
+def test_non_ascii_name_in_file_is_a_located_syntax_error(tmp_path: Path) -> None:
+    kb = tmp_path / "utf.lp"
+    kb.write_text("item(café).\n", encoding="utf-8")
+    with pytest.raises(KBSyntaxError) as info:
+        AspProgram([kb])
+    assert info.value.first_line() == f"{kb}:1:9-10: error: unexpected character 'é' (U+00E9)"
+    assert "quoted string" in (info.value.hint or "")
+
+
+def test_file_that_is_not_utf8_names_the_first_bad_byte(tmp_path: Path) -> None:
+    kb = tmp_path / "latin1.lp"
+    kb.write_bytes(b"item(a).\nitem(caf\xe9). % caf\xe9\n")
+    with pytest.raises(KBSyntaxError) as info:
+        AspProgram([kb])
+    assert info.value.first_line() == f"{kb}:2:9: error: invalid UTF-8 byte 0xe9"
+
+
+def test_included_file_is_checked_too(tmp_path: Path) -> None:
+    (tmp_path / "main.lp").write_text('#include "other.txt".\na.\n')
+    (tmp_path / "other.txt").write_text("b(99999999999).\n")
+    with pytest.raises(KBSyntaxError) as info:
+        AspProgram([tmp_path / "main.lp"])
+    assert info.value.first_line() == (
+        f"{tmp_path / 'other.txt'}:1:3-14: error: integer 99999999999 is out of range"
+    )
+
+
+def test_big_integer_in_file_is_refused_not_wrapped(tmp_path: Path) -> None:
+    kb = tmp_path / "big.lp"
+    kb.write_text("x(99999999999).\n")
+    with pytest.raises(KBSyntaxError) as info:
+        AspProgram([kb])
+    assert info.value.first_line() == f"{kb}:1:3-14: error: integer 99999999999 is out of range"
+    assert '"99999999999"' in (info.value.hint or "")
+
+
+def test_query_add_and_atoms_are_checked_and_program_stays_usable() -> None:
+    program = AspProgram(program='item(coffee). label("café"). #external here(a).')
+    with pytest.raises(KBSyntaxError) as info:
+        program.query("?- item(café).")
+    assert info.value.first_line() == "<query>:1:12-13: error: unexpected character 'é' (U+00E9)"
+    with pytest.raises(KBSyntaxError, match="out of range"):
+        program.query("X = 99999999999")
+    with pytest.raises(KBSyntaxError) as info:
+        program.add("fact(café).", label="<asserted>")
+    assert info.value.first_line().startswith("<asserted>:1:9-10: error: unexpected character")
+    with pytest.raises(KBSyntaxError, match="unexpected character 'é'"):
+        parse_atom("here(é).")
+    assert names(program.query("item(X)")) == ["coffee"]
+    assert [b["X"].string for b in program.query("label(X)")] == ["café"]

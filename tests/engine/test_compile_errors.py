@@ -193,3 +193,30 @@ def test_illegal_actions_need_an_illegal_reward(tmp_path: Path) -> None:
     kb = _kb(tmp_path, "legal(push) :- holds(light, on).\n")
     with pytest.raises(KBContractError, match="no single `illegal_reward/1`"):
         compile_kb(kb)
+
+
+# Reference behaviour (D1, D9): clingo wraps 32-bit integers silently
+# (`reward(push, 3000000000)` compiled to -1294967296.0) and its Python
+# binding crashes on a non-ASCII name; the compiler refuses both at the
+# literal, before clingo reads the file.
+def test_integer_beyond_32_bits_is_refused_at_the_literal(tmp_path: Path) -> None:
+    kb = _kb(tmp_path, "reward(push, 3000000000).\n")
+    with pytest.raises(KBSyntaxError) as err:
+        compile_kb(kb)
+    assert err.value.first_line() == (
+        f"{kb / 'model.lp'}:5:14-24: error: integer 3000000000 is out of range"
+    )
+    assert [p.first_line() for p in check_kb(kb)] == [err.value.first_line()]
+
+
+def test_non_ascii_name_and_parameter_are_refused(tmp_path: Path) -> None:
+    kb = _kb(tmp_path, "action(café).\n")
+    with pytest.raises(KBSyntaxError) as err:
+        compile_kb(kb)
+    assert err.value.first_line() == (
+        f"{kb / 'model.lp'}:5:11-12: error: unexpected character 'é' (U+00E9)"
+    )
+    with pytest.raises(EngineError) as err:
+        compile_kb("kb/tiger", params={"track": "café"})
+    assert err.value.first_line() == "error: cannot read `track=café` as a parameter"
+    assert err.value.details == ("unexpected character 'é' (U+00E9)",)

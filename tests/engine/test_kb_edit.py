@@ -11,7 +11,7 @@ import pytest
 
 from engine import kb_edit
 from engine.asp import AspProgram
-from engine.errors import EngineError, UnknownName
+from engine.errors import EngineError, KBSyntaxError, UnknownName
 from engine.kb_edit import (
     HEADER,
     add_entity,
@@ -264,3 +264,17 @@ def test_foreign_generated_file_is_never_rewritten(kb: Path) -> None:
         "refusing to rewrite it"
     )
     assert (kb / "learned.lp").read_text() == foreign
+
+
+def test_file_clingo_cannot_read_is_a_located_error(kb: Path) -> None:
+    """Reference: a non-ASCII name used to crash clingo's binding
+    (UnicodeDecodeError); a Latin-1 file likewise.  Both are syntax errors now."""
+    (kb / "extra.lp").write_text("item(café).\n", encoding="utf-8")
+    with pytest.raises(KBSyntaxError) as info:
+        list_entities(kb)
+    assert info.value.first_line() == (
+        f"{kb / 'extra.lp'}:1:9-10: error: unexpected character 'é' (U+00E9)"
+    )
+    (kb / "extra.lp").write_bytes(b"item(caf\xe9).\n")
+    with pytest.raises(KBSyntaxError, match="invalid UTF-8 byte 0xe9"):
+        add_entity(kb, "item", "phone")
