@@ -34,7 +34,7 @@ from pathlib import Path
 from filelock import FileLock
 
 from engine.errors import EngineError, SourceSpan, UnknownName, did_you_mean
-from engine.knowledge import GENERATED_FILE, no_such_path
+from engine.knowledge import GENERATED_FILE, no_such_path, read_text
 
 __all__ = [
     "HEADER",
@@ -177,7 +177,7 @@ def _read_generated(path: Path) -> list[tuple[str, str]]:
     """
     if not path.exists():
         return []
-    text = path.read_text(encoding="utf-8")
+    text = read_text(path)
     if not text.startswith(HEADER.split("\n", 1)[0]):
         raise EngineError(
             "this file was not written by kbsdm's entity editor; "

@@ -66,17 +66,8 @@ def run(args: argparse.Namespace) -> int:
         answer = _ask(session, args.query)
         print(json.dumps(answer.to_json()) if args.json else answer.render())
         return 0
-    path = Path(args.batch)
-    try:
-        if args.batch == "-":
-            path = Path("<stdin>")
-            lines = sys.stdin.read().splitlines()
-        else:
-            lines = path.read_text(encoding="utf-8").splitlines()
-    except OSError as exc:
-        raise EngineError(
-            f"cannot read the batch file {path}: {exc.strerror}"
-        ) from None
+    path = Path("<stdin>") if args.batch == "-" else Path(args.batch)
+    lines = _batch_lines(args.batch)
     status = 0
     for number, line in enumerate(lines, start=1):
         text = line.strip()
@@ -100,6 +91,33 @@ def run(args: argparse.Namespace) -> int:
                 else answer.render()
             )
     return status
+
+
+def _batch_lines(batch: str) -> list[str]:
+    """The lines of the batch file (``-``: standard input), decoded as UTF-8.
+
+    Raises
+    ------
+    EngineError
+        The file cannot be read, or it is not UTF-8 (located at the first bad
+        byte, so no undecodable text reaches clingo).
+    """
+    from engine.errors import EngineError
+    from engine.knowledge import decode_text
+
+    if batch == "-":
+        stream = getattr(sys.stdin, "buffer", None)
+        if stream is None:  # a text stream (tests): already decoded
+            return sys.stdin.read().splitlines()
+        return decode_text(stream.read(), "<stdin>").splitlines()
+    path = Path(batch)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise EngineError(
+            f"cannot read the batch file {path}: {exc.strerror}"
+        ) from None
+    return decode_text(data, str(path)).splitlines()
 
 
 def _ask(session, text: str):

@@ -20,7 +20,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from engine.compile.ground import Conditions, GroundProgram, Mask, as_array
-from engine.compile.numbers import parse_number
+from engine.compile.numbers import check_float, parse_number
 from engine.errors import (
     EngineError,
     KBContractError,
@@ -139,7 +139,20 @@ class _Builder:
         return result
 
     def _number(self, atom: _Atom, term: Sym, what: str, *, probability: bool) -> Fraction | None:
-        value = parse_number(term)
+        try:
+            value = parse_number(term)
+            if value is not None:
+                check_float(value)
+        except OverflowError:
+            self.problems.add(
+                KBContractError(
+                    f"{what} `{term}` is out of range for a float",
+                    span=self.span(atom.atom),
+                    details=(f"in `{atom.symbol}`",),
+                    hint="the model's tensors hold floats (at most about 1.8e308 in size)",
+                )
+            )
+            return None
         if value is None:
             self.problems.add(
                 KBContractError(

@@ -13,11 +13,20 @@ the tensors are filled.
 
 from __future__ import annotations
 
+import re
+import sys
 from fractions import Fraction
 
 import clingo
 
-__all__ = ["parse_number"]
+__all__ = ["MAX_EXPONENT", "check_float", "parse_number"]
+
+#: The largest decimal exponent a number string may have (``"1e4000"``).  Far
+#: beyond float range either way, and building ``10**exponent`` exactly for a
+#: larger one would take very long.
+MAX_EXPONENT = 4000
+
+_EXPONENT = re.compile(r"[eE]\s*([+-]?\d+)")
 
 
 def parse_number(term: clingo.Symbol) -> Fraction | None:
@@ -32,6 +41,11 @@ def parse_number(term: clingo.Symbol) -> Fraction | None:
     Fraction(1, 3)
     >>> parse_number(clingo.String("0.8.5")) is None
     True
+
+    Raises
+    ------
+    OverflowError
+        A string's exponent is beyond :data:`MAX_EXPONENT`.
     """
     if term.type == clingo.SymbolType.Number:
         return Fraction(term.number)
@@ -39,6 +53,9 @@ def parse_number(term: clingo.Symbol) -> Fraction | None:
         text = term.string.strip()
         if not text or any(c not in "0123456789+-./eE " for c in text):
             return None
+        exponent = _EXPONENT.search(text)
+        if exponent is not None and abs(int(exponent[1])) > MAX_EXPONENT:
+            raise OverflowError(f"exponent {exponent[1]} is beyond {MAX_EXPONENT}")
         try:
             return Fraction(text)
         except (ValueError, ZeroDivisionError):
@@ -52,3 +69,26 @@ def parse_number(term: clingo.Symbol) -> Fraction | None:
         num, den = (a.number for a in term.arguments)
         return None if den == 0 else Fraction(num, den)
     return None
+
+
+def check_float(value: Fraction) -> float:
+    """``value`` as a float, which the tensors hold.
+
+    Raises
+    ------
+    OverflowError
+        ``|value|`` is beyond the largest float (about 1.8e308): ``float()``
+        would fail, and an infinite reward would poison every value.
+
+    Examples
+    --------
+    >>> check_float(Fraction(-3, 2))
+    -1.5
+    >>> check_float(Fraction(10) ** 400)
+    Traceback (most recent call last):
+    ...
+    OverflowError: the number is out of range for a float
+    """
+    if abs(value) > sys.float_info.max:
+        raise OverflowError("the number is out of range for a float")
+    return float(value)

@@ -68,12 +68,22 @@ def parse_plog(text: str, path: str = "<string>") -> PlogProgram:
 
 
 def load_plog(paths: Sequence[str | Path]) -> PlogProgram:
-    """Load several P-log files as one program (sorts and attributes are shared)."""
+    """Load several P-log files as one program (sorts and attributes are shared).
+
+    Raises
+    ------
+    KBSyntaxError
+        A file is not UTF-8 (at its first bad byte) or does not parse.
+    KnowledgeError
+        A semantic problem, as for :func:`parse_plog`.
+    """
+    from engine.knowledge import read_text
+
     statements = []
     names = []
     for p in paths:
         name = str(p)
-        statements += parse_statements(Path(p).read_text(encoding="utf-8"), name)
+        statements += parse_statements(read_text(p), name)
         names.append(name)
     return build_program(statements, names)
 

@@ -344,3 +344,30 @@ def test_exit_codes_in_a_real_process(
     )
     usage = kbsdm("query")
     assert usage.returncode == 2 and "usage:" in usage.stderr
+
+
+# Reference behaviour (QA D6): a batch file or standard input that is not
+# UTF-8 used to end in a UnicodeDecodeError / UnicodeEncodeError traceback;
+# it is an error naming the source, line and column of the first bad byte.
+def test_batch_file_not_utf8_is_located(
+    kb: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    batch = tmp_path / "latin1.txt"
+    batch.write_bytes(b"item(X)\nitem(caf\xe9)\n")
+    status, out, err = run(capsys, "query", str(kb), "--batch", str(batch))
+    assert status == 1 and out == ""
+    assert err.splitlines()[0] == f"{batch}:2:9: error: invalid UTF-8 byte 0xe9"
+
+
+def test_batch_stdin_not_utf8_is_located(kb: Path) -> None:
+    done = subprocess.run(
+        [sys.executable, "-m", "engine", "query", str(kb), "--batch", "-"],
+        input=b"item(X)\nitem(\xe9)\n",
+        capture_output=True,
+        env={**os.environ, "PYTHONPATH": str(REPO)},
+        cwd=REPO,
+        timeout=60,
+    )
+    assert done.returncode == 1
+    assert done.stderr.decode().splitlines()[0] == "<stdin>:2:6: error: invalid UTF-8 byte 0xe9"
+    assert b"Traceback" not in done.stderr

@@ -220,3 +220,17 @@ def test_non_ascii_name_and_parameter_are_refused(tmp_path: Path) -> None:
         compile_kb("kb/tiger", params={"track": "café"})
     assert err.value.first_line() == "error: cannot read `track=café` as a parameter"
     assert err.value.details == ("unexpected character 'é' (U+00E9)",)
+
+
+@pytest.mark.parametrize("number", ['"1e400"', '"-1e400"', '"1e999999999"'])
+def test_reward_beyond_float_range_is_located(tmp_path: Path, number: str) -> None:
+    """Reference (QA D6): OverflowError in build.py (`float(Fraction)`); a huge
+    exponent would also have taken minutes to compute exactly."""
+    kb = _kb(tmp_path, f"reward(push, {number}).\n")
+    with pytest.raises(KBContractError) as err:
+        compile_kb(kb)
+    assert err.value.first_line() == (
+        f"{kb / 'model.lp'}:5:1-{len(number) + 16}: error: "
+        f"reward `{number}` is out of range for a float"
+    )
+    assert [p.first_line() for p in check_kb(kb)] == [err.value.first_line()]

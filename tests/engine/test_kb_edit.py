@@ -278,3 +278,14 @@ def test_file_clingo_cannot_read_is_a_located_error(kb: Path) -> None:
     (kb / "extra.lp").write_bytes(b"item(caf\xe9).\n")
     with pytest.raises(KBSyntaxError, match="invalid UTF-8 byte 0xe9"):
         add_entity(kb, "item", "phone")
+
+
+def test_learned_file_not_utf8_is_located(kb: Path) -> None:
+    """Reference (QA D6): a Latin-1 line in learned.lp made `kb add` end in a
+    UnicodeDecodeError traceback; it is an error at the file and line."""
+    add_entity(kb, "item", "phone")
+    learned = kb / "learned.lp"
+    learned.write_bytes(learned.read_bytes() + b"item(caf\xe9).\n")
+    with pytest.raises(KBSyntaxError) as info:
+        add_entity(kb, "item", "lamp")
+    assert info.value.first_line() == f"{learned}:5:9: error: invalid UTF-8 byte 0xe9"

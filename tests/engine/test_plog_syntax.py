@@ -196,3 +196,12 @@ def test_domain_declarations_give_variable_sorts() -> None:
     assert info.value.first_line() == (
         "x.plog:1:9: error: unknown sort `persn` in `#domain`. Did you mean `person`?"
     )
+
+
+def test_plog_file_not_utf8_is_located(tmp_path) -> None:
+    """Reference (QA D6): load_plog raised UnicodeDecodeError on a Latin-1 file."""
+    path = tmp_path / "lat.plog"
+    path.write_bytes(b"s = {a, b}.\nx : s. % caf\xe9\n")
+    with pytest.raises(KBSyntaxError) as info:
+        load_plog([path])
+    assert info.value.first_line() == f"{path}:2:13: error: invalid UTF-8 byte 0xe9"
