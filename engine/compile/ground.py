@@ -37,6 +37,7 @@ from engine.errors import (
     KBGroundingError,
     KBSyntaxError,
     KnowledgeError,
+    Note,
     SourceSpan,
 )
 
@@ -283,6 +284,8 @@ class _Rewriter:
         self.holds_refs: list[HoldsRef] = []
         self.heads: list[LiftedHead] = []
         self.scripts: list[SourceSpan] = []
+        #: Rules with a disjunctive head (``a ; b.``, ``a : b.``), refused.
+        self.disjunctions: list[SourceSpan] = []
         #: First head location of each predicate defined in a KB file.
         self.defined: dict[tuple[str, int], SourceSpan] = {}
         #: Predicates some rule body tests.
@@ -300,6 +303,8 @@ class _Rewriter:
             return self._external(stm)
         if kind != ast.ASTType.Rule:
             return [stm]
+        if stm.head.ast_type == ast.ASTType.Disjunction and not in_lib:
+            self.disjunctions.append(_location_span(stm.location))
         self._collect_body(stm, in_lib)
         head = _head_function(stm)
         if head is not None and not in_lib:
@@ -421,6 +426,8 @@ def ground_program(
             "#script blocks are not allowed in model knowledge bases",
             span=rewriter.scripts[0],
         )
+    if rewriter.disjunctions:
+        raise _disjunction_error(rewriter.disjunctions)
     set_params = _param_symbols(params or {})
     try:
         with ast.ProgramBuilder(ctl) as builder:
@@ -505,6 +512,18 @@ def _param_symbols(params: Mapping[str, str | Sequence[str]]) -> list[clingo.Sym
                 ) from None
             out.append(term)
     return out
+
+
+def _disjunction_error(spans: Sequence[SourceSpan]) -> KBContractError:
+    """A model KB may not have disjunctive heads: the compiler reads one
+    model per state, and gringo would leave the choice to the solver."""
+    return KBContractError(
+        "disjunction is not supported in a model knowledge base",
+        span=spans[0],
+        notes=[Note("another disjunctive rule", span) for span in spans[1:]],
+        hint="a model must determine every atom once the state is known; write "
+        "uncertainty with `random/2` and `pr/4`, or one normal rule per case",
+    )
 
 
 def _printable(text: str) -> str:

@@ -234,3 +234,23 @@ def test_reward_beyond_float_range_is_located(tmp_path: Path, number: str) -> No
         f"reward `{number}` is out of range for a float"
     )
     assert [p.first_line() for p in check_kb(kb)] == [err.value.first_line()]
+
+
+@pytest.mark.parametrize(
+    ("rules", "columns"),
+    [("x ; y.\n", "1-7"), ("a | b :- x.\nx.\n", "1-12"), ("p(D) : value(door, D).\n", "1-23")],
+    ids=["fact", "rule", "conditional"],
+)
+def test_disjunction_is_refused_with_its_location(
+    tmp_path: Path, rules: str, columns: str
+) -> None:
+    """Reference (QA D10): docs/kb-language.md says a model KB has no choice
+    rules or disjunction; `x ; y.` used to compile, treating `x` as true."""
+    kb = _kb(tmp_path, rules + "reward(push, -1) :- x.\n")
+    with pytest.raises(KBContractError) as err:
+        compile_kb(kb)
+    assert err.value.first_line() == (
+        f"{kb / 'model.lp'}:5:{columns}: error: "
+        "disjunction is not supported in a model knowledge base"
+    )
+    assert [p.first_line() for p in check_kb(kb)] == [err.value.first_line()]
