@@ -12,7 +12,9 @@ Semantics are P-log's: mass not given by pr-atoms is shared equally by the other
 values (principle of indifference), an attribute without pr-atoms is uniform,
 constraints renormalise over the remaining worlds, ``do(a=v)`` cuts the rules
 that give ``a`` a value.  Overlapping pr-atoms for one ``attr=value`` and
-pr-atoms that sum above 1 are errors.
+pr-atoms that sum above 1 are errors, and so is a dependency cycle through a
+random attribute (``x`` conditioned on ``y`` and ``y`` on ``x``): the ProbLog
+translation needs those dependencies acyclic.
 
 Stages: :mod:`.syntax` (parser), :mod:`.ground` (parameters and variables),
 :mod:`.program` (checks, pr-atom tables), :mod:`.translate` (ProbLog text),

@@ -3,8 +3,8 @@
 :func:`build_program` turns parsed statements into a :class:`PlogProgram` and
 checks everything that can be blamed on the files: unknown sorts, attributes and
 values, pr-atoms without a random selection rule, pr-atoms of one attribute that
-sum above 1 in some context, and two pr-atoms for the same ``attr=value`` whose
-bodies can hold together.
+sum above 1 in some context, two pr-atoms for the same ``attr=value`` whose
+bodies can hold together, and dependency cycles through a random attribute.
 
 For every random attribute the program stores a *table*: one row per joint
 assignment of the attribute's parents (the attributes and atoms that occur in
@@ -338,6 +338,7 @@ def build_program(statements: Sequence[Statement], paths: Sequence[str]) -> Plog
             ctx.value(pair[0], pair[1], sv, query=True)
         plog_queries.append(pq)
 
+    _check_acyclic(random_rules, prs, rules)
     total = {a for a, r in random_rules.items() if not r.body}
     tables = {
         a: _table(a, [p for p in prs if p.attr == a], sorts, attributes, total)
@@ -394,6 +395,148 @@ class _Checker:
                 self.value(a.attr, a.value, a.value_span)
             else:
                 self.pred(a)
+
+
+# ------------------------------------------------------------- dependency cycles
+
+#: An edge of the dependency graph: (depender, dependee, statement, random):
+#: ``random`` when the statement is a pr-atom or a random selection rule.
+_Edge = tuple[ParentKey, ParentKey, PrAtom | RandomRule | Rule, bool]
+
+
+def _dependency_edges(
+    random_rules: Mapping[str, RandomRule], prs: Sequence[PrAtom], rules: Sequence[Rule]
+) -> list[_Edge]:
+    """Who depends on whom: the head of each statement on its body's atoms."""
+    edges: list[_Edge] = []
+    for attr, rr in random_rules.items():
+        edges += [(("attr", attr), parent_of(lit), rr, True) for lit in rr.body]
+    for p in prs:
+        edges += [(("attr", p.attr), parent_of(lit), p, True) for lit in p.body]
+    for ru in rules:
+        if ru.head is None:
+            continue
+        head: ParentKey = (
+            ("attr", ru.head.attr)
+            if isinstance(ru.head, AttrAtom)
+            else ("pred", str(ru.head))
+        )
+        edges += [(head, parent_of(lit), ru, False) for lit in ru.body]
+    # In file order, so that the error names the first statement of a cycle.
+    return sorted(edges, key=lambda e: (e[2].span.path, e[2].span.line, e[2].span.column))
+
+
+def _components(edges: Sequence[_Edge]) -> dict[ParentKey, int]:
+    """Strongly connected components (Tarjan, iterative): node -> component id."""
+    succ: dict[ParentKey, list[ParentKey]] = {}
+    for u, v, _, _ in edges:
+        succ.setdefault(u, []).append(v)
+        succ.setdefault(v, [])
+    index: dict[ParentKey, int] = {}
+    low: dict[ParentKey, int] = {}
+    comp: dict[ParentKey, int] = {}
+    stack: list[ParentKey] = []
+    for root in succ:
+        if root in index:
+            continue
+        work = [(root, 0)]
+        while work:
+            node, i = work.pop()
+            if i == 0:
+                index[node] = low[node] = len(index)
+                stack.append(node)
+            if i < len(succ[node]):
+                work.append((node, i + 1))
+                nxt = succ[node][i]
+                if nxt not in index:
+                    work.append((nxt, 0))
+                elif nxt not in comp:
+                    low[node] = min(low[node], index[nxt])
+                continue
+            if low[node] == index[node]:
+                while True:
+                    member = stack.pop()
+                    comp[member] = index[node]
+                    if member == node:
+                        break
+            if work:
+                parent = work[-1][0]
+                low[parent] = min(low[parent], low[node])
+    return comp
+
+
+def _path(
+    edges: Sequence[_Edge], start: ParentKey, goal: ParentKey, allowed: set[ParentKey]
+) -> list[_Edge]:
+    """The edges of a shortest path from ``start`` to ``goal`` inside ``allowed``."""
+    by_node: dict[ParentKey, list[_Edge]] = {}
+    for e in edges:
+        by_node.setdefault(e[0], []).append(e)
+    came: dict[ParentKey, _Edge | None] = {start: None}
+    queue = [start]
+    for node in queue:
+        if node == goal:
+            break
+        for e in by_node.get(node, ()):
+            if e[1] in allowed and e[1] not in came:
+                came[e[1]] = e
+                queue.append(e[1])
+    path: list[_Edge] = []
+    node = goal
+    while came[node] is not None:
+        e = came[node]
+        assert e is not None
+        path.append(e)
+        node = e[0]
+    return path[::-1]
+
+
+def _check_acyclic(
+    random_rules: Mapping[str, RandomRule], prs: Sequence[PrAtom], rules: Sequence[Rule]
+) -> None:
+    """Refuse a dependency cycle through a random attribute's distribution.
+
+    P-log gives such a program a meaning (``x`` conditioned on ``y`` and ``y``
+    on ``x``: every world has a weight), but the ProbLog translation derives
+    each random attribute from its parents, so a cycle leaves both without a
+    value and every probability 0.  Cycles among ordinary rules alone are
+    fine (ProbLog evaluates recursion).
+
+    Raises
+    ------
+    KnowledgeError
+        At the first pr-atom or random selection rule on the cycle, with every
+        statement on it as a note.
+    """
+    edges = _dependency_edges(random_rules, prs, rules)
+    comp = _components(edges)
+    for u, v, stmt, is_random in edges:
+        if not is_random or comp[u] != comp[v]:
+            continue
+        members = {n for n, c in comp.items() if c == comp[u]}
+        cycle = [(u, v, stmt, is_random), *_path(edges, v, u, members)] if u != v else [
+            (u, v, stmt, is_random)
+        ]
+        names = list(dict.fromkeys(n for n, _, _, r in cycle if n[0] == "attr" and r))
+        shown = " and ".join(f"`{n[1]}`" for n in names)
+        chain = " -> ".join([cycle[0][0][1], *(e[1][1] for e in cycle)])
+        message = (
+            f"random attribute {shown} depends on itself"
+            if len(cycle) == 1
+            else f"random attributes {shown} depend on each other in a cycle"
+            if len(names) > 1
+            else f"random attribute {shown} depends on itself through a cycle"
+        )
+        raise KnowledgeError(
+            message,
+            span=stmt.span,
+            details=[f"dependencies: {chain}"],
+            notes=[
+                Note(f"`{a[1]}` depends on `{b[1]}` here", s.span) for a, b, s, _ in cycle
+            ],
+            hint="kbsdm translates P-log into ProbLog, which needs the dependencies "
+            "among random attributes to be acyclic; condition only one of them on the other",
+        )
 
 
 # ------------------------------------------------------------------- pr tables

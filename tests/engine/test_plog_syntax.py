@@ -205,3 +205,63 @@ def test_plog_file_not_utf8_is_located(tmp_path) -> None:
     with pytest.raises(KBSyntaxError) as info:
         load_plog([path])
     assert info.value.first_line() == f"{path}:2:13: error: invalid UTF-8 byte 0xe9"
+
+
+# Reference (QA D8): under P-log's semantics the program below gives every
+# world weight 1/4, so P(x=a) = 1/2; kbsdm's ProbLog translation derives each
+# random attribute from its parents and returned 0 for every value.  Such
+# cycles are refused at load time, naming the attributes and rules.
+CYCLIC = """\
+s = {a, b}.
+x : s.
+y : s.
+[r] random(x).
+[q] random(y).
+[r] pr(x=a | y=a) = 1/2.
+[q] pr(y=a | x=a) = 1/2.
+"""
+
+
+def test_cyclic_random_attributes_are_refused() -> None:
+    with pytest.raises(KnowledgeError) as info:
+        parse_plog(CYCLIC, "c.plog")
+    err = info.value
+    assert err.first_line() == (
+        "c.plog:6:1-25: error: random attributes `x` and `y` depend on each other in a cycle"
+    )
+    assert err.details == ("dependencies: x -> y -> x",)
+    assert [n.render() for n in err.notes] == [
+        "c.plog:6:1-25: note: `x` depends on `y` here",
+        "c.plog:7:1-25: note: `y` depends on `x` here",
+    ]
+    assert "acyclic" in (err.hint or "")
+
+
+@pytest.mark.parametrize(
+    ("extra", "first_line"),
+    [
+        ("[r] pr(x=a | x=b) = 1/2.\n", "c.plog:4:1-25: error: random attribute `x` depends on itself"),
+        (
+            "[r] pr(x=a | p) = 1/2.\np :- y = a.\n[q] random(y) :- x = b.\n",
+            "c.plog:4:1-23: error: random attributes `x` and `y` depend on each other in a cycle",
+        ),
+    ],
+    ids=["self", "through-rule-and-random-rule"],
+)
+def test_other_cycles_through_a_random_attribute(extra: str, first_line: str) -> None:
+    text = "s = {a, b}.\nx : s.\ny : s.\n" + extra + "[r] random(x).\n"
+    if "random(y)" not in extra:
+        text += "[q] random(y).\n"
+    with pytest.raises(KnowledgeError) as info:
+        parse_plog(text, "c.plog")
+    assert info.value.first_line() == first_line
+
+
+def test_recursion_among_ordinary_rules_alone_is_fine() -> None:
+    program = parse_plog(
+        "s = {a, b}.\nx : s.\n[r] random(x).\n[r] pr(x=a | p) = 1/4.\n"
+        "p :- q.\nq :- p.\n",
+        "ok.plog",
+    )
+    # p never holds (least model), so the pr-atom does not apply: uniform.
+    assert program.compile().probability(parse_query("P(x=a)")) == pytest.approx(0.5)
