@@ -13,7 +13,9 @@ Where new entities go
 Entities added by kbsdm (from ``kbsdm kb add``, the REPL's ``:add`` or the
 dialog agent) go to the generated file ``<kb>/learned.lp``, one fact a line
 under a header saying the file is generated.  Hand-written files are never
-rewritten: removing a hand-written entity is refused with its location.
+rewritten: removing a hand-written entity is refused with its location, and
+so is rewriting a ``learned.lp`` that holds anything but its header and
+entity facts (a rule or comment added by hand would be lost).
 
 Every change re-reads ``learned.lp`` under a file lock (``<kb>/.learned.lp.lock``,
 via :mod:`filelock`) and writes it atomically (temporary file in the same
@@ -173,7 +175,11 @@ def _read_generated(path: Path) -> list[tuple[str, str]]:
     ------
     EngineError
         The file exists but was not written by this module (another tool's
-        generated knowledge): it is never rewritten here.
+        generated knowledge), or it holds a line that is neither its header
+        nor an entity fact (a hand-written rule or comment, which a rewrite
+        would drop): it is never rewritten here.
+    KBSyntaxError
+        The file is not UTF-8.
     """
     if not path.exists():
         return []
@@ -185,12 +191,30 @@ def _read_generated(path: Path) -> list[tuple[str, str]]:
             span=SourceSpan(str(path), 1),
             hint="move that file's knowledge to another file name to add entities here",
         )
+    header = set(HEADER.splitlines())
     entries = []
-    for line in text.splitlines():
+    for number, line in enumerate(text.splitlines(), start=1):
         match = _ENTRY.match(line)
         if match:
             entries.append((match["sort"], match["name"]))
+        elif line.strip() and line.rstrip() not in header:
+            raise _hand_edited(path, number, line)
     return entries
+
+
+def _hand_edited(path: Path, number: int, line: str) -> EngineError:
+    """Rewriting the file would drop ``line``: kbsdm writes only entity facts."""
+    return EngineError(
+        f"{GENERATED_FILE} holds content kbsdm did not write; refusing to rewrite it",
+        span=SourceSpan(str(path), number),
+        details=[
+            f"line {number}: {line.strip()}",
+            "kbsdm rewrites this generated file with one `sort(name).` fact a line "
+            "and would drop everything else",
+        ],
+        hint="move hand-written rules and comments to another .lp file of this "
+        "folder, then run the command again",
+    )
 
 
 def _hand_written(root: Path) -> list[Entity]:

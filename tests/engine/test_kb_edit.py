@@ -289,3 +289,29 @@ def test_learned_file_not_utf8_is_located(kb: Path) -> None:
     with pytest.raises(KBSyntaxError) as info:
         add_entity(kb, "item", "lamp")
     assert info.value.first_line() == f"{learned}:5:9: error: invalid UTF-8 byte 0xe9"
+
+
+@pytest.mark.parametrize(
+    "extra",
+    ["% a note about phones\n", "liked(phone) :- item(phone).\n", "item(lamp\n"],
+    ids=["comment", "rule", "malformed"],
+)
+def test_hand_written_content_in_learned_file_is_not_dropped(kb: Path, extra: str) -> None:
+    """Reference (QA D16): `kb add` / `kb remove` rewrote learned.lp with its
+    entity facts only, silently dropping comments, rules and malformed lines.
+    They now refuse, naming the first such line, and leave the file as it is."""
+    add_entity(kb, "item", "phone")
+    learned = kb / "learned.lp"
+    learned.write_text(learned.read_text() + "\n" + extra)
+    before = learned.read_bytes()
+    for change in (lambda: add_entity(kb, "item", "lamp"),
+                   lambda: remove_entity(kb, "item", "phone")):
+        with pytest.raises(EngineError) as info:
+            change()
+        assert info.value.first_line() == (
+            f"{learned}:6: error: learned.lp holds content kbsdm did not write; "
+            "refusing to rewrite it"
+        )
+        assert info.value.details[0] == f"line 6: {extra.strip()}"
+        assert "another .lp file" in (info.value.hint or "")
+        assert learned.read_bytes() == before
