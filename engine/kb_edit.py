@@ -40,6 +40,7 @@ from engine.knowledge import GENERATED_FILE, no_such_path, read_text
 
 __all__ = [
     "HEADER",
+    "PLACEHOLDER",
     "Entity",
     "add_entity",
     "declared_sorts",
@@ -60,6 +61,10 @@ HEADER = (
 #: An ASP constant (clingo's identifier syntax, without primes).
 _CONSTANT = re.compile(r"_*[a-z][A-Za-z0-9_]*\Z")
 _RESERVED = frozenset({"not"})
+#: The knowledge track's value for an entity the KB does not have yet
+#: (``value(item, unknown) :- param(track, knowledge).``): an entity of that
+#: name would merge with it, so the dialog agent and this module refuse it.
+PLACEHOLDER = "unknown"
 _ENTRY = re.compile(
     r"^(?P<sort>_*[a-z][A-Za-z0-9_]*)\((?P<name>_*[a-z][A-Za-z0-9_]*)\)\.\s*$"
 )
@@ -306,12 +311,21 @@ def validate_name(name: str) -> None:
         )
     if name.startswith("__kbsdm_"):
         raise EngineError(f"`{name}` is reserved for kbsdm's own atoms")
+    if name == PLACEHOLDER:
+        raise EngineError(
+            f"`{PLACEHOLDER}` is reserved: it is the knowledge track's value for "
+            "a missing entity and cannot name an entity",
+            hint="give the entity another name",
+        )
     if not _CONSTANT.match(name):
         fixed = re.sub(r"[^A-Za-z0-9_]+", "_", name.strip()).strip("_")
         fixed = fixed.lower()
         hint = (
             f"try `{fixed}`"
-            if fixed and _CONSTANT.match(fixed) and fixed not in _RESERVED
+            if fixed
+            and _CONSTANT.match(fixed)
+            and fixed not in _RESERVED
+            and fixed != PLACEHOLDER
             else None
         )
         raise EngineError(

@@ -108,6 +108,14 @@ def test_adding_existing_entity_is_a_no_op(kb: Path) -> None:
         ("", "`` is not a valid entity name"),
         ("not", "`not` is a reserved word of ASP and cannot name an entity"),
         ("__kbsdm_q1", "`__kbsdm_q1` is reserved for kbsdm's own atoms"),
+        # Reference (QA D17): `kb add KB item unknown` was accepted and merged
+        # with the knowledge track's `value(item, unknown)`; the dialog agent
+        # already refused it (planners/dialog.py).
+        (
+            "unknown",
+            "`unknown` is reserved: it is the knowledge track's value for a "
+            "missing entity and cannot name an entity",
+        ),
     ],
 )
 def test_invalid_names_refused(kb: Path, name: str, reason: str) -> None:
@@ -122,6 +130,9 @@ def test_invalid_name_hint() -> None:
         validate_name("Green Tea")
     assert info.value.hint == "try `green_tea`"
     validate_name("_tea2")  # leading underscores are fine in clingo constants
+    with pytest.raises(EngineError) as info:
+        validate_name("Unknown")
+    assert info.value.hint is None  # never suggest the reserved `unknown`
 
 
 def test_unknown_sort_refused_with_did_you_mean(kb: Path) -> None:
