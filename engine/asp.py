@@ -159,6 +159,10 @@ _TOKEN = re.compile(
 _BLOCK_EDGE = re.compile(r"%\*|\*%")
 _SCRIPT_END = re.compile(r"#end\s*\.")
 _OPERAND_END = frozenset({"name", "number", "string"})
+#: Text that is ASCII and has none of these cannot hold a problem (an
+#: out-of-range literal has at least 10 decimal, 8 hex, 11 octal or 32
+#: binary digits), so the token-by-token pass is skipped for it.
+_MAYBE_PROBLEM = re.compile(r"\d{10}|0x[0-9A-Fa-f]{8}|0o[0-7]{11}|0b[01]{32}|#include")
 
 _NON_ASCII_HINT = (
     "clingo names and numbers are ASCII; write other text in a quoted string "
@@ -215,6 +219,8 @@ def _scan(text: str) -> _Scan:
     literal outside 32 bits; collects ``#include "file".`` targets.
     """
     scan = _Scan()
+    if text.isascii() and _MAYBE_PROBLEM.search(text) is None:
+        return scan
     recent: list[tuple[str, str]] = []  # the last two significant tokens
     pos = 0
     while pos < len(text):
