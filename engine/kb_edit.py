@@ -13,7 +13,9 @@ Where new entities go
 Entities added by kbsdm (from ``kbsdm kb add``, the REPL's ``:add`` or the
 dialog agent) go to the generated file ``<kb>/learned.lp``, one fact a line
 under a header saying the file is generated.  Hand-written files are never
-rewritten: removing a hand-written entity is refused with its location.
+rewritten: removing a hand-written entity is refused with its location, and
+so is rewriting a ``learned.lp`` that holds anything but its header and
+entity facts (a rule or comment added by hand would be lost).
 
 Every change re-reads ``learned.lp`` under a file lock (``<kb>/.learned.lp.lock``,
 via :mod:`filelock`) and writes it atomically (temporary file in the same
@@ -34,10 +36,11 @@ from pathlib import Path
 from filelock import FileLock
 
 from engine.errors import EngineError, SourceSpan, UnknownName, did_you_mean
-from engine.knowledge import GENERATED_FILE, no_such_path
+from engine.knowledge import GENERATED_FILE, no_such_path, read_text
 
 __all__ = [
     "HEADER",
+    "PLACEHOLDER",
     "Entity",
     "add_entity",
     "declared_sorts",
@@ -58,6 +61,10 @@ HEADER = (
 #: An ASP constant (clingo's identifier syntax, without primes).
 _CONSTANT = re.compile(r"_*[a-z][A-Za-z0-9_]*\Z")
 _RESERVED = frozenset({"not"})
+#: The knowledge track's value for an entity the KB does not have yet
+#: (``value(item, unknown) :- param(track, knowledge).``): an entity of that
+#: name would merge with it, so the dialog agent and this module refuse it.
+PLACEHOLDER = "unknown"
 _ENTRY = re.compile(
     r"^(?P<sort>_*[a-z][A-Za-z0-9_]*)\((?P<name>_*[a-z][A-Za-z0-9_]*)\)\.\s*$"
 )
@@ -92,11 +99,12 @@ def _unary_facts(path: Path) -> list[tuple[str, str, SourceSpan]]:
     """``(predicate, constant, span)`` for each unary fact in an ASP file.
 
     The file is parsed with clingo's parser (no grounding), so a syntax error
-    is reported with its location.
+    is reported with its location; :func:`engine.asp.check_file` first refuses
+    text clingo cannot read (not UTF-8, non-ASCII names, 64-bit integers).
     """
     from clingo import ast
 
-    from engine.asp import parse_message
+    from engine.asp import check_file, parse_message
     from engine.errors import KBSyntaxError
 
     found: list[tuple[str, str, SourceSpan]] = []
@@ -126,6 +134,7 @@ def _unary_facts(path: Path) -> list[tuple[str, str, SourceSpan]]:
                         )
                     )
 
+    check_file(path)
     try:
         ast.parse_files([str(path)], visit, logger=lambda _c, m: messages.append(m))
     except RuntimeError as exc:
@@ -171,11 +180,15 @@ def _read_generated(path: Path) -> list[tuple[str, str]]:
     ------
     EngineError
         The file exists but was not written by this module (another tool's
-        generated knowledge): it is never rewritten here.
+        generated knowledge), or it holds a line that is neither its header
+        nor an entity fact (a hand-written rule or comment, which a rewrite
+        would drop): it is never rewritten here.
+    KBSyntaxError
+        The file is not UTF-8.
     """
     if not path.exists():
         return []
-    text = path.read_text(encoding="utf-8")
+    text = read_text(path)
     if not text.startswith(HEADER.split("\n", 1)[0]):
         raise EngineError(
             "this file was not written by kbsdm's entity editor; "
@@ -183,12 +196,30 @@ def _read_generated(path: Path) -> list[tuple[str, str]]:
             span=SourceSpan(str(path), 1),
             hint="move that file's knowledge to another file name to add entities here",
         )
+    header = set(HEADER.splitlines())
     entries = []
-    for line in text.splitlines():
+    for number, line in enumerate(text.splitlines(), start=1):
         match = _ENTRY.match(line)
         if match:
             entries.append((match["sort"], match["name"]))
+        elif line.strip() and line.rstrip() not in header:
+            raise _hand_edited(path, number, line)
     return entries
+
+
+def _hand_edited(path: Path, number: int, line: str) -> EngineError:
+    """Rewriting the file would drop ``line``: kbsdm writes only entity facts."""
+    return EngineError(
+        f"{GENERATED_FILE} holds content kbsdm did not write; refusing to rewrite it",
+        span=SourceSpan(str(path), number),
+        details=[
+            f"line {number}: {line.strip()}",
+            "kbsdm rewrites this generated file with one `sort(name).` fact a line "
+            "and would drop everything else",
+        ],
+        hint="move hand-written rules and comments to another .lp file of this "
+        "folder, then run the command again",
+    )
 
 
 def _hand_written(root: Path) -> list[Entity]:
@@ -280,12 +311,21 @@ def validate_name(name: str) -> None:
         )
     if name.startswith("__kbsdm_"):
         raise EngineError(f"`{name}` is reserved for kbsdm's own atoms")
+    if name == PLACEHOLDER:
+        raise EngineError(
+            f"`{PLACEHOLDER}` is reserved: it is the knowledge track's value for "
+            "a missing entity and cannot name an entity",
+            hint="give the entity another name",
+        )
     if not _CONSTANT.match(name):
         fixed = re.sub(r"[^A-Za-z0-9_]+", "_", name.strip()).strip("_")
         fixed = fixed.lower()
         hint = (
             f"try `{fixed}`"
-            if fixed and _CONSTANT.match(fixed) and fixed not in _RESERVED
+            if fixed
+            and _CONSTANT.match(fixed)
+            and fixed not in _RESERVED
+            and fixed != PLACEHOLDER
             else None
         )
         raise EngineError(

@@ -30,13 +30,14 @@ import numpy as np
 import numpy.typing as npt
 from clingo import ast
 
-from engine.asp import parse_message
+from engine.asp import check_file, check_text, parse_message
 from engine.errors import (
     EngineError,
     KBContractError,
     KBGroundingError,
     KBSyntaxError,
     KnowledgeError,
+    Note,
     SourceSpan,
 )
 
@@ -283,6 +284,8 @@ class _Rewriter:
         self.holds_refs: list[HoldsRef] = []
         self.heads: list[LiftedHead] = []
         self.scripts: list[SourceSpan] = []
+        #: Rules with a disjunctive head (``a ; b.``, ``a : b.``), refused.
+        self.disjunctions: list[SourceSpan] = []
         #: First head location of each predicate defined in a KB file.
         self.defined: dict[tuple[str, int], SourceSpan] = {}
         #: Predicates some rule body tests.
@@ -300,6 +303,8 @@ class _Rewriter:
             return self._external(stm)
         if kind != ast.ASTType.Rule:
             return [stm]
+        if stm.head.ast_type == ast.ASTType.Disjunction and not in_lib:
+            self.disjunctions.append(_location_span(stm.location))
         self._collect_body(stm, in_lib)
         head = _head_function(stm)
         if head is not None and not in_lib:
@@ -403,6 +408,8 @@ def ground_program(
         With clingo's location; every syntax error of the files is listed
         (the first in the message, the others as ``details``).
     """
+    for path in lp_files:
+        check_file(path)
     messages: list[str] = []
     ctl = clingo.Control(logger=lambda _code, text: messages.append(text), message_limit=1000)
     observer = _Observer()
@@ -419,6 +426,8 @@ def ground_program(
             "#script blocks are not allowed in model knowledge bases",
             span=rewriter.scripts[0],
         )
+    if rewriter.disjunctions:
+        raise _disjunction_error(rewriter.disjunctions)
     set_params = _param_symbols(params or {})
     try:
         with ast.ProgramBuilder(ctl) as builder:
@@ -488,15 +497,40 @@ def _param_symbols(params: Mapping[str, str | Sequence[str]]) -> list[clingo.Sym
     out: list[clingo.Symbol] = []
     for name, values in params.items():
         for value in [values] if isinstance(values, str) else values:
+            text = f"param({name}, {value})"
+            details: list[str] = []
             try:
-                term = clingo.parse_term(f"param({name}, {value})", logger=lambda *_: None)
-            except RuntimeError:
+                check_text(text, "<param>")
+                term = clingo.parse_term(text, logger=lambda *_: None)
+            except (KBSyntaxError, RuntimeError) as exc:
+                if isinstance(exc, KBSyntaxError):
+                    details.append(exc.message)
                 raise EngineError(
-                    f"cannot read `{name}={value}` as a parameter",
+                    f"cannot read `{_printable(name)}={_printable(value)}` as a parameter",
+                    details=details,
                     hint="write NAME=VALUE with clingo terms, e.g. `track=knowledge`",
                 ) from None
             out.append(term)
     return out
+
+
+def _disjunction_error(spans: Sequence[SourceSpan]) -> KBContractError:
+    """A model KB may not have disjunctive heads: the compiler reads one
+    model per state, and gringo would leave the choice to the solver."""
+    return KBContractError(
+        "disjunction is not supported in a model knowledge base",
+        span=spans[0],
+        notes=[Note("another disjunctive rule", span) for span in spans[1:]],
+        hint="a model must determine every atom once the state is known; write "
+        "uncertainty with `random/2` and `pr/4`, or one normal rule per case",
+    )
+
+
+def _printable(text: str) -> str:
+    """``text`` with undecodable bytes (surrogate escapes) shown as ``\\xNN``."""
+    return "".join(
+        f"\\x{ord(c) - 0xDC00:02x}" if 0xDC80 <= ord(c) <= 0xDCFF else c for c in text
+    )
 
 
 def _combined(messages: list[str], cls: type[KnowledgeError]) -> KnowledgeError:

@@ -12,7 +12,9 @@ Semantics are P-log's: mass not given by pr-atoms is shared equally by the other
 values (principle of indifference), an attribute without pr-atoms is uniform,
 constraints renormalise over the remaining worlds, ``do(a=v)`` cuts the rules
 that give ``a`` a value.  Overlapping pr-atoms for one ``attr=value`` and
-pr-atoms that sum above 1 are errors.
+pr-atoms that sum above 1 are errors, and so is a dependency cycle through a
+random attribute (``x`` conditioned on ``y`` and ``y`` on ``x``): the ProbLog
+translation needs those dependencies acyclic.
 
 Stages: :mod:`.syntax` (parser), :mod:`.ground` (parameters and variables),
 :mod:`.program` (checks, pr-atom tables), :mod:`.translate` (ProbLog text),
@@ -68,12 +70,22 @@ def parse_plog(text: str, path: str = "<string>") -> PlogProgram:
 
 
 def load_plog(paths: Sequence[str | Path]) -> PlogProgram:
-    """Load several P-log files as one program (sorts and attributes are shared)."""
+    """Load several P-log files as one program (sorts and attributes are shared).
+
+    Raises
+    ------
+    KBSyntaxError
+        A file is not UTF-8 (at its first bad byte) or does not parse.
+    KnowledgeError
+        A semantic problem, as for :func:`parse_plog`.
+    """
+    from engine.knowledge import read_text
+
     statements = []
     names = []
     for p in paths:
         name = str(p)
-        statements += parse_statements(Path(p).read_text(encoding="utf-8"), name)
+        statements += parse_statements(read_text(p), name)
         names.append(name)
     return build_program(statements, names)
 

@@ -11,7 +11,7 @@ import pytest
 
 from engine import kb_edit
 from engine.asp import AspProgram
-from engine.errors import EngineError, UnknownName
+from engine.errors import EngineError, KBSyntaxError, UnknownName
 from engine.kb_edit import (
     HEADER,
     add_entity,
@@ -108,6 +108,14 @@ def test_adding_existing_entity_is_a_no_op(kb: Path) -> None:
         ("", "`` is not a valid entity name"),
         ("not", "`not` is a reserved word of ASP and cannot name an entity"),
         ("__kbsdm_q1", "`__kbsdm_q1` is reserved for kbsdm's own atoms"),
+        # Reference (QA D17): `kb add KB item unknown` was accepted and merged
+        # with the knowledge track's `value(item, unknown)`; the dialog agent
+        # already refused it (planners/dialog.py).
+        (
+            "unknown",
+            "`unknown` is reserved: it is the knowledge track's value for a "
+            "missing entity and cannot name an entity",
+        ),
     ],
 )
 def test_invalid_names_refused(kb: Path, name: str, reason: str) -> None:
@@ -122,6 +130,9 @@ def test_invalid_name_hint() -> None:
         validate_name("Green Tea")
     assert info.value.hint == "try `green_tea`"
     validate_name("_tea2")  # leading underscores are fine in clingo constants
+    with pytest.raises(EngineError) as info:
+        validate_name("Unknown")
+    assert info.value.hint is None  # never suggest the reserved `unknown`
 
 
 def test_unknown_sort_refused_with_did_you_mean(kb: Path) -> None:
@@ -264,3 +275,54 @@ def test_foreign_generated_file_is_never_rewritten(kb: Path) -> None:
         "refusing to rewrite it"
     )
     assert (kb / "learned.lp").read_text() == foreign
+
+
+def test_file_clingo_cannot_read_is_a_located_error(kb: Path) -> None:
+    """Reference: a non-ASCII name used to crash clingo's binding
+    (UnicodeDecodeError); a Latin-1 file likewise.  Both are syntax errors now."""
+    (kb / "extra.lp").write_text("item(café).\n", encoding="utf-8")
+    with pytest.raises(KBSyntaxError) as info:
+        list_entities(kb)
+    assert info.value.first_line() == (
+        f"{kb / 'extra.lp'}:1:9-10: error: unexpected character 'é' (U+00E9)"
+    )
+    (kb / "extra.lp").write_bytes(b"item(caf\xe9).\n")
+    with pytest.raises(KBSyntaxError, match="invalid UTF-8 byte 0xe9"):
+        add_entity(kb, "item", "phone")
+
+
+def test_learned_file_not_utf8_is_located(kb: Path) -> None:
+    """Reference (QA D6): a Latin-1 line in learned.lp made `kb add` end in a
+    UnicodeDecodeError traceback; it is an error at the file and line."""
+    add_entity(kb, "item", "phone")
+    learned = kb / "learned.lp"
+    learned.write_bytes(learned.read_bytes() + b"item(caf\xe9).\n")
+    with pytest.raises(KBSyntaxError) as info:
+        add_entity(kb, "item", "lamp")
+    assert info.value.first_line() == f"{learned}:5:9: error: invalid UTF-8 byte 0xe9"
+
+
+@pytest.mark.parametrize(
+    "extra",
+    ["% a note about phones\n", "liked(phone) :- item(phone).\n", "item(lamp\n"],
+    ids=["comment", "rule", "malformed"],
+)
+def test_hand_written_content_in_learned_file_is_not_dropped(kb: Path, extra: str) -> None:
+    """Reference (QA D16): `kb add` / `kb remove` rewrote learned.lp with its
+    entity facts only, silently dropping comments, rules and malformed lines.
+    They now refuse, naming the first such line, and leave the file as it is."""
+    add_entity(kb, "item", "phone")
+    learned = kb / "learned.lp"
+    learned.write_text(learned.read_text() + "\n" + extra)
+    before = learned.read_bytes()
+    for change in (lambda: add_entity(kb, "item", "lamp"),
+                   lambda: remove_entity(kb, "item", "phone")):
+        with pytest.raises(EngineError) as info:
+            change()
+        assert info.value.first_line() == (
+            f"{learned}:6: error: learned.lp holds content kbsdm did not write; "
+            "refusing to rewrite it"
+        )
+        assert info.value.details[0] == f"line 6: {extra.strip()}"
+        assert "another .lp file" in (info.value.hint or "")
+        assert learned.read_bytes() == before
