@@ -164,10 +164,10 @@ def _arg(sym: clingo.Symbol) -> str:
 
 
 def _read(path: str | Path) -> str:
-    try:
-        return Path(path).read_text(encoding="utf-8")
-    except OSError as exc:
-        raise EngineError(f"cannot read `{path}`: {exc.strerror}") from None
+    """The UTF-8 text of a scene-graph file (errors located, as for knowledge files)."""
+    from engine.knowledge import read_text
+
+    return read_text(path)
 
 
 # ----------------------------------------------------------------- local graphs

@@ -133,3 +133,13 @@ def test_docstring_examples_hold() -> None:
     for module in (engine.markov, engine.scene_graph):
         result = doctest.testmod(module)
         assert result.attempted > 0 and result.failed == 0, module.__name__
+
+
+def test_potentials_file_that_is_not_utf8_is_located(tmp_path) -> None:
+    # (a UnicodeDecodeError traceback before; now the knowledge files' reader)
+    path = tmp_path / "p.lp"
+    path.write_bytes(b'potential(cup, on, table, "0.5").\n% caf\xe9\n')
+    with pytest.raises(KBSyntaxError, match=r"p.lp:2:6: error: invalid UTF-8 byte 0xe9"):
+        ScenePotentials.load(path)
+    with pytest.raises(EngineError, match="no such knowledge file"):
+        ScenePotentials.load(tmp_path / "none.lp")
