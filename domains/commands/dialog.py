@@ -18,6 +18,7 @@ Monte Carlo tree search.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from typing import Any
 
@@ -107,6 +108,12 @@ def run(args: argparse.Namespace) -> int:
         raise EngineError(
             f"{root}: the dialog KB must be a folder (it learns into learned.lp)"
         )
+    if not os.access(root, os.W_OK):
+        # the agent writes each name it learns before it goes on (the models
+        # regrow from the files), so a read-only folder ends such a dialog
+        print(f"warning: {root} is read-only: a dialog that learns a new name will stop "
+              "there with an error (copy the KB to a writable folder to let it learn)",
+              file=sys.stderr, flush=True)
     settings = ManagerSettings.from_kb(root)
     if args.max_turns is not None:
         settings = dataclasses.replace(settings, max_turns=args.max_turns)

@@ -192,3 +192,25 @@ def test_kbsdm_dialog_in_a_terminal(kb: Path, tmp_path: Path) -> None:
     assert "recipient(nate)." in (kb / "learned.lp").read_text()
     # A later run knows Nate: the KB loads and the model has him.
     assert "nate" in compile_kb(kb).states.factor("recipient").values
+
+
+def test_kbsdm_dialog_warns_when_the_kb_cannot_learn(kb: Path, monkeypatch, capsys) -> None:
+    # every learned name is written before the dialog goes on, so a read-only
+    # folder would stop a learning dialog: the user is told at the start
+    # (root ignores chmod, so the folder's access is refused by os.access)
+    from engine.cli import main
+
+    real_access = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode, **kw: False if Path(p) == kb and mode == os.W_OK
+                        else real_access(p, mode, **kw))
+
+    def leave(prompt: str = "") -> str:
+        raise EOFError
+
+    monkeypatch.setattr("builtins.input", leave)
+    assert main(["dialog", str(kb), "--planner", "pomcp"]) == 0
+    err = capsys.readouterr().err
+    assert f"warning: {kb} is read-only" in err
+    monkeypatch.setattr(os, "access", real_access)
+    assert main(["dialog", str(kb), "--planner", "pomcp"]) == 0
+    assert "read-only" not in capsys.readouterr().err
