@@ -25,10 +25,7 @@ writers lose nothing and a crash mid-write leaves the previous file intact.
 
 from __future__ import annotations
 
-import contextlib
-import os
 import re
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,6 +33,7 @@ from pathlib import Path
 from filelock import FileLock
 
 from engine.errors import EngineError, SourceSpan, UnknownName, did_you_mean
+from engine.files import write_atomic_text
 from engine.knowledge import GENERATED_FILE, no_such_path, read_text
 
 __all__ = [
@@ -361,35 +359,10 @@ def write_atomic(path: Path, text: str) -> None:
     The text goes to a temporary file in the same folder, is flushed and
     fsynced, and is renamed over ``path`` (``os.replace``, atomic on POSIX);
     the folder is fsynced too.  The file keeps its permissions.  Every
-    generated knowledge file of kbsdm is written this way.
+    generated knowledge file of kbsdm is written this way
+    (:func:`engine.files.write_atomic_text`, which models and policies use too).
     """
-    folder = path.parent
-    if path.exists():
-        mode = path.stat().st_mode & 0o777
-    else:
-        umask = os.umask(0)
-        os.umask(umask)
-        mode = 0o666 & ~umask
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
-    try:
-        os.chmod(tmp, mode)  # mkstemp creates 0600; keep the file readable
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-    try:
-        dir_fd = os.open(folder, os.O_RDONLY)
-    except OSError:  # some platforms cannot open folders
-        return
-    try:
-        os.fsync(dir_fd)
-    finally:
-        os.close(dir_fd)
+    write_atomic_text(path, text)
 
 
 def _render(entries: list[tuple[str, str]]) -> str:

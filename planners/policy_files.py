@@ -62,10 +62,12 @@ import os
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
+from typing import IO
 
 import numpy as np
 
 from engine.errors import SolverError, SourceSpan
+from engine.files import write_atomic_bytes
 from engine.model import POMDP, FloatArray, IntArray
 from planners.policy import AlphaVectorPolicy
 
@@ -168,16 +170,15 @@ def write_npz(path: str | os.PathLike[str], policy: AlphaVectorPolicy, model: PO
     """Write ``policy`` as a pickle-free ``.npz`` with ``model``'s digest."""
     policy.check_model(model)
     labels = np.array(policy.action_labels, dtype=np.str_)
-    with open(path, "wb") as fh:
-        np.savez_compressed(
-            fh,
-            alphas=np.asarray(policy.alphas, dtype=np.float64),
-            actions=np.asarray(policy.actions, dtype=np.int64),
-            action_labels=labels,
-            model_digest=np.array(policy.model_digest, dtype=np.str_),
-            n_states=np.array(policy.n_states, dtype=np.int64),
-            format_version=np.array(NPZ_FORMAT_VERSION, dtype=np.int64),
-        )
+    arrays = {
+        "alphas": np.asarray(policy.alphas, dtype=np.float64),
+        "actions": np.asarray(policy.actions, dtype=np.int64),
+        "action_labels": labels,
+        "model_digest": np.array(policy.model_digest, dtype=np.str_),
+        "n_states": np.array(policy.n_states, dtype=np.int64),
+        "format_version": np.array(NPZ_FORMAT_VERSION, dtype=np.int64),
+    }
+    write_atomic_bytes(path, lambda fh: np.savez_compressed(fh, **arrays))
 
 
 def read_npz(path: str | os.PathLike[str], model: POMDP) -> AlphaVectorPolicy:
@@ -282,10 +283,12 @@ def write_sarsop_policy(
         el.text = " ".join(repr(float(v)) for v in vec) + " "
         el.tail = "\n"
     tree = ET.ElementTree(root)
-    with open(path, "wb") as fh:
+    def fill(fh: IO[bytes]) -> None:
         fh.write(b'<?xml version="1.0" encoding="ISO-8859-1"?>\n')
         tree.write(fh, encoding="utf-8", xml_declaration=False)
         fh.write(b"\n")
+
+    write_atomic_bytes(path, fill)
 
 
 def read_sarsop_policy(path: str | os.PathLike[str], model: POMDP) -> AlphaVectorPolicy:

@@ -56,6 +56,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from engine.errors import ModelError, SourceSpan, UnknownName, did_you_mean
+from engine.files import write_atomic_text
 from engine.formats._common import (
     READ_TOL,
     dump_header,
@@ -712,7 +713,7 @@ def write_pomdp(model: POMDP, path: str | Path, *, terminal_lines: bool = False)
         pomdp-solve and SARSOP reject it, and terminal states are absorbing
         with zero reward anyway; the ``#kbsdm`` header keeps them.
     """
-    Path(path).write_text(format_pomdp(model, terminal_lines=terminal_lines), encoding="utf-8")
+    write_atomic_text(path, format_pomdp(model, terminal_lines=terminal_lines))
 
 
 def format_pomdp(model: POMDP, *, terminal_lines: bool = False) -> str:

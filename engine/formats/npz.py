@@ -31,6 +31,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from engine.errors import ModelError, SourceSpan
+from engine.files import write_atomic_bytes
 from engine.formats._common import space_from_json
 from engine.model import POMDP
 from engine.spaces import Factor, Space
@@ -92,8 +93,9 @@ def write_npz(model: POMDP, path: str | Path) -> None:
     arrays["R"] = model.R
     arrays["initial"] = model.initial
     arrays["terminal"] = model.terminal
-    with open(path, "wb") as fh:  # a file object: numpy must not append ".npz"
-        np.savez_compressed(fh, **arrays)
+    # (a file object: numpy must not append ".npz"; atomic: a failed write
+    # leaves the old file)
+    write_atomic_bytes(path, lambda fh: np.savez_compressed(fh, **arrays))
 
 
 def read_npz(path: str | Path) -> POMDP:

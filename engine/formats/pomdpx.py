@@ -70,6 +70,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from engine.errors import ModelError, SourceSpan, UnknownName, did_you_mean
+from engine.files import write_atomic_text
 from engine.formats._common import (
     READ_TOL,
     dump_header,
@@ -785,7 +786,7 @@ def read_pomdpx(path: str | Path) -> POMDP:
 
 def write_pomdpx(model: POMDP, path: str | Path) -> None:
     """Write ``model`` as ``.pomdpx``, factored when that is exact (module docstring)."""
-    Path(path).write_text(format_pomdpx(model), encoding="utf-8")
+    write_atomic_text(path, format_pomdpx(model))
 
 
 def format_pomdpx(model: POMDP, *, factored: bool | None = None) -> str:

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+import engine.files
 from engine import kb_edit
 from engine.asp import AspProgram
 from engine.errors import EngineError, KBSyntaxError, UnknownName
@@ -206,7 +207,7 @@ def test_crash_during_replace_leaves_old_file(
     def crash(*_args: object) -> None:
         raise OSError("disk on fire")
 
-    monkeypatch.setattr(kb_edit.os, "replace", crash)
+    monkeypatch.setattr(engine.files.os, "replace", crash)
     with pytest.raises(OSError, match="disk on fire"):
         add_entity(kb, "item", "lamp")
     assert (kb / "learned.lp").read_bytes() == before
@@ -226,7 +227,7 @@ def test_crash_during_write_leaves_old_file(
     def crash(_fd: int) -> None:
         raise OSError("power cut")
 
-    monkeypatch.setattr(kb_edit.os, "fsync", crash)
+    monkeypatch.setattr(engine.files.os, "fsync", crash)
     with pytest.raises(OSError, match="power cut"):
         remove_entity(kb, "item", "phone")
     assert (kb / "learned.lp").read_bytes() == before

@@ -1,0 +1,76 @@
+"""Atomic file writes: a crash or a full disk leaves the old file intact.
+
+Every file kbsdm writes for the user (generated knowledge, models, policies)
+goes through :func:`write_atomic_bytes`: the data goes to a temporary file in
+the same folder, is flushed and fsynced, and is renamed over the target
+(``os.replace``, atomic on POSIX); the folder is fsynced too.  A failure on
+the way removes the temporary file and re-raises the error naming the target
+path (not the temporary one), so ``kbsdm`` can say which file it could not write.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import IO
+
+__all__ = ["write_atomic_bytes", "write_atomic_text"]
+
+
+def _mode_for(path: Path) -> int:
+    """The target's permissions if it exists, else what the umask gives a new file."""
+    if path.exists():
+        return path.stat().st_mode & 0o777
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
+
+
+def write_atomic_bytes(path: str | os.PathLike[str], fill: Callable[[IO[bytes]], None]) -> None:
+    """Replace ``path`` by what ``fill`` writes to the binary handle it is given.
+
+    Raises
+    ------
+    OSError
+        The write failed (folder missing or read-only, disk full); its
+        ``filename`` is ``path``, and the old file (if any) is unchanged.
+    """
+    path = Path(path)
+    folder = path.parent
+    try:
+        mode = _mode_for(path)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+    except OSError as exc:
+        if exc.errno is None:
+            raise
+        raise OSError(exc.errno, exc.strerror, str(path)) from exc
+    try:
+        os.chmod(tmp, mode)  # mkstemp creates 0600; keep the file readable
+        with os.fdopen(fd, "wb") as handle:
+            fill(handle)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException as exc:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        if isinstance(exc, OSError) and exc.errno is not None:
+            raise OSError(exc.errno, exc.strerror, str(path)) from exc
+        raise
+    try:
+        dir_fd = os.open(folder, os.O_RDONLY)
+    except OSError:  # some platforms cannot open folders
+        return
+    try:
+        os.fsync(dir_fd)
+    finally:
+        os.close(dir_fd)
+
+
+def write_atomic_text(path: str | os.PathLike[str], text: str) -> None:
+    """:func:`write_atomic_bytes` of ``text`` as UTF-8."""
+    data = text.encode("utf-8")
+    write_atomic_bytes(path, lambda handle: handle.write(data))
