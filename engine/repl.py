@@ -257,9 +257,18 @@ class Session:
             _words_cache=None,
         )
         knowledge = candidate.knowledge()
+        seen: set[Path] = set()
+        for f in knowledge.files:
+            key = f.resolve()
+            if key in seen:
+                raise EngineError(
+                    f"{f} is already in the session",
+                    hint="`:reload` reads every file again",
+                )
+            seen.add(key)
         candidate.asp()
-        old_plog = set(self._knowledge.plog_files) if self._knowledge else set()
-        if set(knowledge.plog_files) - old_plog:
+        old_plog = list(self._knowledge.plog_files) if self._knowledge else []
+        if list(knowledge.plog_files) != old_plog:
             candidate.plog()
         self.paths = candidate.paths
         self._knowledge = knowledge

@@ -502,3 +502,20 @@ def test_non_utf8_typed_input_is_an_error_line(kb: Path, tmp_path: Path) -> None
     finally:
         child.close()
     assert child.exitstatus == 0
+
+
+def test_loading_a_file_twice_is_refused_and_the_session_stays_usable(kb: Path, tmp_path: Path) -> None:
+    # a .plog loaded twice declared its sorts twice: every later P-query failed,
+    # and :reload could not undo it (QA round 2, N1)
+    pytest.importorskip("engine.plog")
+    extra = tmp_path / "extra"
+    extra.mkdir()
+    (extra / "coin.plog").write_text(PLOG)
+    session = Session.open(kb)
+    session.load(extra)
+    for again in (extra, extra / "coin.plog"):
+        with pytest.raises(EngineError, match=r"coin.plog is already in the session"):
+            session.load(again)
+    assert session.ask("P(coin=heads)").probability == pytest.approx(0.3)  # the pr-atom
+    session.reload()
+    assert session.ask("P(coin=heads)").probability == pytest.approx(0.3)
