@@ -185,6 +185,20 @@ def output_folder(text: str) -> str:
         raise argparse.ArgumentTypeError(
             f"{text} is a file, not a folder; give a folder (it is created if missing)"
         )
+    # the folder itself, or the nearest folder above it that exists, is where
+    # the task will write (or create it): it must let us
+    existing = path
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise argparse.ArgumentTypeError(
+            f"cannot create {text}: {existing} is not a folder"
+        )
+    if not os.access(existing, os.W_OK | os.X_OK):
+        what = "write into" if existing == path else "create"
+        raise argparse.ArgumentTypeError(
+            f"cannot {what} {text}: the folder {existing} is not writable"
+        )
     return text
 
 

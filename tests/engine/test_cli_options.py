@@ -4,6 +4,7 @@ option checks of ``kbsdm compile`` / ``check`` that use them."""
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 
 import pytest
@@ -107,3 +108,20 @@ def test_folder_problem(tmp_path: Path) -> None:
     assert folder_problem(tmp_path) is None
     assert folder_problem(tmp_path / "f") == "is not a folder"
     assert folder_problem(tmp_path / "none") == "does not exist"
+
+
+def test_output_folder_must_be_creatable(tmp_path, monkeypatch) -> None:
+    # (found only after the run before: QA round 2, N2) root may write
+    # anywhere, so the refusal comes from os.access for `ro`
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    real = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode, **kw: False if Path(p) == ro else real(p, mode, **kw))
+    with pytest.raises(argparse.ArgumentTypeError, match=rf"cannot create {ro}/sub/deeper: the folder {ro} is not writable"):
+        output_folder(str(ro / "sub" / "deeper"))
+    with pytest.raises(argparse.ArgumentTypeError, match=rf"cannot write into {ro}: the folder {ro} is not writable"):
+        output_folder(str(ro))
+    (tmp_path / "file.txt").write_text("x")
+    with pytest.raises(argparse.ArgumentTypeError, match="file.txt is not a folder"):
+        output_folder(str(tmp_path / "file.txt" / "sub"))
+    assert output_folder(str(tmp_path / "new" / "sub")) == str(tmp_path / "new" / "sub")
