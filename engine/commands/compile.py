@@ -76,11 +76,23 @@ def parse_pairs(items: list[str], what: str) -> dict[str, list[str]]:
     return out
 
 
+#: Suffixes of model files (``engine.formats``), which compile and check do not read.
+MODEL_SUFFIXES = (".pomdp", ".pomdpx", ".npz")
+
+
 def resolve_kb(text: str) -> Path:
     """A path as typed, or the shipped KB of that name when no such path exists."""
     from engine.knowledge import shipped_kb
 
     path = Path(text)
+    if path.is_file() and path.suffix.lower() in MODEL_SUFFIXES:
+        from engine.errors import EngineError
+
+        raise EngineError(
+            f"{text} is a model file; this task reads a knowledge base "
+            "(a folder or .lp files)",
+            hint=f"`kbsdm solve {text}` solves a model file",
+        )
     if path.exists() or "/" in text or text.endswith(".lp"):
         return path
     return shipped_kb(text)

@@ -78,3 +78,20 @@ def test_check_json(capsys: pytest.CaptureFixture[str]) -> None:
 def test_bad_set_syntax_is_a_user_error(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["compile", "kb/dialog", "--set", "track"]) == 1
     assert "cannot read parameter `track`" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("task", ["compile", "check"])
+@pytest.mark.parametrize("suffix", [".pomdp", ".pomdpx", ".npz"])
+def test_a_model_file_is_not_read_as_asp(task: str, suffix: str, tmp_path: Path,
+                                         capsys: pytest.CaptureFixture[str]) -> None:
+    # (clingo's `lexer error, unexpected #` before: QA round 2, N5)
+    from tiger_model import tiger
+
+    from engine.formats import save_model
+
+    path = tmp_path / f"t{suffix}"
+    save_model(tiger(), path)
+    assert main([task, str(path)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {path} is a model file; this task reads a knowledge base")
+    assert f"`kbsdm solve {path}`" in err
