@@ -220,7 +220,10 @@ def read_npz(path: str | os.PathLike[str], model: POMDP) -> AlphaVectorPolicy:
             f"policy `{p}` has vectors of length {alphas.shape[-1]}, "
             f"the model has {model.n_states} states"
         )
-    return AlphaVectorPolicy(alphas, actions, labels, digest)
+    try:
+        return AlphaVectorPolicy(alphas, actions, labels, digest)
+    except SolverError as exc:  # (its checks do not know the file)
+        raise PolicyFileError(f"policy `{p}`: {exc.message}") from None
 
 
 # -- SARSOP .policy -------------------------------------------------------------

@@ -273,3 +273,12 @@ def test_broken_npz_archives_are_refused_cleanly(policy, model, tmp_path: Path) 
         (tmp_path / name).write_bytes(data)
         with pytest.raises(PolicyFileError, match=r"cannot read policy file"):
             load_policy(tmp_path / name, model)
+
+
+def test_npz_policy_errors_name_the_file(model, tmp_path: Path) -> None:
+    path = tmp_path / "nan.npz"
+    np.savez(path, alphas=np.array([[np.nan, 0.0]]), actions=np.array([0]),
+             action_labels=np.array(model.actions.labels), model_digest=np.array(model.digest()),
+             n_states=np.array(2), format_version=np.array(1))
+    with pytest.raises(PolicyFileError, match=rf"policy `{path}`: alpha vector 0 of the policy has a non-finite entry"):
+        load_policy(path, model)
