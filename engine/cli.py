@@ -149,8 +149,28 @@ def _parse(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.Namespa
         task = getattr(args, "task", None)
         before_task = task is None or argv.index(extras[0]) < argv.index(task)
         owner = parser if before_task else _selected_parser(parser, args)
+        if not before_task and not _has_subtasks(_task_parser(parser, task)):
+            # argparse fills positionals chunk by chunk, so an option between
+            # two of them (`query KB --json QUERY`) leaves the second over;
+            # parsing the task's arguments intermixed reads them as meant
+            task_args = owner.parse_intermixed_args(argv[argv.index(task) + 1:])
+            for name, value in vars(task_args).items():
+                setattr(args, name, value)
+            return args
         owner.error(f"unrecognized arguments: {' '.join(extras)}")
     return args
+
+
+def _has_subtasks(parser: argparse.ArgumentParser) -> bool:
+    return any(isinstance(a, argparse._SubParsersAction) for a in parser._actions)
+
+
+def _task_parser(parser: argparse.ArgumentParser, task: str) -> argparse.ArgumentParser:
+    """The parser of top-level task ``task`` (``kbsdm kb``'s, not ``kbsdm kb add``'s)."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction) and task in action.choices:
+            return action.choices[task]
+    return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -4,6 +4,7 @@ reported (engine/cli.py)."""
 from __future__ import annotations
 
 import errno
+import json
 import os
 from pathlib import Path
 
@@ -142,15 +143,13 @@ def test_output_paths_are_checked_before_the_work(
     "argv, usage, prefix",
     [
         (["compile", "kb/tiger", "--frobnicate"], "usage: kbsdm compile", "kbsdm compile"),
-        (["query", "kb/dialog", "--batch", "b.txt", "item(X)"], "usage: kbsdm query",
-         "kbsdm query"),
         (["kb", "add", "kb/dialog", "recipient", "zoe", "extra"], "usage: kbsdm kb add",
          "kbsdm kb add"),
         (["experiment", "corpp", "--bogus"], "usage: kbsdm experiment corpp",
          "kbsdm experiment corpp"),
         (["--frobnicate", "compile", "kb/tiger"], "usage: kbsdm [-h]", "kbsdm"),
     ],
-    ids=["compile", "query", "kb-add", "experiment", "top-level"],
+    ids=["compile", "kb-add", "experiment", "top-level"],
 )
 def test_unrecognized_arguments_get_the_task_usage(
     argv: list[str], usage: str, prefix: str, capsys, monkeypatch: pytest.MonkeyPatch
@@ -163,3 +162,15 @@ def test_unrecognized_arguments_get_the_task_usage(
     err = capsys.readouterr().err
     assert err.startswith(usage)
     assert f"\n{prefix}: error: unrecognized arguments: {argv[-1] if prefix != 'kbsdm' else argv[0]}" in err
+
+
+def test_an_option_between_positionals_is_read_as_meant(capsys, monkeypatch: pytest.MonkeyPatch) -> None:
+    # argparse fills positionals chunk by chunk: `query KB --json QUERY` left
+    # QUERY over as an unrecognized argument (QA round 2, N4)
+    monkeypatch.chdir(REPO)
+    assert main(["query", "kb/dialog", "--json", "item(coffee)"]) == 0
+    assert json.loads(capsys.readouterr().out)["holds"] is True
+    with pytest.raises(SystemExit) as info:  # QUERY and --batch together: the task's own message
+        main(["query", "kb/dialog", "--batch", "b.txt", "item(X)"])
+    assert info.value.code == 2
+    assert "kbsdm query: error: give either QUERY or --batch FILE" in capsys.readouterr().err
