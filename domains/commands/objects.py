@@ -42,7 +42,7 @@ def register(subparsers: Any) -> None:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    sub = p.add_subparsers(dest="objects_command", required=True)
+    sub = p.add_subparsers(dest="objects_command", metavar="SUBTASK", required=True)
     learn = sub.add_parser("learn", help="learn confusion counts into a KB folder")
     learn.add_argument(
         "--dataset", choices=["sinapov14", "thomason16"], default="sinapov14"
