@@ -64,20 +64,21 @@ def _finite_number(text: str) -> float:
     return value
 
 
+def _int_at_least(text: str, low: int, must: str = "must be at least") -> int:
+    value = _whole_number(text)
+    if value < low:
+        raise argparse.ArgumentTypeError(f"{must} {low}, got {value}")
+    return value
+
+
 def positive_int(text: str) -> int:
     """An argparse type: an integer of at least 1 (trial counts, episodes, depths)."""
-    value = _whole_number(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
-    return value
+    return _int_at_least(text, 1)
 
 
 def non_negative_int(text: str) -> int:
     """An argparse type: an integer of at least 0."""
-    value = _whole_number(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be at least 0, got {value}")
-    return value
+    return _int_at_least(text, 0)
 
 
 def seed(text: str) -> int:
@@ -86,12 +87,7 @@ def seed(text: str) -> int:
     numpy's generators take only seeds >= 0; refusing a negative one here
     gives a usage error instead of a traceback deep inside a solver.
     """
-    value = _whole_number(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(
-            f"must be a whole number of at least 0, got {value}"
-        )
-    return value
+    return _int_at_least(text, 0, "must be a whole number of at least")
 
 
 def positive_float(text: str) -> float:

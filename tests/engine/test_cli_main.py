@@ -107,6 +107,15 @@ def test_kb_add_into_a_read_only_folder(kb: Path, capsys, monkeypatch) -> None:
     assert err.startswith(f"error: cannot create {kb}/") and "Permission denied" in err
 
 
+def _usage_error(argv: list[str], capsys, monkeypatch: pytest.MonkeyPatch) -> str:
+    """Run ``kbsdm ARGV`` from the repository root; it must exit 2; its stderr."""
+    monkeypatch.chdir(REPO)
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    assert info.value.code == 2
+    return capsys.readouterr().err
+
+
 @pytest.mark.parametrize(
     "argv, message",
     [
@@ -131,11 +140,7 @@ def test_output_paths_are_checked_before_the_work(
     argv: list[str], message: str, capsys, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """An unwritable -o / --out is a usage error at once, not after the solve."""
-    monkeypatch.chdir(REPO)
-    with pytest.raises(SystemExit) as info:
-        main(argv)
-    assert info.value.code == 2
-    err = capsys.readouterr().err
+    err = _usage_error(argv, capsys, monkeypatch)
     assert message in err and "Traceback" not in err
 
 
@@ -155,11 +160,7 @@ def test_unrecognized_arguments_get_the_task_usage(
     argv: list[str], usage: str, prefix: str, capsys, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Unknown arguments are reported by the parser of the task they follow (QA D18)."""
-    monkeypatch.chdir(REPO)
-    with pytest.raises(SystemExit) as info:
-        main(argv)
-    assert info.value.code == 2
-    err = capsys.readouterr().err
+    err = _usage_error(argv, capsys, monkeypatch)
     assert err.startswith(usage)
     assert f"\n{prefix}: error: unrecognized arguments: {argv[-1] if prefix != 'kbsdm' else argv[0]}" in err
 
