@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from domains.datafiles import decode_data
 from engine.errors import EngineError, Note, SourceSpan
 
 __all__ = [
@@ -161,17 +162,13 @@ def _field_spans(line_text: str) -> list[int]:
 
 def _read_records(path: Path, shown: str) -> list[_Record]:
     try:
-        text = path.read_text(encoding="utf-8")
+        data = path.read_bytes()
     except FileNotFoundError:
         raise TrajectoryDataError(
             f"missing data file `{shown}`",
             hint=f"the data set needs both {X_FILE} and {Y_FILE} in one folder",
         ) from None
-    except UnicodeDecodeError as exc:
-        raise TrajectoryDataError(
-            f"`{shown}` is not a UTF-8 text file (byte {exc.start})",
-            span=SourceSpan(shown, 1),
-        ) from None
+    text = decode_data(data, shown, TrajectoryDataError)
     lines = text.splitlines()
     records: list[_Record] = []
     width: int | None = None

@@ -23,11 +23,13 @@ naming the file, line and field.
 from __future__ import annotations
 
 import csv
+import io
 import json
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+from domains.datafiles import read_data_text
 from engine.errors import EngineError, SourceSpan, UnknownName, did_you_mean
 from engine.scene_graph import symbol_name
 
@@ -122,12 +124,7 @@ def _check_room(room: str) -> None:
 
 
 def _read_json(path: Path) -> object:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise DataError(f"missing data file `{path}`") from None
-    except OSError as exc:
-        raise DataError(f"cannot read `{path}`: {exc.strerror}") from None
+    text = read_data_text(path, DataError)
     try:
         return json.loads(text)
     except json.JSONDecodeError as exc:
@@ -139,7 +136,7 @@ def _read_json(path: Path) -> object:
 
 def _item_line(path: Path, index: int) -> int:
     """1-based line of the ``index``-th list item in a one-item-per-line JSON file."""
-    lines = path.read_text(encoding="utf-8").splitlines()
+    lines = read_data_text(path, DataError).splitlines()
     items = [i for i, line in enumerate(lines, 1) if line.strip() not in ("[", "]", "")]
     return items[index] if index < len(items) else 1
 
@@ -195,10 +192,7 @@ def _load_room_counts(
 ) -> dict[str, dict[str, int]]:
     path = root / "ai2thor_object_room_scene_counts.csv"
     header = ["object_type", *ROOM_SCENES, "total"]
-    try:
-        handle = path.open(encoding="utf-8", newline="")
-    except FileNotFoundError:
-        raise DataError(f"missing data file `{path}`") from None
+    handle = io.StringIO(read_data_text(path, DataError), newline="")
     expected: dict[str, dict[str, int]] = {}
     for s in scenes:
         for o in s.raw_objects:
@@ -286,10 +280,7 @@ def load_visual_genome(data_dir: str | Path | None = None) -> VisualGenome:
             table[symbol_name(label)] = n
         out[counts] = table
     types_path = root / "vg150_relation_types.txt"
-    try:
-        lines = types_path.read_text(encoding="utf-8").splitlines()
-    except FileNotFoundError:
-        raise DataError(f"missing data file `{types_path}`") from None
+    lines = read_data_text(types_path, DataError).splitlines()
     ptypes: dict[str, str] = {}
     for i, line in enumerate(lines, 1):
         if not line.strip():

@@ -164,3 +164,13 @@ def test_no_data_folder_says_how_to_fix(tmp_path: Path) -> None:
     text = info.value.render()
     assert "error: no LCORPP trajectories in" in text
     assert "hint: pass --data DIR" in text
+
+
+def test_a_byte_that_is_not_utf8_is_located(tmp_path: Path) -> None:
+    # (reported at line 1 with the byte's offset before)
+    folder = _write(tmp_path, ["11,1,2,3,1", "12,4,5,6,0"], GOOD_Y)
+    x = folder / "interposx.csv"
+    x.write_bytes(b"11,1,2,3,1\n12,4,5\xe9,6,0\n")
+    with pytest.raises(TrajectoryDataError) as info:
+        load_lcorpp(folder)
+    assert info.value.render().startswith(f"{x}:2:7: error: invalid UTF-8 byte 0xe9: data files are UTF-8")  # after "12,4,5"

@@ -100,3 +100,18 @@ def test_csv_disagreeing_with_scenes(data_dir: Path, tmp_path: Path) -> None:
 def test_missing_folder(tmp_path: Path) -> None:
     with pytest.raises(data.DataError, match="no scene-graph data"):
         data.load_scenes(tmp_path)
+
+
+@pytest.mark.parametrize("name", ["ai2thor_scene_objects/FloorPlan2-objects.json",
+                                  "ai2thor_object_room_scene_counts.csv",
+                                  "visual_genome/vg150_relation_types.txt"])
+def test_a_byte_that_is_not_utf8_is_located(data_dir: Path, tmp_path: Path, name: str) -> None:
+    # (a UnicodeDecodeError traceback before)
+    root = _copy(data_dir, tmp_path)
+    path = root / data.SUBDIR / name
+    lines = path.read_bytes().split(b"\n")
+    lines[1] = lines[1] + b"\xff"
+    path.write_bytes(b"\n".join(lines))
+    col = len(lines[1])  # the bad byte is the last of line 2
+    with pytest.raises(data.DataError, match=rf"^{path}:2:{col}: error: invalid UTF-8 byte 0xff"):
+        data.load(root)
