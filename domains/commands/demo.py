@@ -204,11 +204,14 @@ def objects_section(*, data: Path, trials: int, seed: int, quiet: bool) -> dict[
 
     _say(quiet, f"5. Object-property identification (MOMDP per query): {trials} two-property queries per agent (seed {seed})")
     records = demo_records(data / "mpi", trials=trials, seed=seed)
-    real = (data / "mpi").is_dir()
+    # (what ran, as its records say: a data folder without Sinapov14's
+    # confusion counts also falls back to the synthetic set)
+    real = all(r["condition"].get("dataset") != "synthetic" for r in records)
     _records_section(
         "", records, ["accuracy", "cost", "reward"],
         ["Sinapov14 confusion counts as shipped with the data (objects not held out here)."
-         if real else "No ../shared/data/mpi: the synthetic data set, learned on the spot."],
+         if real else f"No Sinapov14 confusion counts in {data / 'mpi'}: the synthetic "
+         "data set, learned on the spot."],
         quiet,
     )
     return {"objects": records}

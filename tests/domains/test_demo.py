@@ -54,3 +54,15 @@ def test_demo_planner_sections_report_every_agent(tmp_path, capsys) -> None:
     # hall 1, bathroom 2, back to hall 2, living_room 1, bedroom 1 = 8 units x 10 per unit = 80
     sweep = [r for r in report["search"] if r["agent"] == "predefined"]
     assert all(r["metrics"]["cost"]["mean"] == pytest.approx(80.0) for r in sweep)
+
+
+def test_demo_objects_says_synthetic_when_the_real_counts_are_missing(tmp_path, capsys) -> None:
+    # a data folder whose mpi/ lacks Sinapov14's confusion counts falls back to the
+    # synthetic set; the section used to call that run "as shipped with the data"
+    (tmp_path / "data" / "mpi").mkdir(parents=True)
+    status = main(["demo", "--sections", "objects", "--scale", "0.05",
+                   "--data", str(tmp_path / "data"), "--out", str(tmp_path / "out")])
+    assert status == 0
+    out = capsys.readouterr().out
+    assert "the synthetic data set, learned on the spot" in out
+    assert "as shipped with the data" not in out
