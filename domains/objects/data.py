@@ -154,7 +154,18 @@ def _open(path: Path) -> list[str]:
             f"no such data file `{path}`",
             hint="pass the folder holding the MPI data (../shared/data/mpi)",
         )
-    return path.read_text(encoding="utf-8").splitlines()
+    from engine.errors import KnowledgeError
+    from engine.knowledge import decode_text
+
+    try:
+        return decode_text(path.read_bytes(), str(path)).splitlines()
+    except KnowledgeError as exc:  # the first byte that is not UTF-8
+        raise MPIDataError(
+            exc.message,
+            span=exc.span,
+            hint="MPI data files are UTF-8 (ASCII) text; the file is damaged or "
+            "was re-encoded",
+        ) from None
 
 
 def _matrix(

@@ -152,3 +152,11 @@ def test_duplicate_confusion_row(tmp_path):
     path = _write(tmp_path / "d.csv", header + "blue,look,1,2,3,4\nblue,look,1,2,3,4\n")
     with pytest.raises(MPIDataError, match="a second row for predicate `blue`"):
         load_confusion_counts(path)
+
+
+def test_non_utf8_byte_names_file_line_and_byte(tmp_path):
+    path = tmp_path / "costs.txt"
+    path.write_bytes(b"look 0.5\ngr\xe4sp 4.5\n")
+    with pytest.raises(MPIDataError) as err:
+        load_costs(path)
+    assert "costs.txt:2:3: error: invalid UTF-8 byte 0xe4" in err.value.render()
