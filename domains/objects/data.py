@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from engine.errors import EngineError, SourceSpan
+from engine.errors import EngineError, Note, SourceSpan
 from planners.objects import Confusion, Context
 
 __all__ = [
@@ -65,6 +65,26 @@ SINAPOV_BEHAVIOURS = {
     "shake": "shake",
     "tap": "tap",
 }
+#: Trials per object (README section 1a / 1b): every feature file has
+#: objects x trials rows.
+SINAPOV_TRIALS = 10
+THOMASON_TRIALS = 5
+#: The feature files every loaded data set must have (``<behaviour>-<modality>``
+#: of Sinapov14's KB behaviours; Thomason16's ``<behaviour>_<modality>``
+#: without ``look_vgg``).
+SINAPOV_CONTEXTS = tuple(
+    f"{b}-{m}"
+    for b in SINAPOV_BEHAVIOURS
+    for m in (("color", "patch") if b == "look" else ("audio", "proprioception"))
+)
+THOMASON_BEHAVIOURS = ("look", "grasp", "lift", "hold", "lower", "drop", "push", "press")
+THOMASON_CONTEXTS = (
+    *(f"{b}_{m}" for b in THOMASON_BEHAVIOURS if b != "look" for m in ("audio", "effort")),
+    "grasp_endfingers",
+    "grasp_fingers",
+    "look_color",
+    "look_shape",
+)
 _CONFUSION_HEADER = [
     "pred",
     "behavior",
@@ -110,9 +130,16 @@ class Dataset:
 
 
 def _fail(
-    path: Path, line: int, message: str, column: int = 0, hint: str | None = None
+    path: Path,
+    line: int,
+    message: str,
+    column: int = 0,
+    hint: str | None = None,
+    notes: list[Note] | None = None,
 ) -> MPIDataError:
-    return MPIDataError(message, span=SourceSpan(str(path), line, column), hint=hint)
+    return MPIDataError(
+        message, span=SourceSpan(str(path), line, column), hint=hint, notes=notes or ()
+    )
 
 
 def _number(text: str, path: Path, line: int, fieldno: int, what: str) -> float:
@@ -168,27 +195,91 @@ def _open(path: Path) -> list[str]:
         ) from None
 
 
-def _matrix(
-    path: Path, rows: list[list[str]], first_line: int, start: int
-) -> np.ndarray:
-    widths = {len(r) for r in rows}
-    if len(widths) != 1:
-        expect = len(rows[0])
-        for i, r in enumerate(rows):
-            if len(r) != expect:
-                raise _fail(
-                    path,
-                    first_line + i,
-                    f"line {first_line + i} has {len(r)} fields, line {first_line} "
-                    f"has {expect}",
-                )
-    out = np.empty((len(rows), len(rows[0]) - start))
-    for i, r in enumerate(rows):
-        for j, t in enumerate(r[start:]):
-            out[i, j] = _number(
-                t, path, first_line + i, start + j + 1, f"feature {j + 1}"
+def _matrix(path: Path, rows: list[list[str]], lines: list[int], start: int) -> np.ndarray:
+    """The features of ``rows`` (file lines ``lines``) from field ``start`` on."""
+    if not rows:
+        raise MPIDataError(f"feature file `{path}` is empty")
+    expect = len(rows[0])
+    for n, r in zip(lines, rows, strict=True):
+        if len(r) != expect:
+            raise _fail(
+                path, n, f"line {n} has {len(r)} fields, line {lines[0]} has {expect}"
             )
+    if expect <= start:
+        raise _fail(path, lines[0], f"line {lines[0]} has no feature values")
+    out = np.empty((len(rows), expect - start))
+    for i, (n, r) in enumerate(zip(lines, rows, strict=True)):
+        for j, t in enumerate(r[start:]):
+            out[i, j] = _number(t, path, n, start + j + 1, f"feature {j + 1}")
     return out
+
+
+def _rows(path: Path) -> tuple[list[list[str]], list[int]]:
+    """The non-blank CSV rows of ``path`` and their line numbers."""
+    rows, lines = [], []
+    for n, r in enumerate(csv.reader(_open(path)), start=1):
+        if r and any(x.strip() for x in r):
+            rows.append(r)
+            lines.append(n)
+    return rows, lines
+
+
+def _check_trials(
+    path: Path,
+    keys: list[tuple[str, int]],
+    lines: list[int],
+    objects: list[str],
+    trials: int,
+) -> None:
+    """Every object has ``trials`` rows, no (object, trial) twice."""
+    want = len(objects) * trials
+    if not keys:
+        raise MPIDataError(
+            f"feature file `{path}` is empty; expected {want} rows "
+            f"({len(objects)} objects x {trials} trials)"
+        )
+    first: dict[tuple[str, int], int] = {}
+    per: dict[str, int] = {}
+    for k, n in zip(keys, lines, strict=True):
+        if k in first:
+            raise _fail(
+                path,
+                n,
+                f"line {n}: a second row for object `{k[0]}`, trial {k[1]}",
+                notes=[Note("the first one", SourceSpan(str(path), first[k], 0))],
+            )
+        first[k] = n
+        per[k[0]] = per.get(k[0], 0) + 1
+        if per[k[0]] > trials:
+            raise _fail(
+                path,
+                n,
+                f"line {n}: object `{k[0]}` has more than {trials} trials "
+                f"(rows); the data set has {trials} per object",
+            )
+    short = [f"`{o}` ({per.get(o, 0)})" for o in objects if per.get(o, 0) != trials]
+    if short or len(keys) != want:
+        raise MPIDataError(
+            f"feature file `{path}` has {len(keys)} rows; expected {want} "
+            f"({len(objects)} objects x {trials} trials)",
+            details=[
+                "objects with fewer trials: " + ", ".join(short[:5])
+                + (f" and {len(short) - 5} more" if len(short) > 5 else "")
+            ]
+            if short
+            else [],
+            hint="the file is truncated or damaged",
+        )
+
+
+def _check_contexts(feat: Path, found: set[str], expected: tuple[str, ...], suffix: str) -> None:
+    missing = [c for c in expected if c not in found]
+    if missing:
+        raise MPIDataError(
+            f"{len(missing)} of the {len(expected)} feature files are missing in "
+            f"`{feat}`: " + ", ".join(f"`{c}{suffix}`" for c in missing),
+            hint="every sensorimotor context of the data set is needed",
+        )
 
 
 def load_confusion_counts(
@@ -281,14 +372,16 @@ def load_sinapov14(folder: str | Path) -> Dataset:
         labels[name] = {p: p in mine for p in predicates}
     contexts: list[Context] = []
     feat = root / "sensorimotor_features"
+    found: set[str] = set()
     for path in sorted(feat.glob("*-*.txt")):
         beh, modality = path.stem.split("-", 1)
         if beh not in SINAPOV_BEHAVIOURS:
             continue
-        rows = [r for r in csv.reader(_open(path)) if r]
+        found.add(path.stem)
+        rows, lines = _rows(path)
         seen: dict[str, int] = {}
         keys = []
-        for n, r in enumerate(rows, start=1):
+        for n, r in zip(lines, rows, strict=True):
             if r[0] not in labels:
                 raise _fail(
                     path,
@@ -299,14 +392,16 @@ def load_sinapov14(folder: str | Path) -> Dataset:
                 )
             seen[r[0]] = seen.get(r[0], 0) + 1
             keys.append((r[0], seen[r[0]]))
+        _check_trials(path, keys, lines, objects, SINAPOV_TRIALS)
         contexts.append(
             Context(
                 SINAPOV_BEHAVIOURS[beh],
                 modality,
                 tuple(keys),
-                _matrix(path, rows, 1, 1),
+                _matrix(path, rows, lines, 1),
             )
         )
+    _check_contexts(feat, found, SINAPOV_CONTEXTS, ".txt")
     if not contexts:
         raise MPIDataError(f"no feature files <behaviour>-<modality>.txt in `{feat}`")
     costs = load_costs(root / "derived_models" / "action_costs.txt")
@@ -320,6 +415,13 @@ def load_thomason16(folder: str | Path) -> Dataset:
         root = root / THOMASON16
     ann = root / "full_annotations_32x81.csv"
     lines = _open(ann)
+    if not lines or not lines[0].strip():
+        raise _fail(
+            ann,
+            1,
+            "empty annotation file; expected the header "
+            "`oidx,object_id,object_name,<predicates>` and one row per object",
+        )
     header = [h.strip() for h in lines[0].split(",")]
     if header[:3] != ["oidx", "object_id", "object_name"]:
         raise _fail(ann, 1, "header must start with `oidx,object_id,object_name`")
@@ -345,13 +447,15 @@ def load_thomason16(folder: str | Path) -> Dataset:
         labels[oid] = row
     contexts: list[Context] = []
     feat = root / "sensorimotor_features"
+    found: set[str] = set()
     for path in sorted(feat.glob("*_*.txt")):
         beh, modality = path.stem.split("_", 1)
         if modality.startswith("vgg") or path.name.startswith("README"):
             continue
-        rows = [r for r in csv.reader(_open(path)) if r]
+        found.add(path.stem)
+        rows, lines = _rows(path)
         keys = []
-        for n, r in enumerate(rows, start=1):
+        for n, r in zip(lines, rows, strict=True):
             if len(r) < 3:
                 raise _fail(
                     path, n, f"line {n}: expected `object_id, trial, features...`"
@@ -360,7 +464,9 @@ def load_thomason16(folder: str | Path) -> Dataset:
             if oid not in labels:
                 raise _fail(path, n, f"line {n}, field 1: unknown object id `{oid}`", 1)
             keys.append((oid, _count(r[1], path, n, 2, "trial")))
-        contexts.append(Context(beh, modality, tuple(keys), _matrix(path, rows, 1, 2)))
+        _check_trials(path, keys, lines, list(labels), THOMASON_TRIALS)
+        contexts.append(Context(beh, modality, tuple(keys), _matrix(path, rows, lines, 2)))
+    _check_contexts(feat, found, THOMASON_CONTEXTS, ".txt")
     if not contexts:
         raise MPIDataError(f"no feature files <behaviour>_<modality>.txt in `{feat}`")
     costs = load_costs(root / "action_costs.txt")

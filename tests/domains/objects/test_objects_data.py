@@ -8,6 +8,11 @@ import pytest
 
 from domains.objects.data import (
     SINAPOV_BEHAVIOURS,
+    SINAPOV_CONTEXTS,
+    SINAPOV_TRIALS,
+    THOMASON_BEHAVIOURS,
+    THOMASON_CONTEXTS,
+    THOMASON_TRIALS,
     MPIDataError,
     load_confusion_counts,
     load_costs,
@@ -71,16 +76,59 @@ def _write(path, text):
     return path
 
 
-def test_bad_feature_value_names_file_line_field(tmp_path):
+SIN_OBJECTS = ["light_blue_rice", "heavy_green_glass"]
+SIN_COSTS = "".join(f"{b} 1.0\n" for b in SINAPOV_BEHAVIOURS.values())
+
+
+def _sinapov(tmp_path, objects=SIN_OBJECTS):
+    """A complete, tiny Sinapov14 tree: every context, 10 trials per object."""
     root = tmp_path / "sinapov14_icra2014"
     (root / "sensorimotor_features").mkdir(parents=True)
     (root / "derived_models").mkdir()
-    _write(root / "objects.txt", "light_blue_rice\nheavy_green_glass\n")
-    _write(root / "derived_models" / "action_costs.txt", "look 0.5\n")
-    _write(
-        root / "sensorimotor_features" / "look-color.txt",
-        "light_blue_rice,1.0,2.0\nheavy_green_glass,1.5,abc\n",
+    _write(root / "objects.txt", "".join(o + "\n" for o in objects))
+    _write(root / "derived_models" / "action_costs.txt", SIN_COSTS)
+    rows = "".join(
+        f"{o},{i}.0,{t}.5\n" for t in range(SINAPOV_TRIALS) for i, o in enumerate(objects)
     )
+    for c in SINAPOV_CONTEXTS:
+        _write(root / "sensorimotor_features" / f"{c}.txt", rows)
+    return root
+
+
+def _thomason(tmp_path, n=2):
+    """A complete, tiny Thomason16 tree: objects 1..n, every context, 5 trials."""
+    root = tmp_path / "thomason16_ijcai2016"
+    (root / "sensorimotor_features").mkdir(parents=True)
+    _write(
+        root / "full_annotations_32x81.csv",
+        "oidx,object_id,object_name,blue,red\n"
+        + "".join(f"{i},{i + 1},obj{i + 1},{i % 2},{1 - i % 2}\n" for i in range(n)),
+    )
+    _write(
+        root / "action_costs.txt",
+        "".join(f"{b},1.0,2.0\n" for b in THOMASON_BEHAVIOURS),
+    )
+    rows = "".join(
+        f"{o},{t},{o}.0,{t}.5\n" for o in range(1, n + 1) for t in range(THOMASON_TRIALS)
+    )
+    for c in THOMASON_CONTEXTS:
+        _write(root / "sensorimotor_features" / f"{c}.txt", rows)
+    return root
+
+
+def test_complete_synthetic_trees_load(tmp_path):
+    d = load_sinapov14(_sinapov(tmp_path))
+    assert len(d.contexts) == 16 and d.contexts[0].features.shape == (20, 2)
+    t = load_thomason16(_thomason(tmp_path))
+    assert len(t.contexts) == 18 and t.costs["grasp"] == 2.0
+
+
+def test_bad_feature_value_names_file_line_field(tmp_path):
+    root = _sinapov(tmp_path)
+    feat = root / "sensorimotor_features" / "look-color.txt"
+    lines = feat.read_text().splitlines()
+    lines[1] = "heavy_green_glass,1.5,abc"
+    _write(feat, "\n".join(lines) + "\n")
     with pytest.raises(MPIDataError) as err:
         load_sinapov14(tmp_path)
     text = err.value.render()
@@ -91,17 +139,14 @@ def test_bad_feature_value_names_file_line_field(tmp_path):
 
 
 def test_unknown_object_and_ragged_rows(tmp_path):
-    root = tmp_path / "sinapov14_icra2014"
-    (root / "sensorimotor_features").mkdir(parents=True)
-    (root / "derived_models").mkdir()
-    _write(root / "objects.txt", "light_blue_rice\n")
-    _write(root / "derived_models" / "action_costs.txt", "look 0.5\n")
+    root = _sinapov(tmp_path)
     feat = root / "sensorimotor_features" / "look-color.txt"
-    _write(feat, "light_blue_rice,1.0\nheavy_red_sand,2.0\n")
+    good = feat.read_text()
+    _write(feat, good + "heavy_red_sand,2.0,1.0\n")
     with pytest.raises(MPIDataError, match="unknown object `heavy_red_sand`"):
         load_sinapov14(tmp_path)
-    _write(feat, "light_blue_rice,1.0\nlight_blue_rice,2.0,3.0\n")
-    with pytest.raises(MPIDataError, match="line 2 has 3 fields, line 1 has 2"):
+    _write(feat, good.replace("heavy_green_glass,1.0,0.5", "heavy_green_glass,1.0,0.5,3.0", 1))
+    with pytest.raises(MPIDataError, match="line 2 has 4 fields, line 1 has 3"):
         load_sinapov14(tmp_path)
     _write(root / "objects.txt", "blue_rice\n")
     with pytest.raises(MPIDataError, match="not <weight>_<colour>_<contents>"):
@@ -135,8 +180,7 @@ def test_cost_and_annotation_errors(tmp_path):
         load_costs(_write(tmp_path / "c.txt", "look -1\n"))
     with pytest.raises(MPIDataError, match="expected `behaviour cost`"):
         load_costs(_write(tmp_path / "d.txt", "look\n"))
-    root = tmp_path / "thomason16_ijcai2016"
-    root.mkdir()
+    root = _thomason(tmp_path)
     _write(
         root / "full_annotations_32x81.csv",
         "oidx,object_id,object_name,blue\n0,1,can,2\n",
@@ -160,3 +204,46 @@ def test_non_utf8_byte_names_file_line_and_byte(tmp_path):
     with pytest.raises(MPIDataError) as err:
         load_costs(path)
     assert "costs.txt:2:3: error: invalid UTF-8 byte 0xe4" in err.value.render()
+
+
+def test_empty_feature_and_annotation_files(tmp_path):
+    root = _sinapov(tmp_path)
+    feat = root / "sensorimotor_features" / "poke-audio.txt"
+    _write(feat, "")
+    with pytest.raises(MPIDataError, match=r"poke-audio.txt` is empty; expected 20 rows"):
+        load_sinapov14(tmp_path)
+    troot = _thomason(tmp_path)
+    _write(troot / "full_annotations_32x81.csv", "")
+    with pytest.raises(MPIDataError) as err:
+        load_thomason16(tmp_path)
+    assert "full_annotations_32x81.csv:1: error: empty annotation file" in err.value.render()
+
+
+def test_missing_truncated_and_duplicated_feature_files(tmp_path):
+    root = _sinapov(tmp_path)
+    feat = root / "sensorimotor_features"
+    good = (feat / "poke-audio.txt").read_text()
+    (feat / "poke-audio.txt").unlink()
+    with pytest.raises(MPIDataError, match=r"1 of the 16 feature files are missing .*`poke-audio.txt`"):
+        load_sinapov14(tmp_path)
+    _write(feat / "poke-audio.txt", "".join(good.splitlines(True)[:-3]))
+    with pytest.raises(MPIDataError, match=r"poke-audio.txt` has 17 rows; expected 20 \(2 objects x 10 trials\)"):
+        load_sinapov14(tmp_path)
+    # one object's trial replaced by another's: 11 rows of one object
+    lines = good.splitlines(True)
+    lines[1] = lines[0]
+    _write(feat / "poke-audio.txt", "".join(lines))
+    with pytest.raises(MPIDataError) as err:
+        load_sinapov14(tmp_path)
+    assert "poke-audio.txt:" in err.value.render()
+    assert "object `light_blue_rice` has more than 10 trials" in str(err.value)
+    troot = _thomason(tmp_path)
+    tfeat = troot / "sensorimotor_features" / "hold_audio.txt"
+    lines = tfeat.read_text().splitlines(True)
+    lines[1] = lines[0]  # object 1, trial 0 twice; trial 1 lost
+    _write(tfeat, "".join(lines))
+    with pytest.raises(MPIDataError) as err:
+        load_thomason16(tmp_path)
+    text = err.value.render()
+    assert "hold_audio.txt:2: error: line 2: a second row for object `1`, trial 0" in text
+    assert "hold_audio.txt:1: note: the first one" in text
