@@ -326,10 +326,21 @@ def load_confusion_counts(
     return out
 
 
-def load_costs(path: str | Path, *, column: int = -1) -> dict[str, float]:
-    """``{behaviour: cost}`` from a whitespace- or comma-separated cost table."""
+def load_costs(
+    path: str | Path,
+    *,
+    column: int = -1,
+    behaviours: tuple[str, ...] | None = None,
+    columns: int | None = None,
+) -> dict[str, float]:
+    """``{behaviour: cost}`` from a whitespace- or comma-separated cost table.
+
+    With ``behaviours``, each of them needs exactly one row and no other
+    behaviour may appear; with ``columns``, every row has that many fields.
+    """
     path = Path(path)
     out: dict[str, float] = {}
+    first: dict[str, int] = {}
     for n, text in enumerate(_open(path), start=1):
         if not text.strip():
             continue
@@ -338,12 +349,49 @@ def load_costs(path: str | Path, *, column: int = -1) -> dict[str, float]:
             raise _fail(
                 path, n, f"line {n}: expected `behaviour cost`, got `{text.strip()}`"
             )
+        if columns is not None and len(f) != columns:
+            raise _fail(
+                path,
+                n,
+                f"line {n} has {len(f)} fields; expected {columns} "
+                f"(`{'behaviour, time, cost' if columns == 3 else 'behaviour cost'}`)",
+            )
+        beh = f[0]
+        if behaviours is not None and beh not in behaviours:
+            from engine.errors import did_you_mean
+
+            raise _fail(
+                path,
+                n,
+                f"line {n}, field 1: unknown behaviour `{beh}`",
+                1,
+                hint=did_you_mean(beh, list(behaviours))
+                or f"the behaviours are {', '.join(behaviours)}",
+            )
+        if beh in first:
+            raise _fail(
+                path,
+                n,
+                f"line {n}: a second row for behaviour `{beh}`",
+                notes=[Note("the first one", SourceSpan(str(path), first[beh], 0))],
+            )
         cost = _number(
             f[column], path, n, len(f) if column == -1 else column + 1, "cost"
         )
         if cost < 0:
             raise _fail(path, n, f"line {n}: cost {cost} is negative")
-        out[f[0]] = cost
+        first[beh] = n
+        out[beh] = cost
+    if not out:
+        raise MPIDataError(f"cost file `{path}` is empty")
+    if behaviours is not None:
+        missing = [b for b in behaviours if b not in out]
+        if missing:
+            raise MPIDataError(
+                f"cost file `{path}` has no row for behaviour "
+                + ", ".join(f"`{b}`" for b in missing),
+                hint="every behaviour of the data set needs exactly one cost row",
+            )
     return out
 
 
@@ -404,7 +452,11 @@ def load_sinapov14(folder: str | Path) -> Dataset:
     _check_contexts(feat, found, SINAPOV_CONTEXTS, ".txt")
     if not contexts:
         raise MPIDataError(f"no feature files <behaviour>-<modality>.txt in `{feat}`")
-    costs = load_costs(root / "derived_models" / "action_costs.txt")
+    costs = load_costs(
+        root / "derived_models" / "action_costs.txt",
+        behaviours=tuple(SINAPOV_BEHAVIOURS.values()),
+        columns=2,
+    )
     return Dataset("sinapov14", tuple(contexts), labels, predicates, costs)
 
 
@@ -469,7 +521,9 @@ def load_thomason16(folder: str | Path) -> Dataset:
     _check_contexts(feat, found, THOMASON_CONTEXTS, ".txt")
     if not contexts:
         raise MPIDataError(f"no feature files <behaviour>_<modality>.txt in `{feat}`")
-    costs = load_costs(root / "action_costs.txt")
+    costs = load_costs(
+        root / "action_costs.txt", behaviours=THOMASON_BEHAVIOURS, columns=3
+    )
     return Dataset("thomason16", tuple(contexts), labels, predicates, costs)
 
 

@@ -247,3 +247,29 @@ def test_missing_truncated_and_duplicated_feature_files(tmp_path):
     text = err.value.render()
     assert "hold_audio.txt:2: error: line 2: a second row for object `1`, trial 0" in text
     assert "hold_audio.txt:1: note: the first one" in text
+
+
+def test_cost_file_must_have_each_behaviour_once(tmp_path):
+    root = _sinapov(tmp_path)
+    costs = root / "derived_models" / "action_costs.txt"
+    _write(costs, "")
+    with pytest.raises(MPIDataError, match="action_costs.txt` is empty"):
+        load_sinapov14(tmp_path)
+    _write(costs, SIN_COSTS.replace("poke 1.0\n", ""))
+    with pytest.raises(MPIDataError, match="has no row for behaviour `poke`"):
+        load_sinapov14(tmp_path)
+    _write(costs, SIN_COSTS + "look 9.0\n")
+    with pytest.raises(MPIDataError) as err:
+        load_sinapov14(tmp_path)
+    assert "action_costs.txt:9: error: line 9: a second row for behaviour `look`" in (
+        err.value.render()
+    )
+    _write(costs, SIN_COSTS + "pokee 9.0\n")
+    with pytest.raises(MPIDataError, match="unknown behaviour `pokee`"):
+        load_sinapov14(tmp_path)
+    troot = _thomason(tmp_path)
+    tcosts = troot / "action_costs.txt"
+    _write(tcosts, tcosts.read_text().replace("grasp,1.0,2.0", "grasp,4.3"))
+    with pytest.raises(MPIDataError) as err:
+        load_thomason16(tmp_path)
+    assert "action_costs.txt:2: error: line 2 has 2 fields; expected 3" in err.value.render()
