@@ -478,8 +478,22 @@ def load_thomason16(folder: str | Path) -> Dataset:
     if header[:3] != ["oidx", "object_id", "object_name"]:
         raise _fail(ann, 1, "header must start with `oidx,object_id,object_name`")
     predicates = tuple(header[3:])
+    where: dict[str, int] = {}
+    for j, p in enumerate(predicates, start=4):
+        if p in where:
+            raise _fail(
+                ann,
+                1,
+                f"line 1, field {j}: predicate `{p}` is also field {where[p]} "
+                "of the header",
+                j,
+            )
+        where[p] = j
     labels: dict[str, dict[str, bool]] = {}
+    row_of: dict[str, int] = {}
     for n, text in enumerate(lines[1:], start=2):
+        if not text.strip():
+            continue
         f = text.split(",")
         if len(f) != len(header):
             raise _fail(
@@ -496,7 +510,18 @@ def load_thomason16(folder: str | Path) -> Dataset:
                     j + 4,
                 )
             row[p] = v.strip() == "1"
+        if oid in row_of:
+            raise _fail(
+                ann,
+                n,
+                f"line {n}, field 2: a second row for object_id `{oid}`",
+                2,
+                notes=[Note("the first one", SourceSpan(str(ann), row_of[oid], 0))],
+            )
+        row_of[oid] = n
         labels[oid] = row
+    if not labels:
+        raise _fail(ann, 1, "the annotation file has a header but no object rows")
     contexts: list[Context] = []
     feat = root / "sensorimotor_features"
     found: set[str] = set()

@@ -273,3 +273,18 @@ def test_cost_file_must_have_each_behaviour_once(tmp_path):
     with pytest.raises(MPIDataError) as err:
         load_thomason16(tmp_path)
     assert "action_costs.txt:2: error: line 2 has 2 fields; expected 3" in err.value.render()
+
+
+def test_annotation_duplicates_are_refused(tmp_path):
+    root = _thomason(tmp_path)
+    ann = root / "full_annotations_32x81.csv"
+    good = ann.read_text()
+    _write(ann, good + "1,2,obj2b,1,1\n")
+    with pytest.raises(MPIDataError) as err:
+        load_thomason16(tmp_path)
+    text = err.value.render()
+    assert "full_annotations_32x81.csv:4:2: error: line 4, field 2: a second row for object_id `2`" in text
+    assert "full_annotations_32x81.csv:3: note: the first one" in text
+    _write(ann, good.replace("blue,red", "blue,blue"))
+    with pytest.raises(MPIDataError, match="field 5: predicate `blue` is also field 4"):
+        load_thomason16(tmp_path)
