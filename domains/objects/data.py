@@ -283,12 +283,19 @@ def _check_contexts(feat: Path, found: set[str], expected: tuple[str, ...], suff
 
 
 def load_confusion_counts(
-    path: str | Path, behaviours: dict[str, str] | None = None
+    path: str | Path,
+    behaviours: dict[str, str] | None = None,
+    *,
+    predicates: tuple[str, ...] | list[str] | None = None,
+    complete: bool = False,
 ) -> dict[tuple[str, str], Confusion]:
     """``{(behaviour, predicate): Confusion}`` from a ``pred, behavior, TP, FP, FN, TN`` CSV.
 
     ``behaviours`` maps file names to KB names; rows of other behaviours are
-    skipped when it is given.
+    skipped when it is given.  With ``predicates`` a row of another
+    predicate is refused; with ``complete`` every predicate (``predicates``,
+    or those of the file) needs a row for every behaviour (``behaviours``,
+    or those of the file).
     """
     path = Path(path)
     lines = _open(path)
@@ -309,6 +316,18 @@ def load_confusion_counts(
         if len(f) != 6:
             raise _fail(path, n, f"line {n} has {len(f)} fields; expected 6")
         pred, beh = f[0], f[1]
+        if predicates is not None and pred not in predicates:
+            from engine.errors import did_you_mean
+
+            raise _fail(
+                path,
+                n,
+                f"line {n}, field 1: predicate `{pred}` is not one of the data "
+                "set's predicates",
+                1,
+                hint=did_you_mean(pred, list(predicates))
+                or f"the predicates are {', '.join(predicates)}",
+            )
         if behaviours is not None:
             if beh not in behaviours:
                 continue
@@ -323,6 +342,23 @@ def load_confusion_counts(
                 f"line {n}: a second row for predicate `{pred}` and behaviour `{beh}`",
             )
         out[(beh, pred)] = Confusion(tp, fp, fn, tn)
+    if complete:
+        preds = list(predicates) if predicates is not None else sorted({p for _, p in out})
+        behs = (
+            list(dict.fromkeys(behaviours.values()))
+            if behaviours is not None
+            else sorted({b for b, _ in out})
+        )
+        missing = [(p, b) for b in behs for p in preds if (b, p) not in out]
+        if missing:
+            shown = ", ".join(f"`{p}`/`{b}`" for p, b in missing[:5])
+            more = f" and {len(missing) - 5} more" if len(missing) > 5 else ""
+            raise MPIDataError(
+                f"confusion file `{path}` lacks {len(missing)} of the "
+                f"{len(preds) * len(behs)} predicate/behaviour rows: {shown}{more}",
+                hint="the file is truncated or damaged; every predicate needs one "
+                "row per behaviour",
+            )
     return out
 
 

@@ -58,6 +58,7 @@ from domains.objects.data import (
     SINAPOV14,
     SINAPOV_BEHAVIOURS,
     THOMASON16,
+    THOMASON_BEHAVIOURS,
     Dataset,
     load_confusion_counts,
     load_dataset,
@@ -166,7 +167,7 @@ class _World:
         folder = self.tmp / f"fold{f}"
         folder.mkdir()
         if self.perception == "shipped":
-            counts = _shipped_counts(self.d.name, self.data)
+            counts = _shipped_counts(self.d, self.data)
             fold = _Fold([KB_DIR, folder], [], [], counts)
             fold.predicates = sorted(
                 {constant(p) for _, p in counts} & {constant(p) for p in candidates}
@@ -231,16 +232,23 @@ class _World:
         )
 
 
-def _shipped_counts(dataset: str, data: Path) -> dict[tuple[str, str], Confusion]:
+def _shipped_counts(d: Dataset, data: Path) -> dict[tuple[str, str], Confusion]:
+    """The data's own counts, complete (every predicate x behaviour)."""
     root = Path(data)
-    if dataset == "sinapov14":
+    if d.name == "sinapov14":
         sub = root / SINAPOV14 if (root / SINAPOV14).is_dir() else root
         return load_confusion_counts(
-            sub / "confusion_matrices_train12.csv", SINAPOV_BEHAVIOURS
+            sub / "confusion_matrices_train12.csv",
+            SINAPOV_BEHAVIOURS,
+            predicates=d.predicates,
+            complete=True,
         )
+    # the I Spy vocabulary (80 predicates) is not the annotations' (81)
     sub = root / THOMASON16 if (root / THOMASON16).is_dir() else root
     return load_confusion_counts(
-        sub / "ispy_game" / "xval_predicate_behavior_confusion_matrices.csv"
+        sub / "ispy_game" / "xval_predicate_behavior_confusion_matrices.csv",
+        {b: b for b in THOMASON_BEHAVIOURS},
+        complete=True,
     )
 
 

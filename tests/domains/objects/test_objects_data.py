@@ -288,3 +288,25 @@ def test_annotation_duplicates_are_refused(tmp_path):
     _write(ann, good.replace("blue,red", "blue,blue"))
     with pytest.raises(MPIDataError, match="field 5: predicate `blue` is also field 4"):
         load_thomason16(tmp_path)
+
+
+def test_confusion_file_complete_and_in_vocabulary(tmp_path):
+    from domains.objects.experiment import _shipped_counts
+
+    root = _sinapov(tmp_path)
+    d = load_sinapov14(tmp_path)
+    header = (
+        "pred, behavior, true_positive, false_positive, false_negative, true_negative\n"
+    )
+    rows = [f"{p},{b},1,2,3,4\n" for b in [*SINAPOV_BEHAVIOURS, "crush"] for p in d.predicates]
+    conf = root / "confusion_matrices_train12.csv"
+    _write(conf, header + "".join(rows))
+    assert len(_shipped_counts(d, tmp_path)) == len(d.predicates) * 8
+    _write(conf, header + "".join(rows[:9]))
+    with pytest.raises(MPIDataError, match=r"lacks 39 of the 48 predicate/behaviour rows"):
+        _shipped_counts(d, tmp_path)
+    _write(conf, header + "".join(rows) + "purple,look,1,2,3,4\n")
+    with pytest.raises(MPIDataError) as err:
+        _shipped_counts(d, tmp_path)
+    assert f"confusion_matrices_train12.csv:{len(rows) + 2}:1: error:" in err.value.render()
+    assert "predicate `purple` is not one of the data set's predicates" in str(err.value)
