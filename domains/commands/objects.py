@@ -109,6 +109,7 @@ def add_arguments(exp: argparse.ArgumentParser) -> None:
 
 def _learn(args: argparse.Namespace) -> int:
     from domains.objects.data import load_dataset
+    from domains.objects.experiment import MIN_TRAIN, learnable_predicates
     from planners.objects import learn_perception, write_learned
 
     folder = Path(args.write_kb)
@@ -119,7 +120,21 @@ def _learn(args: argparse.Namespace) -> int:
             hint="give an existing, writable KB folder (create it first)",
         )
     d = load_dataset(args.dataset, args.data)
-    p = learn_perception(d.contexts, d.labels, d.predicates, seed=args.seed)
+    predicates = learnable_predicates(d, d.predicates)
+    skipped = [q for q in d.predicates if q not in set(predicates)]
+    if skipped:
+        print(
+            f"kbsdm objects learn: skipped {len(skipped)} of {len(d.predicates)} "
+            f"predicates with fewer than {MIN_TRAIN} positive or negative objects: "
+            + ", ".join(skipped),
+            file=sys.stderr,
+        )
+    if not predicates:
+        raise EngineError(
+            f"no predicate of `{args.dataset}` has {MIN_TRAIN} positive and "
+            f"{MIN_TRAIN} negative objects; nothing can be learned"
+        )
+    p = learn_perception(d.contexts, d.labels, predicates, seed=args.seed)
     path = write_learned(
         folder,
         p.confusion,

@@ -77,6 +77,7 @@ from planners.objects import (
 __all__ = [
     "AGENT_NAMES",
     "DATASETS",
+    "learnable_predicates",
     "demo_records",
     "open_world",
     "run_objects",
@@ -128,6 +129,23 @@ def _queryable(d: Dataset) -> list[str]:
     return out
 
 
+def learnable_predicates(
+    d: Dataset, candidates: Sequence[str], train: Sequence[str] | None = None
+) -> list[str]:
+    """The ``candidates`` with at least :data:`MIN_TRAIN` positive and negative
+    objects among ``train`` (default: every object), in their order."""
+    objects = list(d.labels) if train is None else list(train)
+    return [
+        p
+        for p in candidates
+        if min(
+            sum(d.labels[o][p] for o in objects),
+            sum(not d.labels[o][p] for o in objects),
+        )
+        >= MIN_TRAIN
+    ]
+
+
 @dataclass
 class _Fold:
     kb: list[Path]
@@ -176,15 +194,7 @@ class _World:
         else:
             held = self.folds[f]
             train = [o for o in self.d.labels if o not in set(held)]
-            learnable = [
-                p
-                for p in candidates
-                if min(
-                    sum(self.d.labels[o][p] for o in train),
-                    sum(not self.d.labels[o][p] for o in train),
-                )
-                >= MIN_TRAIN
-            ]
+            learnable = learnable_predicates(self.d, candidates, train)
             fold = _Fold([KB_DIR, folder], sorted(constant(p) for p in learnable), held)
             if not self.lazy:
                 fold.counts = learn_perception(

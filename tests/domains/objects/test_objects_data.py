@@ -310,3 +310,36 @@ def test_confusion_file_complete_and_in_vocabulary(tmp_path):
         _shipped_counts(d, tmp_path)
     assert f"confusion_matrices_train12.csv:{len(rows) + 2}:1: error:" in err.value.render()
     assert "predicate `purple` is not one of the data set's predicates" in str(err.value)
+
+
+def test_learn_skips_predicates_that_cannot_be_learned(tmp_path, capsys):
+    """`objects learn` leaves out what `experiment objects` leaves out (all-positive `object`)."""
+    import numpy as np
+
+    from engine.cli import main
+
+    root = _thomason(tmp_path, n=6)
+    ann = root / "full_annotations_32x81.csv"
+    _write(
+        ann,
+        "oidx,object_id,object_name,blue,object\n"
+        + "".join(f"{i},{i + 1},obj{i + 1},{i % 2},1\n" for i in range(6)),
+    )
+    rng = np.random.default_rng(0)
+    for c in THOMASON_CONTEXTS:  # separable on `blue`
+        _write(
+            root / "sensorimotor_features" / f"{c}.txt",
+            "".join(
+                f"{o},{t},{(o % 2) * 3 + rng.normal():.3f},{rng.normal():.3f}\n"
+                for o in range(1, 7)
+                for t in range(THOMASON_TRIALS)
+            ),
+        )
+    kb = tmp_path / "kb"
+    kb.mkdir()
+    argv = ["objects", "learn", "--dataset", "thomason16", "--data", str(tmp_path)]
+    assert main([*argv, "--write-kb", str(kb)]) == 0
+    out = capsys.readouterr()
+    assert "skipped 1 of 2 predicates" in out.err and "object" in out.err
+    assert "8 behaviour-predicate confusion matrices" in out.out
+    assert "blue" in (kb / "learned.lp").read_text()
