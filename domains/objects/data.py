@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from engine.errors import EngineError, SourceSpan
+from engine.errors import EngineError, Note, SourceSpan
 from planners.objects import Confusion, Context
 
 __all__ = [
@@ -65,6 +65,26 @@ SINAPOV_BEHAVIOURS = {
     "shake": "shake",
     "tap": "tap",
 }
+#: Trials per object (README section 1a / 1b): every feature file has
+#: objects x trials rows.
+SINAPOV_TRIALS = 10
+THOMASON_TRIALS = 5
+#: The feature files every loaded data set must have (``<behaviour>-<modality>``
+#: of Sinapov14's KB behaviours; Thomason16's ``<behaviour>_<modality>``
+#: without ``look_vgg``).
+SINAPOV_CONTEXTS = tuple(
+    f"{b}-{m}"
+    for b in SINAPOV_BEHAVIOURS
+    for m in (("color", "patch") if b == "look" else ("audio", "proprioception"))
+)
+THOMASON_BEHAVIOURS = ("look", "grasp", "lift", "hold", "lower", "drop", "push", "press")
+THOMASON_CONTEXTS = (
+    *(f"{b}_{m}" for b in THOMASON_BEHAVIOURS if b != "look" for m in ("audio", "effort")),
+    "grasp_endfingers",
+    "grasp_fingers",
+    "look_color",
+    "look_shape",
+)
 _CONFUSION_HEADER = [
     "pred",
     "behavior",
@@ -110,9 +130,16 @@ class Dataset:
 
 
 def _fail(
-    path: Path, line: int, message: str, column: int = 0, hint: str | None = None
+    path: Path,
+    line: int,
+    message: str,
+    column: int = 0,
+    hint: str | None = None,
+    notes: list[Note] | None = None,
 ) -> MPIDataError:
-    return MPIDataError(message, span=SourceSpan(str(path), line, column), hint=hint)
+    return MPIDataError(
+        message, span=SourceSpan(str(path), line, column), hint=hint, notes=notes or ()
+    )
 
 
 def _number(text: str, path: Path, line: int, fieldno: int, what: str) -> float:
@@ -154,39 +181,121 @@ def _open(path: Path) -> list[str]:
             f"no such data file `{path}`",
             hint="pass the folder holding the MPI data (../shared/data/mpi)",
         )
-    return path.read_text(encoding="utf-8").splitlines()
+    from engine.errors import KnowledgeError
+    from engine.knowledge import decode_text
+
+    try:
+        return decode_text(path.read_bytes(), str(path)).splitlines()
+    except KnowledgeError as exc:  # the first byte that is not UTF-8
+        raise MPIDataError(
+            exc.message,
+            span=exc.span,
+            hint="MPI data files are UTF-8 (ASCII) text; the file is damaged or "
+            "was re-encoded",
+        ) from None
 
 
-def _matrix(
-    path: Path, rows: list[list[str]], first_line: int, start: int
-) -> np.ndarray:
-    widths = {len(r) for r in rows}
-    if len(widths) != 1:
-        expect = len(rows[0])
-        for i, r in enumerate(rows):
-            if len(r) != expect:
-                raise _fail(
-                    path,
-                    first_line + i,
-                    f"line {first_line + i} has {len(r)} fields, line {first_line} "
-                    f"has {expect}",
-                )
-    out = np.empty((len(rows), len(rows[0]) - start))
-    for i, r in enumerate(rows):
-        for j, t in enumerate(r[start:]):
-            out[i, j] = _number(
-                t, path, first_line + i, start + j + 1, f"feature {j + 1}"
+def _matrix(path: Path, rows: list[list[str]], lines: list[int], start: int) -> np.ndarray:
+    """The features of ``rows`` (file lines ``lines``) from field ``start`` on."""
+    if not rows:
+        raise MPIDataError(f"feature file `{path}` is empty")
+    expect = len(rows[0])
+    for n, r in zip(lines, rows, strict=True):
+        if len(r) != expect:
+            raise _fail(
+                path, n, f"line {n} has {len(r)} fields, line {lines[0]} has {expect}"
             )
+    if expect <= start:
+        raise _fail(path, lines[0], f"line {lines[0]} has no feature values")
+    out = np.empty((len(rows), expect - start))
+    for i, (n, r) in enumerate(zip(lines, rows, strict=True)):
+        for j, t in enumerate(r[start:]):
+            out[i, j] = _number(t, path, n, start + j + 1, f"feature {j + 1}")
     return out
 
 
+def _rows(path: Path) -> tuple[list[list[str]], list[int]]:
+    """The non-blank CSV rows of ``path`` and their line numbers."""
+    rows, lines = [], []
+    for n, r in enumerate(csv.reader(_open(path)), start=1):
+        if r and any(x.strip() for x in r):
+            rows.append(r)
+            lines.append(n)
+    return rows, lines
+
+
+def _check_trials(
+    path: Path,
+    keys: list[tuple[str, int]],
+    lines: list[int],
+    objects: list[str],
+    trials: int,
+) -> None:
+    """Every object has ``trials`` rows, no (object, trial) twice."""
+    want = len(objects) * trials
+    if not keys:
+        raise MPIDataError(
+            f"feature file `{path}` is empty; expected {want} rows "
+            f"({len(objects)} objects x {trials} trials)"
+        )
+    first: dict[tuple[str, int], int] = {}
+    per: dict[str, int] = {}
+    for k, n in zip(keys, lines, strict=True):
+        if k in first:
+            raise _fail(
+                path,
+                n,
+                f"line {n}: a second row for object `{k[0]}`, trial {k[1]}",
+                notes=[Note("the first one", SourceSpan(str(path), first[k], 0))],
+            )
+        first[k] = n
+        per[k[0]] = per.get(k[0], 0) + 1
+        if per[k[0]] > trials:
+            raise _fail(
+                path,
+                n,
+                f"line {n}: object `{k[0]}` has more than {trials} trials "
+                f"(rows); the data set has {trials} per object",
+            )
+    short = [f"`{o}` ({per.get(o, 0)})" for o in objects if per.get(o, 0) != trials]
+    if short or len(keys) != want:
+        raise MPIDataError(
+            f"feature file `{path}` has {len(keys)} rows; expected {want} "
+            f"({len(objects)} objects x {trials} trials)",
+            details=[
+                "objects with fewer trials: " + ", ".join(short[:5])
+                + (f" and {len(short) - 5} more" if len(short) > 5 else "")
+            ]
+            if short
+            else [],
+            hint="the file is truncated or damaged",
+        )
+
+
+def _check_contexts(feat: Path, found: set[str], expected: tuple[str, ...], suffix: str) -> None:
+    missing = [c for c in expected if c not in found]
+    if missing:
+        raise MPIDataError(
+            f"{len(missing)} of the {len(expected)} feature files are missing in "
+            f"`{feat}`: " + ", ".join(f"`{c}{suffix}`" for c in missing),
+            hint="every sensorimotor context of the data set is needed",
+        )
+
+
 def load_confusion_counts(
-    path: str | Path, behaviours: dict[str, str] | None = None
+    path: str | Path,
+    behaviours: dict[str, str] | None = None,
+    *,
+    predicates: tuple[str, ...] | list[str] | None = None,
+    complete: bool = False,
 ) -> dict[tuple[str, str], Confusion]:
     """``{(behaviour, predicate): Confusion}`` from a ``pred, behavior, TP, FP, FN, TN`` CSV.
 
     ``behaviours`` maps file names to KB names; rows of other behaviours are
-    skipped when it is given.
+    skipped when it is given.  With ``predicates`` a row of another
+    predicate is refused; with ``complete`` every predicate (``predicates``,
+    or those of the file) needs a row for every behaviour (``behaviours``,
+    or those of the file).
     """
     path = Path(path)
     lines = _open(path)
@@ -207,6 +316,18 @@ def load_confusion_counts(
         if len(f) != 6:
             raise _fail(path, n, f"line {n} has {len(f)} fields; expected 6")
         pred, beh = f[0], f[1]
+        if predicates is not None and pred not in predicates:
+            from engine.errors import did_you_mean
+
+            raise _fail(
+                path,
+                n,
+                f"line {n}, field 1: predicate `{pred}` is not one of the data "
+                "set's predicates",
+                1,
+                hint=did_you_mean(pred, list(predicates))
+                or f"the predicates are {', '.join(predicates)}",
+            )
         if behaviours is not None:
             if beh not in behaviours:
                 continue
@@ -221,13 +342,41 @@ def load_confusion_counts(
                 f"line {n}: a second row for predicate `{pred}` and behaviour `{beh}`",
             )
         out[(beh, pred)] = Confusion(tp, fp, fn, tn)
+    if complete:
+        preds = list(predicates) if predicates is not None else sorted({p for _, p in out})
+        behs = (
+            list(dict.fromkeys(behaviours.values()))
+            if behaviours is not None
+            else sorted({b for b, _ in out})
+        )
+        missing = [(p, b) for b in behs for p in preds if (b, p) not in out]
+        if missing:
+            shown = ", ".join(f"`{p}`/`{b}`" for p, b in missing[:5])
+            more = f" and {len(missing) - 5} more" if len(missing) > 5 else ""
+            raise MPIDataError(
+                f"confusion file `{path}` lacks {len(missing)} of the "
+                f"{len(preds) * len(behs)} predicate/behaviour rows: {shown}{more}",
+                hint="the file is truncated or damaged; every predicate needs one "
+                "row per behaviour",
+            )
     return out
 
 
-def load_costs(path: str | Path, *, column: int = -1) -> dict[str, float]:
-    """``{behaviour: cost}`` from a whitespace- or comma-separated cost table."""
+def load_costs(
+    path: str | Path,
+    *,
+    column: int = -1,
+    behaviours: tuple[str, ...] | None = None,
+    columns: int | None = None,
+) -> dict[str, float]:
+    """``{behaviour: cost}`` from a whitespace- or comma-separated cost table.
+
+    With ``behaviours``, each of them needs exactly one row and no other
+    behaviour may appear; with ``columns``, every row has that many fields.
+    """
     path = Path(path)
     out: dict[str, float] = {}
+    first: dict[str, int] = {}
     for n, text in enumerate(_open(path), start=1):
         if not text.strip():
             continue
@@ -236,12 +385,49 @@ def load_costs(path: str | Path, *, column: int = -1) -> dict[str, float]:
             raise _fail(
                 path, n, f"line {n}: expected `behaviour cost`, got `{text.strip()}`"
             )
+        if columns is not None and len(f) != columns:
+            raise _fail(
+                path,
+                n,
+                f"line {n} has {len(f)} fields; expected {columns} "
+                f"(`{'behaviour, time, cost' if columns == 3 else 'behaviour cost'}`)",
+            )
+        beh = f[0]
+        if behaviours is not None and beh not in behaviours:
+            from engine.errors import did_you_mean
+
+            raise _fail(
+                path,
+                n,
+                f"line {n}, field 1: unknown behaviour `{beh}`",
+                1,
+                hint=did_you_mean(beh, list(behaviours))
+                or f"the behaviours are {', '.join(behaviours)}",
+            )
+        if beh in first:
+            raise _fail(
+                path,
+                n,
+                f"line {n}: a second row for behaviour `{beh}`",
+                notes=[Note("the first one", SourceSpan(str(path), first[beh], 0))],
+            )
         cost = _number(
             f[column], path, n, len(f) if column == -1 else column + 1, "cost"
         )
         if cost < 0:
             raise _fail(path, n, f"line {n}: cost {cost} is negative")
-        out[f[0]] = cost
+        first[beh] = n
+        out[beh] = cost
+    if not out:
+        raise MPIDataError(f"cost file `{path}` is empty")
+    if behaviours is not None:
+        missing = [b for b in behaviours if b not in out]
+        if missing:
+            raise MPIDataError(
+                f"cost file `{path}` has no row for behaviour "
+                + ", ".join(f"`{b}`" for b in missing),
+                hint="every behaviour of the data set needs exactly one cost row",
+            )
     return out
 
 
@@ -270,14 +456,16 @@ def load_sinapov14(folder: str | Path) -> Dataset:
         labels[name] = {p: p in mine for p in predicates}
     contexts: list[Context] = []
     feat = root / "sensorimotor_features"
+    found: set[str] = set()
     for path in sorted(feat.glob("*-*.txt")):
         beh, modality = path.stem.split("-", 1)
         if beh not in SINAPOV_BEHAVIOURS:
             continue
-        rows = [r for r in csv.reader(_open(path)) if r]
+        found.add(path.stem)
+        rows, lines = _rows(path)
         seen: dict[str, int] = {}
         keys = []
-        for n, r in enumerate(rows, start=1):
+        for n, r in zip(lines, rows, strict=True):
             if r[0] not in labels:
                 raise _fail(
                     path,
@@ -288,17 +476,23 @@ def load_sinapov14(folder: str | Path) -> Dataset:
                 )
             seen[r[0]] = seen.get(r[0], 0) + 1
             keys.append((r[0], seen[r[0]]))
+        _check_trials(path, keys, lines, objects, SINAPOV_TRIALS)
         contexts.append(
             Context(
                 SINAPOV_BEHAVIOURS[beh],
                 modality,
                 tuple(keys),
-                _matrix(path, rows, 1, 1),
+                _matrix(path, rows, lines, 1),
             )
         )
+    _check_contexts(feat, found, SINAPOV_CONTEXTS, ".txt")
     if not contexts:
         raise MPIDataError(f"no feature files <behaviour>-<modality>.txt in `{feat}`")
-    costs = load_costs(root / "derived_models" / "action_costs.txt")
+    costs = load_costs(
+        root / "derived_models" / "action_costs.txt",
+        behaviours=tuple(SINAPOV_BEHAVIOURS.values()),
+        columns=2,
+    )
     return Dataset("sinapov14", tuple(contexts), labels, predicates, costs)
 
 
@@ -309,12 +503,33 @@ def load_thomason16(folder: str | Path) -> Dataset:
         root = root / THOMASON16
     ann = root / "full_annotations_32x81.csv"
     lines = _open(ann)
+    if not lines or not lines[0].strip():
+        raise _fail(
+            ann,
+            1,
+            "empty annotation file; expected the header "
+            "`oidx,object_id,object_name,<predicates>` and one row per object",
+        )
     header = [h.strip() for h in lines[0].split(",")]
     if header[:3] != ["oidx", "object_id", "object_name"]:
         raise _fail(ann, 1, "header must start with `oidx,object_id,object_name`")
     predicates = tuple(header[3:])
+    where: dict[str, int] = {}
+    for j, p in enumerate(predicates, start=4):
+        if p in where:
+            raise _fail(
+                ann,
+                1,
+                f"line 1, field {j}: predicate `{p}` is also field {where[p]} "
+                "of the header",
+                j,
+            )
+        where[p] = j
     labels: dict[str, dict[str, bool]] = {}
+    row_of: dict[str, int] = {}
     for n, text in enumerate(lines[1:], start=2):
+        if not text.strip():
+            continue
         f = text.split(",")
         if len(f) != len(header):
             raise _fail(
@@ -331,16 +546,29 @@ def load_thomason16(folder: str | Path) -> Dataset:
                     j + 4,
                 )
             row[p] = v.strip() == "1"
+        if oid in row_of:
+            raise _fail(
+                ann,
+                n,
+                f"line {n}, field 2: a second row for object_id `{oid}`",
+                2,
+                notes=[Note("the first one", SourceSpan(str(ann), row_of[oid], 0))],
+            )
+        row_of[oid] = n
         labels[oid] = row
+    if not labels:
+        raise _fail(ann, 1, "the annotation file has a header but no object rows")
     contexts: list[Context] = []
     feat = root / "sensorimotor_features"
+    found: set[str] = set()
     for path in sorted(feat.glob("*_*.txt")):
         beh, modality = path.stem.split("_", 1)
         if modality.startswith("vgg") or path.name.startswith("README"):
             continue
-        rows = [r for r in csv.reader(_open(path)) if r]
+        found.add(path.stem)
+        rows, lines = _rows(path)
         keys = []
-        for n, r in enumerate(rows, start=1):
+        for n, r in zip(lines, rows, strict=True):
             if len(r) < 3:
                 raise _fail(
                     path, n, f"line {n}: expected `object_id, trial, features...`"
@@ -349,10 +577,14 @@ def load_thomason16(folder: str | Path) -> Dataset:
             if oid not in labels:
                 raise _fail(path, n, f"line {n}, field 1: unknown object id `{oid}`", 1)
             keys.append((oid, _count(r[1], path, n, 2, "trial")))
-        contexts.append(Context(beh, modality, tuple(keys), _matrix(path, rows, 1, 2)))
+        _check_trials(path, keys, lines, list(labels), THOMASON_TRIALS)
+        contexts.append(Context(beh, modality, tuple(keys), _matrix(path, rows, lines, 2)))
+    _check_contexts(feat, found, THOMASON_CONTEXTS, ".txt")
     if not contexts:
         raise MPIDataError(f"no feature files <behaviour>_<modality>.txt in `{feat}`")
-    costs = load_costs(root / "action_costs.txt")
+    costs = load_costs(
+        root / "action_costs.txt", behaviours=THOMASON_BEHAVIOURS, columns=3
+    )
     return Dataset("thomason16", tuple(contexts), labels, predicates, costs)
 
 

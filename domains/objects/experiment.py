@@ -58,6 +58,7 @@ from domains.objects.data import (
     SINAPOV14,
     SINAPOV_BEHAVIOURS,
     THOMASON16,
+    THOMASON_BEHAVIOURS,
     Dataset,
     load_confusion_counts,
     load_dataset,
@@ -76,6 +77,7 @@ from planners.objects import (
 __all__ = [
     "AGENT_NAMES",
     "DATASETS",
+    "learnable_predicates",
     "demo_records",
     "open_world",
     "run_objects",
@@ -127,6 +129,23 @@ def _queryable(d: Dataset) -> list[str]:
     return out
 
 
+def learnable_predicates(
+    d: Dataset, candidates: Sequence[str], train: Sequence[str] | None = None
+) -> list[str]:
+    """The ``candidates`` with at least :data:`MIN_TRAIN` positive and negative
+    objects among ``train`` (default: every object), in their order."""
+    objects = list(d.labels) if train is None else list(train)
+    return [
+        p
+        for p in candidates
+        if min(
+            sum(d.labels[o][p] for o in objects),
+            sum(not d.labels[o][p] for o in objects),
+        )
+        >= MIN_TRAIN
+    ]
+
+
 @dataclass
 class _Fold:
     kb: list[Path]
@@ -166,7 +185,7 @@ class _World:
         folder = self.tmp / f"fold{f}"
         folder.mkdir()
         if self.perception == "shipped":
-            counts = _shipped_counts(self.d.name, self.data)
+            counts = _shipped_counts(self.d, self.data)
             fold = _Fold([KB_DIR, folder], [], [], counts)
             fold.predicates = sorted(
                 {constant(p) for _, p in counts} & {constant(p) for p in candidates}
@@ -175,15 +194,7 @@ class _World:
         else:
             held = self.folds[f]
             train = [o for o in self.d.labels if o not in set(held)]
-            learnable = [
-                p
-                for p in candidates
-                if min(
-                    sum(self.d.labels[o][p] for o in train),
-                    sum(not self.d.labels[o][p] for o in train),
-                )
-                >= MIN_TRAIN
-            ]
+            learnable = learnable_predicates(self.d, candidates, train)
             fold = _Fold([KB_DIR, folder], sorted(constant(p) for p in learnable), held)
             if not self.lazy:
                 fold.counts = learn_perception(
@@ -231,16 +242,23 @@ class _World:
         )
 
 
-def _shipped_counts(dataset: str, data: Path) -> dict[tuple[str, str], Confusion]:
+def _shipped_counts(d: Dataset, data: Path) -> dict[tuple[str, str], Confusion]:
+    """The data's own counts, complete (every predicate x behaviour)."""
     root = Path(data)
-    if dataset == "sinapov14":
+    if d.name == "sinapov14":
         sub = root / SINAPOV14 if (root / SINAPOV14).is_dir() else root
         return load_confusion_counts(
-            sub / "confusion_matrices_train12.csv", SINAPOV_BEHAVIOURS
+            sub / "confusion_matrices_train12.csv",
+            SINAPOV_BEHAVIOURS,
+            predicates=d.predicates,
+            complete=True,
         )
+    # the I Spy vocabulary (80 predicates) is not the annotations' (81)
     sub = root / THOMASON16 if (root / THOMASON16).is_dir() else root
     return load_confusion_counts(
-        sub / "ispy_game" / "xval_predicate_behavior_confusion_matrices.csv"
+        sub / "ispy_game" / "xval_predicate_behavior_confusion_matrices.csv",
+        {b: b for b in THOMASON_BEHAVIOURS},
+        complete=True,
     )
 
 
