@@ -181,18 +181,9 @@ def _open(path: Path) -> list[str]:
             f"no such data file `{path}`",
             hint="pass the folder holding the MPI data (../shared/data/mpi)",
         )
-    from engine.errors import KnowledgeError
-    from engine.knowledge import decode_text
+    from domains.datafiles import decode_data
 
-    try:
-        return decode_text(path.read_bytes(), str(path)).splitlines()
-    except KnowledgeError as exc:  # the first byte that is not UTF-8
-        raise MPIDataError(
-            exc.message,
-            span=exc.span,
-            hint="MPI data files are UTF-8 (ASCII) text; the file is damaged or "
-            "was re-encoded",
-        ) from None
+    return decode_data(path.read_bytes(), str(path), MPIDataError).splitlines()
 
 
 def _matrix(path: Path, rows: list[list[str]], lines: list[int], start: int) -> np.ndarray:

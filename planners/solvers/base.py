@@ -129,8 +129,10 @@ def one_blas_thread_on_work_clock(solve: _Solve) -> _Solve:
     core counts (zmdp-hallway2: 5 of 1308 by 1e-17, 2 threads against 1), and
     a tie can then go the other way.  The work clock promises the same
     result on every machine, so its solves run single-threaded (on the
-    2-core development container 5 % more wall time on RockSample (7,8),
-    TagAvoid and Hallway2, half the CPU time).  The ``kbsdm`` command
+    2-core development container, 5-work-second SARSOP solves of
+    RockSample (7,8), TagAvoid and zmdp-hallway2 one after another took
+    4.90 s wall / 3.89 s CPU with one thread against 4.63 / 7.65 with two,
+    24 Dec, under ``/usr/bin/time`` with ``OPENBLAS_NUM_THREADS`` set).  The ``kbsdm`` command
     already starts BLAS with one thread unless ``OPENBLAS_NUM_THREADS`` is
     set; this also covers library callers and a user's own setting.  The
     wall and CPU clocks leave BLAS as the environment set it.
