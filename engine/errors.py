@@ -123,6 +123,20 @@ class EngineError(Exception):
     def __str__(self) -> str:
         return self.render()
 
+    def __reduce__(self) -> tuple:
+        # Exception pickles ``args`` (the rendered text) and calls ``__init__``
+        # with it; an error raised in a worker process (parallel solves) must
+        # arrive with its message, span, notes and hint as they were.
+        return (_rebuild_error, (type(self), self.__dict__.copy()))
+
+
+def _rebuild_error(cls: type[EngineError], state: dict) -> EngineError:
+    """An :class:`EngineError` (of any subclass) from its pickled attributes."""
+    error = cls.__new__(cls)
+    error.__dict__.update(state)
+    Exception.__init__(error, error.render())
+    return error
+
 
 class KnowledgeError(EngineError):
     """A problem in a knowledge file (ASP ``.lp`` or P-log ``.plog``)."""

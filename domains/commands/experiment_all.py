@@ -33,6 +33,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from domains.commands.options import jobs_count
 from engine.commands._options import output_folder, positive_float, seed
 
 __all__ = ["PARTS", "Part", "add_arguments", "commands", "run_experiment"]
@@ -52,6 +53,8 @@ class Part:
     policies: bool = False
     #: the metrics the summary table shows
     metrics: tuple[str, ...] = ()
+    #: whether the experiment solves its models in worker processes (``--jobs N``)
+    jobs: bool = False
 
 
 #: The README's Results, in its order (commands as quoted there and in docs/experiments/).
@@ -62,15 +65,15 @@ PARTS: tuple[Part, ...] = (
          ("--knowledge", "high", "medium", "low", "--partial", "0.25"),
          data="root", metrics=("f1", "cost")),
     Part("objects-sinapov14-2", "objects", 400, ("--dataset", "sinapov14", "--properties", "2"),
-         data="mpi", metrics=("accuracy", "cost", "reward")),
+         data="mpi", metrics=("accuracy", "cost", "reward"), jobs=True),
     Part("objects-sinapov14-3", "objects", 400, ("--dataset", "sinapov14", "--properties", "3"),
-         data="mpi", metrics=("accuracy", "cost", "reward")),
+         data="mpi", metrics=("accuracy", "cost", "reward"), jobs=True),
     Part("objects-thomason16", "objects", 100, ("--dataset", "thomason16",),
-         data="mpi", metrics=("accuracy", "cost", "reward")),
+         data="mpi", metrics=("accuracy", "cost", "reward"), jobs=True),
     Part("search", "search", 1500, ("--timeout", "30"), data="root", policies=True,
-         metrics=("cost", "success")),
+         metrics=("cost", "success"), jobs=True),
     Part("search-scaling", "search", 1500, ("--timeout", "30", "--extra-objects", "1,2,3"),
-         data="root", policies=True, metrics=("cost", "success")),
+         data="root", policies=True, metrics=("cost", "success"), jobs=True),
     Part("dialog", "dialog", 3000, ("--kb-sizes", "17,26,37", "--timeout", "60"),
          policies=True, metrics=("f1", "success", "reward")),
     Part("dialog-online", "dialog", 500,
@@ -89,6 +92,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="multiply every run's trials (default 1: the README's counts)")
     p.add_argument("--only", default=None, metavar="NAMES",
                    help="comma-separated parts to run: " + ", ".join(x.name for x in PARTS))
+    p.add_argument("--jobs", "-j", type=jobs_count, default=1, metavar="N",
+                   help="worker processes for the solves of the parts that take --jobs, "
+                   "or `auto` for one per core (default 1; the numbers do not change)")
     p.add_argument("--dry-run", action="store_true",
                    help="print the commands and run nothing")
 
@@ -109,7 +115,7 @@ def _selected(only: str | None) -> list[Part]:
 
 
 def commands(parts: list[Part], *, seed: int, out: Path, data: Path | None,
-             scale: float) -> list[tuple[Part, list[str]]]:
+             scale: float, jobs: int = 1) -> list[tuple[Part, list[str]]]:
     """The ``kbsdm`` argument lists of ``parts`` (without the program name)."""
     if not scale > 0:
         from engine.errors import EngineError
@@ -124,6 +130,8 @@ def commands(parts: list[Part], *, seed: int, out: Path, data: Path | None,
             argv += ["--data", str(data / "mpi" if part.data == "mpi" else data)]
         if part.policies:
             argv += ["--policies", str(out / "policies" / part.name)]
+        if part.jobs and jobs > 1:
+            argv += ["--jobs", str(jobs)]
         runs.append((part, argv))
     return runs
 
@@ -151,7 +159,8 @@ def _summary(part: Part, path: Path) -> list[str]:
 def run_experiment(args: argparse.Namespace) -> int:
     out = Path(args.out)
     data = Path(args.data) if args.data else None
-    runs = commands(_selected(args.only), seed=args.seed, out=out, data=data, scale=args.scale)
+    runs = commands(_selected(args.only), seed=args.seed, out=out, data=data, scale=args.scale,
+                    jobs=args.jobs)
     if args.dry_run:
         for _, argv in runs:
             print(shlex.join(["kbsdm", *argv]))

@@ -13,13 +13,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from domains.commands.options import add_run_options
+from domains.commands.options import add_jobs_option, add_run_options
 from engine.commands._options import output_folder
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_run_options(p, trials=100, trials_help="trials per room type and level", timeout=10.0,
                     timeout_help="per POMDP")
+    add_jobs_option(p)
     p.add_argument(
         "--rooms",
         default="kitchen,living_room,bedroom,bathroom",
@@ -104,7 +105,8 @@ def run_experiment(args: argparse.Namespace) -> int:
         for path in export_models(args.export_models, levels, kb=args.kb):
             print(path)
         return 0
-    step = "reading its policies" if args.solver == "file" else "solving the search POMDP"
+    step = ("reading their policies" if args.solver == "file"
+            else f"solving the search POMDP{'s' if len(levels) > 1 else ''}")
     print(f"loading data, CALCphi potentials, {step} ...", file=sys.stderr)
     setup = build_setup(
         args.data,
@@ -114,6 +116,8 @@ def run_experiment(args: argparse.Namespace) -> int:
         timeout=args.timeout,
         policies=args.policies,
         kb=args.kb,
+        levels=levels,
+        jobs=args.jobs,
     )
     with tqdm(
         total=args.trials * len(rooms) * len(levels), file=sys.stderr, desc="trials"

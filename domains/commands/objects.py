@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from domains import SHARED_DATA
-from domains.commands.options import add_run_options
+from domains.commands.options import add_jobs_option, add_run_options
 from engine.commands import _json
 from engine.commands._options import folder_problem, non_negative_int, positive_float, seed
 from engine.errors import EngineError
@@ -77,6 +77,7 @@ def add_arguments(exp: argparse.ArgumentParser) -> None:
     )
     add_run_options(exp, trials=200, trials_help="trials per condition", timeout=5.0,
                     timeout_help="of SARSOP per policy")
+    add_jobs_option(exp)
     exp.add_argument(
         "--properties",
         type=int,
@@ -196,6 +197,7 @@ def run_experiment(args: argparse.Namespace) -> int:
         timeout=args.timeout,
         gap=args.gap,
         perception=args.perception,
+        jobs=args.jobs,
     )
     records: list[dict[str, Any]] = []
     with (

@@ -13,7 +13,31 @@ import argparse
 
 from engine.commands._options import output_folder, positive_float, positive_int, seed
 
-__all__ = ["add_run_options", "positive_int"]
+__all__ = ["add_jobs_option", "add_run_options", "jobs_count", "positive_int"]
+
+
+def jobs_count(text: str) -> int:
+    """``--jobs``: a positive worker count, or ``auto`` (one per core this process may use)."""
+    from planners.solvers.parallel import available_cores
+
+    if text.strip().lower() == "auto":
+        return available_cores()
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer or `auto`, actual `{text}`")
+    return n
+
+
+def add_jobs_option(p: argparse.ArgumentParser) -> None:
+    """``--jobs N``: solve independent models in N worker processes (the numbers do not change)."""
+    p.add_argument(
+        "--jobs", "-j", type=jobs_count, default=1, metavar="N",
+        help="solve independent models in N worker processes, or `auto` for one per core "
+        "(default 1); work-clock solves give the same numbers with any N",
+    )
 
 
 def add_run_options(

@@ -42,7 +42,6 @@ controller is built for the query alone.
 from __future__ import annotations
 
 import tempfile
-import time
 import zlib
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import ExitStack, contextmanager
@@ -376,6 +375,7 @@ def run_objects(
     max_denominator: int | None = None,
     progress: Callable[[int, int], None] | None = None,
     world: _World | None = None,
+    jobs: int | str | None = 1,
 ) -> list[dict[str, Any]]:
     """Run one condition; one tidy record per agent (see the module docstring).
 
@@ -406,10 +406,14 @@ def run_objects(
     max_denominator
         Cap of the learned rates' denominators (see
         :func:`planners.objects.rescale`); None keeps the counts.
+    jobs
+        Worker processes for the solves (``"auto"``: one per core; see
+        :mod:`planners.solvers.parallel`).  The numbers do not depend on it;
+        ``policy_seconds`` is each solve's wall time in its own process.
     """
     from engine.errors import EngineError
     from planners.controller import Controller
-    from planners.solvers import solve
+    from planners.solvers.parallel import imap_solve
 
     if dataset not in DATASETS:
         raise EngineError(
@@ -443,10 +447,18 @@ def run_objects(
         if dataset == "sinapov14"
         else []
     )
-    cache: dict[tuple[int, tuple[str, ...], tuple[str, ...]], Any] = {}
+    # Three passes with the draws of one sequential loop: (1) every trial's
+    # object, query and seed, learning and compiling each new query's model in
+    # the order the trials first need it; (2) those models solved, in worker
+    # processes with `jobs` > 1 (work-clock solves: the same policies in any
+    # order); (3) the trials, each as soon as its policy is there.
+    Key = tuple[int, tuple[str, ...], tuple[str, ...]]
+    specs: list[tuple[Key, str, list[str], list[str], int]] = []
+    built: dict[Key, tuple[Any, Any]] = {}  # key -> (model, settings), first-need order
     results: dict[str, list[tuple[float, ...]]] = {a: [] for a in agents}
+    solved = None
     try:
-        for i in range(trials):
+        for _ in range(trials):
             obj = d.objects[int(rng.integers(len(d.objects)))]
             f = world.fold_of[obj]
             fold = world.fold(f, candidates)
@@ -461,21 +473,28 @@ def run_objects(
             )
             irr = sorted(others[int(j)] for j in pick)
             key = (f, tuple(preds), tuple(irr))
-            if key not in cache:
+            if key not in built:
                 world.ensure(f, [*preds, *irr])
                 if fold.settings is None:  # the same for every query of the data set
                     fold.settings = settings(preds, kb=fold.kb, dataset=dataset)
-                model = build(preds, kb=fold.kb, dataset=dataset, irrelevant=irr)
-                t0 = time.perf_counter()
-                target = GAP_SHARE * float(np.max(model.R)) if gap is None else gap
-                policy = solve(
-                    model, "sarsop", timeout=timeout, gap=target, seed=seed, clock=SOLVE_CLOCK
-                ).policy
-                seconds = time.perf_counter() - t0
-                cache[key] = (model, policy, fold.settings, seconds)
-            model, policy, st, seconds = cache[key]
+                built[key] = (build(preds, kb=fold.kb, dataset=dataset, irrelevant=irr),
+                              fold.settings)
+            specs.append((key, obj, preds, irr, int(rng.integers(2**31))))
+        models = [m for m, _ in built.values()]
+        solved = imap_solve(
+            models, "sarsop", jobs=jobs, timeout=timeout, seed=seed, clock=SOLVE_CLOCK,
+            each=[{"gap": GAP_SHARE * float(np.max(m.R)) if gap is None else gap}
+                  for m in models],
+        )
+        order = list(built)
+        ready: dict[Key, tuple[Any, float]] = {}
+        for i, (key, obj, preds, irr, trial_seed) in enumerate(specs):
+            while key not in ready:
+                done = next(solved)
+                ready[order[len(ready)]] = (done.result.policy, done.seconds)
+            model, st = built[key]
+            policy, seconds = ready[key]
             truth = {p: d.labels[obj][world.name_of[p]] for p in [*preds, *irr]}
-            trial_seed = int(rng.integers(2**31))
             for a in agents:
                 agent = (
                     Controller(model, policy)
@@ -490,6 +509,8 @@ def run_objects(
             if progress is not None:
                 progress(i + 1, trials)
     finally:
+        if solved is not None:
+            solved.close()  # (stops the workers if a trial failed)
         owned.close()
     condition = {"dataset": dataset, "properties": properties, "irrelevant": irrelevant}
     out = []
@@ -520,6 +541,7 @@ def run_super(
     perception: str = "learned",
     agents: Sequence[str] = ("momdp",),
     progress: Callable[[int, int], None] | None = None,
+    jobs: int | str | None = 1,
 ) -> list[dict[str, Any]]:
     """The super-MOMDP experiment: ``properties`` queried, ``n`` irrelevant predicates.
 
@@ -556,6 +578,7 @@ def run_super(
                 agents=agents,
                 progress=step,
                 world=world,
+                jobs=jobs,
             )
             done += trials
     return out

@@ -350,6 +350,8 @@ def build_setup(
     policies: str | Path | None = None,
     kb: str | Path | None = None,
     report_stake: int | None = None,
+    levels: Sequence[int] = (0,),
+    jobs: int | str | None = 1,
 ) -> Setup:
     """Load the data, build the CALCphi potentials and solve the POMDP once.
 
@@ -366,9 +368,13 @@ def build_setup(
     ``kb`` is the knowledge folder (default ``kb/search``): a copy with other
     numbers (detector rates in ``world.lp``, say) runs the same experiment on
     them.  ``report_stake``: compile the POMDPs with a report's +-stake other
-    than the KB's (:func:`compile_search`).
+    than the KB's (:func:`compile_search`).  ``levels``: the scaling levels
+    (extra objects) whose uniform POMDPs are compiled and solved here too,
+    with the base model, in ``jobs`` worker processes
+    (:mod:`planners.solvers.parallel`; the policies do not depend on it).
     """
     from planners.solvers import solve
+    from planners.solvers.parallel import solve_many
 
     kb = Path(kb) if kb is not None else KB_DIR
     targets = search_targets(kb / "experiment.lp")
@@ -415,24 +421,43 @@ def build_setup(
             estimated.write_text(text, encoding="utf-8")
             rules = commonsense_rules(estimated)
 
-    def solve_once(m: POMDP) -> Any:
-        from planners.policy_files import load_policy, save_policy
+    def stored_policy(m: POMDP) -> tuple[Path | None, Any]:
+        """Where ``m``'s policy is kept in ``policies`` and the policy, if it is there."""
+        from planners.policy_files import load_policy
 
         if solver == EXTERNAL:
-            return external_policy(m, policies)
-        path = None
-        if policies is not None:
-            name = f"search-{solver}-{SOLVE_CLOCK}-{m.digest()[:16]}.npz"
-            path = Path(policies) / name
-            if path.exists():
-                return load_policy(path, m)
-        policy = solve(m, solver, timeout=timeout, seed=seed, clock=SOLVE_CLOCK).policy
+            return None, external_policy(m, policies)
+        if policies is None:
+            return None, None
+        path = Path(policies) / f"search-{solver}-{SOLVE_CLOCK}-{m.digest()[:16]}.npz"
+        return path, load_policy(path, m) if path.exists() else None
+
+    def keep(path: Path | None, m: POMDP, policy: Any) -> Any:
+        from planners.policy_files import save_policy
+
         if path is not None:
             path.parent.mkdir(parents=True, exist_ok=True)
             save_policy(path, policy, m)
         return policy
 
-    model = compile_search(kb, report_stake=report_stake)
+    def solve_once(m: POMDP) -> Any:
+        path, policy = stored_policy(m)
+        if policy is None:
+            policy = solve(m, solver, timeout=timeout, seed=seed, clock=SOLVE_CLOCK).policy
+            keep(path, m, policy)
+        return policy
+
+    # every level's model, the ones without a stored policy solved together
+    # (in `jobs` worker processes; work-clock solves: the same policies)
+    models = {k: compile_search(kb, extra_objects=k, report_stake=report_stake)
+              for k in sorted({0, *levels})}
+    stored = {k: stored_policy(m) for k, m in models.items()}
+    policy_of = {k: pol for k, (_, pol) in stored.items() if pol is not None}
+    todo = [k for k in models if k not in policy_of]
+    solved = solve_many([models[k] for k in todo], solver, jobs=jobs, timeout=timeout,
+                        seed=seed, clock=SOLVE_CLOCK)
+    for k, done in zip(todo, solved, strict=True):
+        policy_of[k] = keep(stored[k][0], models[k], done.result.policy)
     return Setup(
         scenes={r: tuple(s for s in all_scenes if s.room == r) for r in rooms},
         targets={r: targets[r] for r in rooms},
@@ -444,11 +469,12 @@ def build_setup(
         world_spec=world_spec,
         rules=rules,
         trust=trust,
-        model=model,
-        policy=solve_once(model),
+        model=models[0],
+        policy=policy_of[0],
         steps=step_limit(kb / "experiment.lp"),
         n_images=len(data_set),
         solve=solve_once,
+        scaled={k: (models[k], policy_of[k]) for k in models if k},
         presence={r: presence_rates([s for s in all_scenes if s.room == r]) for r in rooms},
         kb=kb,
         report_stake=report_stake,

@@ -6,7 +6,7 @@ import argparse
 
 import pytest
 
-from domains.commands.options import add_run_options, positive_int
+from domains.commands.options import add_jobs_option, add_run_options, positive_int
 
 
 def test_positive_int_accepts_whole_numbers_from_one():
@@ -18,6 +18,16 @@ def test_positive_int_accepts_whole_numbers_from_one():
 def test_positive_int_refuses_with_the_reason(text, message):
     with pytest.raises(argparse.ArgumentTypeError, match=message):
         positive_int(text)
+
+
+def test_jobs_option_takes_counts_and_auto():
+    from planners.solvers.parallel import available_cores
+
+    p = argparse.ArgumentParser()
+    add_jobs_option(p)
+    assert p.parse_args([]).jobs == 1
+    assert p.parse_args(["--jobs", "3"]).jobs == 3 and p.parse_args(["-j", "2"]).jobs == 2
+    assert p.parse_args(["--jobs", "auto"]).jobs == available_cores()
 
 
 def test_run_options_defaults_and_optional_parts():
@@ -62,6 +72,9 @@ def test_run_options_defaults_and_optional_parts():
         (["demo", "--scale", "-1"], "argument --scale: must be greater than 0"),
         (["demo", "--scale", "nan"], "argument --scale: expected a finite number"),
         (["demo", "--seed", "-1"], "argument --seed: must be"),
+        (["experiment", "objects", "--jobs", "0"], "argument --jobs/-j: must be a positive integer or `auto`"),
+        (["experiment", "search", "-j", "two"], "argument --jobs/-j: must be a positive integer"),
+        (["experiment", "all", "--jobs", "-2"], "argument --jobs/-j: must be a positive integer"),
     ],
     ids=lambda v: " ".join(v) if isinstance(v, list) else None,
 )

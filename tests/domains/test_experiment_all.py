@@ -73,6 +73,30 @@ def test_scale_data_and_policies() -> None:
         commands(list(PARTS), seed=0, out=Path("o"), data=None, scale=0)
 
 
+def test_jobs_go_to_the_parts_that_solve_in_workers() -> None:
+    # `all --jobs N` passes --jobs to the objects and search runs only (their
+    # solves run in N workers, the same numbers); N = 1 changes no command
+    plain = dict((p.name, argv) for p, argv in
+                 commands(list(PARTS), seed=0, out=Path("o"), data=None, scale=1))
+    assert plain == dict((p.name, argv) for p, argv in
+                         commands(list(PARTS), seed=0, out=Path("o"), data=None, scale=1, jobs=1))
+    runs = dict((p.name, argv) for p, argv in
+                commands(list(PARTS), seed=0, out=Path("o"), data=None, scale=1, jobs=3))
+    takes = {p.name for p in PARTS if p.jobs}
+    assert {"objects-thomason16", "search-scaling"} <= takes
+    for name, argv in runs.items():
+        if name in takes:
+            assert argv[-2:] == ["--jobs", "3"] and argv[:-2] == plain[name]
+        else:
+            assert argv == plain[name]
+    parser_runs = {p.name: argv for p, argv in commands(list(PARTS), seed=0, out=Path("o"),
+                                                         data=None, scale=1, jobs=3)}
+    from engine.cli import build_parser
+
+    for name in takes:  # each such command parses
+        assert build_parser().parse_args(parser_runs[name]).jobs == 3
+
+
 def test_unknown_part_is_named(capsys) -> None:
     assert main(["experiment", "all", "--only", "serch", "--dry-run"]) != 0
     err = capsys.readouterr().err

@@ -96,6 +96,14 @@ def test_same_seed_same_numbers(runs):
     assert a[0]["metrics"]["policy_seconds"]["ci_high"] < 20.0
 
 
+def test_solving_in_worker_processes_gives_the_same_numbers(runs, tmp_path):
+    # the queries' models are solved by two workers (planners.solvers.parallel)
+    # on the work clock: the same policies, so the same trials
+    (_, a), _ = runs
+    _, c = _run(tmp_path, 0, jobs=2)
+    assert _numbers(c) == _numbers(a)
+
+
 def test_records_are_tidy(runs):
     _, recs = runs[0]
     assert [r["agent"] for r in recs] == ["momdp", "predefined_plus", "random"]

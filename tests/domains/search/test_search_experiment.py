@@ -316,3 +316,26 @@ def test_cli_exports_models_and_refuses_a_missing_policy(tmp_path, capsys) -> No
     assert status == 1
     err = capsys.readouterr().err
     assert "no policy" in err and "--export-models" in err
+
+
+def test_levels_solved_in_worker_processes_give_the_same_experiment() -> None:
+    # build_setup solves every level's POMDP (here the base and one extra
+    # object) in two workers: work-clock solves, so the same policies as in
+    # this process, and the same trials from them
+    from pathlib import Path
+
+    from domains.search.data import SUBDIR
+
+    shared = Path(__file__).resolve().parents[3].parent / "shared" / "data"
+    if not (shared / SUBDIR).is_dir():
+        pytest.skip("../shared/data/sarp_scene_graphs is absent")
+    kw = dict(timeout=0.3, levels=(0, 1))
+    here = E.build_setup(shared, ["kitchen"], 0, jobs=1, **kw)
+    there = E.build_setup(shared, ["kitchen"], 0, jobs=2, **kw)
+    assert sorted(there.scaled) == [1]
+    for a, b in [(here.policy, there.policy), (here.scaled[1][1], there.scaled[1][1])]:
+        assert np.array_equal(a.alphas, b.alphas) and np.array_equal(a.actions, b.actions)
+    # one more 5-valued factor beside the 5 x 5 (robot, target) states and the terminal one
+    assert there.scaled[1][0].n_states == 5 * (here.model.n_states - 1) + 1
+    runs = [E.records(E.run(s, 2, 0, extra_levels=(0, 1)), 0) for s in (here, there)]
+    assert runs[0] == runs[1]
