@@ -393,6 +393,17 @@ class PolicyCache:
     def __call__(self, model: POMDP, belief: Belief) -> int:
         return int(self.policy(model).action(belief.p))
 
+    def merge(self, other: PolicyCache) -> None:
+        """Take the policies and solve statistics of ``other`` (a copy that ran elsewhere).
+
+        The experiments run a copy of one cache per worker process
+        (:func:`domains.dialog.experiment.run` with ``jobs``); merging the
+        copies back gives the caller every policy and every solve's bounds.
+        """
+        self._policies.update(other._policies)
+        self.stats.update(other.stats)
+        self.solves += other.solves
+
 
 class OnlinePolicy:
     """POMCP from the current belief (the online planner), one planner per KB version.

@@ -75,7 +75,7 @@ PARTS: tuple[Part, ...] = (
     Part("search-scaling", "search", 1500, ("--timeout", "30", "--extra-objects", "1,2,3"),
          data="root", policies=True, metrics=("cost", "success"), jobs=True),
     Part("dialog", "dialog", 3000, ("--kb-sizes", "17,26,37", "--timeout", "60"),
-         policies=True, metrics=("f1", "success", "reward")),
+         policies=True, metrics=("f1", "success", "reward"), jobs=True),
     Part("dialog-online", "dialog", 500,
          ("--kb-sizes", "65,101", "--planner", "online", "--batches", "5"),
          metrics=("f1", "success", "reward")),

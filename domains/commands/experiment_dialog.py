@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from domains import SOLVE_CLOCK
-from domains.commands.options import add_run_options
+from domains.commands.options import add_jobs_option, add_run_options
 from engine.commands import _json
 from engine.commands._options import (
     non_negative_int,
@@ -52,6 +52,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_run_options(p, trials=200, trials_help="dialogs per agent and KB size", timeout=10.0,
                     timeout_help="per dialog model (KB version)",
                     json_help="one JSON record per (agent, KB size)")
+    add_jobs_option(p)
     p.add_argument(
         "--kb-sizes",
         type=kb_sizes,
@@ -242,6 +243,7 @@ def run_experiment(args: argparse.Namespace) -> int:
             progress=progress,
             overrides=overrides,
             batches=args.batches,
+            jobs=args.jobs,
         )
     if args.json:
         _json.write_lines(records, sys.stdout, sort_keys=True)

@@ -331,6 +331,7 @@ def run(
     source: Path | None = None,
     overrides: Mapping[str, str] | None = None,
     batches: int = 0,
+    jobs: int | str | None = 1,
 ) -> list[dict[str, Any]]:
     """Tidy records, one per (agent, KB size), in the issue's JSON shape.
 
@@ -340,10 +341,13 @@ def run(
     ``overrides`` switches selector facts of the KB (:data:`SELECTORS`);
     they are part of each record's condition.  ``batches`` >= 2 adds each
     metric's standard deviation over that many batches (:func:`summarise`).
+    ``jobs`` > 1 runs the KB sizes in that many worker processes (offline
+    :class:`~planners.dialog.PolicyCache` planners only: an online planner's
+    random stream runs on from one size to the next); the records are the
+    same, and each size's cache gets the policies its worker solved.
     """
-    from domains.records import record
-    from engine.compile import compile_kb
     from planners.dialog import PolicyCache
+    from planners.solvers.parallel import resolve_jobs
 
     if trials < 1:
         raise EngineError("--trials must be at least 1")
@@ -359,43 +363,111 @@ def run(
             )
     overrides = dict(overrides or {})
     sizes = list(kb_sizes)
+    planners = {
+        size: policy(size) if policy is not None else PolicyCache(seed=seed, clock=SOLVE_CLOCK)
+        for size in sizes
+    }
+    n_jobs = min(resolve_jobs(jobs), len(sizes))
+    if n_jobs > 1:
+        odd = sorted({type(p).__name__ for p in planners.values()
+                      if not isinstance(p, PolicyCache)})
+        if odd:
+            raise EngineError(
+                f"--jobs runs the KB sizes in parallel with offline policies only, not {odd[0]}",
+                hint="an online planner's random stream runs on across the sizes: use --jobs 1",
+            )
+    task = dict(trials=trials, seed=seed, agents=agents, share_unknown=share_unknown,
+                source=source, overrides=overrides, batches=batches)
+    records: list[dict[str, Any]] = []
+    total = len(sizes) * len(agents) * trials
+    per_size = len(agents) * trials
+    if n_jobs == 1:
+        for i, size in enumerate(sizes):
+
+            def step(n: int, before: int = i * per_size) -> None:
+                if progress is not None:
+                    progress(before + n, total)
+
+            records += _size_records(size, planners[size], step=step, **task)
+        return records
+    # One KB size per worker process, each with its own KB folder and its own
+    # copy of the policy cache: offline work-clock policies do not depend on
+    # the process, so the records are those of the loop above.
+    import multiprocessing
+
+    from planners.solvers.parallel import _worker_start
+
+    ctx = multiprocessing.get_context("spawn")
+    with ctx.Pool(n_jobs, initializer=_worker_start) as pool:
+        work = [(size, planners[size], task) for size in sizes]
+        for i, (size, (recs, solved)) in enumerate(
+            zip(sizes, pool.imap(_size_task, work), strict=True)
+        ):
+            records += recs
+            planners[size].merge(solved)  # (the caller reads its solves' statistics)
+            if progress is not None:
+                progress((i + 1) * per_size, total)
+    return records
+
+
+def _size_task(args: tuple[int, Any, dict[str, Any]]) -> tuple[list[dict[str, Any]], Any]:
+    """One KB size's records in a worker, and the policy cache with its solves."""
+    size, planner, task = args
+    return _size_records(size, planner, **task), planner
+
+
+def _size_records(
+    size: int,
+    planner: Policy,
+    *,
+    trials: int,
+    seed: int,
+    agents: Sequence[str],
+    share_unknown: float,
+    source: Path | None,
+    overrides: Mapping[str, str],
+    batches: int,
+    step: Callable[[int], None] | None = None,
+) -> list[dict[str, Any]]:
+    """The records of one KB size: every agent on the same goals and user randomness."""
+    from domains.records import record
+    from engine.compile import compile_kb
+
     records = []
-    done, total = 0, len(sizes) * len(agents) * trials
+    done = 0
     with tempfile.TemporaryDirectory(prefix="kbsdm-dialog-") as scratch:
-        for size in sizes:
-            kb = make_kb(Path(scratch) / f"kb{size}", size, source, overrides)
-            base = ManagerSettings.from_kb(kb)
-            space = compile_kb(kb).states
-            entities = {
-                f: space.factor(f).values for f in ("task", "item", "recipient")
-            }
-            planner = policy(size) if policy is not None else PolicyCache(seed=seed, clock=SOLVE_CLOCK)
-            for agent in agents:
-                settings = replace(base, trigger=AGENTS[agent])
-                goal_rng = np.random.default_rng([seed, size])
-                results = []
-                for t in range(trials):
-                    _reset(kb)
-                    goal = _goal(entities, share_unknown, goal_rng)
-                    manager = DualTrackManager(kb, policy=planner, settings=settings)
-                    results.append(
-                        simulate_trial(
-                            manager, goal, np.random.default_rng([seed, size, t])
-                        )
-                    )
-                    done += 1
-                    if progress is not None:
-                        progress(done, total)
+        kb = make_kb(Path(scratch) / f"kb{size}", size, source, overrides)
+        base = ManagerSettings.from_kb(kb)
+        space = compile_kb(kb).states
+        entities = {
+            f: space.factor(f).values for f in ("task", "item", "recipient")
+        }
+        for agent in agents:
+            settings = replace(base, trigger=AGENTS[agent])
+            goal_rng = np.random.default_rng([seed, size])
+            results = []
+            for t in range(trials):
                 _reset(kb)
-                metrics = summarise(
-                    results, np.random.default_rng([seed, size, 7]), batches=batches
+                goal = _goal(entities, share_unknown, goal_rng)
+                manager = DualTrackManager(kb, policy=planner, settings=settings)
+                results.append(
+                    simulate_trial(
+                        manager, goal, np.random.default_rng([seed, size, t])
+                    )
                 )
-                condition = {
-                    "kb_size": size,
-                    "share_unknown": share_unknown,
-                    **overrides,
-                }
-                records.append(record("dialog", agent, condition, metrics, seed))
+                done += 1
+                if step is not None:
+                    step(done)
+            _reset(kb)
+            metrics = summarise(
+                results, np.random.default_rng([seed, size, 7]), batches=batches
+            )
+            condition = {
+                "kb_size": size,
+                "share_unknown": share_unknown,
+                **overrides,
+            }
+            records.append(record("dialog", agent, condition, metrics, seed))
     return records
 
 

@@ -203,3 +203,27 @@ def test_model_sizes_time_the_online_planner() -> None:
     # values, params.lp): 0.8 * 0.8 on (i0, r0).
     top = beliefs[0].marginal("item")["i0"] * beliefs[0].marginal("recipient")["r0"]
     assert top == pytest.approx(0.64)
+
+
+def test_kb_sizes_in_worker_processes_give_the_same_records() -> None:
+    # two KB sizes, each in its own worker with a copy of the offline policy
+    # cache (SARSOP on the work clock): the records of the sequential run, and
+    # the caller's cache gets every policy the workers solved
+    from planners.dialog import PolicyCache
+
+    def caches():
+        one = PolicyCache(timeout=0.5, seed=0, clock="work")
+        return one, (lambda size: one)
+
+    here, policy = caches()
+    a = run(3, 5, kb_sizes=(5, 10), agents=("dual_track", "baseline_1"), policy=policy)
+    there, policy = caches()
+    b = run(3, 5, kb_sizes=(5, 10), agents=("dual_track", "baseline_1"), policy=policy, jobs=2)
+    assert a == b and [r["condition"]["kb_size"] for r in b] == [5, 5, 10, 10]
+    assert there.stats.keys() == here.stats.keys() and there.solves == here.solves >= 2
+    assert {k: v[:3] for k, v in there.stats.items()} == {k: v[:3] for k, v in here.stats.items()}
+    # an online planner's random stream runs on across the sizes: refused
+    from planners.dialog import OnlinePolicy
+
+    with pytest.raises(EngineError, match="offline policies only, not OnlinePolicy"):
+        run(1, 0, kb_sizes=(5, 10), policy=lambda size: OnlinePolicy(10), jobs=2)
