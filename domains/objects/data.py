@@ -19,8 +19,29 @@ data and are not behaviours of the KB's Sinapov14 model.
 ``sensorimotor_features/<behaviour>_<modality>.txt`` rows
 ``object_id, trial, f1..fn`` (``look_vgg`` has another layout and is not read);
 ``full_annotations_32x81.csv`` (``oidx, object_id, object_name, <81 predicates
-0/1>``); ``ispy_game/xval_predicate_behavior_confusion_matrices.csv`` (same
+0/1>``); ``object_list.csv`` (no header, ``object_name, object_id``);
+``ispy_game/xval_predicate_behavior_confusion_matrices.csv`` (same
 header as above); ``action_costs.txt`` lines ``behaviour, time, cost``.
+Annotations are joined to feature rows by ``object_id``, so the annotation
+table must agree with itself and with the object list: row k (0-based) has
+``oidx`` k and ``object_id`` k + 1 (the data's convention), its
+``object_name`` is that id's name in ``object_list.csv``, and every listed
+object has a row.  Every feature file has 5 rows of every annotated object
+and none of another.
+
+**Other files.**  Only ``.txt`` files in ``sensorimotor_features/`` named
+like feature files (``<behaviour>-<modality>.txt`` for Sinapov14,
+``<behaviour>_<modality>.txt`` for Thomason16) are looked at; other files,
+sub-folders, hidden files and ``README*`` are ignored.  A feature-file name
+must be one of the data set's: the contexts read (``SINAPOV_CONTEXTS``,
+``THOMASON_CONTEXTS``) or the data set's files that are not read
+(``SINAPOV_UNREAD``: ``crush``, ``high_velocity_shake`` and ``hold``;
+``THOMASON_UNREAD``: ``look_vgg``, ``look_vgg_ids`` and the original
+repository's ``<behaviour>_position`` copies of the effort files).  Any
+other one, such as an unknown behaviour (``poke_audio.txt`` among
+Thomason16's) or modality (``drop_audio_old.txt``), is an error naming it:
+it means a damaged or mixed-up folder, and a loader that read it would add a
+context, one that skipped it would hide the damage.
 
 Every problem raises :class:`MPIDataError` naming the file, line and field::
 
@@ -84,6 +105,20 @@ THOMASON_CONTEXTS = (
     "grasp_fingers",
     "look_color",
     "look_shape",
+)
+#: Feature files of the data sets that are not read: Sinapov14's behaviours
+#: without a KB behaviour (README 1a), Thomason16's VGG files (another layout)
+#: and the original repository's ``<b>_position.txt`` (byte-identical to
+#: ``<b>_effort.txt``, README 1b).  Any other feature-file name is an error.
+SINAPOV_UNREAD = tuple(
+    f"{b}-{m}"
+    for b in ("crush", "high_velocity_shake", "hold")
+    for m in ("audio", "proprioception")
+)
+THOMASON_UNREAD = (
+    "look_vgg",
+    "look_vgg_ids",
+    *(f"{b}_position" for b in THOMASON_BEHAVIOURS if b != "look"),
 )
 _CONFUSION_HEADER = [
     "pred",
@@ -221,8 +256,13 @@ def _check_trials(
     lines: list[int],
     objects: list[str],
     trials: int,
+    defined: dict[str, SourceSpan] | None = None,
 ) -> None:
-    """Every object has ``trials`` rows, no (object, trial) twice."""
+    """Every object has ``trials`` rows, no (object, trial) twice.
+
+    ``defined`` gives where each object is defined (a note for the first
+    object that lacks rows).
+    """
     want = len(objects) * trials
     if not keys:
         raise MPIDataError(
@@ -248,8 +288,14 @@ def _check_trials(
                 f"line {n}: object `{k[0]}` has more than {trials} trials "
                 f"(rows); the data set has {trials} per object",
             )
-    short = [f"`{o}` ({per.get(o, 0)})" for o in objects if per.get(o, 0) != trials]
+    lacking = [o for o in objects if per.get(o, 0) != trials]
+    short = [f"`{o}` ({per.get(o, 0)})" for o in lacking]
     if short or len(keys) != want:
+        notes = (
+            [Note(f"object `{lacking[0]}` is defined here", defined[lacking[0]])]
+            if defined and lacking and lacking[0] in defined
+            else []
+        )
         raise MPIDataError(
             f"feature file `{path}` has {len(keys)} rows; expected {want} "
             f"({len(objects)} objects x {trials} trials)",
@@ -259,8 +305,58 @@ def _check_trials(
             ]
             if short
             else [],
+            notes=notes,
             hint="the file is truncated or damaged",
         )
+
+
+def _feature_files(
+    feat: Path, sep: str, read: tuple[str, ...], unread: tuple[str, ...], dataset: str
+) -> list[Path]:
+    """The files of ``feat`` to read (stem in ``read``), sorted.
+
+    Only ``*.txt`` files whose stem holds ``sep`` (``<behaviour><sep><modality>``)
+    are looked at; hidden files and ``README*`` are not.  One of those whose
+    stem is neither in ``read`` nor in ``unread`` is an error.
+    """
+    if not feat.is_dir():
+        return []
+    out: list[Path] = []
+    unexpected: list[str] = []
+    known = (*read, *unread)
+    behaviours = list(dict.fromkeys(c.split(sep, 1)[0] for c in known))
+    for path in sorted(feat.iterdir()):
+        name = path.name
+        if (
+            name.startswith((".", "README"))
+            or path.suffix != ".txt"
+            or sep not in path.stem
+            or not path.is_file()
+        ):
+            continue
+        if path.stem in read:
+            out.append(path)
+        elif path.stem not in unread:
+            beh = path.stem.split(sep, 1)[0]
+            if beh in behaviours:
+                mine = [f"`{c}.txt`" for c in known if c.split(sep, 1)[0] == beh]
+                why = f"behaviour `{beh}` has no such modality; its files are " + (
+                    ", ".join(mine)
+                )
+            else:
+                why = f"`{beh}` is not a behaviour of {dataset}: " + (
+                    ", ".join(behaviours)
+                )
+            unexpected.append(f"`{name}`: {why}")
+    if unexpected:
+        raise MPIDataError(
+            f"{len(unexpected)} unexpected feature file"
+            f"{'s' if len(unexpected) > 1 else ''} in `{feat}`",
+            details=unexpected,
+            hint=f"the folder is damaged or mixes in files of another data set; "
+            f"move the files that are not {dataset}'s out of it",
+        )
+    return out
 
 
 def _check_contexts(feat: Path, found: set[str], expected: tuple[str, ...], suffix: str) -> None:
@@ -448,10 +544,9 @@ def load_sinapov14(folder: str | Path) -> Dataset:
     contexts: list[Context] = []
     feat = root / "sensorimotor_features"
     found: set[str] = set()
-    for path in sorted(feat.glob("*-*.txt")):
+    files = _feature_files(feat, "-", SINAPOV_CONTEXTS, SINAPOV_UNREAD, "Sinapov14")
+    for path in files:
         beh, modality = path.stem.split("-", 1)
-        if beh not in SINAPOV_BEHAVIOURS:
-            continue
         found.add(path.stem)
         rows, lines = _rows(path)
         seen: dict[str, int] = {}
@@ -487,6 +582,80 @@ def load_sinapov14(folder: str | Path) -> Dataset:
     return Dataset("sinapov14", tuple(contexts), labels, predicates, costs)
 
 
+def _check_object_list(
+    path: Path, ann: Path, names: dict[str, str], row_of: dict[str, int]
+) -> None:
+    """Thomason16's ``object_list.csv`` (``name, id``) names the annotated objects.
+
+    ``names`` and ``row_of``: each annotated object_id's name and line in
+    ``ann``.  A row of ``ann`` whose id is not listed or whose name is not the
+    listed one, or a listed object without a row, is an error.
+    """
+    listed: dict[str, tuple[str, int]] = {}
+    first_name: dict[str, int] = {}
+    for n, r in enumerate(csv.reader(_open(path)), start=1):
+        if not r or not any(x.strip() for x in r):
+            continue
+        if len(r) != 2:
+            raise _fail(
+                path,
+                n,
+                f"line {n} has {len(r)} fields; expected `object_name, object_id`",
+            )
+        name = r[0].strip()
+        oid = str(_count(r[1], path, n, 2, "object_id"))
+        if oid in listed:
+            raise _fail(
+                path,
+                n,
+                f"line {n}, field 2: a second row for object_id `{oid}`",
+                2,
+                notes=[Note("the first one", SourceSpan(str(path), listed[oid][1]))],
+            )
+        if name in first_name:
+            raise _fail(
+                path,
+                n,
+                f"line {n}, field 1: a second row for object `{name}`",
+                1,
+                notes=[Note("the first one", SourceSpan(str(path), first_name[name]))],
+            )
+        listed[oid] = (name, n)
+        first_name[name] = n
+    if not listed:
+        raise MPIDataError(f"object list `{path}` is empty")
+    for oid, n in row_of.items():
+        if oid not in listed:
+            raise _fail(
+                ann,
+                n,
+                f"line {n}, field 2: object_id `{oid}` is not in `{path}`",
+                2,
+                hint=f"`{path}` lists the data set's {len(listed)} objects",
+            )
+        want, m = listed[oid]
+        if names[oid] != want:
+            raise _fail(
+                ann,
+                n,
+                f"line {n}, field 3: object_name `{names[oid]}` is not the name of "
+                f"object_id `{oid}`, `{want}`",
+                3,
+                notes=[
+                    Note(f"object_id `{oid}` is named here", SourceSpan(str(path), m))
+                ],
+                hint="the annotation rows do not belong to the objects of the feature "
+                "files (an edited or re-sorted table?)",
+            )
+    for oid, (name, m) in listed.items():
+        if oid not in row_of:
+            raise _fail(
+                path,
+                m,
+                f"line {m}: object `{name}` (object_id `{oid}`) has no row in `{ann}`",
+            )
+
+
 def load_thomason16(folder: str | Path) -> Dataset:
     """Load Thomason16 from ``folder`` (the ``mpi`` folder or ``thomason16_ijcai2016`` itself)."""
     root = Path(folder)
@@ -518,6 +687,7 @@ def load_thomason16(folder: str | Path) -> Dataset:
         where[p] = j
     labels: dict[str, dict[str, bool]] = {}
     row_of: dict[str, int] = {}
+    names: dict[str, str] = {}
     for n, text in enumerate(lines[1:], start=2):
         if not text.strip():
             continue
@@ -526,6 +696,7 @@ def load_thomason16(folder: str | Path) -> Dataset:
             raise _fail(
                 ann, n, f"line {n} has {len(f)} fields; the header has {len(header)}"
             )
+        oidx = _count(f[0], ann, n, 1, "oidx")
         oid = str(_count(f[1], ann, n, 2, "object_id"))
         row = {}
         for j, (p, v) in enumerate(zip(predicates, f[3:], strict=True)):
@@ -545,17 +716,36 @@ def load_thomason16(folder: str | Path) -> Dataset:
                 2,
                 notes=[Note("the first one", SourceSpan(str(ann), row_of[oid], 0))],
             )
+        if oidx != len(labels):
+            raise _fail(
+                ann,
+                n,
+                f"line {n}, field 1: oidx `{oidx}` in object row {len(labels) + 1}; "
+                f"expected {len(labels)}",
+                1,
+                hint="the rows are the objects in oidx order 0, 1, 2, ...: a row is "
+                "missing, repeated or out of place",
+            )
+        if int(oid) != oidx + 1:
+            raise _fail(
+                ann,
+                n,
+                f"line {n}, field 2: object_id `{oid}` does not match oidx `{oidx}` "
+                f"(object_id = oidx + 1 = {oidx + 1})",
+                2,
+            )
         row_of[oid] = n
+        names[oid] = f[2].strip()
         labels[oid] = row
     if not labels:
         raise _fail(ann, 1, "the annotation file has a header but no object rows")
+    _check_object_list(root / "object_list.csv", ann, names, row_of)
     contexts: list[Context] = []
     feat = root / "sensorimotor_features"
     found: set[str] = set()
-    for path in sorted(feat.glob("*_*.txt")):
+    files = _feature_files(feat, "_", THOMASON_CONTEXTS, THOMASON_UNREAD, "Thomason16")
+    for path in files:
         beh, modality = path.stem.split("_", 1)
-        if modality.startswith("vgg") or path.name.startswith("README"):
-            continue
         found.add(path.stem)
         rows, lines = _rows(path)
         keys = []
@@ -566,9 +756,22 @@ def load_thomason16(folder: str | Path) -> Dataset:
                 )
             oid = str(_count(r[0], path, n, 1, "object_id"))
             if oid not in labels:
-                raise _fail(path, n, f"line {n}, field 1: unknown object id `{oid}`", 1)
+                raise _fail(
+                    path,
+                    n,
+                    f"line {n}, field 1: unknown object id `{oid}`",
+                    1,
+                    hint=f"the objects are the {len(labels)} object_ids of `{ann}`",
+                )
             keys.append((oid, _count(r[1], path, n, 2, "trial")))
-        _check_trials(path, keys, lines, list(labels), THOMASON_TRIALS)
+        _check_trials(
+            path,
+            keys,
+            lines,
+            list(labels),
+            THOMASON_TRIALS,
+            {o: SourceSpan(str(ann), row_of[o]) for o in labels},
+        )
         contexts.append(Context(beh, modality, tuple(keys), _matrix(path, rows, lines, 2)))
     _check_contexts(feat, found, THOMASON_CONTEXTS, ".txt")
     if not contexts:

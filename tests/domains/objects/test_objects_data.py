@@ -104,6 +104,7 @@ def _thomason(tmp_path, n=2):
         "oidx,object_id,object_name,blue,red\n"
         + "".join(f"{i},{i + 1},obj{i + 1},{i % 2},{1 - i % 2}\n" for i in range(n)),
     )
+    _write(root / "object_list.csv", "".join(f"obj{i},{i}\n" for i in range(1, n + 1)))
     _write(
         root / "action_costs.txt",
         "".join(f"{b},1.0,2.0\n" for b in THOMASON_BEHAVIOURS),
@@ -343,3 +344,143 @@ def test_learn_skips_predicates_that_cannot_be_learned(tmp_path, capsys):
     assert "skipped 1 of 2 predicates" in out.err and "object" in out.err
     assert "8 behaviour-predicate confusion matrices" in out.out
     assert "blue" in (kb / "learned.lp").read_text()
+
+
+def _copy(mpi, tmp_path, name):
+    """A writable copy of the shipped data set ``name`` under ``tmp_path``."""
+    src = mpi / name
+    for f in src.rglob("*"):
+        if f.is_file():
+            dest = tmp_path / name / f.relative_to(src)
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            dest.write_bytes(f.read_bytes())
+    return tmp_path / name
+
+
+def _same(a, b):
+    import numpy as np
+
+    for attr in ("name", "labels", "predicates", "costs"):
+        assert getattr(a, attr) == getattr(b, attr)
+    assert [(c.behaviour, c.modality, c.keys) for c in a.contexts] == [
+        (c.behaviour, c.modality, c.keys) for c in b.contexts
+    ]
+    for x, y in zip(a.contexts, b.contexts, strict=True):
+        assert np.array_equal(x.features, y.features)
+
+
+def _error(load, folder):
+    with pytest.raises(MPIDataError) as err:
+        load(folder)
+    return err.value.render()
+
+
+def test_thomason16_annotations_agree_with_object_ids(mpi, tmp_path):
+    """Row k: oidx k, object_id k + 1, object_list.csv's name; no silent mix-up."""
+    root = _copy(mpi, tmp_path, "thomason16_ijcai2016")
+    ann = root / "full_annotations_32x81.csv"
+    objects = root / "object_list.csv"
+    good, listed = ann.read_text(), objects.read_text()
+    rows = good.splitlines(True)  # rows[k] = object k (oidx k - 1), line k + 1
+    assert rows[5].startswith("4,5,")
+
+    oidx_error = (
+        "full_annotations_32x81.csv:6:1: error: line 6, field 1: "
+        "oidx `5` in object row 5; expected 4"
+    )
+    _write(ann, "".join([*rows[:5], "5" + rows[5][1:], *rows[6:]]))
+    assert oidx_error in _error(load_thomason16, tmp_path)
+
+    _write(ann, "".join([*rows[:5], "4,6" + rows[5][3:], *rows[6:]]))
+    assert (
+        "full_annotations_32x81.csv:6:2: error: line 6, field 2: "
+        "object_id `6` does not match oidx `4`"
+    ) in _error(load_thomason16, tmp_path)
+
+    _write(ann, "".join([*rows[:5], *rows[6:]]))  # object 5's row lost
+    assert oidx_error in _error(load_thomason16, tmp_path)
+
+    # objects 1 and 2 exchange names and labels, ids kept: the labels would
+    # silently go to the other object's features
+    one, two = rows[1].split(",", 2), rows[2].split(",", 2)
+    _write(ann, "".join([rows[0], f"0,1,{two[2]}", f"1,2,{one[2]}", *rows[3:]]))
+    text = _error(load_thomason16, tmp_path)
+    assert (
+        "full_annotations_32x81.csv:2:3: error: line 2, field 3: object_name "
+        "`small_orange_bug_repellent` is not the name of object_id `1`, "
+        "`diced_tomatoes_can_full`"
+    ) in text
+    assert "object_list.csv:1: note: object_id `1` is named here" in text
+
+    # an annotated object without features: named in the feature file's error
+    extra = "32,33,new_object," + rows[1].split(",", 3)[3]
+    _write(ann, good + extra)
+    text = _error(load_thomason16, tmp_path)
+    assert (
+        "full_annotations_32x81.csv:34:2: error: line 34, field 2: "
+        "object_id `33` is not in"
+    ) in text
+    _write(objects, listed + "new_object,33\n")
+    text = _error(load_thomason16, tmp_path)
+    assert "drop_audio.txt` has 160 rows; expected 165 (33 objects x 5 trials)" in text
+    assert "full_annotations_32x81.csv:34: note: object `33` is defined here" in text
+
+    # features of an object without annotations
+    _write(ann, "".join(rows[:-1]))
+    _write(objects, "".join(listed.splitlines(True)[:-1]))
+    text = _error(load_thomason16, tmp_path)
+    assert "drop_audio.txt:156:1: error: line 156, field 1: unknown object id `32`" in text
+    assert "the objects are the 31 object_ids of" in text
+
+    _write(objects, listed)  # listed but not annotated
+    assert (
+        "object_list.csv:32: error: line 32: object `butter_container_with_coffee` "
+        "(object_id `32`) has no row in"
+    ) in _error(load_thomason16, tmp_path)
+
+    _write(ann, good)
+    _same(load_thomason16(tmp_path), load_thomason16(mpi))
+
+
+def test_unexpected_feature_files_are_refused(mpi, tmp_path):
+    """A feature-file name not of the data set is an error; other files are ignored."""
+    root = _copy(mpi, tmp_path, "thomason16_ijcai2016")
+    feat = root / "sensorimotor_features"
+    audio = (feat / "drop_audio.txt").read_bytes()
+    effort = (feat / "drop_effort.txt").read_bytes()
+    # ignored: not named like feature files, hidden, README, in a sub-folder,
+    # or the data set's own unread files
+    (feat / "notes.md").write_text("x")
+    (feat / "README_mine.txt").write_text("x")
+    (feat / "look-color.txt").write_bytes(audio)
+    (feat / ".drop_audio.txt").write_bytes(audio)
+    (feat / "drop_audio.txt.bak").write_bytes(audio)
+    (feat / "old").mkdir()
+    (feat / "old" / "poke_audio.txt").write_bytes(audio)
+    (feat / "drop_position.txt").write_bytes(effort)
+    _same(load_thomason16(tmp_path), load_thomason16(mpi))
+
+    (feat / "poke_audio.txt").write_bytes(audio)  # a behaviour Thomason16 does not have
+    text = _error(load_thomason16, tmp_path)
+    assert f"error: 1 unexpected feature file in `{feat}`" in text
+    assert "`poke_audio.txt`: `poke` is not a behaviour of Thomason16" in text
+    (feat / "drop_audio_old.txt").write_bytes(audio)  # a modality it does not have
+    text = _error(load_thomason16, tmp_path)
+    assert "2 unexpected feature files" in text
+    assert (
+        "`drop_audio_old.txt`: behaviour `drop` has no such modality; "
+        "its files are `drop_audio.txt`"
+    ) in text
+
+    sroot = _copy(mpi, tmp_path, "sinapov14_icra2014")
+    sfeat = sroot / "sensorimotor_features"
+    poke = (sfeat / "poke-audio.txt").read_bytes()
+    (sfeat / "squeeze-audio.txt").write_bytes(poke)
+    text = _error(load_sinapov14, tmp_path)
+    assert "`squeeze-audio.txt`: `squeeze` is not a behaviour of Sinapov14" in text
+    (sfeat / "squeeze-audio.txt").unlink()
+    (sfeat / "poke-haptics.txt").write_bytes(poke)
+    text = _error(load_sinapov14, tmp_path)
+    assert "`poke-haptics.txt`: behaviour `poke` has no such modality" in text
+    (sfeat / "poke-haptics.txt").unlink()
+    _same(load_sinapov14(tmp_path), load_sinapov14(mpi))
