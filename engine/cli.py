@@ -24,9 +24,10 @@ import errno
 import importlib
 import os
 import sys
-from collections.abc import Sequence
+import warnings
+from collections.abc import Callable, Sequence
 
-from engine.errors import EngineError
+from engine.errors import EngineError, EngineWarning
 
 __all__ = ["build_parser", "describe_os_error", "main", "os_error_message"]
 
@@ -184,6 +185,32 @@ def main(argv: Sequence[str] | None = None) -> int:
     if getattr(args, "run", None) is None:
         parser.print_help(sys.stderr)
         return 2
+    with warnings.catch_warnings():
+        warnings.showwarning = _warning_printer(warnings.showwarning)
+        return _run(args)
+
+
+def _warning_printer(default: Callable[..., None]) -> Callable[..., None]:
+    """``warnings.showwarning`` that prints an :class:`EngineWarning` as one diagnostic.
+
+    ``warning: message`` (or the message itself where it is already in the
+    ``path:line:col: warning: ...`` form, as clingo's are), without Python's
+    source line; other warnings as ``default`` shows them.
+    """
+
+    def show(message, category, filename, lineno, file=None, line=None) -> None:  # noqa: ANN001
+        if not issubclass(category, EngineWarning):
+            default(message, category, filename, lineno, file, line)
+            return
+        text = str(message)
+        first = text.split("\n", 1)[0]
+        print(text if "warning:" in first else f"warning: {text}",
+              file=sys.stderr if file is None else file)
+
+    return show
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         return int(args.run(args) or 0)
     except EngineError as exc:

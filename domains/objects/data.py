@@ -33,15 +33,17 @@ and none of another.
 like feature files (``<behaviour>-<modality>.txt`` for Sinapov14,
 ``<behaviour>_<modality>.txt`` for Thomason16) are looked at; other files,
 sub-folders, hidden files and ``README*`` are ignored.  A feature-file name
-must be one of the data set's: the contexts read (``SINAPOV_CONTEXTS``,
-``THOMASON_CONTEXTS``) or the data set's files that are not read
+is read only if it is one of the data set's contexts (``SINAPOV_CONTEXTS``,
+``THOMASON_CONTEXTS``); the data set's own files that are not read
 (``SINAPOV_UNREAD``: ``crush``, ``high_velocity_shake`` and ``hold``;
 ``THOMASON_UNREAD``: ``look_vgg``, ``look_vgg_ids`` and the original
-repository's ``<behaviour>_position`` copies of the effort files).  Any
-other one, such as an unknown behaviour (``poke_audio.txt`` among
-Thomason16's) or modality (``drop_audio_old.txt``), is an error naming it:
-it means a damaged or mixed-up folder, and a loader that read it would add a
-context, one that skipped it would hide the damage.
+repository's ``<behaviour>_position`` copies of the effort files) are passed
+over quietly.  Any other one, such as an unknown behaviour (``poke_audio.txt``
+among Thomason16's) or modality (``drop_audio_old.txt``), is ignored with an
+:class:`~engine.errors.EngineWarning` naming it and why (the command line
+prints it): it may be a misnamed copy of a needed file (whose absence is then
+an error of its own) or files of another data set mixed in.  (An earlier
+loader read every such file as one more context.)
 
 Every problem raises :class:`MPIDataError` naming the file, line and field::
 
@@ -52,12 +54,13 @@ from __future__ import annotations
 
 import csv
 import math
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from engine.errors import EngineError, Note, SourceSpan
+from engine.errors import EngineError, EngineWarning, Note, SourceSpan
 from planners.objects import Confusion, Context
 
 __all__ = [
@@ -109,7 +112,7 @@ THOMASON_CONTEXTS = (
 #: Feature files of the data sets that are not read: Sinapov14's behaviours
 #: without a KB behaviour (README 1a), Thomason16's VGG files (another layout)
 #: and the original repository's ``<b>_position.txt`` (byte-identical to
-#: ``<b>_effort.txt``, README 1b).  Any other feature-file name is an error.
+#: ``<b>_effort.txt``, README 1b).  Any other feature-file name is warned about.
 SINAPOV_UNREAD = tuple(
     f"{b}-{m}"
     for b in ("crush", "high_velocity_shake", "hold")
@@ -317,7 +320,8 @@ def _feature_files(
 
     Only ``*.txt`` files whose stem holds ``sep`` (``<behaviour><sep><modality>``)
     are looked at; hidden files and ``README*`` are not.  One of those whose
-    stem is neither in ``read`` nor in ``unread`` is an error.
+    stem is neither in ``read`` nor in ``unread`` is named in an
+    :class:`~engine.errors.EngineWarning` and not read.
     """
     if not feat.is_dir():
         return []
@@ -349,12 +353,12 @@ def _feature_files(
                 )
             unexpected.append(f"`{name}`: {why}")
     if unexpected:
-        raise MPIDataError(
+        warnings.warn(
             f"{len(unexpected)} unexpected feature file"
-            f"{'s' if len(unexpected) > 1 else ''} in `{feat}`",
-            details=unexpected,
-            hint=f"the folder is damaged or mixes in files of another data set; "
-            f"move the files that are not {dataset}'s out of it",
+            f"{'s' if len(unexpected) > 1 else ''} in `{feat}`, not read: "
+            + "; ".join(unexpected),
+            EngineWarning,
+            stacklevel=3,
         )
     return out
 

@@ -175,3 +175,33 @@ def test_an_option_between_positionals_is_read_as_meant(capsys, monkeypatch: pyt
         main(["query", "kb/dialog", "--batch", "b.txt", "item(X)"])
     assert info.value.code == 2
     assert "kbsdm query: error: give either QUERY or --batch FILE" in capsys.readouterr().err
+
+
+def test_engine_warnings_print_as_one_diagnostic(capsys) -> None:
+    # an EngineWarning (a data loader's, say) prints as `warning: ...`, not in
+    # Python's `file.py:123: EngineWarning: ...` form with the source line;
+    # one already in the gringo form is printed as it is; others as before
+    import io
+    import warnings
+
+    from engine.cli import _warning_printer
+    from engine.errors import EngineWarning
+
+    seen = []
+    show = _warning_printer(lambda *a: seen.append(a))
+    buf = io.StringIO()
+    show(EngineWarning("2 unexpected feature files in `f`, not read"), EngineWarning,
+         "data.py", 7, buf)
+    show(EngineWarning("kb/a.lp:2:9-13: warning: atom does not occur"), EngineWarning,
+         "asp.py", 9, buf)
+    assert buf.getvalue().splitlines() == [
+        "warning: 2 unexpected feature files in `f`, not read",
+        "kb/a.lp:2:9-13: warning: atom does not occur",
+    ]
+    show(UserWarning("other"), UserWarning, "x.py", 1)
+    assert len(seen) == 1 and seen[0][1] is UserWarning
+    # main installs it for the task's run only
+    before = warnings.showwarning
+    assert main(["check", str(Path(__file__).parents[2] / "kb" / "tiger")]) == 0
+    assert warnings.showwarning is before
+    capsys.readouterr()

@@ -442,14 +442,18 @@ def test_thomason16_annotations_agree_with_object_ids(mpi, tmp_path):
     _same(load_thomason16(tmp_path), load_thomason16(mpi))
 
 
-def test_unexpected_feature_files_are_refused(mpi, tmp_path):
-    """A feature-file name not of the data set is an error; other files are ignored."""
+def test_unexpected_feature_files_are_named_and_not_read(mpi, tmp_path):
+    """A feature-file name not of the data set is warned about and skipped; others are ignored."""
+    import warnings
+
+    from engine.errors import EngineWarning
+
     root = _copy(mpi, tmp_path, "thomason16_ijcai2016")
     feat = root / "sensorimotor_features"
     audio = (feat / "drop_audio.txt").read_bytes()
     effort = (feat / "drop_effort.txt").read_bytes()
-    # ignored: not named like feature files, hidden, README, in a sub-folder,
-    # or the data set's own unread files
+    # ignored quietly: not named like feature files, hidden, README, in a
+    # sub-folder, or the data set's own unread files
     (feat / "notes.md").write_text("x")
     (feat / "README_mine.txt").write_text("x")
     (feat / "look-color.txt").write_bytes(audio)
@@ -458,29 +462,36 @@ def test_unexpected_feature_files_are_refused(mpi, tmp_path):
     (feat / "old").mkdir()
     (feat / "old" / "poke_audio.txt").write_bytes(audio)
     (feat / "drop_position.txt").write_bytes(effort)
-    _same(load_thomason16(tmp_path), load_thomason16(mpi))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # (no warning either)
+        _same(load_thomason16(tmp_path), load_thomason16(mpi))
 
     (feat / "poke_audio.txt").write_bytes(audio)  # a behaviour Thomason16 does not have
-    text = _error(load_thomason16, tmp_path)
-    assert f"error: 1 unexpected feature file in `{feat}`" in text
+    with pytest.warns(EngineWarning) as caught:
+        got = load_thomason16(tmp_path)
+    _same(got, load_thomason16(mpi))  # (an earlier loader read it as a 19th context)
+    text = str(caught[0].message)
+    assert f"1 unexpected feature file in `{feat}`, not read" in text
     assert "`poke_audio.txt`: `poke` is not a behaviour of Thomason16" in text
     (feat / "drop_audio_old.txt").write_bytes(audio)  # a modality it does not have
-    text = _error(load_thomason16, tmp_path)
+    with pytest.warns(EngineWarning) as caught:
+        _same(load_thomason16(tmp_path), load_thomason16(mpi))
+    text = str(caught[0].message)
     assert "2 unexpected feature files" in text
     assert (
         "`drop_audio_old.txt`: behaviour `drop` has no such modality; "
         "its files are `drop_audio.txt`"
     ) in text
+    # a misnamed needed file: the warning names it, the missing context is an error
+    (feat / "drop_audio.txt").rename(feat / "drop-audio.txt")
+    (feat / "drop_audio_old.txt").rename(feat / "drop_audio2.txt")
+    with pytest.warns(EngineWarning, match="drop_audio2.txt"):
+        text = _error(load_thomason16, tmp_path)
+    assert "drop_audio" in text
 
     sroot = _copy(mpi, tmp_path, "sinapov14_icra2014")
     sfeat = sroot / "sensorimotor_features"
     poke = (sfeat / "poke-audio.txt").read_bytes()
     (sfeat / "squeeze-audio.txt").write_bytes(poke)
-    text = _error(load_sinapov14, tmp_path)
-    assert "`squeeze-audio.txt`: `squeeze` is not a behaviour of Sinapov14" in text
-    (sfeat / "squeeze-audio.txt").unlink()
-    (sfeat / "poke-haptics.txt").write_bytes(poke)
-    text = _error(load_sinapov14, tmp_path)
-    assert "`poke-haptics.txt`: behaviour `poke` has no such modality" in text
-    (sfeat / "poke-haptics.txt").unlink()
-    _same(load_sinapov14(tmp_path), load_sinapov14(mpi))
+    with pytest.warns(EngineWarning, match="`squeeze-audio.txt`: `squeeze` is not a behaviour of Sinapov14"):
+        load_sinapov14(tmp_path)
