@@ -1,0 +1,103 @@
+"""Benchmark: solving independent models in worker processes (``--jobs``).
+
+Run::
+
+    .venv/bin/python bench/parallel.py [--models M1,M2,...] [--copies 2]
+        [--timeout 2] [--jobs 1,2] [--json]
+
+Solves the benchmark models of ``../shared/models`` (default: eight small
+and mid-sized ones, each ``--copies`` times, the kind of batch an
+experiment hands to :func:`planners.solvers.parallel.solve_many`) with
+SARSOP on the work clock for ``--timeout`` work-seconds each, once per
+``--jobs`` value, and prints the wall time of the whole batch, its ratio to
+``jobs=1`` measured in the same run (the baseline), and whether every
+result equals the ``jobs=1`` one (alpha vectors, actions and bounds: it
+must, the work clock makes a solve independent of the process).  The
+``jobs=1`` batch runs in this process; the others start their workers
+(``spawn``) inside the timed span, as an experiment does.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+MODELS = (
+    "4x3.95.POMDP",
+    "RockSample_4_4.pomdp",
+    "zmdp-mini-hall2.pomdp",
+    "cheese.95.POMDP",
+    "shuttle.95.POMDP",
+    "zmdp-tiger-grid.pomdp",
+    "zmdp-paint95.pomdp",
+    "Tiger.pomdp",
+)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument("--models", default=",".join(MODELS))
+    ap.add_argument("--folder", default=str(ROOT.parent / "shared" / "models"))
+    ap.add_argument("--copies", type=int, default=2)
+    ap.add_argument("--timeout", type=float, default=2.0, help="work-seconds per solve")
+    ap.add_argument("--jobs", default="1,2", help="comma-separated worker counts (1 first)")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+
+    from engine.formats import load_model
+    from planners.solvers.parallel import available_cores, solve_many
+
+    names = [n.strip() for n in args.models.split(",") if n.strip()]
+    models = [load_model(Path(args.folder) / n) for n in names] * args.copies
+    counts = [int(j) for j in args.jobs.split(",")]
+    if counts[0] != 1:
+        counts.insert(0, 1)
+    rows, base, ref = [], None, None
+    for jobs in counts:
+        t0 = time.perf_counter()
+        out = solve_many(models, "sarsop", jobs=jobs, timeout=args.timeout, clock="work", seed=0)
+        wall = time.perf_counter() - t0
+        if ref is None:
+            ref, base = out, wall
+        same = all(
+            np.array_equal(a.result.policy.alphas, b.result.policy.alphas)
+            and np.array_equal(a.result.policy.actions, b.result.policy.actions)
+            and (a.result.lower, a.result.upper) == (b.result.lower, b.result.upper)
+            for a, b in zip(ref, out, strict=True)
+        )
+        rows.append({
+            "jobs": jobs,
+            "models": len(models),
+            "wall_s": round(wall, 3),
+            "solve_s_sum": round(sum(s.seconds for s in out), 3),
+            "speedup": round(base / wall, 3),
+            "same_as_jobs_1": same,
+        })
+    meta = {"machine": platform.platform(), "python": platform.python_version(),
+            "cores": available_cores(), "timeout_work_s": args.timeout,
+            "models": names, "copies": args.copies}
+    if args.json:
+        print(json.dumps({"meta": meta, "rows": rows}))
+    else:
+        print(f"{len(models)} solves of {args.timeout:g} work-s each; "
+              f"{meta['cores']} cores; {meta['machine']}")
+        print(f"{'jobs':>4}  {'wall s':>8}  {'sum of solves s':>15}  {'speed-up':>8}  same")
+        for r in rows:
+            print(f"{r['jobs']:>4}  {r['wall_s']:>8.2f}  {r['solve_s_sum']:>15.2f}  "
+                  f"{r['speedup']:>8.2f}  {r['same_as_jobs_1']}")
+    return 0 if all(r["same_as_jobs_1"] for r in rows) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,26 @@
+"""bench/parallel.py: its table and JSON, and the workers' results equal to jobs=1."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from bench.parallel import main
+
+MODELS = Path(__file__).resolve().parents[2].parent / "shared" / "models"
+
+
+def test_rows_compare_each_worker_count_with_one(capsys) -> None:
+    if not (MODELS / "Tiger.pomdp").is_file():
+        pytest.skip("../shared/models is absent")
+    argv = ["--models", "Tiger.pomdp,cheese.95.POMDP", "--copies", "2", "--timeout", "0.2",
+            "--jobs", "2", "--json"]
+    assert main(argv) == 0  # exit 1 would mean a worker's solve differed
+    out = json.loads(capsys.readouterr().out)
+    rows = out["rows"]
+    assert [r["jobs"] for r in rows] == [1, 2]  # jobs=1 first: the baseline
+    assert all(r["models"] == 4 and r["same_as_jobs_1"] for r in rows)
+    assert rows[0]["speedup"] == 1.0
+    assert rows[1]["speedup"] == pytest.approx(rows[0]["wall_s"] / rows[1]["wall_s"], rel=0.01)
