@@ -117,11 +117,14 @@ class Projections:
             meter(CALL * 3 * k.A * k.O + 2 * nnz * self.K + 2 * k.A * k.O * k.S * self.K
                   + (12 * nnz + CALL * 8 * k.A * k.O if first else 0))
 
-    def backup(self, beliefs: FloatArray) -> tuple[FloatArray, IntArray, FloatArray]:
+    def backup(self, beliefs: FloatArray, kids: bool = False) -> tuple[FloatArray, ...]:
         """Back up every row of ``beliefs`` (n, S).
 
         Returns the new vectors (n, S), their actions (n,) and their values at
-        the beliefs (n,).
+        the beliefs (n,); with ``kids`` also the (n, O) indices into ``gamma``
+        of the vectors each continues with after each observation (the
+        observations impossible from the belief included: the vector holds
+        their terms too).
         """
         k = self.k
         n = beliefs.shape[0]
@@ -131,6 +134,8 @@ class Projections:
         best_val = np.full(n, -np.inf)
         best_alpha = np.zeros((n, k.S))
         best_act = np.zeros(n, dtype=np.int64)
+        best_kids = np.zeros((n, k.O), dtype=np.int64) if kids else None
+        picks = np.empty((n, k.O), dtype=np.int64) if kids else None
         for a in range(k.A):
             acc = np.zeros((n, k.S))
             for o in range(k.O):
@@ -138,12 +143,18 @@ class Projections:
                 scores = beliefs @ gao  # (n, K)
                 pick = np.argmax(scores, axis=1)
                 acc += gao[:, pick].T
+                if picks is not None:
+                    picks[:, o] = pick
             alpha = k.R[a][None, :] + k.discount * acc
             vals = np.einsum("ns,ns->n", alpha, beliefs)
             better = vals > best_val
             best_val = np.where(better, vals, best_val)
             best_alpha[better] = alpha[better]
             best_act[better] = a
+            if best_kids is not None:
+                best_kids[better] = picks[better]
+        if best_kids is not None:
+            return best_alpha, best_act, best_val, best_kids
         return best_alpha, best_act, best_val
 
 
@@ -160,13 +171,15 @@ def projections_fit(k: Kernel, n_vectors: int) -> bool:
 
 
 def backup_sparse(k: Kernel, gamma: FloatArray, b: FloatArray,
-                  meter: Callable[[float], None] | None = None) -> tuple[FloatArray, int, float]:
+                  meter: Callable[[float], None] | None = None, kids: bool = False
+                  ) -> tuple[FloatArray, int, float] | tuple[FloatArray, int, float, IntArray]:
     """The point-based backup of one dense belief over its support: (vector, action, value).
 
     The same backup as :meth:`Projections.backup` (the best vector per
     action and observation at the successor, the best action at ``b``), with
     work and memory in the belief's reachable support rather than ``A * O *
-    S`` per vector.
+    S`` per vector.  With ``kids`` also the (O,) indices into ``gamma`` of
+    the vectors it continues with.
     """
     idx = np.flatnonzero(b)
     val = b[idx]
@@ -187,20 +200,28 @@ def backup_sparse(k: Kernel, gamma: FloatArray, b: FloatArray,
     alpha = build_alpha(k, gamma, best_a, best_k)
     if meter is not None:
         meter(units + CALL * 6 + 4 * k.S * k.O + 2 * k.T[best_a].nnz + 2 * k.S)
+    if kids:
+        return alpha, best_a, float(alpha @ b), np.asarray(best_k, dtype=np.int64)
     return alpha, best_a, float(alpha @ b)
 
 
 def backup_rows(k: Kernel, gamma: FloatArray, beliefs: FloatArray,
                 meter: Callable[[float], None] | None = None,
-                proj: Projections | None = None) -> tuple[FloatArray, IntArray, FloatArray]:
+                proj: Projections | None = None, kids: bool = False) -> tuple[FloatArray, ...]:
     """Back up every row of ``beliefs`` (n, S): with ``proj`` (the projections of
     ``gamma``) when given, else each over its support (:func:`backup_sparse`).
 
-    Returns the new vectors (n, S), their actions (n,) and their values at the beliefs (n,).
+    Returns the new vectors (n, S), their actions (n,) and their values at the
+    beliefs (n,); with ``kids`` also the (n, O) indices into ``gamma`` of the
+    vectors each continues with per observation (see :class:`VectorArchive
+    <planners.solvers.base.VectorArchive>`).
     """
     if proj is not None:
-        return proj.backup(beliefs)
-    rows = [backup_sparse(k, gamma, b, meter) for b in beliefs]
-    return (np.array([r[0] for r in rows]).reshape(len(rows), k.S),
-            np.array([r[1] for r in rows], dtype=np.int64),
-            np.array([r[2] for r in rows], dtype=np.float64))
+        return proj.backup(beliefs, kids)
+    rows = [backup_sparse(k, gamma, b, meter, kids) for b in beliefs]
+    out = (np.array([r[0] for r in rows]).reshape(len(rows), k.S),
+           np.array([r[1] for r in rows], dtype=np.int64),
+           np.array([r[2] for r in rows], dtype=np.float64))
+    if kids:
+        return (*out, np.array([r[3] for r in rows], dtype=np.int64).reshape(len(rows), k.O))
+    return out

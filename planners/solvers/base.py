@@ -688,7 +688,8 @@ def sparse_belief(p: FloatArray) -> tuple[IntArray, FloatArray]:
     return idx.astype(np.int64), np.asarray(p[idx], dtype=np.float64)
 
 
-#: Floats of alpha vectors a :class:`VectorArchive` may hold (400 MB).
+#: Floats of alpha vectors, plus their continuation ids, a :class:`VectorArchive`
+#: may hold (400 MB): past it the solver stops.
 ARCHIVE_FLOATS = 50_000_000
 
 #: Element comparisons :meth:`VectorArchive.vectors` may make to drop dominated
@@ -696,80 +697,270 @@ ARCHIVE_FLOATS = 50_000_000
 PRUNE_TESTS = 300_000_000
 PRUNE_CHUNK = 4_000_000
 
-#: The most kept vectors (the newest) an older vector is compared with.
+#: Element comparisons :meth:`VectorArchive.add` may make to replace the
+#: continuations that left the set by vectors of the new set dominating them.
+ADD_TESTS = 30_000_000
+
+#: The most vectors (the last of the newest set) a stored vector is compared with.
 DOMINATORS = 4096
+
+#: Coordinates (evenly spaced) and the sum a pair is compared on before all of
+#: them, and the full comparisons per candidate (:func:`dominators`).
+PROBES = 8
+ROUNDS = 3
+
+
+def dominators(cand: FloatArray, dom: FloatArray, budget: float
+               ) -> tuple[IntArray, float, int]:
+    """Per row of ``cand``, the index of a row of ``dom`` >= it everywhere, or -1.
+
+    A pair is compared in full only when the ``dom`` row is at least as large
+    on :data:`PROBES` coordinates and in its sum (which a pointwise larger
+    vector's floating sum also is), and each candidate gets at most
+    :data:`ROUNDS` full comparisons.  Candidates past ``budget`` element
+    comparisons are not tested (-1).  Returns the indices, the comparisons
+    made and the numpy calls made (for a work meter).
+    """
+    nc, nd = cand.shape[0], dom.shape[0]
+    out = np.full(nc, -1, dtype=np.int64)
+    if nc == 0 or nd == 0 or budget <= 0:
+        return out, 0.0, 0
+    S = cand.shape[1]
+    cols = np.unique(np.linspace(0, S - 1, min(PROBES, S)).astype(np.int64))
+    dp = np.column_stack([dom[:, cols], dom.sum(axis=1)])  # (nd, P + 1)
+    cp = np.column_stack([cand[:, cols], cand.sum(axis=1)])
+    per = nd * dp.shape[1] + ROUNDS * S  # comparisons per candidate at most
+    n_test = min(nc, int(budget // per))
+    step = max(1, int(PRUNE_CHUNK // (nd * dp.shape[1])))
+    used, calls = 2.0 * (nc + nd) * S, 6
+    for c0 in range(0, n_test, step):
+        c1 = min(n_test, c0 + step)
+        maybe = (dp[None, :, :] >= cp[c0:c1, None, :]).all(axis=2)  # (c, nd)
+        used += (c1 - c0) * nd * dp.shape[1]
+        calls += 2
+        for _ in range(ROUNDS):
+            rows = np.flatnonzero(maybe.any(axis=1) & (out[c0:c1] < 0))
+            if rows.size == 0:
+                break
+            j = maybe[rows].argmax(axis=1)
+            ok = (dom[j] >= cand[c0 + rows]).all(axis=1)
+            out[c0 + rows[ok]] = j[ok]
+            maybe[rows, j] = False
+            used += rows.size * S
+            calls += 8
+    return out, used, calls
+
+
+def _reachable(ids: IntArray, ptr: IntArray, kids: IntArray, roots: IntArray) -> np.ndarray:
+    """Mask of the rows of ``ids`` reachable from the ids ``roots`` through the kid lists.
+
+    Row ``i``'s kids are ``kids[ptr[i]:ptr[i + 1]]`` (ids, every one stored).
+    """
+    from scipy.sparse.csgraph import breadth_first_order
+
+    n = ids.size
+    start = np.unique(np.searchsorted(ids, roots))
+    indices = np.concatenate([np.searchsorted(ids, kids), start])
+    indptr = np.concatenate([ptr, [ptr[-1] + start.size]])
+    graph = sp.csr_array((np.ones(indices.size), indices, indptr), shape=(n + 1, n + 1))
+    order = breadth_first_order(graph, n, directed=True, return_predecessors=False)
+    keep = np.zeros(n + 1, dtype=bool)
+    keep[order] = True
+    return keep[:n]
 
 
 class VectorArchive:
-    """Every alpha vector a point-based solver has produced, without repeats.
+    """The alpha vectors a point-based solver's policy needs: the newest set and its continuations.
 
-    PBVI and Perseus back up the *previous* set, so the vectors of the final
-    set continue with vectors that may have been dropped since.  The union of
-    all sets is closed under continuations, which is what makes the greedy
-    policy earn the lower bound (alpha . b <= H_a(b) at every belief).
-    Repeats are removed when the policy is built.
+    PBVI and Perseus back up the *previous* set, so a vector of the newest
+    set continues, after each observation, with a vector of the set before
+    (its *kids*), which may have been dropped since, and so on back.  The
+    greedy policy earns the lower bound (alpha . b <= H_a(b) at every belief)
+    only on a set closed under continuations, so each vector is stored with
+    an id and the ids of its kids (without repeats), and after each
+    :meth:`add` every stored vector the newest set does not reach through
+    kids is dropped.  What is stored is that closure, not every set ever
+    made: old vectors stay only as links of chains.
+
+    A continuation may also be replaced by a stored vector that is pointwise
+    at least as large (``T`` and ``Z`` are non-negative, so the vector is
+    then at most its backup with the larger one in its place, and the bound
+    still holds): each :meth:`add` compares the vectors that left the set,
+    and are still continued with, with the new set (at most
+    :data:`ADD_TESTS` element comparisons), and :meth:`vectors` compares
+    every stored vector with it once more.
+
+    A vector repeated unchanged from the previous set keeps its id and kids.
+    The first set continues with itself (the blind-policy vectors: row ``a``
+    is at most ``R_a + g T_a`` of itself).  ``meter`` is called with the work
+    units of the collection and the comparisons (see :class:`ProgressClock`).
     """
 
-    def __init__(self, gamma: FloatArray, actions: IntArray) -> None:
-        self._g: list[FloatArray] = [np.asarray(gamma, dtype=np.float64)]
-        self._a: list[IntArray] = [np.asarray(actions, dtype=np.int64)]
-        self.floats = self._g[0].size
+    def __init__(self, gamma: FloatArray, actions: IntArray,
+                 meter: Callable[[float], None] | None = None) -> None:
+        g = np.asarray(gamma, dtype=np.float64)
+        n = g.shape[0]
+        self._meter = meter
+        self._blocks: list[FloatArray] = [g] if n else []  # rows of the stored ids, in order
+        self._ids = np.arange(n, dtype=np.int64)  # ascending
+        self._acts = np.asarray(actions, dtype=np.int64).copy()
+        self._ptr = np.arange(n + 1, dtype=np.int64)  # row i's kids: _kids[_ptr[i]:_ptr[i + 1]]
+        self._kids = np.arange(n, dtype=np.int64)
+        self._next = n
+        self._cur = self._ids.copy()  # the newest set's ids, row by row
+        self._cur_g, self._cur_a = g, self._acts.copy()
+        #: floats of every set added (what an archive of all sets would hold)
+        self.added = g.size
+        #: the most floats (vectors and kid ids) stored at once
+        self.peak = self.floats + self.ints
 
-    def add(self, gamma: FloatArray, actions: IntArray) -> None:
-        """Keep ``gamma`` too (nothing is stored when it repeats the last set added)."""
+    @property
+    def floats(self) -> int:
+        """Floats of the stored vectors."""
+        return int(self._ids.size * (self._cur_g.shape[1] if self._cur_g.ndim == 2 else 0))
+
+    @property
+    def ints(self) -> int:
+        """Kid ids stored (8 bytes each, like a float)."""
+        return int(self._kids.size)
+
+    def links(self) -> tuple[IntArray, IntArray, IntArray]:
+        """(ids, ptr, kids) of the stored vectors: row ``i``'s kids are ``kids[ptr[i]:ptr[i + 1]]``."""
+        return self._ids.copy(), self._ptr.copy(), self._kids.copy()
+
+    @property
+    def newest(self) -> IntArray:
+        """Ids of the newest set's rows."""
+        return self._cur.copy()
+
+    def add(self, gamma: FloatArray, actions: IntArray, kids: IntArray | None = None,
+            origin: IntArray | None = None) -> None:
+        """Make ``gamma`` the newest set, then drop what it no longer reaches.
+
+        ``origin[i]`` is the row of the previous set (the last added) that row
+        ``i`` repeats unchanged, or -1 for a new vector; ``kids[i, o]`` is the
+        row of the previous set a new vector ``i`` continues with after
+        observation ``o`` (rows of repeated vectors are ignored).  ``kids``
+        None: every new vector may continue with every vector of the previous
+        set; ``origin`` None: every vector is new.
+        """
         g, a = np.asarray(gamma, dtype=np.float64), np.asarray(actions, dtype=np.int64)
-        if np.array_equal(g, self._g[-1]) and np.array_equal(a, self._a[-1]):
+        n = g.shape[0]
+        self.added += g.size
+        prev = self._cur
+        org = np.full(n, -1, dtype=np.int64) if origin is None else np.asarray(origin, np.int64)
+        new = org < 0
+        ids = np.empty(n, dtype=np.int64)
+        ids[~new] = prev[org[~new]]
+        m = int(new.sum())
+        ids[new] = self._next + np.arange(m)
+        self._next += m
+        units, calls = 0.0, 12
+        if m:
+            if kids is None:
+                kid_ids = np.tile(np.unique(prev), (m, 1))
+            else:
+                kid_ids = np.sort(prev[np.asarray(kids, dtype=np.int64)[new]], axis=1)
+            first = np.ones(kid_ids.shape, dtype=bool)
+            first[:, 1:] = kid_ids[:, 1:] != kid_ids[:, :-1]
+            self._blocks.append(g[new])
+            self._ids = np.concatenate([self._ids, ids[new]])
+            self._acts = np.concatenate([self._acts, a[new]])
+            self._ptr = np.concatenate([self._ptr, self._ptr[-1] + np.cumsum(first.sum(axis=1))])
+            self._kids = np.concatenate([self._kids, kid_ids[first]])
+            units += 6 * kid_ids.size + 2 * g[new].size
+        self._cur, self._cur_g, self._cur_a = ids, g, a
+        self._collect()
+        # the vectors that left the set and are still continued with: replaced
+        # by a vector of the new set that dominates them, where one does
+        gone = np.setdiff1d(prev, ids)
+        gone = gone[np.isin(gone, self._ids)]
+        if gone.size and ADD_TESTS > 0:
+            rows = np.searchsorted(self._ids, gone)
+            dom = g[-DOMINATORS:]
+            j, used, c = dominators(self._rows(rows), dom, ADD_TESTS)
+            units += used
+            calls += c
+            if (j >= 0).any():
+                self._kids = _rewire(self._kids, gone, ids[-DOMINATORS:], j)
+                self._collect()
+        self.peak = max(self.peak, self.floats + self.ints)
+        if self._meter is not None:
+            self._meter(CALL * calls + units + 8 * (self._ids.size + self._kids.size))
+
+    def _rows(self, rows: IntArray) -> FloatArray:
+        """The stored vectors at ``rows`` (ascending)."""
+        sizes = np.array([b.shape[0] for b in self._blocks], dtype=np.int64)
+        ends = np.cumsum(sizes)
+        which = np.searchsorted(ends, rows, side="right")
+        out = np.empty((rows.size, self._cur_g.shape[1]))
+        for bi in np.unique(which):
+            sel = which == bi
+            out[sel] = self._blocks[bi][rows[sel] - (ends[bi] - sizes[bi])]
+        return out
+
+    def _collect(self) -> None:
+        """Drop every stored vector the newest set does not reach."""
+        keep = _reachable(self._ids, self._ptr, self._kids, self._cur)
+        if keep.all():
             return
-        self._g.append(g)
-        self._a.append(a)
-        self.floats += g.size
+        sizes = [b.shape[0] for b in self._blocks]
+        blocks, r0 = [], 0
+        for b, size in zip(self._blocks, sizes):
+            k = keep[r0 : r0 + size]
+            r0 += size
+            if k.all():
+                blocks.append(b)
+            elif k.any():
+                blocks.append(b[k])
+        lens = np.diff(self._ptr)
+        self._kids = self._kids[np.repeat(keep, lens)]
+        self._ptr = np.concatenate([[0], np.cumsum(lens[keep])]).astype(np.int64)
+        self._blocks, self._ids, self._acts = blocks, self._ids[keep], self._acts[keep]
 
     def full(self) -> bool:
-        """Whether the archive holds :data:`ARCHIVE_FLOATS` or more (the solver then stops).
+        """Whether the stored vectors and kid ids reach :data:`ARCHIVE_FLOATS` (the solver then stops).
 
-        Every set must be kept for the policy to earn its bound, so a long
-        run on a large model ends here rather than run out of memory.
+        Only the closure of the newest set is stored, which in practice stays
+        far below the sum of all sets; should the closure itself grow past the
+        budget, the run ends here rather than run out of memory.
         """
-        return self.floats >= ARCHIVE_FLOATS
+        return self.floats + self.ints >= ARCHIVE_FLOATS
 
     def vectors(self, budget: float = PRUNE_TESTS) -> tuple[FloatArray, IntArray]:
-        """(alphas, actions) of the union, without repeats and without dominated old vectors.
+        """(alphas, actions) of the closure, without repeats and without dominated continuations.
 
-        The last set is kept whole.  Going back set by set, a vector that a
-        vector already kept (of a later set) is pointwise at least as large
-        as is dropped: a vector continuing with it is still at most its
-        backup with the larger one in its place (``T`` and ``Z`` are
-        non-negative), so the greedy policy still earns the bound, and the
-        max at every belief is unchanged.  Each is compared with at most the
-        :data:`DOMINATORS` newest kept vectors, and at most ``budget``
-        element comparisons are made in all (a long run's archive is mostly
-        the same values converging set after set: most of it goes).
+        The newest set is kept whole.  Every other stored vector that a
+        vector of the newest set (one of its last :data:`DOMINATORS`) is
+        pointwise at least as large as is replaced by it as a continuation
+        (at most ``budget`` element comparisons), and what the newest set
+        then still reaches is returned, oldest first: a set closed under
+        (possibly replaced) continuations.  The archive is not changed.
         """
-        kept_g, kept_a = [self._g[-1]], [self._a[-1]]
-        dom = self._g[-1][-DOMINATORS:]
-        left = float(budget)
-        for g_old, a_old in zip(reversed(self._g[:-1]), reversed(self._a[:-1])):
-            if g_old.shape[0] == 0:
-                continue
-            if dom.shape[0] and left > 0:
-                per = dom.shape[0] * dom.shape[1]
-                n_test = min(g_old.shape[0], int(left // per))
-                left -= n_test * per
-                step = max(1, int(PRUNE_CHUNK // per))
-                drop = np.zeros(g_old.shape[0], dtype=bool)
-                for c0 in range(0, n_test, step):
-                    c1 = min(n_test, c0 + step)
-                    drop[c0:c1] = (dom[None, :, :] >= g_old[c0:c1, None, :]).all(axis=2).any(axis=1)
-                g_old, a_old = g_old[~drop], a_old[~drop]
-            if g_old.shape[0]:
-                kept_g.append(g_old)
-                kept_a.append(a_old)
-                dom = np.vstack([dom, g_old])[-DOMINATORS:]
-        g = np.vstack(kept_g[::-1])
-        a = np.concatenate(kept_a[::-1])
+        kid_ids = self._kids
+        if budget > 0:
+            old = np.setdiff1d(self._ids, self._cur)
+            if old.size:
+                j, _, _ = dominators(self._rows(np.searchsorted(self._ids, old)),
+                                     self._cur_g[-DOMINATORS:], budget)
+                if (j >= 0).any():
+                    kid_ids = _rewire(kid_ids, old, self._cur[-DOMINATORS:], j)
+        keep = _reachable(self._ids, self._ptr, kid_ids, self._cur)
+        g = (np.vstack(self._blocks) if self._blocks else np.zeros((0, self._cur_g.shape[1])))[keep]
+        a = self._acts[keep]
         # exact repeats only: merging near-equal vectors could lower the bound
         # at some belief (by rounding), below a value already reported
         key = np.hstack([g, a[:, None].astype(np.float64)])
-        _, keep = np.unique(key, axis=0, return_index=True)
-        keep.sort()
-        return g[keep], a[keep]
+        _, first = np.unique(key, axis=0, return_index=True)
+        first.sort()
+        return g[first], a[first]
+
+
+def _rewire(kids: IntArray, old: IntArray, dom_ids: IntArray, j: IntArray) -> IntArray:
+    """``kids`` with each id ``old[i]`` for which ``j[i] >= 0`` replaced by ``dom_ids[j[i]]``
+    (``old`` ascending)."""
+    pos = np.minimum(np.searchsorted(old, kids), old.size - 1)
+    hit = (old[pos] == kids) & (j[pos] >= 0)
+    out = kids.copy()
+    out[hit] = dom_ids[j[pos[hit]]]
+    return out

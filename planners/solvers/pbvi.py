@@ -52,14 +52,17 @@ UNTIMED_BELIEFS = 256
 def improve_sweep(
     k: Kernel, gamma: FloatArray, acts: np.ndarray, beliefs: FloatArray,
     clock: ProgressClock | None = None,
-) -> tuple[FloatArray, np.ndarray, float]:
+) -> tuple[FloatArray, np.ndarray, float, np.ndarray, np.ndarray]:
     """One backup of every belief; per belief the better of new and old best vector (deduplicated).
 
     With ``clock``, the beliefs are backed up in chunks of :data:`CHUNK` and
     the sweep stops when the time is up; the beliefs not reached keep their
     old best vector (so the value at every belief still never decreases).
-    Returns the new set, its actions and the largest rise of the value at a
-    belief (0 when none rose).
+    Returns the new set, its actions, the largest rise of the value at a
+    belief (0 when none rose), and per vector of the new set the row of
+    ``gamma`` it repeats (-1 for a backup) and, for a backup, the rows of
+    ``gamma`` it continues with per observation (what
+    :meth:`planners.solvers.base.VectorArchive.add` takes).
     """
     meter = None if clock is None else clock.charge
     # the projections hold A * O * S floats per vector; past the budget (models
@@ -76,18 +79,21 @@ def improve_sweep(
     new = np.zeros((n, k.S))
     new_a = np.zeros(n, dtype=np.int64)
     new_v = np.full(n, -np.inf)
+    new_k = np.zeros((n, k.O), dtype=np.int64)
     for c0 in range(0, n, CHUNK):
         if clock is not None and c0 and clock.expired():
             break
-        new[c0 : c0 + CHUNK], new_a[c0 : c0 + CHUNK], new_v[c0 : c0 + CHUNK] = backup_rows(
-            k, gamma, beliefs[c0 : c0 + CHUNK], meter, proj)
+        sl = slice(c0, c0 + CHUNK)
+        new[sl], new_a[sl], new_v[sl], new_k[sl] = backup_rows(
+            k, gamma, beliefs[sl], meter, proj, kids=True)
     use_new = new_v > old_v
     out = np.where(use_new[:, None], new, gamma[old_best])
     out_a = np.where(use_new, new_a, acts[old_best])
+    origin = np.where(use_new, -1, old_best)
     gain = float(np.max(np.where(use_new, new_v - old_v, 0.0)))
     _, keep = np.unique(np.round(out, 10), axis=0, return_index=True)
     keep.sort()
-    return out[keep], out_a[keep], gain
+    return out[keep], out_a[keep], gain, origin[keep], new_k[keep]
 
 
 @dataclass(frozen=True)
@@ -140,7 +146,7 @@ class PBVI:
         converged = False
         lower = float((gamma @ k.initial).max())
         clock.report(lower, upper, len(gamma), len(B))
-        archive = VectorArchive(gamma, acts)
+        archive = VectorArchive(gamma, acts, clock.charge)
         cap = self.belief_cap(k)
         full = False  # the last expansion added no belief, or the set is at its cap
         it = 0
@@ -150,8 +156,8 @@ class PBVI:
                 if n0 < cap:
                     B = self._expand(k, B, rng, clock, cap)
                 full = len(B) == n0 or len(B) >= cap
-            gamma, acts, gain = improve_sweep(k, gamma, acts, B, clock)
-            archive.add(gamma, acts)
+            gamma, acts, gain, origin, kids = improve_sweep(k, gamma, acts, B, clock)
+            archive.add(gamma, acts, kids, origin)
             lower = float((gamma @ k.initial).max())
             clock.report(lower, upper, len(gamma), len(B))
             it += 1
@@ -162,7 +168,7 @@ class PBVI:
                 break
             if full and gain <= self.tol * max(1.0, abs(lower)):
                 break  # the values at a set that cannot grow have converged
-        # the union of all sets: closed under continuations (see VectorArchive)
+        # the newest set and its continuations: closed under them (see VectorArchive)
         gamma, acts = archive.vectors()
         lower = float((gamma @ k.initial).max())
         clock.report(lower, upper, len(gamma), len(B), final=True)

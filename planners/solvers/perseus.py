@@ -77,7 +77,7 @@ class Perseus:
         acts = np.arange(k.A, dtype=np.int64)
         lower = float((gamma @ k.initial).max())
         clock.report(lower, upper, len(gamma), len(B))
-        archive = VectorArchive(gamma, acts)
+        archive = VectorArchive(gamma, acts, clock.charge)
         converged = False
         it = 0
         values = None  # the set's values at B, when known for the current gamma
@@ -90,7 +90,7 @@ class Perseus:
             # (past the projections' memory budget, each belief over its support)
             fit = backup.projections_fit(k, len(gamma))
             proj = Projections(k, gamma, clock.charge) if fit else None
-            new_g, new_a = [], []
+            new_g, new_a, new_o, new_k = [], [], [], []
             cur = np.full(len(B), -np.inf)
             done = np.zeros(len(B), dtype=bool)
             slack = 1e-12 * max(1.0, float(np.abs(old_v).max()))
@@ -101,23 +101,31 @@ class Perseus:
                     cut = True  # time is up inside the stage
                     break
                 i = int(rng.choice(todo))
-                alpha, a, v = backup_rows(k, gamma, B[i : i + 1], clock.charge, proj)
+                alpha, a, v, kid = backup_rows(k, gamma, B[i : i + 1], clock.charge, proj,
+                                               kids=True)
+                j = -1  # a backup, or the old vector best at B[i] kept as it is
                 if v[0] < old_v[i]:
                     j = int(np.argmax(gamma @ B[i]))
                     alpha, a = gamma[j : j + 1], acts[j : j + 1]
                 new_g.append(alpha[0])
                 new_a.append(int(a[0]))
+                new_o.append(j)
+                new_k.append(kid[0])
                 cur = np.maximum(cur, B @ alpha[0])
                 clock.charge(CALL * 14 + 2 * B.size + 8 * len(B))
                 done[i] = True
                 todo = np.flatnonzero((cur < old_v - slack) & ~done)
+            origin = np.array(new_o, dtype=np.int64)
+            kids = np.array(new_k, dtype=np.int64).reshape(len(new_k), k.O)
             if cut:  # keep the old set too: values at the beliefs never decrease
+                origin = np.concatenate([np.arange(len(gamma)), origin])
+                kids = np.vstack([np.zeros((len(gamma), k.O), dtype=np.int64), kids])
                 gamma = np.vstack([gamma, np.array(new_g)])
                 acts = np.concatenate([acts, np.array(new_a, dtype=np.int64)])
             else:
                 gamma = np.array(new_g)
                 acts = np.array(new_a, dtype=np.int64)
-            archive.add(gamma, acts)
+            archive.add(gamma, acts, kids, origin)
             lower = float((gamma @ k.initial).max())
             clock.report(lower, upper, len(gamma), len(B))
             clock.charge(CALL * 6 + 2 * B.size * len(gamma))
@@ -133,21 +141,24 @@ class Perseus:
                 # run has converged on the set only if none of them rises either
                 projected = (Projections(k, gamma, clock.charge)
                              if backup.projections_fit(k, len(gamma)) else None)
-                alphas, a_new, v_new = backup_rows(k, gamma, B, clock.charge, projected)
+                alphas, a_new, v_new, kid = backup_rows(k, gamma, B, clock.charge, projected,
+                                                        kids=True)
                 rise = v_new - now_v
                 up = rise > self.tol * np.maximum(1.0, np.abs(now_v))
                 if not up.any():
                     break
+                origin = np.concatenate([np.arange(len(gamma)), np.full(int(up.sum()), -1)])
+                kids = np.vstack([np.zeros((len(gamma), k.O), dtype=np.int64), kid[up]])
                 gamma = np.vstack([gamma, alphas[up]])
                 acts = np.concatenate([acts, a_new[up]])
                 values = None
-                archive.add(gamma, acts)
+                archive.add(gamma, acts, kids, origin)
                 lower = float((gamma @ k.initial).max())
                 clock.report(lower, upper, len(gamma), len(B))
                 if upper - lower <= self.gap:
                     converged = True
                     break
-        # the union of all sets: closed under continuations (see VectorArchive)
+        # the newest set and its continuations: closed under them (see VectorArchive)
         gamma, acts = archive.vectors()
         lower = float((gamma @ k.initial).max())
         clock.report(lower, upper, len(gamma), len(B), final=True)

@@ -129,8 +129,9 @@ def test_momdp_vectors_satisfy_the_backup_inequality() -> None:
 
 @pytest.mark.parametrize("solver", ["pbvi", "perseus"])
 def test_point_based_baselines_are_certified_too(dialog: POMDP, solver: str) -> None:
-    # PBVI and Perseus back up the previous set; the policy keeps the union of all
-    # sets so that every vector's continuations are present (VectorArchive).
+    # PBVI and Perseus back up the previous set; the policy keeps the newest set and
+    # what it continues with, transitively (VectorArchive), so that every vector's
+    # continuations are present.
     r = assert_certified(dialog, timeout=3.0, solver=solver)
     res = simulate(dialog, r.policy, episodes=100, steps=300, seed=0)
     assert res.mean >= r.lower - res.half_width, (res.mean, res.half_width, r.lower)

@@ -84,30 +84,40 @@ def test_vector_archive_keeps_a_repeated_set_once_and_stops_at_its_size(monkeypa
     g = np.array([[1.0, 2.0], [0.5, 3.0]])
     a = np.array([0, 1])
     arch = VectorArchive(g, a)
-    arch.add(g.copy(), a.copy())
+    arch.add(g.copy(), a.copy(), origin=np.arange(2))  # the same vectors, kept as they were
     assert arch.floats == 4 and len(arch.vectors()[0]) == 2
-    arch.add(np.array([[2.0, 1.0], [0.4, 2.9]]), a)  # dominates neither old vector
-    assert arch.floats == 8 and len(arch.vectors()[0]) == 4
-    monkeypatch.setattr(base, "ARCHIVE_FLOATS", 8)
+    # dominates neither old vector; each new one may continue with both (no kids given)
+    arch.add(np.array([[2.0, 1.0], [0.4, 2.9]]), a)
+    assert arch.floats == 8 and arch.ints == 2 + 4 and len(arch.vectors()[0]) == 4
+    monkeypatch.setattr(base, "ARCHIVE_FLOATS", 14)  # vectors and kid ids count
     assert arch.full()
     # a solve whose archive fills stops at once, with a bound its policy still earns
+    # (only the closure of the newest set is stored: on Tiger a few dozen numbers)
     m = tiger()
-    monkeypatch.setattr(base, "ARCHIVE_FLOATS", 200)
+    monkeypatch.setattr(base, "ARCHIVE_FLOATS", 20)
     r = solve(m, "pbvi", seed=1, timeout=5, clock="work")
     assert r.elapsed < 1.0 and not r.converged
     assert r.policy.value(m.initial) == pytest.approx(r.lower)
 
 
-def test_vector_archive_drops_old_vectors_the_last_set_dominates() -> None:
+def test_vector_archive_drops_old_vectors_the_last_set_dominates(monkeypatch) -> None:
     g = np.array([[1.0, 2.0], [0.5, 3.0], [3.0, -1.0]])
-    arch = VectorArchive(g, np.array([0, 1, 2]))
     last = np.array([[1.0, 2.1], [0.5, 3.0]])  # >= the first two old vectors pointwise
+    adds = base.ADD_TESTS
+    monkeypatch.setattr(base, "ADD_TESTS", 0)  # only vectors() compares
+    arch = VectorArchive(g, np.array([0, 1, 2]))
     arch.add(last, np.array([0, 1]))
+    assert arch.floats == 10
     kept, acts = arch.vectors()
     assert {tuple(v) for v in kept} == {(1.0, 2.1), (0.5, 3.0), (3.0, -1.0)}
     assert sorted(acts.tolist()) == [0, 1, 2]
     # with no comparisons allowed nothing is dropped (only the exact repeat goes)
     assert len(arch.vectors(budget=0)[0]) == 4
+    # comparing on add (the default), the dominated continuations are not even stored
+    monkeypatch.setattr(base, "ADD_TESTS", adds)
+    arch = VectorArchive(g, np.array([0, 1, 2]))
+    arch.add(last, np.array([0, 1]))
+    assert arch.floats == 6 and len(arch.vectors(budget=0)[0]) == 3
 
 
 def test_vector_archive_pruning_keeps_a_dominating_vector_for_every_vector() -> None:
