@@ -811,7 +811,8 @@ class VectorArchive:
         self._cur_g, self._cur_a = g, self._acts.copy()
         #: floats of every set added (what an archive of all sets would hold)
         self.added = g.size
-        #: the most floats (vectors and kid ids) stored at once
+        #: the most floats (vectors and kid ids) left stored by an add (before
+        #: its collection the new vectors are held beside the old closure)
         self.peak = self.floats + self.ints
 
     @property
