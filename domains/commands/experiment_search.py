@@ -123,7 +123,8 @@ def run_experiment(args: argparse.Namespace) -> int:
         total=args.trials * len(rooms) * len(levels), file=sys.stderr, desc="trials"
     ) as bar:
         outcomes = run(
-            setup, args.trials, args.seed, extra_levels=levels, progress=bar.update
+            setup, args.trials, args.seed, extra_levels=levels, progress=bar.update,
+            jobs=args.jobs,
         )
     recs = records(outcomes, args.seed)
     if args.json:

@@ -52,8 +52,8 @@ the kitchen potentials.  Same seed, same numbers.
 from __future__ import annotations
 
 import tempfile
-from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field, replace
 from itertools import permutations
 from pathlib import Path
 from typing import Any
@@ -743,61 +743,118 @@ def run(
     extra_levels: Sequence[int] = (0,),
     agents: Sequence[str] = AGENTS,
     progress: Callable[[int], None] | None = None,
+    jobs: int | str | None = 1,
 ) -> dict[tuple[str, str, int], list[Outcome]]:
     """``{(agent, room, extra_objects): outcomes}`` over ``trials`` per room and level.
 
     Level 0 runs ``agents`` (Table 8.1); other levels run the agents of
     :data:`SCALING_AGENTS` among them (Fig. 8.5).  Each trial's world is drawn
     once from the seed and shared by every agent; each agent's detector noise
-    has its own stream.
+    has its own stream.  With ``jobs`` above one, blocks of trials run in that
+    many worker processes: every trial draws from its own streams, so the
+    outcomes (in the same order) do not depend on it.
     """
+    blocks = [(k, room, t0, min(trials, t0 + TRIAL_BLOCK))
+              for k in extra_levels for room in setup.scenes
+              for t0 in range(0, trials, TRIAL_BLOCK)]
+    from planners.solvers.parallel import resolve_jobs
+
+    n_jobs = min(resolve_jobs(jobs), len(blocks))
     out: dict[tuple[str, str, int], list[Outcome]] = {}
-    for k in extra_levels:
-        these = list(agents) if k == 0 else [a for a in agents if a in SCALING_AGENTS]
-        for room, scenes in setup.scenes.items():
-            for t in range(trials):
-                # The world, target and agents' noise do not depend on k (common
-                # random numbers across levels); only the extra objects do.
-                wrng = np.random.default_rng([seed, 2, sum(ord(c) for c in room), t])
-                scene = scenes[int(wrng.integers(len(scenes)))]
-                targets = [x for x in setup.targets[room] if x in scene.objects]
-                if not targets:
-                    raise EngineError(
-                        f"scene {scene.name} has none of the {room} targets"
-                    )
-                target = targets[int(wrng.integers(len(targets)))]
-                world = make_world(
-                    scene, setup.locations, setup.relations, setup.world_spec, wrng
-                )
-                others = sorted(o for o in scene.objects if o != target)
-                if k > len(others):
-                    raise EngineError(
-                        f"--extra-objects {k}: scene {scene.name} has "
-                        f"{len(others)} others"
-                    )
-                xrng = np.random.default_rng([seed, 3, k, sum(ord(c) for c in room), t])
-                extras = [
-                    others[i]
-                    for i in sorted(xrng.choice(len(others), size=k, replace=False))
-                ]
-                for agent in these:
-                    rng = _trial_rng(seed, room, t, agent)
-                    if agent == "predefined":
-                        res = run_predefined(setup, world, target, rng)
-                    else:
-                        res = run_pomdp_agent(
-                            setup,
-                            world,
-                            target,
-                            rng,
-                            agent=agent,
-                            room=room,
-                            extras=extras,
-                        )
-                    out.setdefault((agent, room, k), []).append(res)
-                if progress:
-                    progress(1)
+    if n_jobs == 1:
+        for block in blocks:
+            for key, res in _trial_block(setup, seed, agents, block, progress):
+                out.setdefault(key, []).append(res)
+        return out
+    import multiprocessing
+
+    from planners.solvers.parallel import _worker_start
+
+    for k in extra_levels:  # (solved here, once, if the setup has no policy yet)
+        setup.uniform_model(k)
+    shipped = replace(setup, solve=None, cache={})
+    ctx = multiprocessing.get_context("spawn")
+    with ctx.Pool(n_jobs, initializer=_trial_worker_start,
+                  initargs=(shipped, seed, tuple(agents))) as pool:
+        for block, results in zip(blocks, pool.imap(_trial_worker, blocks), strict=True):
+            for key, res in results:
+                out.setdefault(key, []).append(res)
+            if progress:
+                progress(block[3] - block[2])
     return out
+
+
+#: Trials per block of :func:`run` (a worker's unit of work with ``jobs``).
+TRIAL_BLOCK = 50
+
+_WORKER: dict[str, Any] = {}
+
+
+def _trial_worker_start(setup: Setup, seed: int, agents: tuple[str, ...]) -> None:
+    from planners.solvers.parallel import _worker_start
+
+    _worker_start()
+    _WORKER.update(setup=setup, seed=seed, agents=agents)
+
+
+def _trial_worker(block: tuple[int, str, int, int]) -> list[tuple[tuple[str, str, int], Outcome]]:
+    w = _WORKER
+    return list(_trial_block(w["setup"], w["seed"], w["agents"], block, None))
+
+
+def _trial_block(
+    setup: Setup,
+    seed: int,
+    agents: Sequence[str],
+    block: tuple[int, str, int, int],
+    progress: Callable[[int], None] | None,
+) -> Iterator[tuple[tuple[str, str, int], Outcome]]:
+    """The outcomes of trials ``t0 .. t1 - 1`` of one room and level, agent by agent."""
+    k, room, t0, t1 = block
+    scenes = setup.scenes[room]
+    these = list(agents) if k == 0 else [a for a in agents if a in SCALING_AGENTS]
+    for t in range(t0, t1):
+        # The world, target and agents' noise do not depend on k (common
+        # random numbers across levels); only the extra objects do.
+        wrng = np.random.default_rng([seed, 2, sum(ord(c) for c in room), t])
+        scene = scenes[int(wrng.integers(len(scenes)))]
+        targets = [x for x in setup.targets[room] if x in scene.objects]
+        if not targets:
+            raise EngineError(
+                f"scene {scene.name} has none of the {room} targets"
+            )
+        target = targets[int(wrng.integers(len(targets)))]
+        world = make_world(
+            scene, setup.locations, setup.relations, setup.world_spec, wrng
+        )
+        others = sorted(o for o in scene.objects if o != target)
+        if k > len(others):
+            raise EngineError(
+                f"--extra-objects {k}: scene {scene.name} has "
+                f"{len(others)} others"
+            )
+        xrng = np.random.default_rng([seed, 3, k, sum(ord(c) for c in room), t])
+        extras = [
+            others[i]
+            for i in sorted(xrng.choice(len(others), size=k, replace=False))
+        ]
+        for agent in these:
+            rng = _trial_rng(seed, room, t, agent)
+            if agent == "predefined":
+                res = run_predefined(setup, world, target, rng)
+            else:
+                res = run_pomdp_agent(
+                    setup,
+                    world,
+                    target,
+                    rng,
+                    agent=agent,
+                    room=room,
+                    extras=extras,
+                )
+            yield (agent, room, k), res
+        if progress:
+            progress(1)
 
 
 def records(

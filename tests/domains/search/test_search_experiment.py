@@ -339,3 +339,15 @@ def test_levels_solved_in_worker_processes_give_the_same_experiment() -> None:
     assert there.scaled[1][0].n_states == 5 * (here.model.n_states - 1) + 1
     runs = [E.records(E.run(s, 2, 0, extra_levels=(0, 1)), 0) for s in (here, there)]
     assert runs[0] == runs[1]
+
+
+def test_trials_in_worker_processes_give_the_same_outcomes(setup: E.Setup, monkeypatch) -> None:
+    # blocks of 2 trials (3 per level and room: blocks of 2 and 1) in two
+    # workers: each trial draws from its own streams, so the same outcomes in
+    # the same order; the progress callback counts every trial
+    monkeypatch.setattr(E, "TRIAL_BLOCK", 2)
+    here = E.run(setup, 3, 4, extra_levels=(0, 1))
+    ticks: list[int] = []
+    there = E.run(setup, 3, 4, extra_levels=(0, 1), jobs=2, progress=ticks.append)
+    assert list(there) == list(here) and there == here
+    assert sum(ticks) == 3 * 2 and ticks == [2, 1, 2, 1]  # 3 trials x 2 levels, per block
