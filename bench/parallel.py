@@ -2,11 +2,12 @@
 
 Run::
 
-    .venv/bin/python bench/parallel.py [--models M1,M2,...] [--copies 2]
-        [--timeout 2] [--jobs 1,2] [--json]
+    .venv/bin/python bench/parallel.py [--models M1,M2,...] [--copies 1]
+        [--timeout 5] [--jobs 1,2] [--json]
 
-Solves the benchmark models of ``../shared/models`` (default: eight small
-and mid-sized ones, each ``--copies`` times, the kind of batch an
+Solves the benchmark models of ``../shared/models`` (default: eight of the
+mid-sized ones and the small ones that take longest to close, each
+``--copies`` times, the kind of batch an
 experiment hands to :func:`planners.solvers.parallel.solve_many`) with
 SARSOP on the work clock for ``--timeout`` work-seconds each, once per
 ``--jobs`` value, and prints the wall time of the whole batch, its ratio to
@@ -32,14 +33,14 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 MODELS = (
-    "4x3.95.POMDP",
-    "RockSample_4_4.pomdp",
-    "zmdp-mini-hall2.pomdp",
-    "cheese.95.POMDP",
-    "shuttle.95.POMDP",
+    "Hallway.pomdp",
+    "Hallway2.pomdp",
+    "TagAvoid.pomdp",
+    "RockSample_5_7.pomdp",
     "zmdp-tiger-grid.pomdp",
-    "zmdp-paint95.pomdp",
-    "Tiger.pomdp",
+    "RockSample_4_4.pomdp",
+    "4x3.95.POMDP",
+    "zmdp-mini-hall2.pomdp",
 )
 
 
@@ -49,8 +50,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--models", default=",".join(MODELS))
     ap.add_argument("--folder", default=str(ROOT.parent / "shared" / "models"))
-    ap.add_argument("--copies", type=int, default=2)
-    ap.add_argument("--timeout", type=float, default=2.0, help="work-seconds per solve")
+    ap.add_argument("--copies", type=int, default=1)
+    ap.add_argument("--timeout", type=float, default=5.0, help="work-seconds per solve")
     ap.add_argument("--jobs", default="1,2", help="comma-separated worker counts (1 first)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
