@@ -79,10 +79,11 @@ def main(argv: list[str] | None = None) -> int:
         )
         rows.append({
             "jobs": jobs,
+            "workers": min(jobs, len(models)) if jobs > 1 else 0,  # 0: in this process
             "models": len(models),
-            "wall_s": round(wall, 3),
-            "solve_s_sum": round(sum(s.seconds for s in out), 3),
-            "speedup": round(base / wall, 3),
+            "wall_s": wall,
+            "solve_s_sum": sum(s.seconds for s in out),
+            "speedup": base / wall,
             "same_as_jobs_1": same,
         })
     meta = {"machine": platform.platform(), "python": platform.python_version(),

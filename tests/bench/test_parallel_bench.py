@@ -23,4 +23,4 @@ def test_rows_compare_each_worker_count_with_one(capsys) -> None:
     assert [r["jobs"] for r in rows] == [1, 2]  # jobs=1 first: the baseline
     assert all(r["models"] == 4 and r["same_as_jobs_1"] for r in rows)
     assert rows[0]["speedup"] == 1.0
-    assert rows[1]["speedup"] == pytest.approx(rows[0]["wall_s"] / rows[1]["wall_s"], rel=0.01)
+    assert rows[1]["speedup"] == pytest.approx(rows[0]["wall_s"] / rows[1]["wall_s"], rel=1e-9)
