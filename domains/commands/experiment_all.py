@@ -16,8 +16,10 @@ reported and the others go on), with ``--json`` records written to
 ``OUT/NAME.jsonl``, its figures to ``OUT/NAME/`` and its solved policies
 cached in ``OUT/policies/NAME/`` (a second run reuses them; the work clock
 makes a fresh solve give the same policy anyway).  The summary tables go to
-``OUT/summary.md`` and to the screen.  The full set took about 25 minutes on
-the 2-core development container (24 Dec 2026); ``--scale 0.05`` runs every part small for a look,
+``OUT/summary.md`` and to the screen.  The full set took about 22 minutes on
+the 2-core development container with ``--jobs auto`` (24 Dec 2026; ``--jobs``
+is passed to the parts that solve or simulate in worker processes and
+changes no number); ``--scale 0.05`` runs every part small for a look,
 ``--only`` a few of the parts, ``--dry-run`` prints the commands.
 """
 
