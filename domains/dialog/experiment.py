@@ -393,12 +393,9 @@ def run(
     # One KB size per worker process, each with its own KB folder and its own
     # copy of the policy cache: offline work-clock policies do not depend on
     # the process, so the records are those of the loop above.
-    import multiprocessing
+    from planners.solvers.parallel import worker_pool
 
-    from planners.solvers.parallel import _worker_start
-
-    ctx = multiprocessing.get_context("spawn")
-    with ctx.Pool(n_jobs, initializer=_worker_start) as pool:
+    with worker_pool(n_jobs) as pool:
         work = [(size, planners[size], task) for size in sizes]
         for i, (size, (recs, solved)) in enumerate(
             zip(sizes, pool.imap(_size_task, work), strict=True)

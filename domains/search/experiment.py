@@ -766,16 +766,12 @@ def run(
             for key, res in _trial_block(setup, seed, agents, block, progress):
                 out.setdefault(key, []).append(res)
         return out
-    import multiprocessing
-
-    from planners.solvers.parallel import _worker_start
+    from planners.solvers.parallel import worker_pool
 
     for k in extra_levels:  # (solved here, once, if the setup has no policy yet)
         setup.uniform_model(k)
     shipped = replace(setup, solve=None, cache={})
-    ctx = multiprocessing.get_context("spawn")
-    with ctx.Pool(n_jobs, initializer=_trial_worker_start,
-                  initargs=(shipped, seed, tuple(agents))) as pool:
+    with worker_pool(n_jobs, _trial_worker_start, (shipped, seed, tuple(agents))) as pool:
         for block, results in zip(blocks, pool.imap(_trial_worker, blocks), strict=True):
             for key, res in results:
                 out.setdefault(key, []).append(res)
@@ -791,9 +787,6 @@ _WORKER: dict[str, Any] = {}
 
 
 def _trial_worker_start(setup: Setup, seed: int, agents: tuple[str, ...]) -> None:
-    from planners.solvers.parallel import _worker_start
-
-    _worker_start()
     _WORKER.update(setup=setup, seed=seed, agents=agents)
 
 

@@ -21,14 +21,16 @@ import multiprocessing
 import os
 import signal
 import time
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from multiprocessing.pool import Pool
 from typing import Any, NamedTuple
 
 from engine.errors import SolverError
 from engine.model import POMDP
 from planners.solvers.base import SolveResult
 
-__all__ = ["Solved", "available_cores", "imap_solve", "resolve_jobs", "solve_many"]
+__all__ = ["Solved", "available_cores", "imap_solve", "resolve_jobs", "solve_many", "worker_pool"]
 
 
 class Solved(NamedTuple):
@@ -70,7 +72,7 @@ def _timed_solve(model: POMDP, solver: str, settings: dict[str, Any]) -> Solved:
     return Solved(result, time.perf_counter() - start)
 
 
-def _worker_start() -> None:
+def _start_worker(initializer: Callable[..., None] | None, initargs: tuple) -> None:
     # Ctrl-C reaches every process of the terminal's group: the parent stops
     # the pool, and a worker must not print its own traceback meanwhile.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -81,9 +83,32 @@ def _worker_start() -> None:
         _BLAS_LIMIT = threadpool_limits(1)  # jobs workers, jobs cores
     except ImportError:  # pragma: no cover - a declared dependency
         pass
+    if initializer is not None:
+        initializer(*initargs)
 
 
 _BLAS_LIMIT: Any = None
+
+
+@contextmanager
+def worker_pool(
+    jobs: int, initializer: Callable[..., None] | None = None, initargs: tuple = ()
+) -> Iterator[Pool]:
+    """``jobs`` spawned worker processes, each started as every kbsdm worker is.
+
+    Each runs BLAS on one thread and leaves Ctrl-C to the parent, then calls
+    ``initializer(*initargs)`` (a module-level function: it is pickled).
+    Leaving the block, normally or by an error, Ctrl-C or an abandoned
+    iterator, terminates the workers.
+    """
+    pool = multiprocessing.get_context("spawn").Pool(
+        jobs, initializer=_start_worker, initargs=(initializer, initargs)
+    )
+    try:
+        yield pool
+    finally:
+        pool.terminate()
+        pool.join()
 
 
 def _work(task: tuple[POMDP, str, dict[str, Any]]) -> Solved:
@@ -120,18 +145,8 @@ def imap_solve(
         return
     if any(t[2].get("progress") is not None for t in tasks):
         raise SolverError("a progress callback runs in this process only: use jobs=1 with it")
-    ctx = multiprocessing.get_context("spawn")
-    pool = ctx.Pool(n_jobs, initializer=_worker_start)
-    finished = False
-    try:
+    with worker_pool(n_jobs) as pool:
         yield from pool.imap(_work, tasks, chunksize=1)
-        finished = True
-    finally:
-        if finished:
-            pool.close()
-        else:
-            pool.terminate()  # an error, Ctrl-C or an abandoned iterator
-        pool.join()
 
 
 def solve_many(
