@@ -3,7 +3,7 @@
 Run::
 
     .venv/bin/python bench/parallel.py [--models M1,M2,...] [--copies 1]
-        [--timeout 5] [--jobs 1,2] [--json]
+        [--timeout 5] [--jobs 1,2] [--cluster local|auto|HOST:PORT] [--json]
 
 Solves the benchmark models of ``../shared/models`` (default: eight of the
 mid-sized ones and the small ones that take longest to close, each
@@ -15,7 +15,11 @@ SARSOP on the work clock for ``--timeout`` work-seconds each, once per
 result equals the ``jobs=1`` one (alpha vectors, actions and bounds: it
 must, the work clock makes a solve independent of the process).  The
 ``jobs=1`` batch runs in this process; the others start their workers
-(``spawn``) inside the timed span, as an experiment does.
+(``spawn``) inside the timed span, as an experiment does.  With
+``--cluster``, every worker count above one runs a second time on that Ray
+cluster (:func:`planners.solvers.parallel.use_cluster`; backend ``ray``),
+its actors started inside the timed span too; connecting to the cluster
+(or starting the local instance) is timed apart, as ``connect_s``.
 """
 
 from __future__ import annotations
@@ -53,19 +57,25 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--copies", type=int, default=1)
     ap.add_argument("--timeout", type=float, default=5.0, help="work-seconds per solve")
     ap.add_argument("--jobs", default="1,2", help="comma-separated worker counts (1 first)")
+    ap.add_argument("--cluster", default=None, metavar="ADDRESS",
+                    help="also run each worker count above one on this Ray cluster")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
 
     from engine.formats import load_model
-    from planners.solvers.parallel import available_cores, solve_many
+    from planners.solvers.parallel import available_cores, solve_many, use_cluster
 
     names = [n.strip() for n in args.models.split(",") if n.strip()]
     models = [load_model(Path(args.folder) / n) for n in names] * args.copies
     counts = [int(j) for j in args.jobs.split(",")]
     if counts[0] != 1:
         counts.insert(0, 1)
-    rows, base, ref = [], None, None
-    for jobs in counts:
+    rows: list[dict] = []
+    base: float | None = None
+    ref: list | None = None
+
+    def measure(jobs: int, backend: str, connect: float | None = None) -> None:
+        nonlocal base, ref
         t0 = time.perf_counter()
         out = solve_many(models, "sarsop", jobs=jobs, timeout=args.timeout, clock="work", seed=0)
         wall = time.perf_counter() - t0
@@ -79,25 +89,40 @@ def main(argv: list[str] | None = None) -> int:
         )
         rows.append({
             "jobs": jobs,
+            "backend": backend if jobs > 1 else "none",
             "workers": min(jobs, len(models)) if jobs > 1 else 0,  # 0: in this process
             "models": len(models),
             "wall_s": wall,
             "solve_s_sum": sum(s.seconds for s in out),
             "speedup": base / wall,
             "same_as_jobs_1": same,
+            "connect_s": connect,
         })
+
+    for jobs in counts:
+        measure(jobs, "processes")
+    if args.cluster:
+        t0 = time.perf_counter()
+        with use_cluster(args.cluster):
+            connect = time.perf_counter() - t0
+            for jobs in counts[1:]:
+                measure(jobs, "ray", connect)
     meta = {"machine": platform.platform(), "python": platform.python_version(),
             "cores": available_cores(), "timeout_work_s": args.timeout,
-            "models": names, "copies": args.copies}
+            "models": names, "copies": args.copies, "cluster": args.cluster}
     if args.json:
         print(json.dumps({"meta": meta, "rows": rows}))
     else:
         print(f"{len(models)} solves of {args.timeout:g} work-s each; "
               f"{meta['cores']} cores; {meta['machine']}")
-        print(f"{'jobs':>4}  {'wall s':>8}  {'sum of solves s':>15}  {'speed-up':>8}  same")
+        print(f"{'jobs':>4}  {'backend':>9}  {'wall s':>8}  {'sum of solves s':>15}  "
+              f"{'speed-up':>8}  same")
         for r in rows:
-            print(f"{r['jobs']:>4}  {r['wall_s']:>8.2f}  {r['solve_s_sum']:>15.2f}  "
-                  f"{r['speedup']:>8.2f}  {r['same_as_jobs_1']}")
+            print(f"{r['jobs']:>4}  {r['backend']:>9}  {r['wall_s']:>8.2f}  "
+                  f"{r['solve_s_sum']:>15.2f}  {r['speedup']:>8.2f}  {r['same_as_jobs_1']}")
+        if args.cluster:
+            print(f"(connecting to the Ray cluster `{args.cluster}`: "
+                  f"{rows[-1]['connect_s']:.2f} s, not in the rows' wall times)")
     return 0 if all(r["same_as_jobs_1"] for r in rows) else 1
 
 

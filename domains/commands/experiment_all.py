@@ -35,7 +35,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from domains.commands.options import jobs_count
+from domains.commands.options import add_cluster_option, jobs_count
 from engine.commands._options import output_folder, positive_float, seed
 
 __all__ = ["PARTS", "Part", "add_arguments", "commands", "run_experiment"]
@@ -97,6 +97,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--jobs", "-j", type=jobs_count, default=1, metavar="N",
                    help="worker processes for the solves of the parts that take --jobs, "
                    "or `auto` for one per core (default 1; the numbers do not change)")
+    add_cluster_option(p)
     p.add_argument("--dry-run", action="store_true",
                    help="print the commands and run nothing")
 
@@ -117,7 +118,8 @@ def _selected(only: str | None) -> list[Part]:
 
 
 def commands(parts: list[Part], *, seed: int, out: Path, data: Path | None,
-             scale: float, jobs: int = 1) -> list[tuple[Part, list[str]]]:
+             scale: float, jobs: int | str = 1, cluster: str | None = None
+             ) -> list[tuple[Part, list[str]]]:
     """The ``kbsdm`` argument lists of ``parts`` (without the program name)."""
     if not scale > 0:
         from engine.errors import EngineError
@@ -132,8 +134,10 @@ def commands(parts: list[Part], *, seed: int, out: Path, data: Path | None,
             argv += ["--data", str(data / "mpi" if part.data == "mpi" else data)]
         if part.policies:
             argv += ["--policies", str(out / "policies" / part.name)]
-        if part.jobs and jobs > 1:
+        if part.jobs and jobs != 1:
             argv += ["--jobs", str(jobs)]
+        if part.jobs and cluster:
+            argv += ["--cluster", cluster]
         runs.append((part, argv))
     return runs
 
@@ -162,7 +166,7 @@ def run_experiment(args: argparse.Namespace) -> int:
     out = Path(args.out)
     data = Path(args.data) if args.data else None
     runs = commands(_selected(args.only), seed=args.seed, out=out, data=data, scale=args.scale,
-                    jobs=args.jobs)
+                    jobs=args.jobs, cluster=args.cluster)
     if args.dry_run:
         for _, argv in runs:
             print(shlex.join(["kbsdm", *argv]))

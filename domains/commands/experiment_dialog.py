@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from domains import SOLVE_CLOCK
-from domains.commands.options import add_jobs_option, add_run_options
+from domains.commands.options import add_jobs_option, add_run_options, runs_workers
 from engine.commands import _json
 from engine.commands._options import (
     non_negative_int,
@@ -197,6 +197,7 @@ def make_policy(args: argparse.Namespace):  # a planners.dialog Policy
     return SizeSwitchPolicy(offline, online, args.max_offline_states)
 
 
+@runs_workers
 def run_experiment(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from domains.commands.options import add_jobs_option, add_run_options
+from domains.commands.options import add_jobs_option, add_run_options, runs_workers
 from engine.commands._options import output_folder
 
 
@@ -88,6 +88,7 @@ def _levels(text: str) -> list[int]:
     return sorted(set(levels))
 
 
+@runs_workers
 def run_experiment(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 

@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from domains import SHARED_DATA
-from domains.commands.options import add_jobs_option, add_run_options
+from domains.commands.options import add_jobs_option, add_run_options, runs_workers
 from engine.commands import _json
 from engine.commands._options import folder_problem, non_negative_int, positive_float, seed
 from engine.errors import EngineError
@@ -175,6 +175,7 @@ def _query(args: argparse.Namespace) -> int:
     return 0
 
 
+@runs_workers
 def run_experiment(args: argparse.Namespace) -> int:
     """The held-out experiment (or the super-MOMDP one): a table or JSON lines."""
     from tqdm import tqdm

@@ -10,18 +10,21 @@ seed gives the same numbers on any machine.
 from __future__ import annotations
 
 import argparse
+import functools
+from collections.abc import Callable
+from contextlib import AbstractContextManager
 
 from engine.commands._options import output_folder, positive_float, positive_int, seed
 
-__all__ = ["add_jobs_option", "add_run_options", "jobs_count", "positive_int"]
+__all__ = ["add_cluster_option", "add_jobs_option", "add_run_options", "cluster_address",
+           "jobs_count", "positive_int", "runs_workers", "workers_on"]
 
 
-def jobs_count(text: str) -> int:
-    """``--jobs``: a positive worker count, or ``auto`` (one per core this process may use)."""
-    from planners.solvers.parallel import available_cores
-
+def jobs_count(text: str) -> int | str:
+    """``--jobs``: a positive worker count, or ``auto`` (kept as ``"auto"``: one per core
+    this process may use, or every CPU of the cluster with ``--cluster``)."""
     if text.strip().lower() == "auto":
-        return available_cores()
+        return "auto"
     try:
         n = int(text)
     except ValueError:
@@ -31,13 +34,55 @@ def jobs_count(text: str) -> int:
     return n
 
 
+def cluster_address(text: str) -> str:
+    """``--cluster``: ``local``, ``auto``, ``HOST:PORT`` or ``ray://HOST:PORT``."""
+    form = text.strip()
+    if form in ("local", "auto") or form.startswith("ray://") or (
+        ":" in form and form.rsplit(":", 1)[1].isdigit() and form.rsplit(":", 1)[0]
+    ):
+        return form
+    raise argparse.ArgumentTypeError(
+        f"must be `local`, `auto`, HOST:PORT or ray://HOST:PORT, actual `{text}`"
+    )
+
+
 def add_jobs_option(p: argparse.ArgumentParser) -> None:
-    """``--jobs N``: solve independent models in N worker processes (the numbers do not change)."""
+    """``--jobs N`` and ``--cluster ADDRESS``: solve independent models in N worker
+    processes, here or on a Ray cluster (the numbers do not change)."""
     p.add_argument(
         "--jobs", "-j", type=jobs_count, default=1, metavar="N",
         help="solve independent models in N worker processes, or `auto` for one per core "
         "(default 1); work-clock solves give the same numbers with any N",
     )
+    add_cluster_option(p)
+
+
+def add_cluster_option(p: argparse.ArgumentParser) -> None:
+    """``--cluster ADDRESS``: the ``--jobs`` workers on a Ray cluster (needs Ray)."""
+    p.add_argument(
+        "--cluster", type=cluster_address, default=None, metavar="ADDRESS",
+        help="run the --jobs workers on a Ray cluster: `local` (a Ray instance started here), "
+        "`auto` (the cluster of RAY_ADDRESS or of `ray start --head`) or HOST:PORT of its head; "
+        "--jobs auto is then every CPU of the cluster (needs `pip install 'kbsdm[cluster]'`)",
+    )
+
+
+def workers_on(args: argparse.Namespace) -> AbstractContextManager[str]:
+    """The block that runs a command's worker pools where ``--cluster`` says (here by default)."""
+    from planners.solvers.parallel import use_cluster
+
+    return use_cluster(getattr(args, "cluster", None))
+
+
+def runs_workers(command: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
+    """A command that runs its ``--jobs`` worker pools where ``--cluster`` says."""
+
+    @functools.wraps(command)
+    def wrapped(args: argparse.Namespace) -> int:
+        with workers_on(args):
+            return command(args)
+
+    return wrapped
 
 
 def add_run_options(

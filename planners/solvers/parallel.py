@@ -13,6 +13,12 @@ clingo, ProbLog or torch threads) and each runs BLAS on one thread, so
 ``jobs`` workers use ``jobs`` cores.  ``jobs=1`` solves in this process,
 one model at a time as the results are asked for: the same code path as
 calling :func:`planners.solvers.solve` in a loop.
+
+Where one machine is not enough, :func:`use_cluster` runs the same worker
+pools on a Ray cluster instead (Ray's ``multiprocessing.Pool``: the same
+tasks, results in the same order, so the same numbers); ``jobs="auto"``
+is then every CPU of the cluster.  Ray is optional (``pip install
+'kbsdm[cluster]'``) and imported only there.
 """
 
 from __future__ import annotations
@@ -30,7 +36,8 @@ from engine.errors import SolverError
 from engine.model import POMDP
 from planners.solvers.base import SolveResult
 
-__all__ = ["Solved", "available_cores", "imap_solve", "resolve_jobs", "solve_many", "worker_pool"]
+__all__ = ["Solved", "available_cores", "cluster_cpus", "imap_solve", "resolve_jobs", "solve_many",
+           "use_cluster", "worker_pool"]
 
 
 class Solved(NamedTuple):
@@ -49,19 +56,22 @@ def available_cores() -> int:
 
 
 def resolve_jobs(jobs: int | str | None) -> int:
-    """``jobs`` as a worker count: ``None`` or ``1`` is one, ``"auto"`` or ``0`` every core."""
+    """``jobs`` as a worker count: ``None`` or ``1`` is one, ``"auto"`` or ``0`` every core
+    (every CPU of the cluster inside :func:`use_cluster`)."""
     if jobs is None:
         return 1
     if isinstance(jobs, str):
         if jobs.strip().lower() == "auto":
-            return available_cores()
+            return cluster_cpus() if _CLUSTER else available_cores()
         try:
             jobs = int(jobs)
         except ValueError:
             raise SolverError(f"jobs must be a positive integer or `auto`, actual `{jobs}`") from None
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 0:
         raise SolverError(f"jobs must be a positive integer or `auto`, actual `{jobs}`")
-    return available_cores() if jobs == 0 else jobs
+    if jobs == 0:
+        return cluster_cpus() if _CLUSTER else available_cores()
+    return jobs
 
 
 def _timed_solve(model: POMDP, solver: str, settings: dict[str, Any]) -> Solved:
@@ -99,16 +109,188 @@ def worker_pool(
     Each runs BLAS on one thread and leaves Ctrl-C to the parent, then calls
     ``initializer(*initargs)`` (a module-level function: it is pickled).
     Leaving the block, normally or by an error, Ctrl-C or an abandoned
-    iterator, terminates the workers.
+    iterator, terminates the workers.  Inside :func:`use_cluster` the
+    workers are Ray actors on the cluster's nodes, started the same way.
     """
-    pool = multiprocessing.get_context("spawn").Pool(
-        jobs, initializer=_start_worker, initargs=(initializer, initargs)
-    )
+    if _CLUSTER:
+        pool: Any = _RayPool(jobs, initializer, initargs)
+    else:
+        pool = multiprocessing.get_context("spawn").Pool(
+            jobs, initializer=_start_worker, initargs=(initializer, initargs)
+        )
     try:
         yield pool
     finally:
         pool.terminate()
         pool.join()
+
+
+#: The Ray cluster the worker pools run on (see :func:`use_cluster`), "" for none.
+_CLUSTER = ""
+
+
+def _import_ray() -> Any:
+    try:
+        import ray
+    except ImportError:
+        raise SolverError(
+            "running workers on a cluster needs Ray, which is not installed",
+            hint="pip install 'kbsdm[cluster]' (or pip install ray), then try again",
+        ) from None
+    return ray
+
+
+def cluster_cpus() -> int:
+    """The CPUs of the Ray cluster the worker pools run on (inside :func:`use_cluster`)."""
+    if not _CLUSTER:
+        raise SolverError("no cluster: cluster_cpus() is for use inside use_cluster()")
+    return max(1, int(_import_ray().cluster_resources().get("CPU", 1)))
+
+
+def _ship_dir() -> str:
+    """The checkout that holds this kbsdm (the folder of ``engine/``, ``planners/``, ``kb/``)."""
+    from pathlib import Path
+
+    return str(Path(__file__).resolve().parents[2])
+
+
+@contextmanager
+def use_cluster(address: str | None) -> Iterator[str]:
+    """Run the worker pools opened in this block on a Ray cluster; yields its address.
+
+    ``address``: ``"local"`` starts a Ray instance on this machine for the
+    block (one CPU per core); ``"auto"`` joins the cluster Ray finds
+    (``RAY_ADDRESS``, or one started with ``ray start --head`` here);
+    ``HOST:PORT`` or ``ray://HOST:PORT`` joins that one.  When joining, this
+    checkout (code and ``kb/``, without what ``.gitignore`` leaves out) is
+    shipped as the workers' working directory, so every node runs this
+    process's kbsdm; each node needs kbsdm's dependencies installed (the
+    same versions as here: the work clock's numbers are the same on every
+    machine only with the same numpy, scipy and BLAS).  ``None`` or ``""``:
+    no cluster (a plain block).  The connection is closed on leaving.
+    """
+    global _CLUSTER
+    if not address:
+        yield ""
+        return
+    if _CLUSTER:
+        raise SolverError(f"already running on the cluster at {_CLUSTER}")
+    ray = _import_ray()
+    form = address.strip()
+    kwargs: dict[str, Any] = dict(include_dashboard=False, log_to_driver=False,
+                                  configure_logging=False)
+    if form == "local":  # (a new instance even where one is running)
+        kwargs.update(address="local", num_cpus=available_cores())
+    else:
+        kwargs.update(address=form, runtime_env={"working_dir": _ship_dir()})
+    if ray.is_initialized():
+        raise SolverError("Ray is already connected in this process",
+                          hint="call ray.shutdown() first, or run the pools outside use_cluster()")
+    if form != "local":
+        _check_reachable(_find_auto() if form == "auto" else form, form)
+    import logging
+
+    # (Ray's note that .git and .venv stay out of the shipped checkout: as meant)
+    packing = logging.getLogger("ray._private.worker")
+    quiet = _DropMessage("is now ignored by default when packaging the working directory")
+    packing.addFilter(quiet)
+    try:
+        ray.init(**kwargs)
+    except (ConnectionError, ValueError, RuntimeError) as err:
+        raise SolverError(
+            f"cannot reach the Ray cluster at `{form}`: {str(err).splitlines()[0]}",
+            hint="`--cluster local` starts one on this machine; `ray start --head` starts one "
+            "that `--cluster auto` joins; or give the head node as HOST:PORT",
+        ) from None
+    finally:
+        packing.removeFilter(quiet)
+    _CLUSTER = form
+    try:
+        yield form
+    finally:
+        _CLUSTER = ""
+        ray.shutdown()
+
+
+class _DropMessage:
+    """A logging filter that drops the records whose message holds ``text``."""
+
+    def __init__(self, text: str) -> None:
+        self.text = text
+
+    def filter(self, record: Any) -> bool:
+        return self.text not in str(record.msg)
+
+
+def _find_auto() -> str:
+    """The address ``auto`` stands for: ``RAY_ADDRESS``, else the last ``ray start`` here."""
+    try:
+        from ray._private.services import canonicalize_bootstrap_address
+    except ImportError:  # pragma: no cover - (another Ray layout: leave it to ray.init)
+        return ""
+    try:
+        found = canonicalize_bootstrap_address("auto")
+    except (ConnectionError, ValueError):  # (Ray's message names its own flags)
+        found = None
+    if not found:
+        raise SolverError(
+            "no running Ray cluster found for `--cluster auto`: RAY_ADDRESS is not set "
+            "and no `ray start` ran on this machine",
+            hint="start one with `ray start --head` (or set RAY_ADDRESS to its head node), "
+            "or use `--cluster local` to start Ray for this run only",
+        )
+    return str(found)
+
+
+def _check_reachable(address: str, given: str, seconds: float = 5.0) -> None:
+    """Refuse at once a head node that does not answer (Ray itself would wait for minutes).
+
+    ``address``: HOST:PORT or ray://HOST:PORT ("" to skip); ``given``: as the user wrote it.
+    """
+    import socket
+
+    if not address:
+        return
+    host, _, port = address.removeprefix("ray://").rpartition(":")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=seconds):
+            pass
+    except (OSError, ValueError) as err:
+        where = f"`{given}`" + (f" ({address})" if address != given else "")
+        raise SolverError(
+            f"cannot reach the Ray cluster at {where}: {err}",
+            hint="start its head with `ray start --head` (it prints the address), "
+            "or use `--cluster local` to start Ray on this machine",
+        ) from None
+
+
+class _RayPool:
+    """A worker pool of Ray actors with the interface :func:`worker_pool` yields.
+
+    Ray's ``multiprocessing.Pool`` runs the same tasks with the same
+    initializer; its ``imap`` hands a task's error back as a value
+    (``PoolTaskError``), which is raised here as the error the task raised.
+    """
+
+    def __init__(self, jobs: int, initializer: Callable[..., None] | None, initargs: tuple) -> None:
+        from ray.util.multiprocessing import Pool as RayPool
+
+        self._pool = RayPool(processes=jobs, initializer=_start_worker,
+                             initargs=(initializer, initargs))
+
+    def imap(self, func: Callable[[Any], Any], iterable: Any, chunksize: int = 1) -> Iterator[Any]:
+        from ray.util.multiprocessing.pool import PoolTaskError
+
+        for got in self._pool.imap(func, iterable, chunksize=chunksize):
+            if isinstance(got, PoolTaskError):
+                raise got.underlying
+            yield got
+
+    def terminate(self) -> None:
+        self._pool.terminate()
+
+    def join(self) -> None:
+        self._pool.join()
 
 
 def _work(task: tuple[POMDP, str, dict[str, Any]]) -> Solved:

@@ -24,3 +24,15 @@ def test_rows_compare_each_worker_count_with_one(capsys) -> None:
     assert all(r["models"] == 4 and r["same_as_jobs_1"] for r in rows)
     assert rows[0]["speedup"] == 1.0
     assert rows[1]["speedup"] == pytest.approx(rows[0]["wall_s"] / rows[1]["wall_s"], rel=1e-9)
+
+
+def test_a_cluster_adds_ray_rows_with_the_same_results(capsys) -> None:
+    if not (MODELS / "Tiger.pomdp").is_file():
+        pytest.skip("../shared/models is absent")
+    argv = ["--models", "Tiger.pomdp,cheese.95.POMDP", "--timeout", "0.2", "--jobs", "2",
+            "--cluster", "local", "--json"]
+    assert main(argv) == 0
+    rows = json.loads(capsys.readouterr().out)["rows"]
+    assert [(r["jobs"], r["backend"]) for r in rows] == [(1, "none"), (2, "processes"), (2, "ray")]
+    assert all(r["same_as_jobs_1"] for r in rows)
+    assert rows[2]["connect_s"] > 0 and rows[0]["connect_s"] is None

@@ -6,7 +6,7 @@ import argparse
 
 import pytest
 
-from domains.commands.options import add_jobs_option, add_run_options, positive_int
+from domains.commands.options import add_jobs_option, add_run_options, cluster_address, positive_int
 
 
 def test_positive_int_accepts_whole_numbers_from_one():
@@ -21,13 +21,30 @@ def test_positive_int_refuses_with_the_reason(text, message):
 
 
 def test_jobs_option_takes_counts_and_auto():
-    from planners.solvers.parallel import available_cores
+    from planners.solvers.parallel import available_cores, resolve_jobs
 
     p = argparse.ArgumentParser()
     add_jobs_option(p)
     assert p.parse_args([]).jobs == 1
     assert p.parse_args(["--jobs", "3"]).jobs == 3 and p.parse_args(["-j", "2"]).jobs == 2
-    assert p.parse_args(["--jobs", "auto"]).jobs == available_cores()
+    # `auto` stays a word: resolve_jobs makes it this machine's cores, or the
+    # cluster's CPUs with --cluster
+    assert p.parse_args(["--jobs", "auto"]).jobs == "auto"
+    assert resolve_jobs(p.parse_args(["--jobs", "auto"]).jobs) == available_cores()
+    for bad in ("0", "-2", "two"):
+        with pytest.raises(SystemExit):
+            p.parse_args(["--jobs", bad])
+
+
+def test_cluster_option_takes_the_forms_ray_joins():
+    p = argparse.ArgumentParser()
+    add_jobs_option(p)
+    assert p.parse_args([]).cluster is None
+    for form in ("local", "auto", "10.0.0.5:6379", "head.lab:6379", "ray://head.lab:10001"):
+        assert p.parse_args(["--cluster", form]).cluster == form
+    for bad in ("nowhere", "head.lab", ":6379", "head:port"):
+        with pytest.raises(argparse.ArgumentTypeError, match="must be `local`, `auto`"):
+            cluster_address(bad)
 
 
 def test_run_options_defaults_and_optional_parts():

@@ -95,6 +95,19 @@ def test_jobs_go_to_the_parts_that_solve_in_workers() -> None:
 
     for name in takes:  # each such command parses
         assert build_parser().parse_args(parser_runs[name]).jobs == 3
+    # `auto` and --cluster go on as given (the part resolves `auto` where it runs)
+    runs = dict((p.name, argv) for p, argv in
+                commands(list(PARTS), seed=0, out=Path("o"), data=None, scale=1, jobs="auto",
+                         cluster="head.lab:6379"))
+    for name, argv in runs.items():
+        if name in takes:
+            assert argv[-4:] == ["--jobs", "auto", "--cluster", "head.lab:6379"]
+            args = build_parser().parse_args(argv)
+            assert (args.jobs, args.cluster) == ("auto", "head.lab:6379")
+        else:
+            assert argv == plain[name]
+    args = build_parser().parse_args(["experiment", "all", "-j", "auto", "--cluster", "auto"])
+    assert (args.jobs, args.cluster) == ("auto", "auto")
 
 
 def test_unknown_part_is_named(capsys) -> None:

@@ -351,3 +351,27 @@ def test_trials_in_worker_processes_give_the_same_outcomes(setup: E.Setup, monke
     there = E.run(setup, 3, 4, extra_levels=(0, 1), jobs=2, progress=ticks.append)
     assert list(there) == list(here) and there == here
     assert sum(ticks) == 3 * 2 and ticks == [2, 1, 2, 1]  # 3 trials x 2 levels, per block
+
+
+def test_the_command_on_a_ray_cluster_prints_the_same_records(capsys) -> None:
+    # `--jobs 2 --cluster local`: the solves and the blocks of 50 trials run on
+    # a Ray instance's workers; the records are those of the run in this process
+    from pathlib import Path
+
+    from domains.search.data import SUBDIR
+    from engine.cli import main
+
+    shared = Path(__file__).resolve().parents[3].parent / "shared" / "data"
+    if not (shared / SUBDIR).is_dir():
+        pytest.skip("../shared/data/sarp_scene_graphs is absent")
+    argv = ["experiment", "search", "--trials", "60", "--seed", "2", "--rooms", "kitchen",
+            "--timeout", "0.3", "--extra-objects", "1", "--data", str(shared), "--json"]
+    assert main(argv) == 0
+    here = capsys.readouterr().out
+    assert main([*argv, "--jobs", "2", "--cluster", "local"]) == 0
+    there = capsys.readouterr().out
+    assert there == here
+    import json
+
+    levels = {json.loads(line)["condition"]["extra_objects"] for line in here.splitlines()}
+    assert levels == {0, 1}

@@ -1,6 +1,7 @@
 """planners/solvers imports only the model types, numpy and scipy (STYLE.md, module boundaries).
 
-(And threadpoolctl, which pins BLAS to one thread in work-clock solves.)
+(And threadpoolctl, which pins BLAS to one thread in work-clock solves, and
+Ray, which parallel.use_cluster imports to run worker pools on a cluster.)
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from pathlib import Path
 
 SOLVERS = Path(__file__).resolve().parents[3] / "planners" / "solvers"
 ALLOWED = ("engine.model", "engine.belief", "engine.errors", "engine.spaces", "planners.policy",
-           "planners.solvers", "numpy", "scipy", "torch", "threadpoolctl", "__future__")
+           "planners.solvers", "numpy", "scipy", "torch", "threadpoolctl", "ray", "__future__")
 STDLIB_OK = set(sys.stdlib_module_names)
 FORBIDDEN = ("clingo", "problog", "engine.compile", "engine.asp")
 
