@@ -115,14 +115,44 @@ def worker_pool(
     if _CLUSTER:
         pool: Any = _RayPool(jobs, initializer, initargs)
     else:
-        pool = multiprocessing.get_context("spawn").Pool(
-            jobs, initializer=_start_worker, initargs=(initializer, initargs)
-        )
+        with _main_not_rerun():
+            pool = multiprocessing.get_context("spawn").Pool(
+                jobs, initializer=_start_worker, initargs=(initializer, initargs)
+            )
     try:
         yield pool
     finally:
         pool.terminate()
         pool.join()
+
+
+@contextmanager
+def _main_not_rerun() -> Iterator[None]:
+    """Start spawned workers without re-running the caller's ``__main__``.
+
+    ``spawn`` normally re-imports the parent's main script in every worker,
+    so a script that calls :func:`solve_many` at its top level, without an
+    ``if __name__ == "__main__":`` guard, runs again in each worker, whose
+    own pool start then fails in bootstrapping; ``multiprocessing.Pool``
+    replaces the dead worker, and the parent waits forever (a script read
+    from standard input, ``python - < run.py``, fails the same way).
+    kbsdm's workers need nothing from ``__main__``: their tasks and
+    initializers are functions of kbsdm's modules, pickled by name.  So
+    while the workers start (all in ``Pool()``, in this thread) the main
+    module is a bare stand-in, which gives the workers no main script to
+    run; a function of the caller's script passed as a task then fails to
+    pickle at once instead of hanging.
+    """
+    import sys
+    import types
+
+    main = sys.modules.get("__main__")
+    sys.modules["__main__"] = types.ModuleType("__main__")
+    try:
+        yield
+    finally:
+        if main is not None:
+            sys.modules["__main__"] = main
 
 
 #: The Ray cluster the worker pools run on (see :func:`use_cluster`), "" for none.

@@ -88,3 +88,39 @@ def test_jobs_values() -> None:
     for bad in (-1, "x", 1.5, True):
         with pytest.raises(SolverError, match="positive integer or `auto`"):
             resolve_jobs(bad)
+
+
+_UNGUARDED = '''
+import sys
+sys.path.insert(0, {root!r})
+sys.path.insert(0, {tests!r})
+from tiger_model import tiger
+from planners.solvers.parallel import solve_many
+print("top level ran", flush=True)
+out = solve_many([tiger(), tiger(discount=0.9)], "sarsop", jobs=2, timeout=0.3, clock="work", seed=0)
+print("lowers", [round(s.result.lower, 6) for s in out])
+'''
+
+
+@pytest.mark.parametrize("how", ["file", "stdin"])
+def test_a_script_without_a_main_guard_is_not_rerun_by_the_workers(tmp_path, how) -> None:
+    # spawn re-imports the parent's main script in each worker: a script that
+    # calls solve_many at its top level (no `if __name__ == "__main__":`) ran
+    # again there, the nested pool start failed, and the parent waited forever
+    # (a script read from standard input too); kbsdm's workers start without it
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    here = Path(__file__).resolve()
+    code = _UNGUARDED.format(root=str(here.parents[3]), tests=str(here.parents[2]))
+    script = tmp_path / "run.py"
+    script.write_text(code)
+    argv = [sys.executable, str(script)] if how == "file" else [sys.executable, "-"]
+    done = subprocess.run(argv, input=None if how == "file" else code, capture_output=True,
+                          text=True, timeout=120, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.count("top level ran") == 1 and "Traceback" not in done.stderr
+    want = [round(solve(m, "sarsop", timeout=0.3, clock="work", seed=0).lower, 6)
+            for m in (tiger(), tiger(discount=0.9))]
+    assert f"lowers {want}" in done.stdout
