@@ -27,17 +27,16 @@ import multiprocessing
 import os
 import signal
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
-from multiprocessing.pool import Pool
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, Protocol
 
 from engine.errors import SolverError
 from engine.model import POMDP
 from planners.solvers.base import SolveResult
 
-__all__ = ["Solved", "available_cores", "cluster_cpus", "imap_solve", "resolve_jobs", "solve_many",
-           "use_cluster", "worker_pool"]
+__all__ = ["Solved", "WorkerPool", "available_cores", "cluster_cpus", "imap_solve", "resolve_jobs",
+           "solve_many", "use_cluster", "worker_pool"]
 
 
 class Solved(NamedTuple):
@@ -100,30 +99,91 @@ def _start_worker(initializer: Callable[..., None] | None, initargs: tuple) -> N
 _BLAS_LIMIT: Any = None
 
 
+class WorkerPool(Protocol):
+    """What :func:`worker_pool` yields: ordered ``imap`` over worker processes."""
+
+    def imap(self, func: Callable[[Any], Any], iterable: Iterable[Any],
+             chunksize: int = 1) -> Iterator[Any]: ...
+
+
 @contextmanager
 def worker_pool(
     jobs: int, initializer: Callable[..., None] | None = None, initargs: tuple = ()
-) -> Iterator[Pool]:
+) -> Iterator[WorkerPool]:
     """``jobs`` spawned worker processes, each started as every kbsdm worker is.
 
     Each runs BLAS on one thread and leaves Ctrl-C to the parent, then calls
     ``initializer(*initargs)`` (a module-level function: it is pickled).
-    Leaving the block, normally or by an error, Ctrl-C or an abandoned
-    iterator, terminates the workers.  Inside :func:`use_cluster` the
-    workers are Ray actors on the cluster's nodes, started the same way.
+    ``pool.imap(func, items)`` yields ``func(item)`` in the order of the
+    items, raising a task's error as the task raised it, and a
+    :class:`~engine.errors.SolverError` if a worker dies (killed by the
+    system, out of memory) instead of waiting for it.  Leaving the block,
+    normally or by an error, Ctrl-C or an abandoned iterator, terminates the
+    workers.  Inside :func:`use_cluster` the workers are Ray actors on the
+    cluster's nodes, started the same way.
     """
+    pool: _RayPool | _ProcessPool
     if _CLUSTER:
-        pool: Any = _RayPool(jobs, initializer, initargs)
+        pool = _RayPool(jobs, initializer, initargs)
     else:
-        with _main_not_rerun():
-            pool = multiprocessing.get_context("spawn").Pool(
-                jobs, initializer=_start_worker, initargs=(initializer, initargs)
-            )
+        pool = _ProcessPool(jobs, initializer, initargs)
     try:
         yield pool
     finally:
         pool.terminate()
         pool.join()
+
+
+class _ProcessPool:
+    """Spawned worker processes (``multiprocessing.Pool``) that notice a dead worker.
+
+    When a worker dies (killed by the system, out of memory), the pool
+    starts another and would wait for ever for the lost task; :meth:`imap`
+    looks at the workers each second it waits and raises instead.  The
+    workers start without the caller's ``__main__`` (:func:`_main_not_rerun`).
+    """
+
+    def __init__(self, jobs: int, initializer: Callable[..., None] | None, initargs: tuple) -> None:
+        self._jobs = jobs
+        with _main_not_rerun():
+            self._pool = multiprocessing.get_context("spawn").Pool(
+                jobs, initializer=_start_worker, initargs=(initializer, initargs)
+            )
+        # (the pool's own list of its processes: the only handle on them;
+        # it has been Pool._pool since Python 2.6)
+        self._started = list(getattr(self._pool, "_pool", []))
+
+    def imap(self, func: Callable[[Any], Any], iterable: Iterable[Any],
+             chunksize: int = 1) -> Iterator[Any]:
+        results = self._pool.imap(func, iterable, chunksize=chunksize)
+        while True:
+            try:
+                yield results.next(timeout=WATCH_SECONDS)
+            except StopIteration:
+                return
+            except multiprocessing.TimeoutError:
+                self._check_workers()
+
+    def _check_workers(self) -> None:
+        dead = [p for p in self._started if p.exitcode is not None]
+        if not dead:
+            return
+        codes = ", ".join(str(p.exitcode) for p in dead)
+        raise SolverError(
+            f"a worker process died (exit status {codes}) before its task was done",
+            hint="the system may have stopped it for memory (a negative status is the signal "
+            f"that ended it); try fewer workers than {self._jobs}, or --jobs 1",
+        )
+
+    def terminate(self) -> None:
+        self._pool.terminate()
+
+    def join(self) -> None:
+        self._pool.join()
+
+
+#: How often (seconds) a waiting :meth:`_ProcessPool.imap` checks that its workers live.
+WATCH_SECONDS = 1.0
 
 
 @contextmanager
@@ -134,14 +194,13 @@ def _main_not_rerun() -> Iterator[None]:
     so a script that calls :func:`solve_many` at its top level, without an
     ``if __name__ == "__main__":`` guard, runs again in each worker, whose
     own pool start then fails in bootstrapping; ``multiprocessing.Pool``
-    replaces the dead worker, and the parent waits forever (a script read
-    from standard input, ``python - < run.py``, fails the same way).
+    replaced the dead worker, and the parent waited forever (a script read
+    from standard input, ``python - < run.py``, failed the same way).
     kbsdm's workers need nothing from ``__main__``: their tasks and
     initializers are functions of kbsdm's modules, pickled by name.  So
-    while the workers start (all in ``Pool()``, in this thread) the main
-    module is a bare stand-in, which gives the workers no main script to
-    run; a function of the caller's script passed as a task then fails to
-    pickle at once instead of hanging.
+    while the workers start (in this thread, as the first tasks are handed
+    out) the main module is a bare stand-in, which gives the workers no main
+    script to run.
     """
     import sys
     import types

@@ -124,3 +124,20 @@ def test_a_script_without_a_main_guard_is_not_rerun_by_the_workers(tmp_path, how
     want = [round(solve(m, "sarsop", timeout=0.3, clock="work", seed=0).lower, 6)
             for m in (tiger(), tiger(discount=0.9))]
     assert f"lowers {want}" in done.stdout
+
+
+def test_a_worker_that_dies_is_an_error_not_a_wait() -> None:
+    # a worker killed mid-task (out of memory, a signal) used to leave the
+    # parent waiting for ever: multiprocessing.Pool starts a new worker and
+    # the lost task never comes back; now the wait notices the dead worker
+    import os
+    import time
+
+    from planners.solvers.parallel import WATCH_SECONDS, worker_pool
+
+    start = time.monotonic()
+    with pytest.raises(SolverError, match=r"a worker process died \(exit status 3\)") as err:
+        with worker_pool(2) as pool:
+            list(pool.imap(os._exit, [3]))  # (the task ends its worker with status 3)
+    assert "fewer workers than 2" in err.value.hint
+    assert time.monotonic() - start < 10 * WATCH_SECONDS + 10
