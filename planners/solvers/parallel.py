@@ -358,7 +358,8 @@ class _RayPool:
 
     Ray's ``multiprocessing.Pool`` runs the same tasks with the same
     initializer; its ``imap`` hands a task's error back as a value
-    (``PoolTaskError``), which is raised here as the error the task raised.
+    (``PoolTaskError``), which is raised here as the error the task raised,
+    and a dead actor's task as Ray's error, raised here as a SolverError.
     """
 
     def __init__(self, jobs: int, initializer: Callable[..., None] | None, initargs: tuple) -> None:
@@ -368,11 +369,20 @@ class _RayPool:
                              initargs=(initializer, initargs))
 
     def imap(self, func: Callable[[Any], Any], iterable: Any, chunksize: int = 1) -> Iterator[Any]:
+        from ray.exceptions import RayError
         from ray.util.multiprocessing.pool import PoolTaskError
 
         for got in self._pool.imap(func, iterable, chunksize=chunksize):
             if isinstance(got, PoolTaskError):
                 raise got.underlying
+            if isinstance(got, RayError):  # (a dead actor's task comes back as its error)
+                why = str(got).strip().splitlines()
+                raise SolverError(
+                    f"a worker on the Ray cluster died before its task was done: "
+                    f"{type(got).__name__}" + (f" ({why[0]})" if why else ""),
+                    hint="the node may have stopped it for memory; try fewer workers, "
+                    "or --jobs 1 (Ray's log on the node names the cause)",
+                )
             yield got
 
     def terminate(self) -> None:

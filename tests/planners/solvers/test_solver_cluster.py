@@ -68,6 +68,11 @@ def test_a_local_ray_instance_returns_the_in_process_solves(models) -> None:
         with pytest.raises(SolverError, match="already running on the cluster"):
             with use_cluster("local"):
                 pass
+        # a worker that dies mid-task: Ray hands its task back as an error value,
+        # raised here (not returned as if it were the task's result)
+        with pytest.raises(SolverError, match="a worker on the Ray cluster died"):
+            with worker_pool(2) as pool:
+                list(pool.imap(os._exit, [3]))
     _same_solves(models, there)
     assert str(remote.value) == str(here.value) and remote.value.hint == here.value.hint
     # left: the pools are local again, and a second cluster may be opened
