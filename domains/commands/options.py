@@ -12,12 +12,11 @@ from __future__ import annotations
 import argparse
 import functools
 from collections.abc import Callable
-from contextlib import AbstractContextManager
 
 from engine.commands._options import output_folder, positive_float, positive_int, seed
 
 __all__ = ["add_cluster_option", "add_jobs_option", "add_run_options", "cluster_address",
-           "jobs_count", "positive_int", "runs_workers", "workers_on"]
+           "jobs_count", "positive_int", "runs_workers"]
 
 
 def jobs_count(text: str) -> int | str:
@@ -67,19 +66,14 @@ def add_cluster_option(p: argparse.ArgumentParser) -> None:
     )
 
 
-def workers_on(args: argparse.Namespace) -> AbstractContextManager[str]:
-    """The block that runs a command's worker pools where ``--cluster`` says (here by default)."""
-    from planners.solvers.parallel import use_cluster
-
-    return use_cluster(getattr(args, "cluster", None))
-
-
 def runs_workers(command: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
-    """A command that runs its ``--jobs`` worker pools where ``--cluster`` says."""
+    """A command that runs its ``--jobs`` worker pools where ``--cluster`` says (here by default)."""
 
     @functools.wraps(command)
     def wrapped(args: argparse.Namespace) -> int:
-        with workers_on(args):
+        from planners.solvers.parallel import use_cluster
+
+        with use_cluster(getattr(args, "cluster", None)):
             return command(args)
 
     return wrapped
