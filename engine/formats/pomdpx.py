@@ -343,7 +343,6 @@ class _Reader:
 
     # -- tables -------------------------------------------------------------------
     def table(self, node: _Node, probability: bool) -> _Table:
-        span = self.span(node.line)
         var_node = node.one("Var", self.path)
         par_node = node.one("Parent", self.path)
         prm = node.one("Parameter", self.path)

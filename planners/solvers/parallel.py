@@ -360,21 +360,41 @@ class _RayPool:
     initializer; its ``imap`` hands a task's error back as a value
     (``PoolTaskError``), which is raised here as the error the task raised,
     and a dead actor's task as Ray's error, raised here as a SolverError.
+    Its actors reserve no CPU by default, so Ray may put them all on one
+    node, the head's included (kept free with ``ray start --head
+    --num-cpus 0``); here each reserves one, so they spread over the nodes
+    that have CPUs, one worker per CPU at most (more are refused: Ray would
+    refuse them too, with a traceback).
     """
 
     def __init__(self, jobs: int, initializer: Callable[..., None] | None, initargs: tuple) -> None:
         from ray.util.multiprocessing import Pool as RayPool
 
+        cpus = cluster_cpus()
+        if jobs > cpus:
+            raise SolverError(
+                f"{jobs} workers asked for on a Ray cluster of {cpus} CPUs",
+                hint=f"use --jobs auto (one worker per CPU of the cluster) or at most {cpus}",
+            )
         self._pool = RayPool(processes=jobs, initializer=_start_worker,
-                             initargs=(initializer, initargs))
+                             initargs=(initializer, initargs),
+                             ray_remote_args={"num_cpus": 1})
 
     def imap(self, func: Callable[[Any], Any], iterable: Any, chunksize: int = 1) -> Iterator[Any]:
-        from ray.exceptions import RayError
+        from ray.exceptions import RayError, RayTaskError
         from ray.util.multiprocessing.pool import PoolTaskError
 
         for got in self._pool.imap(func, iterable, chunksize=chunksize):
             if isinstance(got, PoolTaskError):
                 raise got.underlying
+            if isinstance(got, RayTaskError):  # (Ray could not run the task: its own error)
+                lines = [x.strip() for x in str(got).splitlines() if x.strip(" ^")]
+                raise SolverError(
+                    f"a task could not run on the Ray cluster: {lines[-1] if lines else type(got).__name__}",
+                    hint="the workers run the checkout shipped from here: what they run must "
+                    "be importable there (a function of a module of this checkout, or of "
+                    "the script that is running)",
+                )
             if isinstance(got, RayError):  # (a dead actor's task comes back as its error)
                 why = str(got).strip().splitlines()
                 raise SolverError(

@@ -1726,7 +1726,6 @@ class _Run:
     # -- sampling -----------------------------------------------------------
     def trial(self, eps: float, by_lower: bool = False) -> None:
         k, gd = self.k, self.k.discount
-        O = k.O
         n = root = self.pick_root()
         lo_t = self.lower_at(n) if len(self.roots) > 1 else self.root_bounds()[0]
         up_t = lo_t + eps

@@ -7,7 +7,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-import pytest
 from tiger_model import tiger
 
 from engine.cli import main

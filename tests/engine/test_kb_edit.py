@@ -10,7 +10,6 @@ from pathlib import Path
 import pytest
 
 import engine.files
-from engine import kb_edit
 from engine.asp import AspProgram
 from engine.errors import EngineError, KBSyntaxError, UnknownName
 from engine.kb_edit import (

@@ -4,9 +4,10 @@ The reference is the same solve in this process, as for the local worker
 processes: a work-clock solve depends only on the model and its settings,
 so Ray's workers must return the same alpha vectors, actions and bounds, in
 the order of the models.  Two clusters are used: a Ray instance started by
-``use_cluster("local")``, and a head node started apart with ``ray start
---head`` and joined by its address (the path a real cluster takes, with this
-checkout shipped as the workers' working directory).
+``use_cluster("local")``, and two nodes started apart with ``ray start``, a
+head without CPUs and a worker node, joined by the head's address (the path
+a real cluster takes: this checkout shipped as the workers' working
+directory, the work placed on the nodes with CPUs).
 """
 
 from __future__ import annotations
@@ -87,9 +88,28 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+def _ray_node(args: list[str], temp: str) -> subprocess.Popen:
+    ray_cli = Path(sys.executable).with_name("ray")
+    env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0"}
+    return subprocess.Popen(
+        [str(ray_cli), "start", "--block", *args, f"--temp-dir={temp}"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env, start_new_session=True,
+    )
+
+
+def _stop(node: subprocess.Popen) -> None:
+    node.terminate()  # (--block: ray stops the node's processes on SIGTERM)
+    try:
+        node.wait(timeout=30)
+    except subprocess.TimeoutExpired:
+        node.kill()
+
+
 @pytest.fixture
-def head_node():
-    """A Ray head node of two CPUs in its own processes, as `ray start --head` makes one.
+def two_nodes():
+    """A Ray cluster of two nodes in their own processes, as `ray start` makes them:
+    a head node with no CPUs (as Ray advises for a cluster's head) and a worker
+    node of two CPUs joined to it; yields the head's address.
 
     (Its own short temporary folder: a user's /tmp/ray, and the pointer there to
     their last `ray start`, stay untouched; Ray's socket paths must stay short.)
@@ -99,13 +119,9 @@ def head_node():
 
     temp = tempfile.mkdtemp(prefix="kray", dir="/tmp")
     port = _free_port()
-    ray_cli = Path(sys.executable).with_name("ray")
-    env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0"}
-    head = subprocess.Popen(
-        [str(ray_cli), "start", "--head", "--block", "--num-cpus", "2", f"--port={port}",
-         "--include-dashboard=false", "--disable-usage-stats", f"--temp-dir={temp}"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env, start_new_session=True,
-    )
+    head = _ray_node(["--head", "--num-cpus", "0", f"--port={port}", "--include-dashboard=false",
+                      "--disable-usage-stats"], temp)
+    worker = None
     try:
         deadline = time.monotonic() + 60
         while True:
@@ -116,26 +132,56 @@ def head_node():
                 if time.monotonic() > deadline or head.poll() is not None:
                     pytest.fail("the Ray head node did not start")
                 time.sleep(0.5)
+        worker = _ray_node([f"--address=127.0.0.1:{port}", "--num-cpus", "2"], temp)
         yield f"127.0.0.1:{port}"
     finally:
-        head.terminate()  # (--block: ray stops the node's processes on SIGTERM)
-        try:
-            head.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            head.kill()
+        if worker is not None:
+            _stop(worker)
+        _stop(head)
         shutil.rmtree(temp, ignore_errors=True)
 
 
-def test_joining_a_head_node_ships_this_checkout_and_gives_the_same_solves(models, head_node) -> None:
-    with use_cluster(head_node):
-        assert cluster_cpus() == 2
+def _node_and_folder(_: object) -> tuple[str, str]:
+    import ray
+
+    return ray.get_runtime_context().get_node_id(), os.path.realpath(".")
+
+
+def test_a_two_node_cluster_runs_this_checkout_on_its_worker_node(models, two_nodes) -> None:
+    import ray
+
+    with use_cluster(two_nodes):
+        deadline = time.monotonic() + 60  # (the worker node joins the head a few seconds late)
+        while ray.cluster_resources().get("CPU", 0) < 2:
+            assert time.monotonic() < deadline, "the worker node did not join the head"
+            time.sleep(0.5)
+        here = ray.get_runtime_context().get_node_id()  # (this driver's node: the head)
+        assert cluster_cpus() == 2 and resolve_jobs("auto") == 2
         there = solve_many(models, "sarsop", jobs="auto", **SETTINGS)
-        with worker_pool(1) as pool:
-            where = next(pool.imap(os.path.realpath, ["."]))
+        # (a function of this test module, which the workers cannot import: sent by value)
+        ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
+        try:
+            with worker_pool(2) as pool:
+                ran = list(pool.imap(_node_and_folder, range(6)))
+        finally:
+            ray.cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
+        # what the workers cannot import is named, not taken for a dead worker
+        with pytest.raises(SolverError, match="a task could not run on the Ray cluster: "
+                           "ModuleNotFoundError"):
+            with worker_pool(1) as pool:
+                list(pool.imap(_node_and_folder, range(1)))
+        # one worker per CPU at most (Ray itself refuses more, with a traceback)
+        with pytest.raises(SolverError, match="3 workers asked for on a Ray cluster of 2 CPUs"):
+            with worker_pool(3):
+                pass
     _same_solves(models, there)
-    # the workers ran in the shipped copy of this checkout (Ray's working_dir), not here
-    assert Path(where) != ROOT and (Path(where) / "planners" / "solvers" / "parallel.py").is_file()
-    assert (Path(where) / "kb").is_dir() and not (Path(where) / ".venv").exists()
+    # every task ran on the worker node (each worker holds one of its CPUs; the
+    # head has none), in the shipped copy of this checkout (Ray's working_dir)
+    nodes = {node for node, _ in ran}
+    assert len(nodes) == 1 and here not in nodes
+    for _, where in ran:
+        assert Path(where) != ROOT and (Path(where) / "planners" / "solvers" / "parallel.py").is_file()
+        assert (Path(where) / "kb").is_dir() and not (Path(where) / ".venv").exists()
 
 
 def test_an_unreachable_cluster_is_refused_at_once() -> None:
