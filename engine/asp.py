@@ -699,11 +699,16 @@ class AspProgram:
                 internal = candidate
         self._messages.clear()
         try:
-            self._ctl.ground(ground_parts)
+            _ground_interruptibly(self._ctl, ground_parts)
         except RuntimeError as exc:
             # clingo's control is in an undefined state after a failed ground.
             self._broken = self._error(KBGroundingError, str(exc), internal)
             raise self._broken from None
+        except KeyboardInterrupt:
+            self._broken = KnowledgeError(
+                "grounding was interrupted (Ctrl-C); the grounder runs on in the "
+                "background until it ends, clingo cannot stop it")
+            raise
         self._flush_warnings(internal)
         if any(name == "base" for name, _ in parts):
             self._grounded = True
@@ -984,6 +989,55 @@ class AspProgram:
         )
 
 
+#: the end flags of groundings left running after Ctrl-C (see :func:`_ground_interruptibly`)
+_LEFT_RUNNING: list[threading.Event] = []
+
+
+def grounding_in_background() -> bool:
+    """Whether an interrupted grounding still runs (see :func:`_ground_interruptibly`).
+
+    A process must then end with ``os._exit``: a normal exit tears clingo's
+    library down under the grounder, which crashes (a segmentation fault).
+    """
+    return any(not done.is_set() for done in _LEFT_RUNNING)
+
+
+def _ground_interruptibly(ctl: clingo.Control, parts: list[tuple[str, list[clingo.Symbol]]]) -> None:
+    """``ctl.ground(parts)``, with Ctrl-C heard while it runs.
+
+    Python runs its Ctrl-C handler only between its own steps, so during one
+    long call into clingo's grounder (minutes on a large program) Ctrl-C
+    would wait for the grounder.  The grounder runs in a helper thread
+    (clingo releases the interpreter while it works) and this thread waits
+    for it, so KeyboardInterrupt is raised here at once.  Clingo has no way
+    to stop a grounding: the helper then runs on to its end, with the
+    control left to it (the caller marks it unusable), and the program's
+    entry ends the process past it (:func:`grounding_in_background`).
+    (The wait is on an event, not ``Thread.join``: a join that Ctrl-C
+    interrupts may mark the thread as ended while it still runs.)
+    """
+    failed: list[BaseException] = []
+    done = threading.Event()
+
+    def run() -> None:
+        try:
+            ctl.ground(parts)
+        except BaseException as exc:  # (raised in the caller's thread below)
+            failed.append(exc)
+        finally:
+            done.set()
+
+    threading.Thread(target=run, name="kbsdm-ground", daemon=True).start()
+    try:
+        while not done.wait(0.05):
+            pass
+    except KeyboardInterrupt:
+        _LEFT_RUNNING[:] = [d for d in _LEFT_RUNNING if not d.is_set()] + [done]
+        raise
+    if failed:
+        raise failed[0]
+
+
 def _cancel(handle: clingo.SolveHandle) -> None:
     """Stop an asynchronous search for good.
 
@@ -1008,11 +1062,18 @@ def _order(internal: str) -> int:
 
 def _check_query_safety(rule: str, body: str, lead: int = 0) -> None:
     """Ground the query rule alone, so an unsafe query never reaches (and
-    breaks) the long-lived control.  Safety is syntactic: no facts needed."""
+    breaks) the long-lived control.  Safety is syntactic: no facts needed.
+
+    The rule is checked with ``#false`` added to its body: clingo checks its
+    safety as before and then drops it without instantiating it, where the
+    rule alone could take as long as the query itself (``X = 1..700, Y =
+    1..700, ...``: 40 s here, before the query's own grounding).  (``;``
+    ends a conditional literal's condition, where ``,`` would extend it.)
+    """
     messages: list[str] = []
     scratch = clingo.Control(logger=lambda _c, m: messages.append(m), message_limit=100)
     try:
-        scratch.add("base", [], rule)
+        scratch.add("base", [], f"{rule.removesuffix('.')}; #false.")
         scratch.ground([("base", [])])
     except RuntimeError:
         unsafe: list[str] = []

@@ -190,6 +190,28 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _run(args)
 
 
+def entry() -> int:
+    """The ``kbsdm`` program: :func:`main`, ended past a grounding left running.
+
+    After Ctrl-C during a long grounding the grounder runs on in a helper
+    thread (clingo cannot stop it), and a normal exit would tear clingo's
+    library down under it (a segmentation fault instead of exit status 130);
+    the process then ends at once, its output flushed.
+    """
+    status = main()
+    if "engine.asp" in sys.modules:
+        from engine.asp import grounding_in_background
+
+        if grounding_in_background():
+            for stream in (sys.stdout, sys.stderr):
+                try:
+                    stream.flush()
+                except (OSError, ValueError):
+                    pass
+            os._exit(status)
+    return status
+
+
 def _warning_printer(default: Callable[..., None]) -> Callable[..., None]:
     """``warnings.showwarning`` that prints an :class:`EngineWarning` as one diagnostic.
 
@@ -237,4 +259,4 @@ def _run(args: argparse.Namespace) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(entry())

@@ -512,6 +512,22 @@ class _Repl:
         self.last_error: EngineError | None = None
         self.done = False
 
+    def interrupted(self) -> None:
+        """Report a line cancelled by Ctrl-C (the session goes on).
+
+        Cancelled during grounding, the grounder runs on in the background
+        (clingo cannot stop it) with the program it was grounding, which is
+        then dropped: the next query grounds the files again.
+        """
+        self.err("interrupted")
+        if "engine.asp" in sys.modules:
+            from engine.asp import grounding_in_background
+
+            if grounding_in_background():
+                self.session._invalidate()
+                self.err("note: clingo's grounder cannot be stopped; it runs on in the background "
+                         "until it ends (quit to end it); the next query grounds the files again")
+
     def handle(self, line: str) -> None:
         """Run one input line; no error ends the session.
 
@@ -717,7 +733,7 @@ def run_repl(
             try:
                 repl.handle(line)
             except KeyboardInterrupt:
-                err("interrupted")
+                repl.interrupted()
             if repl.done:
                 break
         return 0
@@ -780,7 +796,7 @@ def _interactive(
         try:
             repl.handle(line)
         except KeyboardInterrupt:
-            err("interrupted")
+            repl.interrupted()
     return 0
 
 

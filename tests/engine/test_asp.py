@@ -391,6 +391,33 @@ def test_a_cancelled_hard_search_stops() -> None:
         signal.signal(signal.SIGINT, previous)
 
 
+def test_an_interrupted_grounding_stops_at_once_and_leaves_the_program_unusable() -> None:
+    """Ctrl-C during a long grounding (64 million rule instances, none true: about
+    4 s here, in little memory)."""
+    import _thread
+    import signal
+    import threading
+    import time
+
+    program = AspProgram()
+    program.add("p(1..400). q(X) :- p(X), p(Y), p(Z), X + Y + Z < 0.\n", label="triples.lp")
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    timer = threading.Timer(0.3, _thread.interrupt_main)
+    timer.start()
+    start = time.monotonic()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            program.ground()
+    finally:
+        timer.cancel()
+        signal.signal(signal.SIGINT, previous)
+    # heard at once, not after the grounder's end (before: only then)
+    assert time.monotonic() - start < 2.0
+    with pytest.raises(KnowledgeError, match="unusable") as err:
+        program.answer_sets(limit=1)
+    assert "grounding was interrupted" in str(err.value)
+
+
 # ------------------------------------------------ text clingo cannot read (D1, D9)
 # Reference behaviour: clingo names and numbers are ASCII and its integers
 # 32-bit.  Before this check, a non-ASCII name made clingo's Python binding

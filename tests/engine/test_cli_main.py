@@ -205,3 +205,41 @@ def test_engine_warnings_print_as_one_diagnostic(capsys) -> None:
     assert main(["check", str(Path(__file__).parents[2] / "kb" / "tiger")]) == 0
     assert warnings.showwarning is before
     capsys.readouterr()
+
+
+_INTERRUPT_WHILE_GROUNDING = """
+import _thread, signal, sys, threading, time
+from engine.cli import entry
+
+signal.signal(signal.SIGINT, signal.default_int_handler)  # (a runner may ignore SIGINT)
+
+def interrupt_once_grounding() -> None:
+    while not any(t.name == "kbsdm-ground" for t in threading.enumerate()):
+        time.sleep(0.01)
+    time.sleep(0.2)
+    _thread.interrupt_main()
+
+threading.Thread(target=interrupt_once_grounding, daemon=True).start()
+sys.argv = ["kbsdm", "query", sys.argv[1], "q(X)"]
+sys.exit(entry())
+"""
+
+
+def test_ctrl_c_while_grounding_ends_the_program_at_once_with_status_130(tmp_path: Path) -> None:
+    """Ctrl-C during a grounding of minutes (343 million rule instances, none
+    true): `interrupted` and status 130 at once, as for Ctrl-C anywhere else.
+    Before, Ctrl-C waited for the grounder; and with the grounder left running
+    in its thread a normal exit crashed (segmentation fault) in clingo's
+    teardown, which the entry now steps past."""
+    import subprocess
+    import sys
+    import time
+
+    kb = tmp_path / "big"
+    kb.mkdir()
+    (kb / "big.lp").write_text("p(1..700).\nq(X) :- p(X), p(Y), p(Z), X + Y + Z < 0.\n")
+    start = time.monotonic()
+    done = subprocess.run([sys.executable, "-c", _INTERRUPT_WHILE_GROUNDING, str(kb)],
+                          capture_output=True, text=True, timeout=120, cwd=REPO)
+    assert (done.returncode, done.stderr.strip(), done.stdout) == (130, "interrupted", "")
+    assert time.monotonic() - start < 10.0  # (the grounding alone: about 20 s here)

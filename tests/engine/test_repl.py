@@ -361,6 +361,18 @@ def test_repl_in_a_pseudo_terminal(kb: Path, tmp_path: Path) -> None:
         child.sendline("pigeon(12).")
         child.expect(START + r"yes\r\n")
         settle(child)
+        # Ctrl-C during a query's grounding (343 million instances, none true:
+        # about 40 s) cancels it too; the grounder runs on in the background,
+        # and the next query grounds the files again; the exit steps past it
+        child.sendline(r"X = 1..700, Y = 1..700, Z = 1..700, (X + Y + Z) \ 7 = 9.")
+        time.sleep(1.0)
+        child.sendcontrol("c")
+        child.expect("interrupted")
+        child.expect("the next query grounds the files again")
+        settle(child)
+        child.sendline("item(lamp).")
+        child.expect(START + r"yes\r\n")
+        settle(child)
         child.sendcontrol("d")
         child.expect(pexpect.EOF)
     finally:
