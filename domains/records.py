@@ -30,15 +30,29 @@ T = TypeVar("T")
 Metric = dict[str, float | int]
 
 
-def mean_metric(values: Sequence[float] | np.ndarray, level: float = 0.95) -> Metric:
-    """Mean of per-trial values with its Student-t confidence interval."""
+#: The range of a share of trials (success, accuracy): ``mean_metric(..., bounds=SHARE)``.
+SHARE = (0.0, 1.0)
+
+
+def mean_metric(values: Sequence[float] | np.ndarray, level: float = 0.95,
+                bounds: tuple[float, float] | None = None) -> Metric:
+    """Mean of per-trial values with its Student-t confidence interval.
+
+    ``bounds``: the range the metric cannot leave (:data:`SHARE` for a share
+    of 0/1 outcomes); the interval is clipped to it, where a few trials near
+    0 or 1 would reach past it (9 of 10: [0.67, 1.13] -> [0.67, 1]).  At
+    the README's trial counts the intervals lie inside and are unchanged.
+    """
     x = np.asarray(values, dtype=np.float64)
     if x.size == 0:
         raise ValueError("mean_metric: no values to summarise")
     mean, half = confidence_interval(x, level)
     if not np.isfinite(half):  # one trial: the interval is the point
         half = 0.0
-    return {"mean": float(mean), "ci_low": float(mean - half), "ci_high": float(mean + half), "n": int(x.size)}
+    low, high = float(mean - half), float(mean + half)
+    if bounds is not None:
+        low, high = max(low, bounds[0]), min(high, bounds[1])
+    return {"mean": float(mean), "ci_low": low, "ci_high": high, "n": int(x.size)}
 
 
 def bootstrap_metric(

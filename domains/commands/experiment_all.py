@@ -36,7 +36,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from domains.commands.options import add_cluster_option, jobs_count
-from engine.commands._options import output_folder, positive_float, seed
+from engine.commands._options import choice_list, output_folder, positive_float, seed
 
 __all__ = ["PARTS", "Part", "add_arguments", "commands", "run_experiment"]
 
@@ -92,7 +92,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="the shared data folder (default ../shared/data)")
     p.add_argument("--scale", type=positive_float, default=1.0,
                    help="multiply every run's trials (default 1: the README's counts)")
-    p.add_argument("--only", default=None, metavar="NAMES",
+    p.add_argument("--only", type=choice_list([x.name for x in PARTS], what="part"),
+                   default=None, metavar="NAMES",
                    help="comma-separated parts to run: " + ", ".join(x.name for x in PARTS))
     p.add_argument("--jobs", "-j", type=jobs_count, default=1, metavar="N",
                    help="worker processes for the solves of the parts that take --jobs, "
@@ -102,19 +103,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="print the commands and run nothing")
 
 
-def _selected(only: str | None) -> list[Part]:
-    from engine.errors import EngineError, did_you_mean
-
+def _selected(only: list[str] | None) -> list[Part]:
+    """The parts ``--only`` names (checked by its type), in the README's order."""
     if not only:
         return list(PARTS)
-    names = {x.name for x in PARTS}
-    wanted = [w.strip() for w in only.split(",") if w.strip()]
-    for w in wanted:
-        if w not in names:
-            raise EngineError(f"--only: no part `{w}`; the parts are "
-                              f"{', '.join(x.name for x in PARTS)}",
-                              hint=did_you_mean(w, sorted(names)))
-    return [x for x in PARTS if x.name in wanted]
+    return [x for x in PARTS if x.name in only]
 
 
 def commands(parts: list[Part], *, seed: int, out: Path, data: Path | None,

@@ -18,11 +18,17 @@ from domains import SOLVE_CLOCK
 from domains.commands.options import add_jobs_option, add_run_options, runs_workers
 from engine.commands import _json
 from engine.commands._options import (
+    choice_list,
     non_negative_int,
     output_folder,
     positive_int,
     probability,
 )
+
+
+#: The agents (``domains.dialog.experiment.AGENTS``, named here so that the
+#: command line checks them without loading the dialog domain).
+AGENTS = ("dual_track", "baseline_1", "baseline_2", "fixed_n")
 
 
 def kb_sizes(text: str) -> list[int]:
@@ -151,8 +157,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--agents",
-        default="dual_track,baseline_1,baseline_2,fixed_n",
-        help="comma-separated agents to run (default all four)",
+        type=choice_list(AGENTS, what="agent"),
+        default=list(AGENTS),
+        help=f"comma-separated agents of {', '.join(AGENTS)} (default all four)",
     )
     p.add_argument(
         "--models",
@@ -238,7 +245,7 @@ def run_experiment(args: argparse.Namespace) -> int:
             args.trials,
             args.seed,
             sizes,
-            [a.strip() for a in args.agents.split(",") if a.strip()],
+            args.agents,
             share_unknown=args.share_unknown,
             policy=lambda _size: planner,
             progress=progress,

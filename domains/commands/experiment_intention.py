@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from domains.commands.options import add_run_options
+from engine.commands._options import fraction, int_at_least, non_negative_int, positive_int
 
 __all__ = ["add_arguments", "run_experiment"]
 
@@ -37,22 +38,25 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     src = p.add_mutually_exclusive_group()
     src.add_argument("--data", metavar="DIR", default=None,
                      help="shared data folder or the folder with interposx.csv (default ../shared/data)")
-    src.add_argument("--synthetic", type=int, metavar="N", default=None,
+    src.add_argument("--synthetic", type=positive_int, metavar="N", default=None,
                      help="N synthetic walkers instead of the real trajectories (not a real-data result)")
     p.add_argument("--knowledge", nargs="+", default=["high"], choices=("high", "medium", "low"),
                    help="accuracy of the reasoner's knowledge; several run on the same people (default high)")
-    p.add_argument("--partial", nargs="+", type=float, default=[1.0], metavar="F",
+    p.add_argument("--partial", nargs="+", type=fraction, default=[1.0], metavar="F",
                    help="classify the first fraction F of each trajectory (e.g. 0.25; several allowed; default 1)")
     p.add_argument("--augment", action="store_true",
                    help="active data augmentation from no training data (Algorithms 2 and 3), per batch")
-    p.add_argument("--retrain-every", type=int, default=None, metavar="K",
+    p.add_argument("--retrain-every", type=positive_int, default=None, metavar="K",
                    help="with --augment: interactions between retrainings (default: augment_interactions in kb/intention/world/augment.lp)")
-    p.add_argument("--epochs", type=int, default=300, help="LSTM training epochs (default 300)")
-    p.add_argument("--folds", type=int, default=5, help="cross-validation folds (default 5)")
-    p.add_argument("--pseudocount", type=int, default=0,
+    p.add_argument("--epochs", type=positive_int, default=300,
+                   help="LSTM training epochs (default 300)")
+    p.add_argument("--folds", type=int_at_least(2), default=5,
+                   help="cross-validation folds, at least 2 (default 5)")
+    p.add_argument("--pseudocount", type=non_negative_int, default=0,
                    help="write (N+A)/(D+2A) classifier rates instead of N/D (default 0)")
     p.add_argument("--cache", default=None, metavar="DIR",
-                   help="cache of cross-validation outputs and generated rules (default out/cache/intention)")
+                   help="cache of cross-validation outputs and generated rules "
+                   "(default out/cache/intention of this checkout)")
 
 
 def _fmt(m: dict[str, Any], digits: int = 3) -> str:

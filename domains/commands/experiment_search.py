@@ -14,7 +14,11 @@ import argparse
 import sys
 
 from domains.commands.options import add_jobs_option, add_run_options, runs_workers
-from engine.commands._options import output_folder
+from engine.commands._options import choice_list, output_folder
+
+#: The room types of the data set (``domains.search.data.ROOM_SCENES``, named here
+#: so that the command line checks them without loading the search domain).
+ROOMS = ("kitchen", "living_room", "bedroom", "bathroom")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -23,12 +27,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_jobs_option(p)
     p.add_argument(
         "--rooms",
-        default="kitchen,living_room,bedroom,bathroom",
-        help="comma-separated room types (default all four)",
+        type=choice_list(ROOMS, what="room type"),
+        default=list(ROOMS),
+        help=f"comma-separated room types of {', '.join(ROOMS)} (default all four)",
     )
     p.add_argument(
         "--extra-objects",
-        default="0",
+        type=extra_object_levels,
+        default=[0],
         metavar="K",
         help="scaling levels: K runs 0..K extra objects, or a comma list "
         "such as 0,2,3 (default 0)",
@@ -73,17 +79,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _levels(text: str) -> list[int]:
-    from engine.errors import EngineError
-
+def extra_object_levels(text: str) -> list[int]:
+    """An argparse type for ``--extra-objects``: ``K`` is the levels 0..K, a
+    comma list (``0,2,3``) those levels; sorted, without repeats."""
     try:
         parts = [int(x) for x in text.split(",") if x.strip()]
     except ValueError:
-        raise EngineError(
-            f"--extra-objects must be integers, actual `{text}`"
+        raise argparse.ArgumentTypeError(
+            f"expected a whole number K or a comma list of them, got `{text}`"
         ) from None
     if not parts or any(k < 0 for k in parts):
-        raise EngineError(f"--extra-objects must be non-negative, actual `{text}`")
+        raise argparse.ArgumentTypeError(f"levels must be whole numbers of at least 0, got `{text}`")
     levels = list(range(parts[0] + 1)) if len(parts) == 1 else parts
     return sorted(set(levels))
 
@@ -94,12 +100,7 @@ def run_experiment(args: argparse.Namespace) -> int:
 
     from engine.commands._json import write_lines
     from domains.search.experiment import build_setup, plot, records, run, table
-    from engine.errors import EngineError
-
-    rooms = [r.strip() for r in args.rooms.split(",") if r.strip()]
-    if not rooms:
-        raise EngineError("--rooms names no room type")
-    levels = _levels(args.extra_objects)
+    rooms, levels = args.rooms, args.extra_objects
     if args.export_models:
         from domains.search.experiment import export_models
 

@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from engine.commands import _json
-from engine.commands._options import folder_problem, seed
+from engine.commands._options import folder_problem, int_at_least, positive_int, seed
 
 __all__ = ["register", "run"]
 
@@ -47,12 +47,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "(default: ../shared/data beside the repository)",
     )
     source.add_argument(
-        "--synthetic", type=int, metavar="N", help="use N synthetic walkers instead of data"
+        "--synthetic", type=positive_int, metavar="N", help="use N synthetic walkers instead of data"
     )
-    parser.add_argument("--folds", type=int, default=5, metavar="K", help="folds (default 5)")
+    parser.add_argument("--folds", type=int_at_least(2), default=5, metavar="K",
+                        help="folds, at least 2 (default 5)")
     parser.add_argument("--seed", type=seed, default=0, metavar="S", help="seed (default 0)")
     parser.add_argument(
-        "--epochs", type=int, default=300, metavar="E", help="training epochs (default 300)"
+        "--epochs", type=positive_int, default=300, metavar="E", help="training epochs (default 300)"
     )
     parser.add_argument("--hidden", type=int, default=100, metavar="H", help="LSTM units (100)")
     parser.add_argument("--batch-size", type=int, default=32, metavar="B", help="batch size (32)")

@@ -29,7 +29,14 @@ from typing import Any
 from domains import SHARED_DATA
 from domains.commands.options import add_jobs_option, add_run_options, runs_workers
 from engine.commands import _json
-from engine.commands._options import folder_problem, non_negative_int, positive_float, seed
+from engine.commands._options import (
+    folder_problem,
+    int_at_least,
+    non_negative_float,
+    non_negative_int,
+    positive_float,
+    seed,
+)
 from engine.errors import EngineError
 
 DEFAULT_DATA = SHARED_DATA / "mpi"
@@ -99,10 +106,11 @@ def add_arguments(exp: argparse.ArgumentParser) -> None:
         default="learned",
         help="learned on held-out folds (default) or the data's own confusion counts",
     )
-    exp.add_argument("--folds", type=int, default=4, help="object folds (default 4)")
+    exp.add_argument("--folds", type=int_at_least(2), default=4,
+                     help="object folds, at least 2 (default 4)")
     exp.add_argument(
         "--gap",
-        type=float,
+        type=non_negative_float,
         default=None,
         help="SARSOP target gap at b0 (default 1 %% of the report reward)",
     )
@@ -237,6 +245,11 @@ def run_experiment(args: argparse.Namespace) -> int:
                     progress=step,
                     **common,
                 )
+    # (the records first: a plot that fails must not lose them)
+    if args.json:
+        write_lines(records, sys.stdout)
+    else:
+        _print_table(args, records)
     if args.plot:
         from domains.objects.plots import agents_figure, super_figure
 
@@ -256,9 +269,10 @@ def run_experiment(args: argparse.Namespace) -> int:
                 f"{args.trials} trials",
             )
         print(f"wrote {path}", file=sys.stderr)
-    if args.json:
-        write_lines(records, sys.stdout)
-        return 0
+    return 0
+
+
+def _print_table(args: argparse.Namespace, records: list[dict]) -> None:
     print(
         f"{args.dataset}, {args.trials} trials per condition, seed {args.seed}, "
         f"perception {args.perception} (mean, 95 % CI)"
@@ -276,4 +290,3 @@ def run_experiment(args: argparse.Namespace) -> int:
             + " | ".join(cells)
             + " |"
         )
-    return 0

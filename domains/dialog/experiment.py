@@ -297,10 +297,11 @@ def summarise(
     ddof = 0) and ``batches`` -- the variability the original experiments
     reported (5 batches of 2000 dialogs in PR 4).
     """
-    from domains.records import bootstrap_metric, mean_metric
+    from domains.records import SHARE, bootstrap_metric, mean_metric
 
     out: dict[str, dict[str, float]] = {
-        k: mean_metric(v) for k, v in _per_trial(trials).items()
+        k: mean_metric(v, bounds=SHARE if k == "success" else None)
+        for k, v in _per_trial(trials).items()
     }
     outcomes = [_outcome(t) for t in trials]
     out["f1"] = bootstrap_metric(_f1, outcomes, rng, resamples=resamples)

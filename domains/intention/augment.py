@@ -196,7 +196,7 @@ def run_augmented(
 
     kb = _kb(config)
     settings = read_settings(kb)
-    k_every = retrain_every or settings.interactions
+    k_every = settings.interactions if retrain_every is None else retrain_every
     if config.trials < 1 or k_every < 1:
         raise EngineError("--trials and --retrain-every must be at least 1")
     dataset, source = load_trajectories(config)

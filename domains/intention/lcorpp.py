@@ -329,7 +329,7 @@ def summarize(
     ``interested`` is the positive class; a report that is not ``interested``
     (including no report at all) counts as negative.
     """
-    from domains.records import bootstrap_metric, mean_metric
+    from domains.records import SHARE, bootstrap_metric, mean_metric
 
     t = np.array([x == POSITIVE for x in truths])
     r = np.array([x == POSITIVE for x in reports])
@@ -344,7 +344,7 @@ def summarize(
         "precision": bootstrap_metric(stat(0), idx, seeds[1], resamples=resamples),
         "recall": bootstrap_metric(stat(1), idx, seeds[2], resamples=resamples),
         "cost": mean_metric(costs),
-        "accuracy": mean_metric((t == r).astype(float)),
+        "accuracy": mean_metric((t == r).astype(float), bounds=SHARE),
     }
 
 

@@ -62,7 +62,7 @@ from domains.objects.data import (
     load_confusion_counts,
     load_dataset,
 )
-from domains.records import mean_metric, record
+from domains.records import SHARE, mean_metric, record
 from planners.objects import (
     KB_DIR,
     Confusion,
@@ -356,7 +356,8 @@ def open_world(
 
 def _metrics(rows: list[tuple[float, ...]], names: Sequence[str]) -> dict[str, Any]:
     arr = np.array(rows, dtype=float)
-    return {m: mean_metric(arr[:, j]) for j, m in enumerate(names)}
+    return {m: mean_metric(arr[:, j], bounds=SHARE if m == "accuracy" else None)
+            for j, m in enumerate(names)}
 
 
 def run_objects(

@@ -71,6 +71,16 @@ def _int_at_least(text: str, low: int, must: str = "must be at least") -> int:
     return value
 
 
+def int_at_least(low: int) -> Callable[[str], int]:
+    """An argparse type: an integer of at least ``low`` (``--folds``: 2)."""
+
+    def parse(text: str) -> int:
+        return _int_at_least(text, low)
+
+    parse.__name__ = f"integer of at least {low}"  # (argparse's name for the type)
+    return parse
+
+
 def positive_int(text: str) -> int:
     """An argparse type: an integer of at least 1 (trial counts, episodes, depths)."""
     return _int_at_least(text, 1)
@@ -103,6 +113,14 @@ def non_negative_float(text: str) -> float:
     value = _finite_number(text)
     if value < 0:
         raise argparse.ArgumentTypeError(f"must be at least 0, got {text}")
+    return value
+
+
+def fraction(text: str) -> float:
+    """An argparse type: a share greater than 0 and at most 1 (a part of a track)."""
+    value = _finite_number(text)
+    if not 0.0 < value <= 1.0:
+        raise argparse.ArgumentTypeError(f"must lie in (0, 1], got {text}")
     return value
 
 

@@ -111,9 +111,12 @@ def test_jobs_go_to_the_parts_that_solve_in_workers() -> None:
 
 
 def test_unknown_part_is_named(capsys) -> None:
-    assert main(["experiment", "all", "--only", "serch", "--dry-run"]) != 0
+    # a usage error (status 2), with the parts and the near miss named
+    with pytest.raises(SystemExit) as stop:
+        main(["experiment", "all", "--only", "serch", "--dry-run"])
+    assert stop.value.code == 2
     err = capsys.readouterr().err
-    assert "no part `serch`" in err and "search" in err
+    assert "unknown part `serch`; choose from intention," in err and "`search`" in err
 
 
 def test_a_run_writes_records_and_a_summary_and_reports_a_failure(tmp_path, monkeypatch) -> None:

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from domains.records import bootstrap_metric, format_table, mean_metric, record, write_records
+from domains.records import SHARE, bootstrap_metric, format_table, mean_metric, record, write_records
 
 
 def test_mean_metric_matches_hand_computed_student_t() -> None:
@@ -19,6 +19,19 @@ def test_mean_metric_matches_hand_computed_student_t() -> None:
     assert m["ci_low"] == pytest.approx(2.0 - half, rel=1e-5)
     assert m["ci_high"] == pytest.approx(2.0 + half, rel=1e-5)
     assert m["n"] == 3
+
+
+def test_a_share_interval_is_clipped_to_0_1() -> None:
+    # 9 successes of 10: mean 0.9, sd sqrt(0.1 * 0.9 * 10 / 9) = 0.316228,
+    # t_{0.975, 9} = 2.262157 (table value): 0.9 -/+ 0.226216 = [0.673784, 1.126216]
+    outcomes = [1.0] * 9 + [0.0]
+    plain = mean_metric(outcomes)
+    assert plain["ci_high"] == pytest.approx(1.126216, rel=1e-5)
+    share = mean_metric(outcomes, bounds=SHARE)
+    assert share == {"mean": pytest.approx(0.9), "ci_low": pytest.approx(0.673784, rel=1e-5),
+                     "ci_high": 1.0, "n": 10}
+    # 1 of 10: the lower end stops at 0
+    assert mean_metric([1.0] + [0.0] * 9, bounds=SHARE)["ci_low"] == 0.0
 
 
 def test_mean_metric_of_one_value_is_a_point() -> None:

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import argparse
+
 import numpy as np
 import pytest
 
-from domains.commands.experiment_search import _levels
+from domains.commands.experiment_search import extra_object_levels
 from domains.search import experiment as E
 from domains.search.corpp import commonsense_rules, corpp_prior, map_trust
 from domains.search.data import Scene, VisualGenome
@@ -243,10 +245,11 @@ def test_scaling_model_grows_and_levels_parse() -> None:
     # |locations|**2 times the factor assignments, plus term.
     assert two.n_states - 1 == (base.n_states - 1) * 5**2
     assert two.n_actions == base.n_actions
-    assert _levels("3") == [0, 1, 2, 3]
-    assert _levels("0,2,2") == [0, 2]
-    with pytest.raises(EngineError):
-        _levels("x")
+    assert extra_object_levels("3") == [0, 1, 2, 3]
+    assert extra_object_levels("0,2,2") == [0, 2]
+    for bad in ("x", "-1", "1,-2", ""):
+        with pytest.raises(argparse.ArgumentTypeError):
+            extra_object_levels(bad)
 
 
 def test_report_time_splits_partition_the_reports(setup: E.Setup) -> None:
