@@ -49,6 +49,20 @@ HEADER_VERSION = 1
 #: miss 1 by up to ~1e-6; pomdp-solve accepts rows within 1e-5 the same way.
 READ_TOL = 1e-5
 
+#: The most values a space of a model file may count (``states: N``,
+#: ``<NumValues>``): each is a label in memory, and a flat model's arrays
+#: grow with their square; a count past it is refused, not a MemoryError.
+MAX_VALUES = 10_000_000
+
+
+def check_count(n: int, what: str, span: SourceSpan) -> None:
+    """Refuse a space of ``n`` values past :data:`MAX_VALUES` (``what``: e.g. ``states:``)."""
+    if n > MAX_VALUES:
+        raise ModelError(f"{what} counts {n} values, more than kbsdm's flat models hold "
+                         f"({MAX_VALUES:,})", span=span,
+                         hint="a model this large needs a factored or generative form "
+                         "(e.g. POMCP on a simulator)")
+
 _LEGAL = re.compile(r"[A-Za-z][A-Za-z0-9_\-]*\Z")
 
 

@@ -59,6 +59,7 @@ from engine.errors import ModelError, SourceSpan, UnknownName, did_you_mean
 from engine.files import write_atomic_text
 from engine.formats._common import (
     READ_TOL,
+    check_count,
     dump_header,
     legal_names,
     normalize_rows,
@@ -230,6 +231,7 @@ class _Parser:
             if not tokens:
                 raise ModelError(f"`{kw}:` needs a count or a list of names", span=self.span(line))
             if len(tokens) == 1 and tokens[0].isdigit():
+                check_count(int(tokens[0]), f"`{kw}:`", self.span(line))
                 labels = [str(i) for i in range(int(tokens[0]))]
                 if not labels:
                     raise ModelError(f"`{kw}:` must be at least 1", span=self.span(line))

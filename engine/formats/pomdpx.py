@@ -73,6 +73,7 @@ from engine.errors import ModelError, SourceSpan, UnknownName, did_you_mean
 from engine.files import write_atomic_text
 from engine.formats._common import (
     READ_TOL,
+    check_count,
     dump_header,
     legal_names,
     model_differences,
@@ -248,6 +249,7 @@ def _values(node: _Node, prefix: str, path: str) -> tuple[str, ...]:
         raise ModelError("<NumValues> must be an integer", span=SourceSpan(path, nv.line)) from None
     if n < 1:
         raise ModelError("<NumValues> must be at least 1", span=SourceSpan(path, nv.line))
+    check_count(n, "<NumValues>", SourceSpan(path, nv.line))
     return tuple(f"{prefix}{i}" for i in range(n))
 
 

@@ -217,6 +217,11 @@ def run(args: argparse.Namespace) -> int:
             f"cannot tell the policy format of `{args.output}` from its suffix",
             hint="use .npz (kbsdm) or .policy (SARSOP XML)",
         )
+    if args.output and Path(args.output).resolve() == Path(args.model).resolve():
+        raise EngineError(
+            f"-o {args.output} is the model file itself: the policy would replace the model",
+            hint="write the policy to another file, e.g. policy.npz",
+        )
     if args.initial_observed and args.solver != "sarsop":
         raise EngineError(
             f"--initial-observed applies to the sarsop solver, not `{args.solver}`",

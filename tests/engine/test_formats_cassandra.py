@@ -348,3 +348,11 @@ def test_a_binary_file_is_not_echoed_raw() -> None:
     assert text.startswith("b.pomdp:1: error: expected a statement")
     assert "\x1b" not in text and "\x07" not in text
     assert "found `\\x1b[2J\\x07zzz" in text and text.rstrip().endswith("...`")
+
+
+def test_a_count_past_what_a_flat_model_holds_is_refused_at_its_line() -> None:
+    # (before: a list of 10**14 labels, then a MemoryError traceback)
+    text = "discount: 0.95\nvalues: reward\nstates: 99999999999999\nactions: 2\nobservations: 2\n"
+    with pytest.raises(ModelError, match=r"`states:` counts 99999999999999 values") as err:
+        parse_pomdp(text)
+    assert err.value.span is not None and err.value.span.line == 3

@@ -161,3 +161,12 @@ def test_progress_line_rewrites_in_place_on_a_tty() -> None:
     text = stream.getvalue()
     assert text.count("\r") == 2 and text.endswith("\n") and text.count("\n") == 1
     assert "lower 2  upper 2.5" in text and "alphas 6  beliefs 7" in text
+
+
+def test_a_policy_is_not_written_over_its_own_model(tmp_path: Path, capsys) -> None:
+    model = tmp_path / "tiger.npz"
+    save_model(tiger(), model)
+    before = model.read_bytes()
+    assert main(["solve", str(model), "--solver", "qmdp", "-o", str(tmp_path / "." / "tiger.npz")]) == 1
+    assert "is the model file itself" in capsys.readouterr().err
+    assert model.read_bytes() == before  # the model is still there, unchanged
