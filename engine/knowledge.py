@@ -120,8 +120,17 @@ def decode_text(data: bytes, label: str) -> str:
     KBSyntaxError
         At the line and column of the first byte that is not UTF-8, so that a
         Latin-1 file is refused where it is wrong rather than deep inside
-        clingo or ProbLog.
+        clingo or ProbLog.  A UTF-8 byte-order mark (which some editors
+        write) is refused by name: clingo, which reads ``.lp`` files itself,
+        cannot read past it.
     """
+    if data.startswith(b"\xef\xbb\xbf"):
+        raise KBSyntaxError(
+            "the file starts with a UTF-8 byte-order mark (BOM)",
+            span=SourceSpan(label, 1, 1),
+            hint="save it as UTF-8 without a byte-order mark (most editors offer "
+            "`UTF-8` beside `UTF-8 with BOM`)",
+        )
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:

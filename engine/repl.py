@@ -231,10 +231,15 @@ class Session:
 
     @property
     def root(self) -> Path | None:
-        """The KB folder that ``:add`` writes to."""
-        if self.paths and self.paths[0].is_dir():
-            return self.paths[0]
-        return self.knowledge().root
+        """The KB folder that ``:add`` writes to: the session's first folder.
+
+        None when the session holds single files only: the ``learned.lp``
+        beside them is no file of the session, so an entity written there
+        would not be seen (``kbsdm kb add`` refuses a file the same way).
+        """
+        if not self.paths:
+            return self.knowledge().root
+        return next((p for p in self.paths if p.is_dir()), None)
 
     def load(self, path: str | Path) -> Knowledge:
         """Add a file or KB folder to the session, all or nothing.
@@ -433,8 +438,9 @@ class Session:
         root = self.root
         if root is None:
             raise EngineError(
-                "this session has no knowledge base folder to edit",
-                hint="start the REPL with a KB folder, or `:load` one",
+                "this session has no knowledge base folder to edit (only single files)",
+                hint="start the REPL with a KB folder, or `:load` one; `:add` writes "
+                "its learned.lp",
             )
         return root
 

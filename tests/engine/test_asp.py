@@ -477,6 +477,16 @@ def test_file_that_is_not_utf8_names_the_first_bad_byte(tmp_path: Path) -> None:
     assert info.value.first_line() == f"{kb}:2:9: error: invalid UTF-8 byte 0xe9"
 
 
+def test_a_byte_order_mark_is_named(tmp_path: Path) -> None:
+    # (before: "unexpected character (U+FEFF)" and a hint about quoted strings)
+    kb = tmp_path / "bom.lp"
+    kb.write_bytes(b"\xef\xbb\xbfitem(a).\n")
+    with pytest.raises(KBSyntaxError) as info:
+        AspProgram([kb])
+    assert info.value.first_line() == f"{kb}:1:1: error: the file starts with a UTF-8 byte-order mark (BOM)"
+    assert "without a byte-order mark" in (info.value.hint or "")
+
+
 def test_included_file_is_checked_too(tmp_path: Path) -> None:
     (tmp_path / "main.lp").write_text('#include "other.txt".\na.\n')
     (tmp_path / "other.txt").write_text("b(99999999999).\n")

@@ -130,6 +130,16 @@ def test_add_entity_is_persisted_and_seen(kb: Path) -> None:
     assert values(session.ask("item(X)")) == ["coffee", "tea"]
 
 
+def test_add_entity_is_refused_in_a_session_of_single_files(kb: Path) -> None:
+    # (before: written to the learned.lp beside the file, which the session
+    # never loads, so the entity was not seen)
+    session = Session.open(kb / "entities.lp")
+    with pytest.raises(EngineError, match="no knowledge base folder to edit"):
+        session.add_entity("item", "phone")
+    assert not (kb / "learned.lp").exists()
+    assert values(session.ask("item(X)")) == ["coffee", "tea"]  # the session goes on
+
+
 def test_load_adds_files(kb: Path, tmp_path: Path) -> None:
     extra = tmp_path / "extra.lp"
     extra.write_text("item(cake).\n")
