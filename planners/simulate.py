@@ -64,9 +64,11 @@ class History:
 class SimulationResult:
     """Per-episode discounted returns and their summary.
 
-    ``ci_low`` / ``ci_high`` bound a 95 % confidence interval of the mean
-    (Student t with ``episodes - 1`` degrees of freedom); ``half_width`` is
-    half its width (NaN for a single episode).
+    ``ci_low`` / ``ci_high`` bound a 95 % confidence interval of the
+    policy's value: the Student-t interval of the mean return (``episodes -
+    1`` degrees of freedom; ``half_width`` is its half width, NaN for a
+    single episode), widened on both sides by :attr:`truncation`, what the
+    episodes cut at the horizon may leave out.
     """
 
     returns: FloatArray
@@ -75,18 +77,28 @@ class SimulationResult:
     std: float
     half_width: float
     histories: tuple[History, ...] = field(default=(), repr=False)
+    #: the steps an episode ran at most
+    horizon: int = 0
+    #: a bound on what an episode cut at the horizon leaves out,
+    #: ``discount**horizon * max|R| / (1 - discount)`` (explicit models; NaN
+    #: for a generative one, 0 when no episode reached the horizon)
+    truncation: float = 0.0
 
     @property
     def episodes(self) -> int:
         return int(self.returns.size)
 
     @property
+    def _cut(self) -> float:
+        return self.truncation if math.isfinite(self.truncation) else 0.0
+
+    @property
     def ci_low(self) -> float:
-        return self.mean - self.half_width
+        return self.mean - self.half_width - self._cut
 
     @property
     def ci_high(self) -> float:
-        return self.mean + self.half_width
+        return self.mean + self.half_width + self._cut
 
     def contains(self, value: float) -> bool:
         """Whether ``value`` lies inside the 95 % confidence interval."""
@@ -101,6 +113,8 @@ class SimulationResult:
             "ci95": [self.ci_low, self.ci_high],
             "half_width": self.half_width,
             "mean_length": float(self.lengths.mean()) if self.lengths.size else 0.0,
+            "horizon": self.horizon,
+            "truncation": self.truncation,
         }
 
 
@@ -119,8 +133,13 @@ def confidence_interval(values: Sequence[float] | FloatArray, level: float = 0.9
     return mean, float(stats.t.ppf(0.5 + level / 2.0, n - 1)) * sem
 
 
-def default_steps(discount: float, tolerance: float = 1e-3) -> int:
+def default_steps(discount: float, tolerance: float = 1e-6) -> int:
     """Steps after which discount**t falls below ``tolerance``.
+
+    What an episode cut there leaves out is at most ``tolerance * max|R| /
+    (1 - discount)``: a millionth of the largest value a policy can have.
+    (With the earlier 1e-3, parr95's optimal policy simulated to 7.1940
+    against its exact 7.2010, an interval of zero width that missed it.)
 
     Raises
     ------
@@ -183,6 +202,7 @@ def simulate(
     seed: int | np.random.Generator | None = None,
     record: bool | int = False,
     prior: Any = None,
+    initial_observed: bool = False,
 ) -> SimulationResult:
     """Run ``episodes`` episodes of ``agent`` in ``model``; summarise the returns.
 
@@ -199,7 +219,9 @@ def simulate(
     episodes
         Number of episodes (at least 1).
     steps
-        Steps per episode; by default, until ``discount**t < 1e-3``.
+        Steps per episode; by default, until ``discount**t < 1e-6``
+        (:func:`default_steps`; the result's ``truncation`` bounds what
+        the cut leaves out).
     seed
         Seed of the whole run: the same seed gives the same result.
     record
@@ -210,6 +232,11 @@ def simulate(
         ``reset``; the CORPP hook); None: the model's initial belief.  The
         world always samples its first state from the model's own initial
         distribution.
+    initial_observed
+        The agent sees the observable factors' values in the first state
+        before it acts (a MOMDP solved with ``initial_observed``, as APPL's
+        SARSOP assumes): each episode starts it from the prior conditioned
+        on them.  Explicit MOMDPs only.
 
     Returns
     -------
@@ -227,6 +254,12 @@ def simulate(
     horizon = default_steps(discount) if steps is None else int(steps)
     if horizon < 1:
         raise EngineError(f"steps must be at least 1, actual {horizon}")
+    block = _observed_blocks(model) if initial_observed else None
+    start = None
+    if block is not None:
+        from planners.controller import as_belief
+
+        start = as_belief(model, prior).p
     from planners.solvers.pomcp import FastRandom
 
     runner = _as_agent(model, agent)
@@ -242,10 +275,15 @@ def simulate(
     for e, child in enumerate(children):
         world_seed, agent_seed = child.spawn(2)
         rng = FastRandom(np.random.default_rng(world_seed), block=1024)
-        runner.reset(prior, seed=np.random.default_rng(agent_seed))
+        if block is None:
+            runner.reset(prior, seed=np.random.default_rng(agent_seed))
+            s = world.initial_state(rng)
+        else:  # (the state first: the agent starts from the prior given its block)
+            s = world.initial_state(rng)
+            seen = np.where(block == block[s], start, 0.0)
+            runner.reset(seen / seen.sum(), seed=np.random.default_rng(agent_seed))
         keep = e < n_record
         trace: list[Step] = []
-        s = world.initial_state(rng)
         total, weight, t = 0.0, 1.0, 0
         while t < horizon:
             b = getattr(runner, "belief", None) if keep else None
@@ -266,4 +304,19 @@ def simulate(
             histories.append(History(tuple(trace), total))
     mean, half = confidence_interval(returns)
     std = float(returns.std(ddof=1)) if episodes > 1 else 0.0
-    return SimulationResult(returns, lengths, mean, std, half, tuple(histories))
+    cut = 0.0
+    if bool((lengths >= horizon).any()) and discount < 1.0:
+        cut = (discount**horizon * float(np.abs(model.R).max()) / (1.0 - discount)
+               if isinstance(model, POMDP) else math.nan)
+    return SimulationResult(returns, lengths, mean, std, half, tuple(histories),
+                            horizon=horizon, truncation=cut)
+
+
+def _observed_blocks(model: Any) -> IntArray:
+    """Per state, the block of the observable factors' values (``initial_observed``)."""
+    if not isinstance(model, POMDP) or not model.is_momdp:
+        raise EngineError(
+            "initial_observed needs a model with observable factors (a MOMDP)",
+            hint="drop --initial-observed: without observable factors the agent sees nothing first",
+        )
+    return np.asarray(model.observable_index(), dtype=np.int64)

@@ -15,6 +15,7 @@ that is not finite (the 95 % interval of a single episode) is ``null``.
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 from engine.commands import _json
 from engine.commands._options import positive_int, seed
@@ -38,7 +39,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--seed", type=seed, default=0, metavar="S",
                         help="seed of the run (default 0)")
     parser.add_argument("--steps", type=positive_int, default=None, metavar="T",
-                        help="steps per episode (default: until discount**t < 1e-3)")
+                        help="steps per episode (default: until discount**t < 1e-6)")
+    parser.add_argument("--initial-observed", action="store_true",
+                        help="the agent sees the observable factors of the first state before "
+                        "it acts (for a policy solved with solve --initial-observed)")
     parser.add_argument("--simulations", type=positive_int, default=1000, metavar="K",
                         help="POMCP simulations per step (default 1000)")
     parser.add_argument("--rollout", choices=("random", "qmdp"), default="random",
@@ -65,7 +69,8 @@ def run(args: argparse.Namespace) -> int:
 
         agent = load_policy(args.policy, model)
         kind = "policy"
-    result = simulate(model, agent, episodes=args.episodes, steps=args.steps, seed=args.seed)
+    result = simulate(model, agent, episodes=args.episodes, steps=args.steps, seed=args.seed,
+                      initial_observed=args.initial_observed)
     if args.json:
         report = {
             "model": args.model,
@@ -76,9 +81,7 @@ def run(args: argparse.Namespace) -> int:
             **result.to_dict(),
         }
         if kind == "policy":
-            from engine.belief import Belief
-
-            report["policy_value"] = float(agent.value(Belief.initial(model)))
+            report["policy_value"] = _policy_value(model, agent, args.initial_observed)
         print(_json.dumps(report))
     else:
         print(
@@ -86,4 +89,30 @@ def run(args: argparse.Namespace) -> int:
             f"± {result.half_width:.4f} (95% CI [{result.ci_low:.4f}, {result.ci_high:.4f}], "
             f"{result.episodes} episodes, seed {args.seed})"
         )
+    if result.truncation > max(result.half_width if result.half_width == result.half_width else 0.0,
+                               1e-4 * abs(result.mean)):
+        import sys
+
+        print(f"note: episodes cut at {result.horizon} steps leave out up to "
+              f"±{result.truncation:.4g} of the return; give more --steps", file=sys.stderr)
     return 0
+
+
+def _policy_value(model: Any, policy: Any, initial_observed: bool) -> float:
+    """The policy's value at the start: at the initial belief, or with
+    ``initial_observed`` the mean of its values at the initial belief
+    conditioned on each observable value (what the solver's bounds are on)."""
+    import numpy as np
+
+    from engine.belief import Belief
+
+    b0 = Belief.initial(model)
+    if not initial_observed:
+        return float(policy.value(b0))
+    block = np.asarray(model.observable_index())
+    total = 0.0
+    for x in np.unique(block[b0.p > 0]).tolist():
+        part = np.where(block == x, b0.p, 0.0)
+        px = float(part.sum())
+        total += px * float(policy.value(Belief(model.states, part / px)))
+    return total

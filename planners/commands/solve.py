@@ -265,4 +265,8 @@ def run(args: argparse.Namespace) -> int:
             f"{result.n_alphas} alpha vectors)"
             + (f" -> {args.output}" if args.output else "")
         )
+    if args.output and args.initial_observed:
+        print(f"note: the bounds assume the observable values are seen before the first "
+              f"action: simulate with `kbsdm simulate {args.model} {args.output} "
+              f"--initial-observed`", file=sys.stderr)
     return 0

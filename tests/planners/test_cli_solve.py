@@ -61,7 +61,9 @@ def test_solve_then_simulate(model_file: Path, tmp_path: Path, capsys) -> None:
     assert first["episodes"] == 100 and first["agent"] == "policy"
     low, high = first["ci95"]
     assert low < first["mean"] < high
-    assert high - low == pytest.approx(2 * first["half_width"])
+    # (the Student-t interval widened by what the 270-step episodes leave out)
+    assert high - low == pytest.approx(2 * (first["half_width"] + first["truncation"]))
+    assert first["horizon"] == 270 and first["truncation"] == pytest.approx(0.95**270 * 100 / 0.05)
     assert main(["simulate", str(model_file), str(policy), "--episodes", "20", "--seed", "3"]) == 0
     text = capsys.readouterr().out
     assert "mean discounted return" in text and "95% CI" in text

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from tiger_model import tiger
@@ -61,9 +63,13 @@ def test_reference_value(optimal, model) -> None:
 def test_mean_return_consistent_with_lower_bound(optimal, model) -> None:
     result = simulate(model, optimal, episodes=400, seed=7)
     value = optimal.value(Belief.initial(model))
-    # Steps default to discount**t < 1e-3 (135 steps): the truncated tail is
-    # worth at most 1e-3 * 200, far inside the confidence interval.
-    assert result.lengths.tolist() == [135] * 400
+    # Steps default to discount**t < 1e-6 (270 steps): the truncated tail is
+    # worth at most 0.95**270 * 100 / 0.05 = 1.93e-3 (Tiger's largest |R| is
+    # 100), far inside the confidence interval, which adds it on both sides.
+    assert result.lengths.tolist() == [270] * 400 and result.horizon == 270
+    assert result.truncation == pytest.approx(0.95**270 * 100 / 0.05)
+    assert result.ci_high - result.ci_low == pytest.approx(
+        2 * (result.half_width + result.truncation))
     assert result.half_width < 4.0  # sd of a Tiger return is about 31
     assert result.contains(value), (result.mean, result.half_width, value)
 
@@ -172,3 +178,33 @@ def test_confidence_interval_matches_student_t() -> None:
     mean, half = confidence_interval([0.0, 2.0])
     assert mean == 1.0
     assert half == pytest.approx(12.7062, abs=1e-4)
+
+
+def test_a_short_horizon_widens_the_interval_by_what_it_cuts(optimal, model) -> None:
+    # 10 steps of Tiger: what they leave out is at most 0.95**10 * 100 / 0.05 = 1197.5;
+    # the interval of the policy's value must say so (before: the Student-t
+    # interval of the truncated returns alone, far from the value)
+    result = simulate(model, optimal, episodes=50, seed=3, steps=10)
+    assert result.truncation == pytest.approx(0.95**10 * 100 / 0.05)
+    assert result.ci_low == pytest.approx(result.mean - result.half_width - result.truncation)
+    assert result.contains(optimal.value(Belief.initial(model)))
+
+
+def test_initial_observed_starts_the_agent_from_the_seen_block() -> None:
+    """A MOMDP whose reward is for naming the observable x (+10, else -10), with
+    x uniform at the start and constant: an agent that sees x before it acts
+    earns 10 / (1 - 0.95) = 200 per episode (by hand); one that does not must
+    guess at the uniform belief first (the solver's initial_observed bounds are
+    on the first value)."""
+    from engine.formats import load_model
+    from planners.solvers import solve
+
+    model = load_model(Path(__file__).with_name("guess_observed.pomdpx"))
+    result = solve(model, "sarsop", timeout=5, clock="work", initial_observed=True)
+    assert result.lower == pytest.approx(200.0, abs=1e-3)
+    seen = simulate(model, result.policy, episodes=100, seed=0, initial_observed=True)
+    assert seen.returns == pytest.approx(200.0, abs=1e-3) and seen.contains(result.lower)
+    blind = simulate(model, result.policy, episodes=100, seed=0)
+    assert blind.mean < 195.0  # (before the fix this was all simulate did: 190.7)
+    with pytest.raises(EngineError, match="needs a model with observable factors"):
+        simulate(tiger(), result.policy, episodes=1, seed=0, initial_observed=True)
