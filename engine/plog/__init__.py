@@ -12,7 +12,8 @@ Semantics are P-log's: mass not given by pr-atoms is shared equally by the other
 values (principle of indifference), an attribute without pr-atoms is uniform,
 constraints renormalise over the remaining worlds, ``do(a=v)`` cuts the rules
 that give ``a`` a value.  Overlapping pr-atoms for one ``attr=value`` and
-pr-atoms that sum above 1 are errors, and so is a dependency cycle through a
+pr-atoms that sum above 1, or below 1 with a pr-atom for every value (the
+program would not be unitary), are errors, and so is a dependency cycle through a
 random attribute (``x`` conditioned on ``y`` and ``y`` on ``x``): the ProbLog
 translation needs those dependencies acyclic.
 

@@ -93,8 +93,10 @@ class Row:
 
     ``context`` maps each parent to its value (None: the attribute has no value;
     "true"/"false" for atoms).  ``probs`` maps values to probabilities; values
-    with probability 0 are left out.  ``total`` is below 1 only when every value
-    has a pr-atom and they sum below 1 (P-log then renormalises over worlds).
+    with probability 0 are left out.  ``total`` is 1: a context whose
+    pr-atoms name every value and sum below 1 is refused (the program would
+    not be unitary, Baral, Gelfond & Rushton 2009: renormalising over worlds
+    would then shift the parents' marginals too).
     """
 
     context: tuple[tuple[ParentKey, str | None], ...]
@@ -595,6 +597,8 @@ def _table(
         if s > 1:
             _sum_above_one(attr, list(assigned.values()), row, s)
         rest = [v for v in values if v not in assigned]
+        if not rest and s < 1:
+            _sum_below_one(attr, list(assigned.values()), row, s)
         probs = {v: assigned[v].prob for v in values if v in assigned}
         if rest:
             share = (1 - s) / len(rest)
@@ -631,6 +635,22 @@ def _overlap(first: PrAtom, second: PrAtom, row: Mapping[ParentKey, str | None])
         details=[f"both apply when {ctx}" if ctx else "both apply unconditionally"],
         notes=[Note(str(first), first.span), Note(str(second), second.span)],
         hint="make the bodies exclusive, or merge the two rules",
+    )
+
+
+def _sum_below_one(
+    attr: str, prs: list[PrAtom], row: Mapping[ParentKey, str | None], s: Fraction
+) -> None:
+    prs = sorted(prs, key=lambda p: (p.span.path, p.span.line, p.span.column))
+    ctx = describe_context(row, prs)
+    where = f" when {ctx}" if ctx else ""
+    raise KnowledgeError(
+        f"probabilities of `{attr}` sum to {s} (below 1){where}, and every value "
+        "has a pr-atom",
+        span=prs[-1].span,
+        notes=[Note(str(p), p.span) for p in prs],
+        hint="make them sum to 1, or leave one value without a pr-atom: it takes "
+        "the rest (P-log's indifference)",
     )
 
 

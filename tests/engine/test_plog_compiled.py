@@ -123,11 +123,21 @@ def test_program_without_worlds() -> None:
         p.compile().marginal("x")
 
 
-def test_sum_below_one_with_all_values_assigned_renormalises() -> None:
-    # P-log's measure of a world is the product of the pr-atoms; with every value
-    # assigned and a sum below 1 it is renormalised: 1/4 : 1/4 -> 1/2 : 1/2
-    p = parse_plog("s = {a, b}. x : s. random(x). pr(x=a) = 1/4. pr(x=b) = 1/4.")
-    assert p.compile().marginal("x") == pytest.approx({"a": 0.5, "b": 0.5}, abs=1e-12)
+def test_sum_below_one_with_all_values_assigned_is_refused_naming_the_rules() -> None:
+    # (before: renormalised over worlds, 1/4 : 1/4 -> 1/2 : 1/2, silently; with a
+    # parent, a deficit in one of its contexts moved the parent's own marginal:
+    # P(b=t) = 0.375 for a uniform b; such a program is not unitary)
+    with pytest.raises(KnowledgeError, match=r"probabilities of `x` sum to 1/2 \(below 1\)") as err:
+        parse_plog("s = {a, b}. x : s. random(x).\npr(x=a) = 1/4.\npr(x=b) = 1/4.\n")
+    assert err.value.span is not None and err.value.span.line == 3
+    assert len(err.value.notes) == 2 and "takes the rest" in (err.value.hint or "")
+    text = ("t = {y, n}. s = {a, b, c}. b : t. x : s. random(b). random(x).\n"
+            "pr(x=a | b=y) = 3/10. pr(x=b | b=y) = 3/10. pr(x=c | b=y) = 3/10.\n")
+    with pytest.raises(KnowledgeError, match=r"sum to 9/10 \(below 1\) when b=y"):
+        parse_plog(text)
+    # one value left without a pr-atom takes the rest: fine
+    ok = parse_plog("s = {a, b, c}. x : s. random(x). pr(x=a) = 1/4. pr(x=b) = 1/4.")
+    assert ok.compile().marginal("x") == pytest.approx({"a": 0.25, "b": 0.25, "c": 0.5}, abs=1e-12)
 
 
 def test_target_conjunction_and_negative_observation() -> None:
