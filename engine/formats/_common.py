@@ -104,6 +104,41 @@ def parse_header(text: str, span: SourceSpan) -> dict[str, Any]:
     return data
 
 
+def header_terminal(header: Mapping[str, Any], n_states: int, span: SourceSpan | None) -> np.ndarray:
+    """The terminal states a header lists (``"terminal": [i, ...]``), as a mask."""
+    mask = np.zeros(n_states, dtype=bool)
+    if "terminal" not in header:
+        return mask
+    listed = header["terminal"]
+    if not isinstance(listed, list) or not all(
+            isinstance(i, int) and not isinstance(i, bool) for i in listed):
+        raise ModelError("kbsdm header: `terminal` must be a list of state indices",
+                         span=span, details=(f"found {json.dumps(listed)[:60]}",))
+    bad = [i for i in listed if not 0 <= i < n_states]
+    if bad:
+        raise ModelError(f"kbsdm header: terminal state {bad[0]} is not a state index "
+                         f"(the model has {n_states} states, 0..{n_states - 1})", span=span)
+    mask[listed] = True
+    return mask
+
+
+def header_observable(header: Mapping[str, Any], states: Any, span: SourceSpan | None,
+                      default: tuple[str, ...] = ()) -> tuple[str, ...]:
+    """The observable factors a header names (``"observable": ["x", ...]``)."""
+    if "observable" not in header:
+        return default
+    names = header["observable"]
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise ModelError("kbsdm header: `observable` must be a list of state factor names",
+                         span=span, details=(f"found {json.dumps(names)[:60]}",))
+    known = states.factor_names
+    for n in names:
+        if n not in known:
+            raise ModelError(f"kbsdm header: `{n}` in `observable` is not a state factor",
+                             span=span, hint="the factors: " + ", ".join(known))
+    return tuple(names)
+
+
 def dump_header(data: Mapping[str, Any]) -> str:
     """One-line JSON of a header (``kbsdm`` version first)."""
     return json.dumps({"kbsdm": HEADER_VERSION, **data}, separators=(",", ":"))

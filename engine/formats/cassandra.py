@@ -61,6 +61,8 @@ from engine.formats._common import (
     READ_TOL,
     check_count,
     dump_header,
+    header_observable,
+    header_terminal,
     legal_names,
     normalize_rows,
     num,
@@ -606,10 +608,9 @@ class _Parser:
         if self.cost:
             R = -R
         S = len(self.sets["states"])
-        terminal = np.zeros(S, dtype=bool)
         header = self.header or {}
-        if "terminal" in header:
-            terminal[np.asarray(header["terminal"], dtype=np.int64)] = True
+        hspan = self.span(self.header_line) if self.header_line else None
+        terminal = header_terminal(header, S, hspan)
         if self.terminal:
             terminal[np.asarray(self.terminal, dtype=np.int64)] = True
             keep = sp.diags_array((~terminal).astype(float))
@@ -617,7 +618,6 @@ class _Parser:
             T = [sp.csr_array(keep @ t + loop) for t in T]
             R[:, terminal] = 0.0
         spaces = {}
-        hspan = self.span(self.header_line) if self.header_line else None
         for key, default in (("states", "state"), ("actions", "action"), ("observations", "observation")):
             names = self.sets[key]
             if key in header:
@@ -633,7 +633,7 @@ class _Parser:
             return POMDP(
                 states=spaces["states"], actions=spaces["actions"], observations=spaces["observations"],
                 T=tuple(T), Z=tuple(Z), R=R, discount=self.discount, initial=b0, terminal=terminal,
-                observable=tuple(header.get("observable", ())),
+                observable=header_observable(header, spaces["states"], hspan),
                 name=str(header.get("name", name)),
             )
         except ModelError as exc:

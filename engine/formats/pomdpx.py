@@ -75,6 +75,8 @@ from engine.formats._common import (
     READ_TOL,
     check_count,
     dump_header,
+    header_observable,
+    header_terminal,
     legal_names,
     model_differences,
     normalize_rows,
@@ -699,10 +701,8 @@ class _Reader:
                     raise ModelError(f"kbsdm header: {key} has {len(space)} elements, the file "
                                      f"{len(spaces[key])}", span=hspan)
                 spaces[key] = space
-        observable = tuple(h["observable"]) if "observable" in h else observable_names
-        terminal = np.zeros(S, dtype=bool)
-        if "terminal" in h:
-            terminal[np.asarray(h["terminal"], dtype=np.int64)] = True
+        observable = header_observable(h, spaces["states"], hspan, default=tuple(observable_names))
+        terminal = header_terminal(h, S, hspan)
         try:
             return POMDP(
                 states=spaces["states"], actions=spaces["actions"], observations=spaces["observations"],

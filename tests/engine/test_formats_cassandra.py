@@ -356,3 +356,25 @@ def test_a_count_past_what_a_flat_model_holds_is_refused_at_its_line() -> None:
     with pytest.raises(ModelError, match=r"`states:` counts 99999999999999 values") as err:
         parse_pomdp(text)
     assert err.value.span is not None and err.value.span.line == 3
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    ('"terminal":[7],', r"terminal state 7 is not a state index \(the model has 2 states"),
+    ('"terminal":[-1],', "terminal state -1 is not a state index"),
+    ('"terminal":[0.5],', "`terminal` must be a list of state indices"),
+    ('"terminal":"x",', "`terminal` must be a list of state indices"),
+    ('"observable":5,', "`observable` must be a list of state factor names"),
+    ('"observable":"tiger",', "`observable` must be a list of state factor names"),
+    ('"observable":["tigr"],', "`tigr` in `observable` is not a state factor"),
+])
+def test_a_hand_edited_header_is_refused_at_its_line(edit: str, message: str) -> None:
+    # (before: IndexError / ValueError / TypeError tracebacks, a silently wrapped
+    # index for -1, and "unknown factor `t`" for a string)
+    from tiger_model import tiger
+
+    lines = format_pomdp(tiger()).splitlines()
+    at = next(i for i, line in enumerate(lines) if line.startswith("#kbsdm "))
+    lines[at] = lines[at].replace('{"kbsdm":1,', '{"kbsdm":1,' + edit, 1)
+    with pytest.raises(ModelError, match=message) as err:
+        parse_pomdp("\n".join(lines) + "\n")
+    assert err.value.span is not None and err.value.span.line == at + 1
