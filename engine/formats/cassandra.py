@@ -127,6 +127,8 @@ class _Parser:
         self.mats: dict[str, list[tuple[int, int, Any]]] = {"T": [], "O": []}
         self.rewards: list[tuple[int, int, int, int, int, float]] = []
         self.last_line = 1
+        #: the line of each `states:` / `actions:` / `observations:` declaration
+        self.set_lines: dict[str, int] = {}
 
     # -- helpers --------------------------------------------------------------
     def span(self, line: int) -> SourceSpan:
@@ -195,6 +197,8 @@ class _Parser:
                         f"found `{_shown(raw.split()[0])}`",
                         span=self.span(lineno),
                     )
+                if kw in ("T", "O", "R") and _NUMERIC_LINE.match(raw) is None:
+                    _check_continuation(kw, kw_line, raw, self.span(lineno))
                 extra.extend(raw.split())
                 continue
             if kw is not None:
@@ -243,6 +247,7 @@ class _Parser:
                 if dupes:
                     raise ModelError(f"`{kw}:` lists `{dupes[0]}` twice", span=self.span(line))
             self.sets[kw] = _Names(kw[:-1], labels)
+            self.set_lines[kw] = line
         elif kw == "start":
             self.start_line = line
             self.start = self.start_vector(mod, tokens, line)
@@ -570,7 +575,8 @@ class _Parser:
                 where = "state" if kw == "T" else "next state"
                 if sums[s] == 0.0:
                     msg = f"no {what} probabilities for action `{act}`, {where} `{st}`"
-                    span = self.span(line or self.last_line)
+                    # (no statement gives any: the action's declaration, not the file's last line)
+                    span = self.span(line or self.set_lines.get("actions", self.last_line))
                 else:
                     msg = f"{what} probabilities do not sum to 1"
                     span = self.span(line)
@@ -649,6 +655,31 @@ def _shown(token: str, limit: int = 40) -> str:
     text = token.encode("ascii", "backslashreplace").decode("ascii")
     text = "".join(c if c.isprintable() else f"\\x{ord(c):02x}" for c in text)
     return text if len(text) <= limit else text[:limit] + "..."
+
+
+#: A line of numbers only (the usual continuation of a `T:` / `O:` / `R:` matrix)
+_NUMERIC_LINE = re.compile(r"[0-9.eE+\-\s]*\Z")
+#: The words a `T:` / `O:` matrix may be given by
+_MATRIX_WORDS = frozenset(("uniform", "identity", "reset"))
+
+
+def _check_continuation(kw: str, kw_line: int, raw: str, span: SourceSpan) -> None:
+    """Refuse a line continuing a ``kw`` statement that holds something but numbers.
+
+    (Otherwise its tokens join the statement of line ``kw_line``, which is then
+    blamed: a mistyped keyword such as ``Rx:`` read as nine extra rewards.)
+    """
+    for token in raw.split():
+        if token in _MATRIX_WORDS or _is_number(token):
+            continue
+        looks = ":" in token or token[:1].isalpha()
+        raise ModelError(
+            f"expected numbers continuing the `{kw}:` statement of line {kw_line}, "
+            f"found `{_shown(token)}`",
+            span=span,
+            hint="a statement starts with a keyword and a colon (`T:`, `O:`, `R:`, "
+            "`discount:`, ...)" if looks else None,
+        )
 
 
 def _is_number(token: str) -> bool:

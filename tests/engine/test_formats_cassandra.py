@@ -378,3 +378,27 @@ def test_a_hand_edited_header_is_refused_at_its_line(edit: str, message: str) ->
     with pytest.raises(ModelError, match=message) as err:
         parse_pomdp("\n".join(lines) + "\n")
     assert err.value.span is not None and err.value.span.line == at + 1
+
+
+def test_a_line_continuing_a_statement_is_blamed_itself() -> None:
+    # (before: a mistyped keyword joined the previous statement's numbers, and
+    # "`R: a : s : s' : o` takes one value, found 9" blamed line 2; a bad
+    # number on a continuation line blamed the statement's first line)
+    head = "discount: 0.95\nvalues: reward\nstates: 2\nactions: 1\nobservations: 1\n"
+    body = "T: 0\n0.5 0.5\n0.5 0.5\nO: 0\nuniform\nR: 0 : * : * : * 1\n"
+    parse_pomdp(head + body)  # the good file
+    with pytest.raises(ModelError, match=r"continuing the `R:` statement of line 11, found `Rx:`") as err:
+        parse_pomdp(head + body + "Rx: 0 : * : * : * 2\n")
+    assert err.value.span.line == 12 and "keyword and a colon" in (err.value.hint or "")
+    with pytest.raises(ModelError, match=r"continuing the `T:` statement of line 6, found `0.5x`") as err:
+        parse_pomdp(head + body.replace("0.5 0.5\n0.5 0.5", "0.5 0.5\n0.5 0.5x"))
+    assert err.value.span.line == 8
+
+
+def test_an_action_without_observation_rows_is_blamed_at_its_declaration() -> None:
+    # (before: the file's last line, a reward statement unrelated to it)
+    text = ("discount: 0.95\nvalues: reward\nstates: 2\nactions: a b\nobservations: 1\n"
+            "T: * \nidentity\nO: a\nuniform\nR: * : * : * : * 1\n")
+    with pytest.raises(ModelError, match="no observation probabilities for action `b`") as err:
+        parse_pomdp(text)
+    assert err.value.span.line == 4
