@@ -41,7 +41,7 @@ from planners.solvers.base import (
     ProgressClock,
     SolveResult,
     charge_kernel,
-    check_discount,
+    check_model,
     one_blas_thread_on_work_clock,
 )
 from planners.solvers.bounds import blind_values, fib_values, qmdp_values
@@ -84,7 +84,7 @@ class _QBound:
 
     @one_blas_thread_on_work_clock
     def solve(self, model: POMDP) -> SolveResult:
-        check_discount(model, self.name)
+        check_model(model, self.name)
         clock = ProgressClock(self.timeout, self.progress, kind=self.clock)
         k = Kernel(model)
         charge_kernel(clock, k)

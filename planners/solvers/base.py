@@ -37,6 +37,7 @@ __all__ = [
     "SolveResult",
     "charge_kernel",
     "check_discount",
+    "check_model",
     "coo_to_csr",
     "csr_entries",
     "csr_kernel",
@@ -100,6 +101,32 @@ def check_discount(model: POMDP, solver: str) -> None:
                      "certified bounds can be computed",),
             hint="set a discount below 1 in the model (e.g. 0.95), or simulate with a "
                  "finite horizon using an online planner",
+        )
+
+
+#: The largest ``max|R| / (1 - discount)`` a solver takes: past it a double
+#: holds a value to less than 0.1, and the bounds' rounding slack (about 1e-12
+#: of the largest value) would swamp any target gap (rewards of -1e25 on Tiger
+#: gave an upper bound below the lower, reported as converged).
+MAX_VALUE_SCALE = 1e15
+
+
+def check_model(model: POMDP, solver: str) -> None:
+    """Raise :class:`SolverError` for a model no certified bounds can be computed on:
+    discount 1 (:func:`check_discount`) or values too large for double precision."""
+    check_discount(model, solver)
+    r = float(np.abs(model.R).max()) if model.R.size else 0.0
+    if not np.isfinite(r):
+        raise SolverError(f"model `{model.name}` has a reward that is not finite")
+    scale = r / (1.0 - model.discount)
+    if scale > MAX_VALUE_SCALE:
+        raise SolverError(
+            f"solver `{solver}`: model `{model.name}` has rewards up to {r:.3g} in size, "
+            f"values up to {scale:.3g} at discount {model.discount:g}",
+            details=(f"past {MAX_VALUE_SCALE:.0e} double precision cannot certify bounds "
+                     "to a useful gap",),
+            hint="rescale the rewards (divide them all by a power of 10: the policy "
+                 "does not change, the values scale with them)",
         )
 
 

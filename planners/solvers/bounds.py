@@ -29,7 +29,7 @@ from engine.model import POMDP, FloatArray
 from planners.solvers.base import (
     CALL,
     Kernel,
-    check_discount,
+    check_model,
     coo_to_csr,
     csr_entries,
     eye_minus,
@@ -65,7 +65,7 @@ DENSE_FIB = 4_000_000
 def _kernel(model: POMDP | Kernel, name: str) -> Kernel:
     if isinstance(model, Kernel):
         return model
-    check_discount(model, name)
+    check_model(model, name)
     return Kernel(model)
 
 

@@ -31,7 +31,7 @@ from planners.solvers.base import (
     SolveResult,
     VectorArchive,
     charge_kernel,
-    check_discount,
+    check_model,
     one_blas_thread_on_work_clock,
 )
 from planners.solvers.bounds import blind_values, fib_values
@@ -134,7 +134,7 @@ class PBVI:
 
     @one_blas_thread_on_work_clock
     def solve(self, model: POMDP) -> SolveResult:
-        check_discount(model, "pbvi")
+        check_model(model, "pbvi")
         clock = ProgressClock(self.timeout, self.progress, kind=self.clock)
         k = Kernel(model)
         charge_kernel(clock, k)

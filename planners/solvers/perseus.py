@@ -33,7 +33,7 @@ from planners.solvers.base import (
     SolveResult,
     VectorArchive,
     charge_kernel,
-    check_discount,
+    check_model,
     one_blas_thread_on_work_clock,
 )
 from planners.solvers.bounds import blind_values, fib_values
@@ -64,7 +64,7 @@ class Perseus:
 
     @one_blas_thread_on_work_clock
     def solve(self, model: POMDP) -> SolveResult:
-        check_discount(model, "perseus")
+        check_model(model, "perseus")
         clock = ProgressClock(self.timeout, self.progress, kind=self.clock)
         k = Kernel(model)
         charge_kernel(clock, k)

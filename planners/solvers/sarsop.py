@@ -75,7 +75,7 @@ from planners.solvers.base import (
     ProgressClock,
     SolveResult,
     charge_kernel,
-    check_discount,
+    check_model,
     coo_to_csr,
     csr_entries,
     csr_kernel,
@@ -209,7 +209,7 @@ class SARSOP:
     @one_blas_thread_on_work_clock
     def solve(self, model: POMDP) -> SolveResult:
         """Run SARSOP on ``model`` until the gap or the timeout is reached."""
-        check_discount(model, "sarsop")
+        check_model(model, "sarsop")
         clock = ProgressClock(self.timeout, self.progress, kind=self.clock)
         k = Kernel(model)
         charge_kernel(clock, k)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -112,3 +113,21 @@ def test_alpha_vectors_are_lower_bounds_at_every_state_of_tiger() -> None:
     r = solve(tiger(), "sarsop", timeout=30)
     assert np.all(r.policy.alphas @ np.array([0.5, 0.5]) <= 19.3713 + 1e-3)
     assert np.all(r.policy.alphas <= 200.0 + 1e-9)
+
+
+def test_rewards_too_large_for_certified_bounds_are_refused() -> None:
+    # Tiger with -1e25 for the wrong door: values up to 2e26, past what double
+    # precision certifies (before: an upper bound below the lower, "converged")
+    from engine.errors import SolverError
+    from planners.solvers import solve
+
+    base = tiger()
+    R = np.where(base.R == -100.0, -1e25, base.R)
+    big = dataclasses.replace(base, R=R)
+    for name in ("sarsop", "pbvi", "perseus", "qmdp", "fib"):
+        with pytest.raises(SolverError, match="rewards up to 1e\\+25 in size") as err:
+            solve(big, name, timeout=1, clock="work")
+        assert "rescale the rewards" in (err.value.hint or "")
+    fine = dataclasses.replace(base, R=np.where(base.R == -100.0, -1e12, base.R))
+    result = solve(fine, "sarsop", timeout=1, clock="work")  # 2e13 still fits
+    assert result.lower <= result.upper
