@@ -366,12 +366,16 @@ def check_file(path: str | Path, *, _seen: set[Path] | None = None) -> None:
 class _Source:
     """What the adapter remembers about one piece of program text."""
 
-    __slots__ = ("label", "offset", "text")
+    __slots__ = ("end", "label", "offset", "text")
 
-    def __init__(self, label: str, text: str | None, offset: int = 0) -> None:
+    def __init__(self, label: str, text: str | None, offset: int = 0,
+                 end: tuple[int, int] | None = None) -> None:
         self.label = label
         self.text = text
         self.offset = offset  # columns to subtract on line 1 (query wrapper)
+        # (query wrapper) the line of the period added after the text, and where
+        # the text ends (line, column): a position on that line is the text's end
+        self.end = end
 
 
 class AspProgram:
@@ -579,6 +583,8 @@ class AspProgram:
         if head is not None and head["path"] in self._sources:
             default = head["path"]
 
+        at_end = [False]
+
         def replace(match: re.Match[str]) -> str:
             path = match["path"]
             if path in ("<string>", "<block>"):
@@ -589,6 +595,9 @@ class AspProgram:
             if source is None:
                 return match.group(0)
             rest = match["rest"]
+            if source.end is not None and rest.split(":", 1)[0] == str(source.end[0]):
+                at_end[0] = True  # (the added period: where the text ended)
+                return f"{source.label}:{source.end[1][0]}:{source.end[1][1]}"
             if source.offset:
                 m = re.match(r"(\d+):(\d+)(?:-(\d+)(?::(\d+))?)?$", rest)
                 assert m is not None
@@ -603,7 +612,10 @@ class AspProgram:
                     rest += f"-{max(1, int(m[3]) - shift)}"
             return f"{source.label}:{rest}"
 
-        return _POSITION.sub(replace, text)
+        out = _POSITION.sub(replace, text)
+        if at_end[0]:
+            out = out.replace("unexpected .,", "unexpected end of query,", 1)
+        return out
 
     def _source_lines(self, path: str) -> list[str] | None:
         for source in self._sources.values():
@@ -855,9 +867,9 @@ class AspProgram:
         name = f"{_PRIVATE}q{self._counter}"
         head = f"{name}({', '.join(variables)})" if variables else name
         prefix = f"{head} :- "
-        _check_query_safety(f"{prefix}{body}.", body, lead)
+        _check_query_safety(f"{prefix}{body}\n.", body, lead)
         self._add(
-            f"{prefix}{body}.",
+            f"{prefix}{body}\n.",
             name=name,
             params=(),
             label="<query>",
@@ -885,12 +897,15 @@ class AspProgram:
         prefix = ":- "
         self._counter += 1
         internal = f"<kbsdm:{self._counter}>"
+        body_lines = body.split("\n")
+        end_col = (lead if len(body_lines) == 1 else 0) + len(body_lines[-1]) + 1
         self._sources[internal] = _Source(
-            "<query>", prefix + body + ".", len(prefix) - lead
+            "<query>", prefix + body + "\n.", len(prefix) - lead,
+            end=(len(body_lines) + 1, (len(body_lines), end_col)),
         )
         self._messages.clear()
         try:
-            ast.parse_string(prefix + body + ".", statements.append, logger=self._log)
+            ast.parse_string(prefix + body + "\n.", statements.append, logger=self._log)
         except RuntimeError as exc:
             raise self._error(KBSyntaxError, str(exc), internal) from None
         self._messages.clear()

@@ -58,7 +58,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any
 
-from engine.errors import EngineError, EngineWarning, UnknownName, did_you_mean
+from engine.errors import EngineError, EngineWarning, KBSyntaxError, UnknownName, did_you_mean
 from engine.knowledge import Knowledge, load_kb, resolve_kb
 
 if TYPE_CHECKING:
@@ -100,6 +100,13 @@ _HELP = (
     "commands:\n" + "\n".join(f"  {text}" for text in COMMANDS.values()) + "\n"
     "Ctrl-C cancels a running query or clears the line; Ctrl-D exits."
 )
+
+
+def format_probability(p: float) -> str:
+    """Six decimals (``0.300000``), or six significant digits for a probability
+    so small that six decimals would show it as 0 (``1e-24``, not ``0.000000``)."""
+    fixed = f"{p:.6f}"
+    return f"{p:.6g}" if p != 0.0 and float(fixed) == 0.0 else fixed
 
 
 def is_probabilistic(text: str) -> bool:
@@ -171,7 +178,7 @@ class ProbabilityAnswer:
         }
 
     def render(self) -> str:
-        return f"{self.query.strip().rstrip('.')} = {self.probability:.6f}"
+        return f"{self.query.strip().rstrip('.')} = {format_probability(self.probability)}"
 
 
 Answer = AspAnswer | ProbabilityAnswer
@@ -350,21 +357,27 @@ class Session:
         return AspAnswer(text.strip(), mode, variables, rows)
 
     def marginal(self, text: str) -> dict[str, float]:
-        """The distribution of a P-log attribute: ``ATTR [| a=v, do(b=w)]``."""
+        """The distribution of a P-log attribute: ``ATTR [| CONDITIONS]``.
+
+        The conditions are read as those of ``P(ATTR=v | CONDITIONS)`` are
+        (``a=v``, ``a!=v``, ``obs(...)``, ``do(...)``, attributes with
+        arguments), so the two forms always agree.
+        """
+        from engine.plog import parse_query
+
         attribute, _, condition = text.partition("|")
-        evidence: dict[str, str] = {}
-        do: dict[str, str] = {}
-        for item in filter(None, (c.strip() for c in condition.split(","))):
-            match = re.fullmatch(r"(do\s*\(|obs\s*\()?\s*(\w+)\s*=\s*(\w+)\s*\)?", item)
-            if match is None:
-                raise EngineError(
-                    f"cannot read `{item}` as a condition",
-                    hint="write conditions as `a=v` or `do(a=v)`",
-                )
-            target = do if (match[1] or "").startswith("do") else evidence
-            target[match[2]] = match[3]
         name = attribute.strip()
-        return dict(self.plog().marginal(name, evidence or None, do or None))
+        compiled = self.plog()
+        if name not in compiled.attributes:
+            compiled.marginal(name)  # (the unknown-attribute error, with did-you-mean)
+        first = compiled.attributes[name][0]
+        condition = condition.strip()
+        try:
+            query = parse_query(f"P({name}={first}" + (f" | {condition}" if condition else "") + ")")
+        except KBSyntaxError as exc:  # (its columns are those of the query made here)
+            raise KBSyntaxError(f"cannot read the conditions `{condition}`: {exc.message}",
+                                hint="write them as in P(...): `a=v`, `a!=v`, `do(a=v)`") from None
+        return compiled.marginal_given(name, query)
 
     # ------------------------------------------------------------- run time
     def assert_fact(self, text: str) -> str:
@@ -546,9 +559,11 @@ class _Repl:
         text = line.strip()
         if not text or text.startswith("%"):
             return
+        # (a query keeps its leading blanks, so that its errors' columns are those typed)
+        typed = text if text.startswith(":") else line.rstrip("\r\n").rstrip()
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", EngineWarning)
-            self.guard(lambda: self._dispatch(_check_utf8(text)))
+            self.guard(lambda: self._dispatch(_check_utf8(typed)))
             for warning in caught:
                 if issubclass(warning.category, EngineWarning):
                     self.err(str(warning.message))
@@ -581,7 +596,7 @@ class _Repl:
             self.err("note: this is a bug; `kbsdm --debug repl` shows its traceback")
 
     def _dispatch(self, text: str) -> None:
-        if not text.startswith(":"):
+        if not text.lstrip().startswith(":"):
             self.out(self.session.ask(text).render())
             return
         command, _, rest = text.partition(" ")
@@ -665,7 +680,7 @@ class _Repl:
         if not rest:
             raise EngineError("usage: :marginal ATTR [| a=v, do(b=w)]")
         distribution = self.session.marginal(rest)
-        rows = [(value, f"{p:.6f}") for value, p in distribution.items()]
+        rows = [(value, format_probability(p)) for value, p in distribution.items()]
         self.out(format_table(("value", "probability"), rows))
 
     def cmd_mode(self, rest: str) -> None:

@@ -63,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
         args.kb, allow_scripts=args.allow_scripts, include_lib=args.lib, mode=args.mode
     )
     if args.query is not None:
-        answer = _ask(session, args.query)
+        answer = _ask(session, args.query, None)
         print(json.dumps(answer.to_json()) if args.json else answer.render())
         return 0
     path = Path("<stdin>") if args.batch == "-" else Path(args.batch)
@@ -74,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
         if not text or text.startswith("%"):
             continue
         try:
-            answer = _ask(session, line)
+            answer = _ask(session, line, (path, number))
         except EngineError as exc:
             status = 1
             message = _relocate(exc.first_line(), path, number)
@@ -120,7 +120,9 @@ def _batch_lines(batch: str) -> list[str]:
     return decode_text(data, str(path)).splitlines()
 
 
-def _ask(session, text: str):
+def _ask(session, text: str, where: tuple[Path, int] | None):
+    """``session.ask(text)``, its warnings printed (located in the batch file at
+    ``where``, its path and line, as its errors are)."""
     import warnings
 
     from engine.errors import EngineWarning
@@ -130,7 +132,8 @@ def _ask(session, text: str):
         answer = session.ask(text)
     for warning in caught:
         if issubclass(warning.category, EngineWarning):
-            print(str(warning.message), file=sys.stderr)
+            message = str(warning.message)
+            print(message if where is None else _relocate(message, *where), file=sys.stderr)
     return answer
 
 

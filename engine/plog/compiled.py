@@ -265,6 +265,22 @@ class CompiledPlog:
             out[v] = float(self._ratio([(attribute, v)], [(items, ())], do)[0])
         return out
 
+    def marginal_given(self, attribute: str, query: PlogQuery) -> dict[str, float]:
+        """The distribution of ``attribute`` under a parsed query's conditions
+        (its observations, negative ones included, and interventions; its
+        target is not used): what ``P(attribute=v | ...)`` gives for each ``v``."""
+        if attribute not in self.attributes:
+            hint = did_you_mean(attribute, list(self.attributes))
+            raise UnknownName(
+                f"unknown attribute `{attribute}`" + (f". {hint}" if hint else "")
+            )
+        for pair in (*query.observed, *query.observed_not, *query.do):
+            self._check(pair, query)
+        do = dict(query.do)
+        conditions = [(query.observed, query.observed_not)]
+        return {v: float(self._ratio([(attribute, v)], conditions, do)[0])
+                for v in self.attributes[attribute]}
+
 
 # ------------------------------------------------------------ reference paths
 

@@ -694,18 +694,33 @@ def parse_statements(text: str, path: str = "<string>") -> list[Statement]:
 def parse_query_statement(text: str, path: str = "<query>") -> QueryStmt:
     """Parse one query: ``?{...} | obs(..), do(..).`` or ``P(a=v | b=w, do(c=x))``.
 
-    The trailing period may be left out.
+    The trailing period may be left out: it is then added on a line of its
+    own (after a trailing ``% comment`` too), and an error at it says "the
+    end of the query".  Columns count from the text as given, leading
+    blanks included.
     """
-    src = text.strip()
-    if not src.endswith("."):
-        src += "."
+    src = text.rstrip()
+    words = [t for t in _tokens(src, path) if t.kind != "eof"]
+    added = not words or words[-1].text != "."
+    if added:
+        src += "\n."
     p = _Parser(src, path)
-    if p.tok.kind == "var" and p.tok.text == "P" and p.peek().text == "(":
-        q = p.p_query()
-    elif p.at("?"):
-        q = p.query()
-    else:
-        raise p.error(f"expected `?{{...}}` or `P(...)`, found {_describe(p.tok)}")
-    if p.tok.kind != "eof":
-        raise p.error(f"unexpected {_describe(p.tok)} after the query")
+    try:
+        if p.tok.kind == "var" and p.tok.text == "P" and p.peek().text == "(":
+            q = p.p_query()
+        elif p.at("?"):
+            q = p.query()
+        else:
+            raise p.error(f"expected `?{{...}}` or `P(...)`, found {_describe(p.tok)}")
+        if p.tok.kind != "eof":
+            raise p.error(f"unexpected {_describe(p.tok)} after the query")
+    except KBSyntaxError as exc:
+        last = src.count("\n") + 1
+        if not added or exc.span is None or exc.span.line != last:
+            raise
+        # (the period added here: the user's text ended there)
+        lines = src.split("\n")
+        end = SourceSpan(path, last - 1, len(lines[-2]) + 1)
+        raise KBSyntaxError(exc.message.replace("found `.`", "found the end of the query"),
+                            span=end, details=exc.details, hint=exc.hint) from None
     return q

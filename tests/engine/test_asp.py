@@ -237,7 +237,7 @@ def test_bad_queries_leave_program_usable() -> None:
         program.query("item(X")
     assert (
         info.value.first_line()
-        == "<query>:1:7-8: error: syntax error, unexpected ., expecting ) or ;"
+        == "<query>:1:7: error: syntax error, unexpected end of query, expecting ) or ;"
     )
     with pytest.raises(KBGroundingError) as unsafe:
         program.query("item(X), not drink(Y)")

@@ -227,11 +227,24 @@ def test_batch_bad_lines_located_and_exit_1(
     status, out, err = run(capsys, "query", str(kb), "--batch", str(batch), "--json")
     assert status == 1
     assert err.splitlines() == [
-        f"{batch}:2:7-8: error: syntax error, unexpected ., expecting ) or ;"
+        f"{batch}:2:7: error: syntax error, unexpected end of query, expecting ) or ;"
     ]
     lines = [json.loads(line) for line in out.splitlines()]
     assert lines[1] == {"query": "item(X", "error": err.splitlines()[0]}
     assert lines[2]["holds"] is True  # later lines are still answered
+
+
+def test_batch_warnings_are_located_in_the_batch_file_too(
+    kb: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # (before: `<query>:1:...`, while the errors of the same run named the file)
+    batch = tmp_path / "queries.txt"
+    batch.write_text("item(X)\n% a comment\n  nosuch(X) % a query of no rule head\n")
+    status, _, err = run(capsys, "query", str(kb), "--batch", str(batch))
+    assert status == 0
+    assert err.splitlines() == [
+        f"{batch}:3:3-12: warning: atom does not occur in any rule head: nosuch(X)"
+    ]
 
 
 def test_batch_text_output(
@@ -253,7 +266,7 @@ def test_batch_from_stdin(
     status, out, err = run(capsys, "query", str(kb), "--batch", "-", "--json")
     assert status == 1
     assert json.loads(out.splitlines()[0])["holds"] is True
-    assert err.startswith("<stdin>:2:7-8: error: syntax error")
+    assert err.startswith("<stdin>:2:7: error: syntax error, unexpected end of query")
 
 
 def test_missing_batch_file(

@@ -168,9 +168,54 @@ def test_probabilistic_query(kb: Path) -> None:
     assert session.marginal("coin | do(coin=heads)") == pytest.approx(
         {"heads": 1, "tails": 0}
     )
-    with pytest.raises(EngineError, match="cannot read `coin is heads` as a condition"):
+    with pytest.raises(EngineError, match="cannot read the conditions `coin is heads`: expected `=` or `!=`, found `is`"):
         session.marginal("coin | coin is heads")
     assert "coin" in session.words() and "heads" in session.words()
+
+
+def test_marginal_reads_its_conditions_as_p_queries_do(kb: Path) -> None:
+    (kb / "coin.plog").write_text(PLOG)
+    session = Session.open(kb)
+    # (before: `!=` and attributes with arguments were "cannot read", and a
+    # repeated attribute kept its last value silently)
+    assert session.marginal("coin | coin != heads") == pytest.approx({"heads": 0, "tails": 1})
+    assert session.marginal("coin | obs(coin != tails)") == pytest.approx({"heads": 1, "tails": 0})
+    with pytest.raises(EngineError, match="evidence has probability zero"):
+        session.marginal("coin | coin=heads, coin=tails")
+    with pytest.raises(EngineError, match="cannot read the conditions `obs\\(coin=heads`"):
+        session.marginal("coin | obs(coin=heads")
+    with pytest.raises(EngineError, match="unknown attribute `con`"):
+        session.marginal("con | coin=heads")
+    # attributes with arguments (tests/kb/cases/plog_parameters.plog, by hand there:
+    # P(occupied(r1)=yes | light(r1)=yes) = 3/4, P(occupied(r1)=yes | alarm=no) = 1/28)
+    rooms = Session.open(REPO / "tests" / "kb" / "cases" / "plog_parameters.plog")
+    assert rooms.marginal("occupied(r1) | light(r1)=yes") == pytest.approx({"yes": 0.75, "no": 0.25})
+    assert rooms.marginal("occupied(r1) | alarm != yes")["yes"] == pytest.approx(1 / 28)
+
+
+def test_queries_may_end_in_a_comment_and_keep_their_columns(kb: Path) -> None:
+    from engine.errors import KBSyntaxError
+
+    (kb / "coin.plog").write_text(PLOG)
+    session = Session.open(kb)
+    # (before: the period added after the text fell inside the comment)
+    assert values(session.ask("item(X) % the items")) == ["coffee", "tea"]
+    assert session.ask("P(coin=heads) % the prior").probability == pytest.approx(0.3)
+    # the end of the text is named as such, at its column (leading blanks counted)
+    with pytest.raises(KBSyntaxError) as err:
+        session.ask("   P(coin=heads")
+    assert err.value.first_line() == "<query>:1:16: error: expected `)` or `,`, found the end of the query"
+    with pytest.raises(KBSyntaxError) as err:
+        session.ask("  item(X")
+    assert err.value.first_line() == "<query>:1:9: error: syntax error, unexpected end of query, expecting ) or ;"
+
+
+def test_a_tiny_probability_is_not_shown_as_zero() -> None:
+    from engine.repl import format_probability
+
+    assert format_probability(1e-24) == "1e-24" and format_probability(0.0) == "0.000000"
+    assert format_probability(0.3) == "0.300000" and format_probability(4.9e-7) == "4.9e-07"
+    assert format_probability(6e-7) == "0.000001"  # (six decimals show it)
 
 
 def test_probabilistic_query_without_plog_files(kb: Path) -> None:
@@ -207,7 +252,7 @@ def test_bad_input_never_kills_the_loop(kb: Path) -> None:
     )
     assert status == 0
     assert err.splitlines() == [
-        "<query>:1:7-8: error: syntax error, unexpected ., expecting ) or ;",
+        "<query>:1:7: error: syntax error, unexpected end of query, expecting ) or ;",
         "error: unknown command `:bogus`",
         "error: `item(X` is not a ground atom",
         "error: unknown sort `itme`",
@@ -280,7 +325,7 @@ def test_piped_stdin_subprocess(kb: Path) -> None:
         "here(tea)  external=true",
     ]
     assert proc.stderr.splitlines() == [
-        "<query>:1:5-6: error: syntax error, unexpected ., expecting ) or ;"
+        "<query>:1:5: error: syntax error, unexpected end of query, expecting ) or ;"
     ]
 
 
@@ -325,7 +370,7 @@ def test_repl_in_a_pseudo_terminal(kb: Path, tmp_path: Path) -> None:
         settle(child)
         child.sendline("item(X")  # bad: a one-line diagnostic, prompt returns
         child.expect(
-            r"<query>:1:7-8: error: syntax error, unexpected \., expecting \) or ;"
+            r"<query>:1:7: error: syntax error, unexpected end of query, expecting \) or ;"
         )
         settle(child)
         child.sendline(":assert here(coffee).")
