@@ -118,8 +118,10 @@ def reasoning_section(quiet: bool) -> dict[str, Any]:
 
 
 def corpp_section(
-    *, kb: str | None, trials: int, seed: int, timeout: float, out: Path, quiet: bool
+    *, kb: str | None, trials: int, seed: int, timeout: float, out: Path | None, quiet: bool
 ) -> dict[str, Any]:
+    """The CORPP comparison: a table, its figure in ``out/corpp.png`` (None: no
+    figure), and the results (``corpp``, ``corpp_plot``, ``records``)."""
     from tqdm import tqdm
 
     from domains.intention.corpp import run_corpp
@@ -135,7 +137,7 @@ def corpp_section(
         for s in result.scores
     ]
     names = [s.strategy for s in result.scores]
-    plot = bar_chart(
+    plot = None if out is None else bar_chart(
         out / "corpp.png", names,
         {"interaction cost": [s.cost_mean for s in result.scores], "F1": [s.f1 for s in result.scores]},
         errors={"interaction cost": [s.cost_ci for s in result.scores]},
@@ -146,10 +148,11 @@ def corpp_section(
         *_table(rows, ["strategy", "cost (95% CI)", "accuracy", "precision", "recall", "F1"]),
         f"  L learning, R reasoning, P planning; {result.policies_solved} policies solved (one per prior).",
         "  The classifier is simulated with the confusion rates in the knowledge files.",
-        f"  plot: {plot}",
+        *([f"  plot: {plot}"] if plot is not None else []),
         "",
     )
-    return {"corpp": result.to_dict(), "corpp_plot": str(plot)}
+    return {"corpp": result.to_dict(), "corpp_plot": None if plot is None else str(plot),
+            "corpp_records": result.records()}
 
 
 def _records_section(

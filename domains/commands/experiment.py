@@ -79,20 +79,20 @@ def _usage(parser: argparse.ArgumentParser) -> int:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_run_options(p, trials=200, trials_help="simulated trials", timeout=30.0,
-                    timeout_help="per policy (each is solved to gap 1e-3 first)", plot=False,
-                    json_help="print the results as one JSON document")
+                    timeout_help="per policy (each is solved to gap 1e-3 first)")
     p.add_argument("--kb", default=None, help="knowledge base folder (default: the shipped one)")
-    p.add_argument("--out", type=output_folder, default="out", help="folder for plots (default out/)")
+    p.add_argument("--out", type=output_folder, default=None, metavar="DIR",
+                   help="the same as --plot DIR (its earlier name)")
 
 
 def run_experiment(args: argparse.Namespace) -> int:
     from domains.commands.demo import corpp_section
 
+    folder = args.plot or args.out
     result = corpp_section(
         kb=args.kb, trials=args.trials, seed=args.seed, timeout=args.timeout,
-        out=Path(args.out), quiet=args.json,
+        out=Path(folder) if folder else None, quiet=args.json,
     )
-    if args.json:
-        print(_json.dumps(result, indent=2), end="")
-        print()
+    if args.json:  # tidy records, one line per strategy, as every experiment prints
+        _json.write_lines(result["corpp_records"], sys.stdout)
     return 0

@@ -79,6 +79,16 @@ class CorppResult:
     solver_gap: float = field(default=0.0)
     #: every policy reached the gap (so the numbers do not depend on timing)
     all_converged: bool = True
+    #: per strategy, the metrics of the tidy records (cost and accuracy with
+    #: Student-t intervals, F1, precision and recall with bootstrap ones)
+    metrics: Mapping[str, Mapping[str, Any]] = field(default_factory=dict, compare=False)
+
+    def records(self) -> list[dict[str, Any]]:
+        """Tidy records, one per strategy (``kbsdm experiment corpp --json``)."""
+        from domains.records import record
+
+        return [record("corpp", s.strategy, {}, dict(self.metrics[s.strategy]), self.seed)
+                for s in self.scores]
 
     def score(self, strategy: str) -> StrategyScore:
         return next(s for s in self.scores if s.strategy == strategy)
@@ -267,6 +277,11 @@ def run_corpp(
         if progress is not None:
             progress(i + 1)
     scores = tuple(_score(s, truths, reports[s], costs[s]) for s in STRATEGIES)
+    from domains.intention.lcorpp import summarize
+
+    # (the intervals' resamples from generators of their own: the trials' draws stay put)
+    boot = np.random.default_rng([seed, 0x5EED]).spawn(len(STRATEGIES))
+    metrics = {s: summarize(truths, reports[s], costs[s], g) for s, g in zip(STRATEGIES, boot, strict=True)}
     return CorppResult(scores=scores, trials=trials, seed=seed, policies_solved=len(policies), solver_gap=gap,
-        all_converged=all(converged),
+        all_converged=all(converged), metrics=metrics,
     )

@@ -54,3 +54,29 @@ def test_same_seed_same_numbers_and_planning_beats_guessing() -> None:
     assert a.score("L").cost_mean == 0.0 and a.score("R").cost_mean == 0.0
     # the POMDP strategies interact before reporting
     assert a.score("P").cost_mean > 0.0
+
+
+def test_experiment_corpp_json_prints_tidy_records(capsys) -> None:
+    # (before: one indented JSON document of another shape, and no intervals
+    # but the cost's)
+    import json
+
+    from engine.cli import main
+
+    assert main(["experiment", "corpp", "--trials", "12", "--seed", "2", "--timeout", "5",
+                 "--json"]) == 0
+    records = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    direct = run_corpp(shipped_kb("intention"), trials=12, seed=2, solver_timeout=5)
+    assert [r["agent"] for r in records] == list(STRATEGIES)
+    for r in records:
+        assert set(r) == {"experiment", "agent", "condition", "metrics", "seed"}
+        assert (r["experiment"], r["condition"], r["seed"]) == ("corpp", {}, 2)
+        score = direct.score(r["agent"])
+        for name in ("cost", "accuracy", "f1", "precision", "recall"):
+            m = r["metrics"][name]
+            assert m["n"] == 12 and m["ci_low"] <= m["mean"] <= m["ci_high"]
+        # the same numbers as the table's (the point values), intervals around them
+        assert r["metrics"]["accuracy"]["mean"] == pytest.approx(score.accuracy)
+        assert r["metrics"]["f1"]["mean"] == pytest.approx(score.f1)
+        assert r["metrics"]["cost"]["mean"] == pytest.approx(score.cost_mean)
+        assert 0.0 <= r["metrics"]["accuracy"]["ci_low"] <= r["metrics"]["accuracy"]["ci_high"] <= 1.0
