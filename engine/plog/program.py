@@ -111,6 +111,10 @@ class AttrTable:
     rows: tuple[Row, ...]
 
 
+#: Random attributes with more values than this are warned about at compile time.
+LARGE_ATTRIBUTE = 1000
+
+
 @dataclass(frozen=True, eq=False)
 class PlogProgram:
     """A checked P-log program (one or several files sharing sorts).
@@ -149,9 +153,28 @@ class PlogProgram:
         return self.sorts[self.attributes[attr]]
 
     def compile(self) -> CompiledPlog:
-        """Compile to ProbLog and then to an arithmetic circuit (see :mod:`.compiled`)."""
+        """Compile to ProbLog and then to an arithmetic circuit (see :mod:`.compiled`).
+
+        A random attribute of more than :data:`LARGE_ATTRIBUTE` values is
+        warned about first: the compiled circuit is smooth, so every choice
+        of one value names all the others, and its size grows with the square
+        of the values (2000 values: about 15 s and 700 MB on the development
+        machine; 100000 did not finish in ten minutes).
+        """
+        import warnings
+
+        from engine.errors import EngineWarning
         from engine.plog.compiled import CompiledPlog
 
+        for attr, rule in self.random_rules.items():
+            n = len(self.values(attr))
+            if n > LARGE_ATTRIBUTE:
+                warnings.warn(
+                    f"{rule.span}: warning: random attribute `{attr}` has {n} values; exact "
+                    f"inference grows with the square of that (2000 values: about 15 s and "
+                    f"700 MB), so this may take long",
+                    EngineWarning, stacklevel=2,
+                )
         return CompiledPlog(self)
 
     def check_pair(self, pair: Pair, query: PlogQuery | None = None) -> None:

@@ -144,10 +144,6 @@ def to_problog(
                 heads = "; ".join(f"{_prob(p)}::{atom_name(attr, v)}" for v, p in row.probs)
                 em.emit(f"{heads}{body}.")
                 em.heads.update(atom_name(attr, v) for v, _ in row.probs)
-            if row.total < 1:
-                em.has.add(attr)
-                no_value = "\\+" + _call("aux_has_", attr)
-                constraints.append(f"{VIOLATED}{em.body([*ctx, *rbody, no_value])}.")
 
     for rule in program.rules:
         body = [em.lit(b) for b in rule.body]

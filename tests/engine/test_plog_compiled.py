@@ -216,3 +216,22 @@ def test_cycle_through_negation_is_a_knowledge_error() -> None:
     with pytest.raises(KnowledgeError) as info:
         p.compile()
     assert info.value.first_line() == "error: the rules of c.plog cannot be compiled: NegativeCycle"
+
+
+def test_a_random_attribute_of_many_values_is_warned_about(monkeypatch) -> None:
+    # (the circuit grows with the square of the values: 2000 took 15 s, 100000
+    # never finished, silently); the threshold lowered so the test stays small
+    import engine.plog.program as program
+    from engine.errors import EngineWarning
+
+    monkeypatch.setattr(program, "LARGE_ATTRIBUTE", 3)
+    p = parse_plog("s = {a, b, c, d}. x : s.\n[r] random(x).\n")
+    with pytest.warns(EngineWarning, match=r":2:1-15: warning: random attribute `x` has 4 values"):
+        compiled = p.compile()
+    assert compiled.marginal("x") == pytest.approx(dict.fromkeys("abcd", 0.25))
+    small = parse_plog("s = {a, b, c}. x : s. random(x).")
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", EngineWarning)
+        small.compile()  # three values: no warning
