@@ -26,6 +26,7 @@ writers lose nothing and a crash mid-write leaves the previous file intact.
 from __future__ import annotations
 
 import re
+import unicodedata
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -316,7 +317,9 @@ def validate_name(name: str) -> None:
             hint="give the entity another name",
         )
     if not _CONSTANT.match(name):
-        fixed = re.sub(r"[^A-Za-z0-9_]+", "_", name.strip()).strip("_")
+        # (accents dropped first: `José` -> `jose`, not `jos`)
+        folded = unicodedata.normalize("NFKD", name).encode("ascii", "ignore").decode("ascii")
+        fixed = re.sub(r"[^A-Za-z0-9_]+", "_", folded.strip()).strip("_")
         fixed = fixed.lower()
         hint = (
             f"try `{fixed}`"
@@ -452,7 +455,9 @@ def remove_entity(kb_root: str | Path, sort: str, name: str) -> None:
     known = [e.name for e in hand if e.sort == sort] + [
         n for s, n in generated if s == sort
     ]
+    listed = ", ".join(known[:12]) + (", ..." if len(known) > 12 else "")
     raise UnknownName(
         f"`{sort}({name})` is not in the knowledge base",
-        hint=did_you_mean(name, known),
+        hint=did_you_mean(name, known)
+        or (f"the `{sort}` entities: {listed}" if known else f"there is no `{sort}` entity"),
     )

@@ -49,6 +49,22 @@ def _lib_files(knowledge: Knowledge) -> list[Path]:
     return [p for p in knowledge.lp_files if p.resolve().parent == lib]
 
 
+def _require_own_files(knowledge: Knowledge) -> None:
+    """Refuse a knowledge base with no ASP file of its own (``kb/lib`` aside),
+    naming the folder: an empty or mistyped folder, not a model without factors."""
+    from engine.errors import KBContractError
+
+    lib = set(_lib_files(knowledge))
+    if any(p not in lib for p in knowledge.lp_files):
+        return
+    where = knowledge.root if knowledge.root is not None else "the files given"
+    raise KBContractError(
+        f"{where}: no knowledge files (*.lp) to compile a model from",
+        hint="give a knowledge base folder holding the model's .lp files "
+        "(e.g. kb/tiger), or a .pomdp / .pomdpx file",
+    )
+
+
 def _name(knowledge: Knowledge) -> str:
     return knowledge.root.name if knowledge.root is not None else "pomdp"
 
@@ -92,6 +108,7 @@ def compile_kb(
     from engine.compile.ground import ground_program
 
     knowledge = _knowledge(kb)
+    _require_own_files(knowledge)
     program = ground_program(knowledge.lp_files, _lib_files(knowledge), params)
     problems = Problems(strict=True)
     _check_params(program, problems)
@@ -122,6 +139,7 @@ def check_kb(
 
     try:
         knowledge = _knowledge(kb)
+        _require_own_files(knowledge)
         program = ground_program(knowledge.lp_files, _lib_files(knowledge), params)
     except EngineError as exc:
         return list(getattr(exc, "all_errors", None) or [exc])

@@ -200,7 +200,11 @@ class CompiledPlog:
             parts += [f"do({a}={v})" for a, v in (do or {}).items()]
             if not parts:
                 raise KnowledgeError("the program has no possible world")
-            raise ImpossibleObservation("evidence has probability zero: " + ", ".join(parts))
+            raise ImpossibleObservation(
+                "evidence has probability zero: " + ", ".join(parts),
+                hint="no possible world has all of it: an attribute takes one value at a "
+                "time, and the program's rules and constraints may rule a combination out",
+            )
         return np.clip(num / den, 0.0, 1.0)
 
     # ------------------------------------------------------------------ public

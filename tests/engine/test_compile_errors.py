@@ -254,3 +254,16 @@ def test_disjunction_is_refused_with_its_location(
         "disjunction is not supported in a model knowledge base"
     )
     assert [p.first_line() for p in check_kb(kb)] == [err.value.first_line()]
+
+
+def test_a_folder_without_knowledge_files_is_named(tmp_path) -> None:
+    # (before: "the knowledge base declares no state factor", naming no folder)
+    from engine.compile import check_kb, compile_kb
+    from engine.errors import KBContractError
+
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(KBContractError, match=f"{empty}: no knowledge files"):
+        compile_kb(empty)
+    problems = check_kb(empty)
+    assert len(problems) == 1 and f"{empty}: no knowledge files" in problems[0].first_line()

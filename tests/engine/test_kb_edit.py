@@ -129,6 +129,9 @@ def test_invalid_name_hint() -> None:
     with pytest.raises(EngineError) as info:
         validate_name("Green Tea")
     assert info.value.hint == "try `green_tea`"
+    with pytest.raises(EngineError) as info:
+        validate_name("José")
+    assert info.value.hint == "try `jose`"  # (the accent dropped, not the letter)
     validate_name("_tea2")  # leading underscores are fine in clingo constants
     with pytest.raises(EngineError) as info:
         validate_name("Unknown")
@@ -157,6 +160,10 @@ def test_remove(kb: Path) -> None:
     with pytest.raises(UnknownName) as info:
         remove_entity(kb, "item", "phon")
     assert info.value.first_line() == "error: `item(phon)` is not in the knowledge base"
+    with pytest.raises(UnknownName) as info:
+        remove_entity(kb, "item", "zzz")  # nothing close: the sort's entities are listed
+    assert info.value.hint is not None and info.value.hint.startswith("the `item` entities: ")
+    assert "lamp" in info.value.hint
     with pytest.raises(UnknownName, match="unknown sort"):
         remove_entity(kb, "itme", "lamp")
 

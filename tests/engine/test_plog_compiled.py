@@ -111,6 +111,7 @@ def test_impossible_evidence_is_an_error() -> None:
     with pytest.raises(ImpossibleObservation) as info:
         c.probability(parse_query("P(x=a | y=b, x=a)"))
     assert info.value.first_line() == "error: evidence has probability zero: y=b, x=a"
+    assert "one value at a time" in (info.value.hint or "")
     with pytest.raises(ImpossibleObservation, match="probability zero: x=a, y=b"):
         c.probability_batch({"x": "a"}, [{"x": "b"}, {"x": "a", "y": "b"}])
     with pytest.raises(ImpossibleObservation, match=r"do\(x=a\)"):
