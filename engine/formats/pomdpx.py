@@ -445,11 +445,13 @@ class _Reader:
             try:
                 flat = np.array([float(w) for w in words], dtype=np.float64)
             except ValueError:
-                bad = next(w for w in words if not _is_number(w))
-                raise ModelError(f"expected a number in <{tag}>, found `{bad}`", span=tspan) from None
+                k = next(i for i, w in enumerate(words) if not _is_number(w))
+                raise ModelError(f"expected a number in <{tag}>, found `{words[k]}`",
+                                 span=self.span(_word_line(tnode, k))) from None
             if not np.all(np.isfinite(flat)):
-                bad_w = words[int(np.nonzero(~np.isfinite(flat))[0][0])]
-                raise ModelError(f"expected a finite number in <{tag}>, found `{bad_w}`", span=tspan)
+                k = int(np.nonzero(~np.isfinite(flat))[0][0])
+                raise ModelError(f"expected a finite number in <{tag}>, found `{words[k]}`",
+                                 span=self.span(_word_line(tnode, k)))
             if flat.size == 1:
                 vals = flat.reshape([1] * len(slice_dims)) if slice_dims else flat[0]
             elif flat.size == n_dash:
@@ -839,6 +841,15 @@ def _xml_head(description: str, discount: float) -> list[str]:
 
 def _esc(text: str) -> str:
     return text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+
+
+def _word_line(node: _Node, k: int) -> int:
+    """The line of the ``k``-th word of ``node``'s text (a table may span lines)."""
+    text = node.text
+    for i, m in enumerate(re.finditer(r"\S+", text)):
+        if i == k:
+            return node.line + text.count("\n", 0, m.start())
+    return node.line
 
 
 def _entry(instance: str, table: str, kind: str = "ProbTable") -> str:

@@ -255,3 +255,13 @@ def test_discount_and_fully_obs_flag_are_checked_at_their_line() -> None:
     line = _line_of(bad, 'fullyObs="maybe"')
     with pytest.raises(ModelError, match=rf'd.pomdpx:{line}: error: fullyObs must be "true" or "false", found "maybe"'):
         parse_pomdpx(bad, "d.pomdpx")
+
+
+def test_a_bad_number_of_a_table_over_several_lines_is_blamed_at_its_line() -> None:
+    # (before: the line of <ProbTable>, two lines above the bad word)
+    text = DOOR.replace("<ProbTable>0.2 0.8</ProbTable>", "<ProbTable>0.2\n\n0.8x</ProbTable>")
+    start = DOOR.splitlines().index(
+        "<Entry><Instance>move * -</Instance><ProbTable>0.2 0.8</ProbTable></Entry>") + 1
+    with pytest.raises(ModelError, match="expected a number in <ProbTable>, found `0.8x`") as err:
+        parse_pomdpx(text)
+    assert err.value.span is not None and err.value.span.line == start + 2
