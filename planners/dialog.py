@@ -328,9 +328,9 @@ class PolicyCache:
         ``timeout`` deterministic, the wall clock (default) suits a person
         waiting for the interactive agent.
     folder
-        Optional folder for policy files shared between runs:
-        ``<digest>.npz`` for wall-clock solves, ``<digest>-<clock>.npz``
-        otherwise.
+        Optional folder for policy files shared between runs, named by
+        :func:`planners.policy_files.cache_name` (the model's digest and the
+        solve's settings: another budget or solver solves again).
     """
 
     def __init__(
@@ -361,7 +361,10 @@ class PolicyCache:
             return self._policies[digest]
         from planners.policy_files import load_policy, save_policy
 
-        name = f"{digest[:32]}.npz" if self.clock == "wall" else f"{digest[:32]}-{self.clock}.npz"
+        from planners.policy_files import cache_name
+
+        name = cache_name(digest, solver=self.solver, clock=self.clock, timeout=self.timeout,
+                          gap=self.gap, seed=self.seed)
         path = self.folder / name if self.folder is not None else None
         policy = None
         if path is not None and path.exists():

@@ -73,6 +73,7 @@ from planners.policy import AlphaVectorPolicy
 
 __all__ = [
     "PolicyFileError",
+    "cache_name",
     "load_policy",
     "read_npz",
     "read_sarsop_policy",
@@ -80,6 +81,25 @@ __all__ = [
     "write_npz",
     "write_sarsop_policy",
 ]
+
+def cache_name(digest: str, *, solver: str, clock: str, timeout: float | None,
+               gap: float | None = None, seed: int | None = None, prefix: str = "") -> str:
+    """The file name a policy cache keeps the policy of a model under.
+
+    ``digest``: the model's :meth:`~engine.model.POMDP.digest`.  The solve's
+    settings are part of the name (a short digest of them), so that a cache
+    folder never hands back a policy solved with another budget, gap, seed
+    or solver (``--timeout 1`` then ``--timeout 8`` on one folder reused
+    the 1 s policy).
+    """
+    import hashlib
+    import json
+
+    settings = json.dumps({"solver": solver, "clock": clock, "timeout": timeout, "gap": gap,
+                           "seed": seed}, sort_keys=True)
+    tag = hashlib.sha256(settings.encode("utf-8")).hexdigest()[:10]
+    return f"{prefix}{solver}-{clock}-{tag}-{digest[:16]}.npz"
+
 
 #: Version of the ``.npz`` layout written by :func:`write_npz`.
 NPZ_FORMAT_VERSION = 1

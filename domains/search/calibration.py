@@ -248,11 +248,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     from domains.search.experiment import build_setup
     from engine.errors import EngineError
 
+    from engine.commands._options import (
+        output_folder,
+        positive_float,
+        positive_int,
+    )
+    from engine.commands._options import seed as seed_type
+
     ap = argparse.ArgumentParser(
         prog="python -m domains.search.calibration", description=__doc__.splitlines()[0]
     )
-    ap.add_argument("--trials", type=int, default=200)
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--trials", type=positive_int, default=200)
+    ap.add_argument("--seed", type=seed_type, default=0)
     ap.add_argument("--rooms", default="kitchen,bedroom")
     ap.add_argument("--data", default=None, metavar="DIR")
     ap.add_argument(
@@ -275,8 +282,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="with --variants: skip the reliability, rule and report-time tables "
         "(for a long variants run)",
     )
-    ap.add_argument("--timeout", type=float, default=30.0)
-    ap.add_argument("--policies", default=None, metavar="DIR")
+    ap.add_argument("--timeout", type=positive_float, default=30.0)
+    ap.add_argument("--policies", type=output_folder, default=None, metavar="DIR")
     args = ap.parse_args(argv)
     if args.only_variants and not args.variants:
         ap.error("--only-variants needs --variants")

@@ -423,13 +423,14 @@ def build_setup(
 
     def stored_policy(m: POMDP) -> tuple[Path | None, Any]:
         """Where ``m``'s policy is kept in ``policies`` and the policy, if it is there."""
-        from planners.policy_files import load_policy
+        from planners.policy_files import cache_name, load_policy
 
         if solver == EXTERNAL:
             return None, external_policy(m, policies)
         if policies is None:
             return None, None
-        path = Path(policies) / f"search-{solver}-{SOLVE_CLOCK}-{m.digest()[:16]}.npz"
+        path = Path(policies) / cache_name(m.digest(), solver=solver, clock=SOLVE_CLOCK,
+                                           timeout=timeout, seed=seed, prefix="search-")
         return path, load_policy(path, m) if path.exists() else None
 
     def keep(path: Path | None, m: POMDP, policy: Any) -> Any:

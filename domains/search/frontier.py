@@ -276,21 +276,29 @@ def plot(
 def main(argv: Sequence[str] | None = None) -> int:
     from tqdm import tqdm
 
+    from engine.commands._options import (
+        output_file,
+        output_folder,
+        positive_float,
+        positive_int,
+    )
+    from engine.commands._options import seed as seed_type
+
     ap = argparse.ArgumentParser(
         prog="python -m domains.search.frontier",
         description="cost of SARP at the success of each baseline operating point",
     )
-    ap.add_argument("--trials", type=int, default=200, help="trials per room type and stake")
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--trials", type=positive_int, default=200, help="trials per room type and stake")
+    ap.add_argument("--seed", type=seed_type, default=0)
     ap.add_argument("--rooms", default="kitchen,living_room,bedroom,bathroom")
     ap.add_argument("--stakes", default="50,70,100,150,200",
                     help="report stakes S (+-S for a right / wrong report; 100 is the KB's)")
-    ap.add_argument("--timeout", type=float, default=30.0, help="work-clock seconds per solve")
-    ap.add_argument("--policies", default=None, metavar="DIR")
+    ap.add_argument("--timeout", type=positive_float, default=30.0, help="work-clock seconds per solve")
+    ap.add_argument("--policies", type=output_folder, default=None, metavar="DIR")
     ap.add_argument("--data", default=None, metavar="DIR")
-    ap.add_argument("--bootstrap", type=int, default=1000, help="paired bootstrap replicates")
-    ap.add_argument("--json", default=None, metavar="FILE", help="write the rows as JSON lines")
-    ap.add_argument("--plot", default=None, metavar="DIR")
+    ap.add_argument("--bootstrap", type=positive_int, default=1000, help="paired bootstrap replicates")
+    ap.add_argument("--json", type=output_file, default=None, metavar="FILE", help="write the rows as JSON lines")
+    ap.add_argument("--plot", type=output_folder, default=None, metavar="DIR")
     args = ap.parse_args(argv)
     from engine.errors import EngineError
 

@@ -250,6 +250,12 @@ def test_policy_cache_per_kb_version(kb: Path, tmp_path: Path) -> None:
     again = PolicyCache("qmdp", timeout=5, folder=tmp_path / "policies")
     again.policy(m.model)
     assert again.solves == 0
+    # ...but not one solved with other settings (before: the file was named by
+    # the model only, and a folder handed its policies to any budget or solver)
+    for other in (PolicyCache("qmdp", timeout=9, folder=tmp_path / "policies"),
+                  PolicyCache("fib", timeout=5, folder=tmp_path / "policies")):
+        other.policy(m.model)
+        assert other.solves == 1
     online = OnlinePolicy(50, seed=1)
     a = online(m.model, m.b)
     assert 0 <= a < m.model.n_actions and OnlinePolicy(50, seed=1)(m.model, m.b) == a

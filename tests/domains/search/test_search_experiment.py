@@ -378,3 +378,16 @@ def test_the_command_on_a_ray_cluster_prints_the_same_records(capsys) -> None:
 
     levels = {json.loads(line)["condition"]["extra_objects"] for line in here.splitlines()}
     assert levels == {0, 1}
+
+
+def test_a_policy_folder_keys_policies_by_the_solve_settings(tmp_path) -> None:
+    # (before: `search-sarsop-work-<digest>.npz` whatever the budget, so a folder
+    # filled by a 1 s run handed its policies to a later 8 s run)
+    from planners.policy_files import cache_name
+
+    m = E.compile_search()
+    names = {cache_name(m.digest(), solver="sarsop", clock="work", timeout=t, seed=s, prefix="search-")
+             for t, s in ((1.0, 0), (8.0, 0), (1.0, 1))}
+    assert len(names) == 3 and all(n.startswith("search-sarsop-work-") for n in names)
+    assert cache_name(m.digest(), solver="sarsop", clock="work", timeout=1.0, seed=0,
+                      prefix="search-") in names  # the same settings, the same name
