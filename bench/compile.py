@@ -86,10 +86,12 @@ def _one(n_tasks: int, n: int, repeat: int) -> dict[str, object]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from engine.commands._options import int_at_least, positive_int
+
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--sizes", type=int, nargs="+", default=[4, 10, 30, 50])
-    parser.add_argument("--tasks", type=int, default=2)
-    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--sizes", type=int_at_least(2), nargs="+", default=[4, 10, 30, 50])
+    parser.add_argument("--tasks", type=positive_int, default=2)
+    parser.add_argument("--repeat", type=positive_int, default=3)
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--one", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -101,8 +103,13 @@ def main(argv: list[str] | None = None) -> int:
         out = subprocess.run(
             [sys.executable, __file__, "--one", str(n), "--tasks", str(args.tasks),
              "--repeat", str(args.repeat)],
-            check=True, capture_output=True, text=True,
+            capture_output=True, text=True,
         )
+        if out.returncode != 0:  # (the child's own error, not a CalledProcessError)
+            sys.stderr.write(out.stderr)
+            print(f"error: the run for size {n} failed (exit status {out.returncode})",
+                  file=sys.stderr)
+            return 1
         rows.append(json.loads(out.stdout.strip().splitlines()[-1]))
     machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}"
     if args.json:
@@ -121,4 +128,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from engine.cli import script
+
+    sys.exit(script(main))

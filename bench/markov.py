@@ -201,11 +201,13 @@ def part2(seed: int, repeat: int, data_dir: str | None) -> list[dict[str, object
 
 
 def main() -> int:
+    from engine.commands._options import existing_folder, positive_int, seed
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--data", default=None)
+    parser.add_argument("--seed", type=seed, default=0)
+    parser.add_argument("--repeat", type=positive_int, default=3)
+    parser.add_argument("--data", type=existing_folder, default=None)
     args = parser.parse_args()
     machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}"
     r1 = part1(args.seed, args.repeat)
@@ -246,4 +248,6 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    from engine.cli import script
+
+    raise SystemExit(script(main))

@@ -41,23 +41,36 @@ PREDICATES = ["blue", "heavy", "rice", "green", "glass", "light", "brown", "medi
 
 
 def main(argv: list[str] | None = None) -> int:
+    from engine.commands._options import non_negative_float, positive_float, positive_int
+
+    def count(low: int, high: int):  # (k of the 8 predicates, n of the 6 left after two)
+        def parse(text: str) -> int:
+            try:
+                v = int(text)
+            except ValueError:
+                raise argparse.ArgumentTypeError(f"expected a whole number, got `{text}`") from None
+            if not low <= v <= high:
+                raise argparse.ArgumentTypeError(f"must lie in {low}..{high}, got {v}")
+            return v
+        return parse
+
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    ap.add_argument("--predicates", type=int, nargs="+", default=[1, 2, 3, 4])
-    ap.add_argument("--timeout", type=float, default=5.0)
+    ap.add_argument("--predicates", type=count(1, len(PREDICATES)), nargs="+", default=[1, 2, 3, 4])
+    ap.add_argument("--timeout", type=positive_float, default=5.0)
     ap.add_argument("--data", default=str(ROOT.parent / "shared" / "data" / "mpi"))
     ap.add_argument("--json", action="store_true")
-    ap.add_argument("--max-denominator", type=int, default=100)
+    ap.add_argument("--max-denominator", type=positive_int, default=100)
     ap.add_argument(
         "--irrelevant",
-        type=int,
+        type=count(0, len(PREDICATES) - 2),
         nargs="*",
         default=[1, 2, 3, 4],
         help="super-MOMDP rows: 2 queried + n irrelevant predicates",
     )
     ap.add_argument(
-        "--gap", type=float, default=1.0, help="target gap (1 %% of the report reward)"
+        "--gap", type=non_negative_float, default=1.0, help="target gap (1 %% of the report reward)"
     )
     args = ap.parse_args(argv)
 
@@ -171,4 +184,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    from engine.cli import script
+
+    raise SystemExit(script(main))

@@ -49,14 +49,17 @@ MODELS = (
 
 
 def main(argv: list[str] | None = None) -> int:
+    from engine.commands._options import existing_folder, int_list, positive_float, positive_int
+
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     ap.add_argument("--models", default=",".join(MODELS))
-    ap.add_argument("--folder", default=str(ROOT.parent / "shared" / "models"))
-    ap.add_argument("--copies", type=int, default=1)
-    ap.add_argument("--timeout", type=float, default=5.0, help="work-seconds per solve")
-    ap.add_argument("--jobs", default="1,2", help="comma-separated worker counts (1 first)")
+    ap.add_argument("--folder", type=existing_folder, default=str(ROOT.parent / "shared" / "models"))
+    ap.add_argument("--copies", type=positive_int, default=1)
+    ap.add_argument("--timeout", type=positive_float, default=5.0, help="work-seconds per solve")
+    ap.add_argument("--jobs", type=int_list(1), default=[1, 2],
+                    help="comma-separated worker counts (1 first)")
     ap.add_argument("--cluster", default=None, metavar="ADDRESS",
                     help="also run each worker count above one on this Ray cluster")
     ap.add_argument("--json", action="store_true")
@@ -67,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
 
     names = [n.strip() for n in args.models.split(",") if n.strip()]
     models = [load_model(Path(args.folder) / n) for n in names] * args.copies
-    counts = [int(j) for j in args.jobs.split(",")]
+    counts = list(args.jobs)
     if counts[0] != 1:
         counts.insert(0, 1)
     rows: list[dict] = []
@@ -127,4 +130,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from engine.cli import script
+
+    sys.exit(script(main))

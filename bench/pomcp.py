@@ -385,20 +385,50 @@ def _print_paired(path_a: Path, path_b: Path) -> None:
               f"over {d['episodes']} paired episodes ({d['same_return']} with equal returns)")
 
 
+def _strict_json(report: dict[str, Any]) -> str:
+    """The report as strict JSON (a NaN, such as one episode's interval, as null)."""
+    from engine.commands import _json
+
+    return _json.dumps(report, indent=1)
+
+
+def _sizes(text: str) -> list[tuple[int, int]]:
+    """An argparse type for ``--sizes``: a comma list of ``NxK`` (grid size, rocks)."""
+    out = []
+    for item in (x.strip() for x in text.split(",") if x.strip()):
+        parts = item.lower().split("x")
+        if len(parts) != 2 or not all(p.isdigit() and int(p) > 0 for p in parts):
+            raise argparse.ArgumentTypeError(f"expected NxK such as 7x8, got `{item}`")
+        out.append((int(parts[0]), int(parts[1])))
+    if not out:
+        raise argparse.ArgumentTypeError("names no size")
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
+    from engine.commands._options import (
+        existing_file,
+        int_list,
+        non_negative_int,
+        output_file,
+        positive_int,
+        seed,
+    )
+
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--sizes", default="7x8,11x11", help="comma-separated NxK (default 7x8,11x11)")
-    ap.add_argument("--episodes", type=int, default=30)
-    ap.add_argument("--simulations", default="1000",
-                    help="POMCP simulations per step; comma-separated for several runs")
+    ap.add_argument("--sizes", type=_sizes, default=None,
+                    help="comma-separated NxK (default 7x8,11x11)")
+    ap.add_argument("--episodes", type=positive_int, default=None, help="(default 30)")
+    ap.add_argument("--simulations", type=int_list(1), default=None,
+                    help="POMCP simulations per step; comma-separated for several runs (default 1000)")
     ap.add_argument("--knowledge", default="plain",
                     help="comma-separated: plain, preferred (see the module docstring)")
-    ap.add_argument("--prior-count", type=int, default=10,
+    ap.add_argument("--prior-count", type=non_negative_int, default=10,
                     help="visits a preferred action starts with (Silver & Veness: 10)")
     ap.add_argument("--prior-value", type=float, default=20.0,
                     help="value a preferred action starts with (default 20: about the optimal "
                          "value at the start, optimistic for most nodes)")
-    ap.add_argument("--particles", type=int, default=None,
+    ap.add_argument("--particles", type=positive_int, default=None,
                     help="particles in the belief (default: as many as simulations per step, "
                          "as in Silver & Veness's experiment)")
     ap.add_argument("--belief", choices=("particles", "exact"), default="particles",
@@ -408,21 +438,24 @@ def main(argv: list[str] | None = None) -> int:
                          "Veness); top-up: only while fewer than --particles")
     ap.add_argument("--rollout", choices=("heuristic", "random"), default="heuristic",
                     help="rollout policy: RockSample.rollout_policy or uniform legal actions")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--chunk", type=int, default=5,
+    ap.add_argument("--seed", type=seed, default=0)
+    ap.add_argument("--chunk", type=positive_int, default=5,
                     help="episodes per chunk (chunk i: seed + i); partial results after each")
-    ap.add_argument("--solvers-json", type=Path, help="a bench/solvers.py --json file")
-    ap.add_argument("--json", type=Path, metavar="OUT", help="the full report (every return)")
-    ap.add_argument("--records", type=Path, metavar="OUT",
+    ap.add_argument("--solvers-json", type=lambda t: Path(existing_file(t)),
+                    help="a bench/solvers.py --json file")
+    ap.add_argument("--json", type=lambda t: Path(output_file(t)), metavar="OUT",
+                    help="the full report (every return)")
+    ap.add_argument("--records", type=lambda t: Path(output_file(t)), metavar="OUT",
                     help="tidy records, one JSON object per line per configuration")
-    ap.add_argument("--quick", action="store_true", help="7x8, 2 episodes, 100 simulations")
-    ap.add_argument("--paired", nargs=2, type=Path, metavar=("A.json", "B.json"),
+    ap.add_argument("--quick", action="store_true",
+                    help="7x8, 2 episodes, 100 simulations (each where not given)")
+    ap.add_argument("--paired", nargs=2, type=lambda t: Path(existing_file(t)), metavar=("A.json", "B.json"),
                     help="run nothing: print A's minus B's returns per episode (same seeds), "
                          "mean and 95%% CI, row by row")
-    ap.add_argument("--adjust", nargs="+", type=Path, metavar="RUN.json",
+    ap.add_argument("--adjust", nargs="+", type=lambda t: Path(existing_file(t)), metavar="RUN.json",
                     help="run nothing: each row's mean adjusted for the number of good rocks "
                          "in its worlds (regression on good rocks - k/2)")
-    ap.add_argument("--join", nargs="+", type=Path, metavar="PART.json",
+    ap.add_argument("--join", nargs="+", type=lambda t: Path(existing_file(t)), metavar="PART.json",
                     help="run nothing: join reports of one run made in parts (each part's "
                          "--seed continuing the chunks before it) into the --json file")
     args = ap.parse_args(argv)
@@ -437,10 +470,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.adjust:
         _print_adjusted(args.adjust)
         return 0
-    if args.quick:
-        args.sizes, args.episodes, args.simulations = "7x8", 2, "100"
-    sizes = [tuple(int(v) for v in s.lower().split("x")) for s in args.sizes.split(",")]
-    budgets = [int(v) for v in str(args.simulations).split(",")]
+    # (--quick fills in what was not given; an explicit flag wins)
+    quick = {"sizes": [(7, 8)], "episodes": 2, "simulations": [100]}
+    full = {"sizes": [(7, 8), (11, 11)], "episodes": 30, "simulations": [1000]}
+    for name, value in (quick if args.quick else full).items():
+        if getattr(args, name) is None:
+            setattr(args, name, value)
+    sizes = list(args.sizes)
+    budgets = list(args.simulations)
     kinds = [v.strip() for v in args.knowledge.split(",")]
     for kind in kinds:
         if kind not in ("plain", "preferred"):
@@ -463,7 +500,7 @@ def main(argv: list[str] | None = None) -> int:
         def save(partial: dict[str, Any], done: list[Any] = done, extra: dict = extra) -> None:
             if args.json:
                 report["results"] = [*done, {**partial, **extra}]
-                args.json.write_text(json.dumps(report, indent=1))
+                args.json.write_text(_strict_json(report))
 
         row = run(n, k, episodes=args.episodes, simulations=budget,
                   rollout=args.rollout, seed=args.seed, n_particles=args.particles,
@@ -474,7 +511,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"[{time.strftime('%H:%M:%S')}] RockSample({n},{k}) {budget} {kind} {args.belief}: "
               f"{row['mean']:.2f} ± {row['half_width']:.2f}", file=sys.stderr, flush=True)
         if args.json:
-            args.json.write_text(json.dumps(report, indent=1))
+            args.json.write_text(_strict_json(report))
     if args.records:
         from domains.records import write_records
 
@@ -496,4 +533,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from engine.cli import script
+
+    sys.exit(script(main))

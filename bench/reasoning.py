@@ -104,6 +104,14 @@ def generate_program(seed: int) -> str:
 def evidence_sets(program, n: int, seed: int) -> list[dict[str, str]]:
     """``n`` distinct evidence sets: each observable attribute is observed with prob. 3/4."""
     rng = np.random.default_rng(seed + 1)
+    possible = 1
+    for a in OBSERVABLE:
+        possible *= len(program.values(a)) + 1  # (each value, or not observed)
+    if n > possible:
+        from engine.errors import EngineError
+
+        raise EngineError(f"--sets {n}: the program has only {possible} distinct evidence sets",
+                          hint=f"ask for at most {possible}")
     seen: set[tuple[tuple[str, str], ...]] = set()
     out = []
     while len(out) < n:
@@ -265,21 +273,23 @@ def _print_intention(res: dict) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from engine.commands._options import positive_int, seed
+
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    ap.add_argument("--sets", type=int, default=1000, help="distinct evidence sets")
+    ap.add_argument("--sets", type=positive_int, default=1000, help="distinct evidence sets")
     ap.add_argument(
-        "--recompile-sets", type=int, default=1000,
+        "--recompile-sets", type=positive_int, default=1000,
         help="how many of them path (a) answers (it takes tens of ms each)",
     )
     ap.add_argument(
-        "--problog-sets", type=int, default=20,
+        "--problog-sets", type=positive_int, default=20,
         help="how many of them path (c) answers (about a second each)",
     )
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seed", type=seed, default=0)
     ap.add_argument("--intention", action="store_true",
                     help="benchmark the LCORPP reasoning step on kb/intention instead")
-    ap.add_argument("--reps", type=int, default=200, help="with --intention: repetitions of the 12 queries")
+    ap.add_argument("--reps", type=positive_int, default=200, help="with --intention: repetitions of the 12 queries")
     args = ap.parse_args(argv)
     if args.intention:
         res_i = run_intention(args.reps, min(args.recompile_sets, 12))
@@ -318,11 +328,15 @@ def main(argv: list[str] | None = None) -> int:
         ("(b1) compiled circuit, batched", "compiled_batched"),
     ]
     for label, key in rows:
-        print(f"{label:<44}{ms[key]:>12.4f}{base / ms[key]:>11.0f}x")
+        ratio = base / ms[key]  # (below 10: one decimal, or 0.3x would print as 0x)
+        print(f"{label:<44}{ms[key]:>12.4f}{ratio:>11.1f}x" if ratio < 10 else
+              f"{label:<44}{ms[key]:>12.4f}{ratio:>11.0f}x")
     d = res["max_abs_diff"]
     print("max |difference|: " + ", ".join(f"{k} {v:.1e}" for k, v in d.items()))
     return 0
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    from engine.cli import script
+
+    raise SystemExit(script(main))

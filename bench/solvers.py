@@ -435,16 +435,27 @@ def summary_table(report: dict[str, Any]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from engine.commands._options import choice_list, existing_file, existing_folder, output_file
+    from engine.commands._options import float_list, positive_int
+
+    def executable(text: str) -> str:
+        if not (os.path.isfile(text) and os.access(text, os.X_OK)):
+            raise argparse.ArgumentTypeError(f"{text} is not an executable file")
+        return text
+
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--models", help="comma-separated file names in the models folder (default: all)")
-    ap.add_argument("--models-dir", type=Path, default=DEFAULT_MODELS_DIR)
-    ap.add_argument("--budgets", default="1,10,60", help="comma-separated seconds (default 1,10,60)")
-    ap.add_argument("--solvers", default=",".join(SOLVERS))
-    ap.add_argument("--sarsop", metavar="PATH_TO_pomdpsol", help="C++ SARSOP to measure side by side")
-    ap.add_argument("--json", type=Path, metavar="OUT", help="also write the results as JSON")
+    ap.add_argument("--models-dir", type=lambda t: Path(existing_folder(t)), default=DEFAULT_MODELS_DIR)
+    ap.add_argument("--budgets", type=float_list, default=None,
+                    help="comma-separated seconds (default 1,10,60)")
+    ap.add_argument("--solvers", type=choice_list(SOLVERS, what="solver"), default=list(SOLVERS))
+    ap.add_argument("--sarsop", type=executable, metavar="PATH_TO_pomdpsol",
+                    help="C++ SARSOP to measure side by side")
+    ap.add_argument("--json", type=lambda t: Path(output_file(t)), metavar="OUT",
+                    help="also write the results as JSON")
     ap.add_argument("--quick", action="store_true", help="small models, budgets 0.5,2: a smoke run")
-    ap.add_argument("--max-states", type=int, default=300_000, help="skip larger models")
-    ap.add_argument("--table-from", type=Path, metavar="JSON",
+    ap.add_argument("--max-states", type=positive_int, default=300_000, help="skip larger models")
+    ap.add_argument("--table-from", type=lambda t: Path(existing_file(t)), metavar="JSON",
                     help="print the table of an earlier --json file and exit")
     ap.add_argument("--markdown", action="store_true", help="with --table-from: as Markdown")
     ap.add_argument("--summary", action="store_true",
@@ -472,9 +483,9 @@ def main(argv: list[str] | None = None) -> int:
             print_table(saved)
         return 0
 
-    budgets = [float(x) for x in (("0.5,2" if args.quick and args.budgets == "1,10,60"
-                                   else args.budgets).split(","))]
-    solvers = [s.strip() for s in args.solvers.split(",") if s.strip()]
+    budgets = list(args.budgets if args.budgets is not None
+                   else [0.5, 2.0] if args.quick else [1.0, 10.0, 60.0])
+    solvers = list(args.solvers)
     reference = read_reference(args.models_dir / "REFERENCE.md")
 
     if args.one is not None:  # child process: one model, JSON on stdout
@@ -534,4 +545,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from engine.cli import script
+
+    sys.exit(script(main))

@@ -190,6 +190,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _run(args)
 
 
+def script(main_function: Callable[[], int]) -> int:
+    """Run a script's ``main`` (the ``bench/`` commands) with the ``kbsdm`` error net:
+    an :class:`EngineError` prints as one diagnostic (status 1), Ctrl-C as
+    ``interrupted`` (130), instead of a traceback."""
+    try:
+        return int(main_function() or 0)
+    except EngineError as exc:
+        print(exc.render(), file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
 def entry() -> int:
     """The ``kbsdm`` program: :func:`main`, ended past a grounding left running.
 

@@ -81,6 +81,43 @@ def int_at_least(low: int) -> Callable[[str], int]:
     return parse
 
 
+def int_list(low: int = 1) -> Callable[[str], list[int]]:
+    """An argparse type: a comma list of integers of at least ``low`` (``1,2,4``)."""
+
+    def parse(text: str) -> list[int]:
+        items = [x.strip() for x in text.split(",") if x.strip()]
+        if not items:
+            raise argparse.ArgumentTypeError("names no number")
+        return [_int_at_least(x, low) for x in items]
+
+    parse.__name__ = "list of integers"
+    return parse
+
+
+def float_list(text: str) -> list[float]:
+    """An argparse type: a comma list of numbers greater than 0 (budgets: ``1,10,60``)."""
+    items = [x.strip() for x in text.split(",") if x.strip()]
+    if not items:
+        raise argparse.ArgumentTypeError("names no number")
+    return [positive_float(x) for x in items]
+
+
+def existing_folder(text: str) -> str:
+    """An argparse type: a folder that exists (read from)."""
+    if not os.path.isdir(text):
+        raise argparse.ArgumentTypeError(
+            f"{text} {'is not a folder' if os.path.exists(text) else 'does not exist'}")
+    return text
+
+
+def existing_file(text: str) -> str:
+    """An argparse type: a file that exists (read from)."""
+    if not os.path.isfile(text):
+        raise argparse.ArgumentTypeError(
+            f"{text} {'is not a file' if os.path.exists(text) else 'does not exist'}")
+    return text
+
+
 def positive_int(text: str) -> int:
     """An argparse type: an integer of at least 1 (trial counts, episodes, depths)."""
     return _int_at_least(text, 1)
