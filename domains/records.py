@@ -115,7 +115,8 @@ def format_table(
     *,
     digits: int = 3,
 ) -> list[str]:
-    """Lines of a plain-text table: one row per record, ``mean ± half-width`` per metric.
+    """Lines of a plain-text table: one row per record, ``mean ± half-width`` per
+    metric, or ``mean [low, high]`` where the interval is not symmetric.
 
     The condition keys whose values differ between records become columns
     of their own, so one table can hold several conditions.
@@ -133,8 +134,12 @@ def format_table(
             if m is None:
                 cells.append("-")
                 continue
-            half = (m["ci_high"] - m["ci_low"]) / 2.0
-            cells.append(f"{m['mean']:.{digits}f} ± {half:.{digits}f}")
+            below, above = m["mean"] - m["ci_low"], m["ci_high"] - m["mean"]
+            if f"{below:.{digits}f}" == f"{above:.{digits}f}":
+                cells.append(f"{m['mean']:.{digits}f} ± {above:.{digits}f}")
+            else:  # (a bootstrap or a clipped interval: its two ends, not a misleading ±)
+                cells.append(f"{m['mean']:.{digits}f} [{m['ci_low']:.{digits}f}, "
+                             f"{m['ci_high']:.{digits}f}]")
         rows.append(cells)
     widths = [max(len(c) for c in col) for col in zip(header, *rows, strict=True)]
     fmt = "  ".join(f"{{:<{w}}}" if i < len(varying) + 1 else f"{{:>{w}}}" for i, w in enumerate(widths))

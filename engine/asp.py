@@ -613,8 +613,8 @@ class AspProgram:
             return f"{source.label}:{rest}"
 
         out = _POSITION.sub(replace, text)
-        if at_end[0]:
-            out = out.replace("unexpected .,", "unexpected end of query,", 1)
+        if at_end[0]:  # (with or without clingo's "expecting ..." after it)
+            out = re.sub(r"unexpected \.(?=,|$|\n)", "unexpected end of query", out, count=1)
         return out
 
     def _source_lines(self, path: str) -> list[str] | None:
@@ -850,7 +850,8 @@ class AspProgram:
         KnowledgeError
             The program has no answer set.
         """
-        body = pattern.rstrip()
+        # (a trailing `% comment` goes first, so that a period before it is seen)
+        body = _without_line_comments(pattern).rstrip()
         if body.endswith("."):
             body = body[:-1].rstrip()
         # Columns in diagnostics count from the start of `pattern` as typed.
@@ -1015,6 +1016,39 @@ def grounding_in_background() -> bool:
     library down under the grounder, which crashes (a segmentation fault).
     """
     return any(not done.is_set() for done in _LEFT_RUNNING)
+
+
+def _without_line_comments(text: str) -> str:
+    """``text`` with its ``% ...`` line comments cut (not inside a string; block
+    comments ``%* ... *%`` are kept whole, clingo reads them)."""
+    out: list[str] = []
+    block = False  # (a block comment may span lines)
+    for line in text.split("\n"):
+        i, quoted = 0, False
+        cut = len(line)
+        while i < len(line):
+            c = line[i]
+            if block:
+                if line.startswith("*%", i):
+                    block, i = False, i + 2
+                    continue
+            elif quoted:
+                if c == "\\":
+                    i += 2
+                    continue
+                if c == '"':
+                    quoted = False
+            elif c == '"':
+                quoted = True
+            elif c == "%":
+                if line.startswith("%*", i):
+                    block, i = True, i + 2
+                    continue
+                cut = i
+                break
+            i += 1
+        out.append(line[:cut])
+    return "\n".join(out)
 
 
 def _ground_interruptibly(ctl: clingo.Control, parts: list[tuple[str, list[clingo.Symbol]]]) -> None:

@@ -372,12 +372,16 @@ class Session:
             compiled.marginal(name)  # (the unknown-attribute error, with did-you-mean)
         first = compiled.attributes[name][0]
         condition = condition.strip()
+        # (the closing bracket on a line of its own: a `% comment` cannot swallow it)
+        text = f"P({name}={first}" + (f" | {condition}" if condition else "") + "\n)"
         try:
-            query = parse_query(f"P({name}={first}" + (f" | {condition}" if condition else "") + ")")
-        except KBSyntaxError as exc:  # (its columns are those of the query made here)
+            query = parse_query(text)
+            return compiled.marginal_given(name, query)
+        except KBSyntaxError as exc:  # (its columns are those of the query made here: left out)
             raise KBSyntaxError(f"cannot read the conditions `{condition}`: {exc.message}",
                                 hint="write them as in P(...): `a=v`, `a!=v`, `do(a=v)`") from None
-        return compiled.marginal_given(name, query)
+        except UnknownName as exc:
+            raise UnknownName(exc.message, hint=exc.hint) from None
 
     # ------------------------------------------------------------- run time
     def assert_fact(self, text: str) -> str:

@@ -13,8 +13,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from domains.dialog.language import Lexicon
+from domains.dialog.language import Lexicon, tokens
 from engine.errors import EngineError
+from engine.kb_edit import validate_name
 from planners.dialog import DualTrackManager
 
 __all__ = ["DialogOutcome", "question", "report_sentence", "run_dialog"]
@@ -79,6 +80,26 @@ def _name_question(sort: str) -> str:
     return f"I don't think I know this {sort}. What is it called?"
 
 
+_YES = frozenset(("yes", "y", "yeah", "yep", "right", "correct", "sure", "ok", "okay"))
+_NO = frozenset(("no", "n", "nope", "wrong", "not"))
+
+
+def _confirmed(listen: Callable[[str], str | None], prompt: str, tries: int = 3) -> bool | None:
+    """Ask a yes/no question until it is answered (no after ``tries`` answers
+    that are neither); None when the person left."""
+    for _ in range(tries):
+        text = listen(prompt)
+        if text is None:
+            return None
+        words = set(tokens(text))
+        if words & _NO:
+            return False
+        if words & _YES:
+            return True
+        prompt = "Please answer yes or no."
+    return False
+
+
 def run_dialog(
     manager: DualTrackManager,
     listen: Listen,
@@ -110,19 +131,27 @@ def run_dialog(
                 if text is None:
                     return DialogOutcome(None, manager.turn, list(manager.learned))
                 name = lexicon.name(text, decision.sort)
-                if name is not None:
-                    try:
-                        added = manager.augment(decision.sort, name)
-                    except EngineError:
-                        added = None
-                    if added is not None:
-                        say(
-                            f"Thanks, I will remember {name}."
-                            if added
-                            else f"I see, {name}."
-                        )
-                        break
                 prompt = f"Sorry, what is the {decision.sort}'s name (one word)?"
+                if name is None:
+                    continue
+                new = name not in manager.values(decision.sort)
+                if new:
+                    try:
+                        validate_name(name)  # (the name itself: asked again, with the reason)
+                    except EngineError as exc:
+                        say(f"Sorry, I cannot use {name} as a name: {exc.message}.")
+                        continue
+                    # a new name goes into the knowledge base for good: heard right?
+                    sure = _confirmed(listen, f"So the {decision.sort}'s name is {name}? (yes/no)")
+                    if sure is None:
+                        return DialogOutcome(None, manager.turn, list(manager.learned))
+                    if not sure:
+                        continue
+                # (an error writing the KB, e.g. a learned.lp kbsdm did not write,
+                # ends the dialog with it: asking again could never succeed)
+                added = manager.augment(decision.sort, name)
+                say(f"Thanks, I will remember {name}." if added else f"I see, {name}.")
+                break
         else:
             action = decision.action
             assert action is not None

@@ -23,6 +23,7 @@ augmentation.
 from __future__ import annotations
 
 import re
+import unicodedata
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
@@ -34,8 +35,14 @@ _TOKEN = re.compile(r"[a-z][a-z0-9_]*")
 
 
 def tokens(utterance: str) -> list[str]:
-    """Lower-case word tokens (letters, digits, underscores; a leading letter)."""
-    return _TOKEN.findall(utterance.lower().replace("'", " "))
+    """Lower-case word tokens (letters, digits, underscores; a leading letter).
+
+    Accents are folded first (``José`` -> ``jose``, ``Müller`` -> ``muller``,
+    as ``kbsdm kb add`` suggests): entity names are ASP constants, and
+    dropping the accented letters instead gave ``jos`` and ``ller``.
+    """
+    folded = unicodedata.normalize("NFKD", utterance).encode("ascii", "ignore").decode("ascii")
+    return _TOKEN.findall(folded.lower().replace("'", " "))
 
 
 @dataclass(frozen=True)

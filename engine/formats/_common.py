@@ -132,6 +132,9 @@ def header_observable(header: Mapping[str, Any], states: Any, span: SourceSpan |
         raise ModelError("kbsdm header: `observable` must be a list of state factor names",
                          span=span, details=(f"found {json.dumps(names)[:60]}",))
     known = states.factor_names
+    if len(set(names)) != len(names):
+        twice = next(n for n in names if names.count(n) > 1)
+        raise ModelError(f"kbsdm header: `observable` names `{twice}` twice", span=span)
     for n in names:
         if n not in known:
             raise ModelError(f"kbsdm header: `{n}` in `observable` is not a state factor",

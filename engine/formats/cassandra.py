@@ -47,6 +47,7 @@ line keeps what the format cannot say (see :mod:`engine.formats._common`).
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Sequence
 from pathlib import Path
@@ -658,7 +659,8 @@ def _shown(token: str, limit: int = 40) -> str:
 
 
 #: A line of numbers only (the usual continuation of a `T:` / `O:` / `R:` matrix)
-_NUMERIC_LINE = re.compile(r"[0-9.eE+\-\s]*\Z")
+_NUMERIC_LINE = re.compile(
+    r"\s*(?:[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?(?:\s+|\Z))*\Z")
 #: The words a `T:` / `O:` matrix may be given by
 _MATRIX_WORDS = frozenset(("uniform", "identity", "reset"))
 
@@ -670,8 +672,11 @@ def _check_continuation(kw: str, kw_line: int, raw: str, span: SourceSpan) -> No
     blamed: a mistyped keyword such as ``Rx:`` read as nine extra rewards.)
     """
     for token in raw.split():
-        if token in _MATRIX_WORDS or _is_number(token):
+        if token in _MATRIX_WORDS or (_is_number(token) and math.isfinite(float(token))):
             continue
+        if _is_number(token):  # (nan, inf, 1e400)
+            raise ModelError(f"expected a finite number continuing the `{kw}:` statement of "
+                             f"line {kw_line}, found `{_shown(token)}`", span=span)
         looks = ":" in token or token[:1].isalpha()
         raise ModelError(
             f"expected numbers continuing the `{kw}:` statement of line {kw_line}, "

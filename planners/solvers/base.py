@@ -104,11 +104,12 @@ def check_discount(model: POMDP, solver: str) -> None:
         )
 
 
-#: The largest ``max|R| / (1 - discount)`` a solver takes: past it a double
-#: holds a value to less than 0.1, and the bounds' rounding slack (about 1e-12
-#: of the largest value) would swamp any target gap (rewards of -1e25 on Tiger
-#: gave an upper bound below the lower, reported as converged).
-MAX_VALUE_SCALE = 1e15
+#: The largest ``max|R| / (1 - discount)`` a solver takes: the bounds' rounding
+#: slack is about 1e-12 of the largest value, so past 1e9 it exceeds the
+#: default target gap of 1e-3 and certified bounds can cross (Tiger with
+#: rewards of -2e13 gave an upper bound 0.01 below the lower, "converged";
+#: with -1e25 the upper bound was meaningless).
+MAX_VALUE_SCALE = 1e9
 
 
 def check_model(model: POMDP, solver: str) -> None:
@@ -123,8 +124,8 @@ def check_model(model: POMDP, solver: str) -> None:
         raise SolverError(
             f"solver `{solver}`: model `{model.name}` has rewards up to {r:.3g} in size, "
             f"values up to {scale:.3g} at discount {model.discount:g}",
-            details=(f"past {MAX_VALUE_SCALE:.0e} double precision cannot certify bounds "
-                     "to a useful gap",),
+            details=(f"past {MAX_VALUE_SCALE:.0e} the bounds' rounding slack (about 1e-12 of "
+                     "the values) exceeds the target gap of 1e-3",),
             hint="rescale the rewards (divide them all by a power of 10: the policy "
                  "does not change, the values scale with them)",
         )

@@ -233,7 +233,13 @@ def cluster_cpus() -> int:
     """The CPUs of the Ray cluster the worker pools run on (inside :func:`use_cluster`)."""
     if not _CLUSTER:
         raise SolverError("no cluster: cluster_cpus() is for use inside use_cluster()")
-    return max(1, int(_import_ray().cluster_resources().get("CPU", 1)))
+    cpus = int(_import_ray().cluster_resources().get("CPU", 0))
+    if cpus < 1:
+        raise SolverError(
+            f"the Ray cluster at `{_CLUSTER}` has no CPUs (yet)",
+            hint="start a worker node with CPUs (`ray start --address HEAD`), or wait for one to join",
+        )
+    return cpus
 
 
 def _ship_dir() -> str:

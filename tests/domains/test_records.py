@@ -70,6 +70,11 @@ def test_format_table_shows_varying_conditions_and_half_widths() -> None:
     assert lines[0].split() == ["size", "agent", "f1", "cost"]  # `fixed` does not vary
     assert lines[2].split() == ["17", "p", "0.500", "±", "0.100", "-"]
     assert len(lines) == 2 + 4
+    # an interval that is not symmetric (clipped to [0, 1], or a bootstrap one)
+    # shows its two ends: 0.750 ± 0.500 read as [0.25, 1.25] for [0.33, 1]
+    clipped = record("x", "p", {}, {"success": {"mean": 0.75, "ci_low": 0.327, "ci_high": 1.0,
+                                                "n": 4}}, 0)
+    assert format_table([clipped], ["success"])[2].split() == ["p", "0.750", "[0.327,", "1.000]"]
 
 
 def test_written_records_are_strict_json() -> None:

@@ -319,12 +319,19 @@ def _tiger_with(old: str, new: str, statement: str) -> tuple[str, int]:
 def test_non_finite_numbers_are_rejected_at_their_statement(old: str, new: str, statement: str,
                                                              what: str) -> None:
     # nan compares false with every bound, so a range check alone lets it through
-    # and the solver then reports nan bounds (QA report D7); a matrix is reported
-    # at its statement's line, as its other errors are
+    # and the solver then reports nan bounds (QA report D7); on the statement's
+    # line it is reported there, on a line continuing a matrix at that line
     text, line = _tiger_with(old, new, statement)
+    bad = next(t for t in new.split() if t in ("nan", "inf", "1e400", "-inf"))
+    at = next(i for i, x in enumerate(text.splitlines(), start=1) if bad in x.split())
     with pytest.raises(ModelError) as err:
         parse_pomdp(text, "t.pomdp")
-    assert str(err.value).startswith(f"t.pomdp:{line}: error: expected a finite number in {what}")
+    if at == line:
+        assert str(err.value).startswith(f"t.pomdp:{line}: error: expected a finite number in {what}")
+    else:
+        assert str(err.value).startswith(
+            f"t.pomdp:{at}: error: expected a finite number continuing the `{statement[0]}:` "
+            f"statement of line {line}, found `{bad}`")
 
 
 def test_non_finite_start_and_discount_are_rejected_at_their_line() -> None:
@@ -366,6 +373,7 @@ def test_a_count_past_what_a_flat_model_holds_is_refused_at_its_line() -> None:
     ('"observable":5,', "`observable` must be a list of state factor names"),
     ('"observable":"tiger",', "`observable` must be a list of state factor names"),
     ('"observable":["tigr"],', "`tigr` in `observable` is not a state factor"),
+    ('"observable":["tiger","tiger"],', "`observable` names `tiger` twice"),
 ])
 def test_a_hand_edited_header_is_refused_at_its_line(edit: str, message: str) -> None:
     # (before: IndexError / ValueError / TypeError tracebacks, a silently wrapped
@@ -402,3 +410,14 @@ def test_an_action_without_observation_rows_is_blamed_at_its_declaration() -> No
     with pytest.raises(ModelError, match="no observation probabilities for action `b`") as err:
         parse_pomdp(text)
     assert err.value.span.line == 4
+
+
+@pytest.mark.parametrize("bad", ["1.5.0", "-", "e", "nan"])
+def test_a_malformed_number_on_a_continuation_line_is_blamed_there(bad: str) -> None:
+    # (before: tokens made of digits, dots, signs and e's passed the line check
+    # and were blamed on the statement's first line)
+    head = "discount: 0.95\nvalues: reward\nstates: 2\nactions: 1\nobservations: 1\n"
+    body = f"T: 0\n0.5 0.5\n0.5 {bad}\nO: 0\nuniform\nR: 0 : * : * : * 1\n"
+    with pytest.raises(ModelError, match=f"continuing the `T:` statement of line 6, found `{bad}`") as err:
+        parse_pomdp(head + body)
+    assert err.value.span.line == 8

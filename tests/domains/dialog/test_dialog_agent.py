@@ -12,6 +12,7 @@ import pytest
 
 from domains.dialog.agent import question, report_sentence, run_dialog
 from engine.compile import compile_kb
+from engine.errors import EngineError
 from planners.dialog import DualTrackManager
 
 REPO = Path(__file__).resolve().parents[3]
@@ -56,6 +57,8 @@ class Person:
         self.heard.append(prompt)
         if prompt == "How can I help you?" or "whole request" in prompt:
             return "could you bring some coffee to nate"
+        if prompt.startswith("So the recipient's name is"):
+            return "yes"  # the agent's check before it writes a new name
         if "name" in prompt:
             return "@@@" if self.heard.count(prompt) == 1 else "his name is Nate"
         if prompt.startswith("Is the item"):
@@ -111,6 +114,8 @@ def answer(prompt: str) -> str:
     """A person who wants coffee for Nate, for any question the robot asks."""
     if "help you" in prompt or "whole request" in prompt:
         return "please bring coffee to nate"
+    if prompt.startswith("So the recipient's name is"):
+        return "yes"  # the check before a new name is written
     if "name" in prompt:
         return "Nate"
     if "someone I don't know" in prompt:
@@ -188,6 +193,7 @@ def test_kbsdm_dialog_in_a_terminal(kb: Path, tmp_path: Path) -> None:
     # and two "yes" answers (b+: 0.2 -> 0.5 -> 0.8 > tau_b) ask for the name.
     assert "Is the recipient someone I don't know?" in transcript
     assert any("one word" in p for p in transcript)
+    assert "So the recipient's name is nate? (yes/no)" in transcript
     assert transcript[-1] == "I will deliver coffee to nate."
     assert "recipient(nate)." in (kb / "learned.lp").read_text()
     # A later run knows Nate: the KB loads and the model has him.
@@ -214,3 +220,51 @@ def test_kbsdm_dialog_warns_when_the_kb_cannot_learn(kb: Path, monkeypatch, caps
     monkeypatch.setattr(os, "access", real_access)
     assert main(["dialog", str(kb), "--planner", "pomcp"]) == 0
     assert "read-only" not in capsys.readouterr().err
+
+
+class Scripted(Person):
+    """Person, with the answers to the name questions and to their checks given in
+    order (then its own)."""
+
+    def __init__(self, names: list[str], confirms: list[str]) -> None:
+        super().__init__()
+        self.names, self.confirms = list(names), list(confirms)
+
+    def __call__(self, prompt: str) -> str:
+        checking = prompt.startswith("So the recipient's name is") or prompt == "Please answer yes or no."
+        if checking and self.confirms:
+            self.heard.append(prompt)
+            return self.confirms.pop(0)
+        if "name" in prompt and not checking and self.names:
+            self.heard.append(prompt)
+            return self.names.pop(0)
+        return Person.__call__(self, prompt)
+
+
+def test_a_new_name_is_confirmed_before_it_is_written_and_accents_fold(kb: Path) -> None:
+    # (before: "I don't know" was learned as `know`, "José" as `jos`, and the
+    # reserved `unknown` was asked for again without a reason)
+    scripted_policy.count = 0
+    person = Scripted(["I don't know", "unknown", "José"], ["no", "yes"])
+    said: list[str] = []
+    manager = DualTrackManager(kb, policy=scripted_policy)
+    run_dialog(manager, person, said.append, np.random.default_rng(0))
+    assert "So the recipient's name is know? (yes/no)" in person.heard  # then "no"
+    assert any(s.startswith("Sorry, I cannot use unknown as a name: `unknown` is reserved")
+               for s in said)
+    assert "So the recipient's name is jose? (yes/no)" in person.heard  # then "yes"
+    assert "Thanks, I will remember jose." in said
+    learned = (kb / "learned.lp").read_text()
+    assert "recipient(jose)." in learned and "recipient(know)" not in learned
+
+
+def test_a_kb_that_cannot_be_written_ends_the_dialog_with_its_error(kb: Path) -> None:
+    # (before: the error was swallowed and the name asked for again, for ever)
+    (kb / "learned.lp").write_text("recipient(zed).\n")  # not a file kbsdm wrote
+    scripted_policy.count = 0
+    person = Scripted(["dennis"] * 5, ["yes"] * 5)
+    manager = DualTrackManager(kb, policy=scripted_policy)
+    with pytest.raises(EngineError, match="learned.lp"):
+        run_dialog(manager, person, lambda _: None, np.random.default_rng(0))
+    assert sum("name" in p and "So the" not in p for p in person.heard) == 1  # asked once
+    assert (kb / "learned.lp").read_text() == "recipient(zed).\n"

@@ -128,6 +128,11 @@ def test_rewards_too_large_for_certified_bounds_are_refused() -> None:
         with pytest.raises(SolverError, match="rewards up to 1e\\+25 in size") as err:
             solve(big, name, timeout=1, clock="work")
         assert "rescale the rewards" in (err.value.hint or "")
-    fine = dataclasses.replace(base, R=np.where(base.R == -100.0, -1e12, base.R))
-    result = solve(fine, "sarsop", timeout=1, clock="work")  # 2e13 still fits
+    # -2e13: values 4e14, past 1e9 (before, under a cap of 1e15: an upper bound
+    # 0.01 below the lower, reported as converged)
+    with pytest.raises(SolverError, match="rewards up to 2e\\+13"):
+        solve(dataclasses.replace(base, R=np.where(base.R == -100.0, -2e13, base.R)), "sarsop",
+              timeout=1, clock="work")
+    fine = dataclasses.replace(base, R=np.where(base.R == -100.0, -1e7, base.R))
+    result = solve(fine, "sarsop", timeout=1, clock="work")  # 2e8 still fits
     assert result.lower <= result.upper
