@@ -618,10 +618,10 @@ def _table(
                 assigned[p.value] = p
         s = sum((p.prob for p in assigned.values()), Fraction(0))
         if s > 1:
-            _sum_above_one(attr, list(assigned.values()), row, s)
+            _sum_not_one(attr, list(assigned.values()), row, s)
         rest = [v for v in values if v not in assigned]
         if not rest and s < 1:
-            _sum_below_one(attr, list(assigned.values()), row, s)
+            _sum_not_one(attr, list(assigned.values()), row, s)
         probs = {v: assigned[v].prob for v in values if v in assigned}
         if rest:
             share = (1 - s) / len(rest)
@@ -661,30 +661,19 @@ def _overlap(first: PrAtom, second: PrAtom, row: Mapping[ParentKey, str | None])
     )
 
 
-def _sum_below_one(
+def _sum_not_one(
     attr: str, prs: list[PrAtom], row: Mapping[ParentKey, str | None], s: Fraction
 ) -> None:
+    """Refuse a context whose pr-atoms sum above 1, or below 1 with every value named."""
     prs = sorted(prs, key=lambda p: (p.span.path, p.span.line, p.span.column))
     ctx = describe_context(row, prs)
     where = f" when {ctx}" if ctx else ""
+    above = s > 1
     raise KnowledgeError(
-        f"probabilities of `{attr}` sum to {s} (below 1){where}, and every value "
-        "has a pr-atom",
+        f"probabilities of `{attr}` sum to {s} ({'above' if above else 'below'} 1){where}"
+        + ("" if above else ", and every value has a pr-atom"),
         span=prs[-1].span,
         notes=[Note(str(p), p.span) for p in prs],
-        hint="make them sum to 1, or leave one value without a pr-atom: it takes "
-        "the rest (P-log's indifference)",
-    )
-
-
-def _sum_above_one(
-    attr: str, prs: list[PrAtom], row: Mapping[ParentKey, str | None], s: Fraction
-) -> None:
-    prs = sorted(prs, key=lambda p: (p.span.path, p.span.line, p.span.column))
-    ctx = describe_context(row, prs)
-    where = f" when {ctx}" if ctx else ""
-    raise KnowledgeError(
-        f"probabilities of `{attr}` sum to {s} (above 1){where}",
-        span=prs[-1].span,
-        notes=[Note(str(p), p.span) for p in prs],
+        hint=None if above else "make them sum to 1, or leave one value without a "
+        "pr-atom: it takes the rest (P-log's indifference)",
     )
