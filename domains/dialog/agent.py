@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from domains.dialog.language import Lexicon, tokens
+from domains.dialog.language import Lexicon
 from engine.errors import EngineError
 from engine.kb_edit import validate_name
 from planners.dialog import DualTrackManager
@@ -80,22 +80,18 @@ def _name_question(sort: str) -> str:
     return f"I don't think I know this {sort}. What is it called?"
 
 
-_YES = frozenset(("yes", "y", "yeah", "yep", "right", "correct", "sure", "ok", "okay"))
-_NO = frozenset(("no", "n", "nope", "wrong", "not"))
-
-
-def _confirmed(listen: Callable[[str], str | None], prompt: str, tries: int = 3) -> bool | None:
-    """Ask a yes/no question until it is answered (no after ``tries`` answers
-    that are neither); None when the person left."""
+def _confirmed(listen: Callable[[str], str | None], prompt: str, lexicon: Lexicon,
+               tries: int = 3) -> bool | None:
+    """Ask a yes/no question until it is answered, read with the KB's polar words
+    (``word(W, polar, yes|no)``, kb/dialog/manager.lp); no after ``tries``
+    answers that are neither; None when the person left."""
     for _ in range(tries):
         text = listen(prompt)
         if text is None:
             return None
-        words = set(tokens(text))
-        if words & _NO:
-            return False
-        if words & _YES:
-            return True
+        polar = lexicon.parser.parse(text).slots.get("polar")
+        if polar in ("yes", "no"):
+            return polar == "yes"
         prompt = "Please answer yes or no."
     return False
 
@@ -142,7 +138,8 @@ def run_dialog(
                         say(f"Sorry, I cannot use {name} as a name: {exc.message}.")
                         continue
                     # a new name goes into the knowledge base for good: heard right?
-                    sure = _confirmed(listen, f"So the {decision.sort}'s name is {name}? (yes/no)")
+                    sure = _confirmed(listen, f"So the {decision.sort}'s name is {name}? (yes/no)",
+                                      lexicon)
                     if sure is None:
                         return DialogOutcome(None, manager.turn, list(manager.learned))
                     if not sure:
