@@ -55,8 +55,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--epochs", type=positive_int, default=300, metavar="E", help="training epochs (default 300)"
     )
-    parser.add_argument("--hidden", type=int, default=100, metavar="H", help="LSTM units (100)")
-    parser.add_argument("--batch-size", type=int, default=32, metavar="B", help="batch size (32)")
+    parser.add_argument("--hidden", type=positive_int, default=100, metavar="H", help="LSTM units (100)")
+    parser.add_argument("--batch-size", type=positive_int, default=32, metavar="B", help="batch size (32)")
     parser.add_argument(
         "--learning-rate", type=float, default=1e-3, metavar="LR", help="Adam step (0.001)"
     )
@@ -77,7 +77,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="keep only the first fraction F of each trajectory (e.g. 0.25; default 1)",
     )
     parser.add_argument(
-        "--threads", type=int, default=1, metavar="T",
+        "--threads", type=positive_int, default=1, metavar="T",
         help="torch CPU threads (default 1, for identical numbers on any machine)",
     )
     parser.add_argument(
@@ -108,6 +108,9 @@ def run(args: argparse.Namespace) -> int:
         _usage(args, f"--folds needs at least 2; got {args.folds}")
     if args.window < 0 or args.length < 1:
         _usage(args, "--window is >= 0 and --length >= 1")
+    if args.window > args.length:
+        _usage(args, f"--window {args.window} is longer than the resampled tracks "
+               f"(--length {args.length}); give at most {args.length}, or 0 for all of them")
     if args.pseudocount < 0:
         _usage(args, f"--pseudocount is >= 0; got {args.pseudocount}")
     if not 0.0 < args.partial <= 1.0:
