@@ -1019,36 +1019,22 @@ def grounding_in_background() -> bool:
 
 
 def _without_line_comments(text: str) -> str:
-    """``text`` with its ``% ...`` line comments cut (not inside a string; block
-    comments ``%* ... *%`` are kept whole, clingo reads them)."""
-    out: list[str] = []
-    block = False  # (a block comment may span lines)
-    for line in text.split("\n"):
-        i, quoted = 0, False
-        cut = len(line)
-        while i < len(line):
-            c = line[i]
-            if block:
-                if line.startswith("*%", i):
-                    block, i = False, i + 2
-                    continue
-            elif quoted:
-                if c == "\\":
-                    i += 2
-                    continue
-                if c == '"':
-                    quoted = False
-            elif c == '"':
-                quoted = True
-            elif c == "%":
-                if line.startswith("%*", i):
-                    block, i = True, i + 2
-                    continue
-                cut = i
-                break
-            i += 1
-        out.append(line[:cut])
-    return "\n".join(out)
+    """``text`` with its ``% ...`` line comments cut, read with clingo's lexer
+    (:data:`_TOKEN`: not inside a string; block comments ``%* ... *%``, which
+    nest, are kept whole)."""
+    if "%" not in text:
+        return text
+    kept: list[str] = []
+    pos = 0
+    while pos < len(text):
+        match = _TOKEN.match(text, pos)
+        assert match is not None  # `other` matches any character
+        kind, start, pos = match.lastgroup, match.start(), match.end()
+        if kind == "block":
+            pos = _skip_block_comment(text, pos)
+        if kind != "comment":
+            kept.append(text[start:pos])
+    return "".join(kept)
 
 
 def _ground_interruptibly(ctl: clingo.Control, parts: list[tuple[str, list[clingo.Symbol]]]) -> None:

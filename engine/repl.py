@@ -368,9 +368,7 @@ class Session:
         attribute, _, condition = text.partition("|")
         name = attribute.strip()
         compiled = self.plog()
-        if name not in compiled.attributes:
-            compiled.marginal(name)  # (the unknown-attribute error, with did-you-mean)
-        first = compiled.attributes[name][0]
+        first = compiled.values_of(name)[0]
         condition = condition.strip()
         # (the closing bracket on a line of its own: a `% comment` cannot swallow it)
         text = f"P({name}={first}" + (f" | {condition}" if condition else "") + "\n)"

@@ -30,7 +30,7 @@ from engine.belief import Belief
 from engine.errors import EngineError
 from engine.model import POMDP, FloatArray, IntArray
 
-__all__ = ["History", "SimulationResult", "Step", "confidence_interval", "simulate"]
+__all__ = ["History", "SimulationResult", "Step", "confidence_interval", "simulate", "start_value"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -280,8 +280,7 @@ def simulate(
             s = world.initial_state(rng)
         else:  # (the state first: the agent starts from the prior given its block)
             s = world.initial_state(rng)
-            seen = np.where(block == block[s], start, 0.0)
-            runner.reset(seen / seen.sum(), seed=np.random.default_rng(agent_seed))
+            runner.reset(_given_block(start, block, block[s]), seed=np.random.default_rng(agent_seed))
         keep = e < n_record
         trace: list[Step] = []
         total, weight, t = 0.0, 1.0, 0
@@ -310,6 +309,27 @@ def simulate(
                if isinstance(model, POMDP) else math.nan)
     return SimulationResult(returns, lengths, mean, std, half, tuple(histories),
                             horizon=horizon, truncation=cut)
+
+
+def start_value(model: POMDP, policy: Any, *, initial_observed: bool = False) -> float:
+    """A policy's value at the start, what a solver's bounds are on: at the initial
+    belief, or with ``initial_observed`` the mean over the observable values ``x``
+    of its value at the initial belief given ``x``."""
+    b0 = Belief.initial(model)
+    if not initial_observed:
+        return float(policy.value(b0))
+    block = _observed_blocks(model)
+    total = 0.0
+    for x in np.unique(block[b0.p > 0]).tolist():
+        px = float(b0.p[block == x].sum())
+        total += px * float(policy.value(Belief(model.states, _given_block(b0.p, block, x))))
+    return total
+
+
+def _given_block(p: FloatArray, block: IntArray, x: int) -> FloatArray:
+    """The distribution ``p`` conditioned on the observable block ``x``."""
+    seen = np.where(block == x, p, 0.0)
+    return seen / seen.sum()
 
 
 def _observed_blocks(model: Any) -> IntArray:

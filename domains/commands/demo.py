@@ -121,7 +121,7 @@ def corpp_section(
     *, kb: str | None, trials: int, seed: int, timeout: float, out: Path | None, quiet: bool
 ) -> dict[str, Any]:
     """The CORPP comparison: a table, its figure in ``out/corpp.png`` (None: no
-    figure), and the results (``corpp``, ``corpp_plot``, ``records``)."""
+    figure), and the results (``corpp``, ``corpp_plot``, ``corpp_records``)."""
     from tqdm import tqdm
 
     from domains.intention.corpp import run_corpp

@@ -248,6 +248,15 @@ class CompiledPlog:
             return np.zeros(0)
         return self._ratio(tgt, ev, do)
 
+    def values_of(self, attribute: str) -> tuple[str, ...]:
+        """The values of ``attribute``; :class:`UnknownName` (with did-you-mean) if none."""
+        if attribute not in self.attributes:
+            hint = did_you_mean(attribute, list(self.attributes))
+            raise UnknownName(
+                f"unknown attribute `{attribute}`" + (f". {hint}" if hint else "")
+            )
+        return tuple(self.attributes[attribute])
+
     def marginal(
         self,
         attribute: str,
@@ -255,35 +264,27 @@ class CompiledPlog:
         do: Mapping[str, str] | None = None,
     ) -> dict[str, float]:
         """The posterior distribution of ``attribute`` given evidence and interventions."""
-        if attribute not in self.attributes:
-            hint = did_you_mean(attribute, list(self.attributes))
-            raise UnknownName(
-                f"unknown attribute `{attribute}`" + (f". {hint}" if hint else "")
-            )
+        values = self.values_of(attribute)
         items = list((evidence or {}).items())
         for pair in (*items, *(do or {}).items()):
             self._check(pair)
-        values = self.attributes[attribute]
-        out = {}
-        for v in values:
-            out[v] = float(self._ratio([(attribute, v)], [(items, ())], do)[0])
-        return out
+        return self._distribution(attribute, values, items, (), do)
 
     def marginal_given(self, attribute: str, query: PlogQuery) -> dict[str, float]:
         """The distribution of ``attribute`` under a parsed query's conditions
         (its observations, negative ones included, and interventions; its
         target is not used): what ``P(attribute=v | ...)`` gives for each ``v``."""
-        if attribute not in self.attributes:
-            hint = did_you_mean(attribute, list(self.attributes))
-            raise UnknownName(
-                f"unknown attribute `{attribute}`" + (f". {hint}" if hint else "")
-            )
+        values = self.values_of(attribute)
         for pair in (*query.observed, *query.observed_not, *query.do):
             self._check(pair, query)
-        do = dict(query.do)
-        conditions = [(query.observed, query.observed_not)]
-        return {v: float(self._ratio([(attribute, v)], conditions, do)[0])
-                for v in self.attributes[attribute]}
+        return self._distribution(attribute, values, query.observed, query.observed_not,
+                                  dict(query.do))
+
+    def _distribution(self, attribute: str, values: Sequence[str], observed: Sequence[Pair],
+                      observed_not: Sequence[Pair], do: Mapping[str, str] | None
+                      ) -> dict[str, float]:
+        return {v: float(self._ratio([(attribute, v)], [(observed, observed_not)], do)[0])
+                for v in values}
 
 
 # ------------------------------------------------------------ reference paths

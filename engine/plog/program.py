@@ -93,15 +93,14 @@ class Row:
 
     ``context`` maps each parent to its value (None: the attribute has no value;
     "true"/"false" for atoms).  ``probs`` maps values to probabilities; values
-    with probability 0 are left out.  ``total`` is 1: a context whose
-    pr-atoms name every value and sum below 1 is refused (the program would
-    not be unitary, Baral, Gelfond & Rushton 2009: renormalising over worlds
-    would then shift the parents' marginals too).
+    with probability 0 are left out.  They sum to 1: a context whose pr-atoms
+    name every value and sum below 1 is refused (the program would not be
+    unitary, Baral, Gelfond & Rushton 2009: renormalising over worlds would
+    then shift the parents' marginals too).
     """
 
     context: tuple[tuple[ParentKey, str | None], ...]
     probs: tuple[tuple[str, Fraction], ...]
-    total: Fraction
 
 
 @dataclass(frozen=True)
@@ -617,18 +616,15 @@ def _table(
                     _overlap(assigned[p.value], p, row)
                 assigned[p.value] = p
         s = sum((p.prob for p in assigned.values()), Fraction(0))
-        if s > 1:
-            _sum_not_one(attr, list(assigned.values()), row, s)
         rest = [v for v in values if v not in assigned]
-        if not rest and s < 1:
+        if s > 1 or (s < 1 and not rest):
             _sum_not_one(attr, list(assigned.values()), row, s)
         probs = {v: assigned[v].prob for v in values if v in assigned}
         if rest:
             share = (1 - s) / len(rest)
             probs.update({v: share for v in rest})
-            s = Fraction(1)
         ordered = tuple((v, probs[v]) for v in values if probs[v] > 0)
-        rows.append(Row(tuple(row.items()), ordered, s))
+        rows.append(Row(tuple(row.items()), ordered))
     return AttrTable(attr, tuple(parents), tuple(rows))
 
 

@@ -15,7 +15,7 @@ that is not finite (the 95 % interval of a single episode) is ``null``.
 from __future__ import annotations
 
 import argparse
-from typing import Any
+import math
 
 from engine.commands import _json
 from engine.commands._options import positive_int, seed
@@ -55,7 +55,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from planners.commands.solve import load_any_model, refuse_set_for_model_file
-    from planners.simulate import simulate
+    from planners.simulate import simulate, start_value
 
     refuse_set_for_model_file(args)
     model = load_any_model(args.model, args.params)
@@ -81,7 +81,8 @@ def run(args: argparse.Namespace) -> int:
             **result.to_dict(),
         }
         if kind == "policy":
-            report["policy_value"] = _policy_value(model, agent, args.initial_observed)
+            report["policy_value"] = start_value(model, agent,
+                                                 initial_observed=args.initial_observed)
         print(_json.dumps(report))
     else:
         print(
@@ -89,30 +90,10 @@ def run(args: argparse.Namespace) -> int:
             f"± {result.half_width:.4f} (95% CI [{result.ci_low:.4f}, {result.ci_high:.4f}], "
             f"{result.episodes} episodes, seed {args.seed})"
         )
-    if result.truncation > max(result.half_width if result.half_width == result.half_width else 0.0,
-                               1e-4 * abs(result.mean)):
+    half = 0.0 if math.isnan(result.half_width) else result.half_width
+    if result.truncation > max(half, 1e-4 * abs(result.mean)):
         import sys
 
         print(f"note: episodes cut at {result.horizon} steps leave out up to "
               f"±{result.truncation:.4g} of the return; give more --steps", file=sys.stderr)
     return 0
-
-
-def _policy_value(model: Any, policy: Any, initial_observed: bool) -> float:
-    """The policy's value at the start: at the initial belief, or with
-    ``initial_observed`` the mean of its values at the initial belief
-    conditioned on each observable value (what the solver's bounds are on)."""
-    import numpy as np
-
-    from engine.belief import Belief
-
-    b0 = Belief.initial(model)
-    if not initial_observed:
-        return float(policy.value(b0))
-    block = np.asarray(model.observable_index())
-    total = 0.0
-    for x in np.unique(block[b0.p > 0]).tolist():
-        part = np.where(block == x, b0.p, 0.0)
-        px = float(part.sum())
-        total += px * float(policy.value(Belief(model.states, part / px)))
-    return total
