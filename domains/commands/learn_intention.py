@@ -28,7 +28,13 @@ from pathlib import Path
 from typing import Any
 
 from engine.commands import _json
-from engine.commands._options import folder_problem, int_at_least, positive_int, seed
+from engine.commands._options import (
+    folder_problem,
+    int_at_least,
+    non_negative_int,
+    positive_int,
+    seed,
+)
 
 __all__ = ["register", "run"]
 
@@ -84,7 +90,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--write-kb", metavar="KB", help="write KB/learned.plog from the confusion matrix"
     )
     parser.add_argument(
-        "--pseudocount", type=int, default=0, metavar="A",
+        "--pseudocount", type=non_negative_int, default=0, metavar="A",
         help="write (N+A)/(D+2A) instead of N/D (Laplace smoothing; default 0)",
     )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
@@ -99,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from domains.intention.data import load_lcorpp
-    from domains.intention.knowledge import rates, write_learned
+    from domains.intention.knowledge import check_overwritable, write_learned, written_counts
     from domains.intention.resample import classifier_inputs
     from domains.intention.synthetic import synthetic_dataset
     from planners.intention_learning import INTENTIONS, OUTPUTS, LSTMSettings, cross_validate
@@ -111,8 +117,6 @@ def run(args: argparse.Namespace) -> int:
     if args.window > args.length:
         _usage(args, f"--window {args.window} is longer than the resampled tracks "
                f"(--length {args.length}); give at most {args.length}, or 0 for all of them")
-    if args.pseudocount < 0:
-        _usage(args, f"--pseudocount is >= 0; got {args.pseudocount}")
     if not 0.0 < args.partial <= 1.0:
         _usage(args, f"--partial lies in (0, 1]; got {args.partial}")
     if args.synthetic is not None and args.synthetic < 2 * args.folds:
@@ -138,6 +142,8 @@ def run(args: argparse.Namespace) -> int:
             f"knowledge folder `{args.write_kb}` {problem}",
             hint="pass an existing, writable KB folder, e.g. --write-kb kb/intention",
         )
+    if args.write_kb:
+        check_overwritable(args.write_kb)  # a hand-written learned.plog, before training too
     if args.synthetic is not None:
         dataset = synthetic_dataset(args.synthetic, length=args.length, seed=args.seed)
         source = f"synthetic walkers (N={args.synthetic}, seed {args.seed})"
@@ -161,7 +167,8 @@ def run(args: argparse.Namespace) -> int:
     finally:
         progress.close()
     confusion = result.confusion
-    fractions = rates(confusion)
+    # What the reasoner reads: the counts with --pseudocount added (as written).
+    fractions = written_counts(confusion, args.pseudocount)
     written = None
     if args.write_kb:
         provenance = {
@@ -195,11 +202,10 @@ def run(args: argparse.Namespace) -> int:
             "confusion": confusion.as_dict(),
             "accuracy": result.accuracy,
             "fold_accuracies": result.fold_accuracies(dataset.labels),
+            "pseudocount": args.pseudocount,
             "rates": {
-                f"pr(classifier=one | intention={i})": (
-                    f"{confusion.count('one', i)}/{confusion.row_total(i)}"
-                )
-                for i in fractions
+                f"pr(classifier=one | intention={i})": f"{n}/{d}"
+                for i, (n, d) in fractions.items()
             },
             "written": written,
         }
@@ -219,9 +225,9 @@ def run(args: argparse.Namespace) -> int:
     correct = int(np.trace(confusion.counts))
     folds_text = " ".join(f"{a:.3f}" for a in result.fold_accuracies(dataset.labels))
     print(f"accuracy {result.accuracy:.4f} ({correct}/{confusion.total}); per fold {folds_text}")
-    for i, f in fractions.items():
-        print(f"pr(classifier=one | intention={i}) = {confusion.count('one', i)}/"
-              f"{confusion.row_total(i)} = {float(f):.4f}")
+    smoothed = f" (with --pseudocount {args.pseudocount})" if args.pseudocount else ""
+    for i, (n, d) in fractions.items():
+        print(f"pr(classifier=one | intention={i}) = {n}/{d} = {n / d:.4f}{smoothed}")
     if written:
         print(f"wrote {written}")
     return 0

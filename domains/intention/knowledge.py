@@ -41,8 +41,10 @@ __all__ = [
     "DEFAULT_FILE",
     "HEADER",
     "LEARNED_FILE",
+    "check_overwritable",
     "classifier_rules",
     "rates",
+    "written_counts",
     "render_learned",
     "write_learned",
 ]
@@ -86,7 +88,26 @@ def classifier_rules(confusion: ConfusionMatrix, pseudocount: int = 0) -> list[s
     [rc] pr(classifier = one | intention = interested) = 48/63.
     [rc] pr(classifier = one | intention = not_interested) = 17/60.
     """
-    rules = []
+    return [
+        f"[{_LABEL}] pr({_ATTRIBUTE} = {_OUTPUT} | intention = {intention}) = {count}/{total}."
+        for intention, (count, total) in written_counts(confusion, pseudocount).items()
+    ]
+
+
+def written_counts(confusion: ConfusionMatrix, pseudocount: int = 0) -> dict[str, tuple[int, int]]:
+    """``{intention: (N + a, D + 2a)}``: the fraction :func:`classifier_rules` writes.
+
+    What the reasoner will read once the file is written; the command line
+    prints these, not the raw ``N/D``, so the two never disagree.
+
+    Raises
+    ------
+    EngineError
+        If an intention has no trajectory (its rate is undefined).
+    """
+    if pseudocount < 0:
+        raise ValueError(f"pseudocount is non-negative; got {pseudocount}")
+    counts = {}
     for intention in INTENTIONS:
         total = confusion.row_total(intention)
         if total == 0:
@@ -95,14 +116,10 @@ def classifier_rules(confusion: ConfusionMatrix, pseudocount: int = 0) -> list[s
                 f"pr(classifier = one | intention = {intention}) is undefined",
                 hint="cross-validate on data that holds both labels",
             )
-        if pseudocount < 0:
-            raise ValueError(f"pseudocount is non-negative; got {pseudocount}")
-        count = confusion.count(_OUTPUT, intention) + pseudocount
-        total += 2 * pseudocount
-        rules.append(
-            f"[{_LABEL}] pr({_ATTRIBUTE} = {_OUTPUT} | intention = {intention}) = {count}/{total}."
+        counts[intention] = (
+            confusion.count(_OUTPUT, intention) + pseudocount, total + 2 * pseudocount
         )
-    return rules
+    return counts
 
 
 def render_learned(
@@ -166,18 +183,34 @@ def write_learned(
     path = folder / LEARNED_FILE
     text = render_learned(confusion, provenance, pseudocount)
     with FileLock(str(folder / f".{LEARNED_FILE}.lock")):
-        if path.exists():
-            with path.open(encoding="utf-8", errors="replace") as handle:
-                first = handle.readline()
-            if first != HEADER:
-                raise EngineError(
-                    f"`{path}` is not a file kbsdm generated; refusing to overwrite it",
-                    span=SourceSpan(str(path), 1),
-                    hint="move it away or delete it; generated files start with "
-                    f"`{HEADER.strip()}`",
-                )
+        check_overwritable(folder)
         write_atomic(path, text)
     return path
+
+
+def check_overwritable(kb_dir: str | Path) -> None:
+    """Refuse a ``learned.plog`` in ``kb_dir`` that kbsdm did not generate.
+
+    :func:`write_learned` calls it under its lock; the command line calls it
+    before training too, so minutes of cross-validation are not lost to it.
+
+    Raises
+    ------
+    EngineError
+        If ``<kb_dir>/learned.plog`` exists without the generated header.
+    """
+    path = Path(kb_dir) / LEARNED_FILE
+    if not path.exists():
+        return
+    with path.open(encoding="utf-8", errors="replace") as handle:
+        first = handle.readline()
+    if first != HEADER:
+        raise EngineError(
+            f"`{path}` is not a file kbsdm generated; refusing to overwrite it",
+            span=SourceSpan(str(path), 1),
+            hint="move it away or delete it; generated files start with "
+            f"`{HEADER.strip()}`",
+        )
 
 
 def rates(confusion: ConfusionMatrix) -> dict[str, Fraction]:

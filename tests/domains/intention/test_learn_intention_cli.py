@@ -99,3 +99,42 @@ def test_usage_errors_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit) as info:
         main(["learn-intention", *QUICK, "--partial", "0"])
     assert info.value.code == 2
+
+
+def test_pseudocount_rates_printed_are_the_ones_written(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # The JSON and the text show (N + a)/(D + 2a), the fraction in learned.plog (they showed N/D).
+    assert main(["learn-intention", *QUICK, "--json", "--pseudocount", "2",
+                 "--write-kb", str(tmp_path)]) == 0
+    record = json.loads(capsys.readouterr().out)
+    one_i = record["confusion"]["interested"]["one"]
+    one_n = record["confusion"]["not_interested"]["one"]
+    assert record["pseudocount"] == 2
+    assert record["rates"] == {
+        "pr(classifier=one | intention=interested)": f"{one_i + 2}/16",
+        "pr(classifier=one | intention=not_interested)": f"{one_n + 2}/16",
+    }
+    text = (tmp_path / "learned.plog").read_text()
+    assert f"intention = interested) = {one_i + 2}/16." in text
+    assert main(["learn-intention", *QUICK, "--pseudocount", "2"]) == 0
+    out = capsys.readouterr().out
+    assert (f"pr(classifier=one | intention=interested) = {one_i + 2}/16 = "
+            f"{(one_i + 2) / 16:.4f} (with --pseudocount 2)") in out
+
+
+def test_hand_written_learned_file_is_refused_before_training(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import planners.intention_learning as learning
+
+    def no_training(*args: object, **kwargs: object) -> None:
+        raise AssertionError("trained before refusing the hand-written file")
+
+    monkeypatch.setattr(learning, "cross_validate", no_training)
+    mine = tmp_path / "learned.plog"
+    mine.write_text("[rc] pr(classifier = one | intention = interested) = 3/4.\n")
+    assert main(["learn-intention", *QUICK, "--write-kb", str(tmp_path)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(f"{mine}:1: error: `{mine}` is not a file kbsdm generated")
+    assert mine.read_text().startswith("[rc] pr(classifier = one | intention = interested) = 3/4.")
