@@ -23,7 +23,14 @@ import numpy as np
 from engine.commands._json import dumps as strict_json
 from planners.simulate import confidence_interval
 
-__all__ = ["bootstrap_metric", "format_table", "mean_metric", "record", "write_records"]
+__all__ = [
+    "bootstrap_metric",
+    "format_interval",
+    "format_table",
+    "mean_metric",
+    "record",
+    "write_records",
+]
 
 T = TypeVar("T")
 
@@ -47,7 +54,7 @@ def mean_metric(values: Sequence[float] | np.ndarray, level: float = 0.95,
     if x.size == 0:
         raise ValueError("mean_metric: no values to summarise")
     mean, half = confidence_interval(x, level)
-    if not np.isfinite(half):  # one trial: the interval is the point
+    if not np.isfinite(half):  # one trial: the interval is the point (tables say n=1)
         half = 0.0
     low, high = float(mean - half), float(mean + half)
     if bounds is not None:
@@ -109,6 +116,16 @@ def write_records(records: Sequence[Mapping[str, Any]], out: IO[str]) -> None:
     out.flush()
 
 
+def format_interval(metric: Mapping[str, Any], digits: int = 3) -> str:
+    """``mean [low, high]``, or ``mean (n=1)`` for a single trial, whose
+    record carries the point as its interval (no interval can be estimated
+    from one value; printed as ``[m, m]`` it read as a certain result)."""
+    mean = f"{metric['mean']:.{digits}f}"
+    if metric.get("n") == 1:
+        return f"{mean} (n=1)"
+    return f"{mean} [{metric['ci_low']:.{digits}f}, {metric['ci_high']:.{digits}f}]"
+
+
 def format_table(
     records: Sequence[Mapping[str, Any]],
     metrics: Sequence[str],
@@ -116,7 +133,8 @@ def format_table(
     digits: int = 3,
 ) -> list[str]:
     """Lines of a plain-text table: one row per record, ``mean ± half-width`` per
-    metric, or ``mean [low, high]`` where the interval is not symmetric.
+    metric, or ``mean [low, high]`` where the interval is not symmetric
+    (:func:`format_interval`; ``mean (n=1)`` for a single trial).
 
     The condition keys whose values differ between records become columns
     of their own, so one table can hold several conditions.
@@ -135,11 +153,10 @@ def format_table(
                 cells.append("-")
                 continue
             below, above = m["mean"] - m["ci_low"], m["ci_high"] - m["mean"]
-            if f"{below:.{digits}f}" == f"{above:.{digits}f}":
+            if m.get("n") != 1 and f"{below:.{digits}f}" == f"{above:.{digits}f}":
                 cells.append(f"{m['mean']:.{digits}f} ± {above:.{digits}f}")
             else:  # (a bootstrap or a clipped interval: its two ends, not a misleading ±)
-                cells.append(f"{m['mean']:.{digits}f} [{m['ci_low']:.{digits}f}, "
-                             f"{m['ci_high']:.{digits}f}]")
+                cells.append(format_interval(m, digits))
         rows.append(cells)
     widths = [max(len(c) for c in col) for col in zip(header, *rows, strict=True)]
     fmt = "  ".join(f"{{:<{w}}}" if i < len(varying) + 1 else f"{{:>{w}}}" for i, w in enumerate(widths))

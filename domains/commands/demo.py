@@ -43,6 +43,10 @@ TIGER_OPTIMUM = 19.3713
 #: The demo's sections, in the order they run.
 SECTIONS = ("reasoning", "corpp", "lcorpp", "dialog", "objects", "search", "tiger")
 
+#: Each section's solver time limit per model, s, unless ``--timeout`` sets one for all.
+SECTION_TIMEOUTS = {"corpp": 30.0, "lcorpp": 10.0, "dialog": 2.0, "objects": 5.0,
+                    "search": 5.0, "tiger": 30.0}
+
 
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
@@ -68,8 +72,11 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--data", default=None, help="the dissertation's data folder (default ../shared/data)")
     p.add_argument("--seed", type=seed, default=0, help="random seed (default 0)")
-    p.add_argument("--timeout", type=positive_float, default=30.0,
-                   help="solver time limit per model, s (default 30)")
+    p.add_argument(
+        "--timeout", type=positive_float, default=None, metavar="S",
+        help="solver time limit per model, s, in every section (default each section's own: "
+        + ", ".join(f"{k} {v:g}" for k, v in SECTION_TIMEOUTS.items()) + ")",
+    )
     p.add_argument("--out", type=output_folder, default="out",
                    help="folder for plots (default out/)")
     p.add_argument("--json", action="store_true", help="print one JSON object at the end")
@@ -165,7 +172,7 @@ def _records_section(
 
 
 def lcorpp_section(
-    *, data: Path, trials: int, seed: int, epochs: int, cache: Path, quiet: bool
+    *, data: Path, trials: int, seed: int, epochs: int, cache: Path, timeout: float, quiet: bool
 ) -> dict[str, Any]:
     from tqdm import tqdm
 
@@ -175,7 +182,7 @@ def lcorpp_section(
     with tqdm(total=trials, disable=quiet, leave=False, desc="trials", file=sys.stderr) as bar:
         records = demo_records(
             trials=trials, seed=seed, data=str(data), epochs=epochs, cache_dir=str(cache),
-            progress=lambda i, n: bar.update(i - bar.n),
+            progress=lambda i, n: bar.update(i - bar.n), solver_timeout=timeout,
         )
     _records_section(
         "", records, ["f1", "precision", "recall", "cost"],
@@ -188,25 +195,27 @@ def lcorpp_section(
     return {"lcorpp": records}
 
 
-def dialog_section(*, trials: int, seed: int, quiet: bool) -> dict[str, Any]:
+def dialog_section(*, trials: int, seed: int, timeout: float, quiet: bool) -> dict[str, Any]:
     from domains.dialog.experiment import demo
 
     _say(quiet, f"4. Dual-track dialog that augments kb/dialog: {trials} simulated users per agent (seed {seed})")
-    records = demo(trials=trials, seed=seed)
+    records = demo(trials=trials, seed=seed, timeout=timeout)
     _records_section(
         "", records, ["f1", "success", "qa_cost", "turns"],
-        ["A small KB (3 items x 3 recipients), 2 s SARSOP policies; the full experiment is",
+        [f"A small KB (3 items x 3 recipients), {timeout:g} s SARSOP policies; the full experiment is",
          "`kbsdm experiment dialog` (docs/experiments/dialog.md)."],
         quiet,
     )
     return {"dialog": records}
 
 
-def objects_section(*, data: Path, trials: int, seed: int, quiet: bool) -> dict[str, Any]:
+def objects_section(
+    *, data: Path, trials: int, seed: int, timeout: float, quiet: bool
+) -> dict[str, Any]:
     from domains.objects.experiment import demo_records
 
     _say(quiet, f"5. Object-property identification (MOMDP per query): {trials} two-property queries per agent (seed {seed})")
-    records = demo_records(data / "mpi", trials=trials, seed=seed)
+    records = demo_records(data / "mpi", trials=trials, seed=seed, timeout=timeout)
     # (what ran, as its records say: a data folder without Sinapov14's
     # confusion counts also falls back to the synthetic set)
     real = all(r["condition"].get("dataset") != "synthetic" for r in records)
@@ -220,7 +229,9 @@ def objects_section(*, data: Path, trials: int, seed: int, quiet: bool) -> dict[
     return {"objects": records}
 
 
-def search_section(*, data: Path, trials: int, seed: int, quiet: bool) -> dict[str, Any]:
+def search_section(
+    *, data: Path, trials: int, seed: int, timeout: float, quiet: bool
+) -> dict[str, Any]:
     from domains.search.experiment import demo_records
 
     folder = data / "sarp_scene_graphs"
@@ -228,7 +239,7 @@ def search_section(*, data: Path, trials: int, seed: int, quiet: bool) -> dict[s
         _say(quiet, f"6. SARP object search: skipped (no {folder}; it needs the AI2-THOR scene lists)", "")
         return {"search": []}
     _say(quiet, f"6. SARP object search: {trials} searches per room type (seed {seed})")
-    records = demo_records(trials=trials, seed=seed, data_dir=data)
+    records = demo_records(trials=trials, seed=seed, data_dir=data, timeout=timeout)
     _records_section(
         "", [r for r in records if r["condition"].get("room") == "all"], ["cost", "success"],
         ["Real AI2-THOR object lists per scene; the relations between objects are synthetic."],
@@ -265,27 +276,34 @@ def run(args: argparse.Namespace) -> int:
     def n(default: int) -> int:
         return max(1, round(default * scale))
 
+    def limit(section: str) -> float:
+        return SECTION_TIMEOUTS[section] if args.timeout is None else args.timeout
+
     report: dict[str, Any] = {"seed": args.seed}
     if "reasoning" in wanted:
         report |= reasoning_section(quiet)
     if "corpp" in wanted:
-        report |= corpp_section(kb=None, trials=n(args.trials), seed=args.seed, timeout=30.0, out=out, quiet=quiet)
+        report |= corpp_section(kb=None, trials=n(args.trials), seed=args.seed, timeout=limit("corpp"), out=out,
+                                quiet=quiet)
     if "lcorpp" in wanted:
         if (data / "lcorpp_trajectories").is_dir():
             report |= lcorpp_section(
                 data=data, trials=n(100), seed=args.seed, epochs=args.epochs,
-                cache=out / "cache" / "intention", quiet=quiet,
+                cache=out / "cache" / "intention", timeout=limit("lcorpp"), quiet=quiet,
             )
         else:
             _say(quiet, f"3. LCORPP: skipped (no {data / 'lcorpp_trajectories'})", "")
     if "dialog" in wanted:
-        report |= dialog_section(trials=n(args.episodes), seed=args.seed, quiet=quiet)
+        report |= dialog_section(trials=n(args.episodes), seed=args.seed,
+                                 timeout=limit("dialog"), quiet=quiet)
     if "objects" in wanted:
-        report |= objects_section(data=data, trials=n(10), seed=args.seed, quiet=quiet)
+        report |= objects_section(data=data, trials=n(10), seed=args.seed,
+                                  timeout=limit("objects"), quiet=quiet)
     if "search" in wanted:
-        report |= search_section(data=data, trials=n(25), seed=args.seed, quiet=quiet)
+        report |= search_section(data=data, trials=n(25), seed=args.seed,
+                                 timeout=limit("search"), quiet=quiet)
     if "tiger" in wanted:
-        report |= tiger_section(timeout=args.timeout, seed=args.seed, quiet=quiet)
+        report |= tiger_section(timeout=limit("tiger"), seed=args.seed, quiet=quiet)
     if quiet:
         print(_json.dumps(report, indent=2), end="")
         print()

@@ -60,7 +60,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _fmt(m: dict[str, Any], digits: int = 3) -> str:
-    return f"{m['mean']:.{digits}f} [{m['ci_low']:.{digits}f}, {m['ci_high']:.{digits}f}]"
+    from domains.records import format_interval
+
+    return format_interval(m, digits)
 
 
 def table(records: list[dict[str, Any]], info: dict[str, Any]) -> str:

@@ -273,6 +273,8 @@ def run_experiment(args: argparse.Namespace) -> int:
 
 
 def _print_table(args: argparse.Namespace, records: list[dict]) -> None:
+    from domains.records import format_interval
+
     print(
         f"{args.dataset}, {args.trials} trials per condition, seed {args.seed}, "
         f"perception {args.perception} (mean, 95 % CI)"
@@ -282,7 +284,7 @@ def _print_table(args: argparse.Namespace, records: list[dict]) -> None:
     for r in records:
         m, c = r["metrics"], r["condition"]
         cells = [
-            f"{m[k]['mean']:.3f} [{m[k]['ci_low']:.3f}, {m[k]['ci_high']:.3f}]"
+            format_interval(m[k])
             for k in ("cost", "accuracy", "reward")
         ]
         print(

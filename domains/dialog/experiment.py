@@ -535,12 +535,14 @@ def model_sizes(
     return rows
 
 
-def demo(trials: int = 40, seed: int = 0, kb_size: int = 10) -> list[dict[str, Any]]:
+def demo(
+    trials: int = 40, seed: int = 0, kb_size: int = 10, timeout: float = 2.0
+) -> list[dict[str, Any]]:
     """A small run of the experiment for ``kbsdm demo``: the tidy records.
 
     One KB size (default |KB| = 10: 3 items x 3 recipients), all four agents,
-    the KB's own settings; dialog policies from SARSOP with a 2 s limit per
-    KB version (four small models), so the whole call stays within about a
+    the KB's own settings; dialog policies from SARSOP with a ``timeout``
+    (2 s) limit per KB version (four small models), so the whole call stays within about a
     minute on two cores.
     """
     from planners.dialog import PolicyCache
@@ -549,7 +551,7 @@ def demo(trials: int = 40, seed: int = 0, kb_size: int = 10) -> list[dict[str, A
         trials,
         seed,
         (kb_size,),
-        policy=lambda _size: PolicyCache(timeout=2.0, seed=seed, clock=SOLVE_CLOCK),
+        policy=lambda _size: PolicyCache(timeout=timeout, seed=seed, clock=SOLVE_CLOCK),
     )
 
 
@@ -564,13 +566,15 @@ def json_lines(records: Sequence[dict[str, Any]]) -> str:
 
 def table(records: Sequence[dict[str, Any]]) -> str:
     """A plain-text table: one row per (KB size, agent), mean [95% interval]."""
+    from domains.records import format_interval
+
     names = ("f1", "success", "accuracy", "qa_cost", "reward", "turns")
     rows = [["|KB|", "agent", *names]]
     for r in records:
         cells = [str(r["condition"]["kb_size"]), r["agent"]]
         for n in names:
             m = r["metrics"][n]
-            cell = f"{m['mean']:.3f} [{m['ci_low']:.3f}, {m['ci_high']:.3f}]"
+            cell = format_interval(m)
             if "batch_std" in m:
                 cell += f" sd {m['batch_std']:.3f}"
             cells.append(cell)

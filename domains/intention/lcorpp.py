@@ -489,6 +489,7 @@ def run_intention(
 def demo_records(
     trials: int = 100, seed: int = 0, data: str | None = None, epochs: int = 300,
     cache_dir: str | None = None, progress: Callable[[int, int], None] | None = None,
+    solver_timeout: float = 10.0,
 ) -> list[dict[str, Any]]:
     """A small LCORPP run for ``kbsdm demo``: six strategies, high-accuracy knowledge, full tracks.
 
@@ -501,7 +502,7 @@ def demo_records(
     solving the 19 policies.
     """
     return run_intention(
-        IntentionConfig(trials=trials, seed=seed, data=data, epochs=epochs, solver_timeout=10.0,
+        IntentionConfig(trials=trials, seed=seed, data=data, epochs=epochs, solver_timeout=solver_timeout,
                         cache_dir=cache_dir),
         progress=progress,
     )

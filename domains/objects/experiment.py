@@ -586,7 +586,7 @@ def run_super(
 
 
 def demo_records(
-    data: str | Path | None = None, *, trials: int = 10, seed: int = 0
+    data: str | Path | None = None, *, trials: int = 10, seed: int = 0, timeout: float = 5.0
 ) -> list[dict[str, Any]]:
     """A quick Sinapov14 run for ``kbsdm demo``: 2 properties, every agent.
 
@@ -606,11 +606,12 @@ def demo_records(
             seed=seed,
             perception="shipped",
             max_denominator=100,
+            timeout=timeout,
         )
-    return _synthetic_demo(trials=trials, seed=seed)
+    return _synthetic_demo(trials=trials, seed=seed, timeout=timeout)
 
 
-def _synthetic_demo(*, trials: int, seed: int) -> list[dict[str, Any]]:
+def _synthetic_demo(*, trials: int, seed: int, timeout: float) -> list[dict[str, Any]]:
     """The demo on synthetic data (no real data): learned counts, held-out objects."""
     from domains.objects.synthetic import make_dataset
 
@@ -626,6 +627,7 @@ def _synthetic_demo(*, trials: int, seed: int) -> list[dict[str, Any]]:
             properties=2,
             seed=seed,
             world=w,
+            timeout=timeout,
         )
     for r in recs:
         r["condition"]["dataset"] = "synthetic"

@@ -66,3 +66,49 @@ def test_demo_objects_says_synthetic_when_the_real_counts_are_missing(tmp_path, 
     out = capsys.readouterr().out
     assert "the synthetic data set, learned on the spot" in out
     assert "as shipped with the data" not in out
+
+
+def test_demo_timeout_reaches_every_section(tmp_path, capsys, monkeypatch) -> None:
+    # --timeout was read by the Tiger section only; every section's solves now take it.
+    import domains.commands.demo as demo
+    import domains.dialog.experiment
+    import domains.intention.corpp
+    import domains.intention.lcorpp
+    import domains.objects.experiment
+    import domains.search.experiment
+
+    seen: dict[str, float] = {}
+
+    def spy(name, key, result):
+        def call(*args, **kwargs):
+            seen[name] = kwargs[key]
+            return result
+        return call
+
+    class Corpp:
+        scores: list = []
+        policies_solved = 0
+
+        def to_dict(self):
+            return {}
+
+        def records(self):
+            return []
+
+    class Tiger:
+        lower = upper = elapsed = 0.0
+
+    monkeypatch.setattr(domains.intention.corpp, "run_corpp", spy("corpp", "solver_timeout", Corpp()))
+    monkeypatch.setattr(domains.intention.lcorpp, "demo_records", spy("lcorpp", "solver_timeout", []))
+    monkeypatch.setattr(domains.dialog.experiment, "demo", spy("dialog", "timeout", []))
+    monkeypatch.setattr(domains.objects.experiment, "demo_records", spy("objects", "timeout", []))
+    monkeypatch.setattr(domains.search.experiment, "demo_records", spy("search", "timeout", []))
+    monkeypatch.setattr("planners.solvers.solve", spy("tiger", "timeout", Tiger()))
+    data = tmp_path / "data"
+    (data / "lcorpp_trajectories").mkdir(parents=True)
+    (data / "sarp_scene_graphs").mkdir()
+    sections = "corpp,lcorpp,dialog,objects,search,tiger"
+    _demo(tmp_path, capsys, "--sections", sections, "--data", str(data), "--timeout", "0.7")
+    assert seen == dict.fromkeys(sections.split(","), 0.7)
+    _demo(tmp_path, capsys, "--sections", sections, "--data", str(data))
+    assert seen == demo.SECTION_TIMEOUTS

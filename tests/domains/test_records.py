@@ -8,7 +8,15 @@ import json
 import numpy as np
 import pytest
 
-from domains.records import SHARE, bootstrap_metric, format_table, mean_metric, record, write_records
+from domains.records import (
+    SHARE,
+    bootstrap_metric,
+    format_interval,
+    format_table,
+    mean_metric,
+    record,
+    write_records,
+)
 
 
 def test_mean_metric_matches_hand_computed_student_t() -> None:
@@ -36,6 +44,18 @@ def test_a_share_interval_is_clipped_to_0_1() -> None:
 
 def test_mean_metric_of_one_value_is_a_point() -> None:
     assert mean_metric([5.0]) == {"mean": 5.0, "ci_low": 5.0, "ci_high": 5.0, "n": 1}
+
+
+def test_one_trial_prints_as_such_not_as_a_zero_width_interval() -> None:
+    # the demo at --scale 0.1 printed `1.000 ± 0.000` for a single trial
+    one = record("x", "p", {}, {"cost": mean_metric([7.0])}, 0)
+    assert format_table([one], ["cost"])[2].split() == ["p", "7.000", "(n=1)"]
+    assert format_interval(one["metrics"]["cost"], 1) == "7.0 (n=1)"
+    # two equal trials do have an interval, of zero width
+    two = mean_metric([7.0, 7.0])
+    assert format_interval(two, 1) == "7.0 [7.0, 7.0]"
+    assert format_table([record("x", "p", {}, {"cost": two}, 0)], ["cost"])[2].split() == [
+        "p", "7.000", "±", "0.000"]
 
 
 def test_bootstrap_interval_contains_statistic_of_constant_set() -> None:
