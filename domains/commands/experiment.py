@@ -83,11 +83,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--kb", default=None, help="knowledge base folder (default: the shipped one)")
     p.add_argument("--out", type=output_folder, default=None, metavar="DIR",
                    help="the same as --plot DIR (its earlier name)")
+    p.set_defaults(_parser=p)
 
 
 def run_experiment(args: argparse.Namespace) -> int:
     from domains.commands.demo import corpp_section
 
+    if args.plot and args.out and Path(args.plot) != Path(args.out):
+        args._parser.error(f"--out is another name of --plot; got --plot {args.plot} "
+                           f"and --out {args.out}: give one folder")
     folder = args.plot or args.out
     result = corpp_section(
         kb=args.kb, trials=args.trials, seed=args.seed, timeout=args.timeout,

@@ -80,3 +80,15 @@ def test_experiment_corpp_json_prints_tidy_records(capsys) -> None:
         assert r["metrics"]["f1"]["mean"] == pytest.approx(score.f1)
         assert r["metrics"]["cost"]["mean"] == pytest.approx(score.cost_mean)
         assert 0.0 <= r["metrics"]["accuracy"]["ci_low"] <= r["metrics"]["accuracy"]["ci_high"] <= 1.0
+
+
+def test_experiment_corpp_refuses_two_different_plot_folders(tmp_path, capsys) -> None:
+    # --out is --plot's earlier name; given both with different folders, one was dropped silently
+    from engine.cli import main
+
+    with pytest.raises(SystemExit) as info:
+        main(["experiment", "corpp", "--trials", "2", "--plot", str(tmp_path / "a"),
+              "--out", str(tmp_path / "b")])
+    assert info.value.code == 2
+    assert "--out is another name of --plot" in capsys.readouterr().err
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
