@@ -340,10 +340,8 @@ class Session:
         if is_probabilistic(text):
             from engine.plog import parse_query
 
-            query = parse_query(text)
-            return ProbabilityAnswer(
-                text.strip(), float(self.plog().probability(query))
-            )
+            query = parse_query(text)  # (its text: the user's, comments cut)
+            return ProbabilityAnswer(query.text, float(self.plog().probability(query)))
         if not self.knowledge().lp_files and not self.facts:
             raise EngineError(
                 "the knowledge base has no ASP files (*.lp) to query",

@@ -31,6 +31,7 @@ into the ProbLog program it is compiled to.
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
@@ -677,7 +678,12 @@ class _Parser:
         lines = self.text.splitlines(keepends=True)
         start = sum(len(x) for x in lines[: first.line - 1]) + first.col - 1
         end = sum(len(x) for x in lines[: last.end_line - 1]) + last.end_col - 1
-        return " ".join(self.text[start:end].split())
+        piece = self.text[start:end]
+        if "%" in piece:  # (comments inside the statement are not its text)
+            piece = "".join(
+                " " if m.lastgroup == "comment" else m.group() for m in _TOKEN_RE.finditer(piece)
+            )
+        return " ".join(piece.split())
 
 
 def parse_statements(text: str, path: str = "<string>") -> list[Statement]:
@@ -723,4 +729,6 @@ def parse_query_statement(text: str, path: str = "<query>") -> QueryStmt:
         end = SourceSpan(path, last - 1, len(lines[-2]) + 1)
         raise KBSyntaxError(exc.message.replace("found `.`", "found the end of the query"),
                             span=end, details=exc.details, hint=exc.hint) from None
+    if added:  # (its text is the user's, without the period added here)
+        q = dataclasses.replace(q, text=q.text.removesuffix(".").rstrip())
     return q

@@ -200,7 +200,11 @@ def test_queries_may_end_in_a_comment_and_keep_their_columns(kb: Path) -> None:
     session = Session.open(kb)
     # (before: the period added after the text fell inside the comment)
     assert values(session.ask("item(X) % the items")) == ["coffee", "tea"]
-    assert session.ask("P(coin=heads) % the prior").probability == pytest.approx(0.3)
+    answer = session.ask("P(coin=heads) % the prior")
+    assert answer.probability == pytest.approx(0.3)
+    # the answer shows the query, not its comment (it printed `P(coin=heads) % the prior = 0.3`)
+    assert answer.render() == "P(coin=heads) = 0.300000"
+    assert session.ask("?{coin=heads}. % again").render() == "?{coin=heads} = 0.300000"
     # the end of the text is named as such, at its column (leading blanks counted)
     with pytest.raises(KBSyntaxError) as err:
         session.ask("   P(coin=heads")
