@@ -52,6 +52,15 @@ from engine.errors import (
     SourceSpan,
     UnknownName,
 )
+from engine.parameters import (
+    DECL,
+    Params,
+    declaration_rules,
+    is_parameter,
+    parameter_facts,
+    parameter_problems,
+    parameter_symbols,
+)
 
 __all__ = ["AspProgram", "check_file", "check_text", "parse_atom", "parse_message"]
 
@@ -391,11 +400,20 @@ class AspProgram:
         Allow ``#script`` blocks (they run arbitrary code).  Off by default.
     arguments
         Extra clingo command-line arguments (``["--const", "n=3"]`` ...).
+    parameters
+        Read ``#external param(N, V) : Body.`` as run-time parameters, as the
+        model compiler does (:mod:`engine.parameters`): the values given here
+        (``{"query": ["blue"]}``) are true, every other one false, all before
+        grounding.  ``None`` (the default) keeps them externals to switch on
+        and off after grounding, which makes the grounder build every
+        combination they allow.
 
     Raises
     ------
     KBSyntaxError
         A file does not parse.
+    UnknownName
+        (When grounding) a parameter value set that the program does not declare.
     KnowledgeError
         A file holds a ``#script`` block and scripts are not allowed.
     EngineError
@@ -420,8 +438,10 @@ class AspProgram:
         program: str = "",
         allow_scripts: bool = False,
         arguments: Sequence[str] = (),
+        parameters: Params | None = None,
     ) -> None:
         self.files: tuple[Path, ...] = tuple(Path(f) for f in files)
+        self._parameters = None if parameters is None else parameter_symbols(parameters)
         self.allow_scripts = allow_scripts
         self.warnings: list[str] = []
         self._messages: list[tuple[clingo.MessageCode, str]] = []
@@ -438,6 +458,8 @@ class AspProgram:
         self._ctl = clingo.Control(
             list(arguments), logger=self._log, message_limit=1000
         )
+        if self._parameters is not None:
+            self._ctl.add("base", [], parameter_facts(self._parameters))
         if self.files:
             self._load(self.files)
         if program:
@@ -532,6 +554,8 @@ class AspProgram:
                 scripts.append(stm)
             elif stm.ast_type in _DROPPED:
                 return
+            elif self._parameters is not None and is_parameter(stm):
+                statements.extend(declaration_rules(stm))
             else:
                 statements.append(stm)
 
@@ -724,6 +748,22 @@ class AspProgram:
         self._flush_warnings(internal)
         if any(name == "base" for name, _ in parts):
             self._grounded = True
+            self._check_parameters()
+
+    def _check_parameters(self) -> None:
+        """Refuse parameter values set that the program does not declare."""
+        if not self._parameters:
+            return
+        declared = [
+            a.symbol.arguments[0] for a in self._ctl.symbolic_atoms.by_signature(DECL, 1)
+        ]
+        problems = parameter_problems(declared, self._parameters)
+        if problems:
+            first, *rest = problems
+            if rest:
+                first.details = (*first.details, *(p.first_line() for p in rest))
+            self._broken = first
+            raise first
 
     def _ensure_grounded(self) -> None:
         if not self._grounded:

@@ -14,6 +14,9 @@ grounded program with no grounding at all; any other atom is kept as a
 session fact and the program is grounded again (from the files plus the
 session facts) before the next query, so the fact takes part in every rule of
 the KB, which a new ``#program`` part grounded after the KB could not do.
+``param(N, V)`` atoms are run-time parameters (:mod:`engine.parameters`, the
+session's ``params``, ``--set N=V``): asserting one sets it and grounds again,
+checked against the values the KB declares.
 Facts of the files themselves cannot be retracted (edit the file, or use
 ``:remove`` for generated entities).
 
@@ -200,12 +203,18 @@ class Session:
         Also load the shipped vocabulary ``kb/lib``.
     mode
         ``cautious`` or ``brave``: how ASP queries are answered.
+    params
+        Run-time parameters, ``{"query": ["blue"]}``: the declared externals
+        ``param(query, blue)`` true, every other ``param/2`` external false,
+        before grounding, as ``kbsdm compile --set`` reads them
+        (:mod:`engine.parameters`).  ``:assert param(N, V).`` sets one more.
     """
 
     paths: list[Path] = field(default_factory=list)
     allow_scripts: bool = False
     include_lib: bool = False
     mode: str = "cautious"
+    params: dict[str, list[str]] = field(default_factory=dict)
     facts: list[str] = field(default_factory=list)
     externals: dict[str, bool] = field(default_factory=dict)
     _knowledge: Knowledge | None = field(default=None, repr=False)
@@ -262,6 +271,7 @@ class Session:
             self,
             paths=[*self.paths, resolved],
             facts=list(self.facts),
+            params={k: list(v) for k, v in self.params.items()},
             externals=dict(self.externals),
             _knowledge=None,
             _asp=None,
@@ -308,7 +318,8 @@ class Session:
             from engine.asp import AspProgram
 
             program = AspProgram(
-                self.knowledge().lp_files, allow_scripts=self.allow_scripts
+                self.knowledge().lp_files, allow_scripts=self.allow_scripts,
+                parameters=self.params,
             )
             if self.facts:
                 program.add("".join(f"{f}.\n" for f in self.facts), label="<asserted>")
@@ -381,10 +392,27 @@ class Session:
 
     # ------------------------------------------------------------- run time
     def assert_fact(self, text: str) -> str:
-        """Make a ground atom true; return how (``external`` or ``fact``)."""
+        """Make a ground atom true; return how (``external``, ``parameter`` or ``fact``)."""
         from engine.asp import parse_atom
 
-        atom = str(parse_atom(text))
+        symbol = parse_atom(text)
+        atom = str(symbol)
+        parameter = _parameter(symbol)
+        if parameter is not None:
+            name, value = parameter
+            values = self.params.setdefault(name, [])
+            if value not in values:
+                values.append(value)
+                self._invalidate()  # ground again with it (checked against the declared values)
+                try:
+                    self.asp()
+                except EngineError:
+                    values.remove(value)
+                    if not values:
+                        del self.params[name]
+                    self._invalidate()
+                    raise
+            return "parameter"
         program = self.asp()
         if program.is_external(atom):
             program.assign_external(atom, True)
@@ -405,7 +433,15 @@ class Session:
         """Take back an asserted fact (or switch an external off)."""
         from engine.asp import parse_atom
 
-        atom = str(parse_atom(text))
+        symbol = parse_atom(text)
+        atom = str(symbol)
+        parameter = _parameter(symbol)
+        if parameter is not None and parameter[1] in self.params.get(parameter[0], []):
+            self.params[parameter[0]].remove(parameter[1])
+            if not self.params[parameter[0]]:
+                del self.params[parameter[0]]
+            self._invalidate()
+            return "parameter"
         if atom in self.facts:
             self.facts.remove(atom)
             self._invalidate()
@@ -415,11 +451,15 @@ class Session:
             program.assign_external(atom, False)
             self.externals[atom] = False
             return "external"
-        hint = did_you_mean(atom, self.facts) or (
+        hint = did_you_mean(atom, self.facts + self.parameter_atoms()) or (
             "only facts asserted in this session can be retracted; "
             "edit the knowledge files for the others"
         )
         raise UnknownName(f"`{atom}` was not asserted in this session", hint=hint)
+
+    def parameter_atoms(self) -> list[str]:
+        """The run-time parameters set, as atoms: ``param(query,blue)``."""
+        return [f"param({n},{v})" for n, values in self.params.items() for v in values]
 
     def add_entity(self, sort: str, name: str) -> tuple[bool, str]:
         """Add an entity to the KB's generated file; return (added, message)."""
@@ -630,6 +670,7 @@ class _Repl:
         self.out(
             f"asserted {atom}"
             + (" (external: no grounding)" if how == "external" else "")
+            + (" (run-time parameter)" if how == "parameter" else "")
         )
 
     def cmd_retract(self, rest: str) -> None:
@@ -639,7 +680,8 @@ class _Repl:
         self.out(f"retracted {rest.rstrip('.').strip()}")
 
     def cmd_facts(self, rest: str) -> None:
-        rows = [(f, "fact") for f in self.session.facts]
+        rows = [(p, "parameter") for p in self.session.parameter_atoms()]
+        rows += [(f, "fact") for f in self.session.facts]
         rows += [
             (a, "external=" + str(v).lower()) for a, v in self.session.externals.items()
         ]
@@ -827,3 +869,10 @@ def answers_json(answer: Answer) -> str:
     from engine.commands._json import dumps
 
     return dumps(answer.to_json(), sort_keys=False)
+
+
+def _parameter(symbol: Any) -> tuple[str, str] | None:
+    """``(name, value)`` of an atom ``param(name, value)`` (from :func:`parse_atom`), else None."""
+    if symbol.name == "param" and len(symbol.arguments) == 2:
+        return str(symbol.arguments[0]), str(symbol.arguments[1])
+    return None

@@ -31,7 +31,7 @@ __all__ = [
 
 
 def add_loading_options(parser: argparse.ArgumentParser) -> None:
-    """``--no-lib`` and ``--allow-scripts``: how knowledge files are loaded."""
+    """``--no-lib``, ``--allow-scripts`` and ``--set``: how knowledge files are loaded."""
     parser.add_argument(
         "--no-lib",
         dest="lib",
@@ -42,6 +42,11 @@ def add_loading_options(parser: argparse.ArgumentParser) -> None:
         "--allow-scripts",
         action="store_true",
         help="allow #script blocks in knowledge files (they run arbitrary code)",
+    )
+    parser.add_argument(
+        "--set", metavar="NAME=VALUE", action="append", default=[], dest="params",
+        help="make the run-time parameter param(NAME, VALUE) true, as `kbsdm compile --set` "
+        "does (repeatable; the other param/2 externals are false)",
     )
 
 

@@ -59,8 +59,11 @@ def run(args: argparse.Namespace) -> int:
 
     if (args.query is None) == (args.batch is None):
         args._parser.error("give either QUERY or --batch FILE")
+    from engine.commands.compile import parse_pairs
+
     session = Session.open(
-        args.kb, allow_scripts=args.allow_scripts, include_lib=args.lib, mode=args.mode
+        args.kb, allow_scripts=args.allow_scripts, include_lib=args.lib, mode=args.mode,
+        params=parse_pairs(args.params, "parameter"),
     )
     if args.query is not None:
         answer = _ask(session, args.query, None)

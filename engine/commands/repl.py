@@ -24,9 +24,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from engine.commands.compile import parse_pairs
     from engine.repl import Session, run_repl
 
     session = Session.open(
-        args.kb or None, allow_scripts=args.allow_scripts, include_lib=args.lib
+        args.kb or None, allow_scripts=args.allow_scripts, include_lib=args.lib,
+        params=parse_pairs(args.params, "parameter"),
     )
     return run_repl(session, debug=args.debug)

@@ -196,32 +196,11 @@ def _check_vocabulary(program: GroundProgram, problems: Problems) -> None:
 
 
 def _check_params(program: GroundProgram, problems: Problems) -> None:
-    from engine.errors import UnknownName, did_you_mean
+    """A value set that the KB does not declare: a problem each (with a suggestion)."""
+    from engine.parameters import parameter_problems
 
-    declared = program.declared_params
-    for sym in program.set_params:
-        if sym in declared:
-            continue
-        name, value = sym.arguments
-        same = [d for d in declared if d.name == "param" and d.arguments[0] == name]
-        if same:
-            values = [str(d.arguments[1]) for d in same]
-            problems.add(
-                UnknownName(
-                    f"parameter `{name}` cannot be `{value}`",
-                    hint=did_you_mean(str(value), values) or f"declared values: {', '.join(values)}",
-                )
-            )
-        else:
-            names = sorted({str(d.arguments[0]) for d in declared if d.name == "param"})
-            problems.add(
-                UnknownName(
-                    f"unknown parameter `{name}`",
-                    hint=did_you_mean(str(name), names)
-                    or (f"declared parameters: {', '.join(names)}" if names
-                        else "the knowledge base declares no `#external param(Name, Value).`"),
-                )
-            )
+    for problem in parameter_problems(program.declared_params, program.set_params):
+        problems.add(problem)
 
 
 def ground_text(

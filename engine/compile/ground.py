@@ -30,9 +30,8 @@ import numpy as np
 import numpy.typing as npt
 from clingo import ast
 
-from engine.asp import check_file, check_text, parse_message
+from engine.asp import check_file, parse_message
 from engine.errors import (
-    EngineError,
     KBContractError,
     KBGroundingError,
     KBSyntaxError,
@@ -40,6 +39,7 @@ from engine.errors import (
     Note,
     SourceSpan,
 )
+from engine.parameters import DECL, declaration_rules, parameter_facts, parameter_symbols
 
 __all__ = ["Conditions", "GroundProgram", "GroundRule", "ground_program"]
 
@@ -48,8 +48,6 @@ BoolArray = npt.NDArray[np.bool_]
 Mask = bool | BoolArray
 
 SRC = "__kbsdm_src"
-DECL = "__kbsdm_decl"
-SET = "__kbsdm_set"
 
 #: Reserved predicates whose rules are tagged with their source location.
 TAGGED: frozenset[tuple[str, int]] = frozenset(
@@ -331,15 +329,7 @@ class _Rewriter:
 
     def _external(self, stm: ast.AST) -> list[ast.AST]:
         self._collect_body(stm, False)
-        loc = stm.location
-        atom = stm.atom.symbol
-        decl = ast.Rule(loc, _literal(loc, DECL, [atom]), list(stm.body))
-        use = ast.Rule(
-            loc,
-            ast.Literal(loc, ast.Sign.NoSign, ast.SymbolicAtom(atom)),
-            [_literal(loc, DECL, [atom]), _literal(loc, SET, [atom])],
-        )
-        return [decl, use]
+        return declaration_rules(stm)
 
     def _collect_body(self, stm: ast.AST, in_lib: bool) -> None:
         """Record the predicates the body tests, and its ``holds(F, V)`` literals."""
@@ -428,15 +418,14 @@ def ground_program(
         )
     if rewriter.disjunctions:
         raise _disjunction_error(rewriter.disjunctions)
-    set_params = _param_symbols(params or {})
+    set_params = parameter_symbols(params or {})
     try:
         with ast.ProgramBuilder(ctl) as builder:
             for stm in statements:
                 builder.add(stm)
-        extra = [f"#defined {DECL}/1.", f"#defined {SET}/1."]
+        extra = [parameter_facts(set_params)]
         if rewriter.sources:
             extra.append(f"#external {SRC}(1..{len(rewriter.sources)}).")
-        extra += [f"{SET}({p})." for p in set_params]
         ctl.add("base", [], "\n".join(extra))
         ctl.ground([("base", [])])
     except RuntimeError:
@@ -493,27 +482,6 @@ def _suspects(rewriter: _Rewriter) -> list[tuple[str, int, SourceSpan, str]]:
     return out
 
 
-def _param_symbols(params: Mapping[str, str | Sequence[str]]) -> list[clingo.Symbol]:
-    out: list[clingo.Symbol] = []
-    for name, values in params.items():
-        for value in [values] if isinstance(values, str) else values:
-            text = f"param({name}, {value})"
-            details: list[str] = []
-            try:
-                check_text(text, "<param>")
-                term = clingo.parse_term(text, logger=lambda *_: None)
-            except (KBSyntaxError, RuntimeError) as exc:
-                if isinstance(exc, KBSyntaxError):
-                    details.append(exc.message)
-                raise EngineError(
-                    f"cannot read `{_printable(name)}={_printable(value)}` as a parameter",
-                    details=details,
-                    hint="write NAME=VALUE with clingo terms, e.g. `track=knowledge`",
-                ) from None
-            out.append(term)
-    return out
-
-
 def _disjunction_error(spans: Sequence[SourceSpan]) -> KBContractError:
     """A model KB may not have disjunctive heads: the compiler reads one
     model per state, and gringo would leave the choice to the solver."""
@@ -523,13 +491,6 @@ def _disjunction_error(spans: Sequence[SourceSpan]) -> KBContractError:
         notes=[Note("another disjunctive rule", span) for span in spans[1:]],
         hint="a model must determine every atom once the state is known; write "
         "uncertainty with `random/2` and `pr/4`, or one normal rule per case",
-    )
-
-
-def _printable(text: str) -> str:
-    """``text`` with undecodable bytes (surrogate escapes) shown as ``\\xNN``."""
-    return "".join(
-        f"\\x{ord(c) - 0xDC00:02x}" if 0xDC80 <= ord(c) <= 0xDCFF else c for c in text
     )
 
 

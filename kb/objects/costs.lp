@@ -16,6 +16,7 @@ default_cost(drop, "-9.8").
 default_cost(push, "-22.0").
 default_cost(press, "-22.0").
 default_cost(reinit, "-10.0").
+#defined data_cost/2.   % (facts of a generated learned*.lp file, when there is one)
 has_data_cost(A) :- data_cost(A, _).
 action_cost(A, C) :- data_cost(A, C).
 action_cost(A, C) :- default_cost(A, C), not has_data_cost(A).

@@ -92,6 +92,7 @@ observation(o(S, X)) :- status(S), full(h, X).
 observation(o(S, na)) :- status(S).
 observation(done).
 
+#defined confusion/6.   % (facts of a generated learned*.lp file, when there is one)
 rate(B, P, yes, yes, TP, TP + FN) :- behaviour(B), hidden(P), confusion(B, P, TP, FP, FN, TN), TP + FN > 0.
 rate(B, P, no,  yes, FN, TP + FN) :- behaviour(B), hidden(P), confusion(B, P, TP, FP, FN, TN), TP + FN > 0.
 rate(B, P, yes, no,  FP, FP + TN) :- behaviour(B), hidden(P), confusion(B, P, TP, FP, FN, TN), FP + TN > 0.

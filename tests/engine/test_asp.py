@@ -315,6 +315,32 @@ def test_assign_external_changes_model_without_grounding(
     assert program.is_external("here(coffee)")
 
 
+def test_parameters_are_facts_before_grounding() -> None:
+    # ``#external param(N, V)`` read as run-time parameters (engine/parameters.py), as the
+    # model compiler reads them: the values set are true, the others false, before
+    # grounding.  Left free, the grounder builds every pair: 20 x 20 = 400 `pair` atoms.
+    text = "p(1..20). #external param(q, P) : p(P). pair(P, Q) :- param(q, P), param(q, Q).\n"
+    free = AspProgram(program=text)
+    free.ground()
+    assert len(list(free.control.symbolic_atoms.by_signature("pair", 2))) == 400
+    unset = AspProgram(program=text, parameters={})
+    unset.ground()
+    assert len(list(unset.control.symbolic_atoms.by_signature("pair", 2))) == 0
+    assert unset.query("param(q, X)") == [] and not unset.is_external("param(q, 1)")
+    two = AspProgram(program=text, parameters={"q": ["3", "5"]})
+    assert sorted(str(b["X"]) for b in two.query("param(q, X)")) == ["3", "5"]
+    assert len(list(two.control.symbolic_atoms.by_signature("pair", 2))) == 4
+    # a value the program does not declare, and an unknown name, each named
+    with pytest.raises(UnknownName) as info:
+        AspProgram(program=text, parameters={"q": "21", "r": "1"}).ground()
+    assert info.value.first_line() == "error: parameter `q` cannot be `21`"
+    assert info.value.details == ("error: unknown parameter `r`",)
+    # an external of another shape stays an external
+    other = AspProgram(program="#external here(a).\n", parameters={})
+    other.ground()
+    assert other.is_external("here(a)")
+
+
 def test_assign_unknown_external() -> None:
     program = AspProgram(program="item(coffee).")
     with pytest.raises(UnknownName) as info:

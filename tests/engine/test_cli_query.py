@@ -384,3 +384,17 @@ def test_batch_stdin_not_utf8_is_located(kb: Path) -> None:
     assert done.returncode == 1
     assert done.stderr.decode().splitlines()[0] == "<stdin>:2:6: error: invalid UTF-8 byte 0xe9"
     assert b"Traceback" not in done.stderr
+
+
+def test_query_sets_run_time_parameters_as_compile_does(capsys: pytest.CaptureFixture[str]) -> None:
+    # kb/objects declares `#external param(query, P) : predicate(P).`; left free, the
+    # query grounded every vector over its ten predicates (minutes; it never answered).
+    assert main(["query", "objects", "factor(X)"]) == 0
+    assert capsys.readouterr().out.split()[2:-2] == ["status"]
+    assert main(["query", "objects", "--set", "query=blue", "--set", "query=heavy",
+                 "factor(X)"]) == 0
+    assert capsys.readouterr().out.split()[2:-2] == ["blue", "heavy", "status"]
+    assert main(["query", "objects", "--set", "query=bleu", "factor(X)"]) == 1
+    assert capsys.readouterr().err.splitlines() == [
+        "error: parameter `query` cannot be `bleu`", "hint: Did you mean `blue`?"]
+

@@ -88,6 +88,28 @@ def test_assert_external_switches_without_grounding(
     assert grounded and all(name.startswith("__kbsdm_q") for name in grounded)
 
 
+def test_parameters_are_set_before_grounding(tmp_path: Path) -> None:
+    # `#external param(N, V)` is a run-time parameter in a session, as in `kbsdm compile`:
+    # false unless set (the object KB's free query parameters made every query ground
+    # for minutes); `:assert param(N, V).` sets one, checked against the declared values.
+    (tmp_path / "kb.lp").write_text(
+        "colour(red; blue). #external param(query, C) : colour(C).\n"
+        "factor(C) :- param(query, C).\n"
+    )
+    session = Session.open(tmp_path, params={"query": ["red"]})
+    assert values(session.ask("factor(X)")) == ["red"]
+    assert session.assert_fact("param(query, blue).") == "parameter"
+    assert values(session.ask("factor(X)")) == ["blue", "red"]
+    assert session.parameter_atoms() == ["param(query,red)", "param(query,blue)"]
+    with pytest.raises(UnknownName, match="parameter `query` cannot be `green`"):
+        session.assert_fact("param(query, green)")
+    assert session.params == {"query": ["red", "blue"]}  # unchanged by the refused one
+    assert values(session.ask("factor(X)")) == ["blue", "red"]
+    assert session.retract_fact("param(query, red)") == "parameter"
+    assert values(session.ask("factor(X)")) == ["blue"]
+    assert Session.open(tmp_path).ask("factor(X)").rows == ()
+
+
 def test_assert_plain_fact_takes_part_in_kb_rules(kb: Path) -> None:
     session = Session.open(kb)
     assert session.ask("served(X)").rows == ()
