@@ -133,15 +133,24 @@ def run(args: argparse.Namespace) -> int:
     def say(text: str) -> None:
         print(f"Robot: {text}", flush=True)
 
+    # Bytes that are not UTF-8 arrive as lone surrogates instead of raising
+    # in the middle of the stream's buffer (which lost the rest of a piped input).
+    reconfigure = getattr(sys.stdin, "reconfigure", None)
+    if reconfigure is not None:
+        reconfigure(errors="surrogateescape")
+
     def listen(prompt: str) -> str | None:
         say(prompt)
         try:
-            return input("> ")
+            line = input("> ")
         except EOFError:
             print(flush=True)
             return None
-        except UnicodeDecodeError:
+        except UnicodeDecodeError:  # (a stream that cannot be reconfigured)
+            return ""
+        if any("\udc80" <= c <= "\udcff" for c in line):
             return ""  # unreadable bytes: noise, like any unreadable answer
+        return line
 
     outcome = run_dialog(manager, listen, say, np.random.default_rng(args.seed))
     if outcome.report is None:

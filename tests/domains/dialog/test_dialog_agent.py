@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import subprocess
 import shutil
 import sys
 from pathlib import Path
@@ -268,3 +269,19 @@ def test_a_kb_that_cannot_be_written_ends_the_dialog_with_its_error(kb: Path) ->
         run_dialog(manager, person, lambda _: None, np.random.default_rng(0))
     assert sum("name" in p and "So the" not in p for p in person.heard) == 1  # asked once
     assert (kb / "learned.lp").read_text() == "recipient(zed).\n"
+
+
+def test_piped_dialog_reads_on_past_bytes_that_are_not_utf8(kb: Path) -> None:
+    # With a strict UTF-8 stdin, one bad byte raised inside the stream's buffer and
+    # every later line of a piped input was lost (the dialog said Goodbye at once).
+    env = {**os.environ, "PYTHONPATH": str(REPO), "PYTHONIOENCODING": "utf-8:strict"}
+    done = subprocess.run(
+        [sys.executable, "-m", "engine", "dialog", str(kb), "--planner", "pomcp",
+         "--max-turns", "5"],
+        input=b"hello \xff there\nno\nno\nno\nno\nno\n", capture_output=True, env=env,
+        timeout=120, check=False,
+    )
+    assert done.returncode == 0, done.stderr.decode(errors="replace")
+    out = done.stdout.decode()
+    # the greeting, then one question per line read (five turns in all)
+    assert out.count("Robot: ") - out.count("Robot: Goodbye") >= 5, out
