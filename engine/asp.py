@@ -950,33 +950,42 @@ class AspProgram:
         except RuntimeError as exc:
             raise self._error(KBSyntaxError, str(exc), internal) from None
         self._messages.clear()
+        rules = [s for s in statements if s.ast_type != ast.ASTType.Program]
+        if len(rules) > 1:
+            # (`p(X). p(3)` added the fact p(3), and `p(X). :- p(1)` a constraint,
+            # to every later query of the session)
+            begin = rules[1].location.begin
+            col = begin.column - len(prefix) + lead if begin.line == 1 else begin.column
+            raise KBSyntaxError(
+                "a query is one rule body: text after its `.`",
+                span=SourceSpan("<query>", begin.line, max(col, 1)),
+                hint="ask one query at a time; add facts with `:assert` in the REPL "
+                "or in a knowledge file",
+            )
         aggregates = {ast.ASTType.BodyAggregate, ast.ASTType.Aggregate}
         local = {ast.ASTType.ConditionalLiteral, ast.ASTType.TheoryAtom}
-
-        def visit(node: ast.AST) -> None:
+        # (a stack, not recursion: a term nested a thousand deep is read as a file would be)
+        stack: list[ast.AST] = list(reversed(rules))
+        while stack:
+            node = stack.pop()
             if node.ast_type in local:
-                return
+                continue
             if node.ast_type in aggregates:  # only the guards are global
-                for guard in (node.left_guard, node.right_guard):
-                    if guard is not None:
-                        visit(guard)
-                return
+                guards = (node.left_guard, node.right_guard)
+                stack.extend(g for g in reversed(guards) if g is not None)
+                continue
             if node.ast_type == ast.ASTType.Variable:
                 if not node.name.startswith("_") and node.name not in found:
                     found.append(node.name)
-                return
+                continue
+            children: list[ast.AST] = []
             for key in node.child_keys:
                 child = getattr(node, key)
                 if isinstance(child, ast.AST):
-                    visit(child)
+                    children.append(child)
                 elif child is not None and not isinstance(child, (str, int)):
-                    for item in child:
-                        if isinstance(item, ast.AST):
-                            visit(item)
-
-        for stm in statements:
-            if stm.ast_type == ast.ASTType.Rule:
-                visit(stm)
+                    children.extend(item for item in child if isinstance(item, ast.AST))
+            stack.extend(reversed(children))
         return found
 
     # --------------------------------------------------------------- externals

@@ -546,3 +546,25 @@ def test_query_add_and_atoms_are_checked_and_program_stays_usable() -> None:
         parse_atom("here(é).")
     assert names(program.query("item(X)")) == ["coffee"]
     assert [b["X"].string for b in program.query("label(X)")] == ["café"]
+
+
+def test_a_query_is_one_rule_body() -> None:
+    # (before: `p(X). p(3)` added the fact p(3) to every later query, and
+    # `p(X). :- p(1)` left the program without an answer set for good)
+    program = AspProgram(program="p(1). p(2).")
+    for text in ("p(X). p(3)", "p(X). :- p(1)"):
+        with pytest.raises(KBSyntaxError) as info:
+            program.query(text)
+        assert info.value.first_line() == (
+            "<query>:1:7: error: a query is one rule body: text after its `.`"
+        )
+    assert [str(b["X"]) for b in program.query("p(X)")] == ["1", "2"]
+    assert program.query("p(X). % a comment. with periods") != []
+
+
+def test_a_deeply_nested_query_term() -> None:
+    # a term nested 1000 deep (a file reads it; the query's variable walk recursed)
+    program = AspProgram(program="p(1).")
+    deep = "f(" * 1000 + "X" + ")" * 1000
+    assert program.query(f"p({deep})") == []
+    assert program.query_variables(f"p({deep}), p(Y)") == ["X", "Y"]
