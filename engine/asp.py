@@ -679,14 +679,16 @@ class AspProgram:
         self._messages.clear()
         if not errors:
             errors = [self._normalise(fallback, internal)]
-        span, _, message, details, notes = parse_message(errors[0])
+        first, *others = [self._diagnostic(cls, text) for text in errors]
+        return cls(first.message, span=first.span, details=first.details, notes=first.notes,
+                   hint=first.hint, also=others)
+
+    def _diagnostic(self, cls: type[KnowledgeError], text: str) -> KnowledgeError:
+        """One of clingo's error messages (already normalised) as a kbsdm error."""
+        span, _, message, details, notes = parse_message(text)
         if message == "python support not available":
             message = "#script blocks are not allowed in knowledge files"
-        hint = None
-        if span is not None:
-            hint = self._missing_period_hint(span, message)
-        for other in errors[1:]:
-            details.append(other.split("\n", 1)[0])
+        hint = None if span is None else self._missing_period_hint(span, message)
         return cls(message, span=span, details=details, notes=notes, hint=hint)
 
     def _flush_warnings(self, internal: str | None = None) -> None:

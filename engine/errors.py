@@ -88,6 +88,9 @@ class EngineError(Exception):
         Related locations (``note:`` lines).
     hint
         At most one suggestion (``hint:`` line).
+    also
+        Further errors found at the same time (clingo reports every unsafe
+        rule of a file at once), each rendered in full after this one.
     """
 
     def __init__(
@@ -98,12 +101,14 @@ class EngineError(Exception):
         details: Sequence[str] = (),
         notes: Sequence[Note] = (),
         hint: str | None = None,
+        also: Sequence[EngineError] = (),
     ) -> None:
         self.message = message
         self.span = span
         self.details = tuple(details)
         self.notes = tuple(notes)
         self.hint = hint
+        self.also = tuple(also)
         super().__init__(self.render())
 
     def first_line(self) -> str:
@@ -118,6 +123,7 @@ class EngineError(Exception):
         lines += [n.render() for n in self.notes]
         if self.hint:
             lines.append(f"hint: {self.hint}")
+        lines += [other.render() for other in getattr(self, "also", ())]
         return "\n".join(lines)
 
     def __str__(self) -> str:

@@ -498,19 +498,12 @@ def _combined(messages: list[str], cls: type[KnowledgeError]) -> KnowledgeError:
     errors = [m for m in messages if parse_message(m)[1] == "error"]
     if not errors:
         return cls("the knowledge base cannot be grounded")
-    first = _knowledge_error(errors[0], cls)
-    others = [parse_message(m) for m in errors[1:]]
-    if others:
-        first = cls(
-            first.message,
-            span=first.span,
-            details=(*first.details, *(
-                (f"{s}: " if s else "") + f"error: {msg}" for s, _, msg, _, _ in others
-            )),
-            notes=first.notes,
-            hint=first.hint,
-        )
-    first.all_errors = [_knowledge_error(m, cls) for m in errors]  # type: ignore[attr-defined]
+    each = [_knowledge_error(m, cls) for m in errors]
+    first = each[0]
+    if len(each) > 1:
+        first = cls(first.message, span=first.span, details=first.details, notes=first.notes,
+                    hint=first.hint, also=each[1:])
+    first.all_errors = each  # type: ignore[attr-defined]
     return first
 
 

@@ -117,13 +117,22 @@ def test_grounding_error_in_added_text_uses_label() -> None:
     ]
 
 
-def test_several_errors_first_is_the_error_rest_are_details(tmp_path: Path) -> None:
+def test_several_errors_each_shown_in_full(tmp_path: Path) -> None:
     kb = tmp_path / "kb.lp"
     kb.write_text("p(X, Y) :- q(X).\nq(1).\nr(Z) :- not s(Z).\n")
     with pytest.raises(KBGroundingError) as info:
         AspProgram([kb]).ground()
     assert info.value.first_line() == f"{kb}:1:1-17: error: unsafe variables in:"
-    assert f"{kb}:3:1-18: error: unsafe variables in:" in info.value.details
+    # (before: the second error's first line was a detail of the first, its rule
+    # text and note lost)
+    assert info.value.render().splitlines() == [
+        f"{kb}:1:1-17: error: unsafe variables in:",
+        "  p(X,Y):-q(X).",
+        f"{kb}:1:6-7: note: 'Y' is unsafe",
+        f"{kb}:3:1-18: error: unsafe variables in:",
+        "  r(Z):-not s(Z).",
+        f"{kb}:3:3-4: note: 'Z' is unsafe",
+    ]
 
 
 def test_info_message_is_a_warning_not_an_error() -> None:

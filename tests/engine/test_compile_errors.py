@@ -114,6 +114,11 @@ def test_syntax_errors_are_all_listed_with_clingo_locations() -> None:
     assert err.value.first_line().startswith(f"{CASES}/syntax/model.lp:3:1-")
     problems = check_kb(f"{CASES}/syntax")
     assert [p.span.line for p in problems] == [3, 4]
+    # compile shows both in full, the second after the first (it was a detail line)
+    rendered = err.value.render()
+    assert rendered.count("error: ") == 2
+    assert rendered.splitlines()[-len(problems[1].render().splitlines()):] == (
+        problems[1].render().splitlines())
 
 
 def test_declaration_depending_on_the_state_is_refused() -> None:
