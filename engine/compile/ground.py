@@ -96,6 +96,8 @@ class LiftedHead:
     name: str
     arguments: tuple[ast.AST, ...]
     span: SourceSpan
+    #: An element of a choice rule's head (``{ x }.``).
+    choice: bool = False
 
 
 @dataclass
@@ -110,6 +112,8 @@ class GroundProgram:
     heads: list[LiftedHead]
     declared_params: list[clingo.Symbol]
     set_params: list[clingo.Symbol]
+    #: Every rule head of the KB's files, as written (:meth:`rule_at`).
+    rule_heads: list[LiftedHead] = field(default_factory=list)
     #: Predicates defined but never tested whose name is close to a reserved
     #: one of the same arity: (name, arity, where, the reserved name).
     suspects: list[tuple[str, int, SourceSpan, str]] = field(default_factory=list)
@@ -174,20 +178,34 @@ class GroundProgram:
 
     def declared_atom(self, atom: clingo.Symbol) -> SourceSpan | None:
         """Where a rule that can derive the declaration ``atom`` is written."""
-        fallback = None
-        for head in self.heads:
-            if head.name != atom.name or len(head.arguments) != len(atom.arguments):
-                continue
-            if fallback is None:
-                fallback = head.span
-            if all(_matches(t, s) for t, s in zip(head.arguments, atom.arguments, strict=True)):
-                return head.span
-        return fallback
+        return _head_for(self.heads, atom)
+
+    def rule_at(self, atom: int, *, choice: bool = False) -> SourceSpan | None:
+        """Where a rule of a KB file that can derive the ground ``atom`` is written
+        (``choice``: a choice rule)."""
+        symbol = self.symbols.get(abs(atom))
+        heads = [h for h in self.rule_heads if h.choice] if choice else self.rule_heads
+        return None if symbol is None else _head_for(heads, symbol, fallback=False)
 
     def render_literal(self, lit: int) -> str:
         sym = self.symbols.get(abs(lit))
         text = str(sym) if sym is not None else f"#aux({abs(lit)})"
         return text if lit > 0 else f"not {text}"
+
+
+def _head_for(
+    heads: Sequence[LiftedHead], atom: clingo.Symbol, *, fallback: bool = True
+) -> SourceSpan | None:
+    """The first head that can produce ``atom``; else (``fallback``) the first of its name."""
+    first = None
+    for head in heads:
+        if head.name != atom.name or len(head.arguments) != len(atom.arguments):
+            continue
+        if first is None:
+            first = head.span
+        if all(_matches(t, s) for t, s in zip(head.arguments, atom.arguments, strict=True)):
+            return head.span
+    return first if fallback else None
 
 
 def _matches(term: ast.AST, symbol: clingo.Symbol) -> bool:
@@ -204,7 +222,15 @@ def _matches(term: ast.AST, symbol: clingo.Symbol) -> bool:
             and len(symbol.arguments) == len(term.arguments)
             and all(_matches(t, s) for t, s in zip(term.arguments, symbol.arguments, strict=True))
         )
-    return True  # pools, intervals, arithmetic: do not try to be clever
+    if kind == ast.ASTType.Pool:  # `value(f, (a; b))`: one of the alternatives
+        return any(_matches(t, symbol) for t in term.arguments)
+    if kind == ast.ASTType.Interval and all(
+        t.ast_type == ast.ASTType.SymbolicTerm and t.symbol.type == clingo.SymbolType.Number
+        for t in (term.left, term.right)
+    ):
+        return (symbol.type == clingo.SymbolType.Number
+                and term.left.symbol.number <= symbol.number <= term.right.symbol.number)
+    return True  # arithmetic and the like: do not try to be clever
 
 
 class _Observer:
@@ -261,6 +287,34 @@ def _head_function(stm: ast.AST) -> ast.AST | None:
     return None
 
 
+def _lifted(term: ast.AST, span: SourceSpan, choice: bool = False) -> LiftedHead:
+    name, _ = _name_arity(term)
+    args = tuple(term.arguments) if term.ast_type == ast.ASTType.Function else tuple(
+        ast.SymbolicTerm(term.location, a) for a in term.symbol.arguments
+    )
+    return LiftedHead(name, args, span, choice)
+
+
+def _lifted_heads(stm: ast.AST) -> list[LiftedHead]:
+    """The atoms a rule's head can derive, as written: its atom, or a choice's elements."""
+    span = _location_span(stm.location)
+    head = _head_function(stm)
+    if head is not None:
+        return [_lifted(head, span)]
+    out = []
+    if stm.head.ast_type == ast.ASTType.Aggregate:
+        for element in stm.head.elements:
+            atom = element.literal.atom
+            if atom.ast_type == ast.ASTType.SymbolicAtom:
+                term = atom.symbol
+                if term.ast_type == ast.ASTType.Function or (
+                    term.ast_type == ast.ASTType.SymbolicTerm
+                    and term.symbol.type == clingo.SymbolType.Function
+                ):
+                    out.append(_lifted(term, span, choice=True))
+    return out
+
+
 def _name_arity(term: ast.AST) -> tuple[str, int]:
     if term.ast_type == ast.ASTType.Function:
         return term.name, len(term.arguments)
@@ -286,6 +340,8 @@ class _Rewriter:
         self.disjunctions: list[SourceSpan] = []
         #: First head location of each predicate defined in a KB file.
         self.defined: dict[tuple[str, int], SourceSpan] = {}
+        #: Every rule head of a KB file (choice elements too), to locate errors on atoms.
+        self.rule_heads: list[LiftedHead] = []
         #: Predicates some rule body tests.
         self.used: set[tuple[str, int]] = set()
 
@@ -307,18 +363,15 @@ class _Rewriter:
         head = _head_function(stm)
         if head is not None and not in_lib:
             self.defined.setdefault(_name_arity(head), _location_span(stm.location))
+        if not in_lib:
+            self.rule_heads += _lifted_heads(stm)
         is_constraint = (
             stm.head.ast_type == ast.ASTType.Literal
             and stm.head.atom.ast_type == ast.ASTType.BooleanConstant
             and not stm.head.atom.value
         )
-        if head is not None:
-            sig = _name_arity(head)
-            if sig in DECLARATIONS:
-                args = tuple(head.arguments) if head.ast_type == ast.ASTType.Function else tuple(
-                    ast.SymbolicTerm(stm.location, a) for a in head.symbol.arguments
-                )
-                self.heads.append(LiftedHead(sig[0], args, _location_span(stm.location)))
+        if head is not None and _name_arity(head) in DECLARATIONS:
+            self.heads.append(_lifted(head, _location_span(stm.location)))
         if (head is not None and _name_arity(head) in TAGGED) or (is_constraint and not in_lib):
             ident = len(self.sources) + 1
             self.sources[ident] = _location_span(stm.location)
@@ -456,6 +509,7 @@ def ground_program(
         sources=rewriter.sources,
         holds_refs=rewriter.holds_refs,
         heads=rewriter.heads,
+        rule_heads=rewriter.rule_heads,
         declared_params=sorted(set(declared)),
         set_params=set_params,
         warnings=warnings,
@@ -591,15 +645,22 @@ class Conditions:
                 if a in visiting:
                     raise KBContractError(
                         "recursion through atoms that depend on the state is not supported",
-                        details=(f"atom `{self.program.render_literal(a)}`",),
+                        span=self.program.rule_at(a),
+                        details=(f"atom `{self.program.render_literal(a)}` depends on itself",),
                     )
                 visiting.add(a)
                 for p in pending:
                     if p in visiting:
                         raise KBContractError(
                             "recursion through atoms that depend on the state is not supported",
+                            span=self.program.rule_at(a),
                             details=(f"atoms `{self.program.render_literal(a)}` and "
-                                     f"`{self.program.render_literal(p)}`",),
+                                     f"`{self.program.render_literal(p)}`"
+                                     if p != a else
+                                     f"atom `{self.program.render_literal(a)}` depends on itself",),
+                            notes=tuple(Note("a rule of the cycle", span)
+                                        for span in [self.program.rule_at(p)]
+                                        if span is not None and p != a),
                         )
                     stack.append(p)
                 continue
@@ -609,6 +670,7 @@ class Conditions:
                 if rule.choice:
                     raise KBContractError(
                         "choice rules are not supported in a model knowledge base",
+                        span=self.program.rule_at(a, choice=True),
                         details=(f"head `{self.program.render_literal(a)}`",),
                         hint="a model must determine every atom once the state is known",
                     )

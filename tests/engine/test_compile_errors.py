@@ -272,3 +272,49 @@ def test_a_folder_without_knowledge_files_is_named(tmp_path) -> None:
         compile_kb(empty)
     problems = check_kb(empty)
     assert len(problems) == 1 and f"{empty}: no knowledge files" in problems[0].first_line()
+
+
+def _tiger_with(tmp_path: Path, replace: tuple[str, str] = ("", ""), extra: str = "") -> Path:
+    kb = tmp_path / "kb"
+    kb.mkdir(parents=True)
+    text = (REPO / "kb" / "tiger" / "model.lp").read_text()
+    if replace[0]:
+        assert replace[0] in text
+        text = text.replace(*replace)
+    (kb / "model.lp").write_text(text + extra)
+    return kb
+
+
+def _line(kb: Path, needle: str) -> int:
+    lines = (kb / "model.lp").read_text().splitlines()
+    return next(i for i, ln in enumerate(lines, 1) if ln.startswith(needle))
+
+
+def test_choice_rules_and_recursion_are_located(tmp_path: Path) -> None:
+    # (before: `error: choice rules are not supported ...` with no file or line)
+    choice = _tiger_with(tmp_path / "a", extra="{ x }.\nreward(listen, 5) :- x.\n")
+    [problem] = check_kb(choice)
+    assert problem.first_line() == (
+        f"{choice}/model.lp:{_line(choice, '{ x }')}:1-7: error: "
+        "choice rules are not supported in a model knowledge base")
+    cycle = _tiger_with(tmp_path / "b", extra="x :- holds(tiger, left), not y.\n"
+                        "y :- holds(tiger, left), not x.\nreward(listen, 5) :- x.\n")
+    [problem] = check_kb(cycle)
+    assert problem.span is not None and problem.span.path == f"{cycle}/model.lp"
+    assert problem.span.line in (_line(cycle, "x :-"), _line(cycle, "y :-"))
+    assert [n.span.line for n in problem.notes] == [
+        ({_line(cycle, "x :-"), _line(cycle, "y :-")} - {problem.span.line}).pop()]
+    self_loop = _tiger_with(tmp_path / "c", extra="x :- not x, holds(tiger, left).\n"
+                            "reward(listen, 5) :- x.\n")
+    [problem] = check_kb(self_loop)
+    assert problem.span is not None and problem.span.line == _line(self_loop, "x :-")
+    assert problem.details == ("atom `x` depends on itself",)  # (it said `x` and `x`)
+
+
+def test_a_pool_declaration_is_not_blamed_for_another_rule(tmp_path: Path) -> None:
+    # `value(tiger, (left; right)).` cannot make value(tiger, middle): the error is at the
+    # rule that does (it pointed at the pool)
+    kb = _tiger_with(tmp_path, ("value(tiger, D) :- door(D).", "value(tiger, (left; right))."),
+                     "value(tiger, middle) :- holds(tiger, left).\n")
+    [problem] = check_kb(kb)
+    assert problem.span is not None and problem.span.line == _line(kb, "value(tiger, middle)")
