@@ -1041,6 +1041,15 @@ class _Builder:
                 return None
             if name == "plog":
                 mode = "plog"
+        if mode != "plog" and self.prior_evidence:  # (it was ignored: a uniform belief)
+            self.problems.add(
+                EngineError(
+                    "prior evidence applies to a KB whose initial belief comes from P-log, "
+                    f"but {self.name or 'the knowledge base'} has no `initial(plog).`",
+                    hint="drop the evidence, or say `initial(plog).` in the KB's model",
+                )
+            )
+            return None
         marginals: dict[Sym, np.ndarray] = {}
         if mode == "plog":
             got = self._plog_marginals(modes)

@@ -318,3 +318,11 @@ def test_a_pool_declaration_is_not_blamed_for_another_rule(tmp_path: Path) -> No
                      "value(tiger, middle) :- holds(tiger, left).\n")
     [problem] = check_kb(kb)
     assert problem.span is not None and problem.span.line == _line(kb, "value(tiger, middle)")
+
+
+def test_prior_evidence_for_a_kb_without_a_plog_prior_is_refused() -> None:
+    # the CLI refused `--evidence` here; the API ignored it and built a uniform belief
+    with pytest.raises(EngineError, match="prior evidence applies to a KB whose initial belief"):
+        compile_kb("kb/tiger", prior_evidence={"bogus": "x"})
+    [problem] = check_kb("kb/tiger", prior_evidence={"time": "morning"})
+    assert "has no `initial(plog).`" in problem.first_line()
