@@ -6,7 +6,10 @@ A *sort* is declared by a fact ``sort(S).`` in any ASP file of the KB (for
 the dialog KB: ``sort(task). sort(item). sort(recipient).`` in
 ``entities.lp``).  The *entities* of sort ``S`` are the facts ``S(name).`` in
 the KB's ASP files (pools such as ``item(tea; cake).`` count too; entities
-derived by rules with a body are not listed).
+derived by rules with a body are not listed).  An entity is any ground term,
+listed as clingo prints it: constants, numbers and strings (``floor(1).``,
+``room("lab").``), intervals expanded (``floor(3..5).`` gives 3, 4 and 5);
+those added by kbsdm are always constants.
 
 Where new entities go
 ---------------------
@@ -15,21 +18,30 @@ dialog agent) go to the generated file ``<kb>/learned.lp``, one fact a line
 under a header saying the file is generated.  Hand-written files are never
 rewritten: removing a hand-written entity is refused with its location, and
 so is rewriting a ``learned.lp`` that holds anything but its header and
-entity facts (a rule or comment added by hand would be lost).
+entity facts (a rule or comment added by hand would be lost); an empty (or
+blank) ``learned.lp`` holds nothing to lose and is taken over.  When
+``learned.lp`` is a symbolic link, the file it points to is rewritten (the
+link is kept).
 
 Every change re-reads ``learned.lp`` under a file lock (``<kb>/.learned.lp.lock``,
 via :mod:`filelock`) and writes it atomically (temporary file in the same
-folder, ``fsync``, :func:`os.replace`, ``fsync`` of the folder), so concurrent
-writers lose nothing and a crash mid-write leaves the previous file intact.
+folder, ``fsync``, :func:`os.replace`, ``fsync`` of the folder; for a link,
+the folder of its target), so concurrent writers lose nothing and a crash
+mid-write leaves the previous file intact.
+
+A session over several folders (the REPL's) lists the entities of all its
+files with :func:`list_entities_in` and finds one with :func:`find_entity_in`.
 """
 
 from __future__ import annotations
 
+import os
 import re
 import unicodedata
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from filelock import FileLock
 
@@ -44,7 +56,9 @@ __all__ = [
     "add_entity",
     "declared_sorts",
     "find_entity",
+    "find_entity_in",
     "list_entities",
+    "list_entities_in",
     "remove_entity",
     "validate_name",
     "write_atomic",
@@ -84,8 +98,15 @@ class Entity:
 
 # ------------------------------------------------------------------ reading
 def _root(kb_root: str | Path) -> Path:
+    """``kb_root`` as a folder; a missing path or a file is refused (as
+    ``kbsdm kb`` refuses them)."""
     root = Path(kb_root)
     if not root.is_dir():
+        if root.exists():
+            raise EngineError(
+                f"{kb_root} is not a knowledge base folder",
+                hint="entities are edited in a KB folder",
+            )
         raise no_such_path(root)
     return root
 
@@ -95,18 +116,22 @@ def _lp_files(root: Path) -> list[Path]:
 
 
 def _unary_facts(path: Path) -> list[tuple[str, str, SourceSpan]]:
-    """``(predicate, constant, span)`` for each unary fact in an ASP file.
+    """``(predicate, term, span)`` for each unary fact in an ASP file.
 
     The file is parsed with clingo's parser (no grounding), so a syntax error
     is reported with its location; :func:`engine.asp.check_file` first refuses
     text clingo cannot read (not UTF-8, non-ASCII names, 64-bit integers).
+    A constant is its name; any other ground term (a number, a string, an
+    interval, arithmetic, a function term) is evaluated by clingo and listed
+    as clingo prints it (an interval gives one fact per value).
     """
     from clingo import ast
 
     from engine.asp import check_file, parse_message
     from engine.errors import KBSyntaxError
 
-    found: list[tuple[str, str, SourceSpan]] = []
+    found: list[tuple[str, str | int, SourceSpan]] = []  # (an int: an index in terms)
+    terms: list[str] = []  # terms for clingo to evaluate (found holds their index)
     messages: list[str] = []
 
     def visit(stm: ast.AST) -> None:
@@ -122,7 +147,10 @@ def _unary_facts(path: Path) -> list[tuple[str, str, SourceSpan]]:
             if term.ast_type != ast.ASTType.Function or len(term.arguments) != 1:
                 continue
             for arg in _alternatives(term.arguments[0]):
-                name = _constant(arg)
+                name: str | int | None = _constant(arg)
+                if name is None and not _has_variable(arg):
+                    name = len(terms)
+                    terms.append(str(arg))
                 if name is not None:
                     loc = stm.location
                     found.append(
@@ -141,7 +169,48 @@ def _unary_facts(path: Path) -> list[tuple[str, str, SourceSpan]]:
             messages[0] if messages else str(exc)
         )
         raise KBSyntaxError(message, span=span, details=details, notes=notes) from None
-    return found
+    values = _evaluate(terms) if terms else []
+    return [
+        (sort, value, span)
+        for sort, name, span in found
+        for value in ([name] if isinstance(name, str) else values[name])
+    ]
+
+
+def _has_variable(term) -> bool:
+    """Whether an AST term holds a variable (not a fact's entity then)."""
+    from clingo import ast
+
+    if not isinstance(term, ast.AST):
+        return False
+    if term.ast_type == ast.ASTType.Variable:
+        return True
+    for key in term.keys():
+        value = getattr(term, key)
+        children = value if isinstance(value, (list, tuple, ast.ASTSequence)) else [value]
+        if any(_has_variable(child) for child in children):
+            return True
+    return False
+
+
+def _evaluate(terms: list[str]) -> list[list[str]]:
+    """The values clingo gives each ground term, as it prints them.
+
+    ``3..5`` gives ``["3", "4", "5"]``, ``"lab"`` ``['"lab"']``; a term
+    clingo cannot evaluate (``1/0``) gives none, as in a query.
+    """
+    from clingo import Control
+
+    control = Control(["--warn=none"], logger=lambda _c, _m: None)
+    control.add(
+        "base", [], "".join(f"__kbsdm_entity({i}, {t}).\n" for i, t in enumerate(terms))
+    )
+    control.ground([("base", [])])
+    values: list[list[Any]] = [[] for _ in terms]
+    for atom in control.symbolic_atoms.by_signature("__kbsdm_entity", 2):
+        index, value = atom.symbol.arguments
+        values[index.number].append(value)
+    return [[str(v) for v in sorted(vs)] for vs in values]
 
 
 def _alternatives(term):
@@ -188,6 +257,8 @@ def _read_generated(path: Path) -> list[tuple[str, str]]:
     if not path.exists():
         return []
     text = read_text(path)
+    if not text.strip():
+        return []  # empty: nothing to lose, taken over
     if not text.startswith(HEADER.split("\n", 1)[0]):
         raise EngineError(
             "this file was not written by kbsdm's entity editor; "
@@ -282,11 +353,44 @@ def list_entities(kb_root: str | Path, sort: str | None = None) -> dict[str, lis
         ``sort`` is not declared in the KB.
     """
     root = _root(kb_root)
-    entities = _all_entities(root)
+    return _table(_all_entities(root), sort, str(root))
+
+
+def _entities_in(files: Iterable[str | Path]) -> list[Entity]:
+    """The entity facts of ``files`` (their ``*.lp`` files; generated files,
+    named ``learned.lp``, after the hand-written ones)."""
+    paths = list(dict.fromkeys(Path(f) for f in files if Path(f).suffix == ".lp"))
+    entities: list[Entity] = []
+    for generated in (False, True):
+        for path in paths:
+            if (path.name == GENERATED_FILE) == generated:
+                entities += [
+                    Entity(s, n, span, generated=generated) for s, n, span in _unary_facts(path)
+                ]
+    return entities
+
+
+def list_entities_in(
+    files: Iterable[str | Path], sort: str | None = None, *, where: str = "these files"
+) -> dict[str, list[str]]:
+    """:func:`list_entities` over a list of files (a session of several KB
+    folders and single files); ``where`` names them in the unknown-sort error."""
+    return _table(_entities_in(files), sort, where)
+
+
+def find_entity_in(files: Iterable[str | Path], sort: str, name: str) -> Entity | None:
+    """:func:`find_entity` over a list of files."""
+    for entity in _entities_in(files):
+        if entity.sort == sort and entity.name == name:
+            return entity
+    return None
+
+
+def _table(entities: list[Entity], sort: str | None, where: str) -> dict[str, list[str]]:
     sorts = [e.name for e in entities if e.sort == "sort"]
     sorts = list(dict.fromkeys(sorts))
     if sort is not None:
-        _check_sort(root, sort, sorts)
+        _check_sort(where, sort, sorts)
         sorts = [sort]
     result: dict[str, list[str]] = {s: [] for s in sorts}
     for entity in entities:
@@ -339,13 +443,13 @@ def validate_name(name: str) -> None:
         )
 
 
-def _check_sort(root: Path, sort: str, sorts: list[str]) -> None:
+def _check_sort(where: str | Path, sort: str, sorts: list[str]) -> None:
     if sort in sorts:
         return
     suggestion = did_you_mean(sort, sorts)
     raise UnknownName(
         f"unknown sort `{sort}`",
-        details=[f"sorts declared in {root}: {', '.join(sorts) or '(none)'}"],
+        details=[f"sorts declared in {where}: {', '.join(sorts) or '(none)'}"],
         hint=suggestion
         or f"declare a sort with a fact `sort({sort}).` in a hand-written file",
     )
@@ -366,6 +470,13 @@ def write_atomic(path: Path, text: str) -> None:
     (:func:`engine.files.write_atomic_text`, which models and policies use too).
     """
     write_atomic_text(path, text)
+
+
+def _write_generated(path: Path, entries: list[tuple[str, str]]) -> None:
+    """Write ``learned.lp``; a symbolic link is written through (its target
+    replaced atomically, in the target's folder), so the link stays."""
+    target = Path(os.path.realpath(path)) if path.is_symlink() else path
+    write_atomic(target, _render(entries))
 
 
 def _render(entries: list[tuple[str, str]]) -> str:
@@ -419,7 +530,7 @@ def add_entity(kb_root: str | Path, sort: str, name: str) -> bool:
             or (sort, name) in generated
         ):
             return False
-        write_atomic(generated_path, _render([*generated, (sort, name)]))
+        _write_generated(generated_path, [*generated, (sort, name)])
     return True
 
 
@@ -440,9 +551,7 @@ def remove_entity(kb_root: str | Path, sort: str, name: str) -> None:
         generated = _read_generated(generated_path)
         _check_sort(root, sort, _sorts(hand, generated))
         if (sort, name) in generated:
-            write_atomic(
-                generated_path, _render([e for e in generated if e != (sort, name)])
-            )
+            _write_generated(generated_path, [e for e in generated if e != (sort, name)])
             return
     for entity in hand:
         if entity.sort == sort and entity.name == name:

@@ -333,3 +333,95 @@ def test_hand_written_content_in_learned_file_is_not_dropped(kb: Path, extra: st
         assert info.value.details[0] == f"line 6: {extra.strip()}"
         assert "another .lp file" in (info.value.hint or "")
         assert learned.read_bytes() == before
+
+
+NOT_CONSTANTS = """\
+sort(floor). sort(room).
+floor(1). floor(2).
+room(r1; r2). room("lab").
+floor(3..5).
+floor(-1). room(f(a)).
+near(X) :- floor(X).
+"""
+
+
+def test_entities_that_are_not_constants_are_listed(tmp_path: Path) -> None:
+    """Reference (QA 15, #4): `kb list` showed floor empty and room r1, r2
+    only; numbers, strings, intervals and function terms are listed as clingo
+    prints them, as `kbsdm query KB 'floor(X)'` answers them."""
+    kb = tmp_path / "kb"
+    kb.mkdir()
+    (kb / "e.lp").write_text(NOT_CONSTANTS)
+    assert list_entities(kb) == {
+        "floor": ["1", "2", "3", "4", "5", "-1"],
+        "room": ["r1", "r2", '"lab"', "f(a)"],
+    }
+    program = AspProgram(load_kb(kb).lp_files)
+    for sort in ("floor", "room"):
+        answers = {str(b["X"]) for b in program.query(f"{sort}(X)")}
+        assert set(list_entities(kb, sort)[sort]) == answers
+    found = find_entity(kb, "floor", "4")
+    assert found is not None and str(found.span) == f"{kb / 'e.lp'}:4:1"
+    proc = subprocess.run(
+        [sys.executable, "-m", "engine", "kb", "list", str(kb)],
+        capture_output=True, text=True, timeout=60,
+        env={**os.environ, "PYTHONPATH": str(REPO)},
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.splitlines()[2:] == [
+        "floor  1, 2, 3, 4, 5, -1",
+        'room   r1, r2, "lab", f(a)',
+    ]
+
+
+def test_symlinked_learned_file_is_written_through(kb: Path, tmp_path: Path) -> None:
+    """Reference (QA 15, #5a): the link was replaced by a regular file and
+    its target never updated; the target is rewritten and the link kept."""
+    elsewhere = tmp_path / "shared"
+    elsewhere.mkdir()
+    target = elsewhere / "entities.lp"
+    target.write_text(HEADER + "item(phone).\n")
+    (kb / "learned.lp").symlink_to(Path("..") / "shared" / "entities.lp")
+    assert add_entity(kb, "item", "lamp") is True
+    assert (kb / "learned.lp").is_symlink()
+    assert os.readlink(kb / "learned.lp") == str(Path("..") / "shared" / "entities.lp")
+    assert target.read_text() == HEADER + "item(phone).\nitem(lamp).\n"
+    remove_entity(kb, "item", "phone")
+    assert (kb / "learned.lp").is_symlink()
+    assert target.read_text() == HEADER + "item(lamp).\n"
+    assert sorted(p.name for p in elsewhere.iterdir()) == ["entities.lp"]  # no temp file left
+    assert list_entities(kb, "item") == {"item": ["coffee", "tea", "cake", "lamp"]}
+
+
+@pytest.mark.parametrize("blank", ["", "\n", "  \n\t\n"], ids=["empty", "newline", "blank"])
+def test_empty_learned_file_is_taken_over(kb: Path, blank: str) -> None:
+    """Reference (QA 15, #5b): a 0-byte learned.lp was refused as 'not written
+    by kbsdm's entity editor'; it holds nothing to lose."""
+    (kb / "learned.lp").write_text(blank)
+    assert add_entity(kb, "item", "phone") is True
+    assert (kb / "learned.lp").read_text() == HEADER + "item(phone).\n"
+    (kb / "learned.lp").write_text(blank)
+    with pytest.raises(UnknownName, match=r"`item\(phone\)` is not in the knowledge base"):
+        remove_entity(kb, "item", "phone")
+
+
+def test_a_file_is_not_a_knowledge_base_folder(kb: Path) -> None:
+    """Reference (QA 15, #6): the API said 'no such knowledge file or folder'
+    for a file that exists; it says what `kbsdm kb` says."""
+    from engine.commands.kb import _root as cli_root
+
+    path = kb / "entities.lp"
+    with pytest.raises(EngineError) as cli:
+        cli_root(str(path))
+    for call in (
+        lambda: add_entity(path, "item", "phone"),
+        lambda: remove_entity(path, "item", "tea"),
+        lambda: list_entities(path),
+        lambda: declared_sorts(str(path)),
+    ):
+        with pytest.raises(EngineError) as info:
+            call()
+        assert info.value.first_line() == cli.value.first_line()
+        assert info.value.first_line() == f"error: {path} is not a knowledge base folder"
+        assert info.value.hint == "entities are edited in a KB folder"
+    assert not (kb / "learned.lp").exists()
