@@ -29,9 +29,9 @@ REPL input
                              ``?{a=v} | obs(b=w), do(c=x).``
 ``:assert A.`` ``:retract A.``  add / take back a run-time fact
 ``:facts``                   the facts asserted in this session
-``:add S N`` ``:remove S N``    add / remove the entity ``S(N)`` (saved in
-                             ``learned.lp``)
-``:entities [S]``            the entities of each sort
+``:add S N`` ``:remove S N``    add / remove the entity ``S(N)`` (saved in the
+                             ``learned.lp`` of the session folder declaring S)
+``:entities [S]``            the entities of each sort (all session files)
 ``:predicates``              the predicates of the grounded program
 ``:load PATH`` ``:reload``      add files or a KB folder; read all files again
 ``:mode cautious|brave``     how ASP queries are answered
@@ -44,7 +44,10 @@ No input ends the session: a user error prints its first line, a file the
 system refuses ``error: cannot read PATH: reason``, a line that is not UTF-8
 an error line, and a bug ``internal error: ...`` (``kbsdm --debug repl``
 prints its traceback).  ``:load`` changes the session only when the new file
-set grounds.
+set grounds.  Only a closed output (``kbsdm repl KB | head``) ends it, quietly.
+A history file that cannot be used (``$KBSDM_HISTORY`` naming a folder, a
+read-only home) gives one ``warning: history disabled: ...`` line and a
+session without history.
 """
 
 from __future__ import annotations
@@ -62,7 +65,7 @@ from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any
 
 from engine.errors import EngineError, EngineWarning, KBSyntaxError, UnknownName, did_you_mean
-from engine.knowledge import Knowledge, load_kb, resolve_kb
+from engine.knowledge import GENERATED_FILE, Knowledge, load_kb, resolve_kb
 
 if TYPE_CHECKING:
     from engine.asp import AspProgram
@@ -247,7 +250,8 @@ class Session:
 
     @property
     def root(self) -> Path | None:
-        """The KB folder that ``:add`` writes to: the session's first folder.
+        """The session's first KB folder (``:add`` writes to the folder that
+        declares the entity's sort).
 
         None when the session holds single files only: the ``learned.lp``
         beside them is no file of the session, so an entity written there
@@ -462,40 +466,86 @@ class Session:
         return [f"param({n},{v})" for n, values in self.params.items() for v in values]
 
     def add_entity(self, sort: str, name: str) -> tuple[bool, str]:
-        """Add an entity to the KB's generated file; return (added, message)."""
-        from engine.kb_edit import add_entity, find_entity
+        """Add an entity to a KB folder's generated file; return (added, message).
 
-        root = self._editable_root()
-        if add_entity(root, sort, name):
+        It goes to the ``learned.lp`` of the session folder that declares
+        ``sort`` (the first of them, said in the message, when several do).
+        An entity already in any file of the session is not added again.
+        """
+        from engine.kb_edit import add_entity, find_entity, find_entity_in, validate_name
+
+        folders = self._editable_folders()
+        validate_name(name)
+        declaring = self._folders_declaring(sort, folders)
+        where = find_entity_in(self.knowledge().lp_files, sort, name)
+        root = declaring[0]
+        if where is None and add_entity(root, sort, name):
             self.reload()
-            return True, f"added {sort}({name}) to {root / 'learned.lp'}"
-        where = find_entity(root, sort, name)
+            note = (
+                f" (sort `{sort}` is declared in {', '.join(map(str, declaring))}; "
+                "written to the first)"
+                if len(declaring) > 1
+                else ""
+            )
+            return True, f"added {sort}({name}) to {root / GENERATED_FILE}{note}"
+        where = where or find_entity(root, sort, name)
         return False, f"{sort}({name}) already exists" + (
             f" ({where.span})" if where else ""
         )
 
     def remove_entity(self, sort: str, name: str) -> str:
-        from engine.kb_edit import remove_entity
+        """Remove an entity kbsdm added, from every session folder's
+        ``learned.lp`` that holds it; return the message."""
+        from engine.kb_edit import find_entity, find_entity_in, remove_entity
 
-        root = self._editable_root()
-        remove_entity(root, sort, name)
+        folders = self._editable_folders()
+        holders = [
+            f
+            for f in folders
+            if (f / GENERATED_FILE).is_file()
+            and find_entity_in([f / GENERATED_FILE], sort, name) is not None
+        ]
+        if not holders:  # the error of the folder that has it (hand-written) or declares the sort
+            owner = next((f for f in folders if find_entity(f, sort, name)), None)
+            holders = [owner or self._folders_declaring(sort, folders)[0]]
+        for folder in holders:
+            remove_entity(folder, sort, name)
         self.reload()
-        return f"removed {sort}({name}) from {root / 'learned.lp'}"
+        return f"removed {sort}({name}) from " + ", ".join(
+            str(f / GENERATED_FILE) for f in holders
+        )
 
     def entities(self, sort: str | None = None) -> dict[str, list[str]]:
-        from engine.kb_edit import list_entities
+        """The entities of each sort in all the files of the session."""
+        from engine.kb_edit import list_entities_in
 
-        return list_entities(self._editable_root(), sort)
+        return list_entities_in(self.knowledge().lp_files, sort, where="this session")
 
-    def _editable_root(self) -> Path:
-        root = self.root
-        if root is None:
+    def _editable_folders(self) -> list[Path]:
+        """The session's KB folders (where ``:add`` may write), in order."""
+        folders = list(dict.fromkeys(p for p in self.paths if p.is_dir()))
+        if not folders:
             raise EngineError(
                 "this session has no knowledge base folder to edit (only single files)",
                 hint="start the REPL with a KB folder, or `:load` one; `:add` writes "
                 "its learned.lp",
             )
-        return root
+        return folders
+
+    def _folders_declaring(self, sort: str, folders: list[Path]) -> list[Path]:
+        """The folders among ``folders`` that declare ``sort``; an error when none does."""
+        from engine.kb_edit import declared_sorts
+
+        declaring = [f for f in folders if sort in declared_sorts(f)]
+        if declaring:
+            return declaring
+        self.entities(sort)  # unknown in the whole session: its error, with did-you-mean
+        raise EngineError(
+            f"sort `{sort}` is not declared in a knowledge base folder of this session",
+            details=[f"session folders: {', '.join(map(str, folders))}"],
+            hint=f"`:add` writes the learned.lp of a folder that declares the sort; "
+            f"declare `sort({sort}).` in a hand-written file of one",
+        )
 
     # ------------------------------------------------------------ completion
     def words(self) -> list[str]:
@@ -553,6 +603,11 @@ def _variables_of(program: Any, text: str) -> tuple[str, ...]:
 
 
 # -------------------------------------------------------------------- REPL
+class _OutputClosed(Exception):
+    """The REPL's standard output was closed (``kbsdm repl | head``): the
+    session ends (:func:`run_repl` raises the :class:`BrokenPipeError`)."""
+
+
 class _Repl:
     """The command interpreter, independent of the terminal."""
 
@@ -609,9 +664,12 @@ class _Repl:
                     self.err(str(warning.message))
 
     def guard(self, action: Callable[[], object]) -> None:
-        """Run ``action``; print any error it raises as one line, raise none."""
+        """Run ``action``; print any error it raises as one line, raise none
+        (but :class:`_OutputClosed`: nothing can be printed any more)."""
         try:
             action()
+        except _OutputClosed:
+            raise
         except EngineError as exc:
             self._report(exc)
         except OSError as exc:
@@ -741,6 +799,60 @@ def _history_path() -> Path:
     return Path(os.environ.get("KBSDM_HISTORY") or Path.home() / ".kbsdm_history")
 
 
+def _history_problem(path: Path) -> str | None:
+    """Why the history file ``path`` cannot be used, or None.
+
+    It must be readable (when it exists) and open for appending (which
+    creates it): a folder, a read-only home or an unreadable file is found
+    here, before the prompt, not on every line.
+    """
+    from engine.cli import os_error_message
+
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with path.open("ab"):
+            pass
+        with path.open("rb"):
+            pass
+    except OSError as exc:
+        return os_error_message(exc)
+    return None
+
+
+def _file_history(path: Path) -> Any:
+    """A prompt_toolkit ``FileHistory`` over ``path`` that never raises.
+
+    Loading or storing that fails later (the file removed and a folder put in
+    its place, a full disk) turns the history off: the reason is kept in
+    ``problem`` for the loop to print once, and the session goes on without
+    history (prompt_toolkit would print a traceback on every line).
+    """
+    from prompt_toolkit.history import FileHistory
+
+    from engine.cli import os_error_message
+
+    class _SafeFileHistory(FileHistory):
+        problem: str | None = None
+        reported = False
+
+        def load_history_strings(self) -> Iterable[str]:
+            if self.problem is None:
+                try:
+                    return list(super().load_history_strings())
+                except OSError as exc:
+                    self.problem = os_error_message(exc)
+            return []
+
+        def store_string(self, string: str) -> None:
+            if self.problem is None:
+                try:
+                    super().store_string(string)
+                except OSError as exc:
+                    self.problem = os_error_message(exc)
+
+    return _SafeFileHistory(str(path))
+
+
 def _banner(session: Session) -> str:
     from engine.cli import _version
 
@@ -767,14 +879,24 @@ def run_repl(
     file ``$KBSDM_HISTORY`` or ``~/.kbsdm_history``, tab completion); otherwise
     lines are read one by one from ``stdin`` (bytes that are not UTF-8 give
     an error line, not the end of the session).  ``debug`` prints the
-    traceback of internal errors.
+    traceback of internal errors.  A history file that cannot be read or
+    written gives one warning and a session without history.
+
+    Raises
+    ------
+    BrokenPipeError
+        ``stdout`` was closed (``kbsdm repl KB | head``): the session ends at
+        once, with no error line per remaining input (the CLI ends quietly).
     """
     stdin = stdin or sys.stdin
     stdout = stdout or sys.stdout
     stderr = stderr or sys.stderr
 
     def out(text: str) -> None:
-        print(text, file=stdout, flush=True)
+        try:
+            print(text, file=stdout, flush=True)
+        except BrokenPipeError as exc:
+            raise _OutputClosed() from exc
 
     def err(text: str) -> None:
         print(text, file=stderr, flush=True)
@@ -782,13 +904,15 @@ def run_repl(
     repl = _Repl(session, out, err, debug=debug)
     if interactive is None:
         interactive = stdin.isatty() and stdout.isatty()
-    if interactive:
-        out(_banner(session))
-    if session.paths:  # report a broken KB at once, but keep running
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", EngineWarning)
-            repl.guard(session.asp)
-    if not interactive:
+    try:
+        if interactive:
+            out(_banner(session))
+        if session.paths:  # report a broken KB at once, but keep running
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", EngineWarning)
+                repl.guard(session.asp)
+        if interactive:
+            return _interactive(repl, session, out, err)
         reconfigure = getattr(stdin, "reconfigure", None)
         if callable(reconfigure):  # keep undecodable bytes for an error line
             reconfigure(errors="surrogateescape")
@@ -800,7 +924,10 @@ def run_repl(
             if repl.done:
                 break
         return 0
-    return _interactive(repl, session, out, err)
+    except _OutputClosed as exc:
+        # The reader of the output went away: the remaining lines have no one
+        # to answer to.  The CLI ends quietly on it, as `kbsdm query | head` does.
+        raise exc.__cause__ from None
 
 
 def _listen_for_ctrl_c() -> None:
@@ -823,7 +950,6 @@ def _interactive(
 ) -> int:
     from prompt_toolkit import PromptSession
     from prompt_toolkit.completion import Completer, Completion
-    from prompt_toolkit.history import FileHistory
 
     _listen_for_ctrl_c()
 
@@ -840,15 +966,12 @@ def _interactive(
                 if candidate.startswith(word) and candidate != word:
                     yield Completion(candidate, start_position=-len(word))
 
-    history = _history_path()
-    try:
-        history.parent.mkdir(parents=True, exist_ok=True)
-        prompt = PromptSession(
-            history=FileHistory(str(history)), completer=_Completer()
-        )
-    except OSError as exc:
-        err(f"warning: history disabled ({exc})")
-        prompt = PromptSession(completer=_Completer())
+    path = _history_path()
+    problem = _history_problem(path)
+    history = None if problem else _file_history(path)
+    if problem:
+        err(f"warning: history disabled: {problem}")
+    prompt = PromptSession(history=history, completer=_Completer())
     while not repl.done:
         try:
             line = prompt.prompt("?- ")
@@ -856,6 +979,10 @@ def _interactive(
             continue  # Ctrl-C at the prompt clears the line
         except EOFError:
             break
+        finally:
+            if history is not None and history.problem and not history.reported:
+                history.reported = True
+                err(f"warning: history disabled: {history.problem}")
         try:
             repl.handle(line)
         except KeyboardInterrupt:

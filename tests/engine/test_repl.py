@@ -612,3 +612,247 @@ def test_loading_a_file_twice_is_refused_and_the_session_stays_usable(kb: Path, 
     assert session.ask("P(coin=heads)").probability == pytest.approx(0.3)  # the pr-atom
     session.reload()
     assert session.ask("P(coin=heads)").probability == pytest.approx(0.3)
+
+
+# ------------------------------------------------- QA 15: several folders
+def folder(tmp_path: Path, name: str, text: str) -> Path:
+    root = tmp_path / name
+    root.mkdir()
+    (root / "k.lp").write_text(text)
+    return root
+
+
+def test_entities_and_add_see_every_folder_of_the_session(tmp_path: Path) -> None:
+    """Reference (QA 15, #3): with `repl A B` (or `:load B`), where only B
+    declares `sort(item).`, `:entities` was empty and `:add item tea` said
+    'unknown sort'; the entity goes to B's learned.lp."""
+    a = folder(tmp_path, "A", "a(1).\n")
+    b = folder(tmp_path, "B", "sort(item).\nitem(coffee).\n")
+    status, out, err = run_lines(
+        Session.open([a, b]), ":entities\n:add item tea\n?- item(X).\n:remove item tea\n"
+    )
+    assert status == 0 and err == ""
+    assert out.splitlines() == [
+        "sort  entities",
+        "----  --------",
+        "item  coffee",
+        f"added item(tea) to {b / 'learned.lp'}",
+        "X",
+        "------",
+        "coffee",
+        "tea",
+        "(2 answers)",
+        f"removed item(tea) from {b / 'learned.lp'}",
+    ]
+    assert not (a / "learned.lp").exists()
+    session = Session.open(a)
+    session.load(b)
+    assert session.entities() == {"item": ["coffee"]}
+    assert session.add_entity("item", "cake") == (True, f"added item(cake) to {b / 'learned.lp'}")
+    assert session.entities("item") == {"item": ["coffee", "cake"]}
+    assert values(session.ask("item(X)")) == ["cake", "coffee"]
+    assert not (a / "learned.lp").exists()
+    # an entity of another folder is found there, not added again
+    assert session.add_entity("item", "coffee") == (
+        False, f"item(coffee) already exists ({b / 'k.lp'}:2:1)"
+    )
+    with pytest.raises(UnknownName) as info:
+        session.add_entity("itme", "x")
+    assert info.value.first_line() == "error: unknown sort `itme`"
+    assert info.value.hint == "Did you mean `item`?"
+    assert info.value.details == ("sorts declared in this session: item",)
+    with pytest.raises(EngineError, match=r"cannot remove hand-written entity `item\(coffee\)`"):
+        session.remove_entity("item", "coffee")
+
+
+def test_add_to_a_sort_that_several_folders_declare(tmp_path: Path) -> None:
+    a = folder(tmp_path, "A", "sort(item).\nitem(tea).\n")
+    b = folder(tmp_path, "B", "sort(item).\nsort(room).\n")
+    session = Session.open([a, b])
+    assert session.entities() == {"item": ["tea"], "room": []}
+    added, message = session.add_entity("item", "cake")
+    assert added and message == (
+        f"added item(cake) to {a / 'learned.lp'} "
+        f"(sort `item` is declared in {a}, {b}; written to the first)"
+    )
+    assert session.add_entity("room", "lab") == (True, f"added room(lab) to {b / 'learned.lp'}")
+    assert session.entities() == {"item": ["tea", "cake"], "room": ["lab"]}
+    assert session.remove_entity("room", "lab") == f"removed room(lab) from {b / 'learned.lp'}"
+
+
+def test_add_to_a_sort_declared_only_in_a_single_file(tmp_path: Path) -> None:
+    a = folder(tmp_path, "A", "a(1).\n")
+    single = tmp_path / "sorts.lp"
+    single.write_text("sort(item).\nitem(tea).\n")
+    session = Session.open([a, single])
+    assert session.entities() == {"item": ["tea"]}
+    with pytest.raises(EngineError) as info:
+        session.add_entity("item", "cake")
+    assert info.value.first_line() == (
+        "error: sort `item` is not declared in a knowledge base folder of this session"
+    )
+    assert not (a / "learned.lp").exists()
+
+
+def test_broken_pipe_ends_the_session_quietly(tmp_path: Path) -> None:
+    """Reference (QA 15, #2): `kbsdm repl | head -3` printed 'error: a file
+    operation failed: Broken pipe' for each remaining line; it ends at once,
+    silently, with status 1 as `kbsdm query | head` does."""
+    big = folder(tmp_path, "big", "n(1..5000).\n")
+    script = (
+        f"yes '?- n(X).' | head -50 | {sys.executable} -m engine repl {big} "
+        f"2>{tmp_path / 'err'} | head -3; echo ${{PIPESTATUS[2]}}"
+    )
+    proc = subprocess.run(["bash", "-c", script], capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "PYTHONPATH": str(REPO)})
+    assert proc.stdout.splitlines() == ["X", "----", "1", "1"]
+    assert (tmp_path / "err").read_text() == ""
+
+    class Closed(io.StringIO):
+        def write(self, text: str) -> int:
+            raise BrokenPipeError(32, "Broken pipe")
+
+    asked: list[str] = []
+    session = Session.open(big)
+    real_ask = session.ask
+
+    def ask(text: str, **kwargs):
+        asked.append(text)
+        return real_ask(text, **kwargs)
+
+    session.ask = ask  # type: ignore[method-assign]
+    err = io.StringIO()
+    with pytest.raises(BrokenPipeError):
+        run_repl(session, stdin=io.StringIO("n(1).\nn(2).\nn(3).\n"), stdout=Closed(),
+                 stderr=err, interactive=False)
+    assert asked == ["n(1)."] and err.getvalue() == ""
+
+
+# --------------------------------------------- QA 15: an unusable history
+def test_history_problem_is_found_before_the_prompt(tmp_path: Path, monkeypatch) -> None:
+    from engine import repl
+
+    assert repl._history_problem(tmp_path / "new" / "history") is None
+    assert (tmp_path / "new" / "history").is_file()
+    assert repl._history_problem(tmp_path) == f"cannot open {tmp_path}: Is a directory"
+    (tmp_path / "file").write_text("")
+    assert repl._history_problem(tmp_path / "file" / "history") is not None
+
+    def refused(self, *args, **kwargs):
+        raise PermissionError(13, "Permission denied", str(self))
+
+    monkeypatch.setattr(Path, "open", refused)  # (a read-only home: HOME=/ as a user)
+    problem = repl._history_problem(Path("/.kbsdm_history"))
+    assert problem is not None and problem.endswith("/.kbsdm_history: Permission denied")
+
+
+def test_history_that_fails_later_is_turned_off_once(tmp_path: Path, monkeypatch) -> None:
+    pytest.importorskip("prompt_toolkit")
+    import asyncio
+
+    from prompt_toolkit.history import FileHistory
+
+    from engine import repl
+
+    path = tmp_path / "history"
+    history = repl._file_history(path)
+    history.append_string("item(X).")
+    assert "+item(X)." in path.read_text() and history.problem is None
+    calls: list[str] = []
+
+    def refused(self, string: str) -> None:
+        calls.append(string)
+        raise PermissionError(13, "Permission denied", str(path))
+
+    monkeypatch.setattr(FileHistory, "store_string", refused)
+    history.append_string("a.")
+    history.append_string("b.")
+    assert history.problem == f"cannot write {path}: Permission denied"
+    assert calls == ["a."]  # turned off after the first failure
+
+    folder_history = repl._file_history(tmp_path)  # loading a folder fails: no history, no error
+
+    async def load() -> list[str]:
+        return [s async for s in folder_history.load()]
+
+    assert asyncio.run(load()) == []
+    assert folder_history.problem == f"cannot open {tmp_path}: Is a directory"
+
+
+def spawn_repl(kb: Path, tmp_path: Path, history: Path):
+    pexpect = pytest.importorskip("pexpect")
+    env = {
+        **os.environ,
+        "TERM": "xterm",
+        "KBSDM_HISTORY": str(history),
+        "PYTHONPATH": str(REPO),
+        "PROMPT_TOOLKIT_NO_CPR": "1",
+    }
+    return pexpect, pexpect.spawn(
+        sys.executable, ["-m", "engine", "repl", str(kb)], env=env, encoding="utf-8",
+        timeout=30, dimensions=(40, 120), cwd=str(tmp_path),
+    )
+
+
+def test_history_folder_gives_one_warning_and_no_tracebacks(kb: Path, tmp_path: Path) -> None:
+    """Reference (QA 15, #1): KBSDM_HISTORY naming a folder printed 'Loading
+    history failed Traceback ...', then 'Unhandled exception in event loop ...
+    Press ENTER to continue...' after each line."""
+    history = tmp_path / "somefolder"
+    history.mkdir()
+    pexpect, child = spawn_repl(kb, tmp_path, history)
+    seen = []
+    try:
+        child.expect("Type :help for help")
+        child.expect(f"warning: history disabled: cannot open {history}: Is a directory")
+        seen.append(child.before + child.after)
+        for query, answer in (("item(coffee).", "yes"), ("item(cake).", "no"),
+                              ("item(tea).", "yes")):
+            settle(child)
+            seen.append(child.before)
+            child.sendline(query)
+            child.expect(START + answer + r"\r\n")
+            seen.append(child.before)
+        settle(child)
+        child.sendcontrol("d")
+        child.expect(pexpect.EOF)
+        seen.append(child.before)
+    finally:
+        child.close()
+    assert child.exitstatus == 0
+    text = "".join(seen)
+    assert "Traceback" not in text and "Unhandled exception" not in text
+    assert "ENTER" not in text and text.count("history disabled") == 1
+
+
+def test_history_that_breaks_mid_session_warns_once(kb: Path, tmp_path: Path) -> None:
+    history = tmp_path / "history"
+    pexpect, child = spawn_repl(kb, tmp_path, history)
+    seen = []
+    try:
+        child.expect("Type :help for help")
+        settle(child)
+        child.sendline("item(coffee).")
+        child.expect(START + r"yes\r\n")
+        assert "+item(coffee)." in history.read_text()
+        history.unlink()
+        history.mkdir()  # the next line cannot be stored
+        settle(child)
+        child.sendline("item(cake).")
+        child.expect(f"warning: history disabled: .*{history.name}: Is a directory")
+        child.expect(START + r"no\r\n")
+        for _ in range(2):
+            settle(child)
+            child.sendline("item(tea).")
+            child.expect(START + r"yes\r\n")
+            seen.append(child.before)
+        settle(child)
+        child.sendcontrol("d")
+        child.expect(pexpect.EOF)
+        seen.append(child.before)
+    finally:
+        child.close()
+    assert child.exitstatus == 0
+    text = "".join(seen)
+    assert "history disabled" not in text and "Traceback" not in text
+    assert "Unhandled exception" not in text
