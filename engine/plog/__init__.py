@@ -11,11 +11,15 @@ rules, constraints (``:- a = x, b = y.``), ``#domain`` declarations, program-lev
 Semantics are P-log's: mass not given by pr-atoms is shared equally by the other
 values (principle of indifference), an attribute without pr-atoms is uniform,
 constraints renormalise over the remaining worlds, ``do(a=v)`` cuts the rules
-that give ``a`` a value.  Overlapping pr-atoms for one ``attr=value`` and
-pr-atoms that sum above 1, or below 1 with a pr-atom for every value (the
-program would not be unitary), are errors, and so is a dependency cycle through a
-random attribute (``x`` conditioned on ``y`` and ``y`` on ``x``): the ProbLog
-translation needs those dependencies acyclic.
+that give ``a`` a value, and ``a != v`` (in bodies and observations alike) is
+P-log's strong negation: ``a`` has a value and it is not ``v``.  Evidence of
+probability zero, an observation against an intervention included, and two
+``do`` of one attribute with different values are errors.  Overlapping
+pr-atoms for one ``attr=value`` and pr-atoms that sum above 1, or below 1 with
+a pr-atom for every value (the program would not be unitary), are errors, and
+so is a dependency cycle through a random attribute (``x`` conditioned on ``y`` and ``y`` on ``x``): the ProbLog
+translation needs those dependencies acyclic.  Every independent problem is
+found (:func:`check_plog` lists them; ``docs/kb-language.md``, section P-log).
 
 Stages: :mod:`.syntax` (parser), :mod:`.ground` (parameters and variables),
 :mod:`.program` (checks, pr-atom tables), :mod:`.translate` (ProbLog text),
@@ -37,13 +41,22 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from engine.plog.compiled import CompiledPlog
-from engine.plog.program import PlogProgram, PlogQuery, build_program, query_from_stmt
+from engine.errors import EngineError
+from engine.plog.program import (
+    PlogProgram,
+    PlogQuery,
+    all_problems,
+    build_program,
+    query_from_stmt,
+)
 from engine.plog.syntax import parse_query_statement, parse_statements
 
 __all__ = [
     "CompiledPlog",
     "PlogProgram",
     "PlogQuery",
+    "all_problems",
+    "check_plog",
     "load_plog",
     "parse_plog",
     "parse_query",
@@ -79,16 +92,41 @@ def load_plog(paths: Sequence[str | Path]) -> PlogProgram:
         A file is not UTF-8 (at its first bad byte) or does not parse.
     KnowledgeError
         A semantic problem, as for :func:`parse_plog`.
+
+    Every problem is found: the error raised is the first, with the others
+    after it (see :func:`check_plog`).
     """
     from engine.knowledge import read_text
+    from engine.plog.program import first_of
 
     statements = []
     names = []
+    errors: list[EngineError] = []
     for p in paths:
         name = str(p)
-        statements += parse_statements(read_text(p), name)
+        try:  # (the first syntax error of each file: they are independent)
+            statements += parse_statements(read_text(p), name)
+        except EngineError as exc:
+            errors.append(exc)
         names.append(name)
+    if errors:
+        raise first_of(errors)
     return build_program(statements, names)
+
+
+def check_plog(paths: Sequence[str | Path]) -> list[EngineError]:
+    """Every problem of the P-log files ``paths`` (empty: they load).
+
+    :func:`load_plog` raises the first problem, carrying the others; this lists
+    them all (what ``kbsdm check`` prints): the first syntax error of each file,
+    or else every independent semantic problem (sums of different contexts,
+    overlaps, unknown names of different statements, ...).
+    """
+    try:
+        load_plog(paths)
+    except EngineError as exc:
+        return all_problems(exc)
+    return []
 
 
 def parse_query(text: str) -> PlogQuery:

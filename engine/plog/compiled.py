@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 
 from engine.errors import ImpossibleObservation, KnowledgeError, UnknownName, did_you_mean
 from engine.plog.circuit import Circuit, build_circuit
+from engine.plog.program import interventions
 from engine.plog.translate import atom_name, to_problog
 
 if TYPE_CHECKING:
@@ -159,53 +160,118 @@ class CompiledPlog:
         """The arithmetic circuit for the given interventions."""
         return self._compiled(do).circuit
 
+    def _total(self, attr: str, do: Mapping[str, str]) -> bool:
+        """Does ``attr`` have a value in every world (under the interventions ``do``)?
+
+        An attribute set by ``do`` or with a random selection rule without a
+        body does; one with a conditional random rule, or given values by
+        ordinary rules only, may have none.
+        """
+        if attr in do:
+            return True
+        rr = self.program.random_rules.get(attr)
+        return rr is not None and not rr.body
+
+    def _alternatives(
+        self, pos_obs: Sequence[Pair], neg_obs: Sequence[Pair], do: Mapping[str, str],
+        masks: Mapping[Pair, tuple[int, int]],
+    ) -> list[list[int]]:
+        """The evidence as a disjunction of weight masks (rows to zero), exclusive cases.
+
+        ``a != v`` is P-log's ``obs(a != v)``: *a has a value, and it is not v*
+        (the strong negation of ``a = v``, as in rule bodies).  For an attribute
+        that always has a value that is the mask "``a = v`` is false"; for one
+        that may have none it is one case per other value ``w``, "``a = w``"
+        (the cases are exclusive: an attribute has one value at a time).
+        """
+        base = [masks[p][0] for p in pos_obs]
+        by_attr: dict[str, set[str]] = {}
+        for a, v in neg_obs:
+            if self._total(a, do):
+                base.append(masks[(a, v)][1])
+            else:
+                by_attr.setdefault(a, set()).add(v)
+        cases = [base]
+        for a, excluded in by_attr.items():
+            others = [w for w in self.attributes[a] if w not in excluded]
+            cases = [[*c, masks[(a, w)][0]] for c in cases for w in others]
+        return cases
+
     def _ratio(
         self,
         target: Sequence[Pair],
         evidence: Sequence[tuple[Sequence[Pair], Sequence[Pair]]],
         do: Mapping[str, str] | None,
     ) -> FloatArray:
-        """P(target | e) for each evidence set: one circuit pass over 2n columns."""
+        """P(target | e) for each evidence set: one circuit pass over 2m columns
+        (m: the evidence sets' cases, see :meth:`_alternatives`)."""
         comp = self._compiled(do)
         masks = comp.masks
+        merged = {**self._base_do, **(do or {})}
         n = len(evidence)
-        rows: list[int] = []
-        cols: list[int] = []
         try:
             tgt = [masks[p][0] for p in target]
-            for i, (pos_obs, neg_obs) in enumerate(evidence):
-                ev = [masks[p][0] for p in pos_obs] + [masks[p][1] for p in neg_obs]
-                rows += ev
-                rows += ev
-                rows += tgt
-                cols += [i] * len(ev)
-                cols += [n + i] * (len(ev) + len(tgt))
+            cases = [self._alternatives(pos, neg, merged, masks) for pos, neg in evidence]
         except KeyError:
             for pos_obs, neg_obs in evidence:
                 for pair in (*target, *pos_obs, *neg_obs):
                     self._check(pair)
             raise
-        w = comp.circuit.input_weights(2 * n)
+        group = np.asarray([i for i, cs in enumerate(cases) for _ in cs], dtype=np.int64)
+        m = len(group)
+        rows: list[int] = []
+        cols: list[int] = []
+        for j, ev in enumerate(c for cs in cases for c in cs):
+            rows += ev
+            rows += ev
+            rows += tgt
+            cols += [j] * len(ev)
+            cols += [m + j] * (len(ev) + len(tgt))
+        w = comp.circuit.input_weights(2 * m)
         r = np.asarray(rows, dtype=np.int64)
         c = np.asarray(cols, dtype=np.int64)
         live = r >= 0
         w[r[live], c[live]] = 0.0
-        wmc = comp.circuit.evaluate(w)
+        wmc = comp.circuit.evaluate(w) if m else np.zeros(0)
         wmc[c[r == _ZERO]] = 0.0
-        den, num = wmc[:n], wmc[n:]
+        den = np.bincount(group, weights=wmc[:m], minlength=n)
+        num = np.bincount(group, weights=wmc[m:], minlength=n)
         bad = np.nonzero(den <= 0.0)[0]
         if len(bad):
-            pos_obs, neg_obs = evidence[int(bad[0])]
-            parts = [f"{a}={v}" for a, v in pos_obs] + [f"{a}!={v}" for a, v in neg_obs]
-            parts += [f"do({a}={v})" for a, v in (do or {}).items()]
-            if not parts:
-                raise KnowledgeError("the program has no possible world")
-            raise ImpossibleObservation(
-                "evidence has probability zero: " + ", ".join(parts),
-                hint="no possible world has all of it: an attribute takes one value at a "
-                "time, and the program's rules and constraints may rule a combination out",
-            )
+            self._impossible(*evidence[int(bad[0])], do or {}, merged)
         return np.clip(num / den, 0.0, 1.0)
+
+    def _impossible(self, pos_obs: Sequence[Pair], neg_obs: Sequence[Pair],
+                    do: Mapping[str, str], merged: Mapping[str, str]) -> None:
+        """Raise the error for evidence of probability zero."""
+        parts = [f"{a}={v}" for a, v in pos_obs] + [f"{a}!={v}" for a, v in neg_obs]
+        parts += [f"do({a}={v})" for a, v in do.items()]
+        if not parts:
+            raise KnowledgeError("the program has no possible world")
+        # An observation against an intervention: do(a=v) gives `a` the value v
+        # in every world, so observing another value is impossible evidence.
+        details = []
+        for a, v in pos_obs:
+            if a in merged and merged[a] != v:
+                w = merged[a]
+                details.append(f"`{a}` is {w} in every world under do({a}={w}),"
+                               f" so {a}={v} cannot be observed")
+        partial: dict[str, list[str]] = {}
+        for a, v in neg_obs:
+            if merged.get(a) == v:
+                details.append(f"`{a}` is {v} in every world under do({a}={v}),"
+                               f" so {a}!={v} cannot be observed")
+            elif not self._total(a, merged):
+                partial.setdefault(a, []).append(v)
+        for a, vs in partial.items():  # (the reading that changed: say it)
+            said = ", ".join(f"{a}!={v}" for v in vs)
+            details.append(f"{said} reads: `{a}` has a value, and it is not {' or '.join(vs)}")
+        raise ImpossibleObservation(
+            "evidence has probability zero: " + ", ".join(parts),
+            details=details,
+            hint="no possible world has all of it: an attribute takes one value at a "
+            "time, and the program's rules and constraints may rule a combination out",
+        )
 
     # ------------------------------------------------------------------ public
     def probability(self, query: PlogQuery) -> float:
@@ -216,11 +282,13 @@ class CompiledPlog:
         UnknownName
             An attribute or value the program does not declare (with did-you-mean).
         ImpossibleObservation
-            The observations have probability zero.
+            The observations have probability zero (``a != v`` reads "``a`` has
+            a value, and it is not ``v``", as in P-log), or two ``do`` give one
+            attribute different values.
         """
         for pair in (*query.target, *query.observed, *query.observed_not, *query.do):
             self._check(pair, query)
-        do = dict(query.do)
+        do = interventions(query)
         return float(
             self._ratio(query.target, [(query.observed, query.observed_not)], do)[0]
         )
@@ -278,7 +346,7 @@ class CompiledPlog:
         for pair in (*query.observed, *query.observed_not, *query.do):
             self._check(pair, query)
         return self._distribution(attribute, values, query.observed, query.observed_not,
-                                  dict(query.do))
+                                  interventions(query))
 
     def _distribution(self, attribute: str, values: Sequence[str], observed: Sequence[Pair],
                       observed_not: Sequence[Pair], do: Mapping[str, str] | None

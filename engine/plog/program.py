@@ -17,13 +17,16 @@ exact :class:`fractions.Fraction` values.
 from __future__ import annotations
 
 import itertools
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from fractions import Fraction
 from types import MappingProxyType
 from typing import TYPE_CHECKING
 
 from engine.errors import (
+    EngineError,
+    ImpossibleObservation,
     KBGroundingError,
     KBSyntaxError,
     KnowledgeError,
@@ -53,7 +56,16 @@ from engine.plog.syntax import (
 if TYPE_CHECKING:
     from engine.plog.compiled import CompiledPlog
 
-__all__ = ["AttrTable", "PlogProgram", "PlogQuery", "Row", "build_program", "query_from_stmt"]
+__all__ = [
+    "AttrTable",
+    "PlogProgram",
+    "PlogQuery",
+    "Row",
+    "all_problems",
+    "build_program",
+    "interventions",
+    "query_from_stmt",
+]
 
 Pair = tuple[str, str]
 # A parent of an attribute's table: ("attr", name) or ("pred", rendered atom).
@@ -66,7 +78,9 @@ class PlogQuery:
 
     ``target`` is a conjunction of ``attr=value`` pairs; ``observed`` are the
     observations ``obs(attr=value)``; ``observed_not`` the negative ones
-    ``obs(attr!=value)``; ``do`` the interventions.
+    ``obs(attr!=value)``, read as in P-log: ``attr`` has a value and it is not
+    ``value`` (a world where ``attr`` has no value does not satisfy it); ``do``
+    the interventions (see :func:`interventions`).
     """
 
     target: tuple[Pair, ...]
@@ -230,14 +244,79 @@ def query_from_stmt(q: QueryStmt) -> PlogQuery:
     )
 
 
+class _Problems:
+    """The problems of one program, collected so that ``kbsdm check`` can list them all.
+
+    Each independent unit (a declaration, a statement, a table row) is checked
+    inside :meth:`each`; an error there is recorded and the unit skipped.  A
+    stage whose problems would make later stages report follow-on errors (an
+    undeclared attribute is then "unknown" everywhere) ends the checks with
+    :meth:`stop`.  Repeats (one overlap found in many contexts) are kept once.
+    """
+
+    def __init__(self, paths: Sequence[str] = ()) -> None:
+        self.errors: list[EngineError] = []
+        self._seen: set[tuple[object, ...]] = set()
+        self._paths = list(paths)
+
+    def add(self, error: EngineError) -> None:
+        key = (type(error), error.message, str(error.span), error.notes)
+        if key not in self._seen:
+            self._seen.add(key)
+            self.errors.append(error)
+
+    @contextmanager
+    def each(self) -> Iterator[None]:
+        try:
+            yield
+        except EngineError as exc:
+            self.add(exc)
+
+    def stop(self) -> None:
+        """Raise the problems found so far, if any (see :func:`all_problems`), in
+        file order (the files in the order given; errors without a place last)."""
+        if self.errors:
+            def where(e: EngineError) -> tuple[int, int, int]:
+                s = e.span
+                if s is None:
+                    return (len(self._paths) + 1, 0, 0)
+                f = self._paths.index(s.path) if s.path in self._paths else len(self._paths)
+                return (f, s.line, s.column)
+
+            raise first_of(sorted(self.errors, key=where))
+
+
+def first_of(errors: Sequence[EngineError]) -> EngineError:
+    """The first error, carrying the others: rendered after it (``also``) and listed
+    in its ``all_errors`` attribute, as :func:`engine.compile.ground` does."""
+    first = errors[0]
+    if len(errors) > 1:
+        first = type(first)(first.message, span=first.span, details=first.details,
+                            notes=first.notes, hint=first.hint, also=errors[1:])
+    first.all_errors = list(errors)  # type: ignore[attr-defined]
+    return first
+
+
+def all_problems(error: EngineError) -> list[EngineError]:
+    """Every problem an error from :func:`build_program` stands for (itself when one)."""
+    return list(getattr(error, "all_errors", None) or [error])
+
+
 def build_program(statements: Sequence[Statement], paths: Sequence[str]) -> PlogProgram:
     """Check parsed statements and build a :class:`PlogProgram`.
+
+    Every independent problem is found, not only the first: the error raised
+    is the first one in file order, with the others rendered after it and
+    listed in its ``all_errors`` attribute (:func:`all_problems`).  (Problems
+    in the declarations end the checks there: an undeclared sort or attribute
+    would make every use of it an error too.)
 
     Raises
     ------
     KnowledgeError
         (or a subclass) naming the file, line and column of the first problem.
     """
+    problems = _Problems(paths)
     sorts: dict[str, tuple[str, ...]] = {}
     sort_spans: dict[str, SourceSpan] = {}
     decls: list[AttrDecl] = []
@@ -246,14 +325,17 @@ def build_program(statements: Sequence[Statement], paths: Sequence[str]) -> Plog
         if isinstance(st, DomainDecl):
             domain_decls.append(st)
         elif isinstance(st, SortDecl):
-            if st.name in sorts:
-                raise KnowledgeError(
-                    f"sort `{st.name}` is declared twice",
-                    span=st.span,
-                    notes=[Note("first declaration", sort_spans[st.name])],
-                )
-            sorts[st.name] = st.values
-            sort_spans[st.name] = st.span
+            with problems.each():
+                if st.name in sorts:
+                    raise KnowledgeError(
+                        f"sort `{st.name}` is declared twice",
+                        span=st.span,
+                        notes=[Note("first declaration", sort_spans[st.name])],
+                    )
+                if not st.values:  # (the parser refuses `{}` and `{3..1}`)
+                    raise KnowledgeError(f"sort `{st.name}` is empty", span=st.span)
+                sorts[st.name] = st.values
+                sort_spans[st.name] = st.span
         elif isinstance(st, AttrDecl):
             decls.append(st)
 
@@ -261,113 +343,147 @@ def build_program(statements: Sequence[Statement], paths: Sequence[str]) -> Plog
     decl_spans: dict[str, SourceSpan] = {}
     by_name: dict[str, AttrDecl] = {}
     for d in decls:
-        if d.name in by_name:
-            raise KnowledgeError(
-                f"attribute `{d.name}` is declared twice",
-                span=d.span,
-                notes=[Note("first declaration", by_name[d.name].span)],
-            )
-        if d.name in sorts:
-            raise KnowledgeError(f"`{d.name}` is both a sort and an attribute", span=d.span)
-        for s in (*d.params, d.sort):
-            if s not in sorts:
-                hint = did_you_mean(s, list(sorts))
-                raise KBGroundingError(
-                    f"unknown sort `{s}` in declaration of attribute `{d.name}`"
-                    + (f". {hint}" if hint else ""),
-                    span=d.sort_span if s == d.sort else d.span,
+        with problems.each():
+            if d.name in by_name:
+                raise KnowledgeError(
+                    f"attribute `{d.name}` is declared twice",
+                    span=d.span,
+                    notes=[Note("first declaration", by_name[d.name].span)],
                 )
-        by_name[d.name] = d
-        for combo in itertools.product(*(sorts[p] for p in d.params)):
-            name = render_term(d.name, combo)
-            attributes[name] = d.sort
-            decl_spans[name] = d.span
+            if d.name in sorts:
+                raise KnowledgeError(
+                    f"`{d.name}` is both a sort and an attribute", span=d.span
+                )
+            for s in (*d.params, d.sort):
+                if s not in sorts:
+                    hint = did_you_mean(s, list(sorts))
+                    raise KBGroundingError(
+                        f"unknown sort `{s}` in declaration of attribute `{d.name}`"
+                        + (f". {hint}" if hint else ""),
+                        span=d.sort_span if s == d.sort else d.span,
+                    )
+            by_name[d.name] = d
+            for combo in itertools.product(*(sorts[p] for p in d.params)):
+                name = render_term(d.name, combo)
+                attributes[name] = d.sort
+                decl_spans[name] = d.span
 
     domains: dict[str, str] = {}
     for dd in domain_decls:
         for sort, var, span in dd.pairs:
-            if sort not in sorts:
-                hint = did_you_mean(sort, list(sorts))
-                raise KBGroundingError(
-                    f"unknown sort `{sort}` in `#domain`" + (f". {hint}" if hint else ""),
-                    span=span,
-                )
-            domains[var] = sort
+            with problems.each():
+                if sort not in sorts:
+                    hint = did_you_mean(sort, list(sorts))
+                    raise KBGroundingError(
+                        f"unknown sort `{sort}` in `#domain`" + (f". {hint}" if hint else ""),
+                        span=span,
+                    )
+                domains[var] = sort
+    problems.stop()  # (a missing declaration would make every use of it an error)
 
     randoms: list[RandomRule] = []
     prs: list[PrAtom] = []
     rules: list[Rule] = []
     conds: list[Condition] = []
     queries: list[QueryStmt] = []
+    failed_random: set[str] = set()  # (their pr-atoms are not orphans: say nothing)
     for st0 in statements:
-        for st in ground_statement(st0, by_name, sorts, domains):
-            if isinstance(st, RandomRule):
-                randoms.append(st)
-            elif isinstance(st, PrAtom):
-                prs.append(st)
-            elif isinstance(st, Rule):
-                rules.append(st)
-            elif isinstance(st, Condition):
-                conds.append(st)
-            elif isinstance(st, QueryStmt):
-                queries.append(st)
+        if isinstance(st0, RandomRule):
+            failed_random.add(st0.base)
+        with problems.each():
+            for st in list(ground_statement(st0, by_name, sorts, domains)):
+                if isinstance(st, RandomRule):
+                    randoms.append(st)
+                elif isinstance(st, PrAtom):
+                    prs.append(st)
+                elif isinstance(st, Rule):
+                    rules.append(st)
+                elif isinstance(st, Condition):
+                    conds.append(st)
+                elif isinstance(st, QueryStmt):
+                    queries.append(st)
+            if isinstance(st0, RandomRule):
+                failed_random.discard(st0.base)
 
     ctx = _Checker(sorts, attributes)
     random_rules: dict[str, RandomRule] = {}
     for r in randoms:
-        ctx.attr(r.attr, r.attr_span)
-        if r.attr in random_rules:
-            raise KnowledgeError(
-                f"attribute `{r.attr}` has two random selection rules",
-                span=r.span,
-                notes=[Note("first rule", random_rules[r.attr].span)],
-            )
-        ctx.body(r.body)
-        random_rules[r.attr] = r
+        with problems.each():
+            ctx.attr(r.attr, r.attr_span)
+            if r.attr in random_rules:
+                raise KnowledgeError(
+                    f"attribute `{r.attr}` has two random selection rules",
+                    span=r.span,
+                    notes=[Note("first rule", random_rules[r.attr].span)],
+                )
+            random_rules[r.attr] = r
+            ctx.body(r.body)
+    checked: list[PrAtom] = []  # (the tables are built from these: no follow-on errors)
     for p in prs:
-        ctx.attr(p.attr, p.attr_span)
-        ctx.value(p.attr, p.value, p.value_span)
-        ctx.body(p.body)
-        rr = random_rules.get(p.attr)
-        if rr is None:
-            raise KnowledgeError(
-                f"pr-atom for `{p.attr}`, which has no random selection rule",
-                span=p.span,
-                hint=f"add `random({p.attr}).`",
-            )
-        if p.label is not None and rr.label is not None and p.label != rr.label:
-            raise KnowledgeError(
-                f"pr-atom label `{p.label}` does not match the random selection rule"
-                f" `[{rr.label}] random({p.attr})`",
-                span=p.span,
-                notes=[Note("random selection rule", rr.span)],
-            )
+        with problems.each():
+            ctx.attr(p.attr, p.attr_span)
+            ctx.value(p.attr, p.value, p.value_span)
+            ctx.body(p.body)
+            rr = random_rules.get(p.attr)
+            if rr is None and p.base in failed_random:
+                continue
+            if rr is None:
+                raise KnowledgeError(
+                    f"pr-atom for `{p.attr}`, which has no random selection rule",
+                    span=p.span,
+                    hint=f"add `random({p.attr}).`",
+                )
+            if p.label is not None and rr.label is not None and p.label != rr.label:
+                raise KnowledgeError(
+                    f"pr-atom label `{p.label}` does not match the random selection rule"
+                    f" `[{rr.label}] random({p.attr})`",
+                    span=p.span,
+                    notes=[Note("random selection rule", rr.span)],
+                )
+            checked.append(p)
     for ru in rules:
-        if isinstance(ru.head, AttrAtom):
-            ctx.attr(ru.head.attr, ru.head.span)
-            ctx.value(ru.head.attr, ru.head.value, ru.head.value_span)
-        elif isinstance(ru.head, PredAtom):
-            ctx.pred(ru.head)
-        ctx.body(ru.body)
+        with problems.each():
+            if isinstance(ru.head, AttrAtom):
+                ctx.attr(ru.head.attr, ru.head.span)
+                ctx.value(ru.head.attr, ru.head.value, ru.head.value_span)
+            elif isinstance(ru.head, PredAtom):
+                ctx.pred(ru.head)
+            ctx.body(ru.body)
+    first_do: dict[str, Condition] = {}
     for c in conds:
-        ctx.attr(c.atom.attr, c.atom.span)
-        ctx.value(c.atom.attr, c.atom.value, c.atom.value_span)
+        with problems.each():
+            ctx.attr(c.atom.attr, c.atom.span)
+            ctx.value(c.atom.attr, c.atom.value, c.atom.value_span)
+            if c.kind == "do":
+                other = first_do.setdefault(c.atom.attr, c)
+                if other.atom.value != c.atom.value:
+                    raise KnowledgeError(
+                        f"contradictory interventions: do({other.atom}) and do({c.atom})",
+                        span=c.span,
+                        notes=[Note(f"do({other.atom})", other.span)],
+                        hint=f"`{c.atom.attr}` can be set to one value only",
+                    )
 
     plog_queries = []
     for q in queries:
-        pq = query_from_stmt(q)
-        for pair in (*pq.target, *pq.observed, *pq.observed_not, *pq.do):
-            sa, sv = pq.locate(pair)
-            ctx.attr(pair[0], sa, query=True)
-            ctx.value(pair[0], pair[1], sv, query=True)
-        plog_queries.append(pq)
+        with problems.each():
+            pq = query_from_stmt(q)
+            for pair in (*pq.target, *pq.observed, *pq.observed_not, *pq.do):
+                sa, sv = pq.locate(pair)
+                ctx.attr(pair[0], sa, query=True)
+                ctx.value(pair[0], pair[1], sv, query=True)
+            interventions(pq)
+            plog_queries.append(pq)
 
-    _check_acyclic(random_rules, prs, rules)
+    _check_acyclic(random_rules, checked, rules, problems)
     total = {a for a, r in random_rules.items() if not r.body}
-    tables = {
-        a: _table(a, [p for p in prs if p.attr == a], sorts, attributes, total)
-        for a in random_rules
-    }
+    tables = {}
+    for a in random_rules:
+        mine = [p for p in checked if p.attr == a]
+        table = _table(a, mine, sorts, attributes, total, problems)
+        if table is not None:
+            tables[a] = table
+    problems.stop()
     return PlogProgram(
         sorts=MappingProxyType(dict(sorts)),
         attributes=MappingProxyType(attributes),
@@ -380,6 +496,27 @@ def build_program(statements: Sequence[Statement], paths: Sequence[str]) -> Plog
         paths=tuple(paths),
         decl_spans=MappingProxyType(decl_spans),
     )
+
+
+def interventions(query: PlogQuery) -> dict[str, str]:
+    """A query's ``do(a=v)`` as a mapping; two values for one attribute are an error.
+
+    Raises
+    ------
+    ImpossibleObservation
+        ``do(a=v), do(a=w)`` with ``v != w``: no world has both (before, the
+        last one silently won).
+    """
+    out: dict[str, str] = {}
+    for attr, value in query.do:
+        if out.setdefault(attr, value) != value:
+            sa, _ = query.locate((attr, value))
+            raise ImpossibleObservation(
+                f"contradictory interventions: do({attr}={out[attr]}) and do({attr}={value})",
+                span=sa,
+                hint=f"`{attr}` can be set to one value only",
+            )
+    return out
 
 
 class _Checker:
@@ -516,7 +653,8 @@ def _path(
 
 
 def _check_acyclic(
-    random_rules: Mapping[str, RandomRule], prs: Sequence[PrAtom], rules: Sequence[Rule]
+    random_rules: Mapping[str, RandomRule], prs: Sequence[PrAtom], rules: Sequence[Rule],
+    problems: _Problems,
 ) -> None:
     """Refuse a dependency cycle through a random attribute's distribution.
 
@@ -526,17 +664,17 @@ def _check_acyclic(
     value and every probability 0.  Cycles among ordinary rules alone are
     fine (ProbLog evaluates recursion).
 
-    Raises
-    ------
-    KnowledgeError
-        At the first pr-atom or random selection rule on the cycle, with every
-        statement on it as a note.
+    Each cyclic component is one problem, added to ``problems``: a
+    :class:`KnowledgeError` at the first pr-atom or random selection rule on
+    the cycle, with every statement on it as a note.
     """
     edges = _dependency_edges(random_rules, prs, rules)
     comp = _components(edges)
+    reported: set[int] = set()
     for u, v, stmt, is_random in edges:
-        if not is_random or comp[u] != comp[v]:
+        if not is_random or comp[u] != comp[v] or comp[u] in reported:
             continue
+        reported.add(comp[u])
         members = {n for n, c in comp.items() if c == comp[u]}
         cycle = [(u, v, stmt, is_random), *_path(edges, v, u, members)] if u != v else [
             (u, v, stmt, is_random)
@@ -551,7 +689,7 @@ def _check_acyclic(
             if len(names) > 1
             else f"random attribute {shown} depends on itself through a cycle"
         )
-        raise KnowledgeError(
+        problems.add(KnowledgeError(
             message,
             span=stmt.span,
             details=[f"dependencies: {chain}"],
@@ -560,7 +698,7 @@ def _check_acyclic(
             ],
             hint="kbsdm translates P-log into ProbLog, which needs the dependencies "
             "among random attributes to be acyclic; condition only one of them on the other",
-        )
+        ))
 
 
 # ------------------------------------------------------------------- pr tables
@@ -588,8 +726,13 @@ def _table(
     sorts: Mapping[str, tuple[str, ...]],
     attributes: Mapping[str, str],
     total: set[str],
-) -> AttrTable:
-    """Enumerate the contexts of ``attr``'s pr-atoms and check each one."""
+    problems: _Problems,
+) -> AttrTable | None:
+    """Enumerate the contexts of ``attr``'s pr-atoms and check each one.
+
+    Every context is checked (a sum above 1 in two rows is two problems);
+    None when some context is refused.
+    """
     values = sorts[attributes[attr]]
     parents: list[ParentKey] = []
     for p in prs:
@@ -607,25 +750,33 @@ def _table(
                 dom.append(None)
             domains.append(dom)
     rows = []
+    ok = True
     for combo in itertools.product(*domains):
         row = dict(zip(parents, combo, strict=True))
         assigned: dict[str, PrAtom] = {}
+        overlap = False
         for p in prs:
             if all(holds(lit, row) for lit in p.body):
                 if p.value in assigned:
-                    _overlap(assigned[p.value], p, row)
+                    problems.add(_overlap(assigned[p.value], p, row))
+                    overlap = True
                 assigned[p.value] = p
+        if overlap:  # (its sum would count one value twice)
+            ok = False
+            continue
         s = sum((p.prob for p in assigned.values()), Fraction(0))
         rest = [v for v in values if v not in assigned]
         if s > 1 or (s < 1 and not rest):
-            _sum_not_one(attr, list(assigned.values()), row, s)
+            problems.add(_sum_not_one(attr, list(assigned.values()), row, s))
+            ok = False
+            continue
         probs = {v: assigned[v].prob for v in values if v in assigned}
         if rest:
             share = (1 - s) / len(rest)
             probs.update({v: share for v in rest})
         ordered = tuple((v, probs[v]) for v in values if probs[v] > 0)
         rows.append(Row(tuple(row.items()), ordered))
-    return AttrTable(attr, tuple(parents), tuple(rows))
+    return AttrTable(attr, tuple(parents), tuple(rows)) if ok else None
 
 
 def describe_context(row: Mapping[ParentKey, str | None], prs: Sequence[PrAtom]) -> str:
@@ -646,9 +797,10 @@ def describe_context(row: Mapping[ParentKey, str | None], prs: Sequence[PrAtom])
     return ", ".join(parts)
 
 
-def _overlap(first: PrAtom, second: PrAtom, row: Mapping[ParentKey, str | None]) -> None:
+def _overlap(first: PrAtom, second: PrAtom, row: Mapping[ParentKey, str | None]
+             ) -> KnowledgeError:
     ctx = describe_context(row, [first, second])
-    raise KnowledgeError(
+    return KnowledgeError(
         f"two pr-atoms for `{second.attr}={second.value}` can apply together",
         span=second.span,
         details=[f"both apply when {ctx}" if ctx else "both apply unconditionally"],
@@ -659,13 +811,13 @@ def _overlap(first: PrAtom, second: PrAtom, row: Mapping[ParentKey, str | None])
 
 def _sum_not_one(
     attr: str, prs: list[PrAtom], row: Mapping[ParentKey, str | None], s: Fraction
-) -> None:
-    """Refuse a context whose pr-atoms sum above 1, or below 1 with every value named."""
+) -> KnowledgeError:
+    """The error for a context whose pr-atoms sum above 1, or below 1 with every value named."""
     prs = sorted(prs, key=lambda p: (p.span.path, p.span.line, p.span.column))
     ctx = describe_context(row, prs)
     where = f" when {ctx}" if ctx else ""
     above = s > 1
-    raise KnowledgeError(
+    return KnowledgeError(
         f"probabilities of `{attr}` sum to {s} ({'above' if above else 'below'} 1){where}"
         + ("" if above else ", and every value has a pr-atom"),
         span=prs[-1].span,

@@ -427,6 +427,13 @@ class _Parser:
                 if hi.kind != "int":
                     raise self.error(f"expected an integer, found {_describe(hi)}")
                 self.advance()
+                if int(hi.text) < int(v.text):
+                    # (an empty sort crashed the pr-atom checks later, unlocated)
+                    raise KnowledgeError(
+                        f"the range `{v.text}..{hi.text}` in sort `{first.text}` is empty",
+                        span=self.full_span(v, hi),
+                        hint=f"a range runs upwards: `{hi.text}..{v.text}`",
+                    )
                 values += [str(k) for k in range(int(v.text), int(hi.text) + 1)]
             else:
                 values.append(v.text)

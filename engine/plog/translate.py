@@ -12,7 +12,8 @@ The encoding (``docs`` of :mod:`engine.plog`):
   would otherwise combine overlapping ADs by noisy-or).
 - constraints, program-level ``obs`` and attribute uniqueness become
   ``aux_violated``, which is always conditioned false; that is P-log's
-  renormalisation over the consistent possible worlds.
+  renormalisation over the consistent possible worlds.  ``a != v`` (in a body
+  or in ``obs``) is ``aux_ne_a(v)``: ``a`` has a value and it is not ``v``.
 - ``do(a=v)`` removes every rule that gives ``a`` a value (its random selection
   rule and any ``a = w :- ...`` rule: Pearl's surgery) and adds ``av_a(v).``
 - every attribute value is ``query``'d and declared ``evidence(..., none)`` so
@@ -165,8 +166,10 @@ def to_problog(
             constraints.append(f"{VIOLATED} :- {x}, {y}, X \\= Y.")
     for c in program.conditions:
         if c.kind == "obs":
-            a = atom_name(c.atom.attr, c.atom.value)
-            constraints.append(f"{VIOLATED} :- {a}." if c.atom.negated else f"{VIOLATED} :- \\+{a}.")
+            # obs(a != v): `a` has a value other than v (P-log's strong negation,
+            # as in rule bodies), so a world where `a` has no value violates it too
+            lit = em.lit(Literal(c.atom))
+            constraints.append(f"{VIOLATED} :- \\+{lit}.")
 
     # sort membership atoms such as `time(morning)` are facts, when used
     used = _referenced(program)

@@ -236,3 +236,69 @@ def test_a_random_attribute_of_many_values_is_warned_about(monkeypatch) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error", EngineWarning)
         small.compile()  # three values: no warning
+
+
+SPRINKLER = """\
+b = {t, f}.  sprinkler : b.  rain : b.  wet : b.
+[rr] random(rain).  [rr] pr(rain = t) = 2/10.
+[rs] random(sprinkler).  [rs] pr(sprinkler = t | rain = t) = 1/100.
+[rs] pr(sprinkler = t | rain = f) = 4/10.
+[rw] random(wet).
+[rw] pr(wet = t | sprinkler = t, rain = t) = 99/100.
+[rw] pr(wet = t | sprinkler = t, rain = f) = 9/10.
+[rw] pr(wet = t | sprinkler = f, rain = t) = 8/10.
+[rw] pr(wet = t | sprinkler = f, rain = f) = 0.
+"""
+
+
+def test_contradictory_interventions_are_an_error() -> None:
+    # (before: the last do won, silently: 0.16 one way round, 0.918 the other)
+    c = parse_plog(SPRINKLER).compile()
+    for text, first, second in [
+        ("P(wet=t | do(sprinkler=t), do(sprinkler=f))", "t", "f"),
+        ("?{wet=t} | do(sprinkler=f), do(sprinkler=t).", "f", "t"),
+    ]:
+        with pytest.raises(ImpossibleObservation) as info:
+            c.probability(parse_query(text))
+        assert info.value.message == (
+            f"contradictory interventions: do(sprinkler={first}) and do(sprinkler={second})"
+        )
+        assert info.value.span is not None and info.value.span.column == text.rindex("sprinkler") + 1
+        with pytest.raises(ImpossibleObservation, match="contradictory interventions"):
+            c.marginal_given("wet", parse_query(text))
+    # the same intervention twice is one; hand-derived: rain keeps its prior,
+    # P(wet=t | do(sprinkler=t)) = 2/10 * 99/100 + 8/10 * 9/10 = 0.918
+    q = parse_query("P(wet=t | do(sprinkler=t), do(sprinkler=t))")
+    assert c.probability(q) == pytest.approx(0.918, abs=1e-12)
+
+
+def test_observing_another_value_than_an_intervention_is_impossible_evidence() -> None:
+    # P-log: do(a=v) gives `a` the value v in every world, so observing a=w (w != v),
+    # or a != v, is evidence of probability zero: the error of impossible evidence,
+    # saying why.  Observing a=v itself is no information: hand-derived,
+    # P(wet=t | do(sprinkler=f)) = 2/10 * 8/10 = 0.16 either way.
+    c = parse_plog(SPRINKLER).compile()
+    for text, obs in [("P(wet=t | do(sprinkler=f), sprinkler=t)", "sprinkler=t"),
+                      ("P(wet=t | sprinkler!=f, do(sprinkler=f))", "sprinkler!=f")]:
+        with pytest.raises(ImpossibleObservation) as info:
+            c.probability(parse_query(text))
+        assert info.value.message.startswith("evidence has probability zero: ")
+        assert info.value.details == (
+            f"`sprinkler` is f in every world under do(sprinkler=f), so {obs} cannot be observed",
+        )
+    for text in ["P(wet=t | do(sprinkler=f), sprinkler=f)", "P(wet=t | do(sprinkler=f))"]:
+        assert c.probability(parse_query(text)) == pytest.approx(0.16, abs=1e-12)
+
+
+def test_contradictory_interventions_in_the_program_are_located() -> None:
+    with pytest.raises(KnowledgeError) as info:
+        parse_plog(SPRINKLER + "do(sprinkler = t).\ndo(sprinkler = f).\n", "p.plog")
+    assert info.value.first_line() == (
+        "p.plog:11:1-18: error: contradictory interventions: do(sprinkler=t) and do(sprinkler=f)"
+    )
+    assert [n.render() for n in info.value.notes] == ["p.plog:10:1-18: note: do(sprinkler=t)"]
+    with pytest.raises(ImpossibleObservation) as info2:
+        parse_plog(SPRINKLER + "?{wet=t} | do(sprinkler=t), do(sprinkler=f).\n", "p.plog")
+    assert info2.value.first_line() == (
+        "p.plog:10:32: error: contradictory interventions: do(sprinkler=t) and do(sprinkler=f)"
+    )

@@ -51,6 +51,7 @@ def test_original_style_program_parses() -> None:
 def test_decimal_integer_and_range_forms() -> None:
     p = parse_plog("n = {1..3, x}. a : n. random(a). pr(a=1) = 0.25. pr(a=x) = 0.")
     assert p.sorts["n"] == ("1", "2", "3", "x")
+    assert parse_plog("n = {4..4}. a : n. random(a).").sorts["n"] == ("4",)
     assert [x.prob for x in p.pr_atoms] == [Fraction(1, 4), Fraction(0)]
 
 
@@ -99,6 +100,9 @@ def test_parse_query_syntax_error() -> None:
         ("s = {a, b}. x : s. random(x). pr(x=a) = 2.", "x.plog:1:41: error: probability 2 is above 1"),
         ("s = {a, b}. x : s. random(x). pr(x=a) = 1/0.", "x.plog:1:41: error: probability has a zero denominator"),
         ("s = {a}. x : t.", "x.plog:1:14: error: unknown sort `t` in declaration of attribute `x`"),
+        # (an empty range crashed later: IndexError in the pr-atom checks)
+        ("s = {3..1}.\nx : s.\n[r] random(x).", "x.plog:1:6-10: error: the range `3..1` in sort `s` is empty"),
+        ("s = {a, 5..4}. x : s. random(x).", "x.plog:1:9-13: error: the range `5..4` in sort `s` is empty"),
         ("s = {a}. x : s. pr(x=a) = 1.", "x.plog:1:17-29: error: pr-atom for `x`, which has no random selection rule"),
         ("s = {a}. x : s. random(y).", "x.plog:1:24: error: unknown attribute `y`"),
         ("s = {a}. x : s. random(x). y = a.", "x.plog:1:28: error: unknown attribute `y`"),
