@@ -44,10 +44,6 @@ def run(args: argparse.Namespace) -> int:
     problems = check_kb(
         kb, params=params, prior_evidence=prior_evidence(kb, args.evidence, params)
     )
-    # an error that stands for several (the P-log checks find them all, and raise
-    # the first with the others attached) is listed as each of them
-    problems = [q for p in problems for q in (getattr(p, "all_errors", None) or [p])]
-    problems += _plog_problems(kb, {p.render() for p in problems})
     if args.json:
         print(_json.dumps({
             "kb": str(kb),
@@ -71,16 +67,3 @@ def run(args: argparse.Namespace) -> int:
             print(f"{kb}: ok")
     return 1 if problems else 0
 
-
-def _plog_problems(kb: object, known: set[str]) -> list:
-    """The problems of the KB's P-log files that ``check_kb`` did not report (it
-    reads them only for ``initial(plog)``; ``kbsdm query`` reads them always)."""
-    from engine.errors import EngineError
-    from engine.knowledge import load_kb
-    from engine.plog import check_plog
-
-    try:
-        files = load_kb(kb).plog_files  # type: ignore[arg-type]
-    except EngineError:  # (check_kb has reported it)
-        return []
-    return [p for p in check_plog(files) if p.render() not in known] if files else []

@@ -132,7 +132,9 @@ def check_kb(
     Unlike :func:`compile_kb`, which stops at the first error, this goes on
     through all actions and distributions and lists every problem; syntax
     errors are all listed too (grounding needs the files to parse, so then
-    nothing else is checked).
+    nothing else is checked).  The KB's P-log files are checked whether or
+    not its model reads them (``kbsdm query`` always does), each of their
+    problems listed (:func:`engine.plog.check_plog`).
     """
     from engine.compile.build import Problems, build_model
     from engine.compile.ground import ground_program
@@ -153,7 +155,14 @@ def check_kb(
         )
     except EngineError as exc:  # an error the builder cannot go on after
         problems.errors.append(exc)
-    return _merge_repeats(problems.errors)
+    # (an error standing for several, as the P-log checks raise them, is each of them)
+    found = [q for p in problems.errors for q in (getattr(p, "all_errors", None) or [p])]
+    if knowledge.plog_files:
+        from engine.plog import check_plog
+
+        known = {p.render() for p in found}
+        found += [p for p in check_plog(knowledge.plog_files) if p.render() not in known]
+    return _merge_repeats(found)
 
 
 def _merge_repeats(errors: list[EngineError]) -> list[EngineError]:

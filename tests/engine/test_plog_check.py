@@ -129,6 +129,10 @@ def test_kbsdm_check_lists_every_plog_problem(tmp_path: Path, capsys) -> None:
         "probabilities of `time` sum to 11/10 (above 1) when identity=student",
         "probabilities of `intention` sum to 11/10 (above 1) when identity=student",
     ]
+    # the Python API lists the same two (the CLI and check_kb agree)
+    from engine.compile import check_kb
+
+    assert [p.message for p in check_kb(kb)] == [p["message"] for p in report["problems"]]
 
 
 def test_each_dependency_cycle_is_one_problem_and_declarations_stop_the_checks() -> None:
