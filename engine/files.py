@@ -17,7 +17,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import IO
 
-__all__ = ["write_atomic_bytes", "write_atomic_text"]
+__all__ = ["refuse_hand_written", "write_atomic_bytes", "write_atomic_text"]
 
 
 def _mode_for(path: Path) -> int:
@@ -74,3 +74,26 @@ def write_atomic_text(path: str | os.PathLike[str], text: str) -> None:
     """:func:`write_atomic_bytes` of ``text`` as UTF-8."""
     data = text.encode("utf-8")
     write_atomic_bytes(path, lambda handle: handle.write(data))
+
+
+def refuse_hand_written(path: str | os.PathLike[str], header: str, hint: str = "move it away") -> None:
+    """Refuse to overwrite ``path`` when it exists without the generated ``header``
+    as its first line: a hand-written file is never replaced by a generated one.
+
+    Raises
+    ------
+    EngineError
+        Located at the file's first line; ``hint`` says what to do first.
+    """
+    from engine.errors import EngineError, SourceSpan
+
+    if not os.path.exists(path):
+        return
+    with open(path, encoding="utf-8", errors="replace") as handle:
+        first = handle.readline()
+    if first != header:
+        raise EngineError(
+            f"`{path}` is not a file kbsdm generated; refusing to overwrite it",
+            span=SourceSpan(str(path), 1),
+            hint=f"{hint}; generated files start with `{header.strip()}`",
+        )

@@ -37,7 +37,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from engine.errors import EngineError, SourceSpan, UnknownName, did_you_mean
+from engine.errors import EngineError, UnknownName, did_you_mean
+from engine.files import refuse_hand_written
 from engine.kb_edit import write_atomic
 
 if TYPE_CHECKING:
@@ -460,15 +461,7 @@ def write_learned(
     if not name.startswith("learned") or not name.endswith(".lp"):
         raise EngineError(f"generated file name `{name}` must be learned*.lp")
     path = folder / name
-    if path.exists():
-        with path.open(encoding="utf-8", errors="replace") as handle:
-            first = handle.readline()
-        if first != HEADER:
-            raise EngineError(
-                f"`{path}` is not a file kbsdm generated; refusing to overwrite it",
-                span=SourceSpan(str(path), 1),
-                hint=f"move it away; generated files start with `{HEADER.strip()}`",
-            )
+    refuse_hand_written(path, HEADER)
     if max_denominator is not None:
         confusion = {k: rescale(v, max_denominator) for k, v in confusion.items()}
         provenance = {

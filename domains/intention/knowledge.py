@@ -33,7 +33,8 @@ from pathlib import Path
 
 from filelock import FileLock
 
-from engine.errors import EngineError, SourceSpan
+from engine.errors import EngineError
+from engine.files import refuse_hand_written
 from engine.kb_edit import write_atomic
 from planners.intention_learning import INTENTIONS, ConfusionMatrix
 
@@ -199,18 +200,7 @@ def check_overwritable(kb_dir: str | Path) -> None:
     EngineError
         If ``<kb_dir>/learned.plog`` exists without the generated header.
     """
-    path = Path(kb_dir) / LEARNED_FILE
-    if not path.exists():
-        return
-    with path.open(encoding="utf-8", errors="replace") as handle:
-        first = handle.readline()
-    if first != HEADER:
-        raise EngineError(
-            f"`{path}` is not a file kbsdm generated; refusing to overwrite it",
-            span=SourceSpan(str(path), 1),
-            hint="move it away or delete it; generated files start with "
-            f"`{HEADER.strip()}`",
-        )
+    refuse_hand_written(Path(kb_dir) / LEARNED_FILE, HEADER, hint="move it away or delete it")
 
 
 def rates(confusion: ConfusionMatrix) -> dict[str, Fraction]:
