@@ -26,6 +26,7 @@ changes no number); ``--scale 0.05`` runs every part small for a look,
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import shlex
@@ -158,12 +159,28 @@ def _summary(part: Part, path: Path) -> list[str]:
 def run_experiment(args: argparse.Namespace) -> int:
     out = Path(args.out)
     data = Path(args.data) if args.data else None
-    runs = commands(_selected(args.only), seed=args.seed, out=out, data=data, scale=args.scale,
-                    jobs=args.jobs, cluster=args.cluster)
+    parts = _selected(args.only)
     if args.dry_run:
-        for _, argv in runs:
+        for _, argv in commands(parts, seed=args.seed, out=out, data=data, scale=args.scale,
+                                jobs=args.jobs, cluster=args.cluster):
             print(shlex.join(["kbsdm", *argv]))
         return 0
+    with contextlib.ExitStack() as stack:
+        cluster = args.cluster
+        if cluster == "local" and any(p.jobs for p in parts):
+            # one Ray instance for every part, joined by its address (each part
+            # started and stopped one of its own)
+            from planners.solvers.parallel import shared_local_cluster
+
+            cluster = stack.enter_context(shared_local_cluster())
+            print(f"a local Ray instance at {cluster} for the runs' workers", file=sys.stderr)
+        runs = commands(parts, seed=args.seed, out=out, data=data, scale=args.scale,
+                        jobs=args.jobs, cluster=cluster)
+        return _run_all(runs, out, args)
+
+
+def _run_all(runs: list[tuple[Part, list[str]]], out: Path, args: argparse.Namespace) -> int:
+    """Run each part's command in a process of its own; write the summary as they end."""
     out.mkdir(parents=True, exist_ok=True)
     summary = [f"# kbsdm experiment all (seed {args.seed}, scale {args.scale:g})", ""]
     failed = []

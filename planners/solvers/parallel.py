@@ -36,7 +36,7 @@ from engine.model import POMDP
 from planners.solvers.base import SolveResult
 
 __all__ = ["Solved", "WorkerPool", "available_cores", "cluster_cpus", "imap_solve", "resolve_jobs",
-           "solve_many", "use_cluster", "worker_pool"]
+           "shared_local_cluster", "solve_many", "use_cluster", "worker_pool"]
 
 
 class Solved(NamedTuple):
@@ -304,6 +304,27 @@ def use_cluster(address: str | None) -> Iterator[str]:
         yield form
     finally:
         _CLUSTER = ""
+        ray.shutdown()
+
+
+@contextmanager
+def shared_local_cluster() -> Iterator[str]:
+    """A Ray instance on this machine for other processes to join; yields its HOST:PORT.
+
+    ``kbsdm experiment all --cluster local`` runs each part in a process of its
+    own; each would start (and stop) a Ray instance of its own with
+    ``use_cluster("local")``.  This one lives for the whole block instead, and
+    the parts join it by its address (one CPU per core, as ``local`` gives).
+    """
+    ray = _import_ray()
+    if ray.is_initialized():
+        raise SolverError("Ray is already connected in this process",
+                          hint="call ray.shutdown() first")
+    ray.init(address="local", num_cpus=available_cores(), include_dashboard=False,
+             log_to_driver=False, configure_logging=False)
+    try:
+        yield str(ray.get_runtime_context().gcs_address)
+    finally:
         ray.shutdown()
 
 

@@ -139,3 +139,39 @@ def test_a_run_writes_records_and_a_summary_and_reports_a_failure(tmp_path, monk
     assert "## search" in summary and "sarp" in summary
     assert "## broken" in summary and "failed with exit status" in summary
     assert any((out / "policies" / "search").iterdir())  # the solved policy, cached
+
+
+def test_cluster_local_starts_one_instance_for_all_parts(tmp_path, monkeypatch) -> None:
+    # each part ran `use_cluster("local")` in its own process: one Ray instance per part
+    import contextlib
+
+    import planners.solvers.parallel as parallel
+
+    started = []
+
+    @contextlib.contextmanager
+    def fake_cluster():
+        started.append(True)
+        yield "10.0.0.1:6379"
+
+    calls = []
+
+    def fake_call(argv, **kwargs):
+        calls.append(argv)
+        return 1  # (a failed part: no records to summarise)
+
+    monkeypatch.setattr(parallel, "shared_local_cluster", fake_cluster)
+    monkeypatch.setattr(experiment_all.subprocess, "call", fake_call)
+    argv = ["experiment", "all", "--only", "objects-thomason16,search,dialog-online",
+            "--jobs", "2", "--cluster", "local", "--out", str(tmp_path), "--scale", "0.01"]
+    assert main(argv) == 1
+    assert started == [True] and len(calls) == 3
+    for call in calls:
+        if "--jobs" in call:
+            assert call[call.index("--cluster") + 1] == "10.0.0.1:6379"
+        else:  # (dialog-online takes no workers)
+            assert "--cluster" not in call
+    # --dry-run starts nothing and shows the command as given
+    started.clear()
+    assert main([*argv, "--dry-run"]) == 0
+    assert started == []

@@ -206,3 +206,23 @@ def test_without_ray_the_error_says_what_to_install(monkeypatch) -> None:
 def test_no_address_is_a_plain_block(models) -> None:
     with use_cluster(None) as address:
         assert address == "" and resolve_jobs("auto") == available_cores()
+
+
+def test_a_shared_local_instance_is_joined_by_other_processes() -> None:
+    # `experiment all --cluster local`: one instance for all parts, which join it by address
+    from planners.solvers.parallel import shared_local_cluster
+
+    child = (
+        "import sys\n"
+        "from planners.solvers.parallel import cluster_cpus, use_cluster\n"
+        "with use_cluster(sys.argv[1]) as a:\n"
+        "    print(a, cluster_cpus())\n"
+    )
+    with shared_local_cluster() as address:
+        host, _, port = address.rpartition(":")
+        assert host and int(port) > 0
+        for _ in range(2):  # two parts, one after the other, the same instance
+            done = subprocess.run([sys.executable, "-c", child, address], cwd=ROOT,
+                                  capture_output=True, text=True, timeout=180, check=False)
+            assert done.returncode == 0, done.stderr
+            assert done.stdout.split() == [address, str(available_cores())]
