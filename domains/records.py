@@ -69,23 +69,34 @@ def bootstrap_metric(
     *,
     resamples: int = 1000,
     level: float = 0.95,
+    value: float | None = None,
 ) -> Metric:
     """A statistic of the whole trial set with its percentile-bootstrap interval.
 
     ``rng`` should be a generator of its own (e.g. spawned from the
     experiment's seed) so that the interval does not shift the trials' draws.
+    A resample where the statistic is undefined (NaN: the F1 of a resample
+    without a positive trial) is left out of the interval, not counted as a
+    value: scored 0 it put [0, 1] around the F1 of an agent right on every
+    trial.  ``value``: the point value, when the caller's convention for an
+    undefined statistic of the whole set differs (precision 0 with no
+    positive report); default ``statistic(trials)``.  With no defined
+    resample the interval is NaN (``null`` in JSON; tables say so).
     """
     if not trials:
         raise ValueError("bootstrap_metric: no trials to summarise")
     n = len(trials)
-    value = float(statistic(trials))
+    point = float(statistic(trials)) if value is None else float(value)
     boots = np.array(
         [statistic([trials[i] for i in rng.integers(n, size=n)]) for _ in range(resamples)],
         dtype=np.float64,
     )
+    boots = boots[~np.isnan(boots)]
+    if boots.size == 0:
+        return {"mean": point, "ci_low": float("nan"), "ci_high": float("nan"), "n": n}
     tail = (1.0 - level) / 2.0 * 100.0
     lo, hi = np.percentile(boots, [tail, 100.0 - tail])
-    return {"mean": value, "ci_low": float(lo), "ci_high": float(hi), "n": n}
+    return {"mean": point, "ci_low": float(lo), "ci_high": float(hi), "n": n}
 
 
 def record(
@@ -123,6 +134,8 @@ def format_interval(metric: Mapping[str, Any], digits: int = 3) -> str:
     mean = f"{metric['mean']:.{digits}f}"
     if metric.get("n") == 1:
         return f"{mean} (n=1)"
+    if not (np.isfinite(metric["ci_low"]) and np.isfinite(metric["ci_high"])):
+        return f"{mean} (no interval)"
     return f"{mean} [{metric['ci_low']:.{digits}f}, {metric['ci_high']:.{digits}f}]"
 
 
@@ -153,7 +166,8 @@ def format_table(
                 cells.append("-")
                 continue
             below, above = m["mean"] - m["ci_low"], m["ci_high"] - m["mean"]
-            if m.get("n") != 1 and f"{below:.{digits}f}" == f"{above:.{digits}f}":
+            if (m.get("n") != 1 and np.isfinite(below) and np.isfinite(above)
+                    and f"{below:.{digits}f}" == f"{above:.{digits}f}"):
                 cells.append(f"{m['mean']:.{digits}f} ± {above:.{digits}f}")
             else:  # (a bootstrap or a clipped interval: its two ends, not a misleading ±)
                 cells.append(format_interval(m, digits))

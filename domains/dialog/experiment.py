@@ -249,9 +249,12 @@ def _outcome(t: Trial) -> tuple[int, int, int, int]:
     )
 
 
-def _f1(outcomes: Sequence[tuple[int, int, int, int]]) -> float:
+def _f1(outcomes: Sequence[tuple[int, int, int, int]], undefined: float = 1.0) -> float:
+    """The augmentation F1; ``undefined`` (1: nothing to learn, nothing learned)
+    when no trial needed or made an augmentation (the bootstrap leaves such
+    resamples out, as the intention experiments do)."""
     tp, fp, fn, _ = np.sum(np.asarray(outcomes), axis=0)
-    return float(2 * tp / (2 * tp + fp + fn)) if tp + fp + fn else 1.0
+    return float(2 * tp / (2 * tp + fp + fn)) if tp + fp + fn else undefined
 
 
 def _accuracy(outcomes: Sequence[tuple[int, int, int, int]]) -> float:
@@ -304,7 +307,8 @@ def summarise(
         for k, v in _per_trial(trials).items()
     }
     outcomes = [_outcome(t) for t in trials]
-    out["f1"] = bootstrap_metric(_f1, outcomes, rng, resamples=resamples)
+    out["f1"] = bootstrap_metric(lambda o: _f1(o, float("nan")), outcomes, rng,
+                                 resamples=resamples, value=_f1(outcomes))
     out["accuracy"] = bootstrap_metric(_accuracy, outcomes, rng, resamples=resamples)
     if batches >= 2:
         if batches > len(trials):

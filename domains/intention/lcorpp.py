@@ -312,11 +312,19 @@ def play(
     return out
 
 
-def _prf(truth: NDArray[np.bool_], report: NDArray[np.bool_]) -> tuple[float, float, float]:
+def _prf(
+    truth: NDArray[np.bool_], report: NDArray[np.bool_], undefined: float = 0.0
+) -> tuple[float, float, float]:
+    """Precision, recall and F1; ``undefined`` where a ratio has nothing to count
+    (no positive report; no positive trial; F1 with neither a hit, a miss nor a
+    false alarm).  The reported values use 0 there; the bootstrap leaves such
+    resamples out (NaN) instead of counting them as 0."""
     tp = float((truth & report).sum())
-    precision = tp / report.sum() if report.any() else 0.0
-    recall = tp / truth.sum() if truth.any() else 0.0
-    f1 = 2 * precision * recall / (precision + recall) if precision + recall > 0 else 0.0
+    fp = float((~truth & report).sum())
+    fn = float((truth & ~report).sum())
+    precision = tp / (tp + fp) if tp + fp else undefined
+    recall = tp / (tp + fn) if tp + fn else undefined
+    f1 = 2 * tp / (2 * tp + fp + fn) if tp + fp + fn else undefined
     return precision, recall, f1
 
 
@@ -336,13 +344,15 @@ def summarize(
     idx = list(range(len(t)))
 
     def stat(k: int) -> Callable[[Sequence[int]], float]:
-        return lambda sel: _prf(t[np.asarray(sel)], r[np.asarray(sel)])[k]
+        return lambda sel: _prf(t[np.asarray(sel)], r[np.asarray(sel)], float("nan"))[k]
 
     seeds = rng.spawn(3)
+    point = _prf(t, r)
     return {
-        "f1": bootstrap_metric(stat(2), idx, seeds[0], resamples=resamples),
-        "precision": bootstrap_metric(stat(0), idx, seeds[1], resamples=resamples),
-        "recall": bootstrap_metric(stat(1), idx, seeds[2], resamples=resamples),
+        "f1": bootstrap_metric(stat(2), idx, seeds[0], resamples=resamples, value=point[2]),
+        "precision": bootstrap_metric(stat(0), idx, seeds[1], resamples=resamples,
+                                      value=point[0]),
+        "recall": bootstrap_metric(stat(1), idx, seeds[2], resamples=resamples, value=point[1]),
         "cost": mean_metric(costs),
         "accuracy": mean_metric((t == r).astype(float), bounds=SHARE),
     }

@@ -106,3 +106,30 @@ def test_written_records_are_strict_json() -> None:
     line = out.getvalue()
     back = json.loads(line, parse_constant=lambda c: pytest.fail(f"non-JSON constant {c}"))
     assert back["metrics"]["cost"] == {"mean": 1.0, "ci_low": None, "ci_high": None, "n": 1}
+
+
+def test_undefined_resamples_are_left_out_of_a_bootstrap_interval() -> None:
+    # the F1 of an agent right on every trial: a resample without a positive trial has
+    # no F1 (it was scored 0, which put [0, 1] around a perfect 1.0)
+    from domains.intention.lcorpp import summarize
+
+    truths = ["interested"] + ["not_interested"] * 9
+    m = summarize(truths, truths, [0.0] * 10, np.random.default_rng(0), resamples=400)
+    for name in ("f1", "precision", "recall"):
+        assert (m[name]["mean"], m[name]["ci_low"], m[name]["ci_high"]) == (1.0, 1.0, 1.0)
+    # the point values keep their convention (0 with no positive report)
+    never = summarize(truths, ["not_interested"] * 10, [0.0] * 10, np.random.default_rng(0))
+    assert never["precision"]["mean"] == 0.0 and never["f1"]["mean"] == 0.0
+    # no defined resample at all: no interval, and the table says so
+    none = bootstrap_metric(lambda xs: float("nan"), [1, 2, 3], np.random.default_rng(0),
+                            resamples=20, value=0.5)
+    assert none["mean"] == 0.5 and np.isnan(none["ci_low"]) and np.isnan(none["ci_high"])
+    assert format_interval(none) == "0.500 (no interval)"
+    assert format_table([record("x", "p", {}, {"f1": none}, 0)], ["f1"])[2].split() == [
+        "p", "0.500", "(no", "interval)"]
+
+
+def test_dialog_f1_leaves_out_resamples_with_nothing_to_learn() -> None:
+    from domains.dialog.experiment import _f1
+
+    assert _f1([(0, 0, 0, 1)]) == 1.0 and np.isnan(_f1([(0, 0, 0, 1)], float("nan")))
