@@ -24,6 +24,8 @@ from engine.commands._json import dumps as strict_json
 from planners.simulate import confidence_interval
 
 __all__ = [
+    "NON_NEGATIVE",
+    "SHARE",
     "bootstrap_metric",
     "format_interval",
     "format_table",
@@ -39,6 +41,8 @@ Metric = dict[str, float | int]
 
 #: The range of a share of trials (success, accuracy): ``mean_metric(..., bounds=SHARE)``.
 SHARE = (0.0, 1.0)
+#: The range of a cost or a count (action cost, turns): at least 0.
+NON_NEGATIVE = (0.0, float("inf"))
 
 
 def mean_metric(values: Sequence[float] | np.ndarray, level: float = 0.95,

@@ -62,7 +62,7 @@ import networkx as nx
 import numpy as np
 
 from domains import SOLVE_CLOCK
-from domains.records import SHARE, mean_metric, record
+from domains.records import NON_NEGATIVE, SHARE, mean_metric, record
 from domains.search import KB_DIR, kb_settings
 from domains.search.corpp import (
     commonsense_rules,
@@ -862,7 +862,7 @@ def records(
     out = []
     for (agent, room, k), res in grouped.items():
         metrics = {
-            "cost": mean_metric([r.cost for r in res]),
+            "cost": mean_metric([r.cost for r in res], bounds=NON_NEGATIVE),
             "success": mean_metric([float(r.success) for r in res], bounds=SHARE),
         }
         out.append(

@@ -33,7 +33,13 @@ from engine.errors import (
 from engine.model import ATOL, POMDP
 from engine.spaces import Factor, Space
 
-__all__ = ["Problems", "build_model"]
+__all__ = ["MAX_STATES", "Problems", "build_model"]
+
+#: The most states a compiled model may have: its transition tables, the state
+#: table and every belief are explicit arrays (390,626 states, the search KB
+#: with six extra objects, compile in 5 s and 0.5 GB; ten times that would not
+#: fit a solver's beliefs in memory).
+MAX_STATES = 1_000_000
 
 Sym = clingo.Symbol
 
@@ -349,7 +355,21 @@ class _Builder:
         }
         self.value_index = {f: {v: k for k, v in enumerate(vs)} for f, vs in self.value_syms.items()}
         sizes = [len(self.value_syms[f]) for f in factors]
-        n_prod = int(np.prod(sizes)) if factors else 0
+        n_prod = math.prod(sizes) if factors else 0
+        if n_prod > MAX_STATES:  # (numpy could not even allocate the table past ~1e18)
+            self.problems.add(
+                ModelError(
+                    f"the factors give {n_prod:,} states, more than a compiled model holds "
+                    f"({MAX_STATES:,}: its tables and beliefs are explicit arrays)",
+                    details=[", ".join(f"{f}: {n}" for f, n in list(zip(factors, sizes))[:8])
+                             + (f", and {len(factors) - 8} more factors" if len(factors) > 8
+                                else "")],
+                    span=self.p.declared_at("factor", factors[sizes.index(max(sizes))]),
+                    hint="fewer factors or values; a larger domain needs a generative "
+                    "simulator (POMCP) rather than a compiled model",
+                )
+            )
+            return False
         if factors:
             table = np.indices(sizes).reshape(len(sizes), -1).T.astype(np.int64)
         else:

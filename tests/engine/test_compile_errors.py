@@ -326,3 +326,19 @@ def test_prior_evidence_for_a_kb_without_a_plog_prior_is_refused() -> None:
         compile_kb("kb/tiger", prior_evidence={"bogus": "x"})
     [problem] = check_kb("kb/tiger", prior_evidence={"time": "morning"})
     assert "has no `initial(plog).`" in problem.first_line()
+
+
+def test_a_state_space_past_the_limit_is_refused_before_its_table(tmp_path: Path) -> None:
+    # 40 extra factors of 5 values (`kbsdm experiment search --extra-objects 40`) ended in
+    # numpy's "array is too big" traceback; 8 of them took gigabytes before any answer
+    from engine.compile.build import MAX_STATES
+
+    names = "; ".join(f"x{i}" for i in range(1, 41))
+    kb = _tiger_with(tmp_path, extra=f"factor({names}).\nvalue(({names}), (a; b; c; d; e)).\n")
+    with pytest.raises(ModelError) as info:
+        compile_kb(kb)
+    n = 2 * 5**40  # tiger's two doors times 5**40
+    assert info.value.message.startswith(f"the factors give {n:,} states, more than")
+    assert f"({MAX_STATES:,}:" in info.value.message
+    assert info.value.details[0].endswith(", and 33 more factors")
+    assert info.value.span is not None and info.value.span.path == f"{kb}/model.lp"

@@ -391,3 +391,15 @@ def test_a_policy_folder_keys_policies_by_the_solve_settings(tmp_path) -> None:
     assert len(names) == 3 and all(n.startswith("search-sarsop-work-") for n in names)
     assert cache_name(m.digest(), solver="sarsop", clock="work", timeout=1.0, seed=0,
                       prefix="search-") in names  # the same settings, the same name
+
+
+def test_cost_interval_stays_at_or_above_zero() -> None:
+    # costs are moves (>= 0); 0, 0, 0, 100, 160 gave `52.0 [-1.7, 105.7]`-like intervals
+    outcomes = {("uniform", "kitchen", 0): [E.Outcome(c, True, 1) for c in (0, 0, 0, 100, 160)]}
+    [rec, _] = E.records(outcomes, 0)
+    cost = rec["metrics"]["cost"]
+    assert cost["ci_low"] == 0.0 and cost["mean"] == pytest.approx(52.0)
+    # (the unclipped Student-t interval reaches below 0: the clip is what is tested)
+    from domains.records import mean_metric
+
+    assert mean_metric([0, 0, 0, 100, 160])["ci_low"] < 0
