@@ -324,9 +324,10 @@ class PolicyCache:
     ----------
     solver, timeout, gap, seed, clock
         Passed to :func:`planners.solvers.solve`; ``clock="work"`` (what the
-        experiments use, :data:`domains.SOLVE_CLOCK`) makes a solve cut by
-        ``timeout`` deterministic, the wall clock (default) suits a person
-        waiting for the interactive agent.
+        experiments and ``kbsdm dialog`` use, :data:`domains.SOLVE_CLOCK`)
+        makes a solve cut by ``timeout`` deterministic (same seed, same
+        policy, same dialog); the wall clock (default) bounds the seconds
+        waited instead.
     folder
         Optional folder for policy files shared between runs, named by
         :func:`planners.policy_files.cache_name` (the model's digest and the

@@ -8,11 +8,19 @@ read count as noise, as in the dissertation; Ctrl-D ends the dialog.
 
 The dialog POMDP and its knowledge-track twin are compiled from ``KB``
 (default: the shipped ``dialog`` KB).  ``--planner sarsop`` (the default)
-solves each KB version offline once, before its first question
-(``--policy-dir`` keeps those policies between runs); ``--planner
+solves each KB version offline once, before its first question, on the
+deterministic work clock (``--timeout`` work seconds, about CPU seconds of the
+development machine), so the same ``--seed`` gives the same dialog to the same
+answers (``--policy-dir`` keeps those policies between runs); ``--planner
 lookahead`` plans online from the current belief by expectimax over the next
 questions (``--depth``; for KBs too large to solve), ``--planner pomcp`` by
 Monte Carlo tree search.
+
+A ``KB/learned.lp`` that kbsdm's entity editor did not write (a hand-written
+list) is refused before the first question: the dialog could not write the
+names it learns there.  A name question gets the reason for each name it
+cannot use; after three answers without a usable name the robot gives up
+learning and ends the dialog.
 """
 
 from __future__ import annotations
@@ -64,13 +72,17 @@ def register(subparsers: Any) -> None:
         "--timeout",
         type=positive_float,
         default=10.0,
-        help="SARSOP time per KB version, seconds (default 10)",
+        metavar="S",
+        help="SARSOP budget per KB version: S seconds of the deterministic work "
+        "clock, about S CPU seconds of the development machine (default 10; the "
+        "same --seed gives the same policy, whatever the load)",
     )
     p.add_argument(
         "--seed",
         type=seed,
         default=0,
-        help="seed of the solver and of the noise for unreadable answers",
+        help="seed of the solver and of the noise for unreadable answers: the same "
+        "seed and the same answers give the same dialog with every planner (default 0)",
     )
     p.add_argument(
         "--max-turns",
@@ -92,6 +104,7 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
+    from domains import SOLVE_CLOCK
     from domains.dialog.agent import run_dialog
     from engine.errors import EngineError
     from engine.knowledge import resolve_kb
@@ -114,12 +127,14 @@ def run(args: argparse.Namespace) -> int:
         print(f"warning: {root} is read-only: a dialog that learns a new name will stop "
               "there with an error (copy the KB to a writable folder to let it learn)",
               file=sys.stderr, flush=True)
+    _check_learned_file(root)
     settings = ManagerSettings.from_kb(root)
     if args.max_turns is not None:
         settings = dataclasses.replace(settings, max_turns=args.max_turns)
     if args.planner == "sarsop":
+        # the work clock, as the experiments: the same seed gives the same policy
         policy: Any = PolicyCache(
-            timeout=args.timeout, seed=args.seed, folder=args.policy_dir
+            timeout=args.timeout, seed=args.seed, folder=args.policy_dir, clock=SOLVE_CLOCK
         )
     elif args.planner == "lookahead":
         policy = LookaheadPolicy(args.depth)
@@ -159,3 +174,28 @@ def run(args: argparse.Namespace) -> int:
         print(f"learned {sort}({name}) -> {root / 'learned.lp'}", flush=True)
     sys.stdout.flush()
     return 0
+
+
+def _check_learned_file(root: Any) -> None:
+    """Refuse, before the first question, a ``learned.lp`` the dialog could not
+    write its names to (a file kbsdm's entity editor did not write).
+
+    The entity editor reads the file the same way when the dialog learns a
+    name; found only then, the error ended a dialog the person had answered
+    to the end, without its report.
+    """
+    from engine.errors import EngineError
+    from engine.kb_edit import _read_generated
+    from engine.knowledge import GENERATED_FILE
+
+    try:
+        _read_generated(root / GENERATED_FILE)
+    except EngineError as exc:
+        raise EngineError(
+            exc.message,
+            span=exc.span,
+            details=[*exc.details,
+                     "the dialog writes each name it learns to this file"],
+            hint=f"move that file's knowledge to another .lp file of {root} (the dialog "
+            "then starts a learned.lp of its own), or talk with a copy of the KB without it",
+        ) from None

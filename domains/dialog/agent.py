@@ -32,13 +32,17 @@ REWORD = "Sorry, I am not sure I understood. Could you tell me the whole request
 class DialogOutcome:
     """How a dialog ended.
 
-    ``report`` is the final ``report(T,I,R)`` label (None when the user left),
-    ``learned`` the ``(sort, name)`` entities added to the KB.
+    ``report`` is the final ``report(T,I,R)`` label (None when the user left
+    or no name was given), ``learned`` the ``(sort, name)`` entities added to
+    the KB, ``unnamed`` the sort whose name the robot asked for
+    :data:`NAME_TRIES` times without getting a usable one (it then ends the
+    dialog).
     """
 
     report: str | None
     turns: int
     learned: list[tuple[str, str]] = field(default_factory=list)
+    unnamed: str | None = None
 
 
 def _args(action: str) -> list[str]:
@@ -96,6 +100,55 @@ def _confirmed(listen: Callable[[str], str | None], prompt: str, lexicon: Lexico
     return False
 
 
+#: Answers to the name question before the robot gives up learning the name
+#: (as a yes/no question is asked at most three times, :func:`_confirmed`).
+NAME_TRIES = 3
+GIVE_UP = ("Sorry, I could not get the {sort}'s name, so I cannot do this request now; "
+           "please ask me again with a name I can use.")
+
+
+class _Left(Exception):
+    """The person left (EOF) during the name question."""
+
+
+def _ask_name(listen: Listen, say: Say, sort: str, lexicon: Lexicon,
+              manager: DualTrackManager, tries: int = NAME_TRIES) -> str | None:
+    """Ask for the name of the unknown ``sort``: the name (new names confirmed
+    first), or None after ``tries`` answers without a usable one; raises
+    :class:`_Left` when the person leaves.
+
+    Each answer that gives no usable name is answered with the reason (the
+    word is another entity, a polar answer or a filler; not a valid constant;
+    the person said it was misheard) before the question is asked again.
+    """
+    prompt = _name_question(sort)
+    again = f"What is the {sort}'s name (one word)?"
+    for _ in range(tries):
+        text = listen(prompt)
+        if text is None:
+            raise _Left
+        prompt = again
+        name = lexicon.name(text, sort)
+        if name is None:
+            say(f"Sorry, {lexicon.not_a_name(text, sort)}.")
+            continue
+        if name in manager.values(sort):
+            return name  # known already: nothing to write, nothing to confirm
+        try:
+            validate_name(name)
+        except EngineError as exc:
+            say(f"Sorry, I cannot use {name} as a name: {exc.message}.")
+            continue
+        # a new name goes into the knowledge base for good: heard right?
+        sure = _confirmed(listen, f"So the {sort}'s name is {name}? (yes/no)", lexicon)
+        if sure is None:
+            raise _Left
+        if sure:
+            return name
+        say(f"Sorry, I misheard the {sort}'s name.")
+    return None
+
+
 def run_dialog(
     manager: DualTrackManager,
     listen: Listen,
@@ -105,7 +158,9 @@ def run_dialog(
     """Talk until the manager reports (or the user leaves).
 
     Never raises on what the user types: unreadable answers become random
-    observations (the language model's noise), unusable names are asked again.
+    observations (the language model's noise), unusable names are asked
+    again with the reason, up to :data:`NAME_TRIES` answers; then the robot
+    says it cannot learn the name and the dialog ends without a report.
     """
     greeted = False
     while True:
@@ -121,34 +176,19 @@ def run_dialog(
             manager.observe_request(heard)
         elif decision.kind == "augment":
             assert decision.sort is not None
-            prompt = _name_question(decision.sort)
-            while True:
-                text = listen(prompt)
-                if text is None:
-                    return DialogOutcome(None, manager.turn, list(manager.learned))
-                name = lexicon.name(text, decision.sort)
-                prompt = f"Sorry, what is the {decision.sort}'s name (one word)?"
-                if name is None:
-                    continue
-                new = name not in manager.values(decision.sort)
-                if new:
-                    try:
-                        validate_name(name)  # (the name itself: asked again, with the reason)
-                    except EngineError as exc:
-                        say(f"Sorry, I cannot use {name} as a name: {exc.message}.")
-                        continue
-                    # a new name goes into the knowledge base for good: heard right?
-                    sure = _confirmed(listen, f"So the {decision.sort}'s name is {name}? (yes/no)",
-                                      lexicon)
-                    if sure is None:
-                        return DialogOutcome(None, manager.turn, list(manager.learned))
-                    if not sure:
-                        continue
-                # (an error writing the KB, e.g. a learned.lp kbsdm did not write,
-                # ends the dialog with it: asking again could never succeed)
-                added = manager.augment(decision.sort, name)
-                say(f"Thanks, I will remember {name}." if added else f"I see, {name}.")
-                break
+            try:
+                name = _ask_name(listen, say, decision.sort, lexicon, manager)
+            except _Left:
+                return DialogOutcome(None, manager.turn, list(manager.learned))
+            if name is None:  # no usable name after NAME_TRIES answers: give up
+                say(GIVE_UP.format(sort=decision.sort))
+                return DialogOutcome(None, manager.turn, list(manager.learned),
+                                     unnamed=decision.sort)
+            # (an error writing the KB, e.g. a learned.lp kbsdm did not write,
+            # ends the dialog with it: asking again could never succeed;
+            # `kbsdm dialog` refuses such a KB before the first question)
+            added = manager.augment(decision.sort, name)
+            say(f"Thanks, I will remember {name}." if added else f"I see, {name}.")
         else:
             action = decision.action
             assert action is not None

@@ -169,6 +169,37 @@ class Lexicon:
         unknown = self.unknown(words)
         return unknown[-1] if unknown else None
 
+    def not_a_name(self, utterance: str, sort: str) -> str:
+        """Why :meth:`name` finds no name of ``sort`` in the utterance (it gave None).
+
+        One reason per word, in order: the word names another entity (``coffee
+        is already an item``), is a polar answer (``yes is not a name: a word
+        the robot reads as the answer yes``) or a filler the robot reads past;
+        or no word was heard at all.
+        """
+        words = list(dict.fromkeys(tokens(utterance)))
+        if not words:
+            return "I heard no name (one word, starting with a letter)"
+        reasons = []
+        for w in words:
+            meanings = sorted(self.meanings.get(w, ()))
+            if any(s == "polar" for s, _ in meanings):
+                (answer, *_) = [e for s, e in meanings if s == "polar"]
+                reasons.append(f"{w} is not a name: a word the robot reads as the answer {answer}")
+            elif meanings:
+                named = [(s, e) for s, e in meanings if s != "polar"]
+                parts = [
+                    f"{_article(s)} {s}" if e == w else f"a word for the {s} {e}"
+                    for s, e in named
+                ]
+                verb = "already " if all(e == w for _, e in named) else ""
+                reasons.append(f"{w} is {verb}{' and '.join(parts)}")
+            elif w in self.fillers:
+                reasons.append(f"{w} is not a name: a filler word the robot reads past")
+        if not reasons:  # (name() would have found one: not reached)
+            return f"I did not hear the {sort}'s name"
+        return "; ".join(reasons)
+
     @staticmethod
     def _value(
         slots: dict[str, str],
@@ -179,6 +210,10 @@ class Lexicon:
         if slots.get(factor) in values:
             return slots[factor], ()
         return str(values[int(rng.integers(len(values)))]), (factor,)
+
+
+def _article(noun: str) -> str:
+    return "an" if noun[:1] in "aeiou" else "a"
 
 
 def _split(action: str) -> tuple[str, tuple[str, ...]]:

@@ -285,3 +285,76 @@ def test_piped_dialog_reads_on_past_bytes_that_are_not_utf8(kb: Path) -> None:
     out = done.stdout.decode()
     # the greeting, then one question per line read (five turns in all)
     assert out.count("Robot: ") - out.count("Robot: Goodbye") >= 5, out
+
+
+def test_a_name_that_cannot_be_used_gets_its_reason_and_three_tries(kb: Path) -> None:
+    # (before: "coffee", "the" and "yes" were asked again with no reason, and the
+    # name question repeated until the person left)
+    scripted_policy.count = 0
+    person = Scripted(["coffee", "the", "yes", "nate"], ["yes"])
+    said: list[str] = []
+    manager = DualTrackManager(kb, policy=scripted_policy)
+    outcome = run_dialog(manager, person, said.append, np.random.default_rng(0))
+    assert "Sorry, coffee is already an item." in said
+    assert "Sorry, the is not a name: a filler word the robot reads past." in said
+    assert "Sorry, yes is not a name: a word the robot reads as the answer yes." in said
+    # three answers without a usable name: the robot gives up, politely, no report
+    asked = [p for p in person.heard if "name" in p and not p.startswith("So the")]
+    assert asked == ["I don't think I know this person. What is the recipient's name?"] + [
+        "What is the recipient's name (one word)?"] * 2
+    assert said[-1] == ("Sorry, I could not get the recipient's name, so I cannot do this "
+                        "request now; please ask me again with a name I can use.")
+    assert outcome.report is None and outcome.unnamed == "recipient"
+    assert outcome.learned == [] and not (kb / "learned.lp").exists()
+
+
+def test_kbsdm_dialog_refuses_a_hand_written_learned_file_before_the_first_question(
+        kb: Path, monkeypatch, capsys) -> None:
+    # (before: the whole dialog ran, then the learning step died with this error
+    # and the request was never reported)
+    from engine.cli import main
+
+    (kb / "learned.lp").write_text("% my own list\nrecipient(zed).\n")
+    asked: list[str] = []
+
+    def leave(prompt: str = "") -> str:
+        asked.append(prompt)
+        raise EOFError
+
+    monkeypatch.setattr("builtins.input", leave)
+    assert main(["dialog", str(kb), "--planner", "pomcp"]) == 1
+    out, err = capsys.readouterr()
+    assert asked == [] and "Robot:" not in out
+    assert err.startswith(f"{kb / 'learned.lp'}:1: error: this file was not written by "
+                          "kbsdm's entity editor; refusing to rewrite it")
+    assert "the dialog writes each name it learns to this file" in err
+    assert "hint: move that file's knowledge to another .lp file" in err
+    assert (kb / "learned.lp").read_text() == "% my own list\nrecipient(zed).\n"
+    # a file kbsdm wrote is fine
+    (kb / "learned.lp").unlink()
+    from engine.kb_edit import add_entity
+
+    add_entity(kb, "recipient", "zed")
+    assert main(["dialog", str(kb), "--planner", "pomcp"]) == 0
+    assert len(asked) == 1
+
+
+def test_kbsdm_dialog_solves_on_the_work_clock_same_seed_same_policy(
+        kb: Path, tmp_path: Path, monkeypatch) -> None:
+    # (before: SARSOP ran on the wall clock, so `--seed 3` solved another policy
+    # each run and the dialog was not reproduced)
+    from engine.cli import main
+
+    def leave(prompt: str = "") -> str:
+        raise EOFError  # the policy is solved before the first question
+
+    monkeypatch.setattr("builtins.input", leave)
+    kept = []
+    for run in ("a", "b"):
+        folder = tmp_path / run
+        argv = ["dialog", str(kb), "--seed", "3", "--timeout", "0.5", "--policy-dir", str(folder)]
+        assert main(argv) == 0
+        (policy,) = folder.iterdir()
+        assert policy.name.startswith("sarsop-work-")
+        kept.append(policy.read_bytes())
+    assert kept[0] == kept[1]

@@ -154,3 +154,22 @@ def test_correction_answers_a_confirmation(lexicon: Lexicon) -> None:
     # A missing item in the request is noise for the item part only.
     heard, reading = lexicon.read_request("bring to erin", VALUES, rng())
     assert heard["recipient"] == "erin" and reading.random == ("item",)
+
+
+def test_every_word_that_is_no_name_gets_its_reason(lexicon: Lexicon) -> None:
+    # (before: only an invalid constant such as `not` got a reason; an item, a
+    # filler or a polar word was asked again with "Sorry, what is ...?" alone)
+    assert lexicon.name("coffee", "recipient") is None
+    assert lexicon.not_a_name("coffee", "recipient") == "coffee is already an item"
+    assert lexicon.not_a_name("java", "recipient") == "java is a word for the item coffee"
+    assert lexicon.not_a_name("alice", "item") == "alice is already a recipient"
+    assert lexicon.not_a_name("the", "recipient") == (
+        "the is not a name: a filler word the robot reads past")
+    assert lexicon.not_a_name("yes", "recipient") == (
+        "yes is not a name: a word the robot reads as the answer yes")
+    assert lexicon.not_a_name("nope", "item") == (
+        "nope is not a name: a word the robot reads as the answer no")
+    assert lexicon.not_a_name("the coffee", "recipient") == (
+        "the is not a name: a filler word the robot reads past; coffee is already an item")
+    assert lexicon.not_a_name("@@ !!", "recipient") == (
+        "I heard no name (one word, starting with a letter)")
