@@ -20,7 +20,11 @@ makes a fresh solve give the same policy anyway).  The summary tables go to
 the 2-core development container with ``--jobs auto`` (24 Dec 2026; ``--jobs``
 is passed to the parts that solve or simulate in worker processes and
 changes no number); ``--scale 0.05`` runs every part small for a look,
-``--only`` a few of the parts, ``--dry-run`` prints the commands.
+``--only`` a few of the parts, ``--dry-run`` prints the commands.  Where a
+small ``--scale`` leaves a part fewer trials than its ``--batches`` (the
+online dialog run's 5), the batches are capped at the trial count (left out
+below 2 trials: one batch has no standard deviation); nothing else in the
+command changes.
 """
 
 from __future__ import annotations
@@ -92,7 +96,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--data", default=None, metavar="DIR",
                    help="the shared data folder (default ../shared/data)")
     p.add_argument("--scale", type=positive_float, default=1.0,
-                   help="multiply every run's trials (default 1: the README's counts)")
+                   help="multiply every run's trials (default 1: the README's counts; a "
+                   "part's --batches is capped at its trials, nothing else changes)")
     p.add_argument("--only", type=choice_list([x.name for x in PARTS], what="part"),
                    default=None, metavar="NAMES",
                    help="comma-separated parts to run: " + ", ".join(x.name for x in PARTS))
@@ -123,7 +128,7 @@ def commands(parts: list[Part], *, seed: int, out: Path, data: Path | None,
     for part in parts:
         trials = max(1, round(part.trials * scale))
         argv = ["experiment", part.experiment, "--trials", str(trials), "--seed", str(seed),
-                *part.args, "--json", "--plot", str(out / part.name)]
+                *_batches_at_most(part.args, trials), "--json", "--plot", str(out / part.name)]
         if part.data is not None and data is not None:
             argv += ["--data", str(data / "mpi" if part.data == "mpi" else data)]
         if part.policies:
@@ -134,6 +139,19 @@ def commands(parts: list[Part], *, seed: int, out: Path, data: Path | None,
             argv += ["--cluster", cluster]
         runs.append((part, argv))
     return runs
+
+
+def _batches_at_most(args: tuple[str, ...], trials: int) -> list[str]:
+    """``args`` with ``--batches K`` capped at ``trials`` (a small ``--scale``):
+    the batches cannot outnumber the trials, and one batch has no standard
+    deviation, so below 2 trials ``--batches`` is left out.  Nothing else
+    changes."""
+    out = list(args)
+    if "--batches" in out:
+        i = out.index("--batches")
+        k = min(int(out[i + 1]), trials)
+        out[i:i + 2] = ["--batches", str(k)] if k >= 2 else []
+    return out
 
 
 def _same_code_env() -> dict[str, str]:

@@ -32,7 +32,9 @@ AGENTS = ("dual_track", "baseline_1", "baseline_2", "fixed_n")
 
 
 def kb_sizes(text: str) -> list[int]:
-    """An argparse type for ``--kb-sizes``: a comma list of sizes n*n + 1, n >= 2.
+    """An argparse type for ``--kb-sizes``: a comma list of sizes n*n + 1, n >= 2,
+    in the order given, without repeats (``17,17`` is ``17``: each size's rows,
+    records and figures once).
 
     Checked at parse time so that ``--kb-sizes 0`` is a usage error, not a
     failure after the first sizes' dialogs have run.
@@ -51,19 +53,22 @@ def kb_sizes(text: str) -> list[int]:
             raise argparse.ArgumentTypeError(
                 f"KB size {size} is not n*n + 1 for n >= 2 (e.g. 10, 17, 26, 37, 101)"
             )
-    return sizes
+    return list(dict.fromkeys(sizes))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_run_options(p, trials=200, trials_help="dialogs per agent and KB size", timeout=10.0,
                     timeout_help="per dialog model (KB version)",
-                    json_help="one JSON record per (agent, KB size)")
+                    json_help="one tidy JSON record per (agent, KB size); with --models "
+                    "instead one model-statistics object per KB size (not a tidy record: "
+                    "kb_size, compile_s, the dialog_* and knowledge_* model sizes and the "
+                    "planner's lower/upper/solve_s or prepare_ms/plan_ms)")
     add_jobs_option(p)
     p.add_argument(
         "--kb-sizes",
         type=kb_sizes,
         default=[17, 26, 37],
-        help="comma-separated |KB| values n*n+1 (default 17,26,37)",
+        help="comma-separated |KB| values n*n+1, repeats dropped (default 17,26,37)",
     )
     p.add_argument(
         "--share-unknown",
@@ -88,27 +93,29 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--planner",
         default="offline",
         choices=("offline", "online", "auto"),
-        help="offline policies, the online POMCP planner, or auto: offline up to "
+        help="offline policies (--solver), an online planner (--online-planner: "
+        "expectimax lookahead by default, or POMCP), or auto: offline up to "
         "--max-offline-states states, online beyond (default offline)",
     )
     p.add_argument(
         "--max-offline-states",
         type=non_negative_int,
-        default=80,
+        default=None,
         help="largest dialog model solved offline under --planner auto (default 80: "
         "a 60 s SARSOP solve certifies 24.0 at 65 states, -13.9 at 101)",
     )
     p.add_argument(
         "--online-planner",
-        default="lookahead",
+        default=None,
         choices=("lookahead", "pomcp"),
-        help="the online planner: expectimax over questions with exact belief "
-        "updates (default) or POMCP with Q_MDP leaves",
+        help="the online planner of --planner online or auto: expectimax over "
+        "questions with exact belief updates (lookahead, the default) or POMCP "
+        "with Q_MDP leaves",
     )
     p.add_argument(
         "--depth",
         type=positive_int,
-        default=2,
+        default=None,
         help="questions looked ahead by the lookahead planner (default 2)",
     )
     p.add_argument(
@@ -121,7 +128,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--leaf",
-        default="report",
+        default=None,
         choices=("report", "qmdp", "offline"),
         help="lookahead leaf value: the best report at the leaf belief (a lower "
         "bound, default), Q_MDP (an upper bound) or the larger of the best report "
@@ -130,7 +137,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--simulations",
         type=positive_int,
-        default=1000,
+        default=None,
         help="POMCP simulations per turn (--online-planner pomcp; default 1000)",
     )
     p.add_argument(
@@ -172,9 +179,73 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         type=non_negative_int,
         default=0,
         metavar="K",
-        help="also report each metric's standard deviation over K consecutive "
-        "batches of the trials (the original experiments: 5 batches)",
+        help="also report each metric's standard deviation over K >= 2 consecutive "
+        "batches of the trials, K at most --trials (the original experiments: 5 batches)",
     )
+    p.set_defaults(_parser=p)
+
+
+#: The defaults of the planner options that only some planners read (None in
+#: the parser, so that an option given to a planner that ignores it is refused).
+PLANNER_DEFAULTS = {
+    "online_planner": "lookahead",
+    "depth": 2,
+    "width": None,
+    "leaf": "report",
+    "simulations": 1000,
+    "max_offline_states": 80,
+}
+
+#: Option -> the online planner that reads it.
+_READ_BY = {"depth": "lookahead", "width": "lookahead", "leaf": "lookahead",
+            "simulations": "pomcp"}
+
+
+def _option(dest: str) -> str:
+    return "--" + dest.replace("_", "-")
+
+
+def _setting(args: argparse.Namespace, dest: str) -> Any:
+    value = getattr(args, dest, None)
+    return PLANNER_DEFAULTS[dest] if value is None else value
+
+
+def usage_problem(args: argparse.Namespace) -> str | None:
+    """What in the options cannot work or would be ignored, before any solve or
+    dialog (a usage error); None when they are consistent.
+
+    ``--batches`` must be 0 (none) or 2..--trials; the planner options must be
+    read by the planner asked for (``--depth`` with ``--planner offline`` was
+    accepted and did nothing); ``--jobs`` runs the KB sizes in parallel with
+    the offline and lookahead planners only.
+    """
+    if args.batches == 1:
+        return ("argument --batches: 1 batch reports no standard deviation; give at least 2 "
+                "(or leave --batches out)")
+    if not args.models and args.batches > args.trials:
+        return (f"argument --batches: cannot cut {args.trials} trial"
+                f"{'' if args.trials == 1 else 's'} into {args.batches} batches; give "
+                f"--batches {args.trials} or fewer, or more --trials")
+    online = args.planner in ("online", "auto")
+    given = [d for d in ("online_planner", *_READ_BY) if getattr(args, d, None) is not None]
+    if not online and given:
+        return (f"argument {_option(given[0])}: configures the online planner, which "
+                f"--planner {args.planner} does not use; add --planner online or auto")
+    kind = _setting(args, "online_planner")
+    for dest in given:
+        reader = _READ_BY.get(dest)
+        if reader is not None and reader != kind:
+            return (f"argument {_option(dest)}: is read by the {reader} planner only; "
+                    f"add --online-planner {reader}")
+    if args.planner != "auto" and args.max_offline_states is not None:
+        return ("argument --max-offline-states: chooses between the offline and the online "
+                "planner under --planner auto only; add --planner auto")
+    if (not args.models and online and kind == "pomcp" and args.jobs != 1
+            and len(args.kb_sizes) > 1):
+        return ("argument --jobs: runs the KB sizes in parallel with the offline and "
+                "lookahead planners only; POMCP's random stream runs on from one size to "
+                "the next: give --jobs 1 with --online-planner pomcp")
+    return None
 
 
 def make_policy(args: argparse.Namespace):  # a planners.dialog Policy
@@ -191,24 +262,40 @@ def make_policy(args: argparse.Namespace):  # a planners.dialog Policy
         clock=SOLVE_CLOCK,
     )
     online: Any
-    if args.online_planner == "pomcp":
-        online = OnlinePolicy(args.simulations, seed=args.seed)
+    if _setting(args, "online_planner") == "pomcp":
+        online = OnlinePolicy(_setting(args, "simulations"), seed=args.seed)
     else:
         online = LookaheadPolicy(
-            args.depth, leaf=args.leaf, width=args.width, offline=offline
+            _setting(args, "depth"), leaf=_setting(args, "leaf"),
+            width=_setting(args, "width"), offline=offline,
         )
     if args.planner == "offline":
         return offline
     if args.planner == "online":
         return online
-    return SizeSwitchPolicy(offline, online, args.max_offline_states)
+    return SizeSwitchPolicy(offline, online, _setting(args, "max_offline_states"))
+
+
+def run_experiment(args: argparse.Namespace) -> int:
+    """Refuse inconsistent options as a usage error (exit status 2, before any
+    solve, dialog or cluster start), then run."""
+    problem = usage_problem(args)
+    if problem is not None:
+        parser = getattr(args, "_parser", None)
+        if parser is None:
+            from engine.errors import EngineError
+
+            raise EngineError(problem)
+        parser.error(problem)
+    return _run(args)
 
 
 @runs_workers
-def run_experiment(args: argparse.Namespace) -> int:
+def _run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from domains.dialog.experiment import plot, run, table
+
     sizes = args.kb_sizes
     overrides = {}
     if args.wh_accuracy:
@@ -221,9 +308,17 @@ def run_experiment(args: argparse.Namespace) -> int:
     if args.models:
         from domains.dialog.experiment import model_sizes
 
-        offline = planner if args.planner == "offline" else None
-        online = planner if args.planner == "online" else None
-        for row in model_sizes(sizes, offline, overrides=overrides, online=online):
+        # each size's planner: under auto the offline one up to
+        # --max-offline-states states, the online one beyond (the row says which)
+        limit = None
+        if args.planner == "offline":
+            offline, online = planner, None
+        elif args.planner == "online":
+            offline, online = None, planner
+        else:
+            offline, online, limit = planner.offline, planner.online, planner.max_offline_states
+        for row in model_sizes(sizes, offline, overrides=overrides, online=online,
+                               max_offline_states=limit):
             print(
                 _json.dumps(row)
                 if args.json

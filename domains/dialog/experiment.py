@@ -347,9 +347,11 @@ def run(
     they are part of each record's condition.  ``batches`` >= 2 adds each
     metric's standard deviation over that many batches (:func:`summarise`).
     ``jobs`` > 1 runs the KB sizes in that many worker processes (offline
-    :class:`~planners.dialog.PolicyCache` planners only: an online planner's
-    random stream runs on from one size to the next); the records are the
-    same, and each size's cache gets the policies its worker solved.
+    :class:`~planners.dialog.PolicyCache` planners and the
+    :class:`~planners.dialog.LookaheadPolicy`, alone or switched by size;
+    not POMCP, whose random stream runs on from one size to the next); the
+    records are the same, and each size's caches get the policies its worker
+    solved.
     """
     from planners.dialog import PolicyCache
     from planners.solvers.parallel import resolve_jobs
@@ -374,12 +376,12 @@ def run(
     }
     n_jobs = min(resolve_jobs(jobs), len(sizes))
     if n_jobs > 1:
-        odd = sorted({type(p).__name__ for p in planners.values()
-                      if not isinstance(p, PolicyCache)})
+        odd = sorted({name for p in planners.values() for name in _stateful(p)})
         if odd:
             raise EngineError(
-                f"--jobs runs the KB sizes in parallel with offline policies only, not {odd[0]}",
-                hint="an online planner's random stream runs on across the sizes: use --jobs 1",
+                "--jobs runs the KB sizes in parallel with offline policies and the "
+                f"lookahead planner only, not {odd[0]}",
+                hint="POMCP's random stream runs on across the sizes: use --jobs 1",
             )
     task = dict(trials=trials, seed=seed, agents=agents, share_unknown=share_unknown,
                 source=source, overrides=overrides, batches=batches)
@@ -406,10 +408,45 @@ def run(
             zip(sizes, pool.imap(_size_task, work), strict=True)
         ):
             records += recs
-            planners[size].merge(solved)  # (the caller reads its solves' statistics)
+            _merge(planners[size], solved)  # (the caller reads its solves' statistics)
             if progress is not None:
                 progress((i + 1) * per_size, total)
     return records
+
+
+def _parts(planner: Any) -> list[Any]:
+    """The planner and the planners it is made of (:class:`~planners.dialog.SizeSwitchPolicy`'s
+    offline and online ones, a lookahead planner's offline leaf), each once, in order."""
+    out: list[Any] = []
+    todo = [planner]
+    while todo:
+        p = todo.pop(0)
+        if p is None or any(p is q for q in out):
+            continue
+        out.append(p)
+        todo += [getattr(p, "offline", None), getattr(p, "online", None)]
+    return out
+
+
+def _stateful(planner: Any) -> list[str]:
+    """The class names of the parts of ``planner`` whose decisions depend on the calls
+    before (POMCP's random stream runs on from one KB size to the next): such a
+    planner gives other records when the sizes run in separate processes.  Offline
+    policies (:class:`~planners.dialog.PolicyCache`) and the lookahead planner (an
+    exact expectimax: the same belief, the same action) do not."""
+    from planners.dialog import LookaheadPolicy, PolicyCache, SizeSwitchPolicy
+
+    safe = (PolicyCache, LookaheadPolicy, SizeSwitchPolicy)
+    return [type(p).__name__ for p in _parts(planner) if not isinstance(p, safe)]
+
+
+def _merge(mine: Any, theirs: Any) -> None:
+    """Merge the policy caches of a worker's copy ``theirs`` of ``mine`` into ``mine``."""
+    from planners.dialog import PolicyCache
+
+    for a, b in zip(_parts(mine), _parts(theirs), strict=True):
+        if isinstance(a, PolicyCache):
+            a.merge(b)
 
 
 def _size_task(args: tuple[int, Any, dict[str, Any]]) -> tuple[list[dict[str, Any]], Any]:
@@ -480,6 +517,7 @@ def model_sizes(
     overrides: Mapping[str, str] | None = None,
     online: Policy | None = None,
     repeats: int = 5,
+    max_offline_states: int | None = None,
 ) -> list[dict[str, Any]]:
     """Per KB size: the dialog and knowledge-track models' sizes and compile time.
 
@@ -489,6 +527,10 @@ def model_sizes(
     time of ``repeats`` planning calls at the belief after the opening
     request was heard as the first item and recipient (the first call per
     model, which prepares the planner, is timed apart as ``prepare_ms``).
+    With ``max_offline_states`` (``--planner auto``) a dialog model of at most
+    that many states gets only ``policy``'s columns, a larger one only
+    ``online``'s, and the row says which in ``planner`` (``offline`` or
+    ``online``).
     """
     import time
 
@@ -508,7 +550,12 @@ def model_sizes(
                 **{f"dialog_{k}": v for k, v in model.sizes().items()},
                 **{f"knowledge_{k}": v for k, v in plus.sizes().items()},
             }
-            if policy is not None:
+            use_offline, use_online = policy is not None, online is not None
+            if max_offline_states is not None:
+                small = model.n_states <= max_offline_states
+                use_offline, use_online = use_offline and small, use_online and not small
+                row["planner"] = "offline" if small else "online"
+            if use_offline:
                 policy.policy(model)
                 stats = getattr(policy, "stats", {})
                 from planners.dialog import model_digest
@@ -516,7 +563,7 @@ def model_sizes(
                 if model_digest(model) in stats:
                     _, lower, upper, seconds = stats[model_digest(model)]
                     row.update(lower=lower, upper=upper, solve_s=seconds)
-            if online is not None:
+            if use_online:
                 b = Belief.initial(model)
                 for factor in ("item", "recipient"):
                     first = model.states.factor(factor).values[0]

@@ -175,3 +175,27 @@ def test_cluster_local_starts_one_instance_for_all_parts(tmp_path, monkeypatch) 
     started.clear()
     assert main([*argv, "--dry-run"]) == 0
     assert started == []
+
+
+def test_a_small_scale_caps_the_batches_at_the_trials() -> None:
+    # (before: `--scale 0.001 --only dialog-online` ran `--trials 1 ... --batches 5`,
+    # which failed after its solves)
+    from domains.commands.experiment_dialog import usage_problem
+    from engine.cli import build_parser
+
+    def argv(scale: float) -> list[str]:
+        ((_, out),) = commands([p for p in PARTS if p.name == "dialog-online"], seed=0,
+                               out=Path("o"), data=None, scale=scale)
+        return out
+
+    full = argv(1)
+    assert full[full.index("--batches") + 1] == "5"
+    three = argv(0.006)  # 3 trials: 3 batches
+    assert three[three.index("--trials") + 1] == "3" and three[three.index("--batches") + 1] == "3"
+    one = argv(0.001)  # 1 trial: one batch has no spread, --batches left out
+    assert one[one.index("--trials") + 1] == "1" and "--batches" not in one
+    # nothing else changes
+    assert [t for t in one if t not in ("--batches", "5", "--trials", "500", "1")] == [
+        t for t in full if t not in ("--batches", "5", "--trials", "500", "1")]
+    for cmd in (full, three, one):
+        assert usage_problem(build_parser().parse_args(cmd)) is None

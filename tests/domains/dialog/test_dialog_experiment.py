@@ -225,5 +225,25 @@ def test_kb_sizes_in_worker_processes_give_the_same_records() -> None:
     # an online planner's random stream runs on across the sizes: refused
     from planners.dialog import OnlinePolicy
 
-    with pytest.raises(EngineError, match="offline policies only, not OnlinePolicy"):
+    with pytest.raises(EngineError, match="lookahead planner only, not OnlinePolicy"):
         run(1, 0, kb_sizes=(5, 10), policy=lambda size: OnlinePolicy(10), jobs=2)
+
+
+def test_the_lookahead_planner_runs_the_kb_sizes_in_worker_processes() -> None:
+    # (before: `--planner online --jobs 2` failed with "offline policies only, not
+    # LookaheadPolicy"; the exact expectimax has no random stream, so the workers
+    # give the sequential records, alone and switched by size under auto, and
+    # the caller's offline cache gets the worker's solves)
+    from planners.dialog import LookaheadPolicy, PolicyCache, SizeSwitchPolicy
+
+    agents = ("dual_track", "fixed_n")
+    a = run(2, 4, kb_sizes=(5, 10), agents=agents, policy=lambda size: LookaheadPolicy(2))
+    b = run(2, 4, kb_sizes=(5, 10), agents=agents, policy=lambda size: LookaheadPolicy(2),
+            jobs=2)
+    assert a == b and [r["condition"]["kb_size"] for r in b] == [5, 5, 10, 10]
+    offline = PolicyCache(timeout=0.3, seed=0, clock="work")
+    switch = SizeSwitchPolicy(offline, LookaheadPolicy(2, offline=offline), 5)
+    c = run(2, 4, kb_sizes=(5, 10), agents=agents, policy=lambda size: switch, jobs=2)
+    assert [r["condition"]["kb_size"] for r in c] == [5, 5, 10, 10]
+    assert c[2:] == a[2:]  # |KB| = 10 > 5 states: the lookahead planner's records
+    assert [states for states, *_ in offline.stats.values()] == [5]  # solved in a worker
