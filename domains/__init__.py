@@ -10,6 +10,7 @@ SHARED_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 #: deterministic work units (:data:`planners.solvers.WORK_RATE` to the
 #: second, about a CPU second of the development machine), so a solve cut by
 #: its time limit stops at the same point on every run and machine: same
-#: seed, same numbers, whatever the load.  Interactive commands (``kbsdm
-#: dialog``, ``kbsdm objects query``) keep the wall clock, since a person waits.
+#: seed, same numbers, whatever the load.  ``kbsdm dialog`` solves on it too
+#: (same seed, same dialog); ``kbsdm objects query`` keeps the wall clock,
+#: since a person waits for one answer.
 SOLVE_CLOCK = "work"

@@ -300,11 +300,12 @@ def summarise(
     ddof = 0) and ``batches`` -- the variability the original experiments
     reported (5 batches of 2000 dialogs in PR 4).
     """
-    from domains.records import SHARE, bootstrap_metric, mean_metric
+    from domains.records import NON_NEGATIVE, SHARE, bootstrap_metric, mean_metric
 
+    # (each interval kept inside the range its metric can take; rewards can be either sign)
+    bounds = {"success": SHARE, "qa_cost": NON_NEGATIVE, "turns": NON_NEGATIVE}
     out: dict[str, dict[str, float]] = {
-        k: mean_metric(v, bounds=SHARE if k == "success" else None)
-        for k, v in _per_trial(trials).items()
+        k: mean_metric(v, bounds=bounds.get(k)) for k, v in _per_trial(trials).items()
     }
     outcomes = [_outcome(t) for t in trials]
     out["f1"] = bootstrap_metric(lambda o: _f1(o, float("nan")), outcomes, rng,

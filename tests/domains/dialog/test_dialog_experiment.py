@@ -90,6 +90,12 @@ def test_summarise_by_hand() -> None:
     sd = np.std([35.0, 37.0, 36.0, -46.0], ddof=1)
     half = m["reward"]["ci_high"] - m["reward"]["mean"]
     assert half == pytest.approx(3.182446 * sd / 2)
+    # costs and turns cannot go below 0: a wide interval stops there (the demo printed
+    # turns (7.5, -2.69, 17.69)); rewards keep both sides
+    wide = summarise([Trial(None, (), True, c, 0.0, n) for c, n in ((0.0, 0), (0.0, 1), (30.0, 30))],
+                     np.random.default_rng(0), resamples=20)
+    assert wide["qa_cost"]["ci_low"] == 0.0 and wide["turns"]["ci_low"] == 0.0
+    assert m["reward"]["ci_low"] == pytest.approx(m["reward"]["mean"] - half)
 
 
 def test_batch_std_by_hand() -> None:
