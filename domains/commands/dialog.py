@@ -59,19 +59,19 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--depth",
         type=positive_int,
-        default=2,
+        default=None,
         help="questions looked ahead by --planner lookahead (default 2)",
     )
     p.add_argument(
         "--simulations",
         type=positive_int,
-        default=1000,
-        help="POMCP simulations per question (default 1000)",
+        default=None,
+        help="POMCP simulations per question, with --planner pomcp (default 1000)",
     )
     p.add_argument(
         "--timeout",
         type=positive_float,
-        default=10.0,
+        default=None,
         metavar="S",
         help="SARSOP budget per KB version: S seconds of the deterministic work "
         "clock, about S CPU seconds of the development machine (default 10; the "
@@ -94,9 +94,22 @@ def register(subparsers: Any) -> None:
         "--policy-dir",
         type=output_folder,
         default=None,
-        help="folder that keeps solved policies between runs",
+        help="folder that keeps solved policies between runs (--planner sarsop)",
     )
-    p.set_defaults(run=run)
+    p.set_defaults(run=run, _parser=p)
+
+
+#: The options that only one planner reads (given with another, they did nothing).
+_PLANNER_OPTIONS = {"depth": "lookahead", "simulations": "pomcp", "timeout": "sarsop",
+                    "policy_dir": "sarsop"}
+
+
+def _check_planner_options(args: argparse.Namespace) -> None:
+    for option, planner in _PLANNER_OPTIONS.items():
+        if getattr(args, option) is not None and args.planner != planner:
+            name = "--" + option.replace("_", "-")
+            args._parser.error(f"{name} is read by --planner {planner} only "
+                               f"(this dialog plans with {args.planner})")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -116,6 +129,7 @@ def run(args: argparse.Namespace) -> int:
         PolicyCache,
     )
 
+    _check_planner_options(args)
     root = resolve_kb(args.kb)
     if not root.is_dir():
         raise EngineError(
@@ -134,12 +148,13 @@ def run(args: argparse.Namespace) -> int:
     if args.planner == "sarsop":
         # the work clock, as the experiments: the same seed gives the same policy
         policy: Any = PolicyCache(
-            timeout=args.timeout, seed=args.seed, folder=args.policy_dir, clock=SOLVE_CLOCK
+            timeout=10.0 if args.timeout is None else args.timeout, seed=args.seed,
+            folder=args.policy_dir, clock=SOLVE_CLOCK
         )
     elif args.planner == "lookahead":
-        policy = LookaheadPolicy(args.depth)
+        policy = LookaheadPolicy(args.depth or 2)
     else:
-        policy = OnlinePolicy(args.simulations, seed=args.seed)
+        policy = OnlinePolicy(args.simulations or 1000, seed=args.seed)
     print("(reading the knowledge base...)", flush=True)
     manager = DualTrackManager(root, policy=policy, settings=settings)
     if args.planner == "sarsop":

@@ -358,3 +358,17 @@ def test_kbsdm_dialog_solves_on_the_work_clock_same_seed_same_policy(
         assert policy.name.startswith("sarsop-work-")
         kept.append(policy.read_bytes())
     assert kept[0] == kept[1]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--planner", "pomcp", "--depth", "3"], "--depth is read by --planner lookahead only"),
+    (["--simulations", "50"], "--simulations is read by --planner pomcp only"),
+    (["--planner", "lookahead", "--timeout", "2"], "--timeout is read by --planner sarsop only"),
+])
+def test_kbsdm_dialog_refuses_options_its_planner_does_not_read(kb: Path, argv, message, capsys) -> None:
+    # (they were accepted and did nothing)
+    from engine.cli import main
+
+    with pytest.raises(SystemExit) as info:
+        main(["dialog", str(kb), *argv])
+    assert info.value.code == 2 and message in capsys.readouterr().err
