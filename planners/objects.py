@@ -583,9 +583,28 @@ def _check_products(kb: Sequence[str | Path], predicates: Sequence[str]) -> None
             raise EngineError(
                 f"the observation rates of behaviour `{b}` for {', '.join(predicates)} "
                 f"have denominators whose product ({prod}) overflows clingo's integers",
-                hint="query fewer predicates, or write the counts with "
-                "write_learned(..., max_denominator=100)",
+                hint=_overflow_hint(len(predicates)),
             )
+
+
+def _safe_denominator(k: int) -> int:
+    """The largest N with N**k < 2**31: rates with denominators <= N fit k predicates."""
+    n = int((2**31) ** (1.0 / k)) + 1
+    while n > 1 and n**k >= 2**31:  # (the float root, made exact)
+        n -= 1
+    return n
+
+
+def _overflow_hint(k: int) -> str:
+    n = _safe_denominator(k)
+    if n < 2:
+        return f"query fewer predicates: {k} overflow clingo's integers at any denominator"
+    return (
+        "query fewer predicates, or learn the counts again with rounded rates: "
+        f"`kbsdm objects learn ... --max-denominator {n}` (denominators <= {n} keep "
+        f"{k} predicates within clingo's 32-bit integers; from Python, "
+        f"write_learned(..., max_denominator={n}))"
+    )
 
 
 def build(

@@ -9,7 +9,11 @@ Subcommands::
 
 ``learn`` writes the behaviour-level cross-validated confusion counts and the
 data's costs into ``<write-kb>/learned.lp`` (generated; the data have no
-redistribution licence, so nothing derived from them ships with kbsdm).
+redistribution licence, so nothing derived from them ships with kbsdm);
+``--max-denominator N`` writes each rate as the closest fraction with
+denominator <= N instead (clingo's integers are 32-bit and a query's
+observation model multiplies one rate per predicate: a query of k predicates
+needs N**k < 2**31, e.g. N = 100 for up to 4 predicates, 20 for up to 7).
 ``query`` parses the phrase against the KB's predicates, builds and solves
 the query's MOMDP and prints its size, bounds and first action.
 ``experiment`` (also ``kbsdm experiment objects``) runs the held-out
@@ -35,6 +39,7 @@ from engine.commands._options import (
     non_negative_float,
     non_negative_int,
     positive_float,
+    positive_int,
     seed,
 )
 from engine.errors import EngineError
@@ -59,6 +64,16 @@ def register(subparsers: Any) -> None:
         "--write-kb", required=True, help="folder for the generated learned.lp"
     )
     learn.add_argument("--seed", type=seed, default=0)
+    learn.add_argument(
+        "--max-denominator",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help="write each rate as the closest fraction with denominator <= N (e.g. 100) "
+        "instead of the raw counts: clingo's integers are 32-bit and a query multiplies "
+        "one rate per predicate, so queries of many predicates need it (default: the "
+        "counts as learned)",
+    )
     learn.set_defaults(run=_learn)
     query = sub.add_parser("query", help="build and solve the MOMDP of a query phrase")
     query.add_argument("phrase")
@@ -119,7 +134,8 @@ def add_arguments(exp: argparse.ArgumentParser) -> None:
 def _learn(args: argparse.Namespace) -> int:
     from domains.objects.data import load_dataset
     from domains.objects.experiment import MIN_TRAIN, learnable_predicates
-    from planners.objects import learn_perception, write_learned
+    from engine.files import refuse_hand_written
+    from planners.objects import HEADER, learn_perception, write_learned
 
     folder = Path(args.write_kb)
     problem = folder_problem(folder)
@@ -128,6 +144,8 @@ def _learn(args: argparse.Namespace) -> int:
             f"knowledge folder `{folder}` {problem}",
             hint="give an existing, writable KB folder (create it first)",
         )
+    # a hand-written learned.lp is refused before the learning (minutes), not after
+    refuse_hand_written(folder / "learned.lp", HEADER, hint="move it away or delete it")
     d = load_dataset(args.dataset, args.data)
     predicates = learnable_predicates(d, d.predicates)
     skipped = [q for q in d.predicates if q not in set(predicates)]
@@ -149,6 +167,7 @@ def _learn(args: argparse.Namespace) -> int:
         p.confusion,
         costs=d.costs,
         provenance={"dataset": args.dataset, "seed": args.seed, "data": args.data},
+        max_denominator=args.max_denominator,
     )
     print(
         f"{path}: {len(p.confusion)} behaviour-predicate confusion matrices "

@@ -40,9 +40,15 @@ __all__ = [
     "Random",
     "RandomPlus",
     "Trial",
+    "MAX_STEPS",
     "make_agent",
     "run_trial",
+    "trial_bounds",
 ]
+
+#: The most actions :func:`run_trial` lets an agent take (a trial without a
+#: report by then counts as wrong).
+MAX_STEPS = 100
 
 _STATUS = re.compile(r"^o\((\w+),")
 
@@ -218,6 +224,34 @@ def _nominal_costs(model: POMDP) -> np.ndarray:
     return out
 
 
+def trial_bounds(model: POMDP, max_steps: int = MAX_STEPS) -> dict[str, tuple[float, float]]:
+    """The range each metric of one :func:`run_trial` can take in ``model``.
+
+    A trial takes at most ``max_steps`` actions, the last of which may be a
+    report (one at most: it ends the trial).  ``cost`` sums the behaviours'
+    own costs (:func:`_nominal_costs`): between ``max_steps`` times the
+    smallest and the largest (0 where none is negative, or positive).
+    ``reward`` sums the model's rewards ``R[a, s]`` (over every state): at
+    least ``max_steps - 1`` behaviours at the worst behaviour reward and one
+    action at the worst reward of all, at most the same with the best ones
+    (a term that would make a shorter trial fall outside is taken as 0).
+    With the shipped costs (every behaviour costs) that is
+    ``[(max_steps - 1) * worst behaviour + worst report, report reward]``.
+    The experiment clips its Student-t intervals to these ranges
+    (``accuracy`` to [0, 1]).
+    """
+    r = np.asarray(model.R, dtype=np.float64)
+    behaviours = [a for a, label in enumerate(model.actions.labels) if report_values(label) is None]
+    nominal = _nominal_costs(model)[behaviours] if behaviours else np.zeros(1)
+    rb = r[behaviours] if behaviours else np.zeros((1, 1))
+    n = max_steps - 1
+    return {
+        "cost": (max_steps * min(0.0, float(nominal.min())), max_steps * max(0.0, float(nominal.max()))),
+        "reward": (n * min(0.0, float(rb.min())) + min(0.0, float(r.min())),
+                   n * max(0.0, float(rb.max())) + max(0.0, float(r.max()))),
+    }
+
+
 @dataclass(frozen=True)
 class Trial:
     """One trial: the cost of the behaviours, whether the report was right, the reward."""
@@ -234,7 +268,7 @@ def run_trial(
     truth: Mapping[str, bool],
     *,
     rng: np.random.Generator,
-    max_steps: int = 100,
+    max_steps: int = MAX_STEPS,
 ) -> Trial:
     """Run ``agent`` on an object whose queried predicates are ``truth``.
 

@@ -30,8 +30,11 @@ Protocol of :func:`run_objects` (one run, seeded):
 
 Metrics per agent: ``cost`` (behaviour costs), ``accuracy`` (every queried
 value reported right) and ``reward`` (undiscounted total, report included),
-each with a Student-t 95 % interval; the MOMDP also gets ``policy_seconds``
-(the solve time of the policy each trial used).
+each with a Student-t 95 % interval clipped to the range the metric can take
+in the condition's models (:func:`domains.objects.baselines.trial_bounds`:
+cost >= 0, reward at most the report reward with the shipped costs); the
+MOMDP also gets ``policy_seconds`` (the solve time of the policy each trial
+used).
 
 :func:`run_super` repeats the MOMDP run with 0, 1, 2, ... irrelevant
 predicates: the question is the same, the model grows as ``6 * 2^(k+n) + 1``
@@ -52,7 +55,7 @@ from typing import Any
 import numpy as np
 
 from domains import SHARED_DATA, SOLVE_CLOCK
-from domains.objects.baselines import AGENTS, make_agent, run_trial
+from domains.objects.baselines import AGENTS, make_agent, run_trial, trial_bounds
 from domains.objects.data import (
     SINAPOV14,
     SINAPOV_BEHAVIOURS,
@@ -354,10 +357,23 @@ def open_world(
         )
 
 
-def _metrics(rows: list[tuple[float, ...]], names: Sequence[str]) -> dict[str, Any]:
+def _bounds(models: Sequence[Any]) -> dict[str, tuple[float, float]]:
+    """The range of each metric over the condition's models (:func:`trial_bounds`):
+    the intervals are clipped to it (a few trials reached past it: a reward
+    interval above the report reward, a cost one below 0)."""
+    out: dict[str, tuple[float, float]] = {"accuracy": SHARE, "policy_seconds": (0.0, float("inf"))}
+    for m in models:
+        for k, (lo, hi) in trial_bounds(m).items():
+            a, b = out.get(k, (lo, hi))
+            out[k] = (min(a, lo), max(b, hi))
+    return out
+
+
+def _metrics(rows: list[tuple[float, ...]], names: Sequence[str],
+             bounds: dict[str, tuple[float, float]] | None = None) -> dict[str, Any]:
     arr = np.array(rows, dtype=float)
-    return {m: mean_metric(arr[:, j], bounds=SHARE if m == "accuracy" else None)
-            for j, m in enumerate(names)}
+    bounds = {"accuracy": SHARE} if bounds is None else bounds
+    return {m: mean_metric(arr[:, j], bounds=bounds.get(m)) for j, m in enumerate(names)}
 
 
 def run_objects(
@@ -514,12 +530,13 @@ def run_objects(
             solved.close()  # (stops the workers if a trial failed)
         owned.close()
     condition = {"dataset": dataset, "properties": properties, "irrelevant": irrelevant}
+    bounds = _bounds([m for m, _ in built.values()])
     out = []
     for a in agents:
         names = ["cost", "accuracy", "reward"] + (
             ["policy_seconds"] if a == "momdp" else []
         )
-        out.append(record("objects", a, condition, _metrics(results[a], names), seed))
+        out.append(record("objects", a, condition, _metrics(results[a], names, bounds), seed))
     return out
 
 

@@ -237,3 +237,19 @@ def test_a_row_without_counts_is_uninformative(tmp_path):
     no = {"status": "looked", "heavy": "no"}
     assert _z(m, "look", yes, "o(looked,t(heavy,yes,nil))") == pytest.approx(0.5)
     assert _z(m, "look", no, "o(looked,t(heavy,yes,nil))") == pytest.approx(0.2)
+
+
+def test_overflow_hint_names_the_command_line_option_and_a_denominator_that_fits(tmp_path):
+    # The hint named write_learned(..., max_denominator=100), a Python-only parameter; it
+    # now names `kbsdm objects learn --max-denominator N` with the largest N whose cube
+    # (3 predicates) stays below 2^31: 1290^3 = 2.147e9 < 2^31 = 2.1475e9 <= 1291^3.
+    big = {("look", p): Confusion(1000, 1000, 1000, 1000) for p in ("blue", "heavy", "rice")}
+    write_learned(tmp_path, big)
+    with pytest.raises(EngineError) as err:
+        build(["blue", "heavy", "rice"], kb=[KB_DIR, tmp_path])
+    hint = err.value.hint
+    assert "kbsdm objects learn ... --max-denominator 1290" in hint
+    assert 1290**3 < 2**31 <= 1291**3
+    # rates written with that cap build (and the ones of the hint's Python form too)
+    write_learned(tmp_path, big, max_denominator=1290)
+    assert len(build(["blue", "heavy", "rice"], kb=[KB_DIR, tmp_path]).states) == 49

@@ -215,3 +215,18 @@ def test_nominal_costs_leave_out_the_illegal_penalty(world):
         assert extra == pytest.approx(0.0, abs=1e-9) or extra <= -(1000 - 22) + 1e-9
         illegal += extra < -1
     assert 0 < illegal < 30  # a failed move (0.05 each) makes a later step illegal
+
+
+def test_trial_bounds_of_the_shipped_sinapov14_model():
+    # kb/objects/costs.lp: the dearest Sinapov14 behaviours (grasp, push) cost 22.0 (no
+    # behaviour earns), the report is worth +-100 and an illegal action -2 x 100 = -200.
+    # A trial takes at most 100 actions, one report at most (the last):
+    # cost in [0, 100 x 22.0]; reward in [99 x -200 + -200, 100] (a report at once).
+    from domains.objects.baselines import MAX_STEPS, trial_bounds
+    from planners.objects import build
+
+    model = build(["blue", "heavy"], dataset="sinapov14")
+    assert MAX_STEPS == 100
+    b = trial_bounds(model)
+    assert b["cost"] == (0.0, pytest.approx(2200.0))
+    assert b["reward"] == (pytest.approx(-20000.0), pytest.approx(100.0))

@@ -65,3 +65,31 @@ def test_learn_names_a_file_given_as_kb_folder(tmp_path, capsys) -> None:
     assert capsys.readouterr().err.startswith(f"error: knowledge folder `{good}` is not a folder")
     assert main(["objects", "learn", "--write-kb", str(tmp_path / "none")]) == 1
     assert capsys.readouterr().err.startswith("error: knowledge folder `")
+
+
+def test_learn_refuses_a_hand_written_learned_file_before_learning(
+    tmp_path, capsys, monkeypatch
+) -> None:
+    # It was refused by write_learned, after the learning (27 s on Sinapov14, 78 s on
+    # Thomason16); now before the data are even read.
+    import domains.objects.data
+    import planners.objects
+
+    def never(*args, **kwargs):
+        raise AssertionError("read the data or learned before refusing the hand-written file")
+
+    monkeypatch.setattr(domains.objects.data, "load_dataset", never)
+    monkeypatch.setattr(planners.objects, "learn_perception", never)
+    mine = tmp_path / "learned.lp"
+    mine.write_text("predicate(foo).\n")
+    assert main(["objects", "learn", "--dataset", "sinapov14", "--write-kb", str(tmp_path)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(f"{mine}:1: error: `{mine}` is not a file kbsdm generated")
+    assert mine.read_text() == "predicate(foo).\n"
+
+
+def test_learn_max_denominator_is_a_positive_option(capsys) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["objects", "learn", "--write-kb", ".", "--max-denominator", "0"])
+    assert exc.value.code == 2
+    assert "argument --max-denominator: must be at least 1" in capsys.readouterr().err

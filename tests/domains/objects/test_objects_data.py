@@ -344,6 +344,17 @@ def test_learn_skips_predicates_that_cannot_be_learned(tmp_path, capsys):
     assert "skipped 1 of 2 predicates" in out.err and "object" in out.err
     assert "8 behaviour-predicate confusion matrices" in out.out
     assert "blue" in (kb / "learned.lp").read_text()
+    # --max-denominator N writes each row's rate with a denominator <= N (the option the
+    # overflow error's hint names; it was a parameter of write_learned only)
+    import re
+
+    assert main([*argv, "--write-kb", str(kb), "--max-denominator", "3"]) == 0
+    text = (kb / "learned.lp").read_text()
+    assert "% rescaled: rates to denominators <= 3" in text
+    rows = re.findall(r"^confusion\(\w+, blue, (\d+), (\d+), (\d+), (\d+)\)\.$", text, re.M)
+    assert len(rows) == 8
+    for tp, fp, fn, tn in rows:
+        assert 0 < int(tp) + int(fn) <= 3 and 0 < int(fp) + int(tn) <= 3
 
 
 def _copy(mpi, tmp_path, name):

@@ -135,3 +135,24 @@ def test_held_out_objects_are_in_no_count(runs):
             if line.startswith("confusion("):
                 n = [int(x) for x in line[:-2].split(",")[2:]]
                 assert sum(n) == (16 - len(held)) * 3, line
+
+
+def test_intervals_stay_in_the_range_a_trial_can_reach(shared_dir):
+    # QA: 4 trials gave the MOMDP's reward 30.700 [-141.965, 203.365], above the +100 a
+    # Sinapov14 trial can earn at most (the report reward: every behaviour costs), and
+    # cost intervals reached below 0.  They are clipped to domains.objects.baselines.
+    # trial_bounds of the condition's models: cost in [0, ...], reward in [..., 100].
+    data = shared_dir / "data" / "mpi"
+    if not (data / "sinapov14_icra2014" / "confusion_matrices_train12.csv").is_file():
+        pytest.skip("../shared/data/mpi lacks Sinapov14's confusion counts")
+    recs = run_objects("sinapov14", data, trials=4, properties=2, seed=5, timeout=1.0,
+                       perception="shipped")
+    clipped = 0
+    for r in recs:
+        cost, reward = r["metrics"]["cost"], r["metrics"]["reward"]
+        assert 0.0 <= cost["ci_low"] <= cost["mean"] <= cost["ci_high"]
+        assert -20000.0 <= reward["ci_low"] <= reward["mean"] <= reward["ci_high"] <= 100.0
+        clipped += reward["ci_high"] == 100.0
+    assert clipped >= 1  # (the MOMDP's, at least: 203.365 unclipped)
+    momdp = next(r for r in recs if r["agent"] == "momdp")["metrics"]
+    assert momdp["policy_seconds"]["ci_low"] >= 0.0
