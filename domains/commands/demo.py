@@ -101,8 +101,12 @@ def reasoning_section(quiet: bool) -> dict[str, Any]:
     from engine.knowledge import load_kb, shipped_kb
     from engine.plog import load_plog
 
+    from domains.intention.knowledge import classifier_source
+
     kb = load_kb(shipped_kb("intention"))
-    compiled = load_plog(kb.plog_files).compile()
+    program = load_plog(kb.plog_files)
+    compiled = program.compile()
+    classifier = classifier_source(program)
     times = compiled.attributes["time"]
     locations = compiled.attributes["location"]
     outputs = compiled.attributes["classifier"]
@@ -119,9 +123,10 @@ def reasoning_section(quiet: bool) -> dict[str, Any]:
         quiet,
         "1. Reasoning: P(intention=interested | context) from kb/intention (P-log via ProbLog)",
         *_table(rows, ["time", "location", "no classifier", *(f"classifier={c}" for c in outputs)]),
+        *_classifier_lines(classifier, "The classifier columns use"),
         "",
     )
-    return {"prior": data}
+    return {"prior": data, "prior_classifier": classifier}
 
 
 def corpp_section(
@@ -140,7 +145,8 @@ def corpp_section(
     with tqdm(total=trials, disable=quiet, leave=False, desc="trials", file=sys.stderr) as bar:
         result = run_corpp(kb_path, trials=trials, seed=seed, solver_timeout=timeout, progress=lambda _: bar.update())
     rows = [
-        [s.strategy, f"{s.cost_mean:.2f} ± {s.cost_ci:.2f}", f"{s.accuracy:.3f}", f"{s.precision:.3f}", f"{s.recall:.3f}", f"{s.f1:.3f}"]
+        [s.strategy, _cost_cell(s, result.metrics.get(s.strategy, {}).get("cost")), f"{s.accuracy:.3f}",
+         f"{s.precision:.3f}", f"{s.recall:.3f}", f"{s.f1:.3f}"]
         for s in result.scores
     ]
     names = [s.strategy for s in result.scores]
@@ -154,12 +160,39 @@ def corpp_section(
         quiet,
         *_table(rows, ["strategy", "cost (95% CI)", "accuracy", "precision", "recall", "F1"]),
         f"  L learning, R reasoning, P planning; {result.policies_solved} policies solved (one per prior).",
-        "  The classifier is simulated with the confusion rates in the knowledge files.",
+        *_classifier_lines(result.classifier),
         *([f"  plot: {plot}"] if plot is not None else []),
         "",
     )
     return {"corpp": result.to_dict(), "corpp_plot": None if plot is None else str(plot),
             "corpp_records": result.records()}
+
+
+def _cost_cell(score: Any, metric: Any) -> str:
+    """``mean ± half`` of the cost, or ``mean [low, high]`` where its interval is
+    clipped (no cost is below 0: a few trials near 0 reached below it)."""
+    if metric is None or metric.get("n") == 1:
+        return f"{score.cost_mean:.2f} ± {score.cost_ci:.2f}"
+    low, high = metric["ci_low"], metric["ci_high"]
+    if f"{score.cost_mean - low:.2f}" == f"{high - score.cost_mean:.2f}":
+        return f"{score.cost_mean:.2f} ± {score.cost_ci:.2f}"
+    return f"{score.cost_mean:.2f} [{low:.2f}, {high:.2f}]"
+
+
+def _classifier_lines(classifier: Any, lead: str = "The classifier is simulated with") -> list[str]:
+    """What a table says about its classifier: which rules, which rates
+    (:func:`domains.intention.knowledge.classifier_source`)."""
+    c = classifier or {}
+    if not c.get("text"):
+        return [f"  {lead} the confusion rates in the knowledge files."]
+    if c["kind"] == "none":
+        return [f"  {lead} no rates: " + c["text"]]
+    lines = [f"  {lead} the rates of {', '.join(c['files'])} ({c['kind']}):",
+             *(f"    {rule}" for rule in c["rules"])]
+    if c["generated"]:
+        was = f" ({'; '.join(c['replaced'])})" if c["replaced"] else ""
+        lines.append(f"  It replaces classifier.plog's hand-set rates{was}; delete it to go back to them.")
+    return lines
 
 
 def _records_section(

@@ -99,4 +99,8 @@ def run_experiment(args: argparse.Namespace) -> int:
     )
     if args.json:  # tidy records, one line per strategy, as every experiment prints
         _json.write_lines(result["corpp_records"], sys.stdout)
+        # what the records do not hold, to stderr: which classifier rules were simulated
+        text = result["corpp"].get("classifier", {}).get("text")
+        if text:
+            print(text, file=sys.stderr)
     return 0

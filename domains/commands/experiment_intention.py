@@ -57,6 +57,34 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--cache", default=None, metavar="DIR",
                    help="cache of cross-validation outputs and generated rules "
                    "(default out/cache/intention of this checkout)")
+    p.set_defaults(_intention_parser=p)
+
+
+def _usage(args: argparse.Namespace, message: str) -> None:
+    """argparse's usage error (exit status 2) of ``kbsdm experiment intention``."""
+    parser = getattr(args, "_intention_parser", None)
+    if parser is None:  # (a namespace built by hand)
+        from engine.errors import EngineError
+
+        raise EngineError(message)
+    parser.error(message)
+
+
+def _distinct(args: argparse.Namespace, option: str, values: list[Any]) -> list[Any]:
+    """``values`` without repeats (first occurrence kept), with a note on stderr when any were dropped.
+
+    A repeated ``--knowledge high high`` ran the same condition twice: the same rows twice in
+    the table, the records and the plots.
+    """
+    kept: list[Any] = []
+    for v in values:
+        if v not in kept:
+            kept.append(v)
+    if len(kept) < len(values):
+        shown = " ".join(f"{v:g}" if isinstance(v, float) else str(v) for v in kept)
+        print(f"kbsdm experiment intention: {option} repeats a value; running each once: {shown}",
+              file=sys.stderr)
+    return kept
 
 
 def _fmt(m: dict[str, Any], digits: int = 3) -> str:
@@ -124,6 +152,11 @@ def run_experiment(args: argparse.Namespace) -> int:
     from engine.commands._json import write_lines
     from engine.errors import EngineError
 
+    if args.retrain_every is not None and not args.augment:
+        _usage(args, "--retrain-every sets the interactions between retrainings of --augment; "
+               "give --augment too, or leave --retrain-every out")
+    args.knowledge = _distinct(args, "--knowledge", list(args.knowledge))
+    args.partial = _distinct(args, "--partial", list(args.partial))
     for f in args.partial:
         if not 0.0 < f <= 1.0:
             raise EngineError(f"--partial lies in (0, 1]; got {f}")

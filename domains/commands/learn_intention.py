@@ -10,7 +10,10 @@ Examples::
 Prints the out-of-fold confusion matrix (rows: true intention, columns:
 classifier output), the accuracy and the classifier rates
 ``pr(classifier=one | intention=...)``; ``--write-kb KB`` writes those rates to
-the generated file ``KB/learned.plog`` (which replaces ``KB/classifier.plog``).
+the generated file ``KB/learned.plog`` (which replaces ``KB/classifier.plog``);
+``KB`` is the intention KB (``kb/intention`` or a copy: its P-log program must
+declare the ``classifier`` and ``intention`` attributes the rates are about) or
+an empty folder, and is checked before training.
 
 Data: the original LCORPP trajectories (``--data DIR``: the shared data folder
 or the folder holding ``interposx.csv``/``interposy.csv``; default
@@ -87,7 +90,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="torch CPU threads (default 1, for identical numbers on any machine)",
     )
     parser.add_argument(
-        "--write-kb", metavar="KB", help="write KB/learned.plog from the confusion matrix"
+        "--write-kb", metavar="KB",
+        help="write KB/learned.plog from the confusion matrix (KB: kb/intention, a copy of it, "
+        "or an empty folder; a KB without the classifier attribute is refused)"
     )
     parser.add_argument(
         "--pseudocount", type=non_negative_int, default=0, metavar="A",
@@ -105,7 +110,12 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from domains.intention.data import load_lcorpp
-    from domains.intention.knowledge import check_overwritable, write_learned, written_counts
+    from domains.intention.knowledge import (
+        check_overwritable,
+        check_target,
+        write_learned,
+        written_counts,
+    )
     from domains.intention.resample import classifier_inputs
     from domains.intention.synthetic import synthetic_dataset
     from planners.intention_learning import INTENTIONS, OUTPUTS, LSTMSettings, cross_validate
@@ -144,6 +154,7 @@ def run(args: argparse.Namespace) -> int:
         )
     if args.write_kb:
         check_overwritable(args.write_kb)  # a hand-written learned.plog, before training too
+        check_target(args.write_kb)  # a KB without the classifier attribute (kb/dialog), too
     if args.synthetic is not None:
         dataset = synthetic_dataset(args.synthetic, length=args.length, seed=args.seed)
         source = f"synthetic walkers (N={args.synthetic}, seed {args.seed})"

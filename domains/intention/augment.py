@@ -277,7 +277,8 @@ def run_augmented(
                 for agent in AGENTS:
                     if not out.truths[agent]:
                         continue  # L before any classifier exists
-                    metrics = summarize(out.truths[agent], out.reports[agent], out.costs[agent], rng, config.resamples)
+                    metrics = summarize(out.truths[agent], out.reports[agent], out.costs[agent], rng, config.resamples,
+                                        cost_bounds=planner.cost_bounds)
                     records.append(record(EXPERIMENT, agent, condition, metrics, config.seed))
     if info is not None:
         info["policies_solved"] = len(planner.policies)

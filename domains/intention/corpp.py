@@ -19,7 +19,8 @@ joint distribution (chain rule over exact posteriors), and reactions to the
 robot's actions from the POMDP's observation model.  The classifier here is
 therefore a *simulated* one with the confusion rates written in the knowledge
 files (``classifier.plog``, or ``learned.plog`` once cross-validation has
-written it) -- not the LSTM on real trajectories.
+written it) -- not the LSTM on real trajectories.  Which of the two a run
+used is in :attr:`CorppResult.classifier` (and in the command's output).
 
 Metrics are the dissertation's: interaction cost (negated sum of the costs of
 the actions before the report), accuracy, precision, recall and F1 with
@@ -82,6 +83,10 @@ class CorppResult:
     #: per strategy, the metrics of the tidy records (cost and accuracy with
     #: Student-t intervals, F1, precision and recall with bootstrap ones)
     metrics: Mapping[str, Mapping[str, Any]] = field(default_factory=dict, compare=False)
+    #: the classifier rules the simulated people and the reasoner used
+    #: (:func:`domains.intention.knowledge.classifier_source`: classifier.plog's
+    #: hand-set rates, or a generated learned.plog in their place)
+    classifier: Mapping[str, Any] = field(default_factory=dict, compare=False)
 
     def records(self) -> list[dict[str, Any]]:
         """Tidy records, one per strategy (``kbsdm experiment corpp --json``)."""
@@ -100,6 +105,7 @@ class CorppResult:
             "policies_solved": self.policies_solved,
             "solver_gap": self.solver_gap,
             "all_converged": self.all_converged,
+            "classifier": dict(self.classifier),
             "scores": [s.to_dict() for s in self.scores],
         }
 
@@ -165,6 +171,24 @@ def _run_episode(
     return "", cost  # never reported: counts as wrong
 
 
+def cost_bounds(model: POMDP, max_steps: int) -> tuple[float, float]:
+    """The range one episode's interaction cost can take (:func:`_run_episode`).
+
+    An episode pays ``-R[a, s]`` for each of at most ``max_steps`` actions
+    before its report, so its cost lies between ``max_steps`` times the most
+    negative and the most positive such cost (0 where there is none): with
+    the shipped model, whose actions all cost, ``[0, max_steps * max cost]``.
+    The cost intervals are clipped to it (a few trials near 0 reached below
+    0).
+    """
+    r = np.asarray(model.R, dtype=np.float64)
+    acts = [a for a, label in enumerate(model.actions.labels) if not label.startswith("report(")]
+    if not acts:
+        return 0.0, 0.0
+    costs = -r[acts]
+    return max_steps * min(0.0, float(costs.min())), max_steps * max(0.0, float(costs.max()))
+
+
 def _score(strategy: str, truths: Sequence[str], reports: Sequence[str], costs: Sequence[float]) -> StrategyScore:
     from planners.simulate import confidence_interval
 
@@ -212,8 +236,11 @@ def run_corpp(
     from engine.plog import load_plog
     from planners.solvers import solve
 
+    from domains.intention.knowledge import classifier_source
+
     knowledge = load_kb(kb)
-    compiled = load_plog(knowledge.plog_files).compile()
+    program = load_plog(knowledge.plog_files)
+    compiled = program.compile()
     for attr in (*CONTEXT, CLASSIFIER, INTENTION):
         if attr not in compiled.attributes:
             raise KBContractError(
@@ -281,7 +308,9 @@ def run_corpp(
 
     # (the intervals' resamples from generators of their own: the trials' draws stay put)
     boot = np.random.default_rng([seed, 0x5EED]).spawn(len(STRATEGIES))
-    metrics = {s: summarize(truths, reports[s], costs[s], g) for s, g in zip(STRATEGIES, boot, strict=True)}
+    bounds = cost_bounds(model, max_steps)
+    metrics = {s: summarize(truths, reports[s], costs[s], g, cost_bounds=bounds)
+               for s, g in zip(STRATEGIES, boot, strict=True)}
     return CorppResult(scores=scores, trials=trials, seed=seed, policies_solved=len(policies), solver_gap=gap,
-        all_converged=all(converged), metrics=metrics,
+        all_converged=all(converged), metrics=metrics, classifier=classifier_source(program),
     )

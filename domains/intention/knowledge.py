@@ -30,6 +30,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from fractions import Fraction
 from pathlib import Path
+from typing import Any
 
 from filelock import FileLock
 
@@ -43,6 +44,8 @@ __all__ = [
     "HEADER",
     "LEARNED_FILE",
     "check_overwritable",
+    "check_target",
+    "classifier_source",
     "classifier_rules",
     "rates",
     "written_counts",
@@ -201,6 +204,126 @@ def check_overwritable(kb_dir: str | Path) -> None:
         If ``<kb_dir>/learned.plog`` exists without the generated header.
     """
     refuse_hand_written(Path(kb_dir) / LEARNED_FILE, HEADER, hint="move it away or delete it")
+
+
+def check_target(kb_dir: str | Path) -> None:
+    """Refuse a knowledge folder whose P-log program cannot read ``learned.plog``.
+
+    The generated pr-atoms are ``pr(classifier = one | intention = ...)``: the
+    folder's P-log program (its ``.plog`` files as :func:`engine.knowledge.load_kb`
+    loads them, ``learned.plog`` aside) must declare the attributes ``classifier``
+    (with the value ``one``) and ``intention`` (with the values of
+    :data:`planners.intention_learning.INTENTIONS`), as ``kb/intention`` does;
+    written into another KB (``kb/dialog``) the file breaks it (``kbsdm check``:
+    unknown attribute ``classifier``).  A folder without any knowledge file
+    (``.lp``, ``.plog``) is no KB to break and is accepted, as a place for the
+    generated file alone.  The command line calls this before training.
+
+    Raises
+    ------
+    EngineError
+        The folder holds knowledge files but no P-log program declaring those
+        attributes and values (or its P-log files do not load).
+    """
+    from engine.knowledge import load_kb
+    from engine.plog import load_plog
+
+    folder = Path(kb_dir)
+    knowledge = load_kb(folder)
+    own = [f for f in knowledge.files if f.name != LEARNED_FILE]
+    if not own:
+        return
+    plog = [f for f in knowledge.plog_files if f.name != LEARNED_FILE]
+    hint = ("write the classifier's rates into the intention KB, e.g. --write-kb kb/intention "
+            "(or a copy of it), or into an empty folder")
+    if not plog:
+        raise EngineError(
+            f"knowledge folder `{folder}` has no P-log program: {LEARNED_FILE}'s rules "
+            f"pr({_ATTRIBUTE} = {_OUTPUT} | intention = ...) need the attributes "
+            f"`{_ATTRIBUTE}` and `intention` of a P-log program (as kb/intention/context.plog "
+            "declares them); written here they would break the KB",
+            hint=hint,
+        )
+    program = load_plog(plog)
+    wanted = {_ATTRIBUTE: (_OUTPUT,), "intention": tuple(INTENTIONS)}
+    missing = []
+    for attr, values in wanted.items():
+        if attr not in program.attributes:
+            missing.append(f"no attribute `{attr}`")
+            continue
+        lacking = [v for v in values if v not in program.values(attr)]
+        if lacking:
+            missing.append(f"no value {', '.join(f'`{v}`' for v in lacking)} of `{attr}`")
+    if missing:
+        raise EngineError(
+            f"the P-log program of knowledge folder `{folder}` ({', '.join(str(f) for f in plog)}) "
+            f"has {' and '.join(missing)}: {LEARNED_FILE}'s rules "
+            f"pr({_ATTRIBUTE} = {_OUTPUT} | intention = ...) would break the KB",
+            hint=hint,
+        )
+
+
+def classifier_source(program: Any) -> dict[str, Any]:
+    """Which classifier rules a P-log program uses, and their rates.
+
+    ``program`` is an :class:`engine.plog.program.PlogProgram`.  Returns
+    ``{"files": [...], "generated": bool, "kind": "hand-set" | "hand-written" |
+    "generated" | "none", "rules": ["pr(classifier=one | intention=interested)
+    = 76/100", ...], "replaced": the rules of the classifier.plog a generated
+    file stands in for, "text": all of it on one line}``; ``generated``
+    is true when a file is a ``learned.plog`` kbsdm wrote (its header), which
+    :func:`engine.knowledge.load_kb` loads instead of ``classifier.plog``: a
+    ``kbsdm learn-intention --write-kb kb/intention`` changes every program
+    made of ``kb/intention`` (the CORPP experiment, the demo) until it is
+    deleted.  The text names the files and the rates, so an output says
+    which classifier it simulated.
+    """
+    atoms = [a for a in program.pr_atoms if a.attr == _ATTRIBUTE]
+    files = sorted({a.span.path for a in atoms})
+    rules = [str(a) for a in atoms]
+    generated = False
+    for f in files:
+        if Path(f).name != LEARNED_FILE:
+            continue
+        try:
+            with open(f, encoding="utf-8", errors="replace") as handle:
+                generated = generated or handle.readline() == HEADER
+        except OSError:
+            pass
+    replaced = _replaced_rules(program, files) if generated else []
+    if not atoms:
+        kind = "none"
+        text = (f"classifier rules: none (no pr-atom for `{_ATTRIBUTE}`: its outputs are "
+                "equally likely whatever the intention)")
+    elif generated:
+        kind = "generated"
+        was = f" ({'; '.join(replaced)})" if replaced else ""
+        text = (f"classifier rules: {', '.join(files)} (generated by kbsdm learn-intention): "
+                + "; ".join(rules)
+                + f"; it replaces {DEFAULT_FILE}'s hand-set rates{was}: delete it to go back to them")
+    else:
+        kind = "hand-set" if all(Path(f).name == DEFAULT_FILE for f in files) else "hand-written"
+        text = f"classifier rules: {', '.join(files)} ({kind}): " + "; ".join(rules)
+    return {"files": files, "generated": generated, "kind": kind, "rules": rules, "replaced": replaced,
+            "text": text}
+
+
+def _replaced_rules(program: Any, learned: list[str]) -> list[str]:
+    """The classifier pr-atoms of the ``classifier.plog`` beside a generated file (none if absent)."""
+    from engine.plog import load_plog
+
+    out: list[str] = []
+    for f in learned:
+        default = Path(f).with_name(DEFAULT_FILE)
+        if not default.is_file():
+            continue
+        others = [q for q in program.paths if Path(q).name != LEARNED_FILE]
+        try:
+            atoms = load_plog([*others, default]).pr_atoms
+        except EngineError:  # (a broken default: the description just leaves it out)
+            continue
+        out += [str(a) for a in atoms if a.attr == _ATTRIBUTE and Path(a.span.path) == default]
+    return out
 
 
 def rates(confusion: ConfusionMatrix) -> dict[str, Fraction]:

@@ -212,11 +212,14 @@ class Planner:
     """The POMDP of ``kb/intention`` and one solved policy per distinct prior."""
 
     def __init__(self, kb: str | Path, *, timeout: float, gap: float, seed: int, max_steps: int = 50) -> None:
+        from domains.intention.corpp import cost_bounds
         from engine.belief import Belief
         from engine.compile import compile_kb
 
         self.model = compile_kb(kb)
         self.timeout, self.gap, self.seed, self.max_steps = timeout, gap, seed, max_steps
+        #: the range of one episode's interaction cost (its intervals are clipped to it)
+        self.cost_bounds = cost_bounds(self.model, max_steps)
         self.policies: dict[float, Any] = {}
         self.converged: list[bool] = []
         b0 = Belief.initial(self.model)
@@ -330,12 +333,15 @@ def _prf(
 
 def summarize(
     truths: Sequence[str], reports: Sequence[str], costs: Sequence[float], rng: np.random.Generator,
-    resamples: int = 1000,
+    resamples: int = 1000, cost_bounds: tuple[float, float] = (0.0, float("inf")),
 ) -> dict[str, dict[str, float | int]]:
     """f1, precision, recall (bootstrap intervals), cost and accuracy (Student-t) of one agent.
 
     ``interested`` is the positive class; a report that is not ``interested``
-    (including no report at all) counts as negative.
+    (including no report at all) counts as negative.  ``cost_bounds``: the
+    range of one trial's cost, which its interval is clipped to
+    (:func:`domains.intention.corpp.cost_bounds` of the model; default
+    ``cost >= 0``); the accuracy's is clipped to [0, 1].
     """
     from domains.records import SHARE, bootstrap_metric, mean_metric
 
@@ -353,7 +359,7 @@ def summarize(
         "precision": bootstrap_metric(stat(0), idx, seeds[1], resamples=resamples,
                                       value=point[0]),
         "recall": bootstrap_metric(stat(1), idx, seeds[2], resamples=resamples, value=point[1]),
-        "cost": mean_metric(costs),
+        "cost": mean_metric(costs, bounds=cost_bounds),
         "accuracy": mean_metric((t == r).astype(float), bounds=SHARE),
     }
 
@@ -487,7 +493,8 @@ def run_intention(
             rng = np.random.default_rng([config.seed, 2])
             condition = {"knowledge": level, "partial": partial, "batch": None, "data": source}
             for agent in AGENTS:
-                metrics = summarize(out.truths[agent], out.reports[agent], out.costs[agent], rng, config.resamples)
+                metrics = summarize(out.truths[agent], out.reports[agent], out.costs[agent], rng, config.resamples,
+                                    cost_bounds=planner.cost_bounds)
                 records.append(record(EXPERIMENT, agent, condition, metrics, config.seed))
     if info is not None:
         info["policies_solved"] = len(planner.policies)

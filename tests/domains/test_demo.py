@@ -88,6 +88,7 @@ def test_demo_timeout_reaches_every_section(tmp_path, capsys, monkeypatch) -> No
     class Corpp:
         scores: list = []
         policies_solved = 0
+        classifier: dict = {}
 
         def to_dict(self):
             return {}
@@ -112,3 +113,38 @@ def test_demo_timeout_reaches_every_section(tmp_path, capsys, monkeypatch) -> No
     assert seen == dict.fromkeys(sections.split(","), 0.7)
     _demo(tmp_path, capsys, "--sections", sections, "--data", str(data))
     assert seen == demo.SECTION_TIMEOUTS
+
+
+def test_demo_names_the_classifier_rules_of_its_reasoning_and_corpp_sections(tmp_path, capsys) -> None:
+    # A learned.plog in kb/intention changed the demo's reasoning table and CORPP numbers
+    # (L's F1 0.670 -> 0.810) while it said only "the confusion rates in the knowledge files".
+    import shutil
+
+    import numpy as np
+
+    from domains.commands.demo import corpp_section
+    from domains.intention.knowledge import write_learned
+    from engine.knowledge import shipped_kb
+    from planners.intention_learning import ConfusionMatrix
+
+    assert main(["demo", "--sections", "reasoning,corpp", "--trials", "2", "--timeout", "5",
+                 "--out", str(tmp_path / "out")]) == 0
+    out = capsys.readouterr().out
+    reasoning, corpp = out.split("2. CORPP")
+    assert "The classifier columns use the rates of" in reasoning
+    assert "The classifier is simulated with the rates of" in corpp
+    for part in (reasoning, corpp):
+        assert "classifier.plog (hand-set):" in part
+        assert "pr(classifier=one | intention=interested) = 76/100" in part
+    kb = tmp_path / "intention"
+    shutil.copytree(shipped_kb("intention"), kb)
+    write_learned(kb, ConfusionMatrix(np.array([[63, 0], [7, 53]])))
+    result = corpp_section(kb=str(kb), trials=2, seed=0, timeout=5.0, out=None, quiet=False)
+    out = capsys.readouterr().out
+    assert f"the rates of {kb / 'learned.plog'} (generated):" in out
+    assert "pr(classifier=one | intention=not_interested) = 7/60" in out
+    assert "delete it to go back to them" in out
+    assert result["corpp"]["classifier"]["rules"] == [
+        "pr(classifier=one | intention=interested) = 63/63",
+        "pr(classifier=one | intention=not_interested) = 7/60",
+    ]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -61,7 +62,9 @@ def test_loop_records_batches_and_is_deterministic(tmp_path: Path, intention_pla
     a = run_augmented(IntentionConfig(cache_dir=str(tmp_path / "a"), **cfg), retrain_every=6,
                       planner=planner, info=info)
     b = run_augmented(IntentionConfig(cache_dir=str(tmp_path / "b"), **cfg), retrain_every=6, planner=planner)
-    assert a == b  # b retrains from scratch (its own cache) and reuses a's policies
+    # b retrains from scratch (its own cache) and reuses a's policies; (compared as JSON
+    # text: an undefined bootstrap interval is NaN, which == never matches)
+    assert json.dumps(a) == json.dumps(b)
     assert info["policies_solved"] == len(planner.policies)
     batches = {r["condition"]["batch"] for r in a}
     assert batches == {1, 2, 3, 4}

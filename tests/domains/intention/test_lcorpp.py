@@ -172,3 +172,51 @@ def test_cli_json_records_and_bad_data(tmp_path: Path, capsys: pytest.CaptureFix
     assert all(x["experiment"] == "intention" and x["seed"] == 4 for x in lines)
     assert lines[0]["condition"] == {"knowledge": "high", "partial": 1.0, "batch": None, "data": "synthetic"}
     assert (tmp_path / "png" / "intention-high-1.png").stat().st_size > 1000
+
+
+def test_retrain_every_without_augment_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -> None:
+    # its help says "with --augment"; without it the option was silently ignored
+    with pytest.raises(SystemExit) as info:
+        main(["experiment", "intention", "--synthetic", "12", "--trials", "2", "--retrain-every", "3"])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert "--retrain-every sets the interactions between retrainings of --augment" in err
+
+
+def test_repeated_knowledge_levels_run_once(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # `--knowledge high high` ran the high condition twice: its six rows twice in the table,
+    # the records and the plots.  Repeats are dropped, with a note.
+    import domains.intention.lcorpp as lcorpp
+
+    seen: list[IntentionConfig] = []
+
+    def fake(config: IntentionConfig, **kwargs: object) -> list:
+        seen.append(config)
+        return []
+
+    monkeypatch.setattr(lcorpp, "run_intention", fake)
+    assert main(["experiment", "intention", "--synthetic", "12", "--trials", "2", "--json",
+                 "--knowledge", "high", "low", "high", "--partial", "1", "0.25", "1.0"]) == 0
+    assert seen[0].knowledge == ("high", "low") and seen[0].partial == (1.0, 0.25)
+    err = capsys.readouterr().err
+    assert "--knowledge repeats a value; running each once: high low" in err
+    assert "--partial repeats a value; running each once: 1 0.25" in err
+
+
+def test_cost_intervals_are_clipped_at_zero(planner: Planner) -> None:
+    # 3 trials without a question and one that cost 30: mean 7.5, Student-t half-width
+    # 3.182 x 15 / 2 = 23.9, so the interval reached -16.4; no trial costs below 0.
+    from domains.intention.corpp import cost_bounds
+    from domains.intention.lcorpp import summarize
+
+    truths = ["interested", "not_interested", "interested", "not_interested"]
+    m = summarize(truths, truths, [0.0, 0.0, 0.0, 30.0], np.random.default_rng(0), resamples=50,
+                  cost_bounds=planner.cost_bounds)["cost"]
+    assert m["mean"] == 7.5 and m["ci_low"] == 0.0
+    assert m["ci_high"] == pytest.approx(7.5 + 3.182446 * 15 / 2, abs=1e-4)
+    # the shipped model's actions all cost (greet, move_forward, turn), so no episode of
+    # at most 50 actions costs below 0
+    assert planner.cost_bounds == cost_bounds(planner.model, 50)
+    assert planner.cost_bounds[0] == 0.0 and planner.cost_bounds[1] > 0.0

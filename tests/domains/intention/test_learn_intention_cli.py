@@ -138,3 +138,52 @@ def test_hand_written_learned_file_is_refused_before_training(
     err = capsys.readouterr().err
     assert err.startswith(f"{mine}:1: error: `{mine}` is not a file kbsdm generated")
     assert mine.read_text().startswith("[rc] pr(classifier = one | intention = interested) = 3/4.")
+
+
+def test_a_kb_without_the_classifier_attribute_is_refused_before_training(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # `--write-kb <copy of kb/dialog>` wrote learned.plog into a KB that declares no
+    # `classifier` (nor `intention`): `kbsdm check` then failed on it (unknown attribute).
+    import shutil
+
+    import planners.intention_learning as learning
+    from engine.knowledge import shipped_kb
+
+    def no_training(*args: object, **kwargs: object) -> None:
+        raise AssertionError("trained before refusing the KB")
+
+    monkeypatch.setattr(learning, "cross_validate", no_training)
+    dialog = tmp_path / "dialog"
+    shutil.copytree(shipped_kb("dialog"), dialog)
+    before = sorted(p.name for p in dialog.iterdir())
+    assert main(["learn-intention", *QUICK, "--write-kb", str(dialog)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: knowledge folder `{dialog}` has no P-log program")
+    assert "hint: " in err and "--write-kb kb/intention" in err
+    assert sorted(p.name for p in dialog.iterdir()) == before  # nothing written
+    # a P-log program without the attribute is refused too, naming what it lacks
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "rules.plog").write_text("intentions = {interested, not_interested}.\n"
+                                      "intention : intentions.\n[ri] random(intention).\n")
+    assert main(["learn-intention", *QUICK, "--write-kb", str(other)]) == 1
+    err = capsys.readouterr().err
+    assert "has no attribute `classifier`" in err and not (other / "learned.plog").exists()
+
+
+def test_the_intention_kb_and_an_empty_folder_are_accepted(tmp_path: Path) -> None:
+    # (a copy of kb/intention, whose context.plog declares classifier and intention; an
+    # empty folder, a place for the generated file alone, is no KB to break)
+    import shutil
+
+    from engine.knowledge import shipped_kb
+
+    kb = tmp_path / "intention"
+    shutil.copytree(shipped_kb("intention"), kb)
+    assert main(["learn-intention", *QUICK, "--write-kb", str(kb)]) == 0
+    assert main(["check", str(kb)]) == 0  # the KB still checks
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert main(["learn-intention", *QUICK, "--write-kb", str(empty)]) == 0
+    assert (empty / "learned.plog").is_file()
