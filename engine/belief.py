@@ -29,6 +29,12 @@ class Belief:
         p = np.array(self.p, dtype=np.float64).ravel()
         if p.shape != (len(self.space),):
             raise ModelError(f"belief must have shape ({len(self.space)},), actual {p.shape}")
+        if not np.all(np.isfinite(p)):  # (NaN passes both tests below)
+            bad = int(np.flatnonzero(~np.isfinite(p))[0])
+            raise ModelError(
+                f"belief has a non-finite probability ({p[bad]}) at state "
+                f"`{self.space.labels[bad]}`"
+            )
         if np.any(p < -ATOL) or abs(p.sum() - 1.0) > 1e-6:
             raise ModelError(
                 f"belief is not a probability distribution (sum = {p.sum():.9g}, "

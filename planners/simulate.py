@@ -260,6 +260,16 @@ def simulate(
         from planners.controller import as_belief
 
         start = as_belief(model, prior).p
+        # every observable start value the world can draw needs some of the prior's mass
+        for x in np.unique(block[np.asarray(model.initial) > 0]).tolist():
+            if not start[block == x].sum() > 0:
+                label = model.states.labels[int(np.flatnonzero(block == x)[0])]
+                raise EngineError(
+                    "the prior gives probability 0 to an observable start value the model's "
+                    f"initial belief can start in (as in state `{label}`)",
+                    hint="give the prior some mass in every observable start value, or "
+                    "simulate without initial_observed",
+                )
     from planners.solvers.pomcp import FastRandom
 
     runner = _as_agent(model, agent)

@@ -61,3 +61,12 @@ def test_belief_queries() -> None:
         Belief(s, [0.5, 0.5, 0.5, 0.0, 0.0])
     with pytest.raises(ModelError, match="belief must have shape"):
         Belief(s, [1.0])
+
+
+def test_a_belief_with_nan_is_refused() -> None:
+    # NaN passed both the sign and the sum test; the controller then acted on it
+    m = _tiger()
+    with pytest.raises(ModelError, match="non-finite probability \\(nan\\) at state `tiger-left`"):
+        Belief(m.states, [np.nan, np.nan])
+    with pytest.raises(ModelError, match="at state `tiger-right`"):
+        Belief(m.states, [0.5, np.inf])

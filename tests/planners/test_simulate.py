@@ -208,3 +208,8 @@ def test_initial_observed_starts_the_agent_from_the_seen_block() -> None:
     assert blind.mean < 195.0  # (before the fix this was all simulate did: 190.7)
     with pytest.raises(EngineError, match="needs a model with observable factors"):
         simulate(tiger(), result.policy, episodes=1, seed=0, initial_observed=True)
+    # a prior without mass on a start value the world can draw (x=r) is named at
+    # once (it divided by zero, then the controller failed on a NaN belief)
+    with pytest.raises(EngineError, match="probability 0 to an observable start value.*`x=r, h=a`"):
+        simulate(model, result.policy, episodes=5, seed=0, initial_observed=True,
+                 prior={"x=l, h=a": 0.5, "x=l, h=b": 0.5})
