@@ -457,6 +457,28 @@ class _Eval:
             grid, qu, ql, u_child, colmax, best)
 
 
+
+#: The most entries of one beliefs-by-vectors product :meth:`_Run.prune` forms
+#: at once (2**25 doubles, 256 MiB); a larger one goes in blocks of rows.  (A
+#: 2-state model whose gap closes slowly reached 130,233 graph beliefs and
+#: 32,534 vectors: one product would take 31.6 GiB.)
+PRUNE_BLOCK = 1 << 25
+
+
+def _best_rows(B: np.ndarray | sp.spmatrix, G: np.ndarray) -> IntArray:
+    """Per row of ``B`` (beliefs), the index of the row of ``G`` (vectors) with
+    the largest value; the product formed in blocks past :data:`PRUNE_BLOCK`
+    entries (below it, as one product: the same numbers as before)."""
+    rows = B.shape[0]
+    if rows * G.shape[0] <= PRUNE_BLOCK:
+        return np.asarray(B @ G.T).argmax(axis=1)
+    step = max(1, PRUNE_BLOCK // G.shape[0])
+    out = np.empty(rows, dtype=np.int64)
+    for start in range(0, rows, step):
+        out[start : start + step] = np.asarray(B[start : start + step] @ G.T).argmax(axis=1)
+    return out
+
+
 class _Run:
     def __init__(self, k: Kernel, cfg: SARSOP, clock: ProgressClock) -> None:
         self.k, self.cfg, self.clock = k, cfg, clock
@@ -1687,7 +1709,7 @@ class _Run:
             act = self.active_rows()
             nb = B.size if isinstance(B, np.ndarray) else B.nnz
             self.charge(CALL * 12 + 0.5 * act.size * nb + 4 * B.shape[0] * act.size)
-            mask[act[np.asarray(B @ G[act].T).argmax(axis=1)]] = True
+            mask[act[_best_rows(B, G[act])]] = True
         self.charge(3 * self.n_alpha * self.k.S)
         best = mask.copy()
         # close under continuations: a kept vector's plan must stay executable by the

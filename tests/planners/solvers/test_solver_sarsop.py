@@ -136,3 +136,28 @@ def test_rewards_too_large_for_certified_bounds_are_refused() -> None:
     fine = dataclasses.replace(base, R=np.where(base.R == -100.0, -1e7, base.R))
     result = solve(fine, "sarsop", timeout=1, clock="work")  # 2e8 still fits
     assert result.lower <= result.upper
+
+
+def test_pruning_forms_its_product_in_blocks_past_the_limit(monkeypatch) -> None:
+    # a 2-state model reached 130,233 beliefs x 32,534 vectors: one product asked for
+    # 31.6 GiB and crashed; past PRUNE_BLOCK entries it goes in blocks of rows, with
+    # the same argmax per row, so the solve is the same
+    import scipy.sparse as sparse
+
+    import planners.solvers.sarsop as sarsop_module
+    from planners.solvers import solve
+    from test_solver_bounds import random_model
+
+    rng = np.random.default_rng(0)
+    B, G = rng.random((1000, 7)), rng.random((300, 7))
+    full = np.asarray(B @ G.T).argmax(axis=1)
+    monkeypatch.setattr(sarsop_module, "PRUNE_BLOCK", 5000)
+    assert np.array_equal(sarsop_module._best_rows(B, G), full)
+    assert np.array_equal(sarsop_module._best_rows(sparse.csr_matrix(B), G), full)
+    model = random_model(3, S=6, A=3, O=3, discount=0.95)
+    monkeypatch.setattr(sarsop_module, "PRUNE_BLOCK", 1)  # (every pruning row by row)
+    small = solve(model, "sarsop", timeout=1.0, clock="work", seed=0)
+    monkeypatch.setattr(sarsop_module, "PRUNE_BLOCK", 1 << 25)
+    whole = solve(model, "sarsop", timeout=1.0, clock="work", seed=0)
+    assert (small.lower, small.upper) == (whole.lower, whole.upper)
+    assert np.array_equal(small.policy.alphas, whole.policy.alphas)
