@@ -170,8 +170,11 @@ def corpp_section(
 
 def _cost_cell(score: Any, metric: Any) -> str:
     """``mean ± half`` of the cost, or ``mean [low, high]`` where its interval is
-    clipped (no cost is below 0: a few trials near 0 reached below it)."""
-    if metric is None or metric.get("n") == 1:
+    clipped (no cost is below 0: a few trials near 0 reached below it);
+    ``mean (n=1)`` for a single trial, which has no interval."""
+    if metric is not None and metric.get("n") == 1:
+        return f"{score.cost_mean:.2f} (n=1)"
+    if metric is None:
         return f"{score.cost_mean:.2f} ± {score.cost_ci:.2f}"
     low, high = metric["ci_low"], metric["ci_high"]
     if f"{score.cost_mean - low:.2f}" == f"{high - score.cost_mean:.2f}":

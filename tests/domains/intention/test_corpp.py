@@ -149,3 +149,12 @@ def test_cost_interval_is_clipped_at_zero() -> None:
     lrp = result.score("L+R+P")
     assert lrp.cost_mean - lrp.cost_ci < 0.0
     assert result.metrics["L+R+P"]["cost"]["ci_low"] == 0.0
+
+
+def test_one_trial_prints_no_interval(capsys) -> None:
+    # `experiment corpp --trials 1` printed `0.00 ± 0.00`, a certain-looking result
+    from engine.cli import main
+
+    assert main(["experiment", "corpp", "--trials", "1", "--seed", "0", "--timeout", "2"]) == 0
+    rows = [line for line in capsys.readouterr().out.splitlines() if line.strip().startswith("L ")]
+    assert rows and "(n=1)" in rows[0] and "±" not in rows[0]
