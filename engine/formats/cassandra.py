@@ -14,7 +14,12 @@ any order, each in every form of the format:
   S×O numbers; the reward kept is the expectation
   ``R[a, s] = sum_{s', o} T[a][s, s'] Z[a][s', o] r(a, s, s', o)``;
 * ``*`` for any action, state or observation, and an index in place of a
-  name (numbered elements get the labels ``"0"``, ``"1"``, ...);
+  name (numbered elements get the labels ``"0"``, ``"1"``, ...).  A count
+  (``states: 3``) is a whole number written in digits and a name is a letter,
+  then letters, digits, ``_`` or ``-``, as the format says: ``states: 1e3``,
+  ``2.0``, ``0x2`` or ``-3`` and ``actions: 2.5`` are errors at their
+  declaration (they were read as one element named so, and a later line was
+  blamed);
 * ``start: p1 ... pS``, ``start: uniform``, ``start: <state>``,
   ``start include: ...`` / ``start exclude: ...`` (uniform over the listed /
   the other states), and the non-standard ``start: s1 s2 ...`` (a list of
@@ -64,6 +69,7 @@ from engine.formats._common import (
     dump_header,
     header_observable,
     header_terminal,
+    is_legal,
     legal_names,
     normalize_rows,
     num,
@@ -82,6 +88,9 @@ _KEYWORD = re.compile(
 )
 
 _WILD = -1
+
+#: A count of states, actions or observations: digits only (not `1e3`, `2.0`, `0x2`, `-3`)
+_DIGITS = re.compile(r"[0-9]+\Z")
 
 
 class _Names:
@@ -237,12 +246,27 @@ class _Parser:
         elif kw in ("states", "actions", "observations"):
             if not tokens:
                 raise ModelError(f"`{kw}:` needs a count or a list of names", span=self.span(line))
-            if len(tokens) == 1 and tokens[0].isdigit():
+            if len(tokens) == 1 and _DIGITS.match(tokens[0]):
                 check_count(int(tokens[0]), f"`{kw}:`", self.span(line))
                 labels = [str(i) for i in range(int(tokens[0]))]
                 if not labels:
                     raise ModelError(f"`{kw}:` must be at least 1", span=self.span(line))
             else:
+                if len(tokens) == 1 and not is_legal(tokens[0]) and (
+                        _is_number(tokens[0]) or tokens[0][0] in "0123456789+-."):
+                    # (`states: 1e3` was one state named `1e3`, and a later line was blamed)
+                    raise ModelError(
+                        f"`{kw}:` count `{_shown(tokens[0])}` is not a whole number written "
+                        "in digits", span=self.span(line),
+                        hint=f"write the count in digits (`{kw}: 3`) or list names that "
+                        "start with a letter")
+                for t in tokens:
+                    if not is_legal(t):
+                        raise ModelError(
+                            f"`{kw}:` name `{_shown(t)}` is not a name of the format: a "
+                            "letter, then letters, digits, `_` or `-`", span=self.span(line),
+                            hint=f"a count stands alone (`{kw}: {_shown(t)}`)"
+                            if _DIGITS.match(t) else None)
                 labels = tokens
                 dupes = sorted({t for t in labels if labels.count(t) > 1}) if len(set(labels)) != len(labels) else []
                 if dupes:
@@ -645,9 +669,21 @@ class _Parser:
             )
         except ModelError as exc:
             if exc.span is None:
-                raise ModelError(exc.message, span=self.span(1), details=exc.details,
+                span = self.span(1)
+                if hspan is not None and _from_header(exc, header):
+                    span = hspan  # (a bad `terminal` of the header was blamed on line 1)
+                raise ModelError(exc.message, span=span, details=exc.details,
                                  notes=exc.notes, hint=exc.hint) from None
             raise
+
+
+def _from_header(exc: ModelError, header: dict[str, Any]) -> bool:
+    """Whether a model check that failed is about what only the ``#kbsdm`` header
+    says: its terminal states (``E:`` states are made absorbing with zero reward
+    when read, so they cannot fail) or its observable factors."""
+    if "terminal" in header and exc.message.startswith("terminal state"):
+        return True
+    return "observable" in header and "observable factor" in exc.message
 
 
 def _shown(token: str, limit: int = 40) -> str:

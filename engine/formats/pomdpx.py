@@ -9,6 +9,9 @@ common stem when the names end in ``_0`` / ``_1``, else ``vnameCurr``).
 Values come from ``ValueEnum`` or ``NumValues`` (``NumValues`` *n* names
 them ``s0 .. s{n-1}`` for states, ``a0 ..`` for actions, ``o0 ..`` for
 observations, as APPL does); an ``Instance`` may also give a value by index.
+``NumValues`` is a whole number written in digits, and a ``ValueEnum`` value
+starts with a letter or ``_`` (a leading digit would read as an index, ``*``
+and ``-`` are wildcards); anything else is an error at that element's line.
 
 The tables accepted are ``Parameter type="TBL"`` (the default): ``Entry`` /
 ``Instance`` / ``ProbTable`` or ``ValueTable``, with ``*`` (the same number for
@@ -233,6 +236,17 @@ class _Table:
         return csr, parents
 
 
+#: A <NumValues> count: digits only
+_DIGITS = re.compile(r"[0-9]+\Z")
+
+
+def _shown(token: str, limit: int = 40) -> str:
+    """``token`` for a message: non-ASCII and control characters escaped, cut at ``limit``."""
+    text = token.encode("ascii", "backslashreplace").decode("ascii")
+    text = "".join(c if c.isprintable() else f"\\x{ord(c):02x}" for c in text)
+    return text if len(text) <= limit else text[:limit] + "..."
+
+
 def _values(node: _Node, prefix: str, path: str) -> tuple[str, ...]:
     enum = node.one("ValueEnum", path, required=False)
     if enum is not None:
@@ -241,14 +255,24 @@ def _values(node: _Node, prefix: str, path: str) -> tuple[str, ...]:
             raise ModelError("empty <ValueEnum>", span=SourceSpan(path, enum.line))
         if len(set(vals)) != len(vals):
             raise ModelError("<ValueEnum> lists a value twice", span=SourceSpan(path, enum.line))
+        for v in vals:
+            if not (v[0].isascii() and (v[0].isalpha() or v[0] == "_")):
+                # (`<ValueEnum>2 a</ValueEnum>`: an Instance's `2` reads as an index)
+                raise ModelError(
+                    f"<ValueEnum> value `{_shown(v)}` does not start with a letter or `_`",
+                    span=SourceSpan(path, enum.line),
+                    hint="in a table a digit reads as a value's index and `*`, `-` are "
+                    "wildcards; for numbered values write <NumValues>")
         return vals
     nv = node.one("NumValues", path, required=False)
     if nv is None:
         raise ModelError(f"<{node.tag}> needs <ValueEnum> or <NumValues>", span=SourceSpan(path, node.line))
-    try:
-        n = int(nv.text.strip())
-    except ValueError:
-        raise ModelError("<NumValues> must be an integer", span=SourceSpan(path, nv.line)) from None
+    text = nv.text.strip()
+    if not _DIGITS.match(text):
+        # (int() took `+3`, `1_000` and other scripts' digits)
+        raise ModelError(f"<NumValues> must be a whole number written in digits, found "
+                         f"`{_shown(text)}`", span=SourceSpan(path, nv.line))
+    n = int(text)
     if n < 1:
         raise ModelError("<NumValues> must be at least 1", span=SourceSpan(path, nv.line))
     check_count(n, "<NumValues>", SourceSpan(path, nv.line))
@@ -713,7 +737,13 @@ class _Reader:
             )
         except ModelError as exc:
             if exc.span is None:
-                raise ModelError(exc.message, span=self.span(self.root.line), details=exc.details,
+                span = self.span(self.root.line)
+                # (what only the kbsdm header says: its terminal states, its observable factors)
+                if hspan is not None and (
+                        ("terminal" in h and exc.message.startswith("terminal state"))
+                        or ("observable" in h and "observable factor" in exc.message)):
+                    span = hspan
+                raise ModelError(exc.message, span=span, details=exc.details,
                                  notes=exc.notes, hint=exc.hint) from None
             raise
 

@@ -421,3 +421,53 @@ def test_a_malformed_number_on_a_continuation_line_is_blamed_there(bad: str) -> 
     with pytest.raises(ModelError, match=f"continuing the `T:` statement of line 6, found `{bad}`") as err:
         parse_pomdp(head + body)
     assert err.value.span.line == 8
+
+
+# -- counts and names of the declarations -------------------------------------------
+
+_DECLS = "discount: 0.95\nvalues: reward\nstates: {s}\nactions: {a}\nobservations: 1\n" \
+         "T: * identity\nO: * uniform\n"
+
+
+@pytest.mark.parametrize(("states", "actions", "line", "message"), [
+    ("1e3", "2", 3, r"`states:` count `1e3` is not a whole number written in digits"),
+    ("2.0", "2", 3, r"`states:` count `2.0` is not a whole number written in digits"),
+    ("0x2", "2", 3, r"`states:` count `0x2` is not a whole number written in digits"),
+    ("-3", "2", 3, r"`states:` count `-3` is not a whole number written in digits"),
+    ("+3", "2", 3, r"`states:` count `\+3` is not a whole number"),
+    ("2", "2.5", 4, r"`actions:` count `2.5` is not a whole number written in digits"),
+    ("a 2b", "2", 3, r"`states:` name `2b` is not a name of the format: a letter, then"),
+    ("a b-c.d", "2", 3, r"`states:` name `b-c.d` is not a name of the format"),
+    ("3 4", "2", 3, r"`states:` name `3` is not a name of the format"),
+    ("²", "2", 3, r"`states:` name `\\xb2` is not a name of the format"),
+    ("2", "go 1st", 4, r"`actions:` name `1st` is not a name of the format"),
+])
+def test_a_count_or_name_that_is_neither_is_refused_at_its_declaration(
+        states: str, actions: str, line: int, message: str) -> None:
+    # (before: `states: 1e3` was one state named `1e3`, and a later line was blamed;
+    # `states: ²` raised int()'s ValueError)
+    with pytest.raises(ModelError, match=message) as err:
+        parse_pomdp(_DECLS.format(s=states, a=actions), "m.pomdp")
+    assert err.value.span is not None and err.value.span.line == line
+
+
+def test_counts_and_legal_names_still_read() -> None:
+    m = parse_pomdp(_DECLS.format(s="3", a="go stay-put x_1"), "m.pomdp")
+    assert m.states.labels == ("0", "1", "2")
+    assert m.actions.labels == ("go", "stay-put", "x_1")
+
+
+def test_a_bad_terminal_entry_of_the_header_is_blamed_on_the_header_line() -> None:
+    # (before: `h4.pomdp:1: error: terminal state ... has a nonzero reward`, though the
+    # header is line 2 of a file kbsdm wrote)
+    from tiger_model import tiger
+
+    lines = format_pomdp(tiger()).splitlines()
+    at = next(i for i, line in enumerate(lines) if line.startswith("#kbsdm "))
+    assert at == 1
+    lines[at] = lines[at].replace('{"kbsdm":1,', '{"kbsdm":1,"terminal":[0],', 1)
+    with pytest.raises(ModelError, match=r"terminal state `tiger-left` has a nonzero reward"
+                                         r"|terminal state `tiger-left` is not absorbing") as err:
+        parse_pomdp("\n".join(lines) + "\n", "h4.pomdp")
+    assert err.value.span is not None and err.value.span.line == 2
+    assert str(err.value).startswith("h4.pomdp:2: error: terminal state")

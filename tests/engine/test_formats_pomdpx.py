@@ -265,3 +265,43 @@ def test_a_bad_number_of_a_table_over_several_lines_is_blamed_at_its_line() -> N
     with pytest.raises(ModelError, match="expected a number in <ProbTable>, found `0.8x`") as err:
         parse_pomdpx(text)
     assert err.value.span is not None and err.value.span.line == start + 2
+
+
+# -- counts and value names -----------------------------------------------------------
+
+
+@pytest.mark.parametrize(("old", "new", "message"), [
+    ("<NumValues>2</NumValues>", "<NumValues>+2</NumValues>",
+     r"<NumValues> must be a whole number written in digits, found `\+2`"),
+    ("<NumValues>2</NumValues>", "<NumValues>1_0</NumValues>",
+     r"<NumValues> must be a whole number written in digits, found `1_0`"),
+    ("<NumValues>2</NumValues>", "<NumValues>2.0</NumValues>", r"found `2.0`"),
+    ("<NumValues>2</NumValues>", "<NumValues>\u0662</NumValues>", r"found `\\u0662`"),
+    ("<ValueEnum>shut open</ValueEnum>", "<ValueEnum>shut 1</ValueEnum>",
+     r"<ValueEnum> value `1` does not start with a letter"),
+    ("<ValueEnum>quiet loud</ValueEnum>", "<ValueEnum>quiet *</ValueEnum>",
+     r"<ValueEnum> value `\*` does not start with a letter"),
+    ("<ValueEnum>stay move</ValueEnum>", "<ValueEnum>stay -move</ValueEnum>",
+     r"<ValueEnum> value `-move` does not start with a letter"),
+])
+def test_a_count_or_value_name_that_is_neither_is_refused_at_its_element(
+        old: str, new: str, message: str) -> None:
+    # (before: int() took `+2`, `1_0` (10) and other scripts' digits, and a value
+    # named `1` read as the index of another value)
+    bad = DOOR.replace(old, new, 1)
+    assert bad != DOOR
+    with pytest.raises(ModelError, match=message) as err:
+        parse_pomdpx(bad, "d.pomdpx")
+    assert err.value.span is not None and err.value.span.line == _line_of(bad, new)
+
+
+def test_a_bad_terminal_entry_of_the_header_is_blamed_on_the_header_line(tmp_path) -> None:
+    from tiger_model import tiger
+
+    m = tiger()
+    text = format_pomdpx(m)
+    assert '#kbsdm {"kbsdm":1,' in text
+    bad = text.replace('#kbsdm {"kbsdm":1,', '#kbsdm {"kbsdm":1,"terminal":[0],', 1)
+    with pytest.raises(ModelError, match="terminal state `tiger-left`") as err:
+        parse_pomdpx(bad, "h.pomdpx")
+    assert err.value.span is not None and err.value.span.line == _line_of(bad, "#kbsdm ")
