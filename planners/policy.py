@@ -4,12 +4,17 @@ A policy is a set of alpha vectors, each tagged with the action that starts
 its conditional plan.  The value at belief ``b`` is ``max_k alphas[k] @ b``,
 a lower bound on the optimal value when the vectors come from point-based
 backups.  A policy remembers the digest of the model it was computed for so
-that it is never applied to a different one (:meth:`check_model`).
+that it is never applied to a different one (:meth:`check_model`), and the
+solver that made it (:attr:`AlphaVectorPolicy.solver`), which says whether
+that value is a certified lower bound of the policy's own return
+(:attr:`AlphaVectorPolicy.certified`): SARSOP's, PBVI's and Perseus's vectors
+are, QMDP's and FIB's Q-vectors are not (they lie above the optimum, e.g.
+189 for a Tiger policy whose return is about 18).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -17,7 +22,13 @@ from engine.belief import Belief
 from engine.errors import SolverError
 from engine.model import POMDP, FloatArray, IntArray
 
-__all__ = ["AlphaVectorPolicy"]
+__all__ = ["CERTIFIED_SOLVERS", "AlphaVectorPolicy"]
+
+#: Solvers whose vectors are conditional plans of the policy itself, so that
+#: ``max_k alphas[k] @ b`` is a certified lower bound of the return the
+#: greedy policy earns from ``b``.  (QMDP and FIB give Q-vectors, which are
+#: upper-bound-like values, not the policy's value.)
+CERTIFIED_SOLVERS = frozenset({"sarsop", "pbvi", "perseus"})
 
 
 @dataclass(frozen=True)
@@ -34,12 +45,16 @@ class AlphaVectorPolicy:
         Labels of the model's actions, for messages and files.
     model_digest
         :meth:`engine.model.POMDP.digest` of the model the policy solves.
+    solver
+        The solver that made the vectors (``"sarsop"``, ``"qmdp"``, ...), or
+        ``""`` when not known (a policy file written before kbsdm recorded it).
     """
 
     alphas: FloatArray
     actions: IntArray
     action_labels: tuple[str, ...]
     model_digest: str
+    solver: str = field(default="", compare=False)
 
     def __post_init__(self) -> None:
         alphas = np.atleast_2d(np.asarray(self.alphas, dtype=np.float64))
@@ -65,6 +80,22 @@ class AlphaVectorPolicy:
     def for_model(cls, model: POMDP, alphas: FloatArray, actions: IntArray) -> AlphaVectorPolicy:
         """A policy for ``model`` (takes its action labels and digest)."""
         return cls(alphas, actions, model.actions.labels, model.digest())
+
+    @property
+    def certified(self) -> bool:
+        """Whether :meth:`value` is a certified lower bound of this policy's return
+        (its vectors come from one of :data:`CERTIFIED_SOLVERS`)."""
+        return self.solver in CERTIFIED_SOLVERS
+
+    def with_solver(self, solver: str) -> AlphaVectorPolicy:
+        """The same vectors, recorded as made by ``solver``."""
+        if solver == self.solver:
+            return self
+        out = AlphaVectorPolicy.__new__(AlphaVectorPolicy)
+        for name in ("alphas", "actions", "action_labels", "model_digest"):
+            object.__setattr__(out, name, getattr(self, name))
+        object.__setattr__(out, "solver", str(solver))
+        return out
 
     @property
     def n_states(self) -> int:

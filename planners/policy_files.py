@@ -6,8 +6,10 @@ Two formats, both read and written here:
     A NumPy archive holding only plain arrays (it is read with
     ``allow_pickle=False``): ``alphas`` (K, S), ``actions`` (K,),
     ``action_labels`` (A,), ``model_digest`` (the SHA-256 of
-    :meth:`engine.model.POMDP.digest`), ``n_states`` and ``format_version``.
-    Loading refuses a model whose digest differs.
+    :meth:`engine.model.POMDP.digest`), ``n_states`` and ``format_version``,
+    and ``solver`` (the solver that made the vectors, when known; files
+    written before kbsdm recorded it lack it).  Loading refuses a model whose
+    digest differs.
 
 ``.policy`` (SARSOP / APPL 0.96)
     The XML file ``pomdpsol`` writes::
@@ -27,7 +29,12 @@ Two formats, both read and written here:
     fingerprint of the model, so kbsdm adds an extra ``kbsdmDigest`` attribute
     to ``<Policy>`` when it writes one (SARSOP's reader skips attributes it
     does not know); a file that has it is refused against a different model,
-    one without it is checked only for its sizes and action indices.
+    one without it is checked only for its sizes and action indices.  kbsdm
+    also writes ``kbsdmSolver``, the solver that made the vectors; a file
+    without kbsdm's attributes is taken for ``pomdpsol``'s (SARSOP's).  The
+    text is written in the ISO-8859-1 its header declares, a character outside
+    it (a model named ``tigré`` is fine, ``虎`` is not) as an XML character
+    reference (``&#34382;``), which SARSOP's TinyXML reads too.
 
 For a MOMDP (``model.observable`` non-empty) the state index of kbsdm's
 model maps to (x, y) as follows: x is :meth:`engine.model.POMDP.observable_index`,
@@ -198,6 +205,8 @@ def write_npz(path: str | os.PathLike[str], policy: AlphaVectorPolicy, model: PO
         "n_states": np.array(policy.n_states, dtype=np.int64),
         "format_version": np.array(NPZ_FORMAT_VERSION, dtype=np.int64),
     }
+    if policy.solver:
+        arrays["solver"] = np.array(policy.solver, dtype=np.str_)
     write_atomic_bytes(path, lambda fh: np.savez_compressed(fh, **arrays))
 
 
@@ -229,6 +238,7 @@ def read_npz(path: str | os.PathLike[str], model: POMDP) -> AlphaVectorPolicy:
             actions = np.array(data["actions"], dtype=np.int64)
             labels = tuple(str(x) for x in data["action_labels"])
             digest = str(data["model_digest"])
+            solver = str(data["solver"]) if "solver" in data.files else ""
     except FileNotFoundError:
         raise PolicyFileError(f"policy file `{p}` does not exist") from None
     except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:  # not a zip, cut short, object arrays
@@ -241,7 +251,7 @@ def read_npz(path: str | os.PathLike[str], model: POMDP) -> AlphaVectorPolicy:
             f"the model has {model.n_states} states"
         )
     try:
-        return AlphaVectorPolicy(alphas, actions, labels, digest)
+        return AlphaVectorPolicy(alphas, actions, labels, digest, solver)
     except SolverError as exc:  # (its checks do not know the file)
         raise PolicyFileError(f"policy `{p}`: {exc.message}") from None
 
@@ -282,6 +292,7 @@ def write_sarsop_policy(
             "type": "value",
             "model": model.name,
             "kbsdmDigest": policy.model_digest,
+            **({"kbsdmSolver": policy.solver} if policy.solver else {}),
             "xmlns:xsi": "http://www.w3.org/2001/XMLSchema-instance",
             "xsi:noNamespaceSchemaLocation": "policyx.xsd",
         },
@@ -307,8 +318,11 @@ def write_sarsop_policy(
         el.tail = "\n"
     tree = ET.ElementTree(root)
     def fill(fh: IO[bytes]) -> None:
+        # the encoding the header declares (ElementTree writes a character outside
+        # it as a character reference); before, UTF-8 under this header made a model
+        # named `tigré` read back as `tigrÃ©`
         fh.write(b'<?xml version="1.0" encoding="ISO-8859-1"?>\n')
-        tree.write(fh, encoding="utf-8", xml_declaration=False)
+        tree.write(fh, encoding="iso-8859-1", xml_declaration=False)
         fh.write(b"\n")
 
     write_atomic_bytes(path, fill)
@@ -423,8 +437,11 @@ def read_sarsop_policy(path: str | os.PathLike[str], model: POMDP) -> AlphaVecto
         raise PolicyFileError(
             f"policy `{p}` declares {declared} vectors but holds {len(alphas)}"
         )
+    # (kbsdm records the solver; a file without kbsdm's attributes is pomdpsol's)
+    solver = root.get("kbsdmSolver") or ("sarsop" if digest is None else "")
     return AlphaVectorPolicy(
-        np.stack(alphas), np.array(actions, dtype=np.int64), model.actions.labels, model.digest()
+        np.stack(alphas), np.array(actions, dtype=np.int64), model.actions.labels, model.digest(),
+        solver,
     )
 
 

@@ -7,9 +7,19 @@ Examples::
     kbsdm simulate Tiger.pomdp pomcp --episodes 20 --seed 0 --simulations 500
 
 POLICY is a ``.npz`` (kbsdm; refused for a different model) or ``.policy``
-(SARSOP) file, or the word ``pomcp`` for the online POMCP planner.  The same
-``--seed`` gives the same numbers.  ``--json`` output is strict JSON: a number
-that is not finite (the 95 % interval of a single episode) is ``null``.
+(SARSOP) file, or the word ``pomcp`` for the online POMCP planner
+(``--simulations`` and ``--rollout`` are its options, a usage error with a
+policy file).  The same ``--seed`` gives the same numbers.  ``--json`` output
+is strict JSON: a number that is not finite (the 95 % interval of a single
+episode) is ``null``.
+
+For a policy file the output also gives ``policy_value``, the policy's value
+``max_k alpha_k . b0`` at the start, where it is a certified lower bound of
+the policy's return: vectors of sarsop, pbvi or perseus (and ``.policy``
+files of SARSOP's ``pomdpsol``).  The Q-vectors of qmdp and fib lie above
+the optimum (189 for a Tiger policy whose return is about 18), so there
+``policy_value`` is ``null`` and ``policy_value_note`` says why (likewise a
+policy file that does not record its solver).
 """
 
 from __future__ import annotations
@@ -43,26 +53,58 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--initial-observed", action="store_true",
                         help="the agent sees the observable factors of the first state before "
                         "it acts (for a policy solved with solve --initial-observed)")
-    parser.add_argument("--simulations", type=positive_int, default=1000, metavar="K",
-                        help="POMCP simulations per step (default 1000)")
-    parser.add_argument("--rollout", choices=("random", "qmdp"), default="random",
-                        help="POMCP rollout policy (default random)")
+    parser.add_argument("--simulations", type=positive_int, default=None, metavar="K",
+                        help="POMCP simulations per step (default 1000; POLICY pomcp only)")
+    parser.add_argument("--rollout", choices=("random", "qmdp"), default=None,
+                        help="POMCP rollout policy (default random; POLICY pomcp only)")
     parser.add_argument("--json", action="store_true",
                         help="print the result as JSON (a non-finite number, such as the "
                         "interval of one episode, is null)")
     parser.set_defaults(run=run, _parser=parser)
 
 
-def run(args: argparse.Namespace) -> int:
-    from planners.commands.solve import load_any_model, refuse_set_for_model_file
-    from planners.simulate import simulate, start_value
+def policy_value(model: object, agent: object, *, initial_observed: bool
+                 ) -> tuple[float | None, str | None]:
+    """A policy's value at the start where it is a certified lower bound of its
+    return, else None; and, for None, why."""
+    from planners.simulate import start_value
 
+    solver = getattr(agent, "solver", "")
+    if getattr(agent, "certified", False):
+        return start_value(model, agent, initial_observed=initial_observed), None
+    if solver:
+        return None, (f"the vectors of a {solver} policy are no lower bound of its return "
+                      f"(max alpha.b0 is {solver}'s upper-bound-like value), so no certified "
+                      "value is reported")
+    return None, ("the policy file does not record the solver that made it, so its vectors "
+                  "are not known to be a lower bound; solve again to record it")
+
+
+def run(args: argparse.Namespace) -> int:
+    from planners.commands.solve import (
+        load_any_model,
+        refuse_initial_observed_without_observables,
+        refuse_set_for_model_file,
+    )
+    from planners.simulate import simulate
+
+    pomcp = args.policy.lower() == "pomcp"
+    if not pomcp:
+        given = [flag for flag, value in (("--simulations", args.simulations),
+                                          ("--rollout", args.rollout)) if value is not None]
+        if given:
+            args._parser.error(
+                f"{' and '.join(given)} {'is an option' if len(given) == 1 else 'are options'} "
+                f"of the online planner (POLICY pomcp); {args.policy} is a policy file: drop "
+                f"{' and '.join(given)}")
     refuse_set_for_model_file(args)
     model = load_any_model(args.model, args.params)
-    if args.policy.lower() == "pomcp":
+    refuse_initial_observed_without_observables(args, model)
+    if pomcp:
         from planners.solvers.pomcp import POMCP
 
-        agent = POMCP(model, n_simulations=args.simulations, rollout=args.rollout)
+        agent = POMCP(model, n_simulations=args.simulations or 1000,
+                      rollout=args.rollout or "random")
         kind = "pomcp"
     else:
         from planners.policy_files import load_policy
@@ -81,8 +123,11 @@ def run(args: argparse.Namespace) -> int:
             **result.to_dict(),
         }
         if kind == "policy":
-            report["policy_value"] = start_value(model, agent,
-                                                 initial_observed=args.initial_observed)
+            value, note = policy_value(model, agent, initial_observed=args.initial_observed)
+            report["policy_solver"] = getattr(agent, "solver", "") or None
+            report["policy_value"] = value
+            if note is not None:
+                report["policy_value_note"] = note
         print(_json.dumps(report))
     else:
         print(
@@ -90,6 +135,13 @@ def run(args: argparse.Namespace) -> int:
             f"± {result.half_width:.4f} (95% CI [{result.ci_low:.4f}, {result.ci_high:.4f}], "
             f"{result.episodes} episodes, seed {args.seed})"
         )
+        if kind == "policy":
+            value, note = policy_value(model, agent, initial_observed=args.initial_observed)
+            if value is not None:
+                print(f"policy value at the start: {value:.4f} (a certified lower bound of "
+                      f"its return, {agent.solver} vectors)")
+            else:
+                print(f"policy value at the start: none: {note}")
     half = 0.0 if math.isnan(result.half_width) else result.half_width
     if result.truncation > max(half, 1e-4 * abs(result.mean)):
         import sys

@@ -25,8 +25,17 @@ the number APPL's ``pomdpsol`` reports for a ``.pomdpx`` model whose initial
 belief spans several observable values (e.g. TagAvoid's robot cell); such a
 policy is run from the initial belief conditioned on the seen value.
 PBVI and Perseus are anytime: they use the whole ``--timeout`` unless the
-gap closes or their values converge on their belief set first (without a
-time limit PBVI's set stops at 256 beliefs).
+gap closes or their values converge on a belief set that cannot grow (PBVI's
+holds every successor of its beliefs, or is at its size cap; without a time
+limit PBVI's set stops at 256 beliefs); the output says why the solve
+stopped (``stopped`` in ``--json``).  ``--seed`` (default 0) seeds PBVI's and
+Perseus's random choices, so the same command gives the same result on the
+work clock; sarsop, qmdp and fib make none and ignore it.
+
+Option problems are usage errors (exit status 2) found before any work: a
+``-o`` suffix that names no policy format, ``-o`` naming the model itself,
+``--initial-observed`` with a solver other than sarsop or a model without
+observable factors, ``--gap`` not above 0.
 """
 
 from __future__ import annotations
@@ -39,7 +48,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from engine.commands import _json
-from engine.commands._options import non_negative_float, output_file, positive_float, seed
+from engine.commands._options import output_file, positive_float, seed
 
 __all__ = [
     "ProgressLine",
@@ -54,6 +63,35 @@ __all__ = [
 SOLVER_NAMES = ("sarsop", "pbvi", "perseus", "qmdp", "fib")
 CLOCK_NAMES = ("wall", "cpu", "work")
 MODEL_SUFFIXES = (".pomdp", ".pomdpx", ".npz")
+POLICY_SUFFIXES = (".npz", ".policy")
+
+
+def target_gap(text: str) -> float:
+    """An argparse type for ``--gap``: a finite number greater than 0.
+
+    A gap of 0 is never reached: the bounds are certified to their rounding
+    (SARSOP leaves 1.35e-9 on Tiger with its belief graph solved exactly, and
+    ran on for ever under ``--gap 0``).
+    """
+    try:
+        return positive_float(text)
+    except argparse.ArgumentTypeError as exc:
+        if "greater than 0" not in str(exc):
+            raise
+        raise argparse.ArgumentTypeError(
+            f"{exc} (the bounds are certified to their rounding: a gap below about 1e-9 "
+            "times the values' size max|R|/(1-discount), 2e-6 for Tiger, may never be "
+            "reached)") from None
+
+
+def policy_output(text: str) -> str:
+    """An argparse type for ``solve -o``: a writable file whose suffix names a
+    policy format (``.npz`` or ``.policy``), known before the solve starts."""
+    if Path(text).suffix.lower() not in POLICY_SUFFIXES:
+        raise argparse.ArgumentTypeError(
+            f"cannot tell the policy format of {text} from its suffix: use .npz (kbsdm) "
+            "or .policy (SARSOP XML)")
+    return output_file(text)
 
 
 def add_model_options(parser: argparse.ArgumentParser) -> None:
@@ -190,16 +228,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="what a second of --timeout is: wall-clock (default), this "
                              "process's CPU seconds, or deterministic work units "
                              "(reproducible runs)")
-    parser.add_argument("--gap", type=non_negative_float, metavar="G", default=1e-3,
-                        help="target gap between upper and lower bound (default 1e-3)")
-    parser.add_argument("--seed", type=seed, metavar="N", default=None,
-                        help="seed of the solver's random choices")
+    parser.add_argument("--gap", type=target_gap, metavar="G", default=1e-3,
+                        help="target gap between upper and lower bound, greater than 0 "
+                             "(default 1e-3)")
+    parser.add_argument("--seed", type=seed, metavar="N", default=0,
+                        help="seed of pbvi's and perseus's random choices (default 0: the "
+                             "same command gives the same result); sarsop, qmdp and fib "
+                             "make no random choice and ignore it")
     parser.add_argument("--initial-observed", action="store_true",
                         help="sarsop on a MOMDP whose initial belief spans several observable "
                              "values: the agent sees the starting value before it acts (one "
                              "root per value, as APPL SARSOP treats .pomdpx models); the "
                              "bounds are on the mean over that value")
-    parser.add_argument("-o", "--output", metavar="POLICY", type=output_file,
+    parser.add_argument("-o", "--output", metavar="POLICY", type=policy_output,
                         help="write the policy (.npz kbsdm, .policy SARSOP XML)")
     parser.add_argument("--json", action="store_true",
                         help="print final bounds, time and sizes as JSON")
@@ -207,29 +248,40 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(run=run, _parser=parser)
 
 
+def refuse_initial_observed_without_observables(args: argparse.Namespace, model: Any) -> None:
+    """A usage error when ``--initial-observed`` is given for a model without
+    observable factors (it would change nothing); checked once the model is
+    read, before any solve or simulation."""
+    if args.initial_observed and not getattr(model, "is_momdp", False):
+        args._parser.error(
+            f"--initial-observed needs a model with observable factors (a MOMDP), and "
+            f"{args.model} has none: without them the agent sees nothing first; "
+            "drop --initial-observed")
+
+
+def stop_reason(result: Any) -> str:
+    """Why a solve ended, in words (the solver's own reason when it gives one)."""
+    if result.converged:
+        return "target gap reached"
+    return result.stopped or "stopped before the target gap"
+
+
 def run(args: argparse.Namespace) -> int:
-    from engine.errors import EngineError
     from planners.policy_files import save_policy
     from planners.solvers import solve
 
-    if args.output and Path(args.output).suffix.lower() not in (".npz", ".policy"):
-        raise EngineError(
-            f"cannot tell the policy format of `{args.output}` from its suffix",
-            hint="use .npz (kbsdm) or .policy (SARSOP XML)",
-        )
     if args.output and Path(args.output).resolve() == Path(args.model).resolve():
-        raise EngineError(
-            f"-o {args.output} is the model file itself: the policy would replace the model",
-            hint="write the policy to another file, e.g. policy.npz",
-        )
+        args._parser.error(
+            f"-o {args.output} is the model file itself: the policy would replace the model; "
+            "write the policy to another file, e.g. policy.npz")
     if args.initial_observed and args.solver != "sarsop":
-        raise EngineError(
-            f"--initial-observed applies to the sarsop solver, not `{args.solver}`",
-            hint="drop --initial-observed or use --solver sarsop",
-        )
+        args._parser.error(
+            f"--initial-observed applies to the sarsop solver, not `{args.solver}`: drop "
+            "--initial-observed or use --solver sarsop")
     refuse_set_for_model_file(args)
     options = {"initial_observed": True} if args.initial_observed else {}
     model = load_any_model(args.model, args.params)
+    refuse_initial_observed_without_observables(args, model)
     line = None if args.quiet else ProgressLine(sys.stderr)
     try:
         result = solve(model, args.solver, timeout=args.timeout, gap=args.gap,
@@ -252,16 +304,22 @@ def run(args: argparse.Namespace) -> int:
             "alpha_vectors": result.n_alphas,
             "beliefs": result.n_beliefs,
             "converged": bool(result.converged),
+            "stopped": stop_reason(result),
+            "seed": args.seed,
             "initial_observed": bool(args.initial_observed),
             "states": model.n_states,
             "policy": args.output,
         }
         print(_json.dumps(report))
     else:
-        status = "target gap reached" if result.converged else "stopped before the target gap"
+        status = stop_reason(result)
+        if not result.converged and result.stopped:
+            status = f"stopped before the target gap; {status};"
+        else:
+            status += ","
         print(
             f"{args.model}: {result.solver} lower {result.lower:.6g}  upper {result.upper:.6g}  "
-            f"({status}, {result.elapsed:.2f} {_unit(result.clock)}, "
+            f"({status} {result.elapsed:.2f} {_unit(result.clock)}, "
             f"{result.n_alphas} alpha vectors)"
             + (f" -> {args.output}" if args.output else "")
         )

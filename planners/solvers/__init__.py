@@ -17,6 +17,13 @@ What ``lower`` and ``upper`` mean per solver:
   are *not* a lower bound, so ``lower`` is the blind-policy lower bound at
   ``b0``.
 
+Settings are checked when a solver is made (:func:`~planners.solvers.base.check_settings`):
+a value out of range (``gap`` not above 0, a negative ``seed``, ``sweeps=0``,
+...) raises :class:`SolverError` naming the setting and its range.  ``seed``
+(default 0) drives PBVI's and Perseus's random choices, so the same call gives
+the same result (``seed=None`` draws fresh entropy: not reproducible); SARSOP,
+QMDP and FIB make no random choice and ignore it.
+
 Only :mod:`engine.model`, :mod:`engine.belief`, :mod:`engine.errors`,
 :mod:`engine.spaces`, :mod:`planners.policy`, numpy and scipy are imported here
 (and threadpoolctl, by work-clock solves: see
@@ -42,6 +49,7 @@ from planners.solvers.base import (
     SolveResult,
     charge_kernel,
     check_model,
+    check_settings,
     one_blas_thread_on_work_clock,
 )
 from planners.solvers.bounds import blind_values, fib_values, qmdp_values
@@ -74,10 +82,13 @@ SOLVERS = ("sarsop", "pbvi", "perseus", "qmdp", "fib")
 class _QBound:
     timeout: float | None = None
     gap: float = 1e-3
-    seed: int | None = None
+    seed: int | None = 0  # (unused: no random choice)
     progress: Callable[[Progress], None] | None = field(default=None, compare=False, repr=False)
     clock: str = "wall"
     name = "qmdp"
+
+    def __post_init__(self) -> None:
+        check_settings(self)
 
     def _values(self, k: Kernel, clock: ProgressClock) -> np.ndarray:
         raise NotImplementedError
@@ -93,9 +104,12 @@ class _QBound:
         lower = float((blind_values(k, meter=clock.charge) @ k.initial).max())
         clock.report(lower, upper, k.A, 1, final=True)
         policy = k.policy(Q, np.arange(k.A))
+        converged = upper - lower <= self.gap
+        stopped = ("target gap reached" if converged else
+                   f"{self.name.upper()} bound computed, lower bound from the blind policy")
         return SolveResult(policy, lower, upper, clock.elapsed, k.A, 1,
-                           upper - lower <= self.gap, self.name, tuple(clock.trace),
-                           clock.kind, clock.work)
+                           converged, self.name, tuple(clock.trace),
+                           clock.kind, clock.work, stopped)
 
 
 @dataclass(frozen=True)
@@ -132,11 +146,13 @@ def make_solver(solver: str = "sarsop", **settings: Any) -> Any:
             hint=hint,
         )
     try:
-        return cls(**settings)
+        cfg = cls(**settings)
     except TypeError as e:
         known = ", ".join(f for f in cls.__dataclass_fields__)
         raise SolverError(f"bad option for solver `{solver}`: {e}",
                           details=(f"options: {known}",)) from None
+    check_settings(cfg)  # (PBVI, Perseus, QMDP and FIB check when made; SARSOP here)
+    return cfg
 
 
 def solve(
@@ -145,7 +161,7 @@ def solve(
     *,
     timeout: float | None = None,
     gap: float = 1e-3,
-    seed: int | None = None,
+    seed: int | None = 0,
     progress: Callable[[Progress], None] | None = None,
     clock: str = "wall",
     **options: Any,
@@ -162,9 +178,14 @@ def solve(
         Time limit in seconds of ``clock``; None runs to the target gap (or
         the solver's own iteration limit).
     gap
-        Target ``upper - lower`` at the initial belief.
+        Target ``upper - lower`` at the initial belief, greater than 0 (the
+        bounds are certified to their rounding, about 1e-12 of
+        ``max|R| / (1 - discount)``: a gap below about 1e-9 times that is
+        never reached).
     seed
-        Seed of the solver's random choices (PBVI, Perseus).
+        Seed of the solver's random choices (PBVI, Perseus), a whole number
+        >= 0; the default 0 makes every call reproducible, None draws fresh
+        entropy.  SARSOP, QMDP and FIB make no random choice and ignore it.
     progress
         Called with a :class:`Progress` about every 0.5 s (of ``clock``) and
         at the end.
@@ -176,6 +197,12 @@ def solve(
         every run (see :class:`~planners.solvers.base.ProgressClock`).
     **options
         Further fields of the solver's settings class (e.g. ``n_beliefs``).
+
+    Raises
+    ------
+    SolverError
+        A setting out of its range (named, with the range), or
+        ``initial_observed`` for a model without observable factors.
     """
     if clock not in CLOCKS:
         raise UnknownName(f"unknown solver clock `{clock}`",
@@ -183,4 +210,9 @@ def solve(
                           hint=did_you_mean(str(clock), CLOCKS))
     cfg = make_solver(solver, timeout=timeout, gap=gap, seed=seed, progress=progress,
                       clock=clock, **options)
+    if options.get("initial_observed") and not getattr(model, "is_momdp", False):
+        raise SolverError(
+            "initial_observed needs a model with observable factors (a MOMDP)",
+            hint="drop initial_observed: without observable factors the agent sees nothing first",
+        )
     return cfg.solve(model)

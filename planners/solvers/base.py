@@ -38,6 +38,7 @@ __all__ = [
     "charge_kernel",
     "check_discount",
     "check_model",
+    "check_settings",
     "coo_to_csr",
     "csr_entries",
     "csr_kernel",
@@ -71,7 +72,10 @@ class SolveResult:
     bound at the same belief.  ``converged`` says the target gap was reached.
     ``elapsed`` and the trace's times are seconds of the solve's ``clock``
     (``wall``, ``cpu`` or ``work``, see :class:`ProgressClock`); ``work`` is
-    the work units counted (under every clock).
+    the work units counted (under every clock).  ``stopped`` says in words
+    why the solve ended (e.g. ``"time limit"``, ``"target gap reached"``,
+    ``"converged on a closed belief set"``); empty when the solver does not
+    say.
     """
 
     policy: AlphaVectorPolicy
@@ -85,6 +89,13 @@ class SolveResult:
     trace: tuple[Progress, ...]
     clock: str = "wall"
     work: float = 0.0
+    stopped: str = ""
+
+    def __post_init__(self) -> None:
+        # the policy records the solver that made it (what tells a policy file's
+        # reader whether its value is a certified lower bound)
+        if isinstance(self.policy, AlphaVectorPolicy) and not self.policy.solver and self.solver:
+            object.__setattr__(self, "policy", self.policy.with_solver(self.solver))
 
     @property
     def gap(self) -> float:
@@ -133,6 +144,80 @@ def check_model(model: POMDP, solver: str) -> None:
 
 #: The kinds of clock a solve can run on (see :class:`ProgressClock`).
 CLOCKS = ("wall", "cpu", "work")
+
+#: The bounds are certified to their rounding only, about 1e-12 of the
+#: values' size ``max|R| / (1 - discount)``: a target gap below that can never
+#: be reached (SARSOP left 1.35e-9 on Tiger, whose values are up to 2000 in
+#: size, with its belief graph solved exactly), so a gap of about 1e-9 times
+#: the value scale is the smallest useful one.
+GAP_FLOOR = 1e-12
+
+
+def _is_int(x: Any) -> bool:
+    return isinstance(x, (int, np.integer)) and not isinstance(x, (bool, np.bool_))
+
+
+def _is_real(x: Any) -> bool:
+    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(
+        x, (bool, np.bool_))
+
+
+def check_settings(cfg: Any) -> None:
+    """Raise :class:`SolverError` for a setting of a solver outside its range.
+
+    ``cfg`` is a solver's settings dataclass; every field it has among
+    ``timeout`` (None or a finite number > 0), ``gap`` (a finite number > 0),
+    ``seed`` (None or a whole number >= 0), ``clock`` (one of
+    :data:`CLOCKS`), ``n_iterations`` and ``n_beliefs`` (None or a whole
+    number >= 1), ``sweeps`` (a whole number >= 1) and ``tol`` (a finite
+    number >= 0) is checked, and the message names the setting and its
+    allowed range (before, ``gap=nan`` ran to the end and returned blind
+    bounds, ``sweeps=0`` raised ZeroDivisionError, ``seed=-1`` numpy's
+    ValueError, ``n_beliefs=-3`` and ``timeout=-1`` were taken).
+    """
+    name = getattr(cfg, "name", None) or type(cfg).__name__.lower()
+    fields = getattr(cfg, "__dataclass_fields__", {})
+
+    def bad(setting: str, allowed: str, hint: str | None = None) -> SolverError:
+        return SolverError(
+            f"solver `{name}`: setting `{setting}` must be {allowed}, got "
+            f"{getattr(cfg, setting)!r}", hint=hint)
+
+    def number(setting: str, allowed: str, ok: Callable[[float], bool],
+               none: bool = False, hint: str | None = None) -> None:
+        if setting not in fields:
+            return
+        v = getattr(cfg, setting)
+        if v is None and none:
+            return
+        if not _is_real(v) or not np.isfinite(float(v)) or not ok(float(v)):
+            raise bad(setting, allowed, hint)
+
+    def whole(setting: str, low: int, none: bool) -> None:
+        if setting not in fields:
+            return
+        v = getattr(cfg, setting)
+        if v is None and none:
+            return
+        if not _is_int(v) or int(v) < low:
+            raise bad(setting, f"{'None or ' if none else ''}a whole number of at least {low}")
+
+    number("timeout", "None or a finite number of seconds greater than 0",
+           lambda v: v > 0, none=True)
+    number("gap", "a finite number greater than 0", lambda v: v > 0,
+           hint=f"the bounds are certified to their rounding, about {GAP_FLOOR:g} of the "
+           "values' size max|R|/(1-discount): a gap below about 1e-9 times that is never "
+           "reached")
+    whole("seed", 0, none=True)
+    # (None where the solver's default is None: PBVI's n_beliefs, not Perseus's)
+    for setting in ("n_iterations", "n_beliefs"):
+        if setting in fields:
+            whole(setting, 1, none=fields[setting].default is None)
+    whole("sweeps", 1, none=False)
+    number("tol", "a finite number of at least 0", lambda v: v >= 0)
+    if "clock" in fields and getattr(cfg, "clock") not in CLOCKS:
+        raise SolverError(f"solver `{name}`: unknown clock `{getattr(cfg, 'clock')}`",
+                          details=(f"known clocks: {', '.join(CLOCKS)}",))
 
 #: Work units per second of the ``work`` clock.  One unit is meant as about a
 #: nanosecond of one core of the reference machine (the 2-core container the

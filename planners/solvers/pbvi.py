@@ -9,7 +9,15 @@ blind-policy vectors; the reported upper bound is FIB's at ``b0``.
 
 PBVI is an anytime algorithm: it alternates backups and expansions until the
 time limit or the target gap, or until the set can grow no more and a sweep
-no longer raises the value at any of its beliefs (by more than ``tol``).
+no longer raises the value at any of its beliefs (by more than ``tol``).  The
+set can grow no more when it is at its size cap, or when it is *closed*: an
+expansion whose sampled successors are all in the set (within 1e-9 in L1)
+proves nothing, since other observations may lead elsewhere, so it is followed
+by one over every successor (every action and every possible observation) of
+every belief, and only when none of those is new is the set closed.  (Before,
+one unlucky sample ended the run at the blind bound: Tiger, seed 19, stopped
+after 0.02 s at -20 with 5 s to go.)  :attr:`SolveResult.stopped` says which
+of these ended the run.
 """
 
 from __future__ import annotations
@@ -32,6 +40,7 @@ from planners.solvers.base import (
     VectorArchive,
     charge_kernel,
     check_model,
+    check_settings,
     one_blas_thread_on_work_clock,
 )
 from planners.solvers.bounds import blind_values, fib_values
@@ -109,18 +118,22 @@ class PBVI:
     raises no belief's value by more than ``tol`` (times ``max(1, |value|)``)
     on a set that can grow no more ends the run.  ``clock`` is what a second of ``timeout`` is
     (``"wall"``, ``"cpu"`` or the deterministic ``"work"``; see
-    :class:`planners.solvers.base.ProgressClock`).
+    :class:`planners.solvers.base.ProgressClock`).  ``seed`` (default 0) seeds
+    the sampled expansions (None: fresh entropy, not reproducible).
     """
 
     timeout: float | None = None
     gap: float = 1e-3
-    seed: int | None = None
+    seed: int | None = 0
     progress: Callable[[Progress], None] | None = field(default=None, compare=False, repr=False)
     n_iterations: int | None = None
     n_beliefs: int | None = None
     sweeps: int = 6
     tol: float = 1e-9
     clock: str = "wall"
+
+    def __post_init__(self) -> None:
+        check_settings(self)
 
     def belief_cap(self, k: Kernel) -> int:
         """The most beliefs the set may hold (see ``n_beliefs``)."""
@@ -148,14 +161,18 @@ class PBVI:
         clock.report(lower, upper, len(gamma), len(B))
         archive = VectorArchive(gamma, acts, clock.charge)
         cap = self.belief_cap(k)
-        full = False  # the last expansion added no belief, or the set is at its cap
+        closed = False  # every successor of every belief is in the set
+        full = len(B) >= cap  # the set is closed or at its cap: it cannot grow
         it = 0
+        stopped = "iteration limit (n_iterations)"
         while self.n_iterations is None or it < self.n_iterations:
-            if it and it % self.sweeps == 0:
+            if it and it % self.sweeps == 0 and not full:
                 n0 = len(B)
-                if n0 < cap:
-                    B = self._expand(k, B, rng, clock, cap)
-                full = len(B) == n0 or len(B) >= cap
+                B = self._expand(k, B, rng, clock, cap)
+                if len(B) == n0 and len(B) < cap and not clock.expired():
+                    # the sampled successors were all in the set: look at every one
+                    B, closed = self._expand_all(k, B, clock, cap)
+                full = closed or len(B) >= cap
             gamma, acts, gain, origin, kids = improve_sweep(k, gamma, acts, B, clock)
             archive.add(gamma, acts, kids, origin)
             lower = float((gamma @ k.initial).max())
@@ -163,18 +180,32 @@ class PBVI:
             it += 1
             if upper - lower <= self.gap:
                 converged = True
+                stopped = "target gap reached"
                 break
-            if clock.expired() or archive.full():
+            if clock.expired():
+                stopped = "time limit"
+                break
+            if archive.full():
+                stopped = "vector memory full (the archive's float budget)"
                 break
             if full and gain <= self.tol * max(1.0, abs(lower)):
-                break  # the values at a set that cannot grow have converged
+                # the values at a set that cannot grow have converged
+                why = ("n_beliefs" if self.n_beliefs is not None else
+                       "the cap without a time limit" if self.timeout is None else
+                       "the memory budget")
+                stopped = ("values converged on a closed belief set, which holds every "
+                           "successor of its beliefs" if closed else
+                           f"values converged on the belief set at its size cap of {cap} "
+                           f"beliefs, {why}")
+                break
         # the newest set and its continuations: closed under them (see VectorArchive)
         gamma, acts = archive.vectors()
         lower = float((gamma @ k.initial).max())
         clock.report(lower, upper, len(gamma), len(B), final=True)
         policy = k.policy(gamma, acts)
         return SolveResult(policy, lower, upper, clock.elapsed, len(gamma), len(B),
-                           converged, "pbvi", tuple(clock.trace), clock.kind, clock.work)
+                           converged, "pbvi", tuple(clock.trace), clock.kind, clock.work,
+                           stopped)
 
     def _expand(self, k: Kernel, B: FloatArray, rng: np.random.Generator,
                 clock: ProgressClock, cap: int) -> FloatArray:
@@ -205,3 +236,47 @@ class PBVI:
             if m >= cap:
                 break
         return pool[:m].copy() if m > n0 else B
+
+    def _expand_all(self, k: Kernel, B: FloatArray, clock: ProgressClock,
+                    cap: int) -> tuple[FloatArray, bool]:
+        """The expansion over every successor: per belief, the one farthest (L1) from the set.
+
+        Every action and every observation of positive probability is
+        looked at (no sampling), and a successor farther than 1e-9 from the
+        set as it grows joins it (at most one per belief, as in
+        :meth:`_expand`).  Returns the set and whether it is closed: the
+        look reached every belief and found no new successor.  A time limit
+        or ``cap`` reached on the way leaves ``closed`` False.
+        """
+        n0 = len(B)
+        pool = np.empty((min(cap, 2 * n0), k.S))
+        pool[:n0] = B
+        m = n0
+        for i, b in enumerate(B):
+            if i % 16 == 15 and clock.expired():
+                return (pool[:m].copy() if m > n0 else B), False
+            cands = []
+            for a in range(k.A):
+                clock.charge(CALL * 10 + 2 * k.TT[a].nnz + 4 * k.S * k.O + 2 * k.S)
+                pred = np.asarray(k.TT[a] @ b)
+                joint = pred[:, None] * k.Z[a]
+                p = joint.sum(axis=0)
+                for o in np.flatnonzero(p > 0).tolist():
+                    cands.append(joint[:, o] / p[o])
+            if not cands:
+                continue
+            C = np.array(cands)
+            # (candidates in chunks: their differences to the set fit in ~4 M floats)
+            step = max(1, 4_000_000 // max(1, m * k.S))
+            dist = np.empty(len(C))
+            for c0 in range(0, len(C), step):
+                clock.charge(CALL * 4 + 4 * m * k.S * len(C[c0:c0 + step]))
+                dist[c0:c0 + step] = np.abs(
+                    pool[:m][None, :, :] - C[c0:c0 + step, None, :]).sum(axis=2).min(axis=1)
+            j = int(np.argmax(dist))
+            if dist[j] > 1e-9:
+                pool[m] = C[j]
+                m += 1
+                if m >= cap:
+                    return pool[:m].copy(), False
+        return (pool[:m].copy(), False) if m > n0 else (B, True)

@@ -34,6 +34,7 @@ from planners.solvers.base import (
     VectorArchive,
     charge_kernel,
     check_model,
+    check_settings,
     one_blas_thread_on_work_clock,
 )
 from planners.solvers.bounds import blind_values, fib_values
@@ -50,17 +51,22 @@ class Perseus:
     when a full backup of the set raises no value by more than ``tol`` (times
     ``max(1, |value|)``).  ``clock`` is what a second of ``timeout`` is
     (``"wall"``, ``"cpu"`` or the deterministic ``"work"``; see
-    :class:`planners.solvers.base.ProgressClock`).
+    :class:`planners.solvers.base.ProgressClock`).  ``seed`` (default 0) seeds
+    the random walks and the stages' choices (None: fresh entropy, not
+    reproducible).
     """
 
     timeout: float | None = None
     gap: float = 1e-3
-    seed: int | None = None
+    seed: int | None = 0
     progress: Callable[[Progress], None] | None = field(default=None, compare=False, repr=False)
     n_iterations: int | None = None
     n_beliefs: int = 500
     tol: float = 1e-9
     clock: str = "wall"
+
+    def __post_init__(self) -> None:
+        check_settings(self)
 
     @one_blas_thread_on_work_clock
     def solve(self, model: POMDP) -> SolveResult:
@@ -81,6 +87,7 @@ class Perseus:
         converged = False
         it = 0
         values = None  # the set's values at B, when known for the current gamma
+        stopped = "iteration limit (n_iterations)"
         while self.n_iterations is None or it < self.n_iterations:
             it += 1
             if values is None:
@@ -133,8 +140,13 @@ class Perseus:
             change = float((now_v - old_v).max())
             if upper - lower <= self.gap:
                 converged = True
+                stopped = "target gap reached"
                 break
-            if cut or clock.expired() or archive.full():
+            if cut or clock.expired():
+                stopped = "time limit"
+                break
+            if archive.full():
+                stopped = "vector memory full (the archive's float budget)"
                 break
             if change <= self.tol * max(1.0, abs(lower)):
                 # no value rose in this stage: back every belief up once; the
@@ -146,6 +158,8 @@ class Perseus:
                 rise = v_new - now_v
                 up = rise > self.tol * np.maximum(1.0, np.abs(now_v))
                 if not up.any():
+                    stopped = (f"values converged on its belief set of {len(B)} beliefs, "
+                               "a backup of every one raising none")
                     break
                 origin = np.concatenate([np.arange(len(gamma)), np.full(int(up.sum()), -1)])
                 kids = np.vstack([np.zeros((len(gamma), k.O), dtype=np.int64), kid[up]])
@@ -157,6 +171,7 @@ class Perseus:
                 clock.report(lower, upper, len(gamma), len(B))
                 if upper - lower <= self.gap:
                     converged = True
+                    stopped = "target gap reached"
                     break
         # the newest set and its continuations: closed under them (see VectorArchive)
         gamma, acts = archive.vectors()
@@ -164,4 +179,5 @@ class Perseus:
         clock.report(lower, upper, len(gamma), len(B), final=True)
         policy = k.policy(gamma, acts)
         return SolveResult(policy, lower, upper, clock.elapsed, len(gamma), len(B),
-                           converged, "perseus", tuple(clock.trace), clock.kind, clock.work)
+                           converged, "perseus", tuple(clock.trace), clock.kind, clock.work,
+                           stopped)

@@ -85,8 +85,6 @@ def test_simulate_refuses_a_policy_of_another_model(model_file: Path, tmp_path: 
 def test_user_errors_exit_1(model_file: Path, tmp_path: Path, capsys) -> None:
     assert main(["solve", str(tmp_path / "missing.pomdp")]) == 1
     assert "error: model file" in capsys.readouterr().err
-    assert main(["solve", str(model_file), "-o", str(tmp_path / "p.txt")]) == 1
-    assert "cannot tell the policy format" in capsys.readouterr().err
     assert main(["simulate", str(model_file), str(tmp_path / "none.npz")]) == 1
     assert "does not exist" in capsys.readouterr().err
 
@@ -98,6 +96,9 @@ def test_usage_errors_exit_2(model_file: Path) -> None:
     with pytest.raises(SystemExit) as info:
         main(["simulate", str(model_file)])  # POLICY missing
     assert info.value.code == 2
+    with pytest.raises(SystemExit) as info:  # (a policy format problem: exit 1 before)
+        main(["solve", str(model_file), "-o", str(model_file.with_suffix(".txt"))])
+    assert info.value.code == 2
 
 
 @pytest.mark.parametrize(
@@ -106,7 +107,7 @@ def test_usage_errors_exit_2(model_file: Path) -> None:
         (["solve", "M", "--timeout", "0"], "argument --timeout: must be greater than 0, got 0"),
         (["solve", "M", "--timeout", "-1"], "argument --timeout: must be greater than 0"),
         (["solve", "M", "--timeout", "nan"], "argument --timeout: expected a finite number"),
-        (["solve", "M", "--gap", "-1"], "argument --gap: must be at least 0, got -1"),
+        (["solve", "M", "--gap", "-1"], "argument --gap: must be greater than 0, got -1"),
         (["solve", "M", "--solver", "pbvi", "--seed", "-1"], "argument --seed: must be"),
         (["simulate", "M", "pomcp", "--episodes", "0"], "argument --episodes: must be at least 1"),
         (["simulate", "M", "pomcp", "--episodes", "-1"], "argument --episodes: must be at least 1"),
@@ -169,6 +170,8 @@ def test_a_policy_is_not_written_over_its_own_model(tmp_path: Path, capsys) -> N
     model = tmp_path / "tiger.npz"
     save_model(tiger(), model)
     before = model.read_bytes()
-    assert main(["solve", str(model), "--solver", "qmdp", "-o", str(tmp_path / "." / "tiger.npz")]) == 1
+    with pytest.raises(SystemExit) as info:  # (a usage error, before any work)
+        main(["solve", str(model), "--solver", "qmdp", "-o", str(tmp_path / "." / "tiger.npz")])
+    assert info.value.code == 2
     assert "is the model file itself" in capsys.readouterr().err
     assert model.read_bytes() == before  # the model is still there, unchanged

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 import re
+import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
@@ -282,3 +284,47 @@ def test_npz_policy_errors_name_the_file(model, tmp_path: Path) -> None:
              n_states=np.array(2), format_version=np.array(1))
     with pytest.raises(PolicyFileError, match=rf"policy `{path}`: alpha vector 0 of the policy has a non-finite entry"):
         load_policy(path, model)
+
+
+# -- the encoding the header declares; the solver that made the vectors -------------
+
+
+@pytest.mark.parametrize("name, raw", [("tigré", b'model="tigr\xe9"'),
+                                       ("虎 tigré", b'model="&#34382; tigr\xe9"')])
+def test_policy_xml_is_written_in_the_encoding_its_header_declares(
+        name: str, raw: bytes, policy, tmp_path: Path) -> None:
+    # (it said ISO-8859-1 and was UTF-8: a model named `tigré` read back as `tigrÃ©`)
+    model = dataclasses.replace(tiger(), name=name)
+    path = save_policy(tmp_path / "tigré.policy", policy, model)
+    data = path.read_bytes()
+    assert data.startswith(b'<?xml version="1.0" encoding="ISO-8859-1"?>\n')
+    assert raw in data
+    data.decode("latin-1")  # every byte is ISO-8859-1 text (the rest are references)
+    root = ET.parse(path).getroot()
+    assert root.get("model") == name
+    back = read_sarsop_policy(path, model)
+    np.testing.assert_array_equal(back.alphas, policy.alphas)
+
+
+def test_policy_files_record_the_solver(model, tmp_path: Path) -> None:
+    from planners.solvers import solve
+
+    for solver, certified in (("qmdp", False), ("sarsop", True), ("pbvi", True)):
+        result = solve(model, solver, timeout=0.2, clock="work")
+        assert result.policy.solver == solver and result.policy.certified is certified
+        for suffix in (".npz", ".policy"):
+            path = save_policy(tmp_path / f"{solver}{suffix}", result.policy, model)
+            back = load_policy(path, model)
+            assert back.solver == solver and back.certified is certified
+
+
+def test_a_policy_file_of_pomdpsol_counts_as_sarsop_and_an_old_npz_as_unknown(
+        policy, model, tmp_path: Path) -> None:
+    assert policy.solver == "sarsop" and policy.certified  # (no kbsdm attributes)
+    path = save_policy(tmp_path / "p.npz", policy, model)
+    with np.load(path, allow_pickle=False) as data:
+        arrays = {k: data[k] for k in data.files if k != "solver"}
+    old = tmp_path / "old.npz"
+    np.savez_compressed(old, **arrays)  # what kbsdm wrote before it recorded the solver
+    back = load_policy(old, model)
+    assert back.solver == "" and not back.certified

@@ -53,6 +53,7 @@ def test_initial_observed_flag_gives_the_solvers_seen_start_bounds(spread_start,
 
 def test_initial_observed_is_refused_for_other_solvers(spread_start, capsys) -> None:
     path, _ = spread_start
-    rc = main(["solve", str(path), "--solver", "pbvi", "--initial-observed", "--quiet"])
-    assert rc != 0
+    with pytest.raises(SystemExit) as info:  # a usage error, before any work
+        main(["solve", str(path), "--solver", "pbvi", "--initial-observed", "--quiet"])
+    assert info.value.code == 2
     assert "--initial-observed applies to the sarsop solver" in capsys.readouterr().err
