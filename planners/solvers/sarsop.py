@@ -1978,4 +1978,5 @@ class _Run:
             policy=policy, lower=lo, upper=up, elapsed=clock.elapsed,
             n_alphas=self.n_alpha, n_beliefs=len(self.nodes), converged=converged,
             solver="sarsop", trace=tuple(clock.trace), clock=clock.kind, work=clock.work,
+            stopped="target gap reached" if converged else "time limit",
         )

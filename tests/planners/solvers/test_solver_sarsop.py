@@ -161,3 +161,12 @@ def test_pruning_forms_its_product_in_blocks_past_the_limit(monkeypatch) -> None
     whole = solve(model, "sarsop", timeout=1.0, clock="work", seed=0)
     assert (small.lower, small.upper) == (whole.lower, whole.upper)
     assert np.array_equal(small.policy.alphas, whole.policy.alphas)
+
+
+def test_a_direct_solve_says_why_it_stopped() -> None:
+    # SARSOP(...).solve() (not only planners.solvers.solve) fills SolveResult.stopped:
+    # Tiger closes within 1e-3 in well under 60 s; a 1e-9 gap with a 0.05 s budget cannot
+    closed = SARSOP(timeout=60, gap=1e-3).solve(tiger())
+    assert closed.converged and closed.stopped == "target gap reached"
+    cut = SARSOP(timeout=0.05, gap=1e-9).solve(tiger())
+    assert not cut.converged and cut.stopped == "time limit"
