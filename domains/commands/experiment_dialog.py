@@ -210,6 +210,29 @@ def _setting(args: argparse.Namespace, dest: str) -> Any:
     return PLANNER_DEFAULTS[dest] if value is None else value
 
 
+#: The dialog options that ``--models`` does not read (it compiles and solves
+#: each size's models once and runs no dialog), with the value meaning "not given".
+_DIALOG_ONLY = {"trials": None, "agents": None, "batches": 0, "plot": None,
+                "share_unknown": None, "jobs": 1, "cluster": None}
+
+
+def _unread_by_models(args: argparse.Namespace) -> str:
+    """The options given with ``--models`` that it would ignore, as text ("" if none);
+    ``None`` in :data:`_DIALOG_ONLY` stands for the parser's default."""
+    parser = getattr(args, "_parser", None)
+    given = []
+    for dest, unset in _DIALOG_ONLY.items():
+        if not hasattr(args, dest):
+            continue
+        if unset is None:
+            unset = parser.get_default(dest) if parser is not None else None
+        if getattr(args, dest) != unset:
+            given.append(_option(dest))
+    if len(given) > 1:
+        return ", ".join(given[:-1]) + " and " + given[-1]
+    return given[0] if given else ""
+
+
 def usage_problem(args: argparse.Namespace) -> str | None:
     """What in the options cannot work or would be ignored, before any solve or
     dialog (a usage error); None when they are consistent.
@@ -219,6 +242,12 @@ def usage_problem(args: argparse.Namespace) -> str | None:
     accepted and did nothing); ``--jobs`` runs the KB sizes in parallel with
     the offline and lookahead planners only.
     """
+    if args.models:
+        unread = _unread_by_models(args)
+        if unread:
+            return (f"argument --models: prints each KB size's model statistics and runs no "
+                    f"dialog, so {unread} would be ignored; leave "
+                    f"{unread} out, or run the dialogs without --models")
     if args.batches == 1:
         return ("argument --batches: 1 batch reports no standard deviation; give at least 2 "
                 "(or leave --batches out)")

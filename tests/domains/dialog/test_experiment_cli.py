@@ -96,6 +96,13 @@ def _no_dialogs(monkeypatch) -> None:
         (["--planner", "online", "--online-planner", "pomcp", "--jobs", "2"],
          "argument --jobs: runs the KB sizes in parallel with the offline and lookahead "
          "planners only"),
+        # (before: --models ran its model statistics and ignored each of these)
+        (["--models", "--trials", "50"], "argument --models: prints each KB size's model "
+         "statistics and runs no dialog, so --trials would be ignored"),
+        (["--models", "--agents", "dual_track", "--plot", "P", "--jobs", "2"],
+         "so --agents, --plot and --jobs would be ignored"),
+        (["--models", "--batches", "3"], "so --batches would be ignored"),
+        (["--models", "--share-unknown", "0.2"], "so --share-unknown would be ignored"),
     ],
 )
 def test_options_that_cannot_work_or_do_nothing_are_usage_errors(
