@@ -410,10 +410,24 @@ class _Builder:
                 return False
             if m is not False:
                 invalid |= m
-                constraint_spans += [p.sources[s] for s in rule.sources]
+                constraint_spans += [p.sources[s] for s in rule.sources
+                                     if p.sources[s] not in constraint_spans]
         keep = np.nonzero(~invalid)[0]
-        if keep.size == 0:
-            self.problems.add(KBContractError("the constraints exclude every state"))
+        constraint_spans.sort(key=lambda sp_: (sp_.path, sp_.line, sp_.column))
+        if keep.size == 0 or (n_prod and not (keep < n_prod).any()):
+            # (with a special state left, this read "initial probabilities of
+            # the special states exceed 1", with no location)
+            self.problems.add(
+                KBContractError(
+                    "the constraints exclude every state" if keep.size == 0 else
+                    "the constraints exclude every assignment of the factors "
+                    "(only special states are left)",
+                    span=constraint_spans[0] if constraint_spans else None,
+                    notes=self.notes(constraint_spans[1:], "another constraint excluding states"),
+                    hint="a constraint `:- Body.` removes the states where Body holds; "
+                    "together they must leave at least one assignment of the factors",
+                )
+            )
             return False
         self.keep = keep
         self.keep_all = keep.size == total
@@ -1133,8 +1147,12 @@ class _Builder:
         rest = 1.0 - special_mass.sum()
         if rest < -ATOL or (self.n_assign == 0 and abs(rest) > ATOL):
             self.model_error(
-                "initial probabilities of the special states exceed 1",
+                "initial probabilities of the special states exceed 1" if rest < -ATOL else
+                "initial probabilities of the special states sum to "
+                f"{float(special_mass.sum()):.12g}, not 1 (the model has no other state)",
                 fallback=self.span(per_special[0].atom) if per_special else None,
+                hint=None if rest < -ATOL else "give the special states' initial "
+                "probabilities with `initial(S, P).`, summing to 1",
             )
             return None
         if self.n_assign:
