@@ -23,11 +23,14 @@ blank) ``learned.lp`` holds nothing to lose and is taken over.  When
 ``learned.lp`` is a symbolic link, the file it points to is rewritten (the
 link is kept).
 
-Every change re-reads ``learned.lp`` under a file lock (``<kb>/.learned.lp.lock``,
-via :mod:`filelock`) and writes it atomically (temporary file in the same
-folder, ``fsync``, :func:`os.replace`, ``fsync`` of the folder; for a link,
-the folder of its target), so concurrent writers lose nothing and a crash
-mid-write leaves the previous file intact.
+Every change re-reads ``learned.lp`` under a file lock (via :mod:`filelock`)
+and writes it atomically (temporary file in the same folder, ``fsync``,
+:func:`os.replace`, ``fsync`` of the folder; for a link, the folder of its
+target), so concurrent writers lose nothing and a crash mid-write leaves the
+previous file intact.  The lock lies next to the file actually rewritten,
+``<folder>/.<name>.lock`` for its resolved path (``<kb>/.learned.lp.lock``
+for a plain file): several KB folders whose ``learned.lp`` link to one shared
+file take one lock, so none of their writes is lost.
 
 A session over several folders (the REPL's) lists the entities of all its
 files with :func:`list_entities_in` and finds one with :func:`find_entity_in`.
@@ -456,8 +459,18 @@ def _check_sort(where: str | Path, sort: str, sorts: list[str]) -> None:
 
 
 # ------------------------------------------------------------------ writing
-def _lock(root: Path) -> FileLock:
-    return FileLock(str(root / f".{GENERATED_FILE}.lock"))
+def _target(path: Path) -> Path:
+    """The file a write of ``path`` replaces: ``path`` itself, or for a
+    symbolic link (a chain of them too) the file it resolves to."""
+    return Path(os.path.realpath(path)) if path.is_symlink() else path
+
+
+def _lock(path: Path) -> FileLock:
+    """The lock of the generated file ``path``, next to the file it resolves
+    to (``<folder>/.<name>.lock``), so every path to one file (two KB folders
+    linking one shared ``learned.lp``) takes the same lock."""
+    target = _target(path)
+    return FileLock(str(target.parent / f".{target.name}.lock"))
 
 
 def write_atomic(path: Path, text: str) -> None:
@@ -475,8 +488,7 @@ def write_atomic(path: Path, text: str) -> None:
 def _write_generated(path: Path, entries: list[tuple[str, str]]) -> None:
     """Write ``learned.lp``; a symbolic link is written through (its target
     replaced atomically, in the target's folder), so the link stays."""
-    target = Path(os.path.realpath(path)) if path.is_symlink() else path
-    write_atomic(target, _render(entries))
+    write_atomic(_target(path), _render(entries))
 
 
 def _render(entries: list[tuple[str, str]]) -> str:
@@ -522,7 +534,7 @@ def add_entity(kb_root: str | Path, sort: str, name: str) -> bool:
     validate_name(name)
     hand = _hand_written(root)
     generated_path = root / GENERATED_FILE
-    with _lock(root):
+    with _lock(generated_path):
         generated = _read_generated(generated_path)
         _check_sort(root, sort, _sorts(hand, generated))
         if (
@@ -547,7 +559,7 @@ def remove_entity(kb_root: str | Path, sort: str, name: str) -> None:
     root = _root(kb_root)
     hand = _hand_written(root)
     generated_path = root / GENERATED_FILE
-    with _lock(root):
+    with _lock(generated_path):
         generated = _read_generated(generated_path)
         _check_sort(root, sort, _sorts(hand, generated))
         if (sort, name) in generated:
