@@ -113,6 +113,7 @@ def compile_kb(
     problems = Problems(strict=True)
     _check_params(program, problems)
     _check_vocabulary(program, problems)
+    _check_choices(program, problems)
     model = build_model(
         program, problems, plog_files=knowledge.plog_files,
         prior_evidence=prior_evidence, name=_name(knowledge),
@@ -149,6 +150,7 @@ def check_kb(
     try:
         _check_params(program, problems)
         _check_vocabulary(program, problems)
+        _check_choices(program, problems)
         build_model(
             program, problems, plog_files=knowledge.plog_files,
             prior_evidence=prior_evidence, name=_name(knowledge),
@@ -200,6 +202,21 @@ def _check_vocabulary(program: GroundProgram, problems: Problems) -> None:
                 f"`{name}/{arity}` is not in the model vocabulary and no rule uses it",
                 span=span,
                 hint=f"Did you mean `{close}/{arity}`?",
+            )
+        )
+
+
+def _check_choices(program: GroundProgram, problems: Problems) -> None:
+    """Each choice rule of the KB's files, used or not, is a problem at its rule."""
+    from engine.errors import KBContractError
+
+    for span in program.choices:
+        problems.add(
+            KBContractError(
+                "choice rules are not supported in a model knowledge base",
+                span=span,
+                hint="a model must determine every atom once the state is known; write "
+                "uncertainty with `random/2` and `pr/4`, or one normal rule per case",
             )
         )
 

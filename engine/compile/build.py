@@ -397,6 +397,8 @@ class _Builder:
         for rule in p.rules:
             if rule.head or rule.choice:
                 continue
+            if p.choices and not rule.sources:
+                continue  # a choice rule's bounds (`1 { ... } 1.`): the rule is reported
             for lit in rule.body:
                 self.cond.mask(abs(lit))
             m = self.cond.body_mask(rule)

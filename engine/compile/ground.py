@@ -118,6 +118,9 @@ class GroundProgram:
     #: one of the same arity: (name, arity, where, the reserved name).
     suspects: list[tuple[str, int, SourceSpan, str]] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    #: Where each choice rule of the KB's files is written: each is an error
+    #: (``check_choices``); the evaluator then leaves their heads false.
+    choices: list[SourceSpan] = field(default_factory=list)
     _by_head: dict[int, list[int]] | None = None
     _signature: dict[tuple[str, int], list[tuple[clingo.Symbol, int]]] = field(default_factory=dict)
     _symbols: dict[int, clingo.Symbol] | None = None
@@ -272,19 +275,26 @@ def _walk(node: ast.AST, visit: Callable[[ast.AST], None]) -> None:
                     _walk(item, visit)
 
 
-def _head_function(stm: ast.AST) -> ast.AST | None:
+def _head_functions(stm: ast.AST) -> list[ast.AST]:
+    """The atoms a normal rule's head can derive: one, or each alternative of a
+    pool (``p(1;2) :- q.`` derives ``p(1)`` and ``p(2)``)."""
     head = stm.head
     if head.ast_type != ast.ASTType.Literal or head.sign != ast.Sign.NoSign:
-        return None
+        return []
     atom = head.atom
     if atom.ast_type != ast.ASTType.SymbolicAtom:
-        return None
-    term = atom.symbol
+        return []
+    return _functions(atom.symbol)
+
+
+def _functions(term: ast.AST) -> list[ast.AST]:
+    if term.ast_type == ast.ASTType.Pool:
+        return [f for t in term.arguments for f in _functions(t)]
     if term.ast_type == ast.ASTType.Function and not term.external:
-        return term
+        return [term]
     if term.ast_type == ast.ASTType.SymbolicTerm and term.symbol.type == clingo.SymbolType.Function:
-        return term
-    return None
+        return [term]
+    return []
 
 
 def _lifted(term: ast.AST, span: SourceSpan, choice: bool = False) -> LiftedHead:
@@ -298,20 +308,17 @@ def _lifted(term: ast.AST, span: SourceSpan, choice: bool = False) -> LiftedHead
 def _lifted_heads(stm: ast.AST) -> list[LiftedHead]:
     """The atoms a rule's head can derive, as written: its atom, or a choice's elements."""
     span = _location_span(stm.location)
-    head = _head_function(stm)
-    if head is not None:
-        return [_lifted(head, span)]
+    heads = _head_functions(stm)
+    if heads:
+        return [_lifted(head, span) for head in heads]
     out = []
-    if stm.head.ast_type == ast.ASTType.Aggregate:
+    if stm.head.ast_type in (ast.ASTType.Aggregate, ast.ASTType.HeadAggregate):
         for element in stm.head.elements:
-            atom = element.literal.atom
+            literal = element.literal if stm.head.ast_type == ast.ASTType.Aggregate else (
+                element.condition.literal)
+            atom = literal.atom
             if atom.ast_type == ast.ASTType.SymbolicAtom:
-                term = atom.symbol
-                if term.ast_type == ast.ASTType.Function or (
-                    term.ast_type == ast.ASTType.SymbolicTerm
-                    and term.symbol.type == clingo.SymbolType.Function
-                ):
-                    out.append(_lifted(term, span, choice=True))
+                out += [_lifted(term, span, choice=True) for term in _functions(atom.symbol)]
     return out
 
 
@@ -338,6 +345,8 @@ class _Rewriter:
         self.scripts: list[SourceSpan] = []
         #: Rules with a disjunctive head (``a ; b.``, ``a : b.``), refused.
         self.disjunctions: list[SourceSpan] = []
+        #: Choice rules (``{ a }.``, ``1 { p(X) : q(X) } 1.``), reported.
+        self.choices: list[SourceSpan] = []
         #: First head location of each predicate defined in a KB file.
         self.defined: dict[tuple[str, int], SourceSpan] = {}
         #: Every rule head of a KB file (choice elements too), to locate errors on atoms.
@@ -359,20 +368,23 @@ class _Rewriter:
             return [stm]
         if stm.head.ast_type == ast.ASTType.Disjunction and not in_lib:
             self.disjunctions.append(_location_span(stm.location))
+        if stm.head.ast_type in (ast.ASTType.Aggregate, ast.ASTType.HeadAggregate) and not in_lib:
+            self.choices.append(_location_span(stm.location))
         self._collect_body(stm, in_lib)
-        head = _head_function(stm)
-        if head is not None and not in_lib:
-            self.defined.setdefault(_name_arity(head), _location_span(stm.location))
+        heads = _head_functions(stm)
         if not in_lib:
+            for head in heads:
+                self.defined.setdefault(_name_arity(head), _location_span(stm.location))
             self.rule_heads += _lifted_heads(stm)
         is_constraint = (
             stm.head.ast_type == ast.ASTType.Literal
             and stm.head.atom.ast_type == ast.ASTType.BooleanConstant
             and not stm.head.atom.value
         )
-        if head is not None and _name_arity(head) in DECLARATIONS:
-            self.heads.append(_lifted(head, _location_span(stm.location)))
-        if (head is not None and _name_arity(head) in TAGGED) or (is_constraint and not in_lib):
+        for head in heads:
+            if _name_arity(head) in DECLARATIONS:
+                self.heads.append(_lifted(head, _location_span(stm.location)))
+        if any(_name_arity(head) in TAGGED for head in heads) or (is_constraint and not in_lib):
             ident = len(self.sources) + 1
             self.sources[ident] = _location_span(stm.location)
             loc = stm.location
@@ -514,6 +526,7 @@ def ground_program(
         set_params=set_params,
         warnings=warnings,
         suspects=_suspects(rewriter),
+        choices=rewriter.choices,
     )
 
 
@@ -668,6 +681,8 @@ class Conditions:
             for i in by_head.get(a, ()):
                 rule = rules[i]
                 if rule.choice:
+                    if self.program.choices:
+                        continue  # reported at its rule (check_choices): its atoms stay false
                     raise KBContractError(
                         "choice rules are not supported in a model knowledge base",
                         span=self.program.rule_at(a, choice=True),

@@ -89,3 +89,60 @@ def test_a_model_of_special_states_only_needs_their_initial_mass(tmp_path: Path)
         "error: initial probabilities of the special states sum to 0, not 1 "
         "(the model has no other state)"
     )
+
+
+# -- F5: choice rules ---------------------------------------------------------
+
+@pytest.mark.parametrize(
+    ("rule", "columns"),
+    [
+        ("{ foo(a;b) }. reward(wait, 1) :- foo(a).", "1-14"),  # a pooled head had no location
+        ("{ foo }.", "1-9"),  # unused: compiled silently, though the doc refuses choice rules
+        ("1 { bar(X) : value(b, X) } 1. reward(wait, 1) :- bar(x).", "1-30"),
+        ("1 = #sum { 1: foo }. reward(wait, 1) :- foo.", "1-21"),
+    ],
+    ids=["pool", "unused", "bounds", "head-aggregate"],
+)
+def test_a_choice_rule_is_an_error_at_its_rule(tmp_path: Path, rule: str, columns: str) -> None:
+    kb = _kb(tmp_path, rule + "\n")
+    e = _single(kb)  # (the bounds' constraint is not reported as well)
+    # columns: the choice rule is the first statement of the appended line
+    assert e.first_line() == (
+        f"{_where(kb, BASE_LINES + 1, columns)}: error: "
+        "choice rules are not supported in a model knowledge base"
+    )
+
+
+def test_check_goes_on_after_a_choice_rule(tmp_path: Path) -> None:
+    # before: the choice-rule error was raised while evaluating `foo`, so
+    # `kbsdm check` reported it alone and missed the unknown action `jump`
+    kb = _kb(tmp_path, "reward(jump, 1).\n{ foo }. reward(quit, 1) :- foo.\n")
+    firsts = sorted(p.first_line() for p in check_kb(kb))
+    assert firsts == sorted([
+        f"{_where(kb, BASE_LINES + 1, '1-17')}: error: unknown action `jump`",
+        f"{_where(kb, BASE_LINES + 2, '1-9')}: error: "
+        "choice rules are not supported in a model knowledge base",
+    ])
+
+
+# -- F6: recursion through a pooled head ---------------------------------------
+
+def test_recursion_through_a_pooled_head_is_located(tmp_path: Path) -> None:
+    # before: "recursion through atoms that depend on the state" with no location:
+    # the pooled head `p(1;2)` was not among the rule heads searched
+    kb = _kb(tmp_path, "p(1;2) :- holds(a, 1), not q.\nq :- p(1).\nreward(wait, 1) :- q.\n")
+    e = _single(kb)
+    assert e.span is not None and e.span.path == str(kb / "model.lp")
+    lines = {e.span.line, *(n.span.line for n in e.notes)}
+    assert lines == {BASE_LINES + 1, BASE_LINES + 2}  # the two rules of the cycle
+    assert "recursion through atoms that depend on the state" in e.first_line()
+
+
+def test_a_pooled_reserved_head_is_tagged_with_its_rule(tmp_path: Path) -> None:
+    # `reward(wait, 1; push, 2)` is a pool of two reward atoms; it was not tagged
+    # with its location, so an error about it had none
+    kb = _kb(tmp_path, 'reward(wait, "x"; push, 2).\n')
+    e = _single(kb)
+    assert e.first_line() == (
+        f"{_where(kb, BASE_LINES + 1, '1-28')}: error: cannot read reward `\"x\"` as a number"
+    )
