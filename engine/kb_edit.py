@@ -11,6 +11,13 @@ listed as clingo prints it: constants, numbers and strings (``floor(1).``,
 ``room("lab").``), intervals expanded (``floor(3..5).`` gives 3, 4 and 5);
 those added by kbsdm are always constants.
 
+A sort is a plain lowercase constant, as its entity facts ``S(name).`` need
+one.  A ``sort(T).`` fact whose term is anything else (``sort(f(a)).``,
+``sort("room").``, ``sort(3).``, ``sort(-neg).``) declares no sort: the
+listings skip it (no fact ``T(name).`` can exist, so it would only show an
+empty sort), and adding to or removing from it is refused with the location
+of that fact (kbsdm would otherwise write ``f(a)(x).``, which is not ASP).
+
 Where new entities go
 ---------------------
 Entities added by kbsdm (from ``kbsdm kb add``, the REPL's ``:add`` or the
@@ -313,13 +320,20 @@ def _generated(root: Path) -> list[Entity]:
 
 
 def declared_sorts(kb_root: str | Path) -> list[str]:
-    """The sorts declared by facts ``sort(S).`` in the KB, in declaration order."""
+    """The sorts declared by facts ``sort(S).`` in the KB, in declaration
+    order (``S`` a plain constant; other terms declare no sort, see above)."""
     root = _root(kb_root)
     sorts: list[str] = []
     for entity in _hand_written(root) + _generated(root):
-        if entity.sort == "sort" and entity.name not in sorts:
+        if entity.sort == "sort" and _is_sort(entity.name) and entity.name not in sorts:
             sorts.append(entity.name)
     return sorts
+
+
+def _is_sort(term: str) -> bool:
+    """Whether a ``sort(term).`` fact declares a sort: ``term`` is a plain
+    lowercase constant, so that ``term(name).`` is an ASP fact."""
+    return bool(_CONSTANT.match(term)) and term not in _RESERVED
 
 
 def _all_entities(root: Path) -> list[Entity]:
@@ -348,7 +362,9 @@ def list_entities(kb_root: str | Path, sort: str | None = None) -> dict[str, lis
     -------
     dict
         ``{sort: [names in file order]}`` for every declared sort, also those
-        without entities.
+        without entities.  A ``sort(T).`` fact whose ``T`` is not a plain
+        constant (``sort(f(a)).``, ``sort("room").``) is skipped: it declares
+        no sort, no entity can be added to it.
 
     Raises
     ------
@@ -390,10 +406,10 @@ def find_entity_in(files: Iterable[str | Path], sort: str, name: str) -> Entity 
 
 
 def _table(entities: list[Entity], sort: str | None, where: str) -> dict[str, list[str]]:
-    sorts = [e.name for e in entities if e.sort == "sort"]
+    sorts = [e.name for e in entities if e.sort == "sort" and _is_sort(e.name)]
     sorts = list(dict.fromkeys(sorts))
     if sort is not None:
-        _check_sort(where, sort, sorts)
+        _check_sort(where, sort, sorts, entities)
         sorts = [sort]
     result: dict[str, list[str]] = {s: [] for s in sorts}
     for entity in entities:
@@ -424,18 +440,8 @@ def validate_name(name: str) -> None:
             hint="give the entity another name",
         )
     if not _CONSTANT.match(name):
-        # (accents dropped first: `José` -> `jose`, not `jos`)
-        folded = unicodedata.normalize("NFKD", name).encode("ascii", "ignore").decode("ascii")
-        fixed = re.sub(r"[^A-Za-z0-9_]+", "_", folded.strip()).strip("_")
-        fixed = fixed.lower()
-        hint = (
-            f"try `{fixed}`"
-            if fixed
-            and _CONSTANT.match(fixed)
-            and fixed not in _RESERVED
-            and fixed != PLACEHOLDER
-            else None
-        )
+        fixed = _as_constant(name)
+        hint = f"try `{fixed}`" if fixed and fixed != PLACEHOLDER else None
         raise EngineError(
             f"`{name}` is not a valid entity name",
             details=[
@@ -446,9 +452,41 @@ def validate_name(name: str) -> None:
         )
 
 
-def _check_sort(where: str | Path, sort: str, sorts: list[str]) -> None:
+def _as_constant(text: str) -> str | None:
+    """A valid ASP constant spelled like ``text`` (``José`` -> ``jose``,
+    ``f(a)`` -> ``f_a``), or None."""
+    # (accents dropped first: `José` -> `jose`, not `jos`)
+    folded = unicodedata.normalize("NFKD", text).encode("ascii", "ignore").decode("ascii")
+    fixed = re.sub(r"[^A-Za-z0-9_]+", "_", folded.strip()).strip("_").lower()
+    return fixed if _CONSTANT.match(fixed) and fixed not in _RESERVED else None
+
+
+def _check_sort(
+    where: str | Path, sort: str, sorts: list[str], entities: Iterable[Entity] = ()
+) -> None:
+    """Refuse ``sort`` unless it is one of ``sorts``.
+
+    A ``sort`` that is not a plain constant (``f(a)``) is refused as such,
+    at its ``sort(f(a)).`` fact among ``entities`` when there is one: it
+    could only give entity facts such as ``f(a)(x).``, which are not ASP.
+    """
     if sort in sorts:
         return
+    if not _is_sort(sort):
+        declared = next((e for e in entities if e.sort == "sort" and e.name == sort), None)
+        fixed = _as_constant(sort)
+        raise EngineError(
+            f"`{sort}` is not a sort: a sort is a plain lowercase ASP constant",
+            span=declared.span if declared else None,
+            details=[
+                f"`sort({sort}).` declares no sort"
+                if declared
+                else "a sort is declared by a fact `sort(S).` with S a constant",
+                f"its entities would be facts `{sort}(name).`, which are not ASP; "
+                "entities cannot be added to or removed from it",
+            ],
+            hint=f"declare it as a constant, e.g. `sort({fixed}).`" if fixed else None,
+        )
     suggestion = did_you_mean(sort, sorts)
     raise UnknownName(
         f"unknown sort `{sort}`",
@@ -499,7 +537,7 @@ def _sorts(hand: Sequence[Entity], generated: Sequence[tuple[str, str]]) -> list
     """Sorts the KB declares, hand-written first, without repeats."""
     return list(
         dict.fromkeys(
-            [e.name for e in hand if e.sort == "sort"]
+            [e.name for e in hand if e.sort == "sort" and _is_sort(e.name)]
             + [n for s, n in generated if s == "sort"]
         )
     )
@@ -536,7 +574,7 @@ def add_entity(kb_root: str | Path, sort: str, name: str) -> bool:
     generated_path = root / GENERATED_FILE
     with _lock(generated_path):
         generated = _read_generated(generated_path)
-        _check_sort(root, sort, _sorts(hand, generated))
+        _check_sort(root, sort, _sorts(hand, generated), hand)
         if (
             any(e.sort == sort and e.name == name for e in hand)
             or (sort, name) in generated
@@ -561,7 +599,7 @@ def remove_entity(kb_root: str | Path, sort: str, name: str) -> None:
     generated_path = root / GENERATED_FILE
     with _lock(generated_path):
         generated = _read_generated(generated_path)
-        _check_sort(root, sort, _sorts(hand, generated))
+        _check_sort(root, sort, _sorts(hand, generated), hand)
         if (sort, name) in generated:
             _write_generated(generated_path, [e for e in generated if e != (sort, name)])
             return

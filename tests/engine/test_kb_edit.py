@@ -467,3 +467,41 @@ def test_a_file_is_not_a_knowledge_base_folder(kb: Path) -> None:
         assert info.value.first_line() == f"error: {path} is not a knowledge base folder"
         assert info.value.hint == "entities are edited in a KB folder"
     assert not (kb / "learned.lp").exists()
+
+
+@pytest.mark.parametrize("term", ["f(a)", '"room"', "3", "-neg"])
+def test_a_sort_that_is_not_a_constant_is_refused(tmp_path: Path, term: str) -> None:
+    """Reference (QA 16c, #2): with `sort(f(a)).` in the KB, `kb add KB f(a) x`
+    wrote `f(a)(x).` to learned.lp, after which every query failed and `kb
+    remove` refused; such a term declares no sort: adding and removing are
+    refused at its fact and nothing is written; the listings skip it."""
+    kb = tmp_path / "kb"
+    kb.mkdir()
+    (kb / "e.lp").write_text(f"sort(item).\nsort({term}).\nitem(tea).\n")
+    for call in (add_entity, remove_entity):
+        with pytest.raises(EngineError) as info:
+            call(kb, term, "x")
+        # line 2 of e.lp is the `sort(term).` fact, written above
+        assert info.value.first_line() == (
+            f"{kb / 'e.lp'}:2:1: error: `{term}` is not a sort: "
+            "a sort is a plain lowercase ASP constant"
+        )
+        assert info.value.details[0] == f"`sort({term}).` declares no sort"
+    assert not (kb / "learned.lp").exists()
+    # the listings skip the term: only `item` (line 1) is a sort
+    assert declared_sorts(kb) == ["item"]
+    assert list_entities(kb) == {"item": ["tea"]}
+    with pytest.raises(EngineError, match="is not a sort"):
+        list_entities(kb, term)
+    assert add_entity(kb, "item", "cake") is True
+    assert len(AspProgram(load_kb(kb).lp_files).query("item(X)")) == 2  # tea, cake
+
+
+def test_an_undeclared_sort_that_is_not_a_constant_is_refused(kb: Path) -> None:
+    with pytest.raises(EngineError) as info:
+        add_entity(kb, "Item", "x")
+    assert info.value.first_line() == (
+        "error: `Item` is not a sort: a sort is a plain lowercase ASP constant"
+    )
+    assert info.value.hint == "declare it as a constant, e.g. `sort(item).`"
+    assert not (kb / "learned.lp").exists()

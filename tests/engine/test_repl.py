@@ -694,6 +694,22 @@ def test_add_to_a_sort_declared_only_in_a_single_file(tmp_path: Path) -> None:
     assert not (a / "learned.lp").exists()
 
 
+def test_add_to_a_sort_that_is_not_a_constant_is_an_error_line(tmp_path: Path) -> None:
+    """Reference (QA 16c, #2): `:add f(a) x` with `sort(f(a)).` in the KB
+    wrote `f(a)(x).`, which broke the KB; it is refused at line 2 of k.lp
+    (the `sort(f(a)).` fact below), and `:entities` lists `item` only."""
+    a = folder(tmp_path, "A", "sort(item).\nsort(f(a)).\nitem(tea).\n")
+    status, out, err = run_lines(Session.open(a), ":add f(a) x\n:entities\nitem(X).\n")
+    assert status == 0
+    assert err.splitlines() == [
+        f"{a / 'k.lp'}:2:1: error: `f(a)` is not a sort: a sort is a plain lowercase ASP constant"
+    ]
+    assert out.splitlines() == [
+        "sort  entities", "----  --------", "item  tea", "X", "---", "tea", "(1 answer)"
+    ]
+    assert not (a / "learned.lp").exists()
+
+
 def test_broken_pipe_ends_the_session_quietly(tmp_path: Path) -> None:
     """Reference (QA 15, #2): `kbsdm repl | head -3` printed 'error: a file
     operation failed: Broken pipe' for each remaining line; it ends at once,
