@@ -153,7 +153,7 @@ INT_MIN, INT_MAX = -(2**31), 2**31 - 1
 #: quote that does not start a valid string is a character of its own, and
 #: the text after it is code again, as clingo reads it.
 _TOKEN = re.compile(
-    r"""(?P<space>[ \t\r\n\f\v]+)
+    r"""(?P<space>[ \t\r\n]+)
       | (?P<block>%\*)
       | (?P<comment>%[^\n]*)
       | (?P<string>"(?:[^\\"\n]|\\[\\"n])*")
@@ -161,6 +161,7 @@ _TOKEN = re.compile(
       | (?P<directive>\#[A-Za-z_]+)
       | (?P<name>[_']*[A-Za-z][A-Za-z0-9_']*)
       | (?P<number>0x[0-9A-Fa-f]+|0o[0-7]+|0b[01]+|0|[1-9][0-9]*)
+      | (?P<control>[\x00-\x08\x0b\x0c\x0e-\x1f\x7f])
       | (?P<ascii>[\x00-\x7f])
       | (?P<other>.)""",
     re.VERBOSE | re.DOTALL,
@@ -171,7 +172,14 @@ _OPERAND_END = frozenset({"name", "number", "string"})
 #: Text that is ASCII and has none of these cannot hold a problem (an
 #: out-of-range literal has at least 10 decimal, 8 hex, 11 octal or 32
 #: binary digits), so the token-by-token pass is skipped for it.
-_MAYBE_PROBLEM = re.compile(r"\d{10}|0x[0-9A-Fa-f]{8}|0o[0-7]{11}|0b[01]{32}|#include")
+#: A control character other than tab, newline and carriage return is one
+#: too: clingo's lexer refuses it in code (\f and \v are no white space for
+#: it), and a NUL byte anywhere, even in a comment, ends its reading of the
+#: text silently or with a message that names nothing.
+_MAYBE_PROBLEM = re.compile(
+    r"\d{10}|0x[0-9A-Fa-f]{8}|0o[0-7]{11}|0b[01]{32}|#include|[\x00-\x08\x0b\x0c\x0e-\x1f\x7f]"
+)
+_CONTROL_HINT = "control characters are not part of ASP text; remove it (`cat -A` shows it)"
 
 _NON_ASCII_HINT = (
     "clingo names and numbers are ASCII; write other text in a quoted string "
@@ -215,8 +223,9 @@ def _character(ch: str) -> str:
     code = ord(ch)
     if 0xDC80 <= code <= 0xDCFF:
         return f"byte 0x{code - 0xDC00:02x} (the text is not UTF-8)"
-    shown = f"'{ch}' " if ch.isprintable() else ""
-    return f"character {shown}(U+{code:04X})"
+    if not ch.isprintable():  # a control character is shown by its code only
+        return f"character U+{code:04X}"
+    return f"character '{ch}' (U+{code:04X})"
 
 
 def _scan(text: str) -> _Scan:
@@ -224,26 +233,37 @@ def _scan(text: str) -> _Scan:
 
     Finds the first character clingo cannot take (a non-ASCII one outside
     strings and comments: clingo's message about it would carry a broken
-    UTF-8 sequence, which crashes its Python binding) and the first integer
+    UTF-8 sequence, which crashes its Python binding; a control character
+    outside strings and comments, which clingo's message would print raw; a
+    NUL byte anywhere, at which clingo stops reading) and the first integer
     literal outside 32 bits; collects ``#include "file".`` targets.
     """
     scan = _Scan()
     if text.isascii() and _MAYBE_PROBLEM.search(text) is None:
         return scan
+    nul = text.find("\x00")  # refused anywhere, comments and strings too
     recent: list[tuple[str, str]] = []  # the last two significant tokens
     pos = 0
     while pos < len(text):
         match = _TOKEN.match(text, pos)
         assert match is not None  # `other` matches any character
         kind, token, start, pos = match.lastgroup, match.group(), match.start(), match.end()
-        if kind in ("space", "comment"):
-            continue
         if kind == "block":
             pos = _skip_block_comment(text, pos)
-            continue
-        if kind == "script":
+        elif kind == "script":
             end = _SCRIPT_END.search(text, pos)
             pos = len(text) if end is None else end.end()
+        if 0 <= nul < pos:
+            scan.problem = _Problem(
+                nul, nul + 1, f"unexpected {_character(chr(0))}", _CONTROL_HINT
+            )
+            return scan
+        if kind == "control":
+            scan.problem = _Problem(
+                start, pos, f"unexpected {_character(token)}", _CONTROL_HINT
+            )
+            return scan
+        if kind in ("space", "comment", "block", "script"):
             continue
         if kind == "other":
             scan.problem = _Problem(

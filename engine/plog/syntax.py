@@ -215,6 +215,7 @@ _TOKEN_RE = re.compile(
     r"""
     (?P<ws>[ \t\r\n]+)
   | (?P<comment>%[^\n]*)
+  | (?P<exponent>\d+(?:\.\d+)?[eE][+-]?\d+)
   | (?P<decimal>\d+\.\d+)
   | (?P<range>\.\.)
   | (?P<int>\d+)
@@ -244,11 +245,15 @@ def _tokens(text: str, path: str) -> list[Token]:
         m = _TOKEN_RE.match(text, pos)
         if m is None:
             ch = text[pos]
+            # a control character is shown by its code, never printed raw
+            shown = f"`{ch}`" if ch.isprintable() else f"U+{ord(ch):04X}"
             raise KBSyntaxError(
-                f"unexpected character `{ch}`", span=SourceSpan(path, line, col)
+                f"unexpected character {shown}", span=SourceSpan(path, line, col)
             )
         kind = m.lastgroup
         tok = m.group()
+        if kind == "exponent":
+            raise _exponent_error(tok, SourceSpan(path, line, col, None, col + len(tok)))
         if kind == "directive" and tok == "#domain":
             kind = "domain"
         elif kind == "directive":
@@ -264,6 +269,22 @@ def _tokens(text: str, path: str) -> list[Token]:
         pos, line, col = m.end(), end_line, end_col
     out.append(Token("eof", "", line, col, line, col))
     return out
+
+
+def _exponent_error(tok: str, span: SourceSpan) -> KBSyntaxError:
+    """``1e-3``: P-log numbers are decimals or fractions, with no exponent."""
+    from decimal import Decimal
+
+    value = Fraction(Decimal(tok))
+    decimal = format(Decimal(tok), "f")
+    fraction = f"{value.numerator}/{value.denominator}" if value.denominator != 1 else None
+    spelled = f"`{decimal}`" + (f" or `{fraction}`" if fraction else "")
+    return KBSyntaxError(
+        f"`{tok}`: exponents are not supported in P-log numbers",
+        span=span,
+        details=["probabilities are written as decimals (`0.25`) or fractions (`1/4`)"],
+        hint=f"write {spelled}",
+    )
 
 
 def _describe(tok: Token) -> str:

@@ -495,6 +495,46 @@ def test_check_text_refuses_what_clingo_cannot_read(text: str, first_line: str) 
     assert info.value.hint
 
 
+# Reference (QA 16c, #5): a NUL byte in a .lp gave "lexer error, unexpected"
+# with nothing after (clingo prints the byte, which ends its message), and
+# clingo stops reading at a NUL even in a comment (`b.` after it was lost);
+# \f and \v are no white space for clingo either.  Each is named by its code.
+@pytest.mark.parametrize(
+    ("text", "first_line"),
+    [
+        ("item(a).\x00\nitem(b).", "x.lp:1:9-10: error: unexpected character U+0000"),
+        ("a. % c\x00\nb.", "x.lp:1:7-8: error: unexpected character U+0000"),
+        ('a("x\x00").', "x.lp:1:5-6: error: unexpected character U+0000"),
+        ("a. %* \x00 *%", "x.lp:1:7-8: error: unexpected character U+0000"),
+        ("a.\x0c\nb.", "x.lp:1:3-4: error: unexpected character U+000C"),
+        ("a.\x0b\nb.", "x.lp:1:3-4: error: unexpected character U+000B"),
+        ("a(\x07).", "x.lp:1:3-4: error: unexpected character U+0007"),
+        ("a.\x7f", "x.lp:1:3-4: error: unexpected character U+007F"),
+    ],
+    ids=["nul", "nul-in-comment", "nul-in-string", "nul-in-block", "form-feed",
+         "vertical-tab", "bell", "delete"],
+)
+def test_control_characters_are_named_by_code(text: str, first_line: str) -> None:
+    with pytest.raises(KBSyntaxError) as info:
+        check_text(text, "x.lp")
+    assert info.value.first_line() == first_line
+    assert "control characters" in (info.value.hint or "")
+
+
+def test_control_characters_clingo_takes_are_accepted() -> None:
+    # clingo reads tab, CR and a control character inside a string (checked
+    # with clingo 5: `a("x\x07y").` is an atom)
+    assert check_text('a.\tb.\r\nc("x\x07y"). % \x07', "x.lp") == []
+
+
+def test_nul_byte_in_file_is_located(tmp_path: Path) -> None:
+    kb = tmp_path / "a.lp"
+    kb.write_bytes(b"sort(item).\nitem(a).\x00\nitem(b).\n")  # NUL at line 2, column 9
+    with pytest.raises(KBSyntaxError) as info:
+        AspProgram([kb])
+    assert info.value.first_line() == f"{kb}:2:9-10: error: unexpected character U+0000"
+
+
 def test_non_ascii_name_in_file_is_a_located_syntax_error(tmp_path: Path) -> None:
     kb = tmp_path / "utf.lp"
     kb.write_text("item(café).\n", encoding="utf-8")

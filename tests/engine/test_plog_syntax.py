@@ -116,6 +116,34 @@ def test_errors_first_line(text: str, first_line: str) -> None:
     assert info.value.first_line() == first_line
 
 
+def test_control_character_is_named_by_code() -> None:
+    """Reference (QA 16c, #5): a raw NUL was printed into the message."""
+    with pytest.raises(KBSyntaxError) as info:
+        parse_plog("s = {a, b}.\nx : s.\x00\n", "x.plog")
+    # line 2 `x : s.` is 6 characters, so the NUL is at column 7
+    assert info.value.first_line() == "x.plog:2:7: error: unexpected character U+0000"
+
+
+@pytest.mark.parametrize(
+    ("number", "end", "hint"),
+    [("1e-3", 21, "write `0.001` or `1/1000`"), ("2.5E-1", 23, "write `0.25` or `1/4`")],
+)
+def test_exponent_in_a_probability_is_explained(number: str, end: int, hint: str) -> None:
+    """Reference (QA 16c, #9): `pr(x = a) = 1e-3.` said "unexpected character
+    `-`"; the number is named, with its decimal and fraction spellings."""
+    text = f"s = {{a, b}}.\nx : s.\n[r] random(x).\n[r] pr(x = a) = {number}.\n"
+    with pytest.raises(KBSyntaxError) as info:
+        parse_plog(text, "x.plog")
+    # the number starts at column 17 of line 4 (`[r] pr(x = a) = ` is 16 characters)
+    assert info.value.first_line() == (
+        f"x.plog:4:17-{end}: error: `{number}`: exponents are not supported in P-log numbers"
+    )
+    assert info.value.details == (
+        "probabilities are written as decimals (`0.25`) or fractions (`1/4`)",
+    )
+    assert info.value.hint == hint
+
+
 def test_error_classes() -> None:
     with pytest.raises(KBSyntaxError):
         parse_plog("s = {a} x : s.")
