@@ -24,7 +24,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from engine.errors import ImpossibleObservation, KnowledgeError, UnknownName, did_you_mean
+from engine.errors import (
+    ImpossibleObservation,
+    KnowledgeError,
+    SourceSpan,
+    UnknownName,
+    did_you_mean,
+)
 from engine.plog.circuit import Circuit, build_circuit
 from engine.plog.program import interventions
 from engine.plog.translate import atom_name, to_problog
@@ -90,9 +96,7 @@ def _compile(program: PlogProgram, do: Mapping[str, str]) -> _Compiled:
         truth = value is True or value == 1
         if key is None or key == 0:
             if (key == 0) != truth:
-                raise KnowledgeError(
-                    "the program has no possible world: its constraints always fail"
-                )
+                raise _no_world(program, do)
             continue
         wp, wn = weights.get(abs(key), (1.0, 1.0))
         weights[abs(key)] = (wp, 0.0) if (key > 0) == truth else (0.0, wn)
@@ -110,6 +114,58 @@ def _compile(program: PlogProgram, do: Mapping[str, str]) -> _Compiled:
             # observing the atom true kills the literal that says it is false
             masks[pair] = (neg_row, pos_row) if key > 0 else (pos_row, neg_row)
     return _Compiled(circuit, MappingProxyType(masks), text, kb)
+
+
+_NO_WORLD_NOTES = 10  # constraints named as notes at most; the others are counted
+
+
+def _no_world(program: PlogProgram, do: Mapping[str, str]) -> KnowledgeError:
+    """The error for a program with no possible world, at the statements
+    that remove worlds: its constraints ``:- Body.`` and its ``obs``/``do``
+    statements (the first as the error's location, the others as notes),
+    with the files they are in.  (Finding the smallest set that leaves no
+    world would take a compilation per subset; all of them are named.)"""
+    from engine.errors import Note
+
+    removers: list[tuple[str, SourceSpan]] = []
+    for rule in program.rules:
+        if rule.head is None:
+            text = f"constraint `:- {', '.join(str(b) for b in rule.body)}.`"
+            if (text, rule.span) not in removers:  # (one per ground instance)
+                removers.append((text, rule.span))
+    for cond in program.conditions:
+        removers.append((f"`{cond.kind}({cond.atom})`", cond.span))
+    files = ", ".join(
+        dict.fromkeys(span.path for _, span in removers) or program.paths
+    ) or "<string>"
+    observed = any(not t.startswith("constraint") for t, _ in removers)
+    if removers:
+        first, first_span = removers[0]
+        more = f" and {len(removers) - 1} more" if len(removers) > 1 else ""
+        details = [f"{first}{more}, in {files}"]
+    else:
+        first_span = None
+        details = [f"in {files}: no constraint or observation; no world satisfies the rules"]
+    if do:
+        details.append("under " + ", ".join(f"do({a}={v})" for a, v in do.items()))
+    notes = [Note(t, span) for t, span in removers[1 : 1 + _NO_WORLD_NOTES]]
+    if len(removers) > 1 + _NO_WORLD_NOTES:
+        notes.append(Note(f"and {len(removers) - 1 - _NO_WORLD_NOTES} more"))
+    return KnowledgeError(
+        "the program has no possible world: its constraints "
+        + ("and observations " if observed else "")
+        + "rule out every world",
+        span=first_span,
+        details=details,
+        notes=notes,
+        hint=(
+            "a constraint `:- Body.` removes the worlds where Body holds"
+            + (", an observation those where it fails" if observed else "")
+            + "; together these leave none: remove or weaken one"
+        )
+        if removers
+        else None,
+    )
 
 
 class CompiledPlog:
@@ -247,7 +303,7 @@ class CompiledPlog:
         parts = [f"{a}={v}" for a, v in pos_obs] + [f"{a}!={v}" for a, v in neg_obs]
         parts += [f"do({a}={v})" for a, v in do.items()]
         if not parts:
-            raise KnowledgeError("the program has no possible world")
+            raise _no_world(self.program, merged)
         # An observation against an intervention: do(a=v) gives `a` the value v
         # in every world, so observing another value is impossible evidence.
         details = []

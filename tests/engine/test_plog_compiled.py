@@ -124,6 +124,41 @@ def test_program_without_worlds() -> None:
         p.compile().marginal("x")
 
 
+def test_program_without_worlds_names_its_file_and_constraints(tmp_path: Path) -> None:
+    """Reference (QA 16c, #7): `:- x = a.` and `:- x = b.` printed only "error:
+    the program has no possible world"; the error is at the first constraint
+    (line 4 of the file below), the other is a note, the file is named."""
+    path = tmp_path / "p.plog"
+    path.write_text("s = {a, b}.\nx : s.\n[r] random(x).\n:- x = a.\n:- x = b.\n")
+    with pytest.raises(KnowledgeError) as info:
+        load_plog([path]).compile().probability(parse_query("P(x=a)"))
+    error = info.value
+    # `:- x = a.` spans columns 1-9 of line 4, the end column is one past it
+    assert error.first_line() == (
+        f"{path}:4:1-10: error: the program has no possible world: "
+        "its constraints rule out every world"
+    )
+    assert error.details == (f"constraint `:- x=a.` and 1 more, in {path}",)
+    assert [(n.message, str(n.span)) for n in error.notes] == [
+        ("constraint `:- x=b.`", f"{path}:5:1-10")
+    ]
+
+
+def test_program_without_worlds_names_an_observation_statement(tmp_path: Path) -> None:
+    path = tmp_path / "p.plog"
+    path.write_text("s = {a, b}.\nx : s.\n[r] random(x).\n:- x = a.\nobs(x = a).\n")
+    with pytest.raises(KnowledgeError) as info:
+        load_plog([path]).compile()
+    assert info.value.first_line() == (
+        f"{path}:4:1-10: error: the program has no possible world: "
+        "its constraints and observations rule out every world"
+    )
+    # `obs(x = a)` is columns 1-10 of line 5 (an obs span stops before its period)
+    assert [(n.message, str(n.span)) for n in info.value.notes] == [
+        ("`obs(x=a)`", f"{path}:5:1-11")
+    ]
+
+
 def test_sum_below_one_with_all_values_assigned_is_refused_naming_the_rules() -> None:
     # (before: renormalised over worlds, 1/4 : 1/4 -> 1/2 : 1/2, silently; with a
     # parent, a deficit in one of its contexts moved the parent's own marginal:
