@@ -311,6 +311,7 @@ class _Builder:
                 continue
             values[f].append(v)
         self.specials = sorted(s.arguments[0] for s in self.constants("special", 1, pre=pre))
+        self.declared_specials = [str(s) for s in self.specials]
         self.terminal = [str(s.arguments[0]) for s in sorted(self.constants("terminal", 1, pre=pre))]
         for s in self.specials:
             if str(s) not in self.terminal:
@@ -506,15 +507,38 @@ class _Builder:
 
     def _check_holds_refs(self) -> None:
         seen: set[tuple[str, int, int]] = set()
+        for arity, span in self.p.bad_holds:  # (they were never true, silently)
+            self.problems.add(
+                KBContractError(
+                    f"`holds/{arity}` is not a state atom",
+                    span=span,
+                    hint="test a factor with `holds(F, V)` or a special state with `holds(S)`",
+                )
+            )
         for ref in self.p.holds_refs:
             key = (ref.span.path, ref.span.line, ref.span.column)
             if key in seen:
                 continue
             seen.add(key)
-            if ref.factor not in self.value_syms:
+            if ref.special:
+                self._check_special_ref(ref.factor, ref.span)
+            elif ref.factor not in self.value_syms:
                 self._unknown_factor(ref.factor, ref.span)
             elif ref.value is not None and ref.value not in self.value_index[ref.factor]:
                 self._unknown_value(ref.factor, ref.value, ref.span)
+
+    def _check_special_ref(self, s: Sym, span: SourceSpan) -> None:
+        """``holds(S)`` with ``S`` not a declared special state (it was never true, silently)."""
+        if str(s) in self.declared_specials:
+            return
+        names = self.declared_specials
+        if s in self.value_syms:
+            hint = f"`{s}` is a factor: test its value with `holds({s}, V)`"
+        else:
+            hint = did_you_mean(str(s), names) or (
+                f"special states: {', '.join(names)}" if names
+                else f"declare it with `terminal({s}).`")
+        self.problems.add(UnknownName(f"unknown special state `{s}`", span=span, hint=hint))
 
     # ------------------------------------------------- actions, observations
     def _actions_and_observations(self) -> None:

@@ -87,6 +87,8 @@ class HoldsRef:
     factor: clingo.Symbol
     value: clingo.Symbol | None
     span: SourceSpan
+    #: ``holds(S)``: ``factor`` is the special state's name.
+    special: bool = False
 
 
 @dataclass(frozen=True, slots=True)
@@ -121,6 +123,8 @@ class GroundProgram:
     #: Where each choice rule of the KB's files is written: each is an error
     #: (``check_choices``); the evaluator then leaves their heads false.
     choices: list[SourceSpan] = field(default_factory=list)
+    #: ``holds/N`` literals of another arity than 1 and 2: (N, where).
+    bad_holds: list[tuple[int, SourceSpan]] = field(default_factory=list)
     _by_head: dict[int, list[int]] | None = None
     _signature: dict[tuple[str, int], list[tuple[clingo.Symbol, int]]] = field(default_factory=dict)
     _symbols: dict[int, clingo.Symbol] | None = None
@@ -353,6 +357,8 @@ class _Rewriter:
         self.rule_heads: list[LiftedHead] = []
         #: Predicates some rule body tests.
         self.used: set[tuple[str, int]] = set()
+        #: ``holds/N`` literals with N not 1 or 2: (N, where).
+        self.bad_holds: list[tuple[int, SourceSpan]] = []
 
     def __call__(self, stm: ast.AST) -> list[ast.AST]:
         kind = stm.ast_type
@@ -405,7 +411,16 @@ class _Rewriter:
             term = node.symbol
             if term.ast_type == ast.ASTType.Function:
                 self.used.add((term.name, len(term.arguments)))
-            if in_lib or term.ast_type != ast.ASTType.Function or term.name != "holds" or len(term.arguments) != 2:
+            if in_lib or term.ast_type != ast.ASTType.Function or term.name != "holds":
+                return
+            if len(term.arguments) == 1:  # `holds(S)`: checked against the special states
+                (s,) = term.arguments
+                if s.ast_type == ast.ASTType.SymbolicTerm:
+                    self.holds_refs.append(HoldsRef(s.symbol, None, _location_span(term.location),
+                                                    special=True))
+                return
+            if len(term.arguments) != 2:  # never true: the state atoms are holds/1 and holds/2
+                self.bad_holds.append((len(term.arguments), _location_span(term.location)))
                 return
             f, v = term.arguments
             if f.ast_type != ast.ASTType.SymbolicTerm:
@@ -527,6 +542,7 @@ def ground_program(
         warnings=warnings,
         suspects=_suspects(rewriter),
         choices=rewriter.choices,
+        bad_holds=rewriter.bad_holds,
     )
 
 

@@ -146,3 +146,37 @@ def test_a_pooled_reserved_head_is_tagged_with_its_rule(tmp_path: Path) -> None:
     assert e.first_line() == (
         f"{_where(kb, BASE_LINES + 1, '1-28')}: error: cannot read reward `\"x\"` as a number"
     )
+
+
+# -- F1: holds/1 of an unknown special state, holds/N of another arity ---------
+
+@pytest.mark.parametrize(
+    ("rule", "columns", "message", "hint"),
+    [
+        # `holds(edn)` starts at column 20 of `reward(wait, 1) :- holds(edn).`
+        ("reward(wait, 1) :- holds(edn).", "20-30", "unknown special state `edn`",
+         "Did you mean `end`?"),
+        ("observes(wait, none) :- holds(edn).", "25-35", "unknown special state `edn`",
+         "Did you mean `end`?"),
+        ("reward(wait, 1) :- not holds(zzz).", "24-34", "unknown special state `zzz`",
+         "special states: end"),
+        ("reward(wait, 1) :- holds(a).", "20-28", "unknown special state `a`",
+         "`a` is a factor: test its value with `holds(a, V)`"),
+        ("reward(wait, 1) :- holds(a, 1, 2).", "20-34", "`holds/3` is not a state atom",
+         "test a factor with `holds(F, V)` or a special state with `holds(S)`"),
+    ],
+    ids=["reward", "observes", "negated", "factor", "arity-3"],
+)
+def test_a_state_test_that_is_never_true_is_an_error(
+    tmp_path: Path, rule: str, columns: str, message: str, hint: str
+) -> None:
+    # before: each literal was simply false in every state and the KB compiled
+    kb = _kb(tmp_path, rule + "\n")
+    e = _single(kb)
+    assert e.first_line() == f"{_where(kb, BASE_LINES + 1, columns)}: error: {message}"
+    assert e.hint == hint
+
+
+def test_holds_of_a_declared_special_state_is_fine(tmp_path: Path) -> None:
+    kb = _kb(tmp_path, "reward(wait, 1) :- not holds(end), holds(a, 1).\n")
+    assert check_kb(kb) == []
