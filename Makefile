@@ -6,9 +6,13 @@ BIN := $(VENV)/bin
 
 .PHONY: setup demo results test bench clean
 
+# PIP_ARGS: extra pip options, e.g. the CPU-only torch index on a machine
+# without a local CPU wheel (see the README)
+PIP_ARGS ?=
+
 $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/pip install -e '.[dev]'
+	$(BIN)/pip install $(PIP_ARGS) -e '.[dev]'
 	touch $@
 
 setup: $(BIN)/.installed
