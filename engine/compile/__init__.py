@@ -194,14 +194,20 @@ def _merge_repeats(errors: list[EngineError]) -> list[EngineError]:
 
 
 def _check_vocabulary(program: GroundProgram, problems: Problems) -> None:
+    from engine.compile.ground import SIGNATURES
     from engine.errors import KBContractError
 
     for name, arity, span, close in program.suspects:
+        meant = close.split(" or ")
+        forms = [SIGNATURES.get((n, int(a))) for n, a in (m.rsplit("/", 1) for m in meant)]
+        written = " or ".join(f"`{f}`" for f in forms if f)
         problems.add(
             KBContractError(
                 f"`{name}/{arity}` is not in the model vocabulary and no rule uses it",
                 span=span,
-                hint=f"Did you mean `{close}/{arity}`?",
+                hint="Did you mean " + " or ".join(f"`{m}`" for m in meant) + "?"
+                + (f" It is written {written}." if written and meant[0].startswith(f"{name}/")
+                   else ""),
             )
         )
 

@@ -117,7 +117,8 @@ class GroundProgram:
     #: Every rule head of the KB's files, as written (:meth:`rule_at`).
     rule_heads: list[LiftedHead] = field(default_factory=list)
     #: Predicates defined but never tested whose name is close to a reserved
-    #: one of the same arity: (name, arity, where, the reserved name).
+    #: one of the same arity, or is a reserved name with another arity:
+    #: (name, arity, where, the reserved ``name/arity`` meant, or two joined by ``or``).
     suspects: list[tuple[str, int, SourceSpan, str]] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     #: Where each choice rule of the KB's files is written: each is an error
@@ -558,11 +559,32 @@ def _suspects(rewriter: _Rewriter) -> list[tuple[str, int, SourceSpan, str]]:
     for (name, arity), span in rewriter.defined.items():
         if (name, arity) in VOCABULARY or (name, arity) in rewriter.used or name.startswith("_"):
             continue
+        other = sorted((abs(a - arity), a) for n, a in VOCABULARY if n == name)
+        if other:  # a reserved name with another arity (`pr(wait, a, 2)`): it was ignored
+            nearest = [a for d, a in other if d == other[0][0]]
+            out.append((name, arity, span, " or ".join(f"{name}/{a}" for a in nearest)))
+            continue
         candidates = [n for n, a in VOCABULARY if a == arity]
         close = difflib.get_close_matches(name, candidates, n=1, cutoff=0.75)
         if close:
-            out.append((name, arity, span, close[0]))
+            out.append((name, arity, span, f"{close[0]}/{arity}"))
     return out
+
+
+#: How each reserved predicate is written, for hints.
+SIGNATURES: dict[tuple[str, int], str] = {
+    ("factor", 1): "factor(F)", ("value", 2): "value(F, V)",
+    ("factor_order", 2): "factor_order(F, N)", ("value_order", 3): "value_order(F, V, N)",
+    ("observable", 1): "observable(F)", ("special", 1): "special(S)",
+    ("terminal", 1): "terminal(S)", ("action", 1): "action(A)",
+    ("observation", 1): "observation(O)", ("discount", 1): "discount(P)",
+    ("legal", 1): "legal(A)", ("illegal_reward", 1): "illegal_reward(R)",
+    ("random", 2): "random(A, F)", ("pr", 4): "pr(A, F, V, P)", ("goto", 2): "goto(A, S)",
+    ("terminates", 1): "terminates(A)", ("observes", 2): "observes(A, O)",
+    ("pr_obs", 3): "pr_obs(A, O, P)", ("reward", 2): "reward(A, R)",
+    ("initial", 1): "initial(uniform)", ("initial", 2): "initial(S, P)",
+    ("initial", 3): "initial(F, V, P)", ("param", 2): "param(NAME, VALUE)",
+}
 
 
 def _disjunction_error(spans: Sequence[SourceSpan]) -> KBContractError:

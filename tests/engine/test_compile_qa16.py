@@ -180,3 +180,37 @@ def test_a_state_test_that_is_never_true_is_an_error(
 def test_holds_of_a_declared_special_state_is_fine(tmp_path: Path) -> None:
     kb = _kb(tmp_path, "reward(wait, 1) :- not holds(end), holds(a, 1).\n")
     assert check_kb(kb) == []
+
+
+# -- F2: a reserved name with another arity ------------------------------------
+
+@pytest.mark.parametrize(
+    ("rule", "wrong", "meant", "written"),
+    [
+        ("pr(wait, a, 2) :- holds(a, 1).", "pr/3", "pr/4", "pr(A, F, V, P)"),
+        ("reward(wait, b, 5) :- holds(a, 1).", "reward/3", "reward/2", "reward(A, R)"),
+        ('pr_obs(wait, "0.3") :- holds(a, 1).', "pr_obs/2", "pr_obs/3", "pr_obs(A, O, P)"),
+        # initial/1, /2 and /3 are reserved; /3 is the nearest arity to 4
+        ('initial(a, 1, 2, "0.3").', "initial/4", "initial/3", "initial(F, V, P)"),
+    ],
+    ids=["pr", "reward", "pr_obs", "initial"],
+)
+def test_a_reserved_name_with_another_arity_is_reported(
+    tmp_path: Path, rule: str, wrong: str, meant: str, written: str
+) -> None:
+    # before: the rule was ignored silently (only same-arity misspellings were suggested)
+    kb = _kb(tmp_path, rule + "\n")
+    e = _single(kb)
+    # the whole rule is the span: columns 1 to its length + 1
+    assert e.first_line() == (
+        f"{_where(kb, BASE_LINES + 1, f'1-{len(rule) + 1}')}: error: "
+        f"`{wrong}` is not in the model vocabulary and no rule uses it"
+    )
+    # the written form is SIGNATURES' (docs/kb-language.md's tables)
+    assert e.hint == f"Did you mean `{meant}`? It is written `{written}`."
+
+
+def test_a_reserved_name_with_another_arity_used_as_a_helper_is_fine(tmp_path: Path) -> None:
+    kb = _kb(tmp_path, "reward(wait, a, 5) :- holds(a, 1).\n"
+             "reward(A, R) :- reward(A, a, R).\n")
+    assert check_kb(kb) == []
