@@ -223,7 +223,9 @@ def load_kb(
     Raises
     ------
     EngineError
-        ``path: error: no such knowledge file or folder`` for a missing path.
+        ``path: error: no such knowledge file or folder`` for a missing path,
+        ``path: error: not a knowledge file (.lp or .plog)`` for one that is
+        neither a regular file nor a folder (``/dev/null``).
     """
     items = [paths] if isinstance(paths, (str, Path)) else list(paths)
     lp: list[Path] = []
@@ -238,6 +240,8 @@ def load_kb(
             plog += f_plog
         elif path.is_file():
             (plog if path.suffix == ".plog" else lp).append(path)
+        elif path.exists():  # a device, a pipe, a socket (`/dev/null`)
+            raise _PathError(str(item), "not a knowledge file (.lp or .plog)")
         else:
             raise no_such_path(item)
     root: Path | None = None

@@ -268,9 +268,17 @@ class Session:
         the asserted facts and externals), and its P-log files compiled when
         the new path brings some; only then does the session switch to it.
         On any error the session is unchanged, so a file with a syntax error
-        cannot break every later query and ``:reload``.
+        cannot break every later query and ``:reload``.  A folder with no
+        knowledge file (``/proc``) is refused, as it would add nothing.
         """
         resolved = resolve_kb(path)
+        if resolved.is_dir():
+            found = load_kb(resolved)
+            if not found.files:
+                raise EngineError(
+                    f"{path} holds no knowledge files (.lp or .plog)",
+                    hint="`:load` a KB folder or a .lp or .plog file",
+                )
         candidate = dataclasses.replace(
             self,
             paths=[*self.paths, resolved],
@@ -378,11 +386,18 @@ class Session:
         """
         from engine.plog import parse_query
 
-        attribute, _, condition = text.partition("|")
+        attribute, bar, condition = text.partition("|")
         name = attribute.strip()
+        condition = condition.strip()
+        if not name or (bar and not condition):
+            # (`:marginal | x=a` named the attribute ``; `:marginal x |` was
+            # read as `:marginal x`, while `P(x=a | )` is a syntax error)
+            raise EngineError(f"usage: {COMMANDS[':marginal'].split('  ')[0].strip()}",
+                              details=["the attribute is missing" if not name
+                                       else "nothing follows `|`: give the conditions "
+                                       "or leave out the `|`"])
         compiled = self.plog()
         first = compiled.values_of(name)[0]
-        condition = condition.strip()
         # (the closing bracket on a line of its own: a `% comment` cannot swallow it)
         text = f"P({name}={first}" + (f" | {condition}" if condition else "") + "\n)"
         try:
@@ -705,19 +720,25 @@ class _Repl:
             )
         getattr(self, "cmd_" + command[1:])(rest)
 
-    def _args(self, command: str, rest: str, count: int) -> list[str]:
+    def _args(self, command: str, rest: str, count: int, *, optional: int = 0) -> list[str]:
+        """The ``count`` words of ``rest`` (up to ``optional`` more); a usage
+        error otherwise, so that ``:quit now`` does not quit and ``:facts x``
+        is not read as ``:facts``."""
         args = rest.split()
-        if len(args) != count:
+        if not count <= len(args) <= count + optional:
             raise EngineError(f"usage: {COMMANDS[command].split('  ')[0].strip()}")
         return args
 
     def cmd_help(self, rest: str) -> None:
+        self._args(":help", rest, 0)
         self.out(_HELP)
 
     def cmd_quit(self, rest: str) -> None:
+        self._args(":quit", rest, 0)
         self.done = True
 
     def cmd_why(self, rest: str) -> None:
+        self._args(":why", rest, 0)
         self.out(self.last_error.render() if self.last_error else "no error so far")
 
     def cmd_assert(self, rest: str) -> None:
@@ -738,6 +759,7 @@ class _Repl:
         self.out(f"retracted {rest.rstrip('.').strip()}")
 
     def cmd_facts(self, rest: str) -> None:
+        self._args(":facts", rest, 0)
         rows = [(p, "parameter") for p in self.session.parameter_atoms()]
         rows += [(f, "fact") for f in self.session.facts]
         rows += [
@@ -754,7 +776,8 @@ class _Repl:
         self.out(self.session.remove_entity(sort, name))
 
     def cmd_entities(self, rest: str) -> None:
-        entities = self.session.entities(rest or None)
+        sort = self._args(":entities", rest, 0, optional=1)
+        entities = self.session.entities(sort[0] if sort else None)
         self.out(
             format_table(
                 ("sort", "entities"), [(s, ", ".join(n)) for s, n in entities.items()]
@@ -762,6 +785,7 @@ class _Repl:
         )
 
     def cmd_predicates(self, rest: str) -> None:
+        self._args(":predicates", rest, 0)
         signatures = self.session.asp().signatures()
         self.out(format_table(("predicate",), [(f"{n}/{a}",) for n, a in signatures]))
 
@@ -772,6 +796,7 @@ class _Repl:
         self.out(f"loaded {path} ({len(knowledge.files)} files in the session)")
 
     def cmd_reload(self, rest: str) -> None:
+        self._args(":reload", rest, 0)
         knowledge = self.session.reload()
         self.session.asp()
         self.out(f"reloaded {len(knowledge.files)} files")

@@ -59,6 +59,19 @@ def test_missing_path(tmp_path: Path) -> None:
     )
 
 
+def test_a_path_that_is_neither_file_nor_folder(tmp_path: Path) -> None:
+    """Reference (QA 16c, #8): `/dev/null` exists but was 'no such knowledge
+    file or folder'; a FIFO is the same kind of path, made in tmp_path."""
+    import os
+
+    fifo = tmp_path / "pipe.lp"
+    os.mkfifo(fifo)
+    for path in (fifo, Path(os.devnull)):
+        with pytest.raises(EngineError) as info:
+            load_kb(path)
+        assert info.value.render() == f"{path}: error: not a knowledge file (.lp or .plog)"
+
+
 def test_relative_paths_stay_relative(
     kb: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:

@@ -173,6 +173,24 @@ def test_load_adds_files(kb: Path, tmp_path: Path) -> None:
     assert values(session.ask("item(X)")) == ["cake", "coffee", "tea"]
 
 
+def test_load_refuses_what_holds_no_knowledge(kb: Path, tmp_path: Path) -> None:
+    """Reference (QA 16c, #8): `:load /proc` (no .lp or .plog in it) said
+    "loaded /proc (5 files in the session)" and `:load /dev/null` "no such
+    knowledge file or folder"; both are refused and the session goes on."""
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    (empty / "notes.txt").write_text("item(cake).\n")  # not a knowledge file of a folder
+    status, out, err = run_lines(
+        Session.open(kb), f":load {empty}\n:load {os.devnull}\nitem(X).\n"
+    )
+    assert status == 0
+    assert err.splitlines() == [
+        f"error: {empty} holds no knowledge files (.lp or .plog)",
+        f"{os.devnull}: error: not a knowledge file (.lp or .plog)",
+    ]
+    assert out.splitlines()[-1] == "(2 answers)"  # coffee, tea of ENTITIES
+
+
 def test_probabilistic_query(kb: Path) -> None:
     pytest.importorskip("engine.plog")
     (kb / "coin.plog").write_text(PLOG)
@@ -213,6 +231,28 @@ def test_marginal_reads_its_conditions_as_p_queries_do(kb: Path) -> None:
     rooms = Session.open(REPO / "tests" / "kb" / "cases" / "plog_parameters.plog")
     assert rooms.marginal("occupied(r1) | light(r1)=yes") == pytest.approx({"yes": 0.75, "no": 0.25})
     assert rooms.marginal("occupied(r1) | alarm != yes")["yes"] == pytest.approx(1 / 28)
+
+
+@pytest.mark.parametrize(
+    ("text", "detail"),
+    [
+        ("| coin=heads", "the attribute is missing"),
+        ("coin |", "nothing follows `|`: give the conditions or leave out the `|`"),
+        ("coin |   ", "nothing follows `|`: give the conditions or leave out the `|`"),
+    ],
+)
+def test_marginal_without_attribute_or_conditions_is_a_usage_error(
+    kb: Path, text: str, detail: str
+) -> None:
+    """Reference (QA 16c, #4): `:marginal | x=a` said "unknown attribute ``"
+    and `:marginal x |` was accepted, while `P(x=a | )` is a syntax error."""
+    (kb / "coin.plog").write_text(PLOG)
+    session = Session.open(kb)
+    with pytest.raises(EngineError) as info:
+        session.marginal(text)
+    # the usage line is that of COMMANDS[":marginal"]
+    assert info.value.first_line() == "error: usage: :marginal ATTR [| a=v, do(b=w)]"
+    assert info.value.details == (detail,)
 
 
 def test_queries_may_end_in_a_comment_and_keep_their_columns(kb: Path) -> None:
@@ -321,6 +361,30 @@ def test_broken_kb_reported_at_start_and_fixed_by_reload(kb: Path) -> None:
 def test_quit_command(kb: Path) -> None:
     status, out, _ = run_lines(Session.open(kb), ":quit\nitem(coffee).\n")
     assert status == 0 and out == ""
+
+
+def test_commands_without_arguments_refuse_extra_words(kb: Path) -> None:
+    """Reference (QA 16c, #3): `:quit now please` quit and `:facts bogus`,
+    `:reload bogus arg`, `:help me`, `:predicates x`, `:why x` ran as if the
+    words were not there; they are usage errors (the usage lines of
+    COMMANDS) and the loop goes on to answer `item(coffee).`.  None of them
+    is documented with an argument (`:help` in COMMANDS and README.md)."""
+    status, out, err = run_lines(
+        Session.open(kb),
+        ":quit now please\n:facts bogus\n:reload bogus arg\n:help me\n:predicates x\n"
+        ":why x\n:entities item recipient\nitem(coffee).\n",
+    )
+    assert status == 0
+    assert err.splitlines() == [
+        "error: usage: :quit",
+        "error: usage: :facts",
+        "error: usage: :reload",
+        "error: usage: :help",
+        "error: usage: :predicates",
+        "error: usage: :why",
+        "error: usage: :entities [SORT]",
+    ]
+    assert out.splitlines() == ["yes"]
 
 
 def test_piped_stdin_subprocess(kb: Path) -> None:
