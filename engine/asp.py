@@ -392,6 +392,23 @@ def check_file(path: str | Path, *, _seen: set[Path] | None = None) -> None:
                 break
 
 
+#: How much of the text clingo echoes in a message (the atom of "atom does
+#: not occur in any rule head: ...") is shown: a 200,000-character query
+#: atom made a 200 KB warning.
+_ECHO_LIMIT = 80
+
+
+def _clip(text: str) -> str:
+    """``text`` with the part clingo echoes (after the first ``: ``, or all
+    of it) cut to :data:`_ECHO_LIMIT` characters, then ``…`` and its length."""
+    head, sep, echoed = text.partition(": ")
+    if not sep:
+        head, echoed = "", text
+    if len(echoed) <= _ECHO_LIMIT:
+        return text
+    return f"{head}{sep}{echoed[:_ECHO_LIMIT]}… ({len(echoed)} characters)"
+
+
 class _Source:
     """What the adapter remembers about one piece of program text."""
 
@@ -706,6 +723,7 @@ class AspProgram:
     def _diagnostic(self, cls: type[KnowledgeError], text: str) -> KnowledgeError:
         """One of clingo's error messages (already normalised) as a kbsdm error."""
         span, _, message, details, notes = parse_message(text)
+        message, details = _clip(message), [_clip(d) for d in details]
         if message == "python support not available":
             message = "#script blocks are not allowed in knowledge files"
         hint = None if span is None else self._missing_period_hint(span, message)
@@ -718,9 +736,9 @@ class AspProgram:
             )
             if kind == "error":
                 continue
-            line = (f"{span}: " if span else "") + "warning: " + message
+            line = (f"{span}: " if span else "") + "warning: " + _clip(message)
             if details:
-                line += " " + " ".join(details)
+                line += " " + " ".join(_clip(d) for d in details)
             if line in self.warnings:  # clingo's parser and builder both report some
                 continue
             self.warnings.append(line)

@@ -373,6 +373,33 @@ def test_no_warning_for_clean_program() -> None:
         AspProgram(program=PROGRAM).answer_sets()
 
 
+def test_a_huge_atom_is_shortened_in_a_warning() -> None:
+    """Reference (QA 16c, #6): a 200,000-character query atom was echoed whole
+    in clingo's warning (about 200 KB on stderr); the echoed text is cut to
+    its first 80 characters (engine.asp._ECHO_LIMIT), then `…` and its length."""
+    program = AspProgram(program="a.")
+    atom = "x" * 200_000
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert program.query(atom) == []  # no answer: `x...` is in no rule head
+    messages = [str(w.message) for w in caught]
+    assert messages == [
+        "<query>:1:1-200001: warning: atom does not occur in any rule head: "
+        + "x" * 80 + "… (200000 characters)"
+    ]
+    assert program.warnings == messages
+
+
+def test_a_short_atom_is_shown_whole_in_a_warning() -> None:
+    program = AspProgram(program="a.")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        program.query("q(y)")
+    assert [str(w.message) for w in caught] == [
+        "<query>:1:1-5: warning: atom does not occur in any rule head: q(y)"
+    ]
+
+
 class _LateStartHandle:
     """A solve handle whose search thread ignores the first cancels.
 
