@@ -190,6 +190,19 @@ class ProbabilityAnswer:
 Answer = AspAnswer | ProbabilityAnswer
 
 
+
+def _refuse_empty_folder(given: str | Path, resolved: Path, hint: str) -> None:
+    """Refuse a folder without any knowledge file: a session over it (``kbsdm
+    query /tmp 'a'`` answered ``no``) or ``:load /proc`` would hold nothing.
+
+    Raises
+    ------
+    EngineError
+        ``resolved`` is a folder with no ``.lp`` or ``.plog`` file.
+    """
+    if resolved.is_dir() and not load_kb(resolved).files:
+        raise EngineError(f"{given} holds no knowledge files (.lp or .plog)", hint=hint)
+
 # ----------------------------------------------------------------- session
 @dataclass
 class Session:
@@ -237,7 +250,10 @@ class Session:
             if isinstance(paths, (str, Path))
             else list(paths)
         )
-        session = cls([resolve_kb(p) for p in items], **kwargs)
+        resolved = [resolve_kb(p) for p in items]
+        for given, path in zip(items, resolved, strict=True):
+            _refuse_empty_folder(given, path, "give a KB folder or a .lp or .plog file")
+        session = cls(resolved, **kwargs)
         session.knowledge()
         return session
 
@@ -272,13 +288,7 @@ class Session:
         knowledge file (``/proc``) is refused, as it would add nothing.
         """
         resolved = resolve_kb(path)
-        if resolved.is_dir():
-            found = load_kb(resolved)
-            if not found.files:
-                raise EngineError(
-                    f"{path} holds no knowledge files (.lp or .plog)",
-                    hint="`:load` a KB folder or a .lp or .plog file",
-                )
+        _refuse_empty_folder(path, resolved, "`:load` a KB folder or a .lp or .plog file")
         candidate = dataclasses.replace(
             self,
             paths=[*self.paths, resolved],

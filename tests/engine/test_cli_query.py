@@ -398,3 +398,12 @@ def test_query_sets_run_time_parameters_as_compile_does(capsys: pytest.CaptureFi
     assert capsys.readouterr().err.splitlines() == [
         "error: parameter `query` cannot be `bleu`", "hint: Did you mean `blue`?"]
 
+
+
+def test_a_folder_without_knowledge_files_is_refused(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # (before: `kbsdm query EMPTY a` answered `no` with exit status 0, as if the KB said so)
+    (tmp_path / "notes.txt").write_text("not knowledge\n")
+    assert main(["query", str(tmp_path), "a"]) == 1
+    err = capsys.readouterr().err
+    assert f"{tmp_path} holds no knowledge files (.lp or .plog)" in err
