@@ -45,9 +45,22 @@ def add_loading_options(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--set", metavar="NAME=VALUE", action="append", default=[], dest="params",
+        type=name_value,
         help="make the run-time parameter param(NAME, VALUE) true, as `kbsdm compile --set` "
         "does (repeatable; the other param/2 externals are false)",
     )
+
+
+def name_value(text: str) -> str:
+    """An argparse type for ``NAME=VALUE`` options (``--set``, ``--evidence``):
+    a missing ``=``, name or value is a usage error at parse time (it was
+    found after the KB was loaded, exit status 1).  Returns the text as given;
+    :func:`engine.commands.compile.parse_pairs` splits it."""
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip() or not value.strip():
+        raise argparse.ArgumentTypeError(
+            f"cannot read `{text}`: write NAME=VALUE, e.g. track=knowledge")
+    return text
 
 
 def _whole_number(text: str) -> int:
@@ -217,10 +230,9 @@ def output_file(text: str) -> str:
         raise argparse.ArgumentTypeError(f"cannot write {text}: it is a folder")
     folder = path.parent
     if not folder.is_dir():
-        reason = "is not a folder" if folder.exists() else "does not exist"
-        raise argparse.ArgumentTypeError(
-            f"cannot write {text}: the folder {folder} {reason}"
-        )
+        reason = (f"{folder} is a file, not a folder" if folder.exists()
+                  else f"the folder {folder} does not exist")
+        raise argparse.ArgumentTypeError(f"cannot write {text}: {reason}")
     if not os.access(folder, os.W_OK | os.X_OK):
         raise argparse.ArgumentTypeError(
             f"cannot write {text}: the folder {folder} is not writable"

@@ -48,7 +48,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from engine.commands import _json
-from engine.commands._options import output_file, positive_float, seed
+from engine.commands._options import name_value, output_file, positive_float, seed
 
 __all__ = [
     "ProgressLine",
@@ -102,6 +102,7 @@ def add_model_options(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--set", metavar="NAME=VALUE", action="append", default=[], dest="params",
+        type=name_value,
         help="for a knowledge base: make the external param(NAME, VALUE) true (repeatable)",
     )
 

@@ -125,7 +125,7 @@ def _usage_error(argv: list[str], capsys, monkeypatch: pytest.MonkeyPatch) -> st
         (["solve", "kb/tiger", "-o", "/nonexistent/p.npz"],
          "cannot write /nonexistent/p.npz: the folder /nonexistent does not exist"),
         (["solve", "kb/tiger", "-o", "README.md/p.policy"],
-         "cannot write README.md/p.policy: the folder README.md is not a folder"),
+         "cannot write README.md/p.policy: README.md is a file, not a folder"),
         (["dialog", "--policy-dir", "README.md"], "README.md is a file, not a folder"),
         (["experiment", "corpp", "--out", "README.md"], "README.md is a file, not a folder"),
         (["experiment", "dialog", "--plot", "README.md"], "README.md is a file, not a folder"),

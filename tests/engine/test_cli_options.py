@@ -80,7 +80,7 @@ def test_output_paths(tmp_path: Path) -> None:
         output_file(str(tmp_path / "missing" / "x.pomdp"))
     with pytest.raises(argparse.ArgumentTypeError, match="it is a folder"):
         output_file(str(tmp_path))
-    with pytest.raises(argparse.ArgumentTypeError, match="file.txt is not a folder"):
+    with pytest.raises(argparse.ArgumentTypeError, match="file.txt is a file, not a folder"):
         output_file(str(tmp_path / "file.txt" / "x.pomdp"))
     assert output_folder(str(tmp_path / "new")) == str(tmp_path / "new")
     assert output_folder(str(tmp_path)) == str(tmp_path)
@@ -125,3 +125,20 @@ def test_output_folder_must_be_creatable(tmp_path, monkeypatch) -> None:
     with pytest.raises(argparse.ArgumentTypeError, match="file.txt is not a folder"):
         output_folder(str(tmp_path / "file.txt" / "sub"))
     assert output_folder(str(tmp_path / "new" / "sub")) == str(tmp_path / "new" / "sub")
+
+
+def test_name_value_options_are_checked_at_parse_time(capsys) -> None:
+    # (before: `--set track` was read after the KB loaded: 'cannot read parameter', exit 1)
+    from engine.commands._options import name_value
+
+    assert name_value("track=knowledge") == "track=knowledge"
+    for bad in ("track", "=x", "track=", " = "):
+        with pytest.raises(argparse.ArgumentTypeError, match="write NAME=VALUE"):
+            name_value(bad)
+    for argv in (["query", "kb/dialog", "item(X)", "--set", "track"],
+                 ["solve", "kb/dialog", "--set", "track"],
+                 ["repl", "kb/dialog", "--set", "=x"]):
+        with pytest.raises(SystemExit) as info:
+            main(argv)
+        assert info.value.code == 2
+        assert "argument --set: cannot read" in capsys.readouterr().err
