@@ -13,10 +13,12 @@ budgets the README and ``docs/experiments/`` quote, one after the other:
 
 Each runs as its own ``kbsdm experiment ...`` process (a failing run is
 reported and the others go on), with ``--json`` records written to
-``OUT/NAME.jsonl``, its figures to ``OUT/NAME/`` and its solved policies
-cached in ``OUT/policies/NAME/`` (a second run reuses them; the work clock
-makes a fresh solve give the same policy anyway).  The summary tables go to
-``OUT/summary.md`` and to the screen.  The full set took about 22 minutes on
+``OUT/NAME.jsonl`` (replaced only when the part succeeds: a failed or
+interrupted part leaves an earlier run's file as it was), its figures to
+``OUT/NAME/`` and its solved policies cached in ``OUT/policies/NAME/`` (a
+second run reuses them; the work clock makes a fresh solve give the same
+policy anyway).  The summary tables go to ``OUT/summary.md`` and to the
+screen.  The full set took about 22 minutes on
 the 2-core development container with ``--jobs auto`` (24 Dec 2026; ``--jobs``
 is passed to the parts that solve or simulate in worker processes and
 changes no number); ``--scale 0.05`` runs every part small for a look,
@@ -40,6 +42,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from domains import SHARED_DATA
 from domains.commands.options import add_cluster_option, jobs_count
 from engine.commands._options import choice_list, output_folder, positive_float, seed
 
@@ -107,6 +110,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_cluster_option(p)
     p.add_argument("--dry-run", action="store_true",
                    help="print the commands and run nothing")
+    p.set_defaults(_parser=p)
 
 
 def _selected(only: list[str] | None) -> list[Part]:
@@ -174,10 +178,38 @@ def _summary(part: Part, path: Path) -> list[str]:
     return format_table(records, present)
 
 
+def data_problem(parts: list[Part], data: Path | None) -> str | None:
+    """Why the data folder cannot serve ``parts`` (a usage error, found before the
+    first part runs), or None: it must be a folder, with ``mpi/`` in it for the
+    objects parts.  Parts that read no data (dialog) need none."""
+    needs = [p for p in parts if p.data is not None]
+    if not needs:
+        return None
+    root = data if data is not None else SHARED_DATA
+    given = f"--data {data}" if data is not None else f"{root} (the default)"
+    if not root.is_dir():
+        what = "is not a folder" if root.exists() else "does not exist"
+        return (f"argument --data: no such data folder: {given} {what}; the parts "
+                f"{', '.join(p.name for p in needs)} read it")
+    mpi = [p.name for p in needs if p.data == "mpi"]
+    if mpi and not (root / "mpi").is_dir():
+        return (f"argument --data: {root} has no mpi/ folder, which the parts "
+                f"{', '.join(mpi)} read (or leave them out with --only)")
+    return None
+
+
 def run_experiment(args: argparse.Namespace) -> int:
     out = Path(args.out)
     data = Path(args.data) if args.data else None
     parts = _selected(args.only)
+    problem = data_problem(parts, data)
+    if problem is not None:
+        parser = getattr(args, "_parser", None)
+        if parser is None:  # (called without the command line)
+            from engine.errors import EngineError
+
+            raise EngineError(problem)
+        parser.error(problem)
     if args.dry_run:
         for _, argv in commands(parts, seed=args.seed, out=out, data=data, scale=args.scale,
                                 jobs=args.jobs, cluster=args.cluster):
@@ -198,36 +230,85 @@ def run_experiment(args: argparse.Namespace) -> int:
 
 
 def _run_all(runs: list[tuple[Part, list[str]]], out: Path, args: argparse.Namespace) -> int:
-    """Run each part's command in a process of its own; write the summary as they end."""
+    """Run each part's command in a process of its own; write the summary as they end.
+
+    A part's records go to ``OUT/NAME.jsonl.tmp``, renamed to ``OUT/NAME.jsonl``
+    only when the part succeeds: a failed or interrupted part leaves the
+    previous run's records (if any) as they were, and the summary says so.
+    """
     out.mkdir(parents=True, exist_ok=True)
     summary = [f"# kbsdm experiment all (seed {args.seed}, scale {args.scale:g})", ""]
     failed = []
-    for i, (part, argv) in enumerate(runs, 1):
-        (out / part.name).mkdir(parents=True, exist_ok=True)
-        if part.policies:
-            (out / "policies" / part.name).mkdir(parents=True, exist_ok=True)
-        line = shlex.join(["kbsdm", *argv])
-        print(f"[{i}/{len(runs)}] {line}", file=sys.stderr, flush=True)
-        records = out / f"{part.name}.jsonl"
-        t0 = time.perf_counter()
-        with records.open("w") as fh:
-            rc = subprocess.call([sys.executable, "-P", "-m", "engine", *argv], stdout=fh,
-                                 env=_same_code_env())
-        wall = time.perf_counter() - t0
-        summary += [f"## {part.name}", "", f"`{line}` ({wall / 60:.1f} min wall)", ""]
-        if rc != 0:
-            failed.append(part.name)
-            summary += [f"failed with exit status {rc} (records so far: {records})", ""]
-            print(f"  {part.name}: failed (exit status {rc})", file=sys.stderr)
-        else:
-            table = _summary(part, records)
-            summary += ["```", *table, "```", ""]
-            print("\n".join(table) + "\n", flush=True)
-        # after every part, so that an interrupted run keeps the tables it made
-        (out / "summary.md").write_text("\n".join(summary))
+    current: Part | None = None  # the part running now
+    i = 0
+    try:
+        for i, (part, argv) in enumerate(runs, 1):
+            current = part
+            (out / part.name).mkdir(parents=True, exist_ok=True)
+            if part.policies:
+                (out / "policies" / part.name).mkdir(parents=True, exist_ok=True)
+            line = shlex.join(["kbsdm", *argv])
+            print(f"[{i}/{len(runs)}] {line}", file=sys.stderr, flush=True)
+            records = out / f"{part.name}.jsonl"
+            t0 = time.perf_counter()
+            rc = _run_part(argv, records)
+            wall = time.perf_counter() - t0
+            summary += [f"## {part.name}", "", f"`{line}` ({wall / 60:.1f} min wall)", ""]
+            if rc != 0:
+                failed.append(part.name)
+                summary += [f"failed with exit status {rc}; no records written"
+                            + _earlier(records), ""]
+                print(f"  {part.name}: failed (exit status {rc})", file=sys.stderr)
+            else:
+                table = _summary(part, records)
+                summary += ["```", *table, "```", ""]
+                print("\n".join(table) + "\n", flush=True)
+            # after every part, so that an interrupted run keeps the tables it made
+            rest = [p.name for p, _ in runs[i:]]
+            _write_summary(out, summary + ([f"not run yet: {', '.join(rest)}", ""] if rest else []))
+            current = None
+    except KeyboardInterrupt:
+        lines = list(summary)
+        if current is not None:
+            lines += [f"## {current.name}", "", "interrupted; no records written"
+                      + _earlier(out / f"{current.name}.jsonl"), ""]
+        rest = [p.name for p, _ in runs[i:]]
+        _write_summary(out, lines + ([f"not run: {', '.join(rest)}", ""] if rest else []))
+        raise
     print(f"records, figures and policies in {out}/; the tables in {out / 'summary.md'}",
           file=sys.stderr)
     if failed:
         print(f"failed: {', '.join(failed)}", file=sys.stderr)
         return 1
     return 0
+
+
+def _run_part(argv: list[str], records: Path) -> int:
+    """Run one part with its ``--json`` records going to ``records``, which is
+    replaced only when the part exits with status 0 (written to ``records.tmp``
+    first; the tmp file is removed on failure or interruption)."""
+    tmp = records.with_name(records.name + ".tmp")
+    try:
+        with tmp.open("w") as fh:
+            rc = subprocess.call([sys.executable, "-P", "-m", "engine", *argv], stdout=fh,
+                                 env=_same_code_env())
+        if rc == 0:
+            os.replace(tmp, records)
+        return rc
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def _earlier(records: Path) -> str:
+    """The summary's note on a failed part's records file: an earlier run's, if any."""
+    if records.is_file():
+        return f" ({records} is an earlier run's, left as it was)"
+    return ""
+
+
+def _write_summary(out: Path, lines: list[str]) -> None:
+    """``OUT/summary.md``, replaced whole (a reader never sees half of it)."""
+    path = out / "summary.md"
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text("\n".join(lines))
+    os.replace(tmp, path)

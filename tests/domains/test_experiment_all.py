@@ -162,8 +162,10 @@ def test_cluster_local_starts_one_instance_for_all_parts(tmp_path, monkeypatch) 
 
     monkeypatch.setattr(parallel, "shared_local_cluster", fake_cluster)
     monkeypatch.setattr(experiment_all.subprocess, "call", fake_call)
+    (tmp_path / "data" / "mpi").mkdir(parents=True)  # (checked before the parts run)
     argv = ["experiment", "all", "--only", "objects-thomason16,search,dialog-online",
-            "--jobs", "2", "--cluster", "local", "--out", str(tmp_path), "--scale", "0.01"]
+            "--jobs", "2", "--cluster", "local", "--out", str(tmp_path), "--scale", "0.01",
+            "--data", str(tmp_path / "data")]
     assert main(argv) == 1
     assert started == [True] and len(calls) == 3
     for call in calls:
@@ -199,3 +201,87 @@ def test_a_small_scale_caps_the_batches_at_the_trials() -> None:
         t for t in full if t not in ("--batches", "5", "--trials", "500", "1")]
     for cmd in (full, three, one):
         assert usage_problem(build_parser().parse_args(cmd)) is None
+
+
+def _record(cost: float) -> str:
+    return json.dumps({"agent": "sarp", "condition": {"room": "kitchen"},
+                       "metrics": {"cost": {"mean": cost, "ci_low": cost - 1,
+                                            "ci_high": cost + 1, "n": 2}}})
+
+
+def test_a_failed_or_interrupted_rerun_keeps_the_earlier_records(tmp_path, monkeypatch) -> None:
+    # (before: OUT/NAME.jsonl was opened with "w" before the part ran, so a
+    # failed or interrupted rerun left it empty or half written beside the
+    # earlier run's figures; now the records go to NAME.jsonl.tmp, renamed
+    # only when the part succeeds)
+    data = tmp_path / "data"
+    data.mkdir()
+    behaviour = {"rc": 0, "cost": 40.0}
+
+    def fake_call(argv, *, stdout, **kwargs):
+        stdout.write(_record(behaviour["cost"]) + "\n")
+        stdout.flush()
+        if behaviour["rc"] == "interrupt":
+            raise KeyboardInterrupt
+        return behaviour["rc"]
+
+    monkeypatch.setattr(experiment_all.subprocess, "call", fake_call)
+    out = tmp_path / "res"
+    argv = ["experiment", "all", "--only", "search", "--out", str(out), "--data", str(data)]
+    assert main(argv) == 0
+    records = out / "search.jsonl"
+    first = records.read_text()
+    assert json.loads(first)["metrics"]["cost"]["mean"] == 40.0
+    assert "40.000" in (out / "summary.md").read_text()
+    # a failing rerun: the earlier records stay, no tmp file, the summary says so
+    behaviour.update(rc=3, cost=99.0)
+    assert main(argv) == 1
+    assert records.read_text() == first
+    assert sorted(p.name for p in out.iterdir() if p.is_file()) == ["search.jsonl", "summary.md"]
+    summary = (out / "summary.md").read_text()
+    assert "failed with exit status 3; no records written" in summary
+    assert "is an earlier run's" in summary and "99.000" not in summary
+    # an interrupted rerun (Ctrl-C): the same
+    behaviour.update(rc="interrupt")
+    assert main(argv) == 130
+    assert records.read_text() == first
+    assert not (out / "search.jsonl.tmp").exists()
+    assert "interrupted; no records written" in (out / "summary.md").read_text()
+    # a failing first run writes no records file at all
+    fresh = tmp_path / "fresh"
+    behaviour.update(rc=1)
+    assert main([*argv[:-4], "--out", str(fresh), "--data", str(data)]) == 1
+    assert not (fresh / "search.jsonl").exists()
+    assert "earlier run" not in (fresh / "summary.md").read_text()
+
+
+def test_a_missing_data_folder_is_a_usage_error_before_any_part(tmp_path, monkeypatch,
+                                                                 capsys) -> None:
+    # (before: `--data /nonexistent --dry-run` returned 0, and without --dry-run
+    # the dialog parts ran for minutes before each data part failed in turn)
+    calls = []
+    monkeypatch.setattr(experiment_all.subprocess, "call",
+                        lambda argv, **kw: calls.append(argv) or 0)
+    missing = tmp_path / "nonexistent"
+    for extra in ([], ["--dry-run"]):
+        with pytest.raises(SystemExit) as stop:
+            main(["experiment", "all", "--data", str(missing), "--out", str(tmp_path / "o"),
+                  *extra])
+        assert stop.value.code == 2
+        err = capsys.readouterr().err
+        assert "no such data folder" in err and str(missing) in err
+        assert "Traceback" not in err
+    assert calls == [] and not (tmp_path / "o").exists()
+    # the objects parts read DIR/mpi
+    data = tmp_path / "data"
+    data.mkdir()
+    with pytest.raises(SystemExit) as stop:
+        main(["experiment", "all", "--data", str(data), "--only", "objects-thomason16",
+              "--dry-run"])
+    assert stop.value.code == 2
+    assert "has no mpi/ folder" in capsys.readouterr().err
+    # parts that read no data run with any --data
+    assert main(["experiment", "all", "--data", str(missing), "--only", "dialog-online",
+                 "--dry-run"]) == 0
+    # and a folder that is there is taken
+    assert main(["experiment", "all", "--data", str(data), "--only", "search", "--dry-run"]) == 0
