@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import os
 import sys
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -50,6 +50,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from engine.errors import EngineError
+
 __all__ = [
     "INTENTIONS",
     "OUTPUTS",
@@ -57,7 +59,9 @@ __all__ = [
     "ConfusionMatrix",
     "LSTMSettings",
     "TrainedClassifier",
+    "FoldsError",
     "cross_validate",
+    "folds_problem",
     "stratified_folds",
     "train",
 ]
@@ -211,6 +215,26 @@ def _index(names: Sequence[str], name: str, what: str) -> int:
         raise ValueError(f"unknown {what} `{name}`; expected one of {', '.join(names)}") from None
 
 
+class FoldsError(EngineError, ValueError):
+    """More folds than trajectories of a label: a user error, not a bug (also a ``ValueError``)."""
+
+
+def folds_problem(counts: Mapping[int, int], folds: int) -> str | None:
+    """Why ``folds``-fold stratified cross-validation cannot split data with these label counts, or None.
+
+    ``counts`` maps a label (1 interested, 0 not interested) to its number of
+    trajectories.  Shared by :func:`stratified_folds` and the commands, which
+    check it before training (as a usage error where the counts are known).
+    """
+    interested, not_interested = int(counts.get(1, 0)), int(counts.get(0, 0))
+    if folds < 2:
+        return f"cross-validation needs at least 2 folds; got {folds}"
+    if min(interested, not_interested) < folds:
+        return (f"{folds} folds need at least {folds} trajectories of each label; "
+                f"the data have {interested} interested and {not_interested} not interested")
+    return None
+
+
 def stratified_folds(labels: ArrayLike, folds: int, seed: int) -> NDArray[np.int64]:
     """Assign each sample to one of ``folds`` folds, keeping the label proportions.
 
@@ -221,16 +245,16 @@ def stratified_folds(labels: ArrayLike, folds: int, seed: int) -> NDArray[np.int
     -------
     NDArray[np.int64]
         ``fold[i]`` in ``0 .. folds-1``.
+
+    Raises
+    ------
+    FoldsError
+        If :func:`folds_problem` finds the folds too many for the labels.
     """
     y = np.asarray(labels, dtype=np.int64)
-    if folds < 2:
-        raise ValueError(f"cross-validation needs at least 2 folds; got {folds}")
-    smallest = min(int((y == v).sum()) for v in (0, 1))
-    if smallest < folds:
-        raise ValueError(
-            f"{folds} folds need at least {folds} trajectories of each label; "
-            f"the smaller class has {smallest}"
-        )
+    problem = folds_problem({v: int((y == v).sum()) for v in (0, 1)}, folds)
+    if problem is not None:
+        raise FoldsError(problem)
     rng = np.random.default_rng(seed)
     fold = np.empty(y.shape[0], dtype=np.int64)
     offset = 0

@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from domains.commands.options import add_run_options
-from engine.commands._options import fraction, int_at_least, non_negative_int, positive_int
+from engine.commands._options import fraction, int_at_least, non_negative_int, output_folder, positive_int
 
 __all__ = ["add_arguments", "run_experiment"]
 
@@ -54,7 +54,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="cross-validation folds, at least 2 (default 5)")
     p.add_argument("--pseudocount", type=non_negative_int, default=0,
                    help="write (N+A)/(D+2A) classifier rates instead of N/D (default 0)")
-    p.add_argument("--cache", default=None, metavar="DIR",
+    p.add_argument("--cache", type=output_folder, default=None, metavar="DIR",
                    help="cache of cross-validation outputs and generated rules "
                    "(default out/cache/intention of this checkout)")
     p.set_defaults(_intention_parser=p)
@@ -150,18 +150,21 @@ def run_experiment(args: argparse.Namespace) -> int:
     from domains.intention.augment import run_augmented
     from domains.intention.lcorpp import IntentionConfig, run_intention
     from engine.commands._json import write_lines
-    from engine.errors import EngineError
 
     if args.retrain_every is not None and not args.augment:
         _usage(args, "--retrain-every sets the interactions between retrainings of --augment; "
                "give --augment too, or leave --retrain-every out")
     args.knowledge = _distinct(args, "--knowledge", list(args.knowledge))
     args.partial = _distinct(args, "--partial", list(args.partial))
-    for f in args.partial:
-        if not 0.0 < f <= 1.0:
-            raise EngineError(f"--partial lies in (0, 1]; got {f}")
     if args.synthetic is not None and args.synthetic < 2 * args.folds:
-        raise EngineError(f"--synthetic needs at least {2 * args.folds} walkers for {args.folds} folds")
+        _usage(args, f"--synthetic needs at least {2 * args.folds} walkers for {args.folds} folds")
+    if args.synthetic is None:  # the real data: their label counts bound --folds (read in a moment)
+        from domains.commands.learn_intention import folds_usage
+        from domains.intention.data import load_lcorpp
+
+        problem = folds_usage(load_lcorpp(args.data).counts(), args.folds)
+        if problem is not None:
+            _usage(args, problem)
     config = IntentionConfig(
         trials=args.trials, seed=args.seed, knowledge=tuple(args.knowledge), partial=tuple(args.partial),
         data=args.data, synthetic=args.synthetic, folds=args.folds, epochs=args.epochs,

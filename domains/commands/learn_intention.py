@@ -39,7 +39,7 @@ from engine.commands._options import (
     seed,
 )
 
-__all__ = ["register", "run"]
+__all__ = ["folds_usage", "register", "run"]
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -106,6 +106,23 @@ def _usage(args: argparse.Namespace, message: str) -> None:
     args._parser.error(message)
 
 
+def folds_usage(counts: dict[int, int], folds: int) -> str | None:
+    """The usage error of ``--folds`` for data with these label counts, or None.
+
+    Shared with ``kbsdm experiment intention``; checked before training
+    (:func:`planners.intention_learning.folds_problem`, with the remedy).
+    """
+    from planners.intention_learning import folds_problem
+
+    problem = folds_problem(counts, folds)
+    if problem is None:
+        return None
+    smallest = min(counts.get(1, 0), counts.get(0, 0))
+    remedy = (f"give --folds {smallest} or fewer" if smallest >= 2
+              else "the data need at least 2 trajectories of each label")
+    return f"{problem}; {remedy}"
+
+
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -165,9 +182,9 @@ def run(args: argparse.Namespace) -> int:
         dataset.points, length=args.length, partial=args.partial, window=args.window
     )
     counts = dataset.counts()
-    if min(counts.values()) < args.folds:
-        _usage(args, f"{args.folds} folds need {args.folds} trajectories of each label; "
-               f"the data have {counts[1]} interested and {counts[0]} not interested")
+    problem = folds_usage(counts, args.folds)
+    if problem is not None:
+        _usage(args, problem)
 
     progress = _progress(args.folds)
     try:
