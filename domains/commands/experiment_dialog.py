@@ -378,7 +378,7 @@ def _run(args: argparse.Namespace) -> int:
             jobs=args.jobs,
         )
     if args.json:
-        _json.write_lines(records, sys.stdout, sort_keys=True)
+        _json.write_lines(records, sys.stdout)  # (the records' own key order)
     else:
         print(table(records))
     offline = getattr(planner, "offline", planner)

@@ -610,10 +610,12 @@ def demo(
 # ------------------------------------------------------------------ output
 def json_lines(records: Sequence[dict[str, Any]]) -> str:
     """One JSON object per line per (agent, condition) (the ``--json`` output;
-    non-finite numbers as null)."""
+    non-finite numbers as null), keys in the records' order (experiment, agent,
+    condition, metrics, seed; mean, ci_low, ci_high, n), as every experiment
+    prints them (:mod:`domains.records`)."""
     from engine.commands._json import dumps
 
-    return "".join(dumps(r, sort_keys=True) + "\n" for r in records)
+    return "".join(dumps(r) + "\n" for r in records)
 
 
 def table(records: Sequence[dict[str, Any]]) -> str:
