@@ -24,8 +24,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from engine.belief import Belief, update
-from engine.errors import EngineError, ModelError
+from engine.errors import EngineError
 from engine.model import POMDP, FloatArray
+from planners.policy import as_belief, as_index
 
 __all__ = ["Agent", "Controller", "Policy", "as_belief"]
 
@@ -53,32 +54,6 @@ class Agent(Protocol):
     def act(self) -> int: ...
 
     def observe(self, o: int | str) -> None: ...
-
-
-def as_belief(model: POMDP, prior: Belief | FloatArray | Mapping[str, float] | None) -> Belief:
-    """Normalise a prior given as a Belief, an array, ``{state label: p}`` or None.
-
-    None gives the model's initial belief.  A mapping lists state labels (as
-    :meth:`engine.spaces.Space.index` reads them); unlisted states get 0.
-
-    Raises
-    ------
-    ModelError
-        Wrong shape, or not a probability distribution.
-    UnknownName
-        A label that is not a state of the model (with a suggestion).
-    """
-    if prior is None:
-        return Belief.initial(model)
-    if isinstance(prior, Belief):
-        if len(prior.space) != model.n_states:
-            raise ModelError(
-                f"prior belief has {len(prior.space)} states, the model has {model.n_states}"
-            )
-        return Belief(model.states, prior.p)
-    if isinstance(prior, Mapping):
-        return Belief.from_mapping(model.states, prior)
-    return Belief(model.states, np.asarray(prior, dtype=np.float64))
 
 
 class Controller:
@@ -172,7 +147,10 @@ class Controller:
     ) -> None:
         """Start an episode from ``prior`` (the CORPP hook); None: the model's.
 
-        ``seed`` is accepted for the :class:`Agent` interface; the controller
+        ``prior`` is read by :func:`as_belief`: a Belief, one probability per
+        state (``[1, 0]`` included) or ``{state label: p}``.  A state label
+        alone is refused (it is not a belief); its point belief is
+        ``{label: 1.0}``.  ``seed`` is accepted for the :class:`Agent` interface; the controller
         itself is deterministic.
         """
         self._set(as_belief(self.model, prior))
@@ -244,9 +222,4 @@ class Controller:
 
     def _index(self, x: int | str, kind: str) -> int:
         space = self.model.actions if kind == "action" else self.model.observations
-        if isinstance(x, str):
-            return space.index(x)
-        i = int(x)
-        if not 0 <= i < len(space):
-            raise EngineError(f"{kind} index {i} out of range (the model has {len(space)})")
-        return i
+        return as_index(space, x, kind)

@@ -14,15 +14,18 @@ are, QMDP's and FIB's Q-vectors are not (they lie above the optimum, e.g.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from engine.belief import Belief
-from engine.errors import SolverError
+from engine.errors import EngineError, ModelError, SolverError, UnknownName
 from engine.model import POMDP, FloatArray, IntArray
+from engine.spaces import Space
 
-__all__ = ["CERTIFIED_SOLVERS", "AlphaVectorPolicy"]
+__all__ = ["CERTIFIED_SOLVERS", "AlphaVectorPolicy", "as_belief", "as_index"]
 
 #: Solvers whose vectors are conditional plans of the policy itself, so that
 #: ``max_k alphas[k] @ b`` is a certified lower bound of the return the
@@ -137,3 +140,95 @@ class AlphaVectorPolicy:
         out = np.full(len(self.action_labels), -np.inf)
         np.maximum.at(out, self.actions, vals)
         return out
+
+
+# -- reading what a user gives an agent (shared by the Controller and POMCP) ----------
+def as_index(space: Space | Sequence[str] | int, x: Any, kind: str) -> int:
+    """The index of ``x`` in ``space``: a label (str) or a whole-number index.
+
+    ``space`` is a model's :class:`~engine.spaces.Space`, the labels of a
+    generative model's actions, or just their count (then labels are refused).
+    ``kind`` (``"action"``, ``"observation"``) names the thing in messages.
+
+    Raises
+    ------
+    EngineError
+        ``x`` is not a whole number (a float, a bool, None, ...) or out of range.
+    UnknownName
+        A label the space does not have (with a suggestion for a Space).
+    """
+    n = space if isinstance(space, int) else len(space)
+    if isinstance(x, str):
+        if isinstance(space, Space):
+            return space.index(x)
+        if not isinstance(space, int) and x in space:
+            return list(space).index(x)
+        raise UnknownName(
+            f"unknown {kind} `{x}`" if not isinstance(space, int)
+            else f"{kind} `{x}` is a label, but the model does not name its {kind}s",
+            hint=f"give the {kind} as an index from 0 to {n - 1}",
+        )
+    if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, np.integer)):
+        raise EngineError(
+            f"{kind} must be an index (a whole number) or a label, actual `{x!r}` "
+            f"({type(x).__name__})",
+            hint=f"give an index from 0 to {n - 1}, or the {kind}'s label",
+        )
+    i = int(x)
+    if not 0 <= i < n:
+        raise EngineError(f"{kind} index {i} out of range (the model has {n})")
+    return i
+
+
+def as_belief(model: POMDP, prior: Belief | FloatArray | Mapping[str, float] | None) -> Belief:
+    """Normalise a prior given as a Belief, an array, ``{state label: p}`` or None.
+
+    None gives the model's initial belief.  A mapping lists state labels (as
+    :meth:`engine.spaces.Space.index` reads them); unlisted states get 0.  Any
+    other sequence is a probability vector, one number per state, whole
+    numbers included (``[1, 0]`` is the point belief on state 0).  A state
+    label alone is not a prior: a point belief on it is ``{label: 1.0}``.
+
+    Raises
+    ------
+    ModelError
+        Wrong shape, not numbers, or not a probability distribution.
+    UnknownName
+        A label that is not a state of the model (with a suggestion).
+    """
+    if prior is None:
+        return Belief.initial(model)
+    if isinstance(prior, Belief):
+        if len(prior.space) != model.n_states:
+            raise ModelError(
+                f"prior belief has {len(prior.space)} states, the model has {model.n_states}"
+            )
+        return Belief(model.states, prior.p)
+    if isinstance(prior, Mapping):
+        return Belief.from_mapping(model.states, prior)
+    if isinstance(prior, str):
+        raise ModelError(
+            f"a prior is a belief (a probability per state), actual the string `{prior}`",
+            hint=f"for the point belief on a state give {{{prior!r}: 1.0}}",
+        )
+    try:
+        p = np.asarray(prior)
+    except ValueError:  # ragged nesting
+        p = np.asarray(prior, dtype=object)
+    if p.dtype.kind not in "iuf":
+        raise ModelError(
+            f"a prior is a probability per state ({model.n_states} numbers), actual "
+            f"`{_short(prior)}`",
+            hint="give a list or array of probabilities, a Belief or {state label: p}",
+        )
+    if p.size != model.n_states:
+        raise ModelError(
+            f"prior has {p.size} probabilities, the model has {model.n_states} states",
+            hint="give one probability per state, or {state label: p}",
+        )
+    return Belief(model.states, p.astype(np.float64))
+
+
+def _short(x: Any, limit: int = 60) -> str:
+    text = repr(x)
+    return text if len(text) <= limit else text[: limit - 3] + "..."

@@ -58,8 +58,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from engine.belief import Belief, update
-from engine.errors import EngineError, ImpossibleObservation, SolverError
+from engine.errors import EngineError, ImpossibleObservation, ModelError, SolverError
 from engine.model import POMDP, FloatArray
+from planners.policy import as_belief, as_index
 
 __all__ = ["POMCP", "ActionPrior", "BeliefFilter", "ExplicitSimulator", "FastRandom",
            "GenerativeModel", "HistoryPrior"]
@@ -419,6 +420,25 @@ class POMCP:
             raise SolverError(f"n_simulations must be at least 1, actual {n_simulations}")
         if n_particles < 1:
             raise SolverError(f"n_particles must be at least 1, actual {n_particles}")
+        if not 0.0 < epsilon < 1.0:  # (NaN fails too)
+            raise SolverError(
+                f"epsilon must lie strictly between 0 and 1, actual {epsilon}",
+                hint="the search stops where discount**depth < epsilon; 0.01 is the default",
+            )
+        if time_limit is not None and not time_limit > 0:
+            raise SolverError(f"time_limit must be positive (seconds per act()), actual "
+                              f"{time_limit}", hint="give None to search n_simulations only")
+        if max_depth is not None and max_depth < 1:
+            raise SolverError(f"max_depth must be at least 1, actual {max_depth}")
+        if exploration is not None and not exploration >= 0.0:
+            raise SolverError(
+                f"exploration must be at least 0, actual {exploration}",
+                hint="the UCB1 constant; by default the model's reward range",
+            )
+        if not reinvigoration >= 0.0:
+            raise SolverError(
+                f"reinvigoration must be at least 0 (a fraction of n_particles), actual "
+                f"{reinvigoration}")
         self.n_simulations = int(n_simulations)
         self.time_limit = time_limit
         self.discount = float(self.sim.discount)
@@ -485,9 +505,16 @@ class POMCP:
         self.reset(None, seed=None)
 
     # -- configuration ------------------------------------------------------------
-    def _q_table(self) -> FloatArray:
+    def _q_table(self, what: str = "rollout") -> FloatArray:
         if self.model is None:
             raise SolverError("the QMDP heuristic needs an explicit model")
+        if self.model.discount >= 1.0:  # (Q_MDP of an undiscounted model may be unbounded)
+            other = "rollout='random'" if what == "rollout" else "leaf=None (a rollout)"
+            raise SolverError(
+                f"the QMDP {what} needs a discount below 1, model `{self.model.name}` has "
+                f"discount {self.model.discount:g}",
+                hint=f"use {other}, or give the model a discount below 1",
+            )
         if self._qmdp is None:
             self._qmdp = _mdp_q_values(self.model)
         return self._qmdp
@@ -522,7 +549,7 @@ class POMCP:
         if leaf is None or callable(leaf):
             return leaf
         if leaf == "qmdp":
-            v = self._q_table().max(axis=0)
+            v = self._q_table("leaf estimate").max(axis=0)
             return lambda s: float(v[s])
         raise SolverError(f"unknown leaf estimate `{leaf}`", hint="use `qmdp` or a callable")
 
@@ -531,44 +558,92 @@ class POMCP:
         self,
         prior: Belief | FloatArray | Mapping[str, float] | Sequence[Any] | None = None,
         *,
+        particles: Sequence[Any] | None = None,
         seed: int | np.random.Generator | None = None,
     ) -> None:
-        """Start an episode from ``prior`` and forget the search tree.
+        """Start an episode from ``prior`` (or ``particles``) and forget the search tree.
 
-        ``prior`` is, for an explicit model, anything
-        the controller reads (a Belief, an array,
-        ``{state label: p}``); for a generative model, a sequence of states
-        (the particles).  None: the model's initial distribution.  ``seed``
-        reseeds the planner's generator.
+        ``prior`` is, for an explicit model, anything the controller reads
+        (:func:`planners.controller.as_belief`: a Belief, a probability vector,
+        whole numbers included, ``{state label: p}``); for a generative model,
+        a sequence of its states (the particles).  None: the model's initial
+        distribution.  ``particles`` gives the start as states instead, for any
+        model (for an explicit one, state indices or labels; in exact-belief
+        mode their histogram becomes the exact belief).  ``seed`` reseeds the
+        planner's generator.
+
+        Raises
+        ------
+        ModelError, UnknownName
+            A prior that is not a belief over the model's states.
+        SolverError
+            Both ``prior`` and ``particles``, no particles, or a prior for a
+            :class:`BeliefFilter` planner.
         """
+        if prior is not None and particles is not None:
+            raise SolverError("reset() takes a prior or particles, not both")
         if seed is not None:
             self.rng = np.random.default_rng(seed)
-            self._fast = FastRandom(self.rng)
         self._fast = FastRandom(self.rng)
         self._root = _VNode(self.prior.start() if self.prior is not None else None)
         self._last_action = None
         if self._filter is not None:
-            if prior is not None:
+            if prior is not None or particles is not None:
                 raise SolverError("a BeliefFilter planner starts from the filter's own belief",
                                   hint="give the prior to the filter (its start())")
             self._exact = None
             self._filter_belief = self._filter.start()
             return
-        if self.model is not None and (prior is None or not _is_particles(prior)):
-            b = _as_belief(self.model, prior)
-            if self.belief_mode == "exact":
-                self._exact = b
-            else:
-                idx = self.rng.choice(self.model.n_states, size=self.n_particles, p=b.p)
-                self._root.particles = [int(i) for i in idx]
-            return
-        self._exact = None
-        if prior is None:
-            self._root.particles = [self.sim.initial_state(self._fast) for _ in range(self.n_particles)]
-        else:
-            self._root.particles = list(prior)  # type: ignore[arg-type]
-            if not self._root.particles:
+        if self.model is None and particles is None:
+            if prior is None:
+                self._exact = None
+                self._root.particles = [self.sim.initial_state(self._fast)
+                                        for _ in range(self.n_particles)]
+                return
+            if isinstance(prior, (Belief, Mapping)):
+                raise SolverError(
+                    f"a generative model's prior is a sequence of its states (the particles), "
+                    f"actual a `{type(prior).__name__}`",
+                    hint="give a list of states, or None for the model's initial_state")
+            particles, prior = prior, None
+        if particles is not None:
+            parts = list(particles)
+            if not parts:
                 raise SolverError("the prior holds no particles")
+            if self.model is None:
+                self._exact = None
+                self._root.particles = parts
+                return
+            idx = [as_index(self.model.states, x, "state") for x in parts]
+            if self.belief_mode == "exact":
+                counts = np.bincount(idx, minlength=self.model.n_states)
+                self._exact = Belief(self.model.states, counts / counts.sum())
+            else:
+                self._exact = None
+                self._root.particles = idx
+            return
+        b = self._prior_belief(prior)
+        if self.belief_mode == "exact":
+            self._exact = b
+        else:
+            self._exact = None
+            idx_ = self.rng.choice(self.model.n_states, size=self.n_particles, p=b.p)
+            self._root.particles = [int(i) for i in idx_]
+
+    def _prior_belief(self, prior: Any) -> Belief:
+        """``prior`` as a belief over the explicit model's states (as the Controller reads it)."""
+        assert self.model is not None
+        try:
+            return as_belief(self.model, prior)
+        except ModelError as e:
+            states_like = isinstance(prior, (list, tuple)) and not all(
+                isinstance(x, (float, np.floating)) for x in prior)
+            if states_like:  # whole numbers or labels: maybe meant as states
+                raise ModelError(
+                    e.message, details=e.details,
+                    hint="a list is a probability per state; to start from states (particles), "
+                    "give reset(particles=[...])") from None
+            raise
 
     @property
     def belief(self) -> Belief | None:
@@ -584,6 +659,15 @@ class POMCP:
         counts = np.bincount(np.asarray(self._root.particles, dtype=np.int64),
                              minlength=self.model.n_states)
         return Belief(self.model.states, counts / counts.sum())
+
+    @property
+    def done(self) -> bool:
+        """True when the belief lies entirely on terminal states (explicit models;
+        False otherwise), as :attr:`planners.controller.Controller.done`."""
+        b = self.belief
+        if b is None or self.model is None:
+            return False
+        return bool(b.p[~self.model.terminal].sum() <= 1e-12)
 
     @property
     def filter_belief(self) -> Any:
@@ -632,21 +716,29 @@ class POMCP:
             return {}
         return {int(a): (q, n) for a, q, n in zip(root.actions, root.qv, root.qn, strict=True)}
 
-    def observe(self, o: Hashable, *, action: int | None = None) -> None:
+    def observe(self, o: Hashable, *, action: int | str | None = None) -> None:
         """Move the root to the child of (last action, ``o``); refresh the belief.
+
+        ``o`` is, for an explicit model, an observation index or label (as
+        :meth:`planners.controller.Controller.observe` reads it); for a
+        generative model, what its ``step`` returns.  ``action`` (index or
+        label) is by default the one :meth:`act` returned last.
 
         Raises
         ------
         EngineError
-            No action to condition on.
+            No action to condition on, or an index out of range / not a whole number.
+        UnknownName
+            An unknown observation or action label.
         ImpossibleObservation
             No particle (or, in exact mode, no state) explains ``o``.
         """
-        a = self._last_action if action is None else int(action)
+        a = self._last_action if action is None else self._action_index(action)
         if a is None:
-            raise EngineError("observe() needs the action it follows", hint="call act() first")
-        if self.model is not None and isinstance(o, str):
-            o = self.model.observations.index(o)
+            raise EngineError("observe() needs the action it follows",
+                              hint="call act() first, or pass action=...")
+        if self.model is not None:
+            o = as_index(self.model.observations, o, "observation")
         old = self._root
         child: _VNode | None = None
         if old.actions is not None and a in old.actions:
@@ -666,6 +758,24 @@ class POMCP:
             new.particles = self._refresh_particles(old.particles, list(new.particles), a, o)
         self._root = new
         self._last_action = None
+
+    def _action_index(self, action: Any) -> int:
+        labels = getattr(self.sim, "action_labels", None)
+        if self.model is not None:
+            return as_index(self.model.actions, action, "action")
+        if labels is not None and len(labels) == self.n_actions:
+            return as_index(tuple(str(x) for x in labels), action, "action")
+        return as_index(self.n_actions, action, "action")
+
+    def _label(self, kind: str, x: Any) -> str:
+        """An action's or observation's label for a message (the value itself without one)."""
+        if kind == "action":
+            labels = getattr(self.sim, "action_labels", None)
+            if labels is not None and isinstance(x, (int, np.integer)) and 0 <= x < len(labels):
+                return str(labels[int(x)])
+        elif self.model is not None and isinstance(x, (int, np.integer)):
+            return self.model.observations.label(int(x))
+        return str(x)
 
     # -- search ---------------------------------------------------------------------
     def _root_sampler(self, n: int) -> Callable[[int], Any]:
@@ -713,6 +823,7 @@ class POMCP:
         step, rng, gamma, c = self.sim.step, self._fast, self.discount, self.exploration
         prior = self.prior
         max_depth, sqrt = self.max_depth, math.sqrt
+        keep_done = self.model is not None  # an explicit model's terminal states are states
         path: list[tuple[_VNode, int, float]] = []
         node, depth, value = root, 0, 0.0
         while depth < max_depth:
@@ -751,7 +862,7 @@ class POMCP:
             if child is None:
                 child = _VNode(prior.advance(node.h, a, o) if prior is not None else None)
                 kids[o] = child
-            if depth == 0 and not done:
+            if depth == 0 and (keep_done or not done):
                 child.particles.append(sp_)
             path.append((node, i, float(r)))
             if done:
@@ -807,7 +918,17 @@ class POMCP:
     def _refresh_particles(
         self, previous: list[Any], particles: list[Any], a: int, o: Hashable
     ) -> list[Any]:
+        """The new root's particles: the search's, topped up by rejection sampling.
+
+        For an explicit model a step into a terminal state is a particle like
+        any other (the terminal state; as the exact belief and the Controller
+        follow it); a generative model's terminal step is not (the planner
+        cannot step on from it), so after an action that ends the episode in
+        every particle the observation is refused with "the episode has ended".
+        """
         target = self.n_particles
+        keep_done = self.model is not None
+        ended = 0
         want = max(1, int(round(self.reinvigoration * target)))
         always = self.reinvigorate == "always"
         if always:
@@ -830,12 +951,22 @@ class POMCP:
                 if perturb is not None and (always or tries % 2 == 0):
                     s = perturb(s, rng)
                 sp_, o2, _, done = step(s, a, rng)
-                if o2 == o and not done:
-                    particles.append(sp_)
-                    added += 1
+                if o2 == o:
+                    if keep_done or not done:
+                        particles.append(sp_)
+                        added += 1
+                    else:
+                        ended += 1
         if not particles:
+            what = (f"observation `{self._label('observation', o)}` after action "
+                    f"`{self._label('action', a)}`")
+            if ended:
+                raise ImpossibleObservation(
+                    f"the episode has ended: every particle that explains {what} ends it",
+                    hint="call reset() to start a new episode",
+                )
             raise ImpossibleObservation(
-                f"no particle explains observation `{o}` after action `{a}`",
+                f"no particle explains {what}",
                 details=(f"{len(previous)} particles in the previous belief",),
                 hint="increase n_particles, or give the model a perturb(s, rng) method",
             )
@@ -844,22 +975,3 @@ class POMCP:
             particles = [particles[int(k)] for k in keep]
         return particles
 
-
-def _as_belief(model: POMDP, prior: Any) -> Belief:
-    """A prior given as a Belief, an array, ``{state label: p}`` or None."""
-    if prior is None:
-        return Belief.initial(model)
-    if isinstance(prior, Belief):
-        return Belief(model.states, prior.p)
-    if isinstance(prior, Mapping):
-        return Belief.from_mapping(model.states, prior)
-    return Belief(model.states, np.asarray(prior, dtype=np.float64))
-
-
-def _is_particles(prior: Any) -> bool:
-    """A list or tuple of states (not a probability vector or mapping)."""
-    if isinstance(prior, (Belief, Mapping, np.ndarray)):
-        return False
-    if isinstance(prior, (list, tuple)) and prior and not isinstance(prior[0], (float, np.floating)):
-        return True
-    return False
