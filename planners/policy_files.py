@@ -220,6 +220,13 @@ def read_npz(path: str | os.PathLike[str], model: POMDP) -> AlphaVectorPolicy:
         (``policy `PATH` was computed for a different model``).
     """
     p = Path(path)
+    if p.is_file() and _head(p) not in (b"", b"PK\x03\x04", b"PK\x05\x06"):
+        # (np.load would read it as a .npy or a pickle and talk of allow_pickle;
+        # an empty or cut-short archive is reported as unreadable below)
+        raise PolicyFileError(
+            f"`{p}` is not a kbsdm .npz policy (not a zip archive)",
+            hint="give a policy written by `kbsdm solve -o NAME.npz`, or a SARSOP .policy file",
+        )
     try:
         with np.load(p, allow_pickle=False) as data:
             missing = [k for k in _NPZ_KEYS if k not in data.files]
@@ -235,25 +242,64 @@ def read_npz(path: str | os.PathLike[str], model: POMDP) -> AlphaVectorPolicy:
                     hint="upgrade kbsdm",
                 )
             alphas = np.array(data["alphas"], dtype=np.float64)
-            actions = np.array(data["actions"], dtype=np.int64)
+            raw_actions = np.asarray(data["actions"])
             labels = tuple(str(x) for x in data["action_labels"])
             digest = str(data["model_digest"])
             solver = str(data["solver"]) if "solver" in data.files else ""
     except FileNotFoundError:
         raise PolicyFileError(f"policy file `{p}` does not exist") from None
-    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:  # not a zip, cut short, object arrays
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:  # cut short, object arrays
+        if "pickle" in str(exc):
+            raise PolicyFileError(
+                f"`{p}` is not a kbsdm .npz policy: it holds pickled (object) arrays, which "
+                "kbsdm never writes and does not load (unpickling can run code)",
+                hint="solve the model again to write a plain-array policy",
+            ) from None
         raise PolicyFileError(f"cannot read policy file `{p}`: {exc}") from None
     if digest != model.digest():
         raise _different_model(p, digest, model)
-    if alphas.ndim != 2 or alphas.shape[1] != model.n_states:
+    if alphas.ndim != 2:
         raise PolicyFileError(
-            f"policy `{p}` has vectors of length {alphas.shape[-1]}, "
+            f"policy `{p}`: `alphas` must be 2-D (vectors x states), actual shape "
+            f"{alphas.shape}"
+        )
+    if alphas.shape[1] != model.n_states:
+        raise PolicyFileError(
+            f"policy `{p}` has vectors of length {alphas.shape[1]}, "
             f"the model has {model.n_states} states"
         )
+    actions = _integer_actions(raw_actions, p)
     try:
         return AlphaVectorPolicy(alphas, actions, labels, digest, solver)
     except SolverError as exc:  # (its checks do not know the file)
         raise PolicyFileError(f"policy `{p}`: {exc.message}") from None
+
+
+def _head(p: Path) -> bytes:
+    """The first four bytes of ``p`` (a zip archive starts with ``PK``)."""
+    try:
+        with p.open("rb") as fh:
+            return fh.read(4)
+    except OSError:
+        return b""  # (reported when np.load tries)
+
+
+def _integer_actions(raw: np.ndarray, p: Path) -> IntArray:
+    """The ``actions`` array as int64; whole numbers only (a float is not cut short)."""
+    if raw.dtype.kind in "iu":
+        return raw.astype(np.int64)
+    if raw.dtype.kind == "f":
+        bad = ~np.isfinite(raw) | (raw != np.round(raw))
+        if not bad.any():
+            return raw.astype(np.int64)
+        first = raw.ravel()[int(np.flatnonzero(bad.ravel())[0])]
+        raise PolicyFileError(
+            f"policy `{p}` has a non-integer action ({first}); `actions` holds action indices"
+        )
+    raise PolicyFileError(
+        f"policy `{p}`: `actions` must hold action indices (whole numbers), actual dtype "
+        f"{raw.dtype}"
+    )
 
 
 # -- SARSOP .policy -------------------------------------------------------------
@@ -383,6 +429,7 @@ def read_sarsop_policy(path: str | os.PathLike[str], model: POMDP) -> AlphaVecto
     floor = float(np.min(model.R)) / (1.0 - model.discount) if model.discount < 1 else -1e12
     alphas: list[FloatArray] = []
     actions: list[int] = []
+    blocks: list[int] = []  # each plane's observed value
     for el in av:
         tag = _local(el.tag)
         if tag not in ("Vector", "SparseVector"):
@@ -430,6 +477,7 @@ def read_sarsop_policy(path: str | os.PathLike[str], model: POMDP) -> AlphaVecto
         full[mask] = vec[ys[mask]]
         alphas.append(full)
         actions.append(a)
+        blocks.append(x)
     if not alphas:
         raise PolicyFileError(f"policy `{p}` holds no alpha vectors")
     declared = av.get("numVectors")
@@ -439,10 +487,49 @@ def read_sarsop_policy(path: str | os.PathLike[str], model: POMDP) -> AlphaVecto
         )
     # (kbsdm records the solver; a file without kbsdm's attributes is pomdpsol's)
     solver = root.get("kbsdmSolver") or ("sarsop" if digest is None else "")
+    stacked = np.stack(alphas)
+    keep = _useful_planes(stacked, np.array(blocks, dtype=np.int64), xs, n_x)
     return AlphaVectorPolicy(
-        np.stack(alphas), np.array(actions, dtype=np.int64), model.actions.labels, model.digest(),
-        solver,
+        stacked[keep], np.array(actions, dtype=np.int64)[keep], model.actions.labels,
+        model.digest(), solver,
     )
+
+
+def _useful_planes(alphas: FloatArray, blocks: IntArray, xs: IntArray, n_x: int) -> IntArray:
+    """The vectors of a read ``.policy`` worth keeping, in file order.
+
+    A MOMDP's file gives one plane per (vector, observed value); read back,
+    each is a whole vector with the floor filler outside its observed value,
+    and many coincide (TagAvoid: 13,717 planes, 1,257 distinct, from 473
+    vectors).  Dropped: a vector equal to an earlier one, and (for planes of
+    one observed value, which agree on the filler) one that an earlier plane
+    of that value is at least as large as at every state.  This changes no
+    value and no action at any belief: ``argmax`` takes the first of the
+    maximal vectors, and a dropped vector always has an earlier kept one at
+    least as large everywhere (by induction), so it is never that first one.
+    """
+    seen: set[bytes] = set()
+    keep: list[int] = []
+    for k in range(len(alphas)):
+        key = alphas[k].tobytes()
+        if key not in seen:
+            seen.add(key)
+            keep.append(k)
+    if n_x <= 1:  # (a plain policy: pomdpsol's vectors are pruned already)
+        return np.array(keep, dtype=np.int64)
+    kept = np.array(keep, dtype=np.int64)
+    out: list[int] = []
+    for x in range(n_x):
+        cols = np.flatnonzero(xs == x)
+        mine = kept[blocks[kept] == x]
+        rows = alphas[np.ix_(mine, cols)]
+        chosen: list[int] = []
+        for i in range(len(mine)):
+            if chosen and bool(np.all(rows[chosen] >= rows[i], axis=1).any()):
+                continue
+            chosen.append(i)
+        out.extend(int(mine[i]) for i in chosen)
+    return np.array(sorted(out), dtype=np.int64)
 
 
 def _local(tag: str) -> str:
