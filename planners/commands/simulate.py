@@ -103,6 +103,12 @@ def run(args: argparse.Namespace) -> int:
     if pomcp:
         from planners.solvers.pomcp import POMCP
 
+        if args.rollout == "qmdp" and float(model.discount) >= 1.0:
+            args._parser.error(
+                f"--rollout qmdp needs a discount below 1 (the QMDP rollout's Q-values may be "
+                f"unbounded without one); {args.model} has discount {float(model.discount):g}: "
+                "use --rollout random")
+
         agent = POMCP(model, n_simulations=args.simulations or 1000,
                       rollout=args.rollout or "random")
         kind = "pomcp"
