@@ -159,6 +159,16 @@ def _seed_sequence(seed: int | np.random.Generator | np.random.SeedSequence | No
         return seed
     if isinstance(seed, np.random.Generator):
         return np.random.SeedSequence(int(seed.integers(2**63)))
+    def whole(x: Any) -> bool:
+        return (isinstance(x, (int, np.integer)) and not isinstance(x, (bool, np.bool_))
+                and x >= 0)
+
+    parts = seed if isinstance(seed, (list, tuple)) else [seed]
+    if seed is not None and not (parts and all(whole(x) for x in parts)):
+        raise EngineError(
+            f"seed must be a whole number at least 0 (or a numpy Generator), actual `{seed!r}`",
+            hint="give e.g. seed=0; the same seed gives the same result",
+        )
     return np.random.SeedSequence(seed)
 
 
@@ -247,8 +257,21 @@ def simulate(
     EngineError
         Bad arguments, or an undiscounted model without ``steps``.
     """
+    for name, value in (("episodes", episodes), ("steps", steps)):
+        if value is not None and (isinstance(value, (bool, np.bool_))
+                                  or not isinstance(value, (int, np.integer))):
+            raise EngineError(f"{name} must be a whole number, actual `{value!r}`")
     if episodes < 1:
         raise EngineError(f"episodes must be at least 1, actual {episodes}")
+    if not isinstance(model, POMDP) and not (
+            hasattr(model, "discount") and callable(getattr(model, "initial_state", None))
+            and callable(getattr(model, "step", None))):
+        raise EngineError(
+            f"cannot simulate in a `{type(model).__name__}`: expects a POMDP or a generative "
+            "model with discount, initial_state(rng) and step(s, a, rng)",
+            hint="load a model file first (engine.formats.load_model(path))"
+            if isinstance(model, (str, bytes)) or hasattr(model, "__fspath__") else None,
+        )
     world: Any = _ExplicitWorld(model) if isinstance(model, POMDP) else model
     discount = float(world.discount)
     horizon = default_steps(discount) if steps is None else int(steps)
