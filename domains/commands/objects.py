@@ -36,7 +36,6 @@ from engine.commands import _json
 from engine.commands._options import (
     folder_problem,
     int_at_least,
-    non_negative_float,
     non_negative_int,
     positive_float,
     positive_int,
@@ -125,9 +124,9 @@ def add_arguments(exp: argparse.ArgumentParser) -> None:
                      help="object folds, at least 2 (default 4)")
     exp.add_argument(
         "--gap",
-        type=non_negative_float,
+        type=positive_float,
         default=None,
-        help="SARSOP target gap at b0 (default 1 %% of the report reward)",
+        help="SARSOP target gap at b0, greater than 0 (default 1 %% of the report reward)",
     )
 
 
