@@ -88,9 +88,54 @@ _WRITE_ERRORS = frozenset(
 )
 
 
+#: pathlib methods whose name says what they do with their path.
+_PATH_OPERATIONS = {"read_text": "read", "read_bytes": "read", "write_text": "write",
+                    "write_bytes": "write", "mkdir": "create", "touch": "create",
+                    "iterdir": "read", "unlink": "remove", "rmdir": "remove"}
+
+
+def _mode_verb(mode: object) -> str | None:
+    """``read``, ``write`` or ``create`` for an ``open`` mode such as ``"rb"`` or ``"w"``."""
+    if not isinstance(mode, str):
+        return None
+    if "x" in mode:
+        return "create"
+    return "write" if any(c in mode for c in "wa+") else "read"
+
+
+def _operation(exc: OSError) -> str | None:
+    """What the program was doing when ``exc`` came, where its traceback shows
+    it: a pathlib call (``Path.read_text`` reads, ``Path.open`` with the mode
+    it was given, ``Path.mkdir`` creates); None where it does not say (a
+    plain ``open`` or an ``os`` function)."""
+    import pathlib
+
+    known = {}
+    for name, verb in _PATH_OPERATIONS.items():
+        code = getattr(getattr(pathlib.Path, name, None), "__code__", None)
+        if code is not None:
+            known[code] = verb
+    opener = getattr(pathlib.Path.open, "__code__", None)
+    frames = []
+    tb = exc.__traceback__
+    while tb is not None:
+        frames.append(tb.tb_frame)
+        tb = tb.tb_next
+    for frame in reversed(frames):  # the innermost call first
+        if frame.f_code is opener:
+            verb = _mode_verb(frame.f_locals.get("mode"))
+            if verb is not None:
+                return verb
+        if frame.f_code in known:
+            return known[frame.f_code]
+    return None
+
+
 def _verb(exc: OSError, path: str) -> str:
     """What the program was doing with ``path`` when ``exc`` came: a best guess
-    from the error and the file's state, since an OSError does not say."""
+    from the error and the file's state, since an OSError does not say; for a
+    missing file or folder, the operation its traceback shows
+    (:func:`_operation`), else ``open``."""
     if exc.errno in _WRITE_ERRORS:
         return "write"
     if exc.errno == errno.EEXIST:
@@ -101,8 +146,10 @@ def _verb(exc: OSError, path: str) -> str:
         if not os.access(path, os.R_OK):
             return "read"
         return "write"
-    if exc.errno == errno.ENOENT and not os.path.isdir(os.path.dirname(path) or "."):
-        return "write"  # into a folder that does not exist
+    if exc.errno == errno.ENOENT:
+        # a missing file or folder: reading and writing both fail so (writing
+        # where the folder is missing), and only the call that failed says which
+        return _operation(exc) or "open"
     return "open"
 
 

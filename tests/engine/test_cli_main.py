@@ -88,6 +88,38 @@ def test_describe_os_error_guesses_read_for_an_unreadable_path(tmp_path: Path) -
         folder.chmod(0o755)
 
 
+@pytest.mark.parametrize(
+    "operation, verb",
+    [
+        (lambda p: p.read_text(), "read"),
+        (lambda p: p.read_bytes(), "read"),
+        (lambda p: p.open("rb"), "read"),
+        (lambda p: p.write_text("x"), "write"),
+        (lambda p: p.open("a"), "write"),
+        (lambda p: p.open("x"), "create"),
+        (lambda p: open(p), "open"),  # (a plain open: the error does not say which)
+        (lambda p: open(p, "w"), "open"),
+    ],
+    ids=["read_text", "read_bytes", "open-rb", "write_text", "open-a", "open-x",
+         "builtin-read", "builtin-write"],
+)
+def test_a_missing_folder_is_read_or_written_as_the_call_says(
+    kb: Path, monkeypatch: pytest.MonkeyPatch, capsys, operation, verb: str
+) -> None:
+    # (before: every ENOENT in a missing folder was "cannot write", so reading
+    # /nonexistent/experiment.lp said "cannot write /nonexistent/experiment.lp")
+    missing = kb.parent / "nonexistent" / "experiment.lp"
+
+    def add_entity(*args: object, **kwargs: object) -> bool:
+        operation(missing)
+        return True
+
+    monkeypatch.setattr("engine.kb_edit.add_entity", add_entity)
+    assert main(["kb", "add", str(kb), "recipient", "hank"]) == 1
+    assert capsys.readouterr().err == (
+        f"error: cannot {verb} {missing}: No such file or directory\n")
+
+
 def test_kb_add_into_a_read_only_folder(kb: Path, capsys, monkeypatch) -> None:
     # a read-only folder, as the system reports it: root ignores chmod 555,
     # so the refusal is made by os.open itself for files created in `kb`
