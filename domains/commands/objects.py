@@ -2,7 +2,7 @@
 
 Subcommands::
 
-    kbsdm objects learn --dataset sinapov14 --data ../shared/data/mpi --write-kb my-kb/
+    kbsdm objects learn --dataset sinapov14 --data ../shared/data --write-kb my-kb/
     kbsdm objects query "a blue heavy bottle" [--kb my-kb/] [--dataset sinapov14]
     kbsdm objects experiment --dataset sinapov14|thomason16 --trials N --seed S
         [--properties 1|2|3] [--irrelevant N] [--data DIR] [--json] [--plot DIR]
@@ -43,7 +43,11 @@ from engine.commands._options import (
 )
 from engine.errors import EngineError
 
-DEFAULT_DATA = SHARED_DATA / "mpi"
+#: ``--data``'s default: the shared data folder (the loaders find ``mpi/`` in it).
+DEFAULT_DATA = SHARED_DATA
+DATA_HELP = ("the shared data folder, or the mpi folder in it "
+             "(default: ../shared/data beside the repository)")
+DATASET_HELP = "the MPI data set: sinapov14 or thomason16 (default sinapov14)"
 
 
 def register(subparsers: Any) -> None:
@@ -56,9 +60,10 @@ def register(subparsers: Any) -> None:
     sub = p.add_subparsers(dest="objects_command", metavar="SUBTASK", required=True)
     learn = sub.add_parser("learn", help="learn confusion counts into a KB folder")
     learn.add_argument(
-        "--dataset", choices=["sinapov14", "thomason16"], default="sinapov14"
+        "--dataset", choices=["sinapov14", "thomason16"], default="sinapov14",
+        help=DATASET_HELP,
     )
-    learn.add_argument("--data", default=str(DEFAULT_DATA), help="the MPI data folder")
+    learn.add_argument("--data", metavar="DIR", default=str(DEFAULT_DATA), help=DATA_HELP)
     learn.add_argument(
         "--write-kb", required=True, help="folder for the generated learned.lp"
     )
@@ -82,8 +87,13 @@ def register(subparsers: Any) -> None:
         default=None,
         help="extra KB folder (e.g. one written by `learn`); repeatable",
     )
-    query.add_argument("--dataset", choices=["sinapov14", "thomason16"], default=None)
-    query.add_argument("--timeout", type=positive_float, default=5.0)
+    query.add_argument(
+        "--dataset", choices=["sinapov14", "thomason16"], default=None,
+        help="the data set whose behaviours the model uses: sinapov14 or thomason16 "
+        "(default: the KB's own, thomason16 in kb/objects)",
+    )
+    query.add_argument("--timeout", type=positive_float, default=5.0, metavar="S",
+                       help="SARSOP time limit in seconds (default 5)")
     query.add_argument("--json", action="store_true")
     query.set_defaults(run=_query)
     exp = sub.add_parser("experiment", help="the held-out description experiment")
@@ -94,7 +104,7 @@ def register(subparsers: Any) -> None:
 def add_arguments(exp: argparse.ArgumentParser) -> None:
     """Options of the experiment (also ``kbsdm experiment objects``)."""
     exp.add_argument(
-        "--dataset", choices=["sinapov14", "thomason16"], default="sinapov14"
+        "--dataset", choices=["sinapov14", "thomason16"], default="sinapov14", help=DATASET_HELP
     )
     add_run_options(exp, trials=200, trials_help="trials per condition", timeout=5.0,
                     timeout_help="of SARSOP per policy")
@@ -113,7 +123,7 @@ def add_arguments(exp: argparse.ArgumentParser) -> None:
         metavar="N",
         help="super-MOMDP: the MOMDP with 0..N irrelevant predicates (2 queried)",
     )
-    exp.add_argument("--data", default=str(DEFAULT_DATA), help="the MPI data folder")
+    exp.add_argument("--data", metavar="DIR", default=str(DEFAULT_DATA), help=DATA_HELP)
     exp.add_argument(
         "--perception",
         choices=["learned", "shipped"],

@@ -1,7 +1,9 @@
 """Load and validate the multi-modal predicate identification (MPI) data sets.
 
 Both data sets lie in the shared data folder (``../shared/data/mpi/``, see its
-README section 1 for provenance and formats) and are read where they lie;
+README section 1 for provenance and formats) and are read where they lie
+(from the shared data folder, its ``mpi`` folder or the data set's own:
+:func:`dataset_folder`);
 nothing derived from them is shipped with the project.
 
 **Sinapov14** (``sinapov14_icra2014/``): 36 bottles named
@@ -69,6 +71,7 @@ __all__ = [
     "THOMASON16",
     "Dataset",
     "MPIDataError",
+    "dataset_folder",
     "load_confusion_counts",
     "load_costs",
     "load_dataset",
@@ -78,6 +81,22 @@ __all__ = [
 
 SINAPOV14 = "sinapov14_icra2014"
 THOMASON16 = "thomason16_ijcai2016"
+#: The MPI data's folder inside the shared data folder.
+MPI = "mpi"
+
+
+def dataset_folder(folder: str | Path, name: str) -> Path:
+    """The folder of data set ``name`` (``SINAPOV14`` or ``THOMASON16``) that ``folder`` stands for.
+
+    ``folder`` is the shared data folder (``../shared/data``, which holds
+    ``mpi/``), the ``mpi`` folder, or the data set's own folder; a folder with
+    none of these inside is returned as given (its missing files are then
+    named by the loader).
+    """
+    root = Path(folder)
+    if not (root / name).is_dir() and (root / MPI / name).is_dir():
+        root = root / MPI
+    return root / name if (root / name).is_dir() else root
 #: File behaviour names -> KB behaviour names (Sinapov14); others are not used.
 SINAPOV_BEHAVIOURS = {
     "look": "look",
@@ -217,7 +236,7 @@ def _open(path: Path) -> list[str]:
     if not path.is_file():
         raise MPIDataError(
             f"no such data file `{path}`",
-            hint="pass the folder holding the MPI data (../shared/data/mpi)",
+            hint="pass the shared data folder (../shared/data) or the mpi folder in it",
         )
     from domains.datafiles import decode_data
 
@@ -523,10 +542,9 @@ def load_costs(
 
 
 def load_sinapov14(folder: str | Path) -> Dataset:
-    """Load Sinapov14 from ``folder`` (the ``mpi`` folder or ``sinapov14_icra2014`` itself)."""
-    root = Path(folder)
-    if (root / SINAPOV14).is_dir():
-        root = root / SINAPOV14
+    """Load Sinapov14 from ``folder`` (the shared data folder, its ``mpi`` folder or
+    ``sinapov14_icra2014`` itself: :func:`dataset_folder`)."""
+    root = dataset_folder(folder, SINAPOV14)
     objects_path = root / "objects.txt"
     objects = [o.strip() for o in _open(objects_path) if o.strip()]
     labels: dict[str, dict[str, bool]] = {}
@@ -661,10 +679,9 @@ def _check_object_list(
 
 
 def load_thomason16(folder: str | Path) -> Dataset:
-    """Load Thomason16 from ``folder`` (the ``mpi`` folder or ``thomason16_ijcai2016`` itself)."""
-    root = Path(folder)
-    if (root / THOMASON16).is_dir():
-        root = root / THOMASON16
+    """Load Thomason16 from ``folder`` (the shared data folder, its ``mpi`` folder or
+    ``thomason16_ijcai2016`` itself: :func:`dataset_folder`)."""
+    root = dataset_folder(folder, THOMASON16)
     ann = root / "full_annotations_32x81.csv"
     lines = _open(ann)
     if not lines or not lines[0].strip():

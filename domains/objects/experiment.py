@@ -62,6 +62,7 @@ from domains.objects.data import (
     THOMASON16,
     THOMASON_BEHAVIOURS,
     Dataset,
+    dataset_folder,
     load_confusion_counts,
     load_dataset,
 )
@@ -246,9 +247,8 @@ class _World:
 
 def _shipped_counts(d: Dataset, data: Path) -> dict[tuple[str, str], Confusion]:
     """The data's own counts, complete (every predicate x behaviour)."""
-    root = Path(data)
     if d.name == "sinapov14":
-        sub = root / SINAPOV14 if (root / SINAPOV14).is_dir() else root
+        sub = dataset_folder(data, SINAPOV14)
         return load_confusion_counts(
             sub / "confusion_matrices_train12.csv",
             SINAPOV_BEHAVIOURS,
@@ -256,7 +256,7 @@ def _shipped_counts(d: Dataset, data: Path) -> dict[tuple[str, str], Confusion]:
             complete=True,
         )
     # the I Spy vocabulary (80 predicates) is not the annotations' (81)
-    sub = root / THOMASON16 if (root / THOMASON16).is_dir() else root
+    sub = dataset_folder(data, THOMASON16)
     return load_confusion_counts(
         sub / "ispy_game" / "xval_predicate_behavior_confusion_matrices.csv",
         {b: b for b in THOMASON_BEHAVIOURS},
@@ -613,8 +613,8 @@ def demo_records(
     data set of :mod:`domains.objects.synthetic` learned on the spot.
     10 trials took 16 s of CPU (46 s wall on the loaded 2-core machine).
     """
-    root = Path(data) if data is not None else SHARED_DATA / "mpi"
-    if (root / SINAPOV14 / "confusion_matrices_train12.csv").is_file():
+    root = Path(data) if data is not None else SHARED_DATA
+    if (dataset_folder(root, SINAPOV14) / "confusion_matrices_train12.csv").is_file():
         return run_objects(
             "sinapov14",
             root,
