@@ -380,13 +380,29 @@ class POMDP:
             clash = np.nonzero(same_o & (xs[1:] != xs[:-1]))[0]
             if clash.size:
                 o = int(cols[clash[0]])
+                rows = np.sort(coo.row[coo.col == o])
+                other = np.nonzero(xi[rows] != xi[rows[0]])[0]  # (not empty: a clash)
+                s1, s2 = int(rows[0]), int(rows[other[0]])
+                blamed = [
+                    j for j, f in enumerate(self.observable)
+                    if self.states.is_special(s1) or self.states.is_special(s2)
+                    or self.states.column(f)[s1] != self.states.column(f)[s2]
+                ]
+                # provenance ("observable", j, -1): where observable factor j is declared
+                spans = [sp_ for j in blamed for sp_ in self.provenance.get(("observable", j, -1), ())]
+                names = ", ".join(f"`{self.observable[j]}`" for j in blamed)
+                rules = sorted(self.provenance.get(("observation", a, -1), ()),
+                               key=lambda sp_: (sp_.path, sp_.line, sp_.column))
                 raise ModelError(
                     "an observable factor is not revealed by the observation",
+                    span=spans[0] if spans else None,
                     details=(
-                        f"action `{self.actions.label(a)}`, observation "
-                        f"`{self.observations.label(o)}` occurs in states with different "
-                        f"values of {', '.join(self.observable)}",
+                        f"observable {names}: action `{self.actions.label(a)}`, observation "
+                        f"`{self.observations.label(o)}` occurs in states "
+                        f"`{self.states.label(s1)}` and `{self.states.label(s2)}`",
                     ),
+                    notes=tuple(Note("another observable declaration", sp_) for sp_ in spans[1:])
+                    + tuple(Note("rule of this observation distribution", sp_) for sp_ in rules),
                     hint="declare the factor hidden, or make the observation report it",
                 )
 

@@ -258,6 +258,11 @@ class _Builder:
                                 spans.append(s)
                 if spans:
                     provenance[(kind, i, -1)] = tuple(spans)
+        by_name = {str(f): f for f in self.factor_syms}
+        for j, f in enumerate(self.observable):
+            where = self.p.declared_at("observable", by_name[f])
+            if where is not None:  # (cited by POMDP when an observation does not reveal f)
+                provenance[("observable", j, -1)] = (where,)
         initial = self._initial(provenance)
         if not ok or initial is None or discount is None:
             return None
@@ -1047,23 +1052,39 @@ class _Builder:
             illegal = ~as_array(legal, n)
             illegal[self.n_assign:] = False
             if illegal.any():
-                cost = self._illegal_reward()
+                cost = self._illegal_reward(group["legal"])
                 if cost is None:
                     return False
                 row[illegal] = cost
         row[self.n_assign:] = 0.0  # special states are terminal: zero reward
         return True
 
-    def _illegal_reward(self) -> float | None:
+    def _illegal_reward(self, legal: Sequence[_Atom]) -> float | None:
         if hasattr(self, "_illegal_cache"):
             return self._illegal_cache  # type: ignore[no-any-return]
         found = [x for x in self.atoms("illegal_reward", 1) if x.mask is not False]
         value = None
         if len(found) != 1 or found[0].mask is not True:
+            # located at the illegal_reward facts, or (none) at the first legal/1 rule
+            spans = sorted({sp_ for x in found for sp_ in self.p.spans_of(x.atom)},
+                           key=lambda sp_: (sp_.path, sp_.line, sp_.column))
+            legal_spans = [sp_ for x in legal for sp_ in self.p.spans_of(x.atom)]
+            found.sort(key=lambda x: next(((sp_.path, sp_.line, sp_.column)
+                                           for sp_ in self.p.spans_of(x.atom)), ("", 0, 0)))
+            if not found:
+                detail = "no `illegal_reward/1` is given"
+            elif len(found) > 1:
+                detail = "several: " + ", ".join(f"`{x.symbol}`" for x in found)
+            else:
+                detail = f"`{found[0].symbol}` depends on the state"
             self.problems.add(
                 KBContractError(
                     "actions have preconditions (`legal/1`) but no single `illegal_reward/1`",
-                    hint='say what an illegal action yields, e.g. `illegal_reward("-100").` '
+                    span=(spans or legal_spans or [None])[0],
+                    details=(detail,),
+                    notes=self.notes(spans[1:], "another illegal_reward")
+                    + ((Note("precondition", legal_spans[0]),) if spans and legal_spans else ()),
+                    hint='say what an illegal action yields, once, e.g. `illegal_reward("-100").` '
                     "(an illegal action leaves the state unchanged)",
                 )
             )

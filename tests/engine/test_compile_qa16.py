@@ -214,3 +214,55 @@ def test_a_reserved_name_with_another_arity_used_as_a_helper_is_fine(tmp_path: P
     kb = _kb(tmp_path, "reward(wait, a, 5) :- holds(a, 1).\n"
              "reward(A, R) :- reward(A, a, R).\n")
     assert check_kb(kb) == []
+
+
+# -- F7: errors the compiler can locate -----------------------------------------
+
+def test_an_observable_factor_that_no_observation_reveals_is_located(tmp_path: Path) -> None:
+    # before: "an observable factor is not revealed by the observation" with no location
+    # (engine.model has no KB; the compiler now records where observable/1 is declared)
+    kb = _kb(tmp_path, "observable(b).\n")
+    e = _single(kb)
+    assert e.first_line() == (
+        f"{_where(kb, BASE_LINES + 1, '1-15')}: error: "
+        "an observable factor is not revealed by the observation"
+    )
+    # `hi` is observed under every action (push first in term order) in every assignment;
+    # the first two assignments in row-major order are a=1,b=x and a=1,b=y
+    assert e.details == (
+        "observable `b`: action `push`, observation `hi` occurs in states "
+        "`a=1, b=x` and `a=1, b=y`",
+    )
+    # both observes/2 rules of BASE line 6 are noted
+    assert [n.span.line for n in e.notes] == [6, 6]
+
+
+def test_two_illegal_rewards_are_named(tmp_path: Path) -> None:
+    # before: "... no single `illegal_reward/1`" with no location
+    rule = "legal(wait) :- holds(a, 1). illegal_reward(-3). illegal_reward(-4).\n"
+    kb = _kb(tmp_path, rule)
+    e = _single(kb)
+    line = BASE_LINES + 1
+    # columns (clingo's end column is one past the last character): `legal(...).` is
+    # 27 characters, 1-28; the two 19-character facts start at 29 and 49
+    assert e.first_line() == (
+        f"{_where(kb, line, '29-48')}: error: "
+        "actions have preconditions (`legal/1`) but no single `illegal_reward/1`"
+    )
+    assert e.details == ("several: `illegal_reward(-3)`, `illegal_reward(-4)`",)
+    assert [(n.message, str(n.span)) for n in e.notes] == [
+        ("another illegal_reward", _where(kb, line, "49-68")),
+        ("precondition", _where(kb, line, "1-28")),
+    ]
+
+
+def test_a_precondition_without_illegal_reward_is_located_at_the_legal_rule(
+    tmp_path: Path,
+) -> None:
+    kb = _kb(tmp_path, "legal(wait) :- holds(a, 1).\n")
+    e = _single(kb)
+    assert e.first_line() == (
+        f"{_where(kb, BASE_LINES + 1, '1-28')}: error: "
+        "actions have preconditions (`legal/1`) but no single `illegal_reward/1`"
+    )
+    assert e.details == ("no `illegal_reward/1` is given",)
