@@ -49,6 +49,7 @@ __all__ = [
     "json_lines",
     "make_kb",
     "model_sizes",
+    "planner_condition",
     "plot",
     "run",
     "simulate_trial",
@@ -345,7 +346,8 @@ def run(
     KB version, :class:`planners.dialog.PolicyCache`).  Every agent of one
     size meets the same goals and user randomness (common random numbers).
     ``overrides`` switches selector facts of the KB (:data:`SELECTORS`);
-    they are part of each record's condition.  ``batches`` >= 2 adds each
+    they are part of each record's condition, after the planner's settings
+    (:func:`planner_condition`: planner, online planner, solver).  ``batches`` >= 2 adds each
     metric's standard deviation over that many batches (:func:`summarise`).
     ``jobs`` > 1 runs the KB sizes in that many worker processes (offline
     :class:`~planners.dialog.PolicyCache` planners and the
@@ -505,10 +507,54 @@ def _size_records(
             condition = {
                 "kb_size": size,
                 "share_unknown": share_unknown,
+                **planner_condition(planner),
                 **overrides,
             }
             records.append(record("dialog", agent, condition, metrics, seed))
     return records
+
+
+def planner_condition(planner: Any) -> dict[str, str]:
+    """The planner settings of a record's condition, named as the options name them.
+
+    ``planner``: ``offline`` (a :class:`~planners.dialog.PolicyCache`),
+    ``online`` or ``auto`` (a :class:`~planners.dialog.SizeSwitchPolicy`);
+    ``online_planner``: ``lookahead`` or ``pomcp``, where an online planner is
+    used; ``solver``: the offline solver, where an offline solve is used
+    (offline, auto, the lookahead planner's offline leaf).  A key that does not
+    apply is left out (as the ablations' selector keys are), and a planner
+    given as a plain function (tests, scripts) adds none.
+    """
+    from planners.dialog import LookaheadPolicy, OnlinePolicy, PolicyCache, SizeSwitchPolicy
+
+    def online_kind(p: Any) -> str | None:
+        return {LookaheadPolicy: "lookahead", OnlinePolicy: "pomcp"}.get(type(p))
+
+    def solver(p: Any) -> str | None:
+        if isinstance(p, PolicyCache):
+            return p.solver
+        if isinstance(p, LookaheadPolicy) and p.leaf == "offline":
+            return solver(p.offline)
+        return None
+
+    out: dict[str, str] = {}
+    if isinstance(planner, PolicyCache):
+        out["planner"] = "offline"
+    elif isinstance(planner, SizeSwitchPolicy):
+        out["planner"] = "auto"
+        kind = online_kind(planner.online)
+        if kind is not None:
+            out["online_planner"] = kind
+    elif online_kind(planner) is not None:
+        out["planner"] = "online"
+        out["online_planner"] = str(online_kind(planner))
+    if isinstance(planner, SizeSwitchPolicy):
+        used = solver(planner.offline) or solver(planner.online)
+    else:
+        used = solver(planner)
+    if used is not None:
+        out["solver"] = used
+    return out
 
 
 def model_sizes(

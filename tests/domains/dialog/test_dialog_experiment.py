@@ -251,5 +251,7 @@ def test_the_lookahead_planner_runs_the_kb_sizes_in_worker_processes() -> None:
     switch = SizeSwitchPolicy(offline, LookaheadPolicy(2, offline=offline), 5)
     c = run(2, 4, kb_sizes=(5, 10), agents=agents, policy=lambda size: switch, jobs=2)
     assert [r["condition"]["kb_size"] for r in c] == [5, 5, 10, 10]
-    assert c[2:] == a[2:]  # |KB| = 10 > 5 states: the lookahead planner's records
+    # |KB| = 10 > 5 states: the lookahead planner's numbers (the condition names auto)
+    assert [(r["agent"], r["metrics"]) for r in c[2:]] == [(r["agent"], r["metrics"]) for r in a[2:]]
+    assert {r["condition"]["planner"] for r in c} == {"auto"}
     assert [states for states, *_ in offline.stats.values()] == [5]  # solved in a worker

@@ -7,6 +7,7 @@ import json
 
 from domains.dialog.experiment import json_lines, run
 from engine.cli import main
+from planners.dialog import LookaheadPolicy, OnlinePolicy, PolicyCache, SizeSwitchPolicy
 
 #: The record layout of domains/records.py, in the order every experiment prints it.
 RECORD_KEYS = ["experiment", "agent", "condition", "metrics", "seed"]
@@ -39,3 +40,50 @@ def test_dialog_json_prints_the_documented_key_order(capsys) -> None:
     lines = json_lines(run(2, 0, kb_sizes=(5,), agents=("fixed_n",),
                            policy=lambda _size: _scripted)).splitlines()
     assert [list(json.loads(line)) for line in lines] == [RECORD_KEYS]
+
+
+def test_offline_records_name_the_planner_and_the_solver(capsys) -> None:
+    # (before: {"kb_size": 5, "share_unknown": 0.5}, the same for every planner)
+    for r in _printed(capsys, "--timeout", "0.5", "--solver", "pbvi"):
+        assert r["condition"] == {"kb_size": 5, "share_unknown": 0.5,
+                                  "planner": "offline", "solver": "pbvi"}
+
+
+def test_online_records_name_the_online_planner(capsys) -> None:
+    (lookahead,) = _printed(capsys, "--planner", "online")
+    assert lookahead["condition"] == {"kb_size": 5, "share_unknown": 0.5,
+                                      "planner": "online", "online_planner": "lookahead"}
+    (pomcp,) = _printed(capsys, "--planner", "online", "--online-planner", "pomcp",
+                        "--simulations", "5")
+    assert pomcp["condition"]["planner"] == "online"
+    assert pomcp["condition"]["online_planner"] == "pomcp" and "solver" not in pomcp["condition"]
+    assert lookahead["condition"] != pomcp["condition"]
+
+
+def test_planner_condition_of_each_planner() -> None:
+    from domains.dialog.experiment import planner_condition
+
+    cache = PolicyCache("perseus")
+    assert planner_condition(cache) == {"planner": "offline", "solver": "perseus"}
+    assert planner_condition(LookaheadPolicy()) == {"planner": "online",
+                                                    "online_planner": "lookahead"}
+    # the offline leaf reads the offline solve's bound: its solver is recorded
+    assert planner_condition(LookaheadPolicy(leaf="offline", offline=cache)) == {
+        "planner": "online", "online_planner": "lookahead", "solver": "perseus"}
+    assert planner_condition(OnlinePolicy(5)) == {"planner": "online", "online_planner": "pomcp"}
+    auto = SizeSwitchPolicy(cache, OnlinePolicy(5), 80)
+    assert planner_condition(auto) == {"planner": "auto", "online_planner": "pomcp",
+                                       "solver": "perseus"}
+    assert planner_condition(_scripted) == {}  # a planner given as a plain function
+
+
+def test_run_records_the_planner_of_each_size() -> None:
+    (r,) = run(1, 0, kb_sizes=(5,), agents=("fixed_n",),
+               policy=lambda _size: LookaheadPolicy(depth=1))
+    assert r["condition"] == {"kb_size": 5, "share_unknown": 0.5,
+                              "planner": "online", "online_planner": "lookahead"}
+    (ablation,) = run(1, 0, kb_sizes=(5,), agents=("fixed_n",),
+                      policy=lambda _size: LookaheadPolicy(depth=1),
+                      overrides={"wh_accuracy_form": "code"})
+    assert list(ablation["condition"]) == ["kb_size", "share_unknown", "planner",
+                                           "online_planner", "wh_accuracy_form"]
