@@ -137,7 +137,7 @@ def corpp_section(
     from tqdm import tqdm
 
     from domains.intention.corpp import run_corpp
-    from domains.plots import bar_chart
+    from domains.intention.plots import strategy_bars
     from engine.knowledge import shipped_kb
 
     kb_path = kb or str(shipped_kb("intention"))
@@ -150,11 +150,10 @@ def corpp_section(
         for s in result.scores
     ]
     names = [s.strategy for s in result.scores]
-    plot = None if out is None else bar_chart(
-        out / "corpp.png", names,
-        {"interaction cost": [s.cost_mean for s in result.scores], "F1": [s.f1 for s in result.scores]},
-        errors={"interaction cost": [s.cost_ci for s in result.scores]},
-        title=f"CORPP strategies, {trials} trials, seed {seed}",
+    # (the records' means and 95% intervals: F1 bootstrap, cost Student-t)
+    plot = None if out is None else strategy_bars(
+        out / "corpp.png", result.records(), names,
+        title=f"CORPP strategies, {trials} trials, seed {seed} (error bars: 95% intervals)",
     )
     _say(
         quiet,

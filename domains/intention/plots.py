@@ -15,6 +15,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from domains.plots import figure, grouped_record_bars
 
 __all__ = ["batch_lines", "grouped_bars", "strategy_bars"]
@@ -27,19 +29,35 @@ def _metric(records: Sequence[dict[str, Any]], agent: str, name: str, **cond: An
     return None
 
 
-def _errors(ms: Sequence[dict[str, float] | None]) -> list[list[float]]:
-    lo = [0.0 if m is None else m["mean"] - m["ci_low"] for m in ms]
-    hi = [0.0 if m is None else m["ci_high"] - m["mean"] for m in ms]
-    return [lo, hi]
+def _interval_bars(ax: Any, ms: Sequence[dict[str, float] | None]) -> None:
+    """Each metric's 95 % interval as an error bar from ``ci_low`` to ``ci_high`` at
+    bar ``i`` (none where the record has no metric or no interval: NaN / null).
+
+    Drawn around the interval's middle, not the mean, so that a percentile
+    bootstrap interval which does not contain the point value (the F1 of a
+    small run) is drawn as recorded instead of failing as a negative error.
+    """
+    pts = [(i, m["ci_low"], m["ci_high"]) for i, m in enumerate(ms)
+           if m is not None and m["ci_low"] is not None and m["ci_high"] is not None
+           and np.isfinite(m["ci_low"]) and np.isfinite(m["ci_high"])]
+    if pts:
+        ax.errorbar([i for i, _, _ in pts], [(lo + hi) / 2 for _, lo, hi in pts],
+                    yerr=[(hi - lo) / 2 for _, lo, hi in pts], fmt="none", ecolor="black",
+                    elinewidth=1, capsize=3)
 
 
 def strategy_bars(path: str | Path, records: Sequence[dict[str, Any]], agents: Sequence[str], title: str) -> Path:
-    """F1 (left) and interaction cost (right) per strategy, with 95 % intervals."""
+    """F1 (left) and interaction cost (right) per strategy, with the records' 95 %
+    intervals as error bars (bootstrap for F1, Student-t for the cost) and the
+    metric on each y axis (the CORPP figure of ``kbsdm demo`` and ``kbsdm
+    experiment corpp``, and LCORPP's Fig. 7.3)."""
     with figure(path, 1, 2, figsize=(9, 3.6), title=title) as (_, axes):
         for ax, name, label in ((axes[0][0], "f1", "F1 score"), (axes[0][1], "cost", "interaction cost")):
             ms = [_metric(records, a, name) for a in agents]
-            ax.bar(list(agents), [0.0 if m is None else m["mean"] for m in ms], yerr=_errors(ms), capsize=3,
-                   color="#4C72B0")
+            ax.bar(range(len(agents)), [0.0 if m is None else m["mean"] for m in ms], color="#4C72B0")
+            _interval_bars(ax, ms)
+            ax.set_xticks(range(len(agents)), [str(a) for a in agents])
+            ax.set_xlabel("strategy")
             ax.set_ylabel(label)
             ax.grid(axis="y", alpha=0.3)
             ax.tick_params(axis="x", rotation=30)

@@ -148,3 +148,41 @@ def test_demo_names_the_classifier_rules_of_its_reasoning_and_corpp_sections(tmp
         "pr(classifier=one | intention=interested) = 63/63",
         "pr(classifier=one | intention=not_interested) = 7/60",
     ]
+
+
+def test_corpp_figure_has_the_records_intervals_and_y_labels(tmp_path, monkeypatch) -> None:
+    # (before: F1 bars without error bars although the records carry bootstrap
+    # intervals, and the panels named by titles, the y axes unlabelled; the
+    # figure of `kbsdm demo` and of `kbsdm experiment corpp --plot`)
+    import matplotlib.figure
+    import numpy as np
+
+    from domains.commands.demo import corpp_section
+
+    drawn = []
+    save = matplotlib.figure.Figure.savefig
+
+    def keep(fig, *args, **kwargs):
+        drawn.append(fig)
+        return save(fig, *args, **kwargs)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", keep)
+    result = corpp_section(kb=None, trials=6, seed=0, timeout=2.0, out=tmp_path, quiet=True)
+    assert result["corpp_plot"] == str(tmp_path / "corpp.png")
+    assert (tmp_path / "corpp.png").read_bytes()[:4] == b"\x89PNG"
+    (fig,) = drawn
+    axes = {ax.get_ylabel(): ax for ax in fig.axes}
+    assert set(axes) == {"F1 score", "interaction cost"}
+    records = {r["agent"]: r["metrics"] for r in result["corpp_records"]}
+    agents = [s["strategy"] for s in result["corpp"]["scores"]]
+    for label, name in (("F1 score", "f1"), ("interaction cost", "cost")):
+        ax = axes[label]
+        assert [t.get_text() for t in ax.get_xticklabels()] == agents
+        bars = [p.get_height() for p in ax.patches]
+        assert bars == pytest.approx([records[a][name]["mean"] for a in agents])
+        # one vertical error bar per strategy with a finite interval, from ci_low to ci_high
+        segments = [seg for c in ax.collections for seg in c.get_segments()]
+        want = [(records[a][name]["ci_low"], records[a][name]["ci_high"]) for a in agents
+                if np.isfinite(records[a][name]["ci_low"])]
+        got = sorted((float(s[0][1]), float(s[1][1])) for s in segments)
+        assert want and np.allclose(got, sorted(want)), (name, got, want)
