@@ -121,7 +121,8 @@ def add_arguments(exp: argparse.ArgumentParser) -> None:
         type=non_negative_int,
         default=None,
         metavar="N",
-        help="super-MOMDP: the MOMDP with 0..N irrelevant predicates (2 queried)",
+        help="super-MOMDP: the MOMDP with 0..N irrelevant predicates besides the queried "
+        "ones (--properties, default 2); an N whose models overflow clingo's integers is refused",
     )
     exp.add_argument("--data", metavar="DIR", default=str(DEFAULT_DATA), help=DATA_HELP)
     exp.add_argument(
@@ -138,6 +139,7 @@ def add_arguments(exp: argparse.ArgumentParser) -> None:
         default=None,
         help="SARSOP target gap at b0, greater than 0 (default 1 %% of the report reward)",
     )
+    exp.set_defaults(_objects_parser=exp)
 
 
 def _learn(args: argparse.Namespace) -> int:
@@ -211,6 +213,14 @@ def _query(args: argparse.Namespace) -> int:
     return 0
 
 
+def _usage(args: argparse.Namespace, message: str) -> None:
+    """argparse's usage error (exit status 2) of the experiment's own parser."""
+    parser = getattr(args, "_objects_parser", None)
+    if parser is None:  # (a namespace built by hand)
+        raise EngineError(message)
+    parser.error(message)
+
+
 @runs_workers
 def run_experiment(args: argparse.Namespace) -> int:
     """The held-out experiment (or the super-MOMDP one): a table or JSON lines."""
@@ -225,6 +235,11 @@ def run_experiment(args: argparse.Namespace) -> int:
         ks = [2]
     else:
         ks = [2, 3] if args.dataset == "sinapov14" else [1, 2, 3]
+    if args.irrelevant is not None:  # before the learning and the solves (minutes)
+        problem = ex.super_problem(ks[0], args.irrelevant)
+        if problem is not None:
+            most = ex.SUPER_PREDICATES - ks[0]
+            _usage(args, f"--irrelevant {args.irrelevant}: {problem}; give --irrelevant {most} or fewer")
     total = (
         args.trials * len(ks) * (1 if args.irrelevant is None else args.irrelevant + 1)
     )
@@ -293,7 +308,7 @@ def run_experiment(args: argparse.Namespace) -> int:
             path = super_figure(
                 folder / f"objects_{args.dataset}_super.png",
                 records,
-                title=f"{args.dataset}: 2 queried + n irrelevant predicates, "
+                title=f"{args.dataset}: {ks[0]} queried + n irrelevant predicates, "
                 f"{args.trials} trials",
             )
         print(f"wrote {path}", file=sys.stderr)

@@ -86,6 +86,7 @@ __all__ = [
     "run_objects",
     "run_sinapov14",
     "run_super",
+    "super_problem",
     "world_from",
 ]
 
@@ -104,6 +105,24 @@ GAP_SHARE = 0.01
 #: Denominator cap of the rates for the super-MOMDP (clingo's integers are
 #: 32-bit and a reading multiplies one rate per hidden predicate: 20^7 < 2^31).
 SUPER_DENOMINATOR = 20
+#: The most predicates (queried + irrelevant) of a super-MOMDP model: a reading
+#: multiplies one rate per predicate, each with a denominator <= SUPER_DENOMINATOR,
+#: and the product must fit clingo's 32-bit integers (20^7 < 2^31 <= 20^8).
+SUPER_PREDICATES = max(k for k in range(1, 32) if SUPER_DENOMINATOR**k < 2**31)
+
+
+def super_problem(properties: int, irrelevant: int) -> str | None:
+    """Why the super-MOMDP cannot add ``irrelevant`` predicates to ``properties`` queried ones, or None.
+
+    Checked before any learning or solving: past :data:`SUPER_PREDICATES` the
+    model's rates overflow clingo's integers whatever the data.
+    """
+    if properties + irrelevant <= SUPER_PREDICATES:
+        return None
+    return (f"{properties} queried + {irrelevant} irrelevant predicates make models of "
+            f"{properties + irrelevant} predicates, more than the {SUPER_PREDICATES} whose rates "
+            f"(denominators <= {SUPER_DENOMINATOR}, one per predicate in a reading) fit clingo's "
+            "32-bit integers")
 
 
 def _describe(
@@ -568,6 +587,12 @@ def run_super(
     :data:`SUPER_DENOMINATOR` at every level (clingo's 32-bit integers), so
     only the model's size differs between levels.
     """
+    from engine.errors import EngineError
+
+    problem = super_problem(properties, max(levels, default=0))
+    if problem is not None:  # (before the learning: it would fail at that level's model)
+        raise EngineError(problem, hint=f"at most {max(SUPER_PREDICATES - properties, 0)} irrelevant "
+                          f"predicates with {properties} queried")
     out: list[dict[str, Any]] = []
     done = 0
     with open_world(

@@ -61,6 +61,7 @@ def super_figure(
             ys = [r["metrics"][metric]["mean"] for r in recs]
             errs = [_err(r["metrics"][metric]) for r in recs]
             ax.errorbar(xs, ys, yerr=[[e[0] for e in errs], [e[1] for e in errs]], marker="o", capsize=3)
+            ax.set_xticks(sorted(set(xs)))  # predicates are counted: integer ticks, one per level
             ax.set_xlabel("irrelevant predicates in the model")
             ax.set_title(metric)
             ax.grid(alpha=0.3)

@@ -86,3 +86,96 @@ def test_help_shows_the_defaults_of_data_dataset_and_timeout(command, shown, cap
     out = " ".join(capsys.readouterr().out.split())
     for text in shown:
         assert " ".join(text.split()) in out
+
+
+@pytest.mark.parametrize("properties, most", [(None, 5), ("1", 6), ("3", 4)])
+def test_too_many_irrelevant_predicates_are_refused_before_the_work(properties, most, capsys, no_work) -> None:
+    # QA: --irrelevant 40 worked ~2 min, then failed with clingo's overflow and a hint
+    # (`kbsdm objects learn ... --max-denominator 10`) the experiment cannot use
+    extra = [] if properties is None else ["--properties", properties]
+    queried = 2 if properties is None else int(properties)
+    err = _usage_error(["experiment", "objects", "--trials", "2", "--irrelevant", "40", *extra], capsys)
+    assert (f"--irrelevant 40: {queried} queried + 40 irrelevant predicates make "
+            f"models of {queried + 40} predicates, more than the 7 whose rates") in err
+    assert f"give --irrelevant {most} or fewer" in err and "max-denominator" not in err
+    err = _usage_error(["experiment", "objects", "--irrelevant", str(most + 1), *extra], capsys)
+    assert f"give --irrelevant {most} or fewer" in err
+    with pytest.raises(AssertionError, match="the experiment ran"):  # the limit itself is accepted
+        main(["experiment", "objects", "--irrelevant", str(most), *extra])
+
+
+def test_run_super_refuses_too_many_predicates_before_learning(monkeypatch) -> None:
+    import domains.objects.experiment as ex
+    from engine.errors import EngineError
+
+    def never(*args, **kwargs):
+        raise AssertionError("learned before refusing")
+
+    monkeypatch.setattr(ex, "open_world", never)
+    with pytest.raises(EngineError, match="2 queried \\+ 6 irrelevant predicates make models of 8"):
+        ex.run_super("sinapov14", "unused", trials=1, levels=range(7), properties=2)
+
+
+@pytest.fixture
+def figures(monkeypatch: pytest.MonkeyPatch) -> list[dict]:
+    """The title and x ticks of every panel of each objects figure drawn."""
+    from contextlib import contextmanager
+
+    import domains.objects.plots as plots
+
+    seen: list[dict] = []
+    real = plots.figure
+
+    @contextmanager
+    def spy(*args, **kwargs):
+        with real(*args, **kwargs) as (fig, axes):
+            yield fig, axes
+            seen.append({"title": kwargs.get("title"),
+                         "xticks": [list(ax.get_xticks()) for ax in axes[0]]})
+
+    monkeypatch.setattr(plots, "figure", spy)
+    return seen
+
+
+def _momdp(irrelevant: int, properties: int) -> dict:
+    m = {"mean": 1.0, "ci_low": 0.5, "ci_high": 1.5, "n": 2}
+    return {"experiment": "objects", "agent": "momdp", "seed": 0,
+            "metrics": {"cost": m, "accuracy": m, "reward": m, "policy_seconds": m},
+            "condition": {"dataset": "sinapov14", "properties": properties, "irrelevant": irrelevant}}
+
+
+def test_super_figure_counts_irrelevant_predicates_in_whole_numbers(tmp_path, figures) -> None:
+    # QA: the x axis of irrelevant predicates had ticks 0.0, 0.2, ..., 1.0
+    from domains.objects.plots import super_figure
+
+    super_figure(tmp_path / "s.png", [_momdp(n, 2) for n in (0, 1)])
+    assert figures[0]["xticks"] == [[0, 1]] * 3
+
+
+def test_super_plot_title_names_the_queried_properties(tmp_path, figures, monkeypatch, capsys) -> None:
+    # QA: the title said "2 queried + n irrelevant predicates" whatever --properties said
+    import domains.objects.experiment as ex
+
+    monkeypatch.setattr(ex, "open_world", _no_world)
+    monkeypatch.setattr(ex, "run_super", lambda *a, properties, levels, **k: [_momdp(n, properties) for n in levels])
+    argv = ["experiment", "objects", "--properties", "3", "--irrelevant", "1", "--trials", "5",
+            "--json", "--plot", str(tmp_path)]
+    assert main(argv) == 0
+    assert figures[0]["title"] == "sinapov14: 3 queried + n irrelevant predicates, 5 trials"
+    assert figures[0]["xticks"] == [[0, 1]] * 3
+    assert (tmp_path / "objects_sinapov14_super.png").is_file()
+
+
+def test_irrelevant_help_does_not_say_two_queried(capsys, monkeypatch) -> None:
+    monkeypatch.setenv("COLUMNS", "400")
+    with pytest.raises(SystemExit):
+        main(["experiment", "objects", "--help"])
+    out = " ".join(capsys.readouterr().out.split())
+    assert "(2 queried)" not in out
+    assert "0..N irrelevant predicates besides the queried ones (--properties, default 2)" in out
+
+
+def _no_world(*args, **kwargs):
+    from contextlib import nullcontext
+
+    return nullcontext(None)
