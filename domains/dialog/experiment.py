@@ -43,6 +43,7 @@ from planners.dialog import DualTrackManager, ManagerSettings, Policy
 
 __all__ = [
     "AGENTS",
+    "BATCH_STD",
     "SELECTORS",
     "Trial",
     "demo",
@@ -65,6 +66,8 @@ AGENTS = {
     "fixed_n": "fixed",
 }
 NEW = {"item": "newitem", "recipient": "newrecipient"}
+#: Suffix of the metric holding a metric's standard deviation over ``--batches``.
+BATCH_STD = "_batch_std"
 
 
 #: Selector facts of kb/dialog an ablation may switch (predicate -> its values).
@@ -296,10 +299,12 @@ def summarise(
     Per-trial metrics get Student-t intervals; F1 and accuracy, statistics of
     the whole trial set, a percentile bootstrap with ``resamples`` draws.
     With ``batches`` >= 2 the trials are also cut into that many consecutive
-    batches of (nearly) equal size and each metric gets ``batch_std``, the
-    standard deviation of its value over the batches (numpy's default,
-    ddof = 0) and ``batches`` -- the variability the original experiments
-    reported (5 batches of 2000 dialogs in PR 4).
+    batches of (nearly) equal size and each metric NAME gets a metric of its
+    own, NAME + :data:`BATCH_STD`, in the same four-key schema: ``mean`` the
+    standard deviation of NAME's value over the batches (numpy's default,
+    ddof = 0), ``n`` the number of batches, ``ci_low`` and ``ci_high`` NaN
+    (null in JSON) -- the variability the original experiments reported
+    (5 batches of 2000 dialogs in PR 4).  NAME itself is unchanged.
     """
     from domains.records import NON_NEGATIVE, SHARE, bootstrap_metric, mean_metric
 
@@ -320,9 +325,13 @@ def summarise(
             )
         cuts = np.array_split(np.arange(len(trials)), batches)
         per_batch = [_point_values([trials[i] for i in cut]) for cut in cuts]
-        for name, metric in out.items():
-            metric["batch_std"] = float(np.std([v[name] for v in per_batch]))
-            metric["batches"] = batches
+        for name in list(out):
+            out[name + BATCH_STD] = {
+                "mean": float(np.std([v[name] for v in per_batch])),
+                "ci_low": float("nan"),  # (null in JSON: no interval around an sd)
+                "ci_high": float("nan"),
+                "n": batches,
+            }
     return out
 
 
@@ -348,7 +357,8 @@ def run(
     ``overrides`` switches selector facts of the KB (:data:`SELECTORS`);
     they are part of each record's condition, after the planner's settings
     (:func:`planner_condition`: planner, online planner, solver).  ``batches`` >= 2 adds each
-    metric's standard deviation over that many batches (:func:`summarise`).
+    metric's standard deviation over that many batches as a metric of its own,
+    NAME + ``_batch_std`` (:func:`summarise`).
     ``jobs`` > 1 runs the KB sizes in that many worker processes (offline
     :class:`~planners.dialog.PolicyCache` planners and the
     :class:`~planners.dialog.LookaheadPolicy`, alone or switched by size;
@@ -673,10 +683,10 @@ def table(records: Sequence[dict[str, Any]]) -> str:
     for r in records:
         cells = [str(r["condition"]["kb_size"]), r["agent"]]
         for n in names:
-            m = r["metrics"][n]
-            cell = format_interval(m)
-            if "batch_std" in m:
-                cell += f" sd {m['batch_std']:.3f}"
+            cell = format_interval(r["metrics"][n])
+            sd = r["metrics"].get(n + BATCH_STD)
+            if sd is not None:
+                cell += f" sd {sd['mean']:.3f}"
             cells.append(cell)
         rows.append(cells)
     widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]

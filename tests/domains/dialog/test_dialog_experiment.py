@@ -107,16 +107,48 @@ def test_batch_std_by_hand() -> None:
     ]
     m = summarise(trials, np.random.default_rng(0), resamples=10, batches=2)
     # Batches (TP, TN) and (FP, FN): F1 1 and 0, success 1 and 0, turns 4 and
-    # 5, rewards 36 and -5: population sd = half the difference.
-    assert m["f1"]["batch_std"] == pytest.approx(0.5)
-    assert m["success"]["batch_std"] == pytest.approx(0.5)
-    assert m["accuracy"]["batch_std"] == pytest.approx(0.5)
-    assert m["turns"]["batch_std"] == pytest.approx(0.5)
-    assert m["reward"]["batch_std"] == pytest.approx(20.5)
-    assert m["reward"]["batches"] == 2 and m["reward"]["mean"] == pytest.approx(15.5)
-    assert "batch_std" not in summarise(trials, np.random.default_rng(0), 10)["f1"]
+    # 5, rewards 36 and -5: population sd = half the difference.  Each is a
+    # metric of its own, NAME_batch_std: mean = the sd, n = the batches, no interval.
+    assert m["f1_batch_std"]["mean"] == pytest.approx(0.5)
+    assert m["success_batch_std"]["mean"] == pytest.approx(0.5)
+    assert m["accuracy_batch_std"]["mean"] == pytest.approx(0.5)
+    assert m["turns_batch_std"]["mean"] == pytest.approx(0.5)
+    assert m["reward_batch_std"]["mean"] == pytest.approx(20.5)
+    assert m["reward_batch_std"]["n"] == 2 and m["reward"]["mean"] == pytest.approx(15.5)
+    assert np.isnan(m["reward_batch_std"]["ci_low"]) and np.isnan(m["reward_batch_std"]["ci_high"])
+    assert "f1_batch_std" not in summarise(trials, np.random.default_rng(0), 10)
     with pytest.raises(EngineError, match="batches"):
         summarise(trials, np.random.default_rng(0), resamples=10, batches=5)
+
+
+def test_batch_std_metrics_keep_the_record_schema() -> None:
+    # (before: --batches K put batch_std and batches inside each metric, beside
+    # mean, ci_low, ci_high and n; now NAME_batch_std is a metric of its own, the
+    # metric itself unchanged, and the table prints what it printed)
+    from domains.dialog.experiment import table
+    from domains.records import record
+
+    trials = [
+        Trial("recipient", ("recipient",), True, 5.0, 35.0, 5),
+        Trial(None, (), True, 3.0, 37.0, 3),
+        Trial(None, ("item",), True, 4.0, 36.0, 4),
+        Trial("item", (), False, 6.0, -46.0, 6),
+    ]
+    plain = summarise(trials, np.random.default_rng(0), resamples=10)
+    m = summarise(trials, np.random.default_rng(0), resamples=10, batches=2)
+    names = ["success", "qa_cost", "reward", "turns", "f1", "accuracy"]
+    assert list(m) == [*names, *(f"{n}_batch_std" for n in names)]
+    assert all(list(v) == ["mean", "ci_low", "ci_high", "n"] for v in m.values())
+    assert {n: m[n] for n in names} == plain  # the metrics' numbers are unchanged
+    text = table([record("dialog", "dual_track", {"kb_size": 10}, m, 0)])
+    assert text == (
+        "|KB|  agent       f1                             success                        "
+        "accuracy                       qa_cost                        reward                "
+        "              turns\n"
+        "10    dual_track  0.500 [0.000, 1.000] sd 0.500  0.500 [0.000, 1.000] sd 0.500  "
+        "0.500 [0.250, 0.888] sd 0.500  4.500 [2.446, 6.554] sd 0.500  "
+        "15.500 [-49.753, 80.753] sd 20.500  4.500 [2.446, 6.554] sd 0.500\n"
+    )
 
 
 def test_same_seed_same_numbers() -> None:

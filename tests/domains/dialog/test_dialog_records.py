@@ -87,3 +87,14 @@ def test_run_records_the_planner_of_each_size() -> None:
                       overrides={"wh_accuracy_form": "code"})
     assert list(ablation["condition"]) == ["kb_size", "share_unknown", "planner",
                                            "online_planner", "wh_accuracy_form"]
+
+
+def test_batches_add_metrics_of_their_own_in_the_record_schema(capsys) -> None:
+    # (before: --batches K added batch_std and batches inside every metric)
+    (r,) = _printed(capsys, "--planner", "online", "--batches", "2")
+    names = ["success", "qa_cost", "reward", "turns", "f1", "accuracy"]
+    assert list(r["metrics"]) == [*names, *(f"{n}_batch_std" for n in names)]
+    assert all(list(m) == METRIC_KEYS for m in r["metrics"].values())
+    for n in names:
+        sd = r["metrics"][f"{n}_batch_std"]
+        assert sd["n"] == 2 and sd["mean"] >= 0 and sd["ci_low"] is None and sd["ci_high"] is None
