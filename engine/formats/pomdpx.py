@@ -37,7 +37,9 @@ Writing
 -------
 :func:`write_pomdpx` writes a model whose state space is a full product of
 factors (no special elements) *factored*: one ``StateVar`` per factor
-(observable factors with ``fullyObs="true"``, when the observation space
+(factor values that are not XML tokens, such as a compiled ``value(pos, (1;2))``,
+under token names -- ``s1`` -- that the ``#kbsdm`` header maps back;
+observable factors with ``fullyObs="true"``, when the observation space
 starts with copies of them as the reader builds it), each transition table
 with only the parents it depends on (``*`` for the others), one ``Func`` for
 ``R`` and one ``InitialStateBelief`` table per factor (one joint table over
@@ -849,7 +851,17 @@ def _can_factor(model: POMDP) -> bool:
     s = model.states
     if s.specials or not s.factors or not np.array_equal(s.table, Space.product(s.factors).table):
         return False
-    return all(_is_token(f.name) and all(_is_token(v) for v in f.values) for f in s.factors)
+    # (values that are not tokens, `value(pos, (1;2))`, are written under token
+    # names, the header keeping the labels: they made a MOMDP joint, fullyObs lost)
+    return all(_is_token(f.name) for f in s.factors)
+
+
+def _token_values(values: Sequence[str]) -> list[str]:
+    """``values`` as ``<ValueEnum>`` tokens: kept when all are, else ``legal_names``
+    (``1`` becomes ``s1``); the writer's header restores the labels."""
+    if all(_is_token(v) for v in values):
+        return list(values)
+    return ["s_null" if v == "null" else v for v in legal_names(values, "s")]
 
 
 _TOKEN = re.compile(r"[A-Za-z_][A-Za-z0-9_\-.]*\Z")
@@ -969,6 +981,10 @@ class _Factored:
         self.m = model
         self.space = model.states
         self.factors = list(model.states.factors)
+        #: Each factor's values as written (tokens; the header keeps the labels).
+        self.values = [_token_values(f.values) for f in self.factors]
+        self.written = Space.product([Factor(f.name, tuple(v))
+                                      for f, v in zip(self.factors, self.values, strict=True)])
         self.sizes = [len(f.values) for f in self.factors]
         self.S = len(self.space)
         self.prev = [f"{f.name}_0" for f in self.factors]
@@ -1046,7 +1062,7 @@ class _Factored:
                 self._split(x[v], axes[1:], {**fixed, axes[0]: v}, a, union, value_names, values, out)
             return
         row = x
-        inst = [self.factors[j].values[fixed[j]] if j in fixed else "*" for j in union]
+        inst = [self.values[j][fixed[j]] if j in fixed else "*" for j in union]
         head = " ".join([self.ac[a], *inst])
         if values:
             if row[0] != 0.0:
@@ -1088,7 +1104,9 @@ class _Factored:
             for z in m.Z:
                 coo = sp.coo_array(z) if sp.issparse(z) else sp.coo_array(np.asarray(z))
                 Zr.append(sp.csr_array((coo.data, (coo.row, coo.col % n_rest)), shape=(S, n_rest)))
-            reader_obs = m.observations
+            # the reader's copies carry the values as written
+            reader_obs = m.observations if self.written == m.states else Space.product(
+                [self.written.factor(f.name) for f in obs_factors[:n]] + [rest[0]])
         else:
             o = m.observations
             single = len(o.factors) == 1 and not o.specials and _is_token(o.factors[0].name)
@@ -1099,14 +1117,15 @@ class _Factored:
         if obs_name in self.prev or obs_name in self.curr or obs_name == "action":
             return None
         spaces = {"states": m.states, "actions": m.actions, "observations": m.observations}
-        actual = {"states": m.states, "actions": Space.flat("action", self.ac), "observations": reader_obs}
+        actual = {"states": self.written, "actions": Space.flat("action", self.ac),
+                  "observations": reader_obs}
         extra = {"augment": False} if m.observable and not augment else {}
         lines = _xml_head(_header(m, spaces, actual, False, "factored", extra), m.discount)
         lines.append("<Variable>")
-        for f, p, c in zip(self.factors, self.prev, self.curr, strict=True):
+        for f, vals, p, c in zip(self.factors, self.values, self.prev, self.curr, strict=True):
             obs_flag = "true" if f.name in m.observable else "false"
             lines += [f'<StateVar vnamePrev="{p}" vnameCurr="{c}" fullyObs="{obs_flag}">',
-                      f"<ValueEnum>{' '.join(f.values)}</ValueEnum>", "</StateVar>"]
+                      f"<ValueEnum>{' '.join(vals)}</ValueEnum>", "</StateVar>"]
         lines += [f'<ObsVar vname="{obs_name}"><ValueEnum>{" ".join(obs_values)}</ValueEnum></ObsVar>',
                   f'<ActionVar vname="action"><ValueEnum>{" ".join(self.ac)}</ValueEnum></ActionVar>',
                   '<RewardVar vname="reward"/>', "</Variable>"]
@@ -1134,7 +1153,7 @@ class _Factored:
         for j, f in enumerate(self.factors):
             onehot = sp.csr_array((np.ones(S), (np.arange(S), tab[:, j])), shape=(S, len(f.values)))
             marg = [_exact_ones(sp.csr_array(t @ onehot)) for t in m.T]
-            lines += self.cpt(marg, self.curr[j], self.prev, f.values)
+            lines += self.cpt(marg, self.curr[j], self.prev, self.values[j])
         lines.append("</StateTransitionFunction>")
         lines.append("<ObsFunction>")
         lines += self.cpt(Zr, obs_name, self.curr, obs_values)
