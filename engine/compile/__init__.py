@@ -66,7 +66,8 @@ def _require_own_files(knowledge: Knowledge) -> None:
 
 
 def _name(knowledge: Knowledge) -> str:
-    return knowledge.root.name if knowledge.root is not None else "pomdp"
+    # (resolved: `kbsdm compile .` named the model '', Path('.').name)
+    return (knowledge.root.resolve().name or "pomdp") if knowledge.root is not None else "pomdp"
 
 
 def compile_kb(

@@ -307,6 +307,8 @@ class _Builder:
                 self._unknown_factor(f, self.p.declared_at("factor_order", f))
             elif n.type == clingo.SymbolType.Number:
                 order[f] = (0, n.number)
+            else:  # (it was ignored)
+                self._bad_order(sym, n)
         factors.sort(key=lambda f: (order.get(f, (1, 0)), f))
         values: dict[Sym, list[Sym]] = {f: [] for f in factors}
         for sym in self.constants("value", 2, pre=pre):
@@ -354,8 +356,12 @@ class _Builder:
             f, v, n = sym.arguments
             if f not in values:
                 self._unknown_factor(f, self.p.declared_atom(sym))
+            elif v not in values[f]:
+                continue  # deliberate: dialog orders `unknown`, a value only its twin has
             elif n.type == clingo.SymbolType.Number:
                 rank[(f, v)] = n.number
+            else:
+                self._bad_order(sym, n)
         self.value_syms = {
             f: sorted(vs, key=lambda v, f=f: (rank.get((f, v), 0), v)) for f, vs in values.items()
         }
@@ -485,6 +491,17 @@ class _Builder:
         if p is None:
             return None
         return self.value_index[f][v], p
+
+    def _bad_order(self, sym: Sym, n: Sym) -> None:
+        self.problems.add(
+            KBContractError(
+                f"the order `{n}` is not an integer",
+                span=self.p.declared_atom(sym),
+                details=(f"in `{sym}`",),
+                hint=f"write `{sym.name}/{len(sym.arguments)}` with a clingo integer as N, "
+                f"e.g. `{sym.name}({', '.join(str(a) for a in sym.arguments[:-1])}, 2)`",
+            )
+        )
 
     def _unknown_factor(self, f: Sym, span: SourceSpan | None, atom: Sym | None = None) -> None:
         names = [str(x) for x in getattr(self, "factor_syms", [])] or [
@@ -722,10 +739,12 @@ class _Builder:
                 c = int(np.nonzero(outside[s])[0][0])
                 hit = [x for x, c2, _ in atoms if c2 == c]
                 spans = self._rules_at(hit, s)
+                # (the observation was not named: `pr_obs(A, O, P)`'s O)
                 self.model_error(
                     f"{what}: a rule gives a probability outside the range",
                     spans,
-                    details=(f"action `{a}`, next state `{self._words(s)}`",),
+                    details=(f"action `{a}`, next state `{self._words(s)}`: observation "
+                             f"`{hit[0].args[1]}` is not in the range there",),
                     hint="add the observation to the range with `observes/2`",
                 )
                 return None
@@ -830,6 +849,25 @@ class _Builder:
                 return None
             probs.setdefault(f, []).append((x, *got))
             random[f] = _or(random.get(f, False), x.mask)
+        for f, changes in random.items():  # (goto won silently)
+            both = as_array(changes, n) & (goto >= 0)
+            if both.any():
+                s = int(np.nonzero(both)[0][0])
+                moved = [x for x, _ in targets]
+                changed = [x for x in (*group.get("random", ()), *group.get("pr", ()))
+                           if x.args[1] == f]
+                spans = self._rules_at(moved, s)
+                spans += [sp_ for sp_ in self._rules_at(changed, s) if sp_ not in spans]
+                self.model_error(
+                    "an action goes to a special state and changes a factor at once",
+                    spans,
+                    note="conflicting rule",
+                    details=(f"action `{a}`, state `{self._words(s)}`: it goes to "
+                             f"`{self.space.label(int(goto[s]))}` and changes `{f}`",),
+                    hint="in a state, an action either moves to a special state or changes "
+                    "factors; add the negated condition of one rule to the other",
+                )
+                return None
         rows_idx: list[np.ndarray] = []
         cols_idx: list[np.ndarray] = []
         data: list[np.ndarray] = []

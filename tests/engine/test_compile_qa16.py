@@ -266,3 +266,79 @@ def test_a_precondition_without_illegal_reward_is_located_at_the_legal_rule(
         "actions have preconditions (`legal/1`) but no single `illegal_reward/1`"
     )
     assert e.details == ("no `illegal_reward/1` is given",)
+
+
+# -- F3: factor_order / value_order ---------------------------------------------
+
+def test_an_order_that_is_not_an_integer_is_an_error(
+    tmp_path: Path,
+) -> None:
+    # before: both were ignored silently; `value_order(a, 3, 1)` (no value 3) stays
+    # ignored, as docs/kb-language.md says (kb/dialog orders its twin's `unknown`)
+    kb = _kb(tmp_path, 'factor_order(a, "2").\nvalue_order(a, 3, 1).\nvalue_order(b, y, x).\n')
+    firsts = [p.first_line() for p in sorted(check_kb(kb), key=lambda p: p.span.line)]
+    line = BASE_LINES + 1
+    # each rule's span runs from column 1 to one past its last character
+    assert firsts == [
+        f"{_where(kb, line, '1-22')}: error: the order `\"2\"` is not an integer",
+        f"{_where(kb, line + 2, '1-22')}: error: the order `x` is not an integer",
+    ]
+
+
+@pytest.mark.parametrize(("n", "expected"), [(-1, ["z", "a", "b", "y"]), (5, ["a", "b", "z", "y"])])
+def test_ordered_factors_come_before_unordered_ones(
+    tmp_path: Path, n: int, expected: list[str]
+) -> None:
+    # docs/kb-language.md: the factors with a factor_order first, by N (a, b: 1,
+    # tied, by name), then the others by name; `y` has none, so it is last whatever
+    # z's N is (not "default 0")
+    kb = _kb(tmp_path, f"factor(y). value(y, 0). factor(z). value(z, 0). factor_order(z, {n}).\n"
+             "factor_order(a, 1). factor_order(b, 1).\n")
+    assert [f.name for f in compile_kb(kb).states.factors] == expected
+
+
+# -- F9: the name of `kbsdm compile .` ----------------------------------------
+
+def test_a_kb_given_as_dot_is_named_after_its_folder(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    kb = _kb(tmp_path, "")
+    monkeypatch.chdir(kb)
+    assert compile_kb(".").name == "kb"  # _kb's folder; it was '' (Path('.').name)
+
+
+# -- F10: pr_obs outside the range names the observation ------------------------
+
+def test_a_probability_outside_the_range_names_the_observation(tmp_path: Path) -> None:
+    kb = _kb(tmp_path, 'pr_obs(wait, none, "1/2") :- holds(a, 1).\n')
+    e = _single(kb)
+    assert "a rule gives a probability outside the range" in e.first_line()
+    # `none` is observed only in the terminal state (BASE line 6); the first state
+    # with a=1 in row-major order is a=1, b=x
+    assert e.details == (
+        "action `wait`, next state `a=1, b=x`: observation `none` is not in the range there",
+    )
+
+
+# -- F11: goto and pr in one state ------------------------------------------------
+
+@pytest.mark.parametrize("move", ["goto(wait, end)", "terminates(wait)"])
+def test_a_move_to_a_special_state_and_a_change_in_one_state_clash(
+    tmp_path: Path, move: str
+) -> None:
+    # before: the goto won silently
+    head = f"{move} :- holds(a, 1)."
+    kb = _kb(tmp_path, f"{head} pr(wait, a, 2, 1) :- holds(a, 1).\n")
+    e = _single(kb)
+    line = BASE_LINES + 1
+    assert e.first_line() == (
+        f"{_where(kb, line, f'1-{len(head) + 1}')}: error: "
+        "an action goes to a special state and changes a factor at once"
+    )
+    assert e.details == ("action `wait`, state `a=1, b=x`: it goes to `end` and changes `a`",)
+    assert [n.span.column for n in e.notes] == [len(head) + 2]  # the pr/4 rule after a space
+
+
+def test_a_move_and_a_change_in_different_states_are_fine(tmp_path: Path) -> None:
+    kb = _kb(tmp_path, "goto(wait, end) :- holds(a, 1). pr(wait, a, 1, 1) :- holds(a, 2).\n")
+    assert check_kb(kb) == []
