@@ -77,6 +77,80 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="reuse solved policies from DIR (saved there on the first run), "
         "which skips the solves",
     )
+    p.set_defaults(_parser=p)
+
+
+#: The options ``--export-models`` reads (it compiles and writes each level's
+#: model and exits); every other option given with it would be ignored.
+_READ_BY_EXPORT = ("export_models", "extra_objects", "kb")
+
+
+def _option(dest: str) -> str:
+    return "--" + dest.replace("_", "-")
+
+
+def _unread_by_export(args: argparse.Namespace, parser: argparse.ArgumentParser | None) -> str:
+    """The options given with ``--export-models`` that it would ignore, as text ("" if none)."""
+    if parser is None:
+        return ""
+    given = [_option(a.dest) for a in parser._actions
+             if a.dest not in _READ_BY_EXPORT and a.dest not in ("help", "_parser")
+             and hasattr(args, a.dest) and getattr(args, a.dest) != parser.get_default(a.dest)]
+    if len(given) > 1:
+        return ", ".join(given[:-1]) + " and " + given[-1]
+    return given[0] if given else ""
+
+
+def usage_problem(args: argparse.Namespace) -> str | None:
+    """What in the options cannot work or would be ignored, found before the
+    data, potentials or models are loaded (a usage error); None when they are
+    consistent.
+
+    ``--export-models`` reads only ``--extra-objects`` and ``--kb``; ``--solver
+    file`` reads its policies from an existing ``--policies`` folder; ``--kb``
+    must be a folder; no ``--extra-objects`` level may give the uniform POMDP
+    more states than a compiled model holds (:data:`engine.compile.build.MAX_STATES`).
+    """
+    from pathlib import Path
+
+    parser = getattr(args, "_parser", None)
+    if args.export_models:
+        unread = _unread_by_export(args, parser)
+        if unread:
+            return (f"argument --export-models: writes each level's model and exits, so "
+                    f"{unread} would be ignored; leave {unread} out, or run the "
+                    f"experiment without --export-models")
+    elif args.solver == "file":
+        if args.policies is None:
+            return ("argument --solver: `file` reads each POMDP's policy from the --policies "
+                    "folder; add --policies DIR (the folder --export-models wrote)")
+        if not Path(args.policies).is_dir():
+            return (f"argument --policies: no such folder: {args.policies} (--solver file "
+                    f"reads each POMDP's policy there; --export-models writes the models)")
+    if args.kb is not None and not Path(args.kb).is_dir():
+        what = "not a folder" if Path(args.kb).exists() else "no such knowledge folder"
+        return f"argument --kb: {what}: {args.kb}"
+    return _too_many_states(args)
+
+
+def _too_many_states(args: argparse.Namespace) -> str | None:
+    """The first ``--extra-objects`` level whose uniform POMDP would have more
+    states than a compiled model holds, as the compiler words it (it would
+    fail there, after the data and the smaller levels' solves)."""
+    if max(args.extra_objects) == 0:
+        return None
+    from engine.compile.build import MAX_STATES
+    from domains.search.experiment import scaled_state_counts
+
+    counts = scaled_state_counts(range(max(args.extra_objects) + 1), kb=args.kb)
+    over = [k for k in args.extra_objects if counts[k] > MAX_STATES]
+    if not over:
+        return None
+    fit = [k for k in range(over[0]) if counts[k] <= MAX_STATES]
+    return (f"argument --extra-objects: with {over[0]} extra objects the factors give "
+            f"{counts[over[0]]:,} states, more than a compiled model holds ({MAX_STATES:,}: "
+            f"its tables and beliefs are explicit arrays)"
+            + (f"; give levels of at most {fit[-1]}" if fit else ""))
 
 
 def extra_object_levels(text: str) -> list[int]:
@@ -98,6 +172,14 @@ def extra_object_levels(text: str) -> list[int]:
 def run_experiment(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    problem = usage_problem(args)
+    if problem is not None:
+        parser = getattr(args, "_parser", None)
+        if parser is None:  # (called without the command line)
+            from engine.errors import EngineError
+
+            raise EngineError(problem)
+        parser.error(problem)
     from engine.commands._json import write_lines
     from domains.search.experiment import build_setup, plot, records, run, table
     rooms, levels = args.rooms, args.extra_objects

@@ -51,6 +51,7 @@ the kitchen potentials.  Same seed, same numbers.
 
 from __future__ import annotations
 
+import math
 import tempfile
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -182,6 +183,19 @@ def compile_search(
         return compile_kb(
             [*files, kb / "scaling" / "extra_objects.lp", facts], params=params
         )
+
+
+def scaled_state_counts(levels: Iterable[int], kb: str | Path | None = None) -> dict[int, int]:
+    """The states the compiler counts (its factors' product, which
+    :data:`engine.compile.build.MAX_STATES` bounds) of each level's uniform
+    POMDP, without compiling it: the base factors' product times an extra
+    object's values (``|locations|``) per extra object, read from the model
+    with one extra object."""
+    one = compile_search(Path(kb) if kb is not None else KB_DIR, extra_objects=1)
+    sizes = {f.name: len(f.values) for f in one.states.factors}
+    per_object = sizes.pop("x1")
+    base = math.prod(sizes.values())
+    return {k: base * per_object**k for k in levels}
 
 
 # ---------------------------------------------------------------------- setup
