@@ -63,7 +63,7 @@ import networkx as nx
 import numpy as np
 
 from domains import SOLVE_CLOCK
-from domains.records import NON_NEGATIVE, SHARE, mean_metric, record
+from domains.records import NON_NEGATIVE, SHARE, format_interval, mean_metric, record
 from domains.search import KB_DIR, kb_settings
 from domains.search.corpp import (
     commonsense_rules,
@@ -895,18 +895,19 @@ def records(
 
 
 def table(recs: Iterable[Mapping[str, Any]]) -> str:
-    """A plain-text table: cost and success with 95 % intervals."""
+    """A plain-text table: cost and success with 95 % intervals, as
+    :func:`domains.records.format_interval` writes them (``mean (n=1)`` for a
+    single trial, whose record carries the point as its interval)."""
     lines = [
-        f"{'extra':>5}  {'room':<12} {'agent':<11} {'cost':>7} {'95% CI':>15}  "
-        f"{'success':>7} {'95% CI':>13}  {'n':>5}",
+        f"{'extra':>5}  {'room':<12} {'agent':<11} {'cost [95% CI]':<22}  "
+        f"{'success [95% CI]':<22}  {'n':>5}",
     ]
     for r in recs:
         c, s = r["metrics"]["cost"], r["metrics"]["success"]
         lines.append(
             f"{r['condition']['extra_objects']:>5}  {r['condition']['room']:<12} "
-            f"{r['agent']:<11} "
-            f"{c['mean']:7.1f} [{c['ci_low']:6.1f},{c['ci_high']:6.1f}]  "
-            f"{s['mean']:7.3f} [{s['ci_low']:.3f},{s['ci_high']:.3f}]  {c['n']:>5}"
+            f"{r['agent']:<11} {format_interval(c, 1):<22}  {format_interval(s, 3):<22}  "
+            f"{c['n']:>5}"
         )
     return "\n".join(lines)
 

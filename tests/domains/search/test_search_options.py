@@ -1,5 +1,6 @@
 """``kbsdm experiment search``: options that cannot work are usage errors found
-before the data, potentials and models are loaded (domains/commands/experiment_search.py)."""
+before the data, potentials and models are loaded (domains/commands/experiment_search.py),
+and the table's intervals (domains/search/experiment.py)."""
 
 from __future__ import annotations
 
@@ -88,6 +89,17 @@ def test_export_models_refuses_the_options_it_does_not_read(no_work, tmp_path, c
         err = _usage_error(["--export-models", str(out), *flag], capsys)
         assert f"so {flag[0]} would be ignored" in err
     assert not out.exists() and not (tmp_path / "p").exists()
+
+
+def test_the_table_shows_a_single_trial_as_n_1() -> None:
+    # (before: `40.0 [  40.0,  40.0]`, a certain-looking interval from one trial)
+    outcomes = {("uniform", "kitchen", 0): [E.Outcome(40, True, 1)],
+                ("sarp", "kitchen", 0): [E.Outcome(c, True, 1) for c in (3, 5, 9)]}
+    text = E.table(E.records(outcomes, 0))
+    uniform = [line for line in text.splitlines() if " uniform " in line][0]
+    assert "40.0 (n=1)" in uniform and "1.000 (n=1)" in uniform and "[" not in uniform
+    sarp = [line for line in text.splitlines() if " sarp " in line][0]
+    assert "5.7 [0.0, 13.3]" in sarp
 
 
 def test_export_models_with_its_own_options_still_runs(tmp_path, capsys) -> None:
