@@ -186,15 +186,17 @@ def data_problem(parts: list[Part], data: Path | None) -> str | None:
     if not needs:
         return None
     root = data if data is not None else SHARED_DATA
-    given = f"--data {data}" if data is not None else f"{root} (the default)"
     if not root.is_dir():
-        what = "is not a folder" if root.exists() else "does not exist"
-        return (f"argument --data: no such data folder: {given} {what}; the parts "
-                f"{', '.join(p.name for p in needs)} read it")
+        what = "not a folder" if root.exists() else "no such data folder"
+        default = "" if data is not None else " (the default; give --data DIR)"
+        which = (f"the part {needs[0].name} reads it" if len(needs) == 1 else
+                 f"the parts {', '.join(p.name for p in needs)} read it")
+        return f"argument --data: {what}: {root}{default}; {which} (or leave them out with --only)"
     mpi = [p.name for p in needs if p.data == "mpi"]
     if mpi and not (root / "mpi").is_dir():
-        return (f"argument --data: {root} has no mpi/ folder, which the parts "
-                f"{', '.join(mpi)} read (or leave them out with --only)")
+        return (f"argument --data: {root} has no mpi/ folder, which the "
+                f"part{'s' if len(mpi) > 1 else ''} {', '.join(mpi)} "
+                f"read{'' if len(mpi) > 1 else 's'} (or leave them out with --only)")
     return None
 
 
