@@ -59,7 +59,7 @@ def name_value(text: str) -> str:
     name, sep, value = text.partition("=")
     if not sep or not name.strip() or not value.strip():
         raise argparse.ArgumentTypeError(
-            f"cannot read `{text}`: write NAME=VALUE, e.g. track=knowledge")
+            f"cannot read `{text}`: write NAME=VALUE")
     return text
 
 

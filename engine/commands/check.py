@@ -39,15 +39,25 @@ def run(args: argparse.Namespace) -> int:
     from engine.commands.compile import parse_pairs, prior_evidence, resolve_kb
     from engine.compile import check_kb
 
-    kb = resolve_kb(args.kb)
+    from engine.compile import has_model_files
+    from engine.knowledge import load_kb
+
+    kb = resolve_kb(args.kb, plog=True)
     params = parse_pairs(args.params, "parameter")
+    knowledge = load_kb(kb)
+    plog_only = bool(knowledge.plog_files) and not has_model_files(knowledge)
+    if plog_only and (args.params or args.evidence):
+        args._parser.error(
+            f"{'--set' if args.params else '--evidence'} applies to a model, and {kb} holds "
+            "P-log files only (no .lp model); drop it")
     problems = check_kb(
-        kb, params=params, prior_evidence=prior_evidence(kb, args.evidence, params)
+        knowledge, params=params, prior_evidence=prior_evidence(kb, args.evidence, params)
     )
     if args.json:
         print(_json.dumps({
             "kb": str(kb),
             "ok": not problems,
+            "model": not plog_only,
             "problems": [
                 {
                     "error": type(p).__name__,
@@ -64,6 +74,6 @@ def run(args: argparse.Namespace) -> int:
         if problems:
             print(f"{kb}: {len(problems)} problem{'s' if len(problems) != 1 else ''}", file=sys.stderr)
         else:
-            print(f"{kb}: ok")
+            print(f"{kb}: ok" + (" (P-log files only: no model to build)" if plog_only else ""))
     return 1 if problems else 0
 

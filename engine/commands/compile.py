@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 from engine.commands import _json
-from engine.commands._options import output_file
+from engine.commands._options import name_value, output_file
 
 __all__ = [
     "add_kb_options",
@@ -37,10 +37,10 @@ def add_kb_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("kb", metavar="KB", help="knowledge base folder or file (or a shipped name)")
     parser.add_argument(
         "--set", metavar="NAME=VALUE", action="append", default=[], dest="params",
-        help="make the external param(NAME, VALUE) true (repeatable)",
+        type=name_value, help="make the external param(NAME, VALUE) true (repeatable)",
     )
     parser.add_argument(
-        "--evidence", metavar="NAME=VALUE", action="append", default=[],
+        "--evidence", metavar="NAME=VALUE", action="append", default=[], type=name_value,
         help="evidence for the P-log prior of `initial(plog).` (repeatable)",
     )
 
@@ -53,12 +53,26 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     add_kb_options(parser)
     parser.add_argument(
-        "-o", "--output", metavar="FILE", type=output_file,
+        "-o", "--output", metavar="FILE", type=model_output,
         help="write the model (.pomdp Cassandra, .pomdpx APPL, .npz exact)",
     )
     parser.add_argument("--json", action="store_true", help="print sizes and time as JSON")
     parser.add_argument("--text", action="store_true", help="print the ground model program")
     parser.set_defaults(run=run, _parser=parser)
+
+
+def model_output(text: str) -> str:
+    """An argparse type for ``compile -o``: a writable path whose suffix names a
+    model format, checked before the KB is compiled (``-o x.txt`` compiled the
+    model first, then failed with exit status 1)."""
+    from engine.formats import SUFFIXES
+
+    output_file(text)  # (a folder, a missing folder: said first)
+    if Path(text).suffix.lower() not in SUFFIXES:
+        raise argparse.ArgumentTypeError(
+            f"cannot tell the model format of {text} from its suffix: use .pomdp "
+            "(Cassandra), .pomdpx (APPL) or .npz (kbsdm)")
+    return text
 
 
 def parse_pairs(items: list[str], what: str) -> dict[str, list[str]]:
@@ -80,22 +94,38 @@ def parse_pairs(items: list[str], what: str) -> dict[str, list[str]]:
 MODEL_SUFFIXES = (".pomdp", ".pomdpx", ".npz")
 
 
-def resolve_kb(text: str) -> Path:
-    """A path as typed, or the shipped KB of that name when no such path exists."""
-    from engine.knowledge import shipped_kb
+def resolve_kb(text: str, *, plog: bool = False) -> Path:
+    """The knowledge base a model task means by ``KB``: a path as typed, or
+    the shipped KB of that name (:func:`engine.knowledge.resolve_kb`, whose
+    error names the path and suggests a shipped KB, as ``query`` does).
+
+    A model file is refused (``solve`` reads those), and so is a ``.plog``
+    file unless ``plog`` (``check`` checks one): a P-log file alone declares
+    no POMDP, and the KB folder was said to hold no ``.lp`` files.
+
+    Raises
+    ------
+    EngineError
+        No such path, a model file, or a ``.plog`` file where a model is built.
+    """
+    from engine.errors import EngineError
+    from engine.knowledge import resolve_kb as resolve_path
 
     path = Path(text)
     if path.is_file() and path.suffix.lower() in MODEL_SUFFIXES:
-        from engine.errors import EngineError
-
         raise EngineError(
             f"{text} is a model file; this task reads a knowledge base "
             "(a folder or .lp files)",
             hint=f"`kbsdm solve {text}` solves a model file",
         )
-    if path.exists() or "/" in text or text.endswith(".lp"):
-        return path
-    return shipped_kb(text)
+    if not plog and path.is_file() and path.suffix.lower() == ".plog":
+        raise EngineError(
+            f"{text} is a P-log file, which declares no POMDP: a model is built from "
+            "a knowledge base's .lp files (its .plog files give the prior)",
+            hint=f"give the KB folder, e.g. {path.parent}; `kbsdm query {text} "
+            "\"P(a=v)\"` asks the P-log file itself",
+        )
+    return resolve_path(text)
 
 
 def _evidence(items: list[str]) -> dict[str, str]:

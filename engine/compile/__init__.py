@@ -49,13 +49,19 @@ def _lib_files(knowledge: Knowledge) -> list[Path]:
     return [p for p in knowledge.lp_files if p.resolve().parent == lib]
 
 
+def has_model_files(knowledge: Knowledge) -> bool:
+    """Whether the KB has ASP files of its own (``kb/lib`` aside), from which
+    a model is built; a folder of ``.plog`` files alone has none."""
+    lib = set(_lib_files(knowledge))
+    return any(p not in lib for p in knowledge.lp_files)
+
+
 def _require_own_files(knowledge: Knowledge) -> None:
     """Refuse a knowledge base with no ASP file of its own (``kb/lib`` aside),
     naming the folder: an empty or mistyped folder, not a model without factors."""
     from engine.errors import KBContractError
 
-    lib = set(_lib_files(knowledge))
-    if any(p not in lib for p in knowledge.lp_files):
+    if has_model_files(knowledge):
         return
     where = knowledge.root if knowledge.root is not None else "the files given"
     raise KBContractError(
@@ -134,7 +140,8 @@ def check_kb(
     Unlike :func:`compile_kb`, which stops at the first error, this goes on
     through all actions and distributions and lists every problem; syntax
     errors are all listed too (grounding needs the files to parse, so then
-    nothing else is checked).  The KB's P-log files are checked whether or
+    nothing else is checked).  A KB of P-log files only (no ``.lp`` file of
+    its own) has no model: its P-log problems are the list.  The KB's P-log files are checked whether or
     not its model reads them (``kbsdm query`` always does), each of their
     problems listed (:func:`engine.plog.check_plog`).
     """
@@ -143,6 +150,11 @@ def check_kb(
 
     try:
         knowledge = _knowledge(kb)
+        if knowledge.plog_files and not has_model_files(knowledge):
+            from engine.plog import check_plog
+
+            # a P-log program alone (kb-language.md's examples): no model to build
+            return _merge_repeats(check_plog(knowledge.plog_files))
         _require_own_files(knowledge)
         program = ground_program(knowledge.lp_files, _lib_files(knowledge), params)
     except EngineError as exc:

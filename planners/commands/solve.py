@@ -154,12 +154,7 @@ def load_any_model(text: str, params: list[str] | None = None) -> Any:
             f"cannot compile knowledge base `{text}`: the KB compiler is not available ({exc})",
             hint="give a .pomdp or .pomdpx model file instead",
         ) from None
-    kb = resolve_kb(text)
-    if not kb.exists():
-        raise EngineError(
-            f"no model file or knowledge base `{text}`",
-            hint="give a .pomdp, .pomdpx or .npz file, or a KB folder",
-        )
+    kb = resolve_kb(text)  # (a missing path: named, with a shipped KB suggested)
     return compile_kb(kb, params=parse_pairs(params or [], "parameter"))
 
 

@@ -75,9 +75,67 @@ def test_check_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert problem["message"] == "observation probabilities do not sum to 1"
 
 
-def test_bad_set_syntax_is_a_user_error(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["compile", "kb/dialog", "--set", "track"]) == 1
-    assert "cannot read parameter `track`" in capsys.readouterr().err
+@pytest.mark.parametrize("option", ["--set", "--evidence"])
+@pytest.mark.parametrize("task", ["compile", "check"])
+def test_bad_name_value_syntax_is_a_usage_error(task: str, option: str,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    # (before: exit 1 after loading the KB, 'cannot read parameter `track`')
+    with pytest.raises(SystemExit) as info:
+        main([task, "kb/dialog", option, "track"])
+    assert info.value.code == 2
+    assert f"argument {option}: cannot read `track`: write NAME=VALUE" in capsys.readouterr().err
+
+
+def test_an_output_suffix_that_names_no_format_is_a_usage_error(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    # (before: the model was compiled first, then exit 1)
+    with pytest.raises(SystemExit) as info:
+        main(["compile", "kb/tiger", "-o", "x.txt"])
+    assert info.value.code == 2
+    assert "cannot tell the model format of x.txt from its suffix" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("task", ["compile", "solve"])
+def test_a_plog_file_is_no_model(task: str, capsys: pytest.CaptureFixture[str]) -> None:
+    # (before: 'kb/intention: no knowledge files (*.lp) to compile a model from',
+    # false for a folder that holds model.lp)
+    assert main([task, "kb/intention/context.plog"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("error: kb/intention/context.plog is a P-log file, which declares no POMDP")
+    assert "give the KB folder, e.g. kb/intention" in err
+
+
+def test_check_checks_a_kb_of_plog_files_only(tmp_path: Path,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    # kb-language.md: `kbsdm check KB` lists every problem of a KB's P-log files;
+    # for a folder of .plog files alone it said 'no knowledge files (*.lp)'
+    (tmp_path / "good").mkdir()
+    (tmp_path / "good" / "w.plog").write_text(
+        "weather = {yes, no}.\nrain : weather.\nrandom(rain).\npr(rain = yes) = 3/10.\n")
+    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad" / "w.plog").write_text(  # 6/10 + 5/10 = 11/10
+        "weather = {yes, no}.\nrain : weather.\nrandom(rain).\n"
+        "pr(rain = yes) = 6/10.\npr(rain = no) = 5/10.\n")
+    assert main(["check", str(tmp_path / "good")]) == 0
+    assert "ok (P-log files only: no model to build)" in capsys.readouterr().out
+    assert main(["check", str(tmp_path / "good" / "w.plog"), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["ok"] is True and report["model"] is False
+    assert main(["check", str(tmp_path / "bad")]) == 1
+    err = capsys.readouterr().err
+    assert "w.plog:5:1-22: error: probabilities of `rain` sum to 11/10 (above 1)" in err
+
+
+def test_a_missing_kb_path_suggests_the_shipped_kb(tmp_path: Path, monkeypatch,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    # (before: compile/check said only 'no such knowledge file or folder', solve
+    # 'no model file or knowledge base', while query suggested the shipped KB)
+    monkeypatch.chdir(tmp_path)
+    for task in ("compile", "check", "solve"):
+        assert main([task, "kb/dialog"]) == 1
+        err = capsys.readouterr().err
+        assert err.startswith("kb/dialog: error: no such knowledge file or folder"), task
+        assert "Did you mean `dialog`? (a knowledge base shipped with kbsdm)" in err, task
 
 
 @pytest.mark.parametrize("task", ["compile", "check"])
