@@ -34,6 +34,7 @@ from domains import SHARED_DATA
 from domains.commands.options import add_jobs_option, add_run_options, runs_workers
 from engine.commands import _json
 from engine.commands._options import (
+    existing_folder,
     folder_problem,
     int_at_least,
     non_negative_int,
@@ -85,6 +86,7 @@ def register(subparsers: Any) -> None:
         "--kb",
         action="append",
         default=None,
+        type=existing_folder,
         help="extra KB folder (e.g. one written by `learn`); repeatable",
     )
     query.add_argument(

@@ -25,6 +25,15 @@ def test_unknown_word_exits_1(capsys):
     assert rc == 1 and "unknown word `blu`" in err and "Did you mean `blue`?" in err
 
 
+def test_query_refuses_a_missing_kb_folder_before_the_work(tmp_path, capsys):
+    # (before: 'kb/objects: error: no such knowledge file or folder' after parsing
+    # the phrase, exit 1)
+    with pytest.raises(SystemExit) as exc:
+        main(["objects", "query", "a blue object", "--kb", str(tmp_path / "none")])
+    assert exc.value.code == 2
+    assert f"argument --kb: {tmp_path / 'none'} does not exist" in capsys.readouterr().err
+
+
 def test_experiment_refuses_zero_trials(capsys):
     # argparse's usage error: exit status 2 and the option named in the message
     with pytest.raises(SystemExit) as exc:
