@@ -10,7 +10,7 @@
 %   factor(F).            F is a state factor.
 %   value(F, V).          V is a value of F (values are ordered as clingo orders terms).
 %   value_order(F, V, N). optional: values sorted by N (default 0), then by term.
-%   factor_order(F, N).   optional: factors sorted by N (then by name).
+%   factor_order(F, N).   optional: factors with one first, sorted by N, then the others (by name).
 %   observable(F).        F is seen exactly (MOMDP); factors are hidden by default.
 %   special(S).           S is a state outside the factor product (e.g. `term`).
 %   terminal(S).          S is a terminal special state (absorbing, zero reward).
