@@ -39,6 +39,7 @@ Label convention: label 1 is intention ``interested``, label 0 is
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -60,6 +61,7 @@ __all__ = [
     "LSTMSettings",
     "TrainedClassifier",
     "FoldsError",
+    "TrainingDivergedError",
     "cross_validate",
     "folds_problem",
     "stratified_folds",
@@ -110,12 +112,13 @@ class LSTMSettings:
     def __post_init__(self) -> None:
         if self.hidden_size < 1 or self.epochs < 0 or self.batch_size < 1:
             raise ValueError("hidden_size and batch_size are positive, epochs non-negative")
-        if not 0.0 <= self.dropout < 1.0:
+        # Written so NaN fails too (every comparison with NaN is false).
+        if not (math.isfinite(self.dropout) and 0.0 <= self.dropout < 1.0):
             raise ValueError(f"dropout lies in [0, 1); got {self.dropout}")
-        if not 0.0 <= self.threshold <= 1.0:
+        if not (math.isfinite(self.threshold) and 0.0 <= self.threshold <= 1.0):
             raise ValueError(f"threshold lies in [0, 1]; got {self.threshold}")
-        if self.learning_rate <= 0:
-            raise ValueError(f"learning_rate is positive; got {self.learning_rate}")
+        if not (math.isfinite(self.learning_rate) and self.learning_rate > 0):
+            raise ValueError(f"learning_rate is a finite number greater than 0; got {self.learning_rate}")
         if self.threads is not None and self.threads < 1:
             raise ValueError(f"threads is positive or None; got {self.threads}")
 
@@ -217,6 +220,24 @@ def _index(names: Sequence[str], name: str, what: str) -> int:
 
 class FoldsError(EngineError, ValueError):
     """More folds than trajectories of a label: a user error, not a bug (also a ``ValueError``)."""
+
+
+class TrainingDivergedError(EngineError, ValueError):
+    """Training diverged: the network's outputs are not finite (also a ``ValueError``).
+
+    A too large learning rate drives the weights to infinity, and every output
+    becomes NaN; ``NaN > threshold`` is false, so without this error each
+    trajectory would silently count as output ``zero``.
+    """
+
+
+def _diverged(settings: LSTMSettings, what: str) -> TrainingDivergedError:
+    return TrainingDivergedError(
+        f"training diverged: {what} (learning rate {settings.learning_rate:g}, "
+        f"{settings.epochs} epochs, batch size {settings.batch_size}, "
+        f"{settings.hidden_size} LSTM units)",
+        hint="lower the learning rate (learning_rate, --learning-rate; default 0.001)",
+    )
 
 
 def folds_problem(counts: Mapping[int, int], folds: int) -> str | None:
@@ -355,14 +376,25 @@ class TrainedClassifier:
     network: Any = field(repr=False)
 
     def predict_proba(self, points: ArrayLike) -> NDArray[np.float64]:
-        """``Pr(interested)`` per trajectory; ``points`` is ``(N, L, 2)``."""
+        """``Pr(interested)`` per trajectory; ``points`` is ``(N, L, 2)``.
+
+        Raises
+        ------
+        TrainingDivergedError
+            If a probability is not finite (the network's weights diverged).
+        """
         x = _check_points(points)
         with _deterministic(self.settings.threads) as torch:
             self.network.eval()
             with torch.no_grad():
                 inputs = torch.as_tensor((x - self.mean) / self.scale, dtype=torch.float32)
                 logits = self.network(inputs)
-                return torch.sigmoid(logits).double().numpy().copy()
+                probability = torch.sigmoid(logits).double().numpy().copy()
+        bad = int((~np.isfinite(probability)).sum())
+        if bad:
+            raise _diverged(self.settings, f"{bad} of the network's {probability.size} outputs "
+                            "are not finite numbers (NaN)")
+        return probability
 
     def predict(self, points: ArrayLike) -> NDArray[np.int64]:
         """Classifier output per trajectory: 1 (``one``) if ``Pr(interested) > threshold``."""
@@ -388,6 +420,12 @@ def train(
         Network and training settings; ``None`` means the defaults.
     seed
         Seeds the weights, dropout and mini-batch order.
+
+    Raises
+    ------
+    TrainingDivergedError
+        If the loss stops being finite or an Adam step overflows (too large a
+        learning rate).
     """
     s = settings if settings is not None else LSTMSettings()
     x = _check_points(points)
@@ -414,8 +452,15 @@ def train(
                 batch = perm[start : start + s.batch_size]
                 optimiser.zero_grad()
                 loss = loss_fn(network(inputs[batch]), targets[batch])
+                if not bool(torch.isfinite(loss)):  # stop at once: NaN weights stay NaN
+                    raise _diverged(s, f"the training loss is {float(loss)}")
                 loss.backward()
-                optimiser.step()
+                try:
+                    optimiser.step()
+                except RuntimeError as exc:  # a step too large for float32 weights
+                    if "overflow" not in str(exc):
+                        raise
+                    raise _diverged(s, f"an Adam step overflows the float32 weights ({exc})") from None
         network.eval()
     return TrainedClassifier(settings=s, mean=mean, scale=scale, network=network)
 
@@ -489,6 +534,12 @@ def cross_validate(
         Seeds the fold assignment and every fold's training.
     on_fold
         Called as ``on_fold(done, folds)`` after each fold (for progress bars).
+
+    Raises
+    ------
+    TrainingDivergedError
+        If a fold's training diverged (its outputs are not finite), rather than
+        counting NaN outputs as ``zero``.
     """
     s = settings if settings is not None else LSTMSettings()
     x = _check_points(points)

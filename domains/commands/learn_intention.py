@@ -35,7 +35,9 @@ from engine.commands._options import (
     folder_problem,
     int_at_least,
     non_negative_int,
+    positive_float,
     positive_int,
+    probability,
     seed,
 )
 
@@ -67,11 +69,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--hidden", type=positive_int, default=100, metavar="H", help="LSTM units (100)")
     parser.add_argument("--batch-size", type=positive_int, default=32, metavar="B", help="batch size (32)")
     parser.add_argument(
-        "--learning-rate", type=float, default=1e-3, metavar="LR", help="Adam step (0.001)"
+        "--learning-rate", type=positive_float, default=1e-3, metavar="LR",
+        help="Adam step, a finite number > 0 (0.001)"
     )
-    parser.add_argument("--dropout", type=float, default=0.2, help="dropout (0.2)")
+    parser.add_argument("--dropout", type=probability, default=0.2,
+                        help="dropout, in [0, 1) (0.2)")
     parser.add_argument(
-        "--threshold", type=float, default=0.5, help="output `one` above this Pr (0.5)"
+        "--threshold", type=probability, default=0.5, help="output `one` above this Pr (0.5)"
     )
     parser.add_argument(
         "--window", type=int, default=30, metavar="W",

@@ -12,6 +12,7 @@ from planners.intention_learning import (
     PORTABLE_NUMERICS,
     ConfusionMatrix,
     LSTMSettings,
+    TrainingDivergedError,
     cross_validate,
     stratified_folds,
     train,
@@ -112,6 +113,56 @@ def test_predict_uses_the_threshold(easy) -> None:
     assert model.predict(easy.points[:10]).tolist() == [1] * 10  # every Pr > 0
     p = model.predict_proba(easy.points[:10])
     assert p.shape == (10,) and np.all((p > 0) & (p < 1))
+
+
+@pytest.mark.parametrize("field, value", [
+    ("learning_rate", float("nan")), ("learning_rate", float("inf")), ("learning_rate", 0.0),
+    ("dropout", float("nan")), ("dropout", float("inf")), ("dropout", 1.0),
+    ("threshold", float("nan")), ("threshold", float("inf")), ("threshold", -0.1),
+])
+def test_settings_refuse_nan_infinite_and_out_of_range_values(field: str, value: float) -> None:
+    # `learning_rate <= 0` is false for NaN: NaN passed and torch's Adam raised later.
+    with pytest.raises(ValueError, match=field):
+        LSTMSettings(**{field: value})
+
+
+def _nan_weights(model):
+    import torch
+
+    with torch.no_grad():
+        for p in model.network.parameters():
+            p.fill_(float("nan"))
+    return model
+
+
+def test_non_finite_outputs_are_a_divergence_error_not_zeros(easy) -> None:
+    # NaN weights (what --learning-rate inf gave) make every output NaN; NaN > 0.5 is false,
+    # so predict() returned all 0 (`zero`) and the confusion matrix counted them.
+    model = _nan_weights(train(easy.points[:8], easy.labels[:8], seed=0,
+                               settings=LSTMSettings(hidden_size=4, epochs=1, threads=1)))
+    for method in (model.predict_proba, model.predict):
+        with pytest.raises(TrainingDivergedError, match="training diverged") as info:
+            method(easy.points[:8])
+        assert "8 of the network's 8 outputs" in str(info.value)
+        assert "--learning-rate" in info.value.render()
+
+
+def test_cross_validation_of_a_diverging_network_is_an_error(easy, monkeypatch) -> None:
+    import planners.intention_learning as learning
+
+    real = learning.train
+    monkeypatch.setattr(learning, "train", lambda *a, **k: _nan_weights(real(*a, **k)))
+    with pytest.raises(TrainingDivergedError, match="learning rate 0.001"):
+        cross_validate(easy.points[:12], easy.labels[:12], folds=2, seed=0,
+                       settings=LSTMSettings(hidden_size=4, epochs=1, threads=1))
+
+
+def test_a_step_beyond_float32_is_a_divergence_error(easy) -> None:
+    # 1e39 is a finite float64 but over float32's maximum (3.4e38): Adam's step raised
+    # torch's RuntimeError "value cannot be converted to type float without overflow".
+    with pytest.raises(TrainingDivergedError, match="overflows the float32 weights"):
+        train(easy.points[:8], easy.labels[:8], seed=0,
+              settings=LSTMSettings(hidden_size=4, epochs=1, learning_rate=1e39, threads=1))
 
 
 _PROBE = """

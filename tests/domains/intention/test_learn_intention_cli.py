@@ -187,3 +187,18 @@ def test_the_intention_kb_and_an_empty_folder_are_accepted(tmp_path: Path) -> No
     empty.mkdir()
     assert main(["learn-intention", *QUICK, "--write-kb", str(empty)]) == 0
     assert (empty / "learned.plog").is_file()
+
+
+@pytest.mark.parametrize("option, value", [
+    ("--learning-rate", "nan"), ("--learning-rate", "inf"), ("--learning-rate", "-1"),
+    ("--dropout", "nan"), ("--dropout", "inf"), ("--threshold", "nan"), ("--threshold", "2"),
+])
+def test_nan_infinite_and_out_of_range_settings_are_usage_errors(
+    option: str, value: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # --learning-rate nan ended in torch's ValueError traceback; inf trained to NaN outputs.
+    with pytest.raises(SystemExit) as info:
+        main(["learn-intention", *QUICK, option, value])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert f"error: argument {option}: " in err and "Traceback" not in err
