@@ -167,19 +167,26 @@ def load_scenes(
                 raise DataError(
                     "expects a JSON list of object types", span=SourceSpan(str(path), 1)
                 )
-            seen: set[str] = set()
+            # duplicates are found on the ASP names: `CounterTop` and
+            # `Counter Top` are one type, `counter_top`
+            seen: dict[str, str] = {}
             for i, item in enumerate(data):
                 if not isinstance(item, str) or not item.strip():
                     raise DataError(
                         f"item {i} is {item!r}; expects a non-empty object type name",
                         span=SourceSpan(str(path), _item_line(path, i)),
                     )
-                if item in seen:
+                name = symbol_name(item)
+                if name in seen:
+                    first = seen[name]
                     raise DataError(
-                        f"object type `{item}` is listed twice",
+                        f"object type `{item}` is listed twice"
+                        if first == item
+                        else f"object type `{item}` is listed twice: `{first}` "
+                        f"is the same type (both `{name}`)",
                         span=SourceSpan(str(path), _item_line(path, i)),
                     )
-                seen.add(item)
+                seen[name] = item
             raw = tuple(data)
             scenes.append(
                 Scene(f"FloorPlan{n}", room, tuple(symbol_name(o) for o in raw), raw)

@@ -52,6 +52,7 @@ the kitchen potentials.  Same seed, same numbers.
 from __future__ import annotations
 
 import math
+import re
 import tempfile
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -120,10 +121,9 @@ BASE_FILES = ("map.lp", "model.lp", "world.lp")
 
 
 # ------------------------------------------------------------------- settings
-def search_targets(path: str | Path | None = None) -> dict[str, list[str]]:
-    """``{room: [target, ...]}`` from ``search_target/2`` in ``experiment.lp``."""
-    path = Path(path) if path else KB_DIR / "experiment.lp"
-    out: dict[str, list[str]] = {}
+def _search_target_facts(path: Path) -> list[tuple[str, str, SourceSpan | None]]:
+    """``(room, target, span)`` of each ``search_target/2`` fact of ``path``."""
+    out = []
     for f in parse_facts(path.read_text(encoding="utf-8"), str(path)):
         if f.name == "search_target" and len(f.args) == 2:
             if f.args[0] not in ROOM_SCENES:
@@ -132,8 +132,54 @@ def search_targets(path: str | Path | None = None) -> dict[str, list[str]]:
                     span=f.span,
                     hint=did_you_mean(f.args[0], ROOM_SCENES),
                 )
-            out.setdefault(f.args[0], []).append(f.args[1])
+            out.append((f.args[0], f.args[1], f.span))
     return out
+
+
+def search_targets(path: str | Path | None = None) -> dict[str, list[str]]:
+    """``{room: [target, ...]}`` from ``search_target/2`` in ``experiment.lp``."""
+    path = Path(path) if path else KB_DIR / "experiment.lp"
+    out: dict[str, list[str]] = {}
+    for room, target, _ in _search_target_facts(path):
+        out.setdefault(room, []).append(target)
+    return out
+
+
+def check_targets(path: str | Path, scenes: Sequence[Scene]) -> None:
+    """Refuse a ``search_target(Room, T)`` whose ``T`` is not in every scene of ``Room``.
+
+    A target is a type present in all scene lists of its room type (design,
+    "Where the data comes from"); a trial draws one of the targets its scene
+    has, so a misspelt type would otherwise be dropped without a word.
+
+    Raises
+    ------
+    KBContractError
+        At the fact, with how many scenes lack the type and, for a type the
+        room's scenes never show, the nearest type they all show.
+    """
+    path = Path(path)
+    for room, target, span in _search_target_facts(path):
+        rs = [s for s in scenes if s.room == room]
+        if not rs:
+            continue
+        missing = [s.name for s in rs if target not in s.objects]
+        if not missing:
+            continue
+        everywhere = sorted(set.intersection(*(set(s.objects) for s in rs)))
+        if len(missing) == len(rs):
+            what = f"no {room} scene has the type `{target}`"
+            hint = did_you_mean(target, everywhere)
+        else:
+            what = (f"`{target}` is missing from {len(missing)} of the {len(rs)} {room} "
+                    f"scenes ({', '.join(missing[:3])}{', ...' if len(missing) > 3 else ''})")
+            hint = None
+        raise KBContractError(
+            f"`search_target({room}, {target})`: {what}; a target must be a type "
+            f"present in every scene of its room type",
+            span=span,
+            hint=hint or f"types in every {room} scene: {', '.join(everywhere)}",
+        )
 
 
 def step_limit(path: str | Path | None = None) -> int:
@@ -164,6 +210,66 @@ def rule_strengths(path: str | Path | None = None) -> str:
     return got[0]
 
 
+def _fact_span(path: Path, predicate: str, name: str) -> SourceSpan | None:
+    """The span of the first fact of ``predicate`` in ``path`` naming ``name``."""
+    from clingo import ast
+
+    found: list[SourceSpan] = []
+    word = re.compile(rf"(?<![A-Za-z0-9_]){re.escape(name)}(?![A-Za-z0-9_])")
+
+    def visit(stmt: Any) -> None:
+        if found or stmt.ast_type != ast.ASTType.Rule or len(stmt.body):
+            return
+        head = str(stmt.head)
+        if head.startswith(f"{predicate}(") and word.search(head[len(predicate):]):
+            loc = stmt.location
+            found.append(SourceSpan(str(path), loc.begin.line, loc.begin.column,
+                                    loc.end.line, loc.end.column - 1))
+
+    try:
+        ast.parse_string(path.read_text(encoding="utf-8"), visit)
+    except (OSError, RuntimeError, UnicodeDecodeError):
+        return None
+    return found[0] if found else None
+
+
+def check_map(kb: Path = KB_DIR) -> None:
+    """Refuse a map (``map.lp``) with a location the robot cannot reach from its start.
+
+    The compiler accepts such a map (every location is a value of ``robot``
+    and ``target``), but the predefined sweep has no walk that looks at every
+    location, and a target there can only be found by chance.
+
+    Raises
+    ------
+    KBContractError
+        At the ``location/1`` fact of the first unreachable location, naming
+        all of them and the start.
+    """
+    from engine.asp import AspProgram
+
+    path = kb / "map.lp"
+    program = AspProgram([path])
+    locations = [str(s.arguments[0]) for s in program.facts("location", 1)]
+    starts = [str(s.arguments[0]) for s in program.facts("start", 1)]
+    if len(starts) != 1 or starts[0] not in locations:
+        return  # the compiler's own checks name a missing or unknown start
+    g = nx.Graph()
+    g.add_nodes_from(locations)
+    g.add_edges_from((str(e.arguments[0]), str(e.arguments[1]))
+                     for e in program.facts("edge", 3))
+    reached = nx.node_connected_component(g, starts[0])
+    cut_off = [x for x in locations if x not in reached]
+    if cut_off:
+        names = ", ".join(f"`{x}`" for x in cut_off)
+        raise KBContractError(
+            f"location{'s' if len(cut_off) > 1 else ''} {names} cannot be reached from "
+            f"the start `{starts[0]}`: no path of `edge/3` facts leads there",
+            span=_fact_span(path, "location", cut_off[0]),
+            hint=f"add an `edge/3` fact that connects {names} to the other locations of {path}",
+        )
+
+
 def compile_search(
     kb: Path = KB_DIR, extra_objects: int = 0, report_stake: int | None = None
 ) -> POMDP:
@@ -171,7 +277,9 @@ def compile_search(
 
     ``report_stake``: a report's +-stake (the run-time parameter of
     ``kb/search/model.lp``; None: the KB's own, the dissertation's 100).
+    The map is checked first (:func:`check_map`).
     """
+    check_map(kb)
     files = [kb / f for f in BASE_FILES]
     params = None if report_stake is None else {"report_stake": str(int(report_stake))}
     if not extra_objects:
@@ -391,6 +499,7 @@ def build_setup(
     from planners.solvers.parallel import solve_many
 
     kb = Path(kb) if kb is not None else KB_DIR
+    check_map(kb)  # before the data load (compile_search checks it again)
     targets = search_targets(kb / "experiment.lp")
     for room in rooms:
         if room not in ROOM_SCENES:
@@ -402,6 +511,7 @@ def build_setup(
                 f"no `search_target({room}, ...)` in kb/search/experiment.lp"
             )
     all_scenes = load_scenes(data_dir)
+    check_targets(kb / "experiment.lp", all_scenes)
     vg = load_visual_genome(data_dir)
     rule_file = kb / "corpp" / "commonsense.plog"
     strengths = rule_strengths(kb / "experiment.lp")

@@ -35,6 +35,14 @@ discount("0.99").
 % ---- state -----------------------------------------------------------------
 neighbour(L1, L2, D) :- edge(L1, L2, D).
 neighbour(L2, L1, D) :- edge(L1, L2, D).
+% Every location must be reachable from the start: a map cut in two leaves
+% the predefined sweep no walk and a target beyond the cut unfindable.  With
+% an unreachable location `kbsdm check` stops at this constraint ("a
+% constraint holds in every state"); the experiment names the locations
+% (domains.search.experiment.check_map).
+reachable(L) :- start(L).
+reachable(L2) :- reachable(L1), neighbour(L1, L2, _).
+:- location(L), not reachable(L).
 
 factor(target).   value(target, L) :- location(L).
 factor(robot).    value(robot, L) :- location(L).

@@ -115,3 +115,20 @@ def test_a_byte_that_is_not_utf8_is_located(data_dir: Path, tmp_path: Path, name
     col = len(lines[1])  # the bad byte is the last of line 2
     with pytest.raises(data.DataError, match=rf"^{path}:2:{col}: error: invalid UTF-8 byte 0xff"):
         data.load(root)
+
+
+@pytest.mark.parametrize("extra", ["Counter Top", "CounterTop"])
+def test_a_type_listed_twice_is_found_on_its_asp_name(
+    data_dir: Path, tmp_path: Path, extra: str
+) -> None:
+    # FloorPlan1 lists `CounterTop` (its 4th item, `counter_top` in the
+    # loader test above); `Counter Top` is the same ASP name, `counter_top`
+    # (symbol_name: the space becomes `_`), so it is the same type twice.
+    root = _copy(data_dir, tmp_path)
+    path = root / data.SUBDIR / "ai2thor_scene_objects" / "FloorPlan1-objects.json"
+    items = json.loads(path.read_text())
+    items.append(extra)
+    path.write_text(json.dumps(items, indent=4))
+    line = len(items) + 1  # json.dumps(indent=4): `[` on line 1, item i on line i + 2
+    with pytest.raises(data.DataError, match=rf"^{path}:{line}: error: object type `{extra}` is listed twice"):
+        data.load_scenes(root, ["kitchen"])
