@@ -275,7 +275,17 @@ class MarkovNetwork:
         UnknownName
             An evidence variable or value is unknown.
         ImpossibleObservation
-            The evidence has probability zero.
+            The evidence has probability zero (the normaliser Z of the network
+            conditioned on it is 0).  Exact inference always detects it.
+            Loopy BP detects it where the zero entries of the tables leave
+            some variable no value under arc consistency (a value is dropped
+            when no remaining value of a neighbour has a non-zero pairwise
+            entry with it), or where a message's normaliser is 0; deciding
+            Z > 0 in general is a constraint-satisfaction problem, so on a
+            network whose zeros rule out every assignment only through
+            longer cycles (a 3-colouring constraint on K4, say) loopy BP
+            returns marginals that mean nothing.  Use ``method="exact"``
+            where that matters.
         """
         if method not in ("auto", "exact", "loopy"):
             raise EngineError(
@@ -381,10 +391,44 @@ def _check_table(arr: FloatArray, shape: tuple[int, ...], what: str) -> FloatArr
 
 
 def _impossible(evidence: Mapping[str, str]) -> ImpossibleObservation:
+    if not evidence:
+        return ImpossibleObservation(
+            "the network gives every assignment probability zero (its normaliser Z is 0)"
+        )
     shown = ", ".join(f"{k}={v}" for k, v in evidence.items())
     return ImpossibleObservation(
         f"the evidence has probability zero under the network: {shown}"
     )
+
+
+def _arc_consistent(net: _Reduced) -> bool:
+    """False when the zero entries of ``net``'s tables leave a variable no value.
+
+    Arc consistency (AC-3) on the support: a value of ``i`` is dropped when
+    no remaining value of a neighbour ``j`` has ``psi_ij > 0``.  An emptied
+    domain proves Z = 0; a network that passes may still have Z = 0 (deciding
+    Z > 0 is a constraint-satisfaction problem, NP-complete in general).
+    """
+    alive = [u > 0.0 for u in net.unary]
+    if not all(a.any() for a in alive):
+        return False
+    support: dict[tuple[int, int], npt.NDArray[np.bool_]] = {}
+    for (i, j), t in net.edges.items():
+        support[(i, j)] = t > 0.0
+        support[(j, i)] = (t > 0.0).T
+    neighbours: dict[int, list[int]] = {}
+    for i, j in support:
+        neighbours.setdefault(i, []).append(j)
+    queue = list(support)
+    while queue:
+        i, j = queue.pop()
+        keep = alive[i] & (support[(i, j)] & alive[j][None, :]).any(axis=1)
+        if keep.sum() < alive[i].sum():
+            if not keep.any():
+                return False
+            alive[i] = keep
+            queue.extend((h, i) for h in neighbours[i] if h != j)
+    return True
 
 
 def _normalize(p: FloatArray, name: str, evidence: Mapping[str, str]) -> FloatArray:
@@ -595,6 +639,9 @@ def _loopy(
     cavity of d is log phi_s + sum of messages into s minus the message t -> s;
     messages are floored at 1e-300 so the subtraction never meets -inf - -inf.
     """
+    if not _arc_consistent(net):
+        # the floored messages would hide it (and report confident marginals)
+        raise _impossible(evidence)
     n = len(net.names)
     card = np.array([len(u) for u in net.unary])
     k = int(card.max())

@@ -219,3 +219,49 @@ def test_repeated_pairs_multiply_in_either_order(rng: np.random.Generator) -> No
     two = MarkovNetwork(v, [("a", "b", t1), ("b", "a", t2)])
     one = MarkovNetwork(v, [("a", "b", t1 * t2.T)])
     assert_close(two.marginals(method="exact"), one.marginals(method="exact"), 1e-12)
+
+
+def _all_different(names: str, k: int, unary: dict | None = None) -> MarkovNetwork:
+    neq = 1.0 - np.eye(k)
+    values = "".join(str(v) for v in range(k))
+    pairs = [(a, b, neq) for a, b in itertools.combinations(names, 2)]
+    return MarkovNetwork({n: values for n in names}, pairs, unary or {})
+
+
+@pytest.mark.parametrize("method", ["exact", "loopy", "auto"])
+def test_a_network_with_partition_function_zero_is_impossible(method: str) -> None:
+    # x != y, y != z, x != z over {0, 1} with x = 0: of the 8 assignments,
+    # counted by hand, every one has two equal variables, so Z = 0.  Loopy BP
+    # returned y = z = 1 with 0.977, converged=True (its floored messages hid
+    # the zeros); now arc consistency empties z's domain (x = 0 leaves y = 1
+    # and z = 1, and y != z then leaves z nothing).
+    net = _all_different("xyz", 2, {"x": [1.0, 0.0]})
+    with pytest.raises(ImpossibleObservation) as err:
+        net.infer({}, method)
+    # no evidence: the message says what is zero, with no dangling `: `
+    assert str(err.value) == (
+        "error: the network gives every assignment probability zero (its normaliser Z is 0)"
+    )
+
+
+def test_loopy_zero_evidence_is_named() -> None:
+    # the same triangle, x observed instead of pinned by its unary
+    net = _all_different("xyz", 2)
+    with pytest.raises(ImpossibleObservation, match=r"probability zero under the network: x=0$"):
+        net.infer({"x": "0"}, "loopy")
+
+
+def test_loopy_cannot_see_every_zero_partition_function() -> None:
+    # The documented limit: three colours on K4 (4 variables all different,
+    # 3 values: no assignment by the pigeonhole principle, Z = 0) passes arc
+    # consistency (every value has a support on every edge), so loopy BP
+    # returns marginals while exact inference raises.
+    net = _all_different("abcd", 3)
+    with pytest.raises(ImpossibleObservation):
+        net.infer({}, "exact")
+    inf = net.infer({}, "loopy")
+    assert inf.method == "loopy"
+    # and the triangle with 3 values is fine (6 assignments, all permutations:
+    # every marginal uniform, 1/3, by symmetry)
+    tri = _all_different("xyz", 3).infer({}, "loopy")
+    assert all(abs(p - 1 / 3) < 1e-9 for m in tri.marginals.values() for p in m.values())
