@@ -37,12 +37,13 @@ location, observable ``robot`` location, observations ``obs(L, detected)``,
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterable, Mapping
 
 import numpy as np
 
 from engine.belief import Belief
-from engine.errors import EngineError, ModelError
+from engine.errors import EngineError, ModelError, did_you_mean
 from engine.model import POMDP, FloatArray
 from planners.controller import Controller, Policy
 
@@ -84,7 +85,8 @@ def bias_belief(
     Raises
     ------
     EngineError
-        ``p_q`` misses a value of ``factor`` or has a negative entry.
+        ``p_q`` misses a value of ``factor``, names a value it does not have,
+        or has a negative, NaN or infinite entry (each named with its location).
     ModelError
         The product is zero everywhere (``p_q`` rules out every location the
         belief allows).  Special states (``term``) get weight 0: they have no
@@ -98,9 +100,20 @@ def bias_belief(
             f"Pr(Q | V) gives no probability for location `{missing[0]}`",
             hint=f"pass a value for each of: {', '.join(values)}",
         )
+    unknown = [str(k) for k in p_q if k not in values]
+    if unknown:
+        raise EngineError(
+            f"Pr(Q | V) gives a probability for `{unknown[0]}`, which is not a "
+            f"location of `{factor}`",
+            hint=did_you_mean(unknown[0], values)
+            or f"the locations are: {', '.join(values)}",
+        )
     w_value = np.array([float(p_q[v]) for v in values])
-    if np.any(w_value < 0):
-        raise EngineError("Pr(Q | V) has a negative entry")
+    for v, w in zip(values, w_value, strict=True):
+        if not math.isfinite(w):
+            raise EngineError(f"Pr(Q | V) is {w} at location `{v}`; expects a finite weight")
+        if w < 0:
+            raise EngineError(f"Pr(Q | V) is {w} at location `{v}`; expects a weight >= 0")
     p = b.p if isinstance(b, Belief) else np.asarray(b, dtype=np.float64)
     weights = np.zeros(len(states))
     weights[: states.n_assignments] = w_value[states.column(factor)]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -183,6 +184,29 @@ def test_bias_belief_errors_and_detected_labels(model: POMDP) -> None:
     zero = dict.fromkeys(model.states.factor("target").values, 0.0)
     with pytest.raises(ModelError, match="zero weight"):
         bias_belief(model, b, zero)
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf")])
+def test_bias_belief_names_the_location_of_a_non_finite_weight(model: POMDP, bad: float) -> None:
+    # it blamed the belief ("non-finite probability (nan) at state
+    # target=bathroom", not even the location given) and numpy warned
+    p_q = {"kitchen": 0.1, "hall": bad, "living_room": 0.2, "bedroom": 0.1, "bathroom": 0.1}
+    b = Belief.initial(model)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no RuntimeWarning on the way
+        with pytest.raises(EngineError, match=rf"^error: Pr\(Q \| V\) is {bad} at location `hall`"):
+            bias_belief(model, b, p_q)
+    with pytest.raises(EngineError, match=r"is -0.5 at location `bedroom`; expects a weight >= 0"):
+        bias_belief(model, b, {**p_q, "hall": 0.5, "bedroom": -0.5})
+
+
+def test_bias_belief_refuses_a_location_the_model_does_not_have(model: POMDP) -> None:
+    # `garage` was ignored without a word
+    p_q = dict.fromkeys(model.states.factor("target").values, 0.2)
+    with pytest.raises(EngineError, match="probability for `garage`, which is not a location"):
+        bias_belief(model, Belief.initial(model), {**p_q, "garage": 0.9})
+    with pytest.raises(EngineError, match="Did you mean `hall`"):
+        bias_belief(model, Belief.initial(model), {**p_q, "hal": 0.9})
 
 
 def test_sarp_with_sarsop_reports_after_a_strong_detection(model: POMDP) -> None:
