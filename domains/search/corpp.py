@@ -169,7 +169,9 @@ def data_strengths(
     Raises
     ------
     KnowledgeError
-        A rule's target occurs in no view (nothing to estimate from).
+        A rule's target occurs in no view (nothing to estimate from), or its
+        partners' shares sum above 1 (views showing several of them), which
+        would leave its ``elsewhere`` rule a negative probability.
     """
     views = [frozenset(im.objects) for im in images]
     out: dict[str, dict[str, float]] = {}
@@ -184,6 +186,16 @@ def data_strengths(
         out[target] = {
             f: sum(f in v for v in with_target) / len(with_target) for f in partners
         }
+        total = sum(out[target].values())
+        if total > 1.0:
+            # two partners can both be in a view: their shares overlap
+            shown = ", ".join(f"{f} {p:.3f}" for f, p in sorted(out[target].items()))
+            raise KnowledgeError(
+                f"the data strengths of `{target}`'s CORPP rules sum to {total:.3f} "
+                f"({shown}), above 1: views showing `{target}` may show several "
+                "of its partners, so the shares overlap and are no distribution over them",
+                hint=f"give `{target}` one rule partner, or use corpp_rule_strengths(written)",
+            )
     return out
 
 
@@ -204,7 +216,7 @@ def with_strengths(
     KnowledgeError
         ``text`` is not valid P-log (``path:line:col``), or a target of
         ``strengths`` has no unconditioned rule for one of its partners or for
-        ``elsewhere``.
+        ``elsewhere``, or its strengths sum above 1 (at the ``elsewhere`` rule).
     """
     from engine.plog import parse_plog
 
@@ -221,6 +233,12 @@ def with_strengths(
         parts = per_mille[target]
         if atom.value == ELSEWHERE:
             q = 1 - sum(parts.values(), Fraction(0))
+            if q < 0:
+                raise KnowledgeError(
+                    f"the strengths of `{target}`'s rules sum to {1 - q} (rounded to "
+                    f"thousandths), above 1: `elsewhere` would get {q}",
+                    span=atom.prob_span,
+                )
         else:
             q = parts.get(atom.value, Fraction(0))
         seen.add((target, atom.value))

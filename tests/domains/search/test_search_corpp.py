@@ -45,6 +45,37 @@ def test_a_target_no_view_shows_is_an_error() -> None:
         data_strengths({"vase": {"table": 0.5}}, VIEWS)
 
 
+TWO_PARTNERS = """partners = {bed, desk, elsewhere}.
+near_book : partners. [rb] random(near_book).
+[rb] pr(near_book = bed) = 4/10.
+[rb] pr(near_book = desk) = 4/10.
+[rb] pr(near_book = elsewhere) = 2/10.
+"""
+
+
+def test_strengths_of_two_partners_summing_above_1_are_an_error() -> None:
+    # three views with a book: bed in all three, desk in two (counted by
+    # hand): 3/3 + 2/3 = 1.667; with_strengths wrote `pr(near_book =
+    # elsewhere) = -667/1000.`, which the P-log parser then refused
+    views = [Image(frozenset({"book", "bed", "desk"}))] * 2 + [Image(frozenset({"book", "bed"}))]
+    with pytest.raises(
+        KnowledgeError,
+        match=r"data strengths of `book`'s CORPP rules sum to 1\.667 \(bed 1\.000, desk 0\.667\), above 1",
+    ):
+        data_strengths({"book": {"bed": 0.4, "desk": 0.4}}, views)
+    # shares summing to exactly 1 are a distribution (elsewhere 0)
+    half = [Image(frozenset({"book", "bed"})), Image(frozenset({"book", "desk"}))]
+    assert data_strengths({"book": {"bed": 0.4, "desk": 0.4}}, half) == {
+        "book": {"bed": 0.5, "desk": 0.5}
+    }
+
+
+def test_with_strengths_refuses_a_sum_above_1_at_the_elsewhere_rule() -> None:
+    # 0.6 + 0.6 = 1.2 (600/1000 each): elsewhere would be -1/5, at line 5
+    with pytest.raises(KnowledgeError, match=r"^<rules>:5:\d+.*sum to 6/5 .*`elsewhere` would get -1/5"):
+        with_strengths(TWO_PARTNERS, {"book": {"bed": 0.6, "desk": 0.6}})
+
+
 def test_rewritten_rules_are_read_back_by_the_reasoner(tmp_path: Path) -> None:
     text = with_strengths(
         COMMONSENSE.read_text(encoding="utf-8"),
