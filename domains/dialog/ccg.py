@@ -26,6 +26,16 @@ An utterance that has no parse as a whole is read as the longest parsable
 fragments, left to right ("no, it is for bob" -> ``POL`` + ``PP``).  Parses
 are ranked by the fewest missing parts, then the fewest unknowns; a tie
 between different meanings (or between fragments) leaves that part unread.
+
+Entities enter the semantics as symbols of their own (``ent0``, ``ent1``, ...,
+mapped back after the parse), never as their names: a name such as ``iota``,
+``all``, ``or`` or ``nil`` is a keyword or marker of NLTK's logic, and written
+raw it broke the lexicon (every later parse raised) or dropped out of the
+request.  The distinct meanings of a span are computed bottom-up over the
+chart, one per edge and meaning, without extracting every parse tree (a run of
+unknown words has exponentially many: 12 words took 35 s, 16 exceeded NLTK's
+tree budget); utterances longer than :data:`MAX_WORDS` words, and any error of
+the parser, give an empty frame (the answer is noise).
 """
 
 from __future__ import annotations
@@ -37,7 +47,13 @@ from dataclasses import dataclass
 __all__ = ["UNKNOWN", "CcgParser", "Frame"]
 
 UNKNOWN = "unknown"
+#: Longer utterances are not parsed (an empty frame: noise).  The corpus's
+#: longest has 9 words after fillers; the chart grows with the cube of the
+#: length.
+MAX_WORDS = 20
+# Markers of the semantics: no entity symbol (``ent<N>``) can be one.
 _NIL = "nil"
+_UNKNOWN_SEM = "unknown"
 _PRIMITIVES = ":- S, IT, PE, PP, POL"
 _TASK = (
     r"(S/PP)/IT {\i r.request(%s,i,r)}",
@@ -94,20 +110,23 @@ class CcgParser:
     ) -> None:
         lines = [_PRIMITIVES, *_FUNCTION]
         self.known: set[str] = {line.split()[0] for line in _FUNCTION}
+        # entity name -> its symbol in the semantics, and back
+        symbols: dict[str, str] = {}
         for word, sort, entity in sorted(set(triples)):
-            if not (_WORD.match(word) and _WORD.match(entity)):
+            if not _WORD.match(word) or sort not in ("task", "item", "recipient", "polar"):
                 continue
+            sym = symbols.setdefault(entity, f"ent{len(symbols)}")
             if sort == "task":
-                lines += [f"{word} => {c % entity}" for c in _TASK]
+                lines += [f"{word} => {c % sym}" for c in _TASK]
             elif sort == "item":
-                lines.append(f"{word} => IT {{{entity}}}")
+                lines.append(f"{word} => IT {{{sym}}}")
             elif sort == "recipient":
-                lines.append(f"{word} => PE {{{entity}}}")
-            elif sort == "polar":
-                lines.append(f"{word} => POL {{{entity}}}")
+                lines.append(f"{word} => PE {{{sym}}}")
             else:
-                continue
+                lines.append(f"{word} => POL {{{sym}}}")
             self.known.add(word)
+        self._names = {sym: entity for entity, sym in symbols.items()}
+        self._names[_UNKNOWN_SEM] = UNKNOWN
         self.fillers = frozenset(fillers) - self.known
         self._grammar = "\n".join(lines)
         self._cache: dict[tuple[str, ...], Frame] = {}
@@ -146,15 +165,18 @@ class CcgParser:
         return ccg_chart
 
     @staticmethod
-    def _readings(ccg_chart, start: int, end: int) -> list[tuple[str, str]]:
-        """Distinct ``(category, semantics)`` of the complete parses of a span."""
+    def _readings(ccg_chart, start: int, end: int, memo: dict) -> list[tuple[str, str]]:
+        """Distinct ``(category, semantics)`` of the complete parses of a span.
+
+        The same set as the roots of ``ccg_chart.trees(edge)`` over the span's
+        edges, computed per edge from the distinct meanings of its children
+        (``memo``: edge -> {semantics: node}, shared by all spans of a chart).
+        """
         readings: set[tuple[str, str]] = set()
         for edge in ccg_chart.select(span=(start, end)):
-            for tree in ccg_chart.trees(edge, complete=True):
-                token = tree.label()[0]
-                categ = str(token.categ())
-                if categ in ("S", *_SLOT):
-                    readings.add((categ, str(token.semantics())))
+            categ = str(edge.categ())
+            if categ in ("S", *_SLOT):
+                readings.update((categ, sem) for sem in _meanings(ccg_chart, edge, memo))
         return sorted(readings)
 
     def words(self, utterance: str) -> list[str]:
@@ -175,8 +197,20 @@ class CcgParser:
         return frame
 
     def _parse(self, words: tuple[str, ...]) -> Frame:
+        if len(words) > MAX_WORDS:
+            return Frame({}, False)
+        try:
+            return self._parse_chart(words)
+        except (ValueError, RecursionError, ArithmeticError, LookupError, TypeError):
+            # (NLTK's LogicalExpressionException is a ValueError; its tree
+            # budget raises ValueError): what the user says never crashes
+            return Frame({}, False)
+
+    def _parse_chart(self, words: tuple[str, ...]) -> Frame:
         ccg_chart = self._chart(words)
-        whole = _best(self._readings(ccg_chart, 0, len(words)))
+        memo: dict = {}
+        names = self._names
+        whole = _best(self._readings(ccg_chart, 0, len(words), memo), names)
         if whole is not None:
             return Frame(whole, True)
         slots: dict[str, str] = {}
@@ -184,9 +218,9 @@ class CcgParser:
         i = 0
         while i < len(words):
             for j in range(len(words), i, -1):
-                readings = self._readings(ccg_chart, i, j)
+                readings = self._readings(ccg_chart, i, j, memo)
                 if readings:
-                    frame = _best(readings)
+                    frame = _best(readings, names)
                     for slot, value in (frame or {}).items():
                         if slots.get(slot, value) != value:
                             conflicts.add(slot)
@@ -198,7 +232,43 @@ class CcgParser:
         return Frame({s: v for s, v in slots.items() if s not in conflicts}, False)
 
 
-def _frame(categ: str, semantics: str) -> dict[str, str]:
+def _meanings(ccg_chart, edge, memo: dict) -> dict[str, object]:
+    """The distinct semantics of ``edge``'s derivations: {str(semantics): node}.
+
+    ``node`` is a childless tree labelled as NLTK labels a derivation's root
+    (``(Token, rule)``), which is all :func:`nltk.ccg.chart.compute_semantics`
+    reads of a child.  As in ``CCGChart._trees``, an edge met again while its
+    own meanings are being computed contributes none.
+    """
+    from itertools import product
+
+    from nltk.ccg.chart import CCGLeafEdge, compute_semantics
+    from nltk.ccg.lexicon import Token
+    from nltk.tree import Tree
+
+    if edge in memo:
+        return memo[edge]
+    if isinstance(edge, CCGLeafEdge):
+        token = edge.token()
+        memo[edge] = {str(token.semantics()): Tree((token, "Leaf"), [])}
+        return memo[edge]
+    memo[edge] = {}
+    found: dict[str, object] = {}
+    for cpl in ccg_chart.child_pointer_lists(edge):
+        choices = [list(_meanings(ccg_chart, cp, memo).values()) for cp in cpl]
+        for children in product(*choices):
+            sem = compute_semantics(list(children), edge)
+            key = str(sem)
+            if key not in found:
+                label = (Token(None, edge.lhs(), sem), str(edge.rule()))
+                found[key] = Tree(label, [])
+    memo[edge] = found
+    return found
+
+
+def _frame(categ: str, semantics: str, names: dict[str, str]) -> dict[str, str]:
+    """The slots of one reading, its symbols mapped back to entity names
+    (``names``; ``unknown`` is :data:`UNKNOWN`); {} if a part is not one."""
     if categ == "S":
         match = re.fullmatch(
             r"request\((\w+),(\w+),(\w+)\)", semantics.replace(" ", "")
@@ -206,13 +276,18 @@ def _frame(categ: str, semantics: str) -> dict[str, str]:
         if match is None:
             return {}
         parts = dict(zip(("task", "item", "recipient"), match.groups(), strict=True))
-        return {k: v for k, v in parts.items() if v != _NIL}
-    return {_SLOT[categ]: semantics}
+        parts = {k: v for k, v in parts.items() if v != _NIL}
+        if not all(v in names for v in parts.values()):
+            return {}
+        return {k: names[v] for k, v in parts.items()}
+    if semantics not in names:
+        return {}
+    return {_SLOT[categ]: names[semantics]}
 
 
-def _best(readings: Sequence[tuple[str, str]]) -> dict[str, str] | None:
+def _best(readings: Sequence[tuple[str, str]], names: dict[str, str]) -> dict[str, str] | None:
     """The best-ranked meaning, or None when there is none or two tie."""
-    frames = [_frame(c, s) for c, s in readings]
+    frames = [_frame(c, s, names) for c, s in readings]
     frames = [f for f in frames if f]
     if not frames:
         return None
