@@ -14,7 +14,10 @@ outside the tracked files (default ``out/cache/intention/`` of the repository,
 which git ignores).  The key is a SHA-256 of the inputs' bytes and the
 settings, so any change of data, ``--partial``, window, seed or epochs misses
 the cache instead of reusing a stale result.  Files are written atomically
-(temporary file, then :func:`os.replace`).
+(temporary file, then :func:`os.replace`).  A cache file that cannot be read,
+or whose arrays do not fit the trajectories (another length, non-finite
+probabilities, labels other than 0/1), counts as a miss: the run is recomputed
+and the file replaced, with an :class:`engine.errors.EngineWarning` naming it.
 """
 
 from __future__ import annotations
@@ -23,6 +26,8 @@ import hashlib
 import json
 import os
 import tempfile
+import warnings
+import zipfile
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -30,6 +35,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from engine.errors import EngineWarning
 from planners.intention_learning import (
     ConfusionMatrix,
     LSTMSettings,
@@ -118,12 +124,9 @@ def out_of_fold(
     folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     path = folder / f"oof-{_key(x, y, folds, seed, s)}.npz"
     if path.is_file():
-        with np.load(path) as data:
-            return OutOfFold(
-                labels=y, predicted=data["predicted"].astype(np.int64),
-                probability=data["probability"].astype(np.float64),
-                fold=data["fold"].astype(np.int64), cached=True,
-            )
+        cached = _read_cached(path, y, folds)
+        if cached is not None:
+            return cached
     result = cross_validate(x, y, folds=folds, settings=s, seed=seed, on_fold=on_fold)
     folder.mkdir(parents=True, exist_ok=True)
     handle, tmp = tempfile.mkstemp(dir=folder, suffix=".npz.tmp")
@@ -137,3 +140,43 @@ def out_of_fold(
     return OutOfFold(
         labels=y, predicted=result.predicted, probability=result.probability, fold=result.fold
     )
+
+
+def _read_cached(path: Path, y: NDArray[np.int64], folds: int) -> OutOfFold | None:
+    """The cached run in ``path``, or None (with a warning) where it is unreadable or does not fit."""
+    names = ("predicted", "probability", "fold")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            missing = [name for name in names if name not in data.files]
+            arrays = {name: np.asarray(data[name]) for name in names if name not in missing}
+    except (ValueError, EOFError, zipfile.BadZipFile):  # numpy's text ("pickled data") misleads
+        problem = "is not a readable .npz archive (damaged or truncated)"
+    except OSError as exc:
+        problem = f"cannot be read ({exc.strerror or exc})"
+    else:
+        problem = (f"lacks the array `{missing[0]}`" if missing
+                   else _cache_problem(arrays, y.shape[0], folds))
+        if problem is None:
+            return OutOfFold(
+                labels=y, predicted=arrays["predicted"].astype(np.int64),
+                probability=arrays["probability"].astype(np.float64),
+                fold=arrays["fold"].astype(np.int64), cached=True,
+            )
+    warnings.warn(f"cache file `{path}` {problem}; recomputing it", EngineWarning, stacklevel=3)
+    return None
+
+
+def _cache_problem(arrays: dict[str, NDArray], n: int, folds: int) -> str | None:
+    """Why the cached arrays are not the out-of-fold outputs of ``n`` trajectories, or None."""
+    for name, a in arrays.items():
+        if a.shape != (n,):
+            return f"holds `{name}` of shape {a.shape}, not ({n},) for the {n} trajectories"
+        if not (np.issubdtype(a.dtype, np.number) or a.dtype == np.bool_):
+            return f"holds `{name}` of type {a.dtype}, not numbers"
+    if not np.isin(arrays["predicted"], (0, 1)).all():
+        return "holds outputs other than 0 and 1"
+    if not np.isfinite(arrays["probability"]).all():
+        return "holds probabilities that are not finite"
+    if not np.isin(arrays["fold"], np.arange(folds)).all():
+        return f"holds folds outside 0..{folds - 1}"
+    return None
