@@ -37,11 +37,12 @@ time order and never modify their input.
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["classifier_inputs", "last_window", "prefix", "resample", "resample_all"]
+__all__ = ["classifier_inputs", "last_window", "prefix", "prefix_length", "resample", "resample_all"]
 
 FloatArray = NDArray[np.float64]
 
@@ -129,8 +130,33 @@ def last_window(points: ArrayLike, length: int) -> FloatArray:
     return np.concatenate([pad, track], axis=0)
 
 
-def prefix(points: ArrayLike, fraction: float) -> FloatArray:
-    """The first ``ceil(fraction * n)`` points of a track (at least one).
+def prefix_length(n: int, fraction: float | Fraction) -> int:
+    """How many of ``n`` points :func:`prefix` keeps: ``ceil(fraction * n)``, at least one.
+
+    The product is taken exactly, with ``fraction`` read as the decimal it
+    prints as (``0.07`` is 7/100): in floating point ``0.07 * 100`` is
+    ``7.000000000000001``, whose ceiling kept 8 points instead of 7.  A
+    :class:`fractions.Fraction` is used as it is.
+
+    Examples
+    --------
+    >>> prefix_length(100, 0.07), prefix_length(304, 0.25), prefix_length(304, 1.0)
+    (7, 76, 304)
+    """
+    if isinstance(fraction, Fraction):
+        exact = fraction
+    else:
+        value = float(fraction)
+        if not math.isfinite(value):
+            raise ValueError(f"fraction lies in (0, 1]; got {fraction!r}")
+        exact = Fraction(repr(value))  # the shortest decimal that reads back as `value`
+    if not 0 < exact <= 1:
+        raise ValueError(f"fraction lies in (0, 1]; got {fraction!r}")
+    return max(1, math.ceil(exact * n))
+
+
+def prefix(points: ArrayLike, fraction: float | Fraction) -> FloatArray:
+    """The first ``ceil(fraction * n)`` points of a track (at least one; :func:`prefix_length`).
 
     Used for partial trajectories: ``fraction=0.25`` keeps the first quarter.
 
@@ -140,10 +166,7 @@ def prefix(points: ArrayLike, fraction: float) -> FloatArray:
     [[0.0, 0.0], [1.0, 0.0]]
     """
     track = _as_track(points)
-    if not 0.0 < fraction <= 1.0:
-        raise ValueError(f"fraction lies in (0, 1]; got {fraction!r}")
-    keep = max(1, math.ceil(fraction * track.shape[0]))
-    return track[:keep].copy()
+    return track[: prefix_length(track.shape[0], fraction)].copy()
 
 
 def classifier_inputs(

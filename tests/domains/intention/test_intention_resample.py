@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from domains.intention.data import DATASET_SUBDIR, load_lcorpp
-from domains.intention.resample import last_window, prefix, resample, resample_all
+from domains.intention.resample import last_window, prefix, prefix_length, resample, resample_all
 
 SHARED_DATA = Path(__file__).resolve().parents[3].parent / "shared" / "data"
 
@@ -69,6 +70,30 @@ def test_prefix() -> None:
     assert prefix(pts[:1], 0.01).shape == (1, 2)
     with pytest.raises(ValueError):
         prefix(pts, 0.0)
+
+
+@pytest.mark.parametrize("n", [7, 50, 100, 200, 303, 304, 1000])
+def test_prefix_keeps_the_exact_ceiling_for_every_percentage(n: int) -> None:
+    # In floats 0.07 * 100 = 7.000000000000001 and ceil kept 8 of 100 points (13 such cases
+    # over n = 50/100/200/304 in QA's check).  Expected: ceil(k/100 * n) in integers,
+    # -(-k * n // 100), independent of float and Fraction arithmetic.
+    pts = np.zeros((n, 2))
+    for k in range(1, 101):
+        want = max(1, -(-k * n // 100))
+        assert prefix_length(n, k / 100) == want, (n, k)
+        assert prefix(pts, k / 100).shape == (want, 2), (n, k)
+
+
+def test_prefix_of_the_documented_runs_is_unchanged() -> None:
+    # The documented experiments: --length 304 with --partial 0.25 and 1 cut 76 (= 304 / 4)
+    # and 304 samples, as before the exact arithmetic.
+    assert prefix_length(304, 0.25) == 76 and prefix_length(304, 1.0) == 304
+    assert prefix_length(304, 0.05) == 16  # 15.2 -> 16
+    assert prefix_length(10, 0.001) == 1  # at least one point
+    assert prefix_length(3, Fraction(1, 3)) == 1
+    for bad in (0.0, 1.5, float("nan"), float("inf"), -0.1):
+        with pytest.raises(ValueError, match="fraction lies in"):
+            prefix_length(10, bad)
 
 
 # Rows of interposx/interposy that come from short raw tracks, with their raw point
