@@ -18,6 +18,15 @@ an answer to another question, two different values) becomes a random
 observation of that part, drawn from the caller's generator.  Words that are
 neither in the lexicon nor fillers are kept as candidate names for
 augmentation.
+
+Negation and "don't know" answers are read before the frame (English function
+words, as ``to``/``for`` are in :mod:`domains.dialog.ccg`; the KB's polar words
+are single words): an answer that only negates ("absolutely not", "not
+really", "n") is no; a negated value ("not bob" to "Is this delivery for
+bob?") is no; an uncertain answer ("I don't know", "not sure", "no idea") and
+any other answer with a negation ("sure not", "not bob" to "Who should I
+deliver it to?") is noise.  No simulated user of the experiments talks (they
+answer with observations), so this changes none of their numbers.
 """
 
 from __future__ import annotations
@@ -32,6 +41,21 @@ import numpy as np
 __all__ = ["Lexicon", "Reading", "tokens"]
 
 _TOKEN = re.compile(r"[a-z][a-z0-9_]*")
+
+#: Words that negate what follows ("don't" is tokenized ``don t``; the KB's
+#: polar no words -- "no, it is for bob" -- answer, they do not negate).
+NEGATIONS = frozenset({
+    "not", "n", "don", "dont", "doesn", "doesnt", "didn", "didnt", "isn", "isnt",
+    "aren", "arent", "wasn", "wasnt", "cannot", "nobody", "none", "nothing",
+    "neither", "nor",
+})
+#: Words of an uncertain answer ("I don't know", "no idea", "not sure").
+UNSURE = frozenset({"know", "idea", "dunno", "unsure", "maybe", "perhaps",
+                    "remember", "forgot", "guess", "clue"})
+#: Words that only strengthen a negation ("absolutely not", "not at all").
+_INTENSIFIERS = frozenset({"absolutely", "really", "definitely", "certainly",
+                           "at", "all", "of", "course", "way", "t", "do", "does",
+                           "did", "think", "so", "quite", "exactly"})
 
 
 def tokens(utterance: str) -> list[str]:
@@ -121,21 +145,38 @@ class Lexicon:
         unknown = tuple(self.unknown(tokens(utterance)))
         slots = self.parser.parse(utterance).slots
         kind, args = _split(action)
+        words = [w for w in tokens(utterance) if w not in self.fillers]
+        negated = any(w in NEGATIONS for w in words)
+        unsure = any(w in UNSURE for w in words) or (negated and "sure" in words)
         if kind == "ask":
             (factor,) = args
-            value, drawn = self._value(slots, factor, values[factor], rng)
+            # a negation or a "don't know" names no value ("not bob"): noise
+            value, drawn = self._value(
+                {} if negated or unsure else slots, factor, values[factor], rng)
             return Reading(((action, f"heard({factor},{value})"),), drawn, unknown)
         if kind == "confirm":
             factor, asked = args
-            if slots.get("polar") in ("yes", "no"):
-                answer = slots["polar"]
+            polar = slots.get("polar")
+            if unsure:
+                answer = None  # "I don't know", "not sure", "no idea"
+            elif negated and all(w in NEGATIONS or w in _INTENSIFIERS for w in words):
+                answer = "no"  # "absolutely not", "not really", "n"
+            elif polar in ("yes", "no"):
+                # "sure not": a yes with a negation is unread
+                answer = None if polar == "yes" and negated else polar
             elif factor in slots:
-                answer = "yes" if slots[factor] == asked else "no"
-            elif asked == "unknown" and unknown:
+                same = slots[factor] == asked
+                # "not bob" to "... for bob?" is no; "not alice" says nothing of bob
+                answer = ("no" if same else None) if negated else ("yes" if same else "no")
+            elif (asked == "unknown" and not negated
+                  and not self.mentions(words, factor)
+                  and any(w not in _INTENSIFIERS for w in unknown)):
                 # "Is the recipient someone I don't know?" -- "it is for nate":
-                # a name the KB lacks says yes.
+                # a name the KB lacks says yes (and no name the KB has).
                 answer = "yes"
             else:
+                answer = None
+            if answer is None:
                 answer = str(rng.choice(["yes", "no"]))
                 return Reading(((action, answer),), ("polar",), unknown)
             return Reading(((action, answer),), (), unknown)
