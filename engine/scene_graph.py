@@ -39,7 +39,14 @@ from typing import TYPE_CHECKING, Any
 
 import networkx as nx
 
-from engine.errors import EngineError, KBSyntaxError, KnowledgeError, SourceSpan
+from engine.errors import (
+    EngineError,
+    KBSyntaxError,
+    KnowledgeError,
+    Note,
+    SourceSpan,
+    did_you_mean,
+)
 
 if TYPE_CHECKING:
     import clingo
@@ -55,6 +62,8 @@ __all__ = [
 ]
 
 _NAME = re.compile(r"^[a-z][A-Za-z0-9_]*$")
+#: Potentials whose two types can be swapped (images with both, with neither).
+SYMMETRIC = frozenset({"potential_cooccur", "potential_neither"})
 
 
 def symbol_name(text: str) -> str:
@@ -163,6 +172,36 @@ def _arg(sym: clingo.Symbol) -> str:
     return sym.string if sym.type == clingo.SymbolType.String else str(sym)
 
 
+#: The arguments of the scene-graph facts, as named in errors.
+_ROLES = {
+    "detected": ("object", "location"),
+    "rel": ("subject", "predicate", "object", "location"),
+}
+
+
+def _check_fact(f: Fact, roles: Sequence[str], known: Sequence[str]) -> None:
+    """Refuse a scene-graph fact whose predicate is unknown or whose names are no constants.
+
+    ``roles`` names the arguments of ``f`` (``object``, ``location`` ...);
+    ``known`` are the predicates a scene-graph text may hold.
+    """
+    if f.name not in known:
+        raise KnowledgeError(
+            f"unknown fact `{f.name}/{len(f.args)}` in a scene graph; it holds only "
+            + " and ".join(f"`{k}`" for k in known)
+            + " facts",
+            span=f.span,
+            hint=did_you_mean(f.name, known),
+        )
+    for role, arg in zip(roles, f.args, strict=False):
+        if not _NAME.match(arg):
+            raise KnowledgeError(
+                f"{role} `{arg}` of `{f.name}` is not an ASP constant",
+                span=f.span,
+                hint=f"use a lowercase name such as `{symbol_name(arg)}`",
+            )
+
+
 def _read(path: str | Path) -> str:
     """The UTF-8 text of a scene-graph file (errors located, as for knowledge files)."""
     from engine.knowledge import read_text
@@ -226,7 +265,7 @@ class LocalSceneGraph:
         cls, symbols: Iterable[clingo.Symbol], location: str | None = None
     ) -> LocalSceneGraph:
         """Build from ``detected/2`` and ``rel/3`` symbols (others are ignored)."""
-        text = "".join(f"{s}.\n" for s in symbols)
+        text = "".join(f"{s}.\n" for s in symbols if s.name in ("detected", "rel"))
         return cls.from_text(text, location=location)
 
     @classmethod
@@ -239,12 +278,15 @@ class LocalSceneGraph:
         ------
         KnowledgeError
             ``path:line:col: error: ...`` for a fact at a second location, a
-            wrong arity, or a relation on an object not detected.
+            wrong arity, a relation on an object not detected, a name that
+            is not an ASP constant (``"Cup"``, ``3``, ``f(x)``), or any other
+            fact (``detcted(cup, l1)``: a scene graph holds only these two).
         """
         objs: list[str] = []
         rels: list[tuple[tuple[str, str, str], SourceSpan]] = []
         loc = location
         for f in parse_facts(text, path):
+            _check_fact(f, _ROLES.get(f.name, ()), ("detected", "rel"))
             if f.name == "detected":
                 if len(f.args) != 2:
                     raise KnowledgeError(
@@ -310,11 +352,14 @@ class GlobalSceneGraph:
         """Parse facts of several locations.
 
         ``rel(O1, P, O2)`` applies at every location where both objects were
-        detected; ``rel(O1, P, O2, L)`` names the location explicitly.
+        detected; ``rel(O1, P, O2, L)`` names the location explicitly.  Any
+        other fact, and a name that is not an ASP constant, is a
+        :class:`KnowledgeError` at the fact.
         """
         by_loc: dict[str, list[str]] = {}
         rels: list[Fact] = []
         for f in parse_facts(text, path):
+            _check_fact(f, _ROLES.get(f.name, ()), ("detected", "rel"))
             if f.name == "detected":
                 if len(f.args) != 2:
                     raise KnowledgeError(
@@ -456,7 +501,9 @@ class ScenePotentials:
         ------
         KnowledgeError
             ``path:line:col: error: ...`` for a wrong arity, a value that is
-            not a decimal string in [0, 1], or a fact given twice.
+            not a decimal string in [0, 1], or a fact given twice (for the
+            symmetric ``potential_cooccur`` and ``potential_neither``, also
+            with its two types the other way round).
         """
         arity = {
             "potential": 4,
@@ -481,7 +528,20 @@ class ScenePotentials:
                 raise KnowledgeError(
                     f"`{f.name}({', '.join(f.args[:-1])}, ...)` is given twice",
                     span=f.span,
-                    notes=[],
+                    notes=[Note("first given here", spans[key])],
+                )
+            # co-occurrence and neither are symmetric (images with both /
+            # with neither of the two types): the reversed pair is the same
+            # entry, and pair() would read whichever order it tries first
+            flipped = (f.name, f.args[1], f.args[0])
+            if f.name in SYMMETRIC and flipped in spans:
+                raise KnowledgeError(
+                    f"`{f.name}({', '.join(f.args[:-1])}, ...)` is given twice: "
+                    f"`{f.name}({f.args[1]}, {f.args[0]}, ...)` is the same pair "
+                    "(the potential is symmetric)",
+                    span=f.span,
+                    notes=[Note("first given here", spans[flipped])],
+                    hint="give each pair of types once, in either order",
                 )
             value = _probability(
                 f.args[-1], f.span, bounded=f.name != "potential_neither"

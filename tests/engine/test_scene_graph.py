@@ -143,3 +143,66 @@ def test_potentials_file_that_is_not_utf8_is_located(tmp_path) -> None:
         ScenePotentials.load(path)
     with pytest.raises(EngineError, match="no such knowledge file"):
         ScenePotentials.load(tmp_path / "none.lp")
+
+
+@pytest.mark.parametrize("cls", [LocalSceneGraph, GlobalSceneGraph])
+def test_an_unknown_fact_in_a_scene_graph_is_an_error(cls: type) -> None:
+    # `detcted(cup, l1).` was skipped without a word: the cup was never seen
+    with pytest.raises(
+        KnowledgeError,
+        match=r"^f\.lp:2:1-17: error: unknown fact `detcted/2` in a scene graph(.|\n)*Did you mean `detected`",
+    ):
+        cls.from_text("detected(mug, l1).\ndetcted(cup, l1).\n", path="f.lp")
+    # from_symbols still ignores other atoms (an answer set holds more)
+    import clingo
+
+    syms = [clingo.Function("detected", [clingo.Function("cup"), clingo.Function("l1")]),
+            clingo.Function("seen", [clingo.Function("cup")])]
+    assert LocalSceneGraph.from_symbols(syms).objects == ("cup",)
+
+
+@pytest.mark.parametrize("cls", [LocalSceneGraph, GlobalSceneGraph])
+@pytest.mark.parametrize(
+    ("fact", "end", "what"),
+    [
+        ('detected("Cup", l1).', 20, "object `Cup`"),
+        ("detected(cup, 3).", 17, "location `3`"),
+        ("detected(f(x), l1).", 19, r"object `f\(x\)`"),
+    ],
+)
+def test_a_name_that_is_no_constant_is_located(cls: type, fact: str, end: int, what: str) -> None:
+    # it was an EngineError from LocalSceneGraph's own check, with no file:line
+    with pytest.raises(
+        KnowledgeError, match=rf"^f\.lp:2:1-{end}: error: {what} of `detected` is not an ASP constant"
+    ):
+        cls.from_text(f"detected(mug, l1).\n{fact}\n", path="f.lp")
+
+
+def test_a_relation_name_that_is_no_constant_is_located() -> None:
+    with pytest.raises(KnowledgeError, match=r"^f\.lp:2:1-.*predicate `on top` of `rel`"):
+        LocalSceneGraph.from_text('detected(cup, l1).\nrel(cup, "on top", cup).\n', path="f.lp")
+
+
+@pytest.mark.parametrize("name", ["potential_cooccur", "potential_neither"])
+def test_a_symmetric_potential_given_for_both_orders_is_given_twice(name: str) -> None:
+    # images with both a and b (or with neither) are the same images as with
+    # b and a: (a, b) and (b, a) are one entry, and pair() read whichever it
+    # tried first, so the table depended on argument order
+    text = f'{name}(a, b, "0.5").\n{name}(b, a, "0.1").\n'
+    with pytest.raises(KnowledgeError) as err:
+        ScenePotentials.from_text(text, path="p.lp")
+    shown = str(err.value)
+    assert shown.startswith(f"p.lp:2:1-{len(name) + 14}: error: `{name}(b, a, ...)` is given twice")
+    assert f"`{name}(a, b, ...)` is the same pair" in shown
+    assert f"p.lp:1:1-{len(name) + 14}: note: first given here" in shown
+
+
+def test_without_and_relation_potentials_keep_their_direction() -> None:
+    # without(a, b) (images with a and not b) differs from without(b, a), and
+    # potential(a, on, b) from potential(b, on, a): both orders are allowed
+    p = ScenePotentials.from_text(
+        'potential_without(a, b, "0.2"). potential_without(b, a, "0.3").'
+        'potential(a, on, b, "0.1"). potential(b, on, a, "0.4").'
+    )
+    assert p.without == {("a", "b"): 0.2, ("b", "a"): 0.3}
+    assert p.together == {("a", "on", "b"): 0.1, ("b", "on", "a"): 0.4}
