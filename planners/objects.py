@@ -50,6 +50,7 @@ __all__ = [
     "KB_DIR",
     "Confusion",
     "Context",
+    "Overflow",
     "Perception",
     "Settings",
     "build",
@@ -362,6 +363,11 @@ def constant(name: str) -> str:
     return c
 
 
+def _string(text: str) -> str:
+    """An ASP string literal."""
+    return '"' + str(text).replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
 def _decimal(value: float | str) -> str:
     text = str(value).strip()
     try:
@@ -397,6 +403,8 @@ def render_learned(
     *,
     costs: Mapping[str, float | str] | None = None,
     provenance: Mapping[str, object] | None = None,
+    dataset: str | None = None,
+    skipped: Mapping[str, str] | None = None,
 ) -> str:
     """The text of a generated ``learned*.lp`` file.
 
@@ -405,12 +413,22 @@ def render_learned(
     ``predicate(P).`` and ``word("name", P).`` for every predicate (names that
     are not ASP constants are mapped by :func:`constant`), and
     ``data_cost(B, "-C").`` for each cost of the data's table (a cost ``C`` is
-    the reward ``-C``).
+    the reward ``-C``).  ``dataset`` writes ``learned_dataset(D).`` (the data
+    set the counts and costs come from: ``kb/objects/model.lp`` uses it as the
+    default and :func:`build` refuses another); ``skipped`` writes
+    ``not_learned("name", "why").`` per predicate of the data that was not
+    learned (:func:`parse_query` says why when a query names one).
     """
     lines = [HEADER]
     for k, v in sorted((provenance or {}).items()):
         lines.append(f"% {k}: {v}\n")
     lines.append("\n")
+    if dataset is not None:
+        if not _CONSTANT.match(dataset):
+            raise EngineError(f"data set name `{dataset}` is not an ASP constant")
+        lines.append(f"learned_dataset({dataset}).\n")
+    for name, why in sorted((skipped or {}).items()):
+        lines.append(f"not_learned({_string(name.lower())}, {_string(why)}).\n")
     preds = sorted({p for _, p in confusion})
     for p in preds:
         c = constant(p)
@@ -439,11 +457,14 @@ def write_learned(
     costs: Mapping[str, float | str] | None = None,
     provenance: Mapping[str, object] | None = None,
     max_denominator: int | None = None,
+    dataset: str | None = None,
+    skipped: Mapping[str, str] | None = None,
 ) -> Path:
     """Write ``<kb_dir>/<name>`` (generated, atomic: temp file, fsync, replace).
 
     ``max_denominator`` rescales every row with :func:`rescale` first (and
-    the file says so); None writes the counts as they are.
+    the file says so); None writes the counts as they are.  ``dataset`` and
+    ``skipped``: see :func:`render_learned`.
 
     Raises
     ------
@@ -468,7 +489,12 @@ def write_learned(
             **(provenance or {}),
             "rescaled": f"rates to denominators <= {max_denominator}",
         }
-    write_atomic(path, render_learned(confusion, costs=costs, provenance=provenance))
+    write_atomic(
+        path,
+        render_learned(
+            confusion, costs=costs, provenance=provenance, dataset=dataset, skipped=skipped
+        ),
+    )
     return path
 
 
@@ -501,16 +527,13 @@ def _facts(
     }
 
 
-def vocabulary(
-    kb: str | Path | Sequence[str | Path] | None = None,
-) -> tuple[dict[str, str], frozenset[str]]:
-    """The KB's query words: ``({word: predicate}, ignored words)``.
-
-    Every ``predicate(P)`` is its own word (``_`` also written ``-`` or a
-    space); ``word(W, P)`` adds more; ``ignore_word(W)`` lists the words that
-    name no predicate ("a", "the", ...).
-    """
-    facts = _facts(_kb_paths(kb), [("predicate", 1), ("word", 2), ("ignore_word", 1)])
+def _vocabulary(
+    kb: Sequence[str | Path],
+) -> tuple[dict[str, str], frozenset[str], dict[str, str]]:
+    """:func:`vocabulary` plus ``{name: why}`` of the ``not_learned/2`` facts."""
+    facts = _facts(
+        kb, [("predicate", 1), ("word", 2), ("ignore_word", 1), ("not_learned", 2)]
+    )
     words: dict[str, str] = {}
     for s in facts[("predicate", 1)]:
         p = str(s.arguments[0])
@@ -522,6 +545,24 @@ def vocabulary(
     ignored = frozenset(
         s.arguments[0].string.lower() for s in facts[("ignore_word", 1)]
     )
+    skipped: dict[str, str] = {}
+    for s in facts[("not_learned", 2)]:
+        name = s.arguments[0].string.lower()
+        for w in (name, constant(name), constant(name).replace("_", " ")):
+            skipped[w] = f"`{name}` {s.arguments[1].string}"
+    return words, ignored, skipped
+
+
+def vocabulary(
+    kb: str | Path | Sequence[str | Path] | None = None,
+) -> tuple[dict[str, str], frozenset[str]]:
+    """The KB's query words: ``({word: predicate}, ignored words)``.
+
+    Every ``predicate(P)`` is its own word (``_`` also written ``-`` or a
+    space); ``word(W, P)`` adds more; ``ignore_word(W)`` lists the words that
+    name no predicate ("a", "the", ...).
+    """
+    words, ignored, _ = _vocabulary(_kb_paths(kb))
     return words, ignored
 
 
@@ -536,23 +577,32 @@ def parse_query(
     Raises
     ------
     UnknownName
-        A word is neither a predicate nor an ignored word (with a suggestion).
+        A word is neither a predicate nor an ignored word (with a suggestion;
+        a word that a generated learned file lists as ``not_learned`` says why
+        it was not learned).
     EngineError
         The phrase names no predicate.
     """
-    words, ignored = vocabulary(kb)
+    words, ignored, skipped = _vocabulary(_kb_paths(kb))
     tokens = re.findall(r"[A-Za-z0-9][A-Za-z0-9_\-]*|\?", phrase.lower())
     out: list[str] = []
     i = 0
     while i < len(tokens):
         two = " ".join(tokens[i : i + 2])
-        if i + 1 < len(tokens) and two in words:
+        if i + 1 < len(tokens) and (two in words or two in skipped):
             tok, i = two, i + 2
         else:
             tok, i = tokens[i], i + 1
         if tok in words:
             if words[tok] not in out:
                 out.append(words[tok])
+        elif tok in skipped:
+            raise UnknownName(
+                f"`{tok}` in the query `{phrase}` is a predicate of the data that was "
+                f"not learned: {skipped[tok]}",
+                hint="query the KB's learned predicates only (the generated learned.lp "
+                "lists them as predicate/1 facts)",
+            )
         elif tok not in ignored:
             raise UnknownName(
                 f"unknown word `{tok}` in the query `{phrase}`",
@@ -568,23 +618,217 @@ def parse_query(
     return out
 
 
-def _check_products(kb: Sequence[str | Path], predicates: Sequence[str]) -> None:
+class Overflow(EngineError):
+    """A query's observation rates overflow clingo's 32-bit integers.
+
+    Attributes
+    ----------
+    safe
+        The largest denominator cap N whose rates fit the query (N**k < 2**31),
+        0 where none does; a command can name its own remedy with it.
+    k
+        The number of predicates of the query.
+    """
+
+    safe: int = 0
+    k: int = 0
+
+
+_FACT_AT = re.compile(r"^\s*(confusion|learned_dataset)\(\s*([a-z][A-Za-z0-9_]*)\s*(?:,\s*([a-z][A-Za-z0-9_]*)\s*)?[,)]")
+
+
+def _locations(files: Sequence[Path]) -> dict[tuple[str, ...], list[str]]:
+    """``{(name, arg1[, arg2]): ["path:line", ...]}`` of the facts written one per line."""
+    out: dict[tuple[str, ...], list[str]] = {}
+    for f in files:
+        try:
+            text = f.read_text(encoding="utf-8", errors="replace")
+        except OSError:
+            continue
+        for n, line in enumerate(text.splitlines(), 1):
+            m = _FACT_AT.match(line)
+            if m:
+                key = tuple(x for x in m.groups() if x is not None)
+                out.setdefault(key, []).append(f"{f}:{n}")
+            c = _COMMENTED.match(line)
+            if c:  # (the data set of an earlier generated file)
+                out.setdefault(("learned_dataset", c.group(1)), []).append(f"{f}:{n}")
+    return out
+
+
+def _check_query(
+    kb: Sequence[str | Path],
+    predicates: Sequence[str],
+    extra: Sequence[str],
+    dataset: str | None,
+) -> str | None:
+    """What :func:`build` checks before compiling (one grounding without the query).
+
+    Returns the data set to compile with: ``dataset``, or None to leave it to
+    ``kb/objects/model.lp`` -- except for a generated file of an earlier
+    kbsdm, which names its data set in a ``% dataset: D`` comment only (its
+    data set is returned, so it is not taken for thomason16).
+
+    Refused: no predicate, a name that is no ``predicate/1`` of the KB, two
+    different ``confusion/6`` facts for one behaviour and predicate, a
+    ``dataset`` other than the KB's ``learned_dataset/1`` (or two of them),
+    rates that overflow clingo's integers.  Warned about (``EngineWarning``):
+    a behaviour of the data set without ``action_cost/2`` (its reward would
+    be 0) and a predicate that no behaviour has counts for (every reading of
+    it is uninformative).
+    """
+    import warnings
+
+    from engine.errors import EngineWarning
+    from engine.knowledge import load_kb
+
+    if isinstance(predicates, str) or isinstance(extra, str):
+        raise EngineError(
+            f"the predicates must be a list of names, not the string `{predicates}`",
+            hint=f"build([{predicates!r}]) for one predicate",
+        )
+    if not predicates:
+        raise EngineError(
+            "no predicate to query: the model would have no report action and never end",
+            hint="give at least one predicate, e.g. build(['blue', 'heavy']); "
+            "parse_query(phrase) reads them from a phrase",
+        )
+    facts = _facts(
+        kb,
+        [
+            ("predicate", 1),
+            ("confusion", 6),
+            ("learned_dataset", 1),
+            ("behaviour", 1),
+            ("action_cost", 2),
+            ("use", 1),
+        ],
+        params={"dataset": dataset} if dataset is not None else None,
+    )
+    known = sorted(str(x.arguments[0]) for x in facts[("predicate", 1)])
+    for p in [*predicates, *extra]:
+        if not isinstance(p, str) or p not in known:
+            name = p.lower() if isinstance(p, str) else None
+            raise UnknownName(
+                f"`{p}` is not a predicate of the knowledge base",
+                hint=(
+                    f"predicates are the KB's predicate/1 constants, lowercase: `{name}`"
+                    if name in known
+                    else did_you_mean(str(p), known)
+                    or f"the KB's predicates: {', '.join(known)}"
+                ),
+            )
+    files = list(load_kb(list(kb), include_lib=True).lp_files)
+    at: dict[tuple[str, ...], list[str]] | None = None
+
+    def where(*key: str) -> str:
+        nonlocal at
+        if at is None:
+            at = _locations(files)
+        return ", ".join(at.get(key, [])) or "a rule of the KB"
+
+    learned = sorted({str(x.arguments[0]) for x in facts[("learned_dataset", 1)]})
+    legacy = False
+    if not learned:  # (a learned file written before learned_dataset/1 existed)
+        learned = sorted(_commented_datasets(files))
+        legacy = bool(learned)
+    if len(learned) > 1:
+        raise EngineError(
+            f"the knowledge base has perception learned from {len(learned)} data sets: "
+            + "; ".join(f"{d} ({where('learned_dataset', d)})" for d in learned),
+            hint="use the learned folder of one data set",
+        )
+    if learned and dataset is not None and dataset != learned[0]:
+        raise EngineError(
+            f"data set `{dataset}` does not match the knowledge base's perception, learned "
+            f"from {learned[0]} ({where('learned_dataset', learned[0])}): its counts and "
+            f"costs would be mixed with {dataset}'s behaviours and defaults",
+            hint=f"leave the data set out (the KB's own, {learned[0]}, is the default), "
+            f"or learn the KB again from {dataset}",
+        )
+    rows: dict[tuple[str, str], list[tuple[int, ...]]] = {}
+    for x in facts[("confusion", 6)]:
+        key = (str(x.arguments[0]), str(x.arguments[1]))
+        rows.setdefault(key, []).append(tuple(a.number for a in x.arguments[2:]))
+    for (b, p), counts in sorted(rows.items()):
+        if len(counts) > 1:
+            raise EngineError(
+                f"{len(counts)} different confusion/6 facts for behaviour `{b}` and "
+                f"predicate `{p}` ({', '.join(str(c) for c in counts)}): their "
+                "observation rates conflict",
+                details=[f"at {where('confusion', b, p)}"],
+                hint="keep one: a KB folder holds one learned file per data set, and a "
+                "hand-written confusion fact must not repeat a learned one",
+            )
+    behaviours = sorted(str(x.arguments[0]) for x in facts[("behaviour", 1)])
+    costed = {str(x.arguments[0]) for x in facts[("action_cost", 2)]}
+    used = ", ".join(str(x.arguments[0]) for x in facts[("use", 1)])
+    free = [b for b in behaviours if b not in costed]
+    if free:
+        warnings.warn(
+            f"behaviour{'s' if len(free) > 1 else ''} {', '.join(free)} of {used} "
+            f"{'have' if len(free) > 1 else 'has'} no action_cost/2 (no default_cost in "
+            "kb/objects/costs.lp and no data_cost/2 of a learned file): "
+            f"{'their' if len(free) > 1 else 'its'} reward is 0, so the model gets "
+            "readings for free; learn a KB folder with the data's costs "
+            "(`kbsdm objects learn`)",
+            EngineWarning,
+            stacklevel=3,
+        )
+    have = {p for b, p in rows if b in set(behaviours)}
+    blind = [p for p in [*predicates, *extra] if p not in have]
+    if blind:
+        warnings.warn(
+            f"no behaviour of {used} has confusion/6 counts for {', '.join(blind)}: "
+            "every reading of "
+            f"{'them' if len(blind) > 1 else 'it'} is uninformative (rate 1/2); learn "
+            "a KB folder with `kbsdm objects learn` and add it with --kb",
+            EngineWarning,
+            stacklevel=3,
+        )
+    _check_products(rows, [*predicates, *extra])
+    if dataset is None and legacy:
+        return learned[0]
+    return dataset
+
+
+_COMMENTED = re.compile(r"^% dataset: ([a-z][A-Za-z0-9_]*)\s*$", re.M)
+
+
+def _commented_datasets(files: Sequence[Path]) -> set[str]:
+    """The data sets named by the ``% dataset: D`` comment of generated files."""
+    out: set[str] = set()
+    for f in files:
+        try:
+            text = f.read_text(encoding="utf-8", errors="replace")
+        except OSError:
+            continue
+        if text.startswith(HEADER):
+            out |= set(_COMMENTED.findall(text))
+    return out
+
+
+def _check_products(
+    rows: Mapping[tuple[str, str], Sequence[tuple[int, ...]]], predicates: Sequence[str]
+) -> None:
     """clingo integers are 32-bit: the product of the queried rates' denominators must fit."""
     worst: dict[str, dict[str, int]] = {}
-    for s in _facts(kb, [("confusion", 6)])[("confusion", 6)]:
-        b, p = str(s.arguments[0]), str(s.arguments[1])
-        tp, fp, fn, tn = (a.number for a in s.arguments[2:])
-        worst.setdefault(b, {})[p] = max(tp + fn, fp + tn)
+    for (b, p), counts in rows.items():
+        for tp, fp, fn, tn in counts:
+            per = worst.setdefault(b, {})
+            per[p] = max(per.get(p, 0), tp + fn, fp + tn)
     for b, per in worst.items():
         prod = 1
         for p in predicates:
             prod *= max(per.get(p, 2), 2)
         if prod >= 2**31:
-            raise EngineError(
+            err = Overflow(
                 f"the observation rates of behaviour `{b}` for {', '.join(predicates)} "
                 f"have denominators whose product ({prod}) overflows clingo's integers",
                 hint=_overflow_hint(len(predicates)),
             )
+            err.safe, err.k = _safe_denominator(len(predicates)), len(predicates)
+            raise err
 
 
 def _safe_denominator(k: int) -> int:
@@ -618,14 +862,25 @@ def build(
 
     ``kb`` is the shipped ``kb/objects`` by default; give a list such as
     ``["kb/objects", "my-kb/"]`` to add a folder with a generated learned file.
+    ``dataset`` None: the KB's ``learned_dataset/1`` where a learned file
+    states one, else thomason16 (``kb/objects/model.lp``).
     ``irrelevant`` predicates (the "super-MOMDP" experiment) are hidden
     factors that behaviours perceive but no report names.
+
+    Raises
+    ------
+    EngineError
+        No predicate; a predicate the KB does not declare (:class:`UnknownName`);
+        a ``dataset`` other than the learned file's; conflicting ``confusion/6``
+        facts (both named with file and line); rates that overflow clingo's
+        integers (:class:`Overflow`).  A behaviour without a cost and a
+        predicate without counts are warned about (``EngineWarning``).
     """
     from engine.compile import compile_kb
 
     paths = _kb_paths(kb)
     extra = [p for p in irrelevant if p not in predicates]
-    _check_products(paths, [*predicates, *extra])
+    dataset = _check_query(paths, predicates, extra, dataset)
     params: dict[str, Any] = {"query": list(predicates)}
     if extra:
         params["irrelevant"] = extra

@@ -25,7 +25,13 @@ dataset(sinapov14; thomason16).
 #external param(irrelevant, P) : predicate(P).
 some_dataset :- param(dataset, _).
 use(D) :- param(dataset, D).
-use(thomason16) :- not some_dataset.      % the default behaviour set
+% Without the parameter: the data set a generated learned*.lp file was learned
+% from (`learned_dataset(D).`, written by `kbsdm objects learn`), else thomason16.
+#defined learned_dataset/1.
+#defined not_learned/2.   % (predicates of the data `learn` skipped, with the reason)
+some_learned_dataset :- learned_dataset(_).
+use(D) :- learned_dataset(D), not some_dataset.
+use(thomason16) :- not some_dataset, not some_learned_dataset.   % the default behaviour set
 
 % ---- state ---------------------------------------------------------------
 factor(status).
@@ -90,6 +96,7 @@ terminates(report(X)) :- full(q, X).
 % independently: Pr(o | s') = prod_P rate(B, P, o_P, s'_P).
 observation(o(S, X)) :- status(S), full(h, X).
 observation(o(S, na)) :- status(S).
+observation(o(S, X)) :- status(S), full(q, X), action(ask).   % (answers: see ask below)
 observation(done).
 
 #defined confusion/6.   % (facts of a generated learned*.lp file, when there is one)
@@ -114,10 +121,13 @@ observes(B, o(S, na)) :- behaviour(B), informative(B, S), holds(status, S), not 
 pr_obs(B, o(S, X), (N, D)) :- behaviour(B), informative(B, S), holds(status, S),
     qfirst(h, P), pv(B, P, X, T, N, D), full(h, T), not mismatch(h, T).
 
-% Asking a person (Thomason16): the whole (hidden) vector is right with ask_accuracy,
-% otherwise uniform over the other vectors (indifference).
-observes(ask, o(S, X)) :- action(ask), holds(status, S), full(h, X).
-pr_obs(ask, o(S, X), P) :- action(ask), use(D), ask_accuracy(D, P), holds(status, S), full(h, X), not mismatch(h, X).
+% Asking a person (Thomason16): the person is asked about the QUERIED predicates
+% only (a vector over q), right with ask_accuracy, otherwise uniform over the
+% other vectors (indifference); irrelevant predicates are never asked about, so
+% the question is the same at every super-MOMDP level.  Without irrelevant
+% predicates q and h are the same vectors.
+observes(ask, o(S, X)) :- action(ask), holds(status, S), full(q, X).
+pr_obs(ask, o(S, X), P) :- action(ask), use(D), ask_accuracy(D, P), holds(status, S), full(q, X), not mismatch(q, X).
 observes(A, done) :- action(A), holds(term).
 
 % ---- rewards ---------------------------------------------------------------
