@@ -20,7 +20,11 @@ the query's MOMDP and prints its size, bounds and first action.
 experiment of :mod:`domains.objects.experiment` for the given number of
 properties (default: 2 and 3 for Sinapov14, 1, 2 and 3 for Thomason16);
 ``--irrelevant N`` runs the super-MOMDP experiment instead (the MOMDP with
-0..N irrelevant predicates).
+0..N irrelevant predicates).  Its ``--max-denominator N`` rounds the rates as
+``learn``'s does (default: the learned counts as they are; with
+``--perception shipped`` 100, as ``kbsdm demo``: the data's own totals
+overflow for three properties).  ``learn`` writes ``learned_dataset(D).``,
+which ``query`` takes as its default data set (and refuses another).
 """
 
 from __future__ import annotations
@@ -136,6 +140,15 @@ def add_arguments(exp: argparse.ArgumentParser) -> None:
     exp.add_argument("--folds", type=int_at_least(2), default=4,
                      help="object folds, at least 2 (default 4)")
     exp.add_argument(
+        "--max-denominator",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help="round every rate to the closest fraction with denominator <= N (clingo's "
+        "integers are 32-bit; a query multiplies one rate per predicate); default: the "
+        "learned counts as they are, and 100 for --perception shipped (as `kbsdm demo`)",
+    )
+    exp.add_argument(
         "--gap",
         type=positive_float,
         default=None,
@@ -175,12 +188,22 @@ def _learn(args: argparse.Namespace) -> int:
             f"{MIN_TRAIN} negative objects; nothing can be learned"
         )
     p = learn_perception(d.contexts, d.labels, predicates, seed=args.seed)
+    why = {}
+    for q in skipped:
+        pos = sum(bool(d.labels[o][q]) for o in d.labels)
+        why[q] = (
+            f"was skipped by `kbsdm objects learn`: {pos} positive and {len(d.labels) - pos} "
+            f"negative objects in {args.dataset}, fewer than the {MIN_TRAIN} of each "
+            "that learning needs"
+        )
     path = write_learned(
         folder,
         p.confusion,
         costs=d.costs,
         provenance={"dataset": args.dataset, "seed": args.seed, "data": args.data},
         max_denominator=args.max_denominator,
+        dataset=args.dataset,
+        skipped=why,
     )
     print(
         f"{path}: {len(p.confusion)} behaviour-predicate confusion matrices "
@@ -226,10 +249,8 @@ def _usage(args: argparse.Namespace, message: str) -> None:
 @runs_workers
 def run_experiment(args: argparse.Namespace) -> int:
     """The held-out experiment (or the super-MOMDP one): a table or JSON lines."""
-    from tqdm import tqdm
-
     from domains.objects import experiment as ex
-    from engine.commands._json import write_lines
+    from planners.objects import Overflow
 
     if args.properties is not None:
         ks = [args.properties]
@@ -253,7 +274,71 @@ def run_experiment(args: argparse.Namespace) -> int:
         perception=args.perception,
         jobs=args.jobs,
     )
+    cap = getattr(args, "max_denominator", None)
+    if cap is not None and args.irrelevant is not None:
+        _usage(args, f"--max-denominator {cap}: the super-MOMDP (--irrelevant) rounds every "
+               f"rate to denominators <= {ex.SUPER_DENOMINATOR} at every level; leave it out")
     records: list[dict[str, Any]] = []
+    try:
+        _run_conditions(args, ex, ks, total, common, cap, records)
+    except EngineError as err:
+        if records:  # the finished conditions are not lost
+            _emit(args, records)
+            print(f"kbsdm experiment objects: printed the {len(records)} records of the "
+                  "conditions that finished before this error", file=sys.stderr)
+        safe = getattr(err, "safe", 0)
+        if isinstance(err, Overflow) and safe >= 2:
+            raise EngineError(
+                err.message,
+                hint=f"rerun with --max-denominator {safe} (every rate rounded to the closest "
+                f"fraction with denominator <= {safe}: {err.k} predicates fit clingo's 32-bit "
+                "integers), or query fewer properties",
+            ) from err
+        raise
+    _emit(args, records)
+    if args.plot:
+        from domains.objects.plots import agents_figure, super_figure
+
+        folder = Path(args.plot)
+        if args.irrelevant is None:
+            path = agents_figure(
+                folder / f"objects_{args.dataset}.png",
+                records,
+                title=f"{args.dataset}: {args.trials} trials per condition, "
+                f"seed {args.seed}",
+            )
+        else:
+            path = super_figure(
+                folder / f"objects_{args.dataset}_super.png",
+                records,
+                title=f"{args.dataset}: {ks[0]} queried + n irrelevant predicates, "
+                f"{args.trials} trials",
+            )
+        print(f"wrote {path}", file=sys.stderr)
+    return 0
+
+
+def _emit(args: argparse.Namespace, records: list[dict[str, Any]]) -> None:
+    from engine.commands._json import write_lines
+
+    if args.json:
+        write_lines(records, sys.stdout)
+    else:
+        _print_table(args, records)
+
+
+def _run_conditions(
+    args: argparse.Namespace,
+    ex: Any,
+    ks: list[int],
+    total: int,
+    common: dict[str, Any],
+    cap: int | None,
+    records: list[dict[str, Any]],
+) -> None:
+    """Every condition's records appended to ``records`` as it finishes."""
+    from tqdm import tqdm
+
     with (
         tqdm(total=total, file=sys.stderr, desc="trials", disable=None) as bar,
         ex.open_world(
@@ -262,6 +347,7 @@ def run_experiment(args: argparse.Namespace) -> int:
             seed=args.seed,
             n_folds=args.folds,
             perception=args.perception,
+            max_denominator=cap,
         ) as world,
     ):
         for k in ks:
@@ -290,31 +376,7 @@ def run_experiment(args: argparse.Namespace) -> int:
                     progress=step,
                     **common,
                 )
-    # (the records first: a plot that fails must not lose them)
-    if args.json:
-        write_lines(records, sys.stdout)
-    else:
-        _print_table(args, records)
-    if args.plot:
-        from domains.objects.plots import agents_figure, super_figure
-
-        folder = Path(args.plot)
-        if args.irrelevant is None:
-            path = agents_figure(
-                folder / f"objects_{args.dataset}.png",
-                records,
-                title=f"{args.dataset}: {args.trials} trials per condition, "
-                f"seed {args.seed}",
-            )
-        else:
-            path = super_figure(
-                folder / f"objects_{args.dataset}_super.png",
-                records,
-                title=f"{args.dataset}: {ks[0]} queried + n irrelevant predicates, "
-                f"{args.trials} trials",
-            )
-        print(f"wrote {path}", file=sys.stderr)
-    return 0
+    # (the caller prints the records before the plot: a plot that fails must not lose them)
 
 
 def _print_table(args: argparse.Namespace, records: list[dict]) -> None:

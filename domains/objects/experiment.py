@@ -80,6 +80,7 @@ from planners.objects import (
 __all__ = [
     "AGENT_NAMES",
     "DATASETS",
+    "SHIPPED_DENOMINATOR",
     "learnable_predicates",
     "demo_records",
     "open_world",
@@ -102,6 +103,11 @@ MIN_TRAIN = 2
 #: SARSOP's default target gap as a share of the report reward (a solver
 #: setting, not domain knowledge).
 GAP_SHARE = 0.01
+#: Denominator cap of the data's own (``perception="shipped"``) rates: their
+#: cross-validation totals run to thousands of trials (Sinapov14's drop: 4628899488
+#: for brown, medium, rice), past clingo's 32-bit integers for three predicates;
+#: 100^3 < 2^31 (the demo's cap since its first version).
+SHIPPED_DENOMINATOR = 100
 #: Denominator cap of the rates for the super-MOMDP (clingo's integers are
 #: 32-bit and a reading multiplies one rate per hidden predicate: 20^7 < 2^31).
 SUPER_DENOMINATOR = 20
@@ -261,6 +267,7 @@ class _World:
                 "held_out": " ".join(fold.held) or "none",
             },
             max_denominator=self.max_denominator,
+            dataset=self.d.name,
         )
 
 
@@ -326,8 +333,11 @@ def world_from(
     """The world of a loaded (or synthetic) data set: objects shuffled into folds.
 
     ``tmp`` holds the generated knowledge folders; ``data`` is needed for
-    ``perception="shipped"`` only.
+    ``perception="shipped"`` only; its rates are capped at
+    :data:`SHIPPED_DENOMINATOR` unless ``max_denominator`` says otherwise.
     """
+    if perception == "shipped" and max_denominator is None:
+        max_denominator = SHIPPED_DENOMINATOR
     w = _World(
         d,
         data or tmp,
@@ -441,7 +451,8 @@ def run_objects(
         A subset of :data:`AGENT_NAMES`.
     max_denominator
         Cap of the learned rates' denominators (see
-        :func:`planners.objects.rescale`); None keeps the counts.
+        :func:`planners.objects.rescale`); None keeps the learned counts, and
+        caps the shipped ones at :data:`SHIPPED_DENOMINATOR`.
     jobs
         Worker processes for the solves (``"auto"``: one per core; see
         :mod:`planners.solvers.parallel`).  The numbers do not depend on it;
@@ -647,7 +658,7 @@ def demo_records(
             properties=2,
             seed=seed,
             perception="shipped",
-            max_denominator=100,
+            max_denominator=SHIPPED_DENOMINATOR,
             timeout=timeout,
         )
     return _synthetic_demo(trials=trials, seed=seed, timeout=timeout)

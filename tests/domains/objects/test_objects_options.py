@@ -97,7 +97,9 @@ def test_too_many_irrelevant_predicates_are_refused_before_the_work(properties, 
     err = _usage_error(["experiment", "objects", "--trials", "2", "--irrelevant", "40", *extra], capsys)
     assert (f"--irrelevant 40: {queried} queried + 40 irrelevant predicates make "
             f"models of {queried + 40} predicates, more than the 7 whose rates") in err
-    assert f"give --irrelevant {most} or fewer" in err and "max-denominator" not in err
+    # (the error line: the usage lines above it list the experiment's own --max-denominator)
+    line = next(t for t in err.splitlines() if "error:" in t)
+    assert f"give --irrelevant {most} or fewer" in line and "max-denominator" not in line
     err = _usage_error(["experiment", "objects", "--irrelevant", str(most + 1), *extra], capsys)
     assert f"give --irrelevant {most} or fewer" in err
     with pytest.raises(AssertionError, match="the experiment ran"):  # the limit itself is accepted
