@@ -144,6 +144,26 @@ def plots(records: list[dict[str, Any]], args: argparse.Namespace, out: Path) ->
     return paths
 
 
+def _check_window(args: argparse.Namespace) -> None:
+    """A ``--partial`` whose prefix is shorter than the classifier's window is a usage error.
+
+    The classifier reads the last ``IntentionConfig.window`` (30) of the
+    ``IntentionConfig.length`` (304) samples' prefix; a shorter prefix was
+    padded in front with copies of its first position, silently.
+    """
+    from domains.commands.learn_intention import smallest_partial
+    from domains.intention.lcorpp import IntentionConfig
+    from domains.intention.resample import prefix_length
+
+    window, length = IntentionConfig.window, IntentionConfig.length
+    for f in args.partial:
+        kept = prefix_length(length, f)
+        if kept < window:
+            _usage(args, f"--partial {f:g} keeps {kept} of the {length} samples of each track, fewer "
+                   f"than the classifier's window of the last {window}; give --partial "
+                   f"{smallest_partial(window, length)} or more")
+
+
 def run_experiment(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
@@ -156,6 +176,7 @@ def run_experiment(args: argparse.Namespace) -> int:
                "give --augment too, or leave --retrain-every out")
     args.knowledge = _distinct(args, "--knowledge", list(args.knowledge))
     args.partial = _distinct(args, "--partial", list(args.partial))
+    _check_window(args)
     if args.synthetic is not None and args.synthetic < 2 * args.folds:
         _usage(args, f"--synthetic needs at least {2 * args.folds} walkers for {args.folds} folds")
     if args.synthetic is None:  # the real data: their label counts bound --folds (read in a moment)

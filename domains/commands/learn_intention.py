@@ -20,7 +20,8 @@ or the folder holding ``interposx.csv``/``interposy.csv``; default
 ``../shared/data`` beside the repository), or ``--synthetic N`` generated
 walkers (resampled to ``--length`` samples).  The classifier sees the last
 ``--window`` samples of each trajectory (30, as the original at run time;
-0 = all), or of its first ``--partial`` fraction (partial trajectories).
+0 = all), or of its first ``--partial`` fraction (partial trajectories;
+``ceil(partial * length)`` samples, which must hold the window).
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ from engine.commands._options import (
     seed,
 )
 
-__all__ = ["folds_usage", "register", "run"]
+__all__ = ["folds_usage", "register", "run", "smallest_partial"]
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -127,6 +128,17 @@ def folds_usage(counts: dict[int, int], folds: int) -> str | None:
     return f"{problem}; {remedy}"
 
 
+def smallest_partial(window: int, length: int) -> str:
+    """The smallest ``--partial`` of three decimals whose prefix of ``length`` samples holds ``window``.
+
+    :func:`domains.intention.resample.prefix_length` keeps ``ceil(F * length)``
+    samples, at least ``window`` exactly when ``F * length > window - 1``:
+    ``d / 1000`` with ``d = floor((window - 1) * 1000 / length) + 1``.
+    """
+    d = (window - 1) * 1000 // length + 1
+    return f"{d / 1000:g}"
+
+
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -137,7 +149,7 @@ def run(args: argparse.Namespace) -> int:
         write_learned,
         written_counts,
     )
-    from domains.intention.resample import classifier_inputs
+    from domains.intention.resample import classifier_inputs, prefix_length
     from domains.intention.synthetic import synthetic_dataset
     from planners.intention_learning import INTENTIONS, OUTPUTS, LSTMSettings, cross_validate
 
@@ -150,6 +162,11 @@ def run(args: argparse.Namespace) -> int:
                f"(--length {args.length}); give at most {args.length}, or 0 for all of them")
     if not 0.0 < args.partial <= 1.0:
         _usage(args, f"--partial lies in (0, 1]; got {args.partial}")
+    kept = prefix_length(args.length, args.partial)
+    if args.window > kept:  # last_window would pad with copies of the first position
+        _usage(args, f"--window {args.window} is longer than the {kept} samples --partial "
+               f"{args.partial:g} keeps of --length {args.length}; give --window {kept} or less, "
+               f"or a larger --partial ({smallest_partial(args.window, args.length)} or more)")
     if args.synthetic is not None and args.synthetic < 2 * args.folds:
         _usage(args, f"--synthetic needs at least {2 * args.folds} walkers for {args.folds} folds")
     try:

@@ -92,3 +92,28 @@ def test_too_few_synthetic_walkers_is_a_usage_error(
     # QA: exit 1 (an EngineError), not the usage error of every other bad option
     err = _usage_error(["--synthetic", "3", "--folds", "2", "--trials", "2"], capsys)
     assert "--synthetic needs at least 4 walkers for 2 folds" in err
+
+
+@pytest.mark.parametrize("augment", [[], ["--augment"]], ids=["cv", "augment"])
+def test_a_partial_prefix_shorter_than_the_window_is_a_usage_error(
+    capsys: pytest.CaptureFixture[str], no_work: None, augment: list[str]
+) -> None:
+    # QA: --partial 0.05 keeps ceil(0.05 * 304) = ceil(15.2) = 16 samples; the window of 30
+    # was filled with 14 copies of the first position, silently.
+    err = _usage_error(["--synthetic", "12", "--folds", "2", "--trials", "2",
+                        "--partial", "1", "0.05", *augment], capsys)
+    # smallest three-decimal partial: 0.096 * 304 = 29.184 -> 30 samples (0.095: 28.88 -> 29)
+    assert ("--partial 0.05 keeps 16 of the 304 samples of each track, fewer than the "
+            "classifier's window of the last 30; give --partial 0.096 or more") in err
+    assert "--partial 0.095 keeps 29 of the 304" in _usage_error(
+        ["--synthetic", "12", "--folds", "2", "--trials", "2", "--partial", "0.095"], capsys)
+
+
+@pytest.mark.parametrize("partial", ["0.096", "0.25", "1"])
+def test_a_partial_prefix_that_holds_the_window_is_accepted(
+    capsys: pytest.CaptureFixture[str], no_work: None, partial: str
+) -> None:
+    # 0.096 -> 30 samples (29.184 rounded up), the documented 0.25 -> 76, 1 -> 304: all >= 30.
+    with pytest.raises(AssertionError, match="the experiment ran"):
+        main(["experiment", "intention", "--synthetic", "12", "--folds", "2", "--trials", "2",
+              "--partial", partial])

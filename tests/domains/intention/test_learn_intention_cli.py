@@ -202,3 +202,25 @@ def test_nan_infinite_and_out_of_range_settings_are_usage_errors(
     assert info.value.code == 2
     err = capsys.readouterr().err
     assert f"error: argument {option}: " in err and "Traceback" not in err
+
+
+def test_a_window_longer_than_the_partial_prefix_is_a_usage_error(
+    capsys: pytest.CaptureFixture[str]
+) -> None:
+    # QA: --partial 0.05 of 304 samples keeps 16 (15.2 rounded up); --window 30 was padded
+    # with 14 copies of the first position while the output said "last 30 samples".
+    with pytest.raises(SystemExit) as info:
+        main(["learn-intention", "--partial", "0.05", "--epochs", "1"])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    # smallest three-decimal partial holding 30: 0.096 * 304 = 29.184 -> 30
+    assert ("--window 30 is longer than the 16 samples --partial 0.05 keeps of --length 304; "
+            "give --window 16 or less, or a larger --partial (0.096 or more)") in err
+    # QUICK: --length 12, and 0.25 keeps 12 / 4 = 3 samples: --window 4 is refused, 3 runs
+    with pytest.raises(SystemExit) as info:
+        main(["learn-intention", *QUICK, "--partial", "0.25", "--window", "4"])
+    assert info.value.code == 2
+    assert "--window 4 is longer than the 3 samples --partial 0.25 keeps of --length 12" in (
+        capsys.readouterr().err)
+    assert main(["learn-intention", *QUICK, "--partial", "0.25", "--window", "3", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["window"] == 3
