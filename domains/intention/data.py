@@ -200,9 +200,13 @@ def _read_records(path: Path, shown: str) -> list[_Record]:
             )
         ident = _parse_id(fields[0], number, span)
         last = len(fields) - 1
-        try:  # fast path: the whole record at once
-            values = np.array(fields[1:last], dtype=np.float64)
-        except ValueError:
+        values = None
+        if "_" not in line_text and line_text.isascii():  # numpy reads `1_000` as float() does
+            try:  # fast path: the whole record at once
+                values = np.array(fields[1:last], dtype=np.float64)
+            except ValueError:
+                pass
+        if values is None:  # field by field, to name the first bad one
             values = np.array(
                 [_parse_position(fields[j], number, j, span(j)) for j in range(1, last)]
             )
@@ -218,6 +222,14 @@ def _read_records(path: Path, shown: str) -> list[_Record]:
 
 
 def _number(text: str) -> float | None:
+    """The number a CSV field holds, or None.
+
+    Python's ``float`` also reads digit grouping (``1_000`` is 1000) and
+    non-ASCII digits (``١٢`` is 12), which no CSV writer produces: a field
+    with ``_`` or a non-ASCII character is not a number here.
+    """
+    if "_" in text or not text.isascii():
+        return None
     try:
         return float(text)
     except ValueError:

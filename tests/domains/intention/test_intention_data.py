@@ -92,6 +92,24 @@ def test_non_number_names_file_record_and_field(tmp_path: Path) -> None:
     )
 
 
+@pytest.mark.parametrize("field", ["1_000", "1_0.5", "١٢"])
+def test_digit_grouping_and_non_ascii_digits_are_not_numbers(tmp_path: Path, field: str) -> None:
+    # Python's float() reads `1_000` as 1000.0 and `١٢` (Arabic-Indic digits) as 12.0: such a
+    # field loaded as a coordinate.  "12,4," puts field 3 at column 6 of line 2.
+    text = _error(tmp_path, ["11,1,2,3,1", f"12,4,{field},6,0"], GOOD_Y)
+    assert text.splitlines()[0] == (
+        f"{tmp_path / 'interposx.csv'}:2:6: error: record 2, field 3 (position 2): "
+        f"`{field}` is not a number"
+    )
+
+
+@pytest.mark.parametrize("row, what", [("1_1,1,2,3,1", "field 1 (id): `1_1` is not an integer"),
+                                       ("11,1,2,3,1_0", "field 5 (label): `1_0` is not a label")])
+def test_digit_grouping_in_an_id_or_label_is_refused(tmp_path: Path, row: str, what: str) -> None:
+    text = _error(tmp_path, [row, "12,4,5,6,0"], GOOD_Y)
+    assert f"interposx.csv:1:" in text and f"error: record 1, {what}" in text
+
+
 def test_nan_position_is_rejected(tmp_path: Path) -> None:
     text = _error(tmp_path, GOOD_X, ["11,7,nan,9,1", "12,1,1,1,0"])
     assert re.match(rf"{re.escape(str(tmp_path / 'interposy.csv'))}:1:6: error: record 1, "
