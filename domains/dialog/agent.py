@@ -113,8 +113,8 @@ class _Left(Exception):
 
 def _ask_name(listen: Listen, say: Say, sort: str, lexicon: Lexicon,
               manager: DualTrackManager, tries: int = NAME_TRIES) -> str | None:
-    """Ask for the name of the unknown ``sort``: the name (new names confirmed
-    first), or None after ``tries`` answers without a usable one; raises
+    """Ask for the name of the unknown ``sort``: the name (new names, and a
+    known name said among other words, confirmed first), or None after ``tries`` answers without a usable one; raises
     :class:`_Left` when the person leaves.
 
     Each answer that gives no usable name is answered with the reason (the
@@ -128,12 +128,23 @@ def _ask_name(listen: Listen, say: Say, sort: str, lexicon: Lexicon,
         if text is None:
             raise _Left
         prompt = again
-        name = lexicon.name(text, sort)
+        name, sure = lexicon.name_answer(text, sort)
         if name is None:
             say(f"Sorry, {lexicon.not_a_name(text, sort)}.")
             continue
         if name in manager.values(sort):
-            return name  # known already: nothing to write, nothing to confirm
+            if sure:
+                return name  # known already: nothing to write, nothing to confirm
+            # a known name among other words ("bob smith"): the one meant?
+            known = _confirmed(listen, f"So the {sort} is {name}, whom I know? (yes/no)"
+                               if sort == "recipient" else
+                               f"So the {sort} is {name}, which I know? (yes/no)", lexicon)
+            if known is None:
+                raise _Left
+            if known:
+                return name
+            say(f"Sorry, I misheard the {sort}'s name.")
+            continue
         try:
             validate_name(name)
         except EngineError as exc:

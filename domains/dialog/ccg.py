@@ -180,10 +180,11 @@ class CcgParser:
         return sorted(readings)
 
     def words(self, utterance: str) -> list[str]:
-        """Lower-case tokens without fillers."""
-        from domains.dialog.language import tokens
+        """Lower-case tokens without fillers (a run of tokens that spells a
+        known ``a_b`` word, "nate smith", is that word)."""
+        from domains.dialog.language import join_known, tokens
 
-        return [w for w in tokens(utterance) if w not in self.fillers]
+        return [w for w in join_known(tokens(utterance), self.known) if w not in self.fillers]
 
     def parse(self, utterance: str) -> Frame:
         """The meaning of ``utterance`` (see the module docstring)."""

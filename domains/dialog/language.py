@@ -52,10 +52,34 @@ NEGATIONS = frozenset({
 #: Words of an uncertain answer ("I don't know", "no idea", "not sure").
 UNSURE = frozenset({"know", "idea", "dunno", "unsure", "maybe", "perhaps",
                     "remember", "forgot", "guess", "clue"})
+#: Longest name learned from several words ("Nate Smith" -> ``nate_smith``).
+MAX_NAME_WORDS = 3
+
 #: Words that only strengthen a negation ("absolutely not", "not at all").
 _INTENSIFIERS = frozenset({"absolutely", "really", "definitely", "certainly",
                            "at", "all", "of", "course", "way", "t", "do", "does",
                            "did", "think", "so", "quite", "exactly"})
+#: Words never proposed as a name ("I do not know" is no name ``know``).
+_NOT_NAMES = NEGATIONS | UNSURE | _INTENSIFIERS | {"sure", "or", "but", "if"}
+
+
+def join_known(words: Sequence[str], known: "set[str] | frozenset[str] | dict") -> list[str]:
+    """``words`` with each run of up to :data:`MAX_NAME_WORDS` words whose
+    ``_``-join is a known word merged into it (a name learned from "Nate
+    Smith" is ``nate_smith``; "bring coffee to nate smith" then names it)."""
+    out: list[str] = []
+    i = 0
+    while i < len(words):
+        for n in range(min(MAX_NAME_WORDS, len(words) - i), 1, -1):
+            joined = "_".join(words[i : i + n])
+            if joined in known:
+                out.append(joined)
+                i += n
+                break
+        else:
+            out.append(words[i])
+            i += 1
+    return out
 
 
 def tokens(utterance: str) -> list[str]:
@@ -142,10 +166,10 @@ class Lexicon:
 
         ``values`` maps each factor to the values the dialog track has now.
         """
-        unknown = tuple(self.unknown(tokens(utterance)))
+        unknown = tuple(self.unknown(self.words(utterance)))
         slots = self.parser.parse(utterance).slots
         kind, args = _split(action)
-        words = [w for w in tokens(utterance) if w not in self.fillers]
+        words = [w for w in self.words(utterance) if w not in self.fillers]
         negated = any(w in NEGATIONS for w in words)
         unsure = any(w in UNSURE for w in words) or (negated and "sure" in words)
         if kind == "ask":
@@ -186,7 +210,7 @@ class Lexicon:
         self, utterance: str, values: dict[str, Sequence[str]], rng: np.random.Generator
     ) -> tuple[dict[str, str], Reading]:
         """Read a whole request: one heard value per factor (random where not said)."""
-        words = tokens(utterance)
+        words = self.words(utterance)
         slots = self.parser.parse(utterance).slots
         heard: dict[str, str] = {}
         drawn: list[str] = []
@@ -197,18 +221,49 @@ class Lexicon:
         observations = tuple((f"ask({f})", f"heard({f},{v})") for f, v in heard.items())
         return heard, Reading(observations, tuple(drawn), tuple(self.unknown(words)))
 
-    def name(self, utterance: str, sort: str) -> str | None:
-        """The name the utterance gives for an entity of ``sort``.
+    def words(self, utterance: str) -> list[str]:
+        """The utterance's tokens, runs that spell a known ``a_b`` word joined."""
+        return join_known(tokens(utterance), self.meanings)
 
-        A known entity of ``sort`` wins; otherwise the last unknown word; None
-        when there is neither.
+    def name(self, utterance: str, sort: str) -> str | None:
+        """The name the utterance gives for an entity of ``sort`` (see :meth:`name_answer`)."""
+        return self.name_answer(utterance, sort)[0]
+
+    def name_answer(self, utterance: str, sort: str) -> tuple[str | None, bool]:
+        """``(name, sure)``: the name the utterance gives for an entity of ``sort``.
+
+        Words after a negation are not the name ("nate, not bob"), nor are
+        negations and the words of a "don't know" answer.  The name is the
+        known entity of ``sort`` named (the last), else the last run of
+        unknown words, joined with ``_`` ("Nate Smith" -> ``nate_smith``, at
+        most :data:`MAX_NAME_WORDS` words).  ``sure`` is False when the known
+        entity comes with unknown words or another known entity ("bob smith",
+        "bob or alice"): the caller confirms it before using it.  ``(None,
+        True)`` when there is no name.
         """
-        words = tokens(utterance)
-        known = self.mentions(words, sort)
+        words = self.words(utterance)
+        kept = _unnegated(words, self.fillers)
+        known = self.mentions([w for w in kept if w], sort)
+        runs = self._name_runs(kept)
         if known:
-            return known[-1]
-        unknown = self.unknown(words)
-        return unknown[-1] if unknown else None
+            return known[-1], not runs and len(known) == 1
+        if runs and len(runs[-1]) <= MAX_NAME_WORDS:
+            return "_".join(runs[-1]), True
+        return None, True
+
+    def _name_runs(self, kept: Sequence[str | None]) -> list[list[str]]:
+        """Runs of consecutive candidate-name words (None and known words,
+        fillers and no-name words end a run)."""
+        runs: list[list[str]] = []
+        run: list[str] = []
+        for w in [*kept, None]:
+            if w is not None and w not in self.meanings and w not in self.fillers \
+                    and w not in _NOT_NAMES:
+                run.append(w)
+            elif run:
+                runs.append(run)
+                run = []
+        return runs
 
     def not_a_name(self, utterance: str, sort: str) -> str:
         """Why :meth:`name` finds no name of ``sort`` in the utterance (it gave None).
@@ -218,11 +273,26 @@ class Lexicon:
         the robot reads as the answer yes``) or a filler the robot reads past;
         or no word was heard at all.
         """
-        words = list(dict.fromkeys(tokens(utterance)))
+        all_words = self.words(utterance)
+        words = list(dict.fromkeys(all_words))
         if not words:
             return "I heard no name (one word, starting with a letter)"
+        if any(w in UNSURE for w in all_words) or (
+                "sure" in all_words and any(w in NEGATIONS for w in all_words)):
+            return "you said you do not know it"
+        kept = _unnegated(all_words, self.fillers)
+        negated = [w for w, k in zip(all_words, kept, strict=True)
+                   if k is None and w not in NEGATIONS]
+        runs = self._name_runs(kept)
+        if runs and len(runs[-1]) > MAX_NAME_WORDS and not self.mentions(
+                [w for w in kept if w], sort):
+            return (f"{' '.join(runs[-1])} is more than {MAX_NAME_WORDS} words: "
+                    "please say the name alone")
         reasons = []
         for w in words:
+            if w in negated and w not in self.fillers and w not in _NOT_NAMES:
+                reasons.append(f"{w} is not the name: you said not {w}")
+                continue
             meanings = sorted(self.meanings.get(w, ()))
             if any(s == "polar" for s, _ in meanings):
                 (answer, *_) = [e for s, e in meanings if s == "polar"]
@@ -237,6 +307,10 @@ class Lexicon:
                 reasons.append(f"{w} is {verb}{' and '.join(parts)}")
             elif w in self.fillers:
                 reasons.append(f"{w} is not a name: a filler word the robot reads past")
+            elif w in NEGATIONS:
+                reasons.append(f"{w} is not a name: a negation")
+            elif w in _NOT_NAMES:
+                reasons.append(f"{w} is not a name: a word of answers like \"I don't know\"")
         if not reasons:  # (name() would have found one: not reached)
             return f"I did not hear the {sort}'s name"
         return "; ".join(reasons)
@@ -251,6 +325,23 @@ class Lexicon:
         if slots.get(factor) in values:
             return slots[factor], ()
         return str(values[int(rng.integers(len(values)))]), (factor,)
+
+
+def _unnegated(words: Sequence[str], fillers: frozenset[str]) -> list[str | None]:
+    """``words`` with negations and each word a negation applies to (the next
+    one that is not a filler: "not bob", "not for bob") replaced by None."""
+    out: list[str | None] = []
+    pending = False
+    for w in words:
+        if w in NEGATIONS:
+            out.append(None)
+            pending = True
+        elif pending and w in fillers:
+            out.append(w)
+        else:
+            out.append(None if pending else w)
+            pending = False
+    return out
 
 
 def _article(noun: str) -> str:

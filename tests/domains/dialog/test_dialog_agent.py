@@ -246,11 +246,13 @@ def test_a_new_name_is_confirmed_before_it_is_written_and_accents_fold(kb: Path)
     # (before: "I don't know" was learned as `know`, "José" as `jos`, and the
     # reserved `unknown` was asked for again without a reason)
     scripted_policy.count = 0
-    person = Scripted(["I don't know", "unknown", "José"], ["no", "yes"])
+    # (and then "I don't know" was proposed as `know`: now it is no name)
+    person = Scripted(["I don't know", "unknown", "José"], ["yes"])
     said: list[str] = []
     manager = DualTrackManager(kb, policy=scripted_policy)
     run_dialog(manager, person, said.append, np.random.default_rng(0))
-    assert "So the recipient's name is know? (yes/no)" in person.heard  # then "no"
+    assert "Sorry, you said you do not know it." in said
+    assert not any("is know?" in p for p in person.heard)
     assert any(s.startswith("Sorry, I cannot use unknown as a name: `unknown` is reserved")
                for s in said)
     assert "So the recipient's name is jose? (yes/no)" in person.heard  # then "yes"
