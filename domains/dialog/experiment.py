@@ -240,9 +240,15 @@ def _reset(kb: Path) -> None:
 def _outcome(t: Trial) -> tuple[int, int, int, int]:
     """(TP, FP, FN, TN) of one trial's augmentation decision.
 
-    An augmentation of the sort the goal lacks is a true positive; any other
-    augmentation is a false positive (and, when the goal lacked a sort, the
-    missed sort is also a false negative).
+    One decision per trial, as in the original code's precision/recall/F1 of
+    "augment" (../shared/original-parameters.md, metrics): a trial that
+    augments the sort the goal lacks is a true positive, also when it augments
+    the other sort as well (that extra augmentation is not counted); a trial
+    that augments only sorts the goal does not lack is a false positive (and,
+    when the goal lacked a sort, also a false negative); a trial without
+    augmentation is a false negative or a true negative.  (Until QA 16 this
+    docstring said any other augmentation was a false positive, which the
+    code never counted; the documented numbers are the code's.)
     """
     hit = t.needed is not None and t.needed in t.augmented
     return (
