@@ -16,12 +16,14 @@ perception knowledge is the data's own confusion counts
 (``confusion_matrices_train12.csv``, each row's rate rounded to the closest
 fraction with denominator <= ``--max-denominator``, 100 -- 20 for the
 super-MOMDP rows -- so that the product of the rates fits clingo's 32-bit
-integers) when ``--data`` holds the MPI folder, otherwise hand-set counts
-(8/10 right for every behaviour and predicate), written into a temporary KB
-folder.  Reported: states, build seconds (grounding and tensors), solve
-seconds, whether the gap was reached, CPU seconds of the whole query, the
-QMDP policy's time on the same model (baseline, same run), and the bounds at
-the initial belief.
+integers) and the data's behaviour costs (``derived_models/action_costs.txt``,
+as the experiment writes them) when ``--data`` holds the MPI folder,
+otherwise hand-set counts (8/10 right for every behaviour and predicate) with
+the KB's default costs, written into a temporary KB folder.  Reported:
+states, build seconds (grounding and tensors), solve seconds, whether the gap
+was reached, CPU seconds of the query (build and SARSOP, not the QMDP
+baseline), the QMDP policy's time on the same model (baseline, same run), and
+the bounds at the initial belief.
 """
 
 from __future__ import annotations
@@ -84,6 +86,16 @@ def main(argv: list[str] | None = None) -> int:
 
             counts = load_confusion_counts(data, SINAPOV_BEHAVIOURS)
             source = str(data)
+            # the data's own behaviour costs, as the experiment writes them
+            # (without them poke/shake/tap were free and the rest Thomason16's)
+            from domains.objects.data import load_costs
+
+            costs = load_costs(
+                data.parent / "derived_models" / "action_costs.txt",
+                behaviours=tuple(SINAPOV_BEHAVIOURS.values()),
+                columns=2,
+            )
+            dataset = "sinapov14"
         else:
             behaviours = [
                 "look",
@@ -99,15 +111,20 @@ def main(argv: list[str] | None = None) -> int:
                 (b, p): Confusion(8, 2, 2, 8) for b in behaviours for p in PREDICATES
             }
             source = "hand-set 8/10"
+            costs, dataset = None, None  # the KB's default costs
         from domains.objects.experiment import SUPER_DENOMINATOR
 
         per_query = Path(tmp) / "query"
         per_query.mkdir()
-        write_learned(per_query, counts, max_denominator=args.max_denominator)
+        write_learned(
+            per_query, counts, costs=costs, max_denominator=args.max_denominator, dataset=dataset
+        )
         # the super-MOMDP multiplies up to 2 + n rates: denominators <= 20 (20^7 < 2^31)
         super_kb = Path(tmp) / "super"
         super_kb.mkdir()
-        write_learned(super_kb, counts, max_denominator=SUPER_DENOMINATOR)
+        write_learned(
+            super_kb, counts, costs=costs, max_denominator=SUPER_DENOMINATOR, dataset=dataset
+        )
         cases = [(PREDICATES[:k], [], per_query) for k in args.predicates]
         cases += [
             (PREDICATES[:2], PREDICATES[2 : 2 + n], super_kb) for n in args.irrelevant
@@ -131,6 +148,7 @@ def main(argv: list[str] | None = None) -> int:
             t1 = time.perf_counter()
             res = solve(model, "sarsop", timeout=args.timeout, gap=args.gap, seed=0)
             t2 = time.perf_counter()
+            cpu1 = time.process_time()  # the query's CPU time: build and SARSOP, not QMDP
             # baseline in the same run: the QMDP bound's policy (one value iteration)
             q0 = time.perf_counter()
             solve(model, "qmdp")
@@ -146,7 +164,7 @@ def main(argv: list[str] | None = None) -> int:
                     "solve_s": round(t2 - t1, 3),
                     "converged": bool(float(res.upper) - float(res.lower) <= args.gap),
                     "total_s": round(t2 - t0, 3),
-                    "cpu_s": round(time.process_time() - cpu0, 3),
+                    "cpu_s": round(cpu1 - cpu0, 3),
                     "qmdp_s": round(q1 - q0, 3),
                     "lower": round(float(res.lower), 3),
                     "upper": round(float(res.upper), 3),
@@ -154,6 +172,7 @@ def main(argv: list[str] | None = None) -> int:
             )
     meta = {
         "counts": source,
+        "costs": "the data's action_costs.txt" if costs is not None else "KB defaults",
         "timeout": args.timeout,
         "python": platform.python_version(),
         "machine": platform.machine(),
@@ -162,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps({"meta": meta, "rows": rows}))
         return 0
     print(
-        f"counts: {source}; SARSOP timeout {args.timeout} s, target gap {args.gap}; "
+        f"counts: {source}; costs: {meta['costs']}; SARSOP timeout {args.timeout} s, target gap {args.gap}; "
         "qmdp s: the QMDP policy of the same model (baseline)"
     )
     print(
