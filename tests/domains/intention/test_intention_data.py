@@ -107,7 +107,7 @@ def test_digit_grouping_and_non_ascii_digits_are_not_numbers(tmp_path: Path, fie
                                        ("11,1,2,3,1_0", "field 5 (label): `1_0` is not a label")])
 def test_digit_grouping_in_an_id_or_label_is_refused(tmp_path: Path, row: str, what: str) -> None:
     text = _error(tmp_path, [row, "12,4,5,6,0"], GOOD_Y)
-    assert f"interposx.csv:1:" in text and f"error: record 1, {what}" in text
+    assert "interposx.csv:1:" in text and f"error: record 1, {what}" in text
 
 
 def test_nan_position_is_rejected(tmp_path: Path) -> None:
