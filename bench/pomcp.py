@@ -151,11 +151,13 @@ def run(n: int, k: int, *, episodes: int, simulations: int, rollout: str, seed: 
                                     if belief == "particles" else None),
             "seed": seed, "chunk": chunk,
             "mean": mean, "half_width": half, "ci95": [mean - half, mean + half],
-            "std": float(np.std(returns, ddof=1)) if len(returns) > 1 else 0.0,
+            "std": float(np.std(returns, ddof=1)) if len(returns) > 1 else None,  # undefined for one
             "mean_length": float(np.mean(lengths)),
             "seconds": round(seconds, 1), "cpu_seconds": round(cpu, 1),
             "cpu_seconds_per_step": round(cpu / max(sum(lengths), 1), 4),
-            "returns": [round(x, 4) for x in returns],
+            # unrounded: --join recomputes the statistics from them (rounded
+            # returns gave a joined mean off the one-go run's in the 7th digit)
+            "returns": list(returns),
             "lengths": list(lengths),
         }
         if on_chunk is not None:
@@ -264,7 +266,7 @@ def join_rows(parts: list[dict[str, Any]]) -> dict[str, Any]:
     row.update({
         "episodes": len(returns), "episodes_planned": len(returns),
         "mean": mean, "half_width": half, "ci95": [mean - half, mean + half],
-        "std": float(np.std(returns, ddof=1)) if len(returns) > 1 else 0.0,
+        "std": float(np.std(returns, ddof=1)) if len(returns) > 1 else None,  # undefined for one
         "mean_length": float(np.mean(lengths)),
         "seconds": round(sum(part["seconds"] for part in parts), 1),
         "cpu_seconds": round(cpu, 1),
@@ -275,8 +277,35 @@ def join_rows(parts: list[dict[str, Any]]) -> dict[str, Any]:
     return row
 
 
+#: Row fields the commands reading reports (--paired, --adjust, --join) use.
+_ROW_FIELDS = ("size", "seed", "chunk", "episodes", "returns", "lengths", "mean", "ci95",
+               "simulations_per_step", "knowledge", "seconds", "cpu_seconds")
+
+
+def _load_report(path: Path, flag: str) -> dict[str, Any]:
+    """A report this script wrote with ``--json``, or one error line (SystemExit).
+
+    The report must be a JSON object with a ``results`` list of rows, each
+    an object holding the fields in ``_ROW_FIELDS``.
+    """
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise SystemExit(f"{flag}: {path}: not a JSON report ({exc})") from None
+    rows = data.get("results") if isinstance(data, dict) else None
+    if not isinstance(rows, list):
+        raise SystemExit(f"{flag}: {path}: not a bench/pomcp.py report (no 'results' list; "
+                         "write one with --json)")
+    for i, row in enumerate(rows):
+        missing = ([k for k in _ROW_FIELDS if k not in row] if isinstance(row, dict)
+                   else ["(not an object)"])
+        if missing:
+            raise SystemExit(f"{flag}: {path}: row {i} lacks {', '.join(missing)}")
+    return data
+
+
 def _join(paths: list[Path], out: Path) -> None:
-    reports = [json.loads(path.read_text()) for path in paths]
+    reports = [_load_report(path, "--join") for path in paths]
     n_rows = {len(r["results"]) for r in reports}
     if len(n_rows) != 1:
         raise SystemExit("--join: the reports hold different numbers of rows")
@@ -284,8 +313,10 @@ def _join(paths: list[Path], out: Path) -> None:
         rows = [join_rows([r["results"][i] for r in reports]) for i in range(n_rows.pop())]
     except ValueError as exc:
         raise SystemExit(f"--join: {exc}") from None
-    joined = {"command": " | ".join(r["command"] for r in reports),
-              "machine": reports[0]["machine"], "joined": [str(p) for p in paths],
+    except KeyError as exc:
+        raise SystemExit(f"--join: a row lacks the field {exc}") from None
+    joined = {"command": " | ".join(str(r.get("command", "?")) for r in reports),
+              "machine": reports[0].get("machine"), "joined": [str(p) for p in paths],
               "results": rows}
     out.write_text(json.dumps(joined, indent=1))
     for r in rows:
@@ -344,11 +375,11 @@ def good_rock_adjusted(row: dict[str, Any]) -> dict[str, Any]:
     n_, k = row["size"]
     expected = k * RockSample.standard(n_, k).p_good  # mean good rocks per world
     returns = np.asarray(row["returns"], dtype=np.float64)
-    good = np.asarray(world_good_rocks(n_, k, seed=row["seed"], chunk=row["chunk"],
-                                       episodes=len(returns)), dtype=np.float64)
     m = returns.size
     if m < 3:
         raise ValueError(f"the regression needs at least 3 episodes, the row has {m}")
+    good = np.asarray(world_good_rocks(n_, k, seed=row["seed"], chunk=row["chunk"],
+                                       episodes=len(returns)), dtype=np.float64)
     x = np.column_stack([np.ones(m), good - expected])
     coef, *_ = np.linalg.lstsq(x, returns, rcond=None)
     resid = returns - x @ coef
@@ -361,8 +392,11 @@ def good_rock_adjusted(row: dict[str, Any]) -> dict[str, Any]:
 
 def _print_adjusted(paths: list[Path]) -> None:
     for path in paths:
-        for r in json.loads(path.read_text())["results"]:
-            d = good_rock_adjusted(r)
+        for i, r in enumerate(_load_report(path, "--adjust")["results"]):
+            try:
+                d = good_rock_adjusted(r)
+            except ValueError as exc:
+                raise SystemExit(f"--adjust: {path}: row {i}: {exc}") from None
             print(f"RockSample({r['size'][0]},{r['size'][1]}) {r['simulations_per_step']} "
                   f"{r['knowledge']} {r.get('belief', 'particles')} seed {r['seed']}: "
                   f"mean {r['mean']:.2f} [{r['ci95'][0]:.2f}, {r['ci95'][1]:.2f}]; "
@@ -372,12 +406,15 @@ def _print_adjusted(paths: list[Path]) -> None:
 
 
 def _print_paired(path_a: Path, path_b: Path) -> None:
-    rows_a = json.loads(path_a.read_text())["results"]
-    rows_b = json.loads(path_b.read_text())["results"]
+    rows_a = _load_report(path_a, "--paired")["results"]
+    rows_b = _load_report(path_b, "--paired")["results"]
     if len(rows_a) != len(rows_b):
         raise SystemExit(f"--paired: {path_a} has {len(rows_a)} rows, {path_b} {len(rows_b)}")
-    for a, b in zip(rows_a, rows_b, strict=True):
-        d = paired_difference(a, b)
+    for i, (a, b) in enumerate(zip(rows_a, rows_b, strict=True)):
+        try:
+            d = paired_difference(a, b)
+        except ValueError as exc:
+            raise SystemExit(f"--paired: row {i}: {exc}") from None
         label = (f"RockSample({a['size'][0]},{a['size'][1]}) {a['simulations_per_step']} "
                  f"{a['knowledge']} {a.get('belief', 'particles')} - "
                  f"{b['simulations_per_step']} {b['knowledge']} {b.get('belief', 'particles')}")

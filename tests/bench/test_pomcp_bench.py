@@ -21,7 +21,7 @@ def test_records_summarise_the_returns() -> None:
     (rec,) = to_records({"results": [row]})
     m = rec["metrics"]["discounted_return"]
     assert m["n"] == 2
-    assert m["mean"] == pytest.approx(sum(row["returns"]) / 2, abs=1e-3)  # returns are rounded
+    assert m["mean"] == pytest.approx(sum(row["returns"]) / 2)
     assert rec["agent"] == "pomcp-plain" and rec["condition"]["simulations_per_step"] == 16
 
 
@@ -84,7 +84,7 @@ def test_a_run_made_in_parts_joins_into_the_one_go_run() -> None:
     joined = join_rows(parts)
     assert joined["returns"] == whole["returns"] and joined["lengths"] == whole["lengths"]
     assert joined["episodes"] == 4 and joined["seed"] == 3
-    assert joined["mean"] == pytest.approx(whole["mean"], abs=1e-4)  # (rounded returns)
+    assert joined["mean"] == pytest.approx(whole["mean"], abs=1e-4)
     assert joined["half_width"] == pytest.approx(whole["half_width"], abs=1e-4)
     with pytest.raises(ValueError, match="does not continue"):
         join_rows([parts[0], {**parts[1], "seed": 5}])
@@ -110,3 +110,68 @@ def test_join_command_writes_the_joined_report(tmp_path) -> None:
     rows = json.loads(joined.read_text())["results"]
     singles = [json.loads(p.read_text())["results"][0]["returns"][0] for p in paths]
     assert len(rows) == 1 and rows[0]["returns"] == singles
+
+
+# -- QA: unrounded returns, one error line for bad reports ------------------------
+
+def test_join_of_saved_parts_equals_the_one_go_mean(tmp_path) -> None:
+    # the parts go through JSON as --join reads them: rounded returns moved the mean
+    import json
+
+    from bench.pomcp import join_rows
+
+    opts = {"simulations": 8, "rollout": "heuristic", "chunk": 1}
+    whole = run(7, 8, episodes=2, seed=3, **opts)
+    parts = [json.loads(json.dumps(run(7, 8, episodes=1, seed=s, **opts))) for s in (3, 4)]
+    assert join_rows(parts)["mean"] == whole["mean"]
+    assert whole["returns"] == [float(x) for x in whole["returns"]]
+    assert run(7, 8, episodes=1, seed=3, **opts)["std"] is None  # one sample: undefined
+
+
+def _row(**over):
+    row = {"size": [7, 8], "seed": 0, "chunk": 5, "episodes": 3, "returns": [1.0, 2.0, 3.0],
+           "lengths": [3, 3, 3], "mean": 2.0, "ci95": [0.0, 4.0], "simulations_per_step": 8,
+           "knowledge": "plain", "seconds": 1.0, "cpu_seconds": 1.0}
+    row.update(over)
+    return row
+
+
+def _cli(*args: str):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[2] / "bench" / "pomcp.py"
+    return subprocess.run([sys.executable, str(script), *args], capture_output=True, text=True,
+                          timeout=120)
+
+
+@pytest.mark.parametrize("case", ["unpaired", "short", "shape-paired", "shape-adjust",
+                                  "shape-join", "not-json"])
+def test_report_commands_end_in_one_error_line(tmp_path, case: str) -> None:
+    import json
+
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    a.write_text(json.dumps({"results": [_row()]}))
+    b.write_text(json.dumps({"results": [_row(seed=1)]}))
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"rows": []}))
+    args = {
+        "unpaired": ["--paired", str(a), str(b)],
+        "short": ["--adjust", str(tmp_path / "s.json")],
+        "shape-paired": ["--paired", str(a), str(bad)],
+        "shape-adjust": ["--adjust", str(bad)],
+        "shape-join": ["--join", str(a), str(bad), "--json", str(tmp_path / "o.json")],
+        "not-json": ["--adjust", str(tmp_path / "t.json")],
+    }[case]
+    (tmp_path / "s.json").write_text(json.dumps({"results": [_row(returns=[1.0, 2.0],
+                                                                  episodes=2)]}))
+    (tmp_path / "t.json").write_text("{not json")
+    proc = _cli(*args)
+    assert proc.returncode != 0
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    want = {"unpaired": "not paired: seed", "short": "at least 3 episodes",
+            "shape-paired": "no 'results' list", "shape-adjust": "no 'results' list",
+            "shape-join": "no 'results' list", "not-json": "not a JSON report"}[case]
+    assert want in lines[0]
