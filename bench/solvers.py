@@ -155,6 +155,13 @@ def _spans_blocks(model: Any) -> bool:
     return bool(np.unique(xi[np.asarray(model.initial) > 0]).size > 1)
 
 
+def _message(exc: BaseException) -> str:
+    """The first line of an error, without its own ``error:`` (the table adds one)."""
+    lines = str(exc).splitlines()
+    text = lines[0] if lines else type(exc).__name__
+    return text[len("error:"):].lstrip() if text.startswith("error:") else text
+
+
 def run_one(model_path: Path, solvers: list[str], budgets: list[float],
             ref_lower: float | None, clock: str = "wall",
             initial_observed: bool = False) -> dict[str, Any]:
@@ -197,7 +204,7 @@ def run_one(model_path: Path, solvers: list[str], budgets: list[float],
                         clock=clock, **extra)
             wall = time.perf_counter() - t0
         except (EngineError, MemoryError) as exc:
-            out["solvers"][name] = {"error": str(exc).splitlines()[0]}
+            out["solvers"][name] = {"error": _message(exc)}
             continue
         trace.append((float(res.elapsed), float(res.lower), float(res.upper),
                       time.process_time() - cpu0))
@@ -283,9 +290,25 @@ def list_models(models_dir: Path, names: list[str] | None) -> list[Path]:
 
 
 def fmt(x: float | None, width: int = 9) -> str:
-    if x is None:
-        return "-".rjust(width)
-    return f"{x:.5g}".rjust(width)
+    """A table cell of ``width`` characters: a space, then the number right-justified.
+
+    The space is always there, so a number wider than the column (``%.5g``
+    of -0.00093981 has 11 characters) cannot run into the cell before it.
+    """
+    text = "-" if x is None else f"{x:.5g}"
+    return " " + text.rjust(width - 1)
+
+
+def _label(row: dict[str, Any], solver: str) -> str:
+    """The solver's name, marked ``(x0)`` where --initial-observed changed its quantity
+    (kbsdm's ``sarsop`` on a MOMDP whose b0 spans several x0: the only solver given it)."""
+    return solver + (" (x0)" if solver == "sarsop" and row.get("initial_observed") else "")
+
+
+def _unit(report: dict[str, Any]) -> str:
+    """What a second of kbsdm's columns is in ``report`` (its ``--clock``)."""
+    return {"cpu": "CPU", "work": "work-clock"}.get(
+        report.get("clock") or ("cpu" if report.get("cpu_clock") else "wall"), "wall-clock")
 
 
 def print_table(report: dict[str, Any], stream: Any = sys.stdout) -> None:
@@ -298,7 +321,7 @@ def print_table(report: dict[str, Any], stream: Any = sys.stdout) -> None:
     print(head, file=stream)
     print("-" * len(head), file=stream)
     for row in report["results"]:
-        name = row["model"] + (" (x0)" if row.get("initial_observed") else "")
+        name = row["model"]
         if "error" in row:
             print(f"{name:26} {'':>7} {'(all)':11} error: {row['error']}", file=stream)
             continue
@@ -309,7 +332,8 @@ def print_table(report: dict[str, Any], stream: Any = sys.stdout) -> None:
         if cpp_measured and cpp is not None:
             entries.append(("C++ sarsop", cpp))
         for solver, res in entries:
-            line = f"{name:26} {row.get('states', ''):>7} {solver:11}"
+            label = _label(row, solver)
+            line = f"{name:26} {row.get('states', ''):>7} {label:11}"
             if "error" in res:
                 print(line + f" error: {res['error'][:90]}", file=stream)
                 continue
@@ -329,14 +353,16 @@ def print_table(report: dict[str, Any], stream: Any = sys.stdout) -> None:
                   f"{ref['upper']:.6g} after {ref['cpu_seconds']:g} CPU s ({ref['stop']}) "
                   "-- from REFERENCE.md, not measured in this run", file=stream)
     print("", file=stream)
-    unit = {"cpu": "CPU", "work": "work-clock"}.get(
-        report.get("clock") or ("cpu" if report.get("cpu_clock") else "wall"), "wall-clock")
+    unit = _unit(report)
     print(f"L@b/U@b: bounds at the initial belief after b {unit} s; t(ref L): first {unit} "
-          "time (s) the lower bound came within 1e-3 of REFERENCE.md's SARSOP lower bound; ratio: CPU s to that point over C++ SARSOP's CPU s, both "
-          "measured in this run (C++ times below 0.01 s count as 0.01).", file=stream)
+          "time (s) the lower bound came within 1e-3 of REFERENCE.md's SARSOP lower bound; "
+          "the C++ sarsop row's b and t(ref L) are CPU s (pomdpsol's time column); ratio: "
+          "CPU s to that point over C++ SARSOP's CPU s, both measured in this run (C++ times "
+          "below 0.01 s count as 0.01).", file=stream)
     if any(row.get("initial_observed") for row in report["results"]):
-        print("(x0): kbsdm's sarsop bounds the mean over the observed initial x0 of the value "
-              "at b0(y | x0), as pomdpsol does for a MOMDP (--initial-observed).", file=stream)
+        print("sarsop (x0): kbsdm's sarsop bounds the mean over the observed initial x0 of the "
+              "value at b0(y | x0), as pomdpsol does for a MOMDP (--initial-observed; the "
+              "other kbsdm solvers bound the value at b0).", file=stream)
 
 
 def markdown_table(report: dict[str, Any]) -> str:
@@ -345,7 +371,7 @@ def markdown_table(report: dict[str, Any]) -> str:
     cols = ["model", "S", "solver"]
     for b in budgets:
         cols += [f"L@{_key(b)}s", f"U@{_key(b)}s"]
-    cols += ["t(ref L) s", "CPU ratio"]
+    cols += [f"t(ref L) s ({_unit(report)}; C++: CPU)", "CPU ratio"]
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
 
     def cell(x: float | None) -> str:
@@ -372,7 +398,7 @@ def markdown_table(report: dict[str, Any]) -> str:
             cpu_t = res.get("cpu_to_reference")
             ratio = (cpu_t / max(cpp_t, 0.01)) if (solver != "C++ SARSOP" and cpu_t is not None
                                                   and cpp_t is not None) else None
-            lines.append(f"| {row['model']} | {row.get('states', '')} | {solver} | "
+            lines.append(f"| {row['model']} | {row.get('states', '')} | {_label(row, solver)} | "
                          + " | ".join(vals) + f" | {cell(res.get('time_to_reference'))} | "
                          f"{cell(ratio)} |")
     return "\n".join(lines)
@@ -383,15 +409,19 @@ def summary_table(report: dict[str, Any]) -> str:
 
     Columns: bounds "L / U" of kbsdm's ``sarsop`` and of C++ SARSOP at each
     budget, the lower bound of PBVI and Perseus and the QMDP upper bound at
-    the last budget, and the wall-clock seconds to the reference lower bound
-    (kbsdm / C++).
+    the last budget, and the seconds to the reference lower bound (kbsdm /
+    C++): kbsdm's in the report's clock (``--clock``: wall-clock, CPU or work
+    units), C++ SARSOP's in CPU seconds (its own time column); the budgets
+    likewise.  With ``--initial-observed``, "(x0)" marks kbsdm's sarsop cells,
+    the only solver that gets the option.
     """
     budgets = report["budgets"]
     last = _key(budgets[-1])
     cols = ["model", "S"]
     cols += [f"kbsdm L / U @{_key(b)}s" for b in budgets]
     cols += [f"C++ L / U @{_key(b)}s" for b in budgets]
-    cols += [f"PBVI L @{last}s", f"Perseus L @{last}s", "QMDP U", "t(ref L) kbsdm / C++"]
+    cols += [f"PBVI L @{last}s", f"Perseus L @{last}s", "QMDP U",
+             f"t(ref L) kbsdm ({_unit(report)} s) / C++ (CPU s)"]
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
 
     def lu(res: Any, b: str) -> str:
@@ -423,15 +453,42 @@ def summary_table(report: dict[str, Any]) -> str:
         cpp = row.get("sarsop_cpp")
         qmdp = sol.get("qmdp", {})
         q = qmdp.get("final", {}).get("upper") if "error" not in qmdp else None
-        cells = [row["model"] + (" (x0)" if row.get("initial_observed") else ""),
-                 str(row.get("states", ""))]
-        cells += [lu(sol.get("sarsop"), _key(b)) for b in budgets]
+        x0 = " (x0)" if row.get("initial_observed") else ""
+        cells = [row["model"], str(row.get("states", ""))]
+        cells += [(c + x0 if c not in ("error", "-") else c)
+                  for c in (lu(sol.get("sarsop"), _key(b)) for b in budgets)]
         cells += [lu(cpp, _key(b)) for b in budgets]
         cells += [lower(sol.get("pbvi"), last), lower(sol.get("perseus"), last),
                   "-" if q is None else f"{q:.5g}",
                   f"{t_ref(sol.get('sarsop'))} / {t_ref(cpp)}"]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def table_from(path: Path, *, summary: bool = False, markdown: bool = False) -> str:
+    """The table of a saved ``--json`` report, or one error line (SystemExit)."""
+    import io
+
+    where = f"error: --table-from {path}"
+    try:
+        saved = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise SystemExit(f"{where}: not a JSON file ({exc})") from None
+    if not isinstance(saved, dict) or not isinstance(saved.get("budgets"), list) \
+            or not isinstance(saved.get("results"), list) or not saved["budgets"]:
+        raise SystemExit(f"{where}: not a bench/solvers.py report (it needs 'budgets' and "
+                         "'results' lists; write one with --json OUT)")
+    try:
+        if summary:
+            return summary_table(saved) + "\n"
+        if markdown:
+            return markdown_table(saved) + "\n"
+        out = io.StringIO()
+        print_table(saved, stream=out)
+        return out.getvalue()
+    except (KeyError, TypeError, AttributeError, IndexError, ValueError) as exc:
+        raise SystemExit(f"{where}: a row of unexpected shape ({type(exc).__name__}: {exc}); "
+                         "not a report of this bench/solvers.py?") from None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -474,13 +531,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.cpu_clock:
         args.clock = "cpu"
     if args.table_from is not None:
-        saved = json.loads(args.table_from.read_text())
-        if args.summary:
-            print(summary_table(saved))
-        elif args.markdown:
-            print(markdown_table(saved))
-        else:
-            print_table(saved)
+        print(table_from(args.table_from, summary=args.summary, markdown=args.markdown), end="")
         return 0
 
     budgets = list(args.budgets if args.budgets is not None

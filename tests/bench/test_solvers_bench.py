@@ -1,0 +1,85 @@
+"""bench/solvers.py: error cells, cell separation, true labels, --table-from on bad input."""
+
+from __future__ import annotations
+
+import io
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from bench import solvers as bench
+
+ROOT = Path(__file__).resolve().parents[2]
+TIGER = ROOT.parent / "shared" / "models" / "Tiger.pomdp"
+
+
+def _res(lower: float, upper: float, t: float | None = 0.5) -> dict:
+    return {"budgets": {"1": {"lower": lower, "upper": upper, "at": 1.0}},
+            "time_to_reference": t, "cpu_to_reference": t}
+
+
+def _report(**over) -> dict:
+    row = {"model": "m.pomdpx", "states": 4, "initial_observed": True,
+           "solvers": {"sarsop": _res(25.232, 25.5), "pbvi": _res(-0.00093981, 30.0)}}
+    rep = {"budgets": [1.0], "sarsop_cpp": None, "clock": "wall", "results": [row]}
+    rep.update(over)
+    return rep
+
+
+@pytest.mark.skipif(not TIGER.is_file(), reason="needs shared/models/Tiger.pomdp")
+def test_error_cell_has_one_error_prefix(tmp_path) -> None:
+    model = tmp_path / "Tiger1.pomdp"
+    model.write_text(TIGER.read_text().replace("discount: 0.95", "discount: 1.0"))
+    out = bench.run_one(model, ["sarsop"], [0.1], None)
+    msg = out["solvers"]["sarsop"]["error"]
+    assert "discount" in msg and not msg.startswith("error:"), msg
+    stream = io.StringIO()
+    bench.print_table({"budgets": [0.1], "sarsop_cpp": None, "results": [{"model": "T", **out}]},
+                      stream=stream)
+    assert "error: error:" not in stream.getvalue()
+
+
+def test_cells_never_run_together() -> None:
+    assert bench.fmt(-0.00093981, 10).startswith(" ")
+    assert bench.fmt(25.232, 10) + bench.fmt(-0.00093981, 10) == "    25.232 -0.00093981"
+    assert len(bench.fmt(1.0, 10)) == 10 and len(bench.fmt(None, 8)) == 8
+    stream = io.StringIO()
+    bench.print_table(_report(), stream=stream)
+    assert "25.232-0" not in stream.getvalue() and "25.5-0" not in stream.getvalue()
+
+
+def test_x0_marks_only_the_sarsop_row() -> None:
+    stream = io.StringIO()
+    bench.print_table(_report(), stream=stream)
+    lines = stream.getvalue().splitlines()
+    (sarsop,) = [x for x in lines if x.startswith("m.pomdpx") and "sarsop" in x]
+    (pbvi,) = [x for x in lines if x.startswith("m.pomdpx") and "pbvi" in x]
+    assert "(x0)" in sarsop and "(x0)" not in pbvi
+    md = bench.markdown_table(_report())
+    assert "| sarsop (x0) |" in md and "| pbvi |" in md and "m.pomdpx (x0)" not in md
+    summary = bench.summary_table(_report())
+    assert "m.pomdpx (x0)" not in summary and "25.232 / 25.5 (x0)" in summary
+
+
+def test_legends_name_the_clock_of_each_row() -> None:
+    stream = io.StringIO()
+    bench.print_table(_report(clock="work"), stream=stream)
+    assert "C++ sarsop row's b and t(ref L) are CPU s" in stream.getvalue()
+    assert "t(ref L) kbsdm (work-clock s) / C++ (CPU s)" in bench.summary_table(_report(clock="work"))
+    assert "wall-clock seconds" not in bench.summary_table.__doc__
+
+
+@pytest.mark.parametrize("text", ['{"results": []}', '[1, 2]', "{bad",
+                                  '{"budgets": [1], "results": [{"model": "m", "solvers": {"x": {"budgets": 3}}}]}'])
+def test_table_from_a_wrong_file_is_one_error_line(tmp_path, text: str) -> None:
+    path = tmp_path / "r.json"
+    path.write_text(text)
+    proc = subprocess.run([sys.executable, str(ROOT / "bench" / "solvers.py"), "--table-from",
+                           str(path)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode != 0
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: --table-from"), proc.stderr
+    assert proc.stdout == ""
