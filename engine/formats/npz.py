@@ -98,23 +98,49 @@ def write_npz(model: POMDP, path: str | Path) -> None:
     write_atomic_bytes(path, lambda fh: np.savez_compressed(fh, **arrays))
 
 
+#: Members of a kbsdm policy archive (planners.policy_files.write_npz): such a
+#: file given where a model goes is named as what it is.
+_POLICY_MEMBERS = frozenset({"alphas", "actions", "model_digest"})
+
+
 def read_npz(path: str | Path) -> POMDP:
     """Read a model written by :func:`write_npz`.
+
+    The archive is binary: its errors name the file, not a line of it
+    (``error: model archive `m.npz`: ...``); errors located in a knowledge
+    file (the model's provenance) keep their location.
 
     Raises
     ------
     ModelError
-        When the file is not a kbsdm model archive or its arrays are inconsistent.
+        When the file is not a kbsdm model archive (a kbsdm policy archive
+        is named as one) or its arrays are inconsistent.
     """
     path = Path(path)
-    where = SourceSpan(str(path), 1)
+    try:
+        return _read_npz(path)
+    except ModelError as exc:
+        if exc.span is not None or f"`{path}`" in exc.message:
+            raise
+        raise ModelError(f"model archive `{path}`: {exc.message}", details=exc.details,
+                         notes=exc.notes, hint=exc.hint) from None
+
+
+def _read_npz(path: Path) -> POMDP:
+    where = None  # a binary file has no lines
     try:
         with np.load(path, allow_pickle=False) as npz:
             data = {k: npz[k] for k in npz.files}
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-        raise ModelError(f"cannot read the model archive: {exc}", span=where) from None
+        raise ModelError(f"cannot read the model archive `{path}`: {exc}") from None
     if "header" not in data:
-        raise ModelError("not a kbsdm model archive (no `header` member)", span=where)
+        if _POLICY_MEMBERS <= data.keys():
+            raise ModelError(
+                f"`{path}` is a kbsdm policy file, not a model (arguments swapped?)",
+                hint="give a model file (.pomdp, .pomdpx or a model .npz) where MODEL goes "
+                "(kbsdm simulate takes MODEL, then POLICY)",
+            )
+        raise ModelError(f"`{path}` is not a kbsdm model archive (no `header` member)")
     try:
         h = json.loads(data["header"].tobytes().decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:

@@ -54,8 +54,11 @@ def test_sparse_matrices_stay_sparse(tmp_path: Path) -> None:
 
 def test_not_a_model_archive(tmp_path: Path) -> None:
     np.savez(tmp_path / "other.npz", a=np.zeros(3))
-    with pytest.raises(ModelError, match=r"other.npz:1: error: not a kbsdm model archive"):
+    with pytest.raises(ModelError) as info:
         read_npz(tmp_path / "other.npz")
+    # a binary file has no lines: the message names the file, no `:1:`
+    assert info.value.render() == (
+        f"error: `{tmp_path / 'other.npz'}` is not a kbsdm model archive (no `header` member)")
     (tmp_path / "junk.npz").write_bytes(b"not a zip file")
     with pytest.raises(ModelError, match="cannot read the model archive"):
         read_npz(tmp_path / "junk.npz")
@@ -65,5 +68,25 @@ def test_not_a_model_archive(tmp_path: Path) -> None:
 
 def test_an_empty_model_archive_is_refused_cleanly(tmp_path: Path) -> None:
     (tmp_path / "empty.npz").write_bytes(b"")  # numpy raises EOFError
-    with pytest.raises(ModelError, match=r"empty.npz:1: error: cannot read the model archive"):
+    with pytest.raises(ModelError, match=r"^error: cannot read the model archive `.*empty.npz`"):
         read_npz(tmp_path / "empty.npz")
+
+
+def test_a_policy_archive_given_as_the_model_is_named(tmp_path: Path) -> None:
+    # `kbsdm simulate POLICY.npz MODEL` (swapped) or `kbsdm solve policy.npz`: the
+    # members planners.policy_files.write_npz writes
+    np.savez(tmp_path / "pol.npz", alphas=np.zeros((1, 2)), actions=np.zeros(1, dtype=np.int64),
+             action_labels=np.array(["go"]), model_digest=np.array("0" * 64),
+             n_states=np.array(2), format_version=np.array(1))
+    with pytest.raises(ModelError) as info:
+        load_model(tmp_path / "pol.npz")
+    first = info.value.first_line()
+    assert first == (f"error: `{tmp_path / 'pol.npz'}` is a kbsdm policy file, not a model "
+                     "(arguments swapped?)")
+
+
+def test_errors_inside_a_model_archive_name_it_without_a_line(tmp_path: Path) -> None:
+    np.savez(tmp_path / "h.npz", header=np.frombuffer(b"{bad", dtype=np.uint8))
+    with pytest.raises(ModelError) as info:
+        read_npz(tmp_path / "h.npz")
+    assert info.value.span is None and f"`{tmp_path / 'h.npz'}`" in info.value.message
