@@ -68,7 +68,8 @@ class SimulationResult:
     policy's value: the Student-t interval of the mean return (``episodes -
     1`` degrees of freedom; ``half_width`` is its half width, NaN for a
     single episode), widened on both sides by :attr:`truncation`, what the
-    episodes cut at the horizon may leave out.
+    episodes cut at the horizon may leave out.  ``std`` is the sample
+    standard deviation of the returns, NaN for a single episode as well.
     """
 
     returns: FloatArray
@@ -335,7 +336,8 @@ def simulate(
         if keep:
             histories.append(History(tuple(trace), total))
     mean, half = confidence_interval(returns)
-    std = float(returns.std(ddof=1)) if episodes > 1 else 0.0
+    # the sample standard deviation of one return is undefined (NaN; null in JSON)
+    std = float(returns.std(ddof=1)) if episodes > 1 else math.nan
     cut = 0.0
     if bool((lengths >= horizon).any()) and discount < 1.0:
         cut = (discount**horizon * float(np.abs(model.R).max()) / (1.0 - discount)
