@@ -864,14 +864,37 @@ def dominators(cand: FloatArray, dom: FloatArray, budget: float
     return out, used, calls
 
 
+#: Kid links up to which :func:`_reachable` walks the graph in Python (a
+#: scipy graph and its breadth-first search cost more below that).
+SMALL_GRAPH = 2048
+
+#: Stored blocks past which :class:`VectorArchive` joins them into one (each
+#: collection and row look-up loops over the blocks).
+MAX_BLOCKS = 32
+
+
 def _reachable(ids: IntArray, ptr: IntArray, kids: IntArray, roots: IntArray) -> np.ndarray:
     """Mask of the rows of ``ids`` reachable from the ids ``roots`` through the kid lists.
 
     Row ``i``'s kids are ``kids[ptr[i]:ptr[i + 1]]`` (ids, every one stored).
     """
+    n = ids.size
+    if kids.size <= SMALL_GRAPH:  # the same mask, without the graph's fixed cost
+        rows = np.searchsorted(ids, kids).tolist()
+        bounds = ptr.tolist()
+        stack = np.unique(np.searchsorted(ids, roots)).tolist()
+        mark = bytearray(n)
+        for i in stack:
+            mark[i] = 1
+        while stack:  # depth-first: the order does not change the mask
+            i = stack.pop()
+            for k in rows[bounds[i]:bounds[i + 1]]:
+                if not mark[k]:
+                    mark[k] = 1
+                    stack.append(k)
+        return np.frombuffer(mark, dtype=np.uint8).astype(bool)
     from scipy.sparse.csgraph import breadth_first_order
 
-    n = ids.size
     start = np.unique(np.searchsorted(ids, roots))
     indices = np.concatenate([np.searchsorted(ids, kids), start])
     indptr = np.concatenate([ptr, [ptr[-1] + start.size]])
@@ -987,10 +1010,13 @@ class VectorArchive:
         self._collect()
         # the vectors that left the set and are still continued with: replaced
         # by a vector of the new set that dominates them, where one does
-        gone = np.setdiff1d(prev, ids)
-        gone = gone[np.isin(gone, self._ids)]
+        # (sorted, unique: np.setdiff1d then np.isin, in fewer numpy calls)
+        gone = np.fromiter(sorted(set(prev.tolist()).difference(ids.tolist())), dtype=np.int64)
+        rows = np.searchsorted(self._ids, gone)
+        held = rows < self._ids.size
+        held[held] = self._ids[rows[held]] == gone[held]
+        gone, rows = gone[held], rows[held]
         if gone.size and ADD_TESTS > 0:
-            rows = np.searchsorted(self._ids, gone)
             dom = g[-DOMINATORS:]
             j, used, c = dominators(self._rows(rows), dom, ADD_TESTS)
             units += used
@@ -1027,6 +1053,8 @@ class VectorArchive:
                 blocks.append(b)
             elif k.any():
                 blocks.append(b[k])
+        if len(blocks) > MAX_BLOCKS:  # the same rows, in the same order
+            blocks = [np.vstack(blocks)]
         lens = np.diff(self._ptr)
         self._kids = self._kids[np.repeat(keep, lens)]
         self._ptr = np.concatenate([[0], np.cumsum(lens[keep])]).astype(np.int64)
