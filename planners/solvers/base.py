@@ -823,6 +823,14 @@ PROBES = 8
 ROUNDS = 3
 
 
+@functools.lru_cache(maxsize=64)
+def _probe_columns(S: int, probes: int) -> IntArray:
+    """The :data:`PROBES` evenly spaced coordinates of :func:`dominators` (read-only)."""
+    cols = np.unique(np.linspace(0, S - 1, min(probes, S)).astype(np.int64))
+    cols.flags.writeable = False
+    return cols
+
+
 def dominators(cand: FloatArray, dom: FloatArray, budget: float
                ) -> tuple[IntArray, float, int]:
     """Per row of ``cand``, the index of a row of ``dom`` >= it everywhere, or -1.
@@ -839,7 +847,7 @@ def dominators(cand: FloatArray, dom: FloatArray, budget: float
     if nc == 0 or nd == 0 or budget <= 0:
         return out, 0.0, 0
     S = cand.shape[1]
-    cols = np.unique(np.linspace(0, S - 1, min(PROBES, S)).astype(np.int64))
+    cols = _probe_columns(S, PROBES)
     dp = np.column_stack([dom[:, cols], dom.sum(axis=1)])  # (nd, P + 1)
     cp = np.column_stack([cand[:, cols], cand.sum(axis=1)])
     per = nd * dp.shape[1] + ROUNDS * S  # comparisons per candidate at most

@@ -67,3 +67,11 @@ def test_bookkeeping_paths_give_the_same_solve(monkeypatch) -> None:
     assert (fast.lower, fast.upper, fast.work, fast.n_alphas, fast.n_beliefs) == (
         slow.lower, slow.upper, slow.work, slow.n_alphas, slow.n_beliefs)
     np.testing.assert_array_equal(fast.policy.alphas, slow.policy.alphas)
+
+
+def test_probe_columns_are_the_evenly_spaced_coordinates() -> None:
+    # cached per size (dominators computed them on every call of every add)
+    for S in (1, 2, 7, 8, 9, 257, 12800):
+        want = np.unique(np.linspace(0, S - 1, min(base.PROBES, S)).astype(np.int64))
+        np.testing.assert_array_equal(base._probe_columns(S, base.PROBES), want)
+    assert base._probe_columns(9, base.PROBES) is base._probe_columns(9, base.PROBES)
