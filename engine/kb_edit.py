@@ -508,6 +508,13 @@ def _lock(path: Path) -> FileLock:
     to (``<folder>/.<name>.lock``), so every path to one file (two KB folders
     linking one shared ``learned.lp``) takes the same lock."""
     target = _target(path)
+    if not target.parent.is_dir():
+        # (a link into a missing folder: FileLock would create the folder and
+        # the file there; refused as writing through the link would be)
+        raise EngineError(
+            f"cannot write {path}: it links to {target}, whose folder does not exist",
+            hint=f"create {target.parent} or remove the link {path}",
+        )
     return FileLock(str(target.parent / f".{target.name}.lock"))
 
 

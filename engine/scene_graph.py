@@ -265,7 +265,10 @@ class LocalSceneGraph:
         cls, symbols: Iterable[clingo.Symbol], location: str | None = None
     ) -> LocalSceneGraph:
         """Build from ``detected/2`` and ``rel/3`` symbols (others are ignored)."""
-        text = "".join(f"{s}.\n" for s in symbols if s.name in ("detected", "rel"))
+        import clingo
+
+        text = "".join(f"{s}.\n" for s in symbols
+                       if s.type == clingo.SymbolType.Function and s.name in ("detected", "rel"))
         return cls.from_text(text, location=location)
 
     @classmethod

@@ -18,6 +18,7 @@ Examples
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -72,8 +73,10 @@ def _require_own_files(knowledge: Knowledge) -> None:
 
 
 def _name(knowledge: Knowledge) -> str:
-    # (resolved: `kbsdm compile .` named the model '', Path('.').name)
-    return (knowledge.root.resolve().name or "pomdp") if knowledge.root is not None else "pomdp"
+    # (made absolute: `kbsdm compile .` named the model '', Path('.').name; not
+    # resolved, so a folder reached through a link is named as given)
+    return ((Path(os.path.abspath(knowledge.root)).name or "pomdp")
+            if knowledge.root is not None else "pomdp")
 
 
 def compile_kb(

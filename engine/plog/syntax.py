@@ -275,15 +275,20 @@ def _exponent_error(tok: str, span: SourceSpan) -> KBSyntaxError:
     """``1e-3``: P-log numbers are decimals or fractions, with no exponent."""
     from decimal import Decimal
 
-    value = Fraction(Decimal(tok))
-    decimal = format(Decimal(tok), "f")
-    fraction = f"{value.numerator}/{value.denominator}" if value.denominator != 1 else None
-    spelled = f"`{decimal}`" + (f" or `{fraction}`" if fraction else "")
+    number = Decimal(tok)
+    hint = None
+    # (spelled out only for a readable size: 1e-5000 has 5000 digits, and
+    # Python refuses to print integers past 4300 of them)
+    if abs(number.adjusted()) <= 20:
+        value = Fraction(number)
+        decimal = format(number, "f")
+        fraction = f"{value.numerator}/{value.denominator}" if value.denominator != 1 else None
+        hint = "write `" + decimal + "`" + (f" or `{fraction}`" if fraction else "")
     return KBSyntaxError(
         f"`{tok}`: exponents are not supported in P-log numbers",
         span=span,
         details=["probabilities are written as decimals (`0.25`) or fractions (`1/4`)"],
-        hint=f"write {spelled}",
+        hint=hint,
     )
 
 

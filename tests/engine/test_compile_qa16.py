@@ -307,6 +307,13 @@ def test_a_kb_given_as_dot_is_named_after_its_folder(
     assert compile_kb(".").name == "kb"  # _kb's folder; it was '' (Path('.').name)
 
 
+def test_a_kb_reached_through_a_link_is_named_as_given(tmp_path: Path) -> None:
+    # (review 16k, #4: resolving the path named it after the link's target)
+    kb = _kb(tmp_path, "")
+    (tmp_path / "mine").symlink_to(kb)
+    assert compile_kb(tmp_path / "mine").name == "mine"
+
+
 # -- F10: pr_obs outside the range names the observation ------------------------
 
 def test_a_probability_outside_the_range_names_the_observation(tmp_path: Path) -> None:

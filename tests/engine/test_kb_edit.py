@@ -435,6 +435,15 @@ def test_symlinked_learned_file_is_written_through(kb: Path, tmp_path: Path) -> 
     assert list_entities(kb, "item") == {"item": ["coffee", "tea", "cake", "lamp"]}
 
 
+def test_a_link_into_a_missing_folder_is_refused(kb: Path, tmp_path: Path) -> None:
+    """Reference (review 16k, #2): with the lock beside the link's target,
+    FileLock created the missing folder and the entity was written there."""
+    (kb / "learned.lp").symlink_to(Path("..") / "nowhere" / "learned.lp")
+    with pytest.raises(EngineError, match="whose folder does not exist"):
+        add_entity(kb, "item", "lamp")
+    assert not (tmp_path / "nowhere").exists()
+
+
 @pytest.mark.parametrize("blank", ["", "\n", "  \n\t\n"], ids=["empty", "newline", "blank"])
 def test_empty_learned_file_is_taken_over(kb: Path, blank: str) -> None:
     """Reference (QA 15, #5b): a 0-byte learned.lp was refused as 'not written

@@ -144,6 +144,19 @@ def test_exponent_in_a_probability_is_explained(number: str, end: int, hint: str
     assert info.value.hint == hint
 
 
+def test_a_huge_exponent_is_named_without_spelling_it_out() -> None:
+    """Reference (review 16k, #1): `1e-5000` raised Python's ValueError (more
+    than 4300 digits to print) and `1e-9999999` took 9 s first; the number is
+    named as for small exponents, with no decimal to write instead."""
+    for number in ("1e-5000", "1e-9999999", "1e400"):
+        text = f"s = {{a, b}}.\nx : s.\n[r] random(x).\n[r] pr(x = a) = {number}.\n"
+        with pytest.raises(KBSyntaxError) as info:
+            parse_plog(text, "x.plog")
+        assert info.value.first_line().endswith(
+            f"error: `{number}`: exponents are not supported in P-log numbers")
+        assert info.value.hint is None
+
+
 def test_error_classes() -> None:
     with pytest.raises(KBSyntaxError):
         parse_plog("s = {a} x : s.")

@@ -157,7 +157,9 @@ def test_an_unknown_fact_in_a_scene_graph_is_an_error(cls: type) -> None:
     import clingo
 
     syms = [clingo.Function("detected", [clingo.Function("cup"), clingo.Function("l1")]),
-            clingo.Function("seen", [clingo.Function("cup")])]
+            clingo.Function("seen", [clingo.Function("cup")]),
+            # (review 16k, #3: a number or string atom raised clingo's RuntimeError)
+            clingo.Number(3), clingo.String("x")]
     assert LocalSceneGraph.from_symbols(syms).objects == ("cup",)
 
 
