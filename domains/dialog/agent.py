@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from domains.dialog.language import Lexicon
+from domains.dialog.language import MAX_NAME_WORDS, Lexicon
 from engine.errors import EngineError
 from engine.kb_edit import validate_name
 from planners.dialog import DualTrackManager
@@ -122,7 +122,7 @@ def _ask_name(listen: Listen, say: Say, sort: str, lexicon: Lexicon,
     the person said it was misheard) before the question is asked again.
     """
     prompt = _name_question(sort)
-    again = f"What is the {sort}'s name (one word)?"
+    again = f"What is the {sort}'s name (up to {MAX_NAME_WORDS} words)?"
     for _ in range(tries):
         text = listen(prompt)
         if text is None:

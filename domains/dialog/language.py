@@ -52,6 +52,9 @@ NEGATIONS = frozenset({
 #: Words of an uncertain answer ("I don't know", "no idea", "not sure").
 UNSURE = frozenset({"know", "idea", "dunno", "unsure", "maybe", "perhaps",
                     "remember", "forgot", "guess", "clue"})
+#: Of those, the words uncertain only after a negation ("I don't know", but
+#: "yes I know"; "not sure", but "sure").
+_UNSURE_NEGATED = frozenset({"know", "remember", "sure"})
 #: Longest name learned from several words ("Nate Smith" -> ``nate_smith``).
 MAX_NAME_WORDS = 3
 
@@ -61,6 +64,31 @@ _INTENSIFIERS = frozenset({"absolutely", "really", "definitely", "certainly",
                            "did", "think", "so", "quite", "exactly"})
 #: Words never proposed as a name ("I do not know" is no name ``know``).
 _NOT_NAMES = NEGATIONS | UNSURE | _INTENSIFIERS | {"sure", "or", "but", "if"}
+
+
+def _negation_and_doubt(words: Sequence[str], polar_words: "set[str] | frozenset[str]"
+                        ) -> tuple[bool, bool]:
+    """Whether an answer negates and whether it is uncertain.
+
+    A negation right before ``know``/``remember``/``sure`` ("I don't know",
+    "not sure") makes the answer uncertain instead of negating it, and only
+    when no polar word answers ("yes, you don't know her" is a yes);
+    ``dunno``, ``maybe``, "no idea" are uncertain in any case.
+    """
+    negated = doubt = False
+    doubted = set()
+    for i, w in enumerate(words):
+        if w in NEGATIONS:
+            j = i + 2 if i + 1 < len(words) and words[i + 1] == "t" else i + 1
+            if j < len(words) and words[j] in _UNSURE_NEGATED:
+                doubt = True
+                doubted.add(j)
+            else:
+                negated = True
+    # (the KB's polar words; "sure" of "not sure" is the doubted word, no answer)
+    polar = any(w in polar_words for i, w in enumerate(words) if i not in doubted)
+    strong = any(w in UNSURE and w not in _UNSURE_NEGATED for w in words)
+    return negated, strong or (doubt and not polar)
 
 
 def join_known(words: Sequence[str], known: "set[str] | frozenset[str] | dict") -> list[str]:
@@ -170,8 +198,9 @@ class Lexicon:
         slots = self.parser.parse(utterance).slots
         kind, args = _split(action)
         words = [w for w in self.words(utterance) if w not in self.fillers]
-        negated = any(w in NEGATIONS for w in words)
-        unsure = any(w in UNSURE for w in words) or (negated and "sure" in words)
+        polar_words = {w for w in words
+                       if any(sort == "polar" for sort, _ in self.meanings.get(w, ()))}
+        negated, unsure = _negation_and_doubt(words, polar_words)
         if kind == "ask":
             (factor,) = args
             # a negation or a "don't know" names no value ("not bob"): noise
@@ -276,7 +305,7 @@ class Lexicon:
         all_words = self.words(utterance)
         words = list(dict.fromkeys(all_words))
         if not words:
-            return "I heard no name (one word, starting with a letter)"
+            return f"I heard no name (up to {MAX_NAME_WORDS} words, each starting with a letter)"
         if any(w in UNSURE for w in all_words) or (
                 "sure" in all_words and any(w in NEGATIONS for w in all_words)):
             return "you said you do not know it"

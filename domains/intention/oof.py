@@ -146,11 +146,14 @@ def _read_cached(path: Path, y: NDArray[np.int64], folds: int) -> OutOfFold | No
     """The cached run in ``path``, or None (with a warning) where it is unreadable or does not fit."""
     names = ("predicted", "probability", "fold")
     try:
-        with np.load(path, allow_pickle=False) as data:
+        data = np.load(path, allow_pickle=False)
+        if not isinstance(data, np.lib.npyio.NpzFile):  # a plain .npy array
+            raise ValueError("not an archive")
+        with data:
             missing = [name for name in names if name not in data.files]
             arrays = {name: np.asarray(data[name]) for name in names if name not in missing}
     except (ValueError, EOFError, zipfile.BadZipFile):  # numpy's text ("pickled data") misleads
-        problem = "is not a readable .npz archive (damaged or truncated)"
+        problem = "is not a readable .npz archive (damaged, truncated or a plain array)"
     except OSError as exc:
         problem = f"cannot be read ({exc.strerror or exc})"
     else:

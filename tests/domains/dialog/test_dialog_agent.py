@@ -81,7 +81,7 @@ def test_dialog_learns_nate_and_completes(kb: Path) -> None:
     assert person.heard[0] == "How can I help you?"
     # The name is asked once, the nonsense answer is asked again.
     assert any("What is the recipient's name?" in p for p in person.heard)
-    assert any("one word" in p for p in person.heard)
+    assert any("(up to 3 words)" in p for p in person.heard)
     assert said[-1] == "I will deliver coffee to nate."
     assert "Thanks, I will remember nate." in said
     assert (kb / "learned.lp").read_text().endswith("recipient(nate).\n")
@@ -193,7 +193,7 @@ def test_kbsdm_dialog_in_a_terminal(kb: Path, tmp_path: Path) -> None:
     # Delta = 0: the first fluctuation starts the knowledge track's check,
     # and two "yes" answers (b+: 0.2 -> 0.5 -> 0.8 > tau_b) ask for the name.
     assert "Is the recipient someone I don't know?" in transcript
-    assert any("one word" in p for p in transcript)
+    assert any("(up to 3 words)" in p for p in transcript)
     assert "So the recipient's name is nate? (yes/no)" in transcript
     assert transcript[-1] == "I will deliver coffee to nate."
     assert "recipient(nate)." in (kb / "learned.lp").read_text()
@@ -303,7 +303,7 @@ def test_a_name_that_cannot_be_used_gets_its_reason_and_three_tries(kb: Path) ->
     # three answers without a usable name: the robot gives up, politely, no report
     asked = [p for p in person.heard if "name" in p and not p.startswith("So the")]
     assert asked == ["I don't think I know this person. What is the recipient's name?"] + [
-        "What is the recipient's name (one word)?"] * 2
+        "What is the recipient's name (up to 3 words)?"] * 2
     assert said[-1] == ("Sorry, I could not get the recipient's name, so I cannot do this "
                         "request now; please ask me again with a name I can use.")
     assert outcome.report is None and outcome.unnamed == "recipient"

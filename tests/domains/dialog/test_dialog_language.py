@@ -172,4 +172,19 @@ def test_every_word_that_is_no_name_gets_its_reason(lexicon: Lexicon) -> None:
     assert lexicon.not_a_name("the coffee", "recipient") == (
         "the is not a name: a filler word the robot reads past; coffee is already an item")
     assert lexicon.not_a_name("@@ !!", "recipient") == (
-        "I heard no name (one word, starting with a letter)")
+        "I heard no name (up to 3 words, each starting with a letter)")
+
+
+def test_a_polar_yes_beside_know_stays_yes() -> None:
+    # (review 16l: after the "don't know" reading, "yes I know" and "yes, you don't
+    # know her" to "Is this delivery for bob?" were noise; "I don't know" and
+    # "not sure" stay noise, "not bob" stays no)
+    from domains.dialog.language import _negation_and_doubt
+
+    polar = {"yes", "no", "sure"}
+    assert _negation_and_doubt(["yes", "i", "know"], {"yes"}) == (False, False)
+    assert _negation_and_doubt(["yes", "you", "don", "t", "know", "her"], {"yes"}) == (False, False)
+    assert _negation_and_doubt(["i", "don", "t", "know"], set()) == (False, True)
+    assert _negation_and_doubt(["not", "sure"], {"sure"} & polar) == (False, True)
+    assert _negation_and_doubt(["not", "bob"], set()) == (True, False)
+    assert _negation_and_doubt(["no", "idea"], {"no"}) == (False, True)

@@ -59,6 +59,16 @@ def test_a_one_byte_cache_file_is_recomputed_with_a_warning(data, tmp_path: Path
     assert "is not a readable .npz archive" in messages[0]
 
 
+def test_a_plain_npy_array_as_cache_file_is_recomputed_with_a_warning(data, tmp_path: Path) -> None:
+    # (review 16l: np.load returned an ndarray and `with` raised TypeError, a traceback)
+    def plain_array(p: Path) -> None:
+        with p.open("wb") as f:
+            np.save(f, np.zeros(12))
+
+    _, messages = _damage_and_rerun(data, tmp_path, plain_array)
+    assert "is not a readable .npz archive" in messages[0]
+
+
 def test_a_truncated_cache_file_is_recomputed_with_a_warning(data, tmp_path: Path) -> None:
     # A zip cut in half: zipfile.BadZipFile (or EOFError) escaped as a traceback.
     _damage_and_rerun(data, tmp_path, lambda p: p.write_bytes(p.read_bytes()[:40]))
