@@ -15,7 +15,12 @@ from pathlib import Path
 from typing import Any
 
 from domains import SOLVE_CLOCK
-from domains.commands.options import add_jobs_option, add_run_options, runs_workers
+from domains.commands.options import (
+    add_jobs_option,
+    add_run_options,
+    ignored_options,
+    runs_workers,
+)
 from engine.commands import _json
 from engine.commands._options import (
     choice_list,
@@ -211,26 +216,8 @@ def _setting(args: argparse.Namespace, dest: str) -> Any:
 
 
 #: The dialog options that ``--models`` does not read (it compiles and solves
-#: each size's models once and runs no dialog), with the value meaning "not given".
-_DIALOG_ONLY = {"trials": None, "agents": None, "batches": 0, "plot": None,
-                "share_unknown": None, "jobs": 1, "cluster": None}
-
-
-def _unread_by_models(args: argparse.Namespace) -> str:
-    """The options given with ``--models`` that it would ignore, as text ("" if none);
-    ``None`` in :data:`_DIALOG_ONLY` stands for the parser's default."""
-    parser = getattr(args, "_parser", None)
-    given = []
-    for dest, unset in _DIALOG_ONLY.items():
-        if not hasattr(args, dest):
-            continue
-        if unset is None:
-            unset = parser.get_default(dest) if parser is not None else None
-        if getattr(args, dest) != unset:
-            given.append(_option(dest))
-    if len(given) > 1:
-        return ", ".join(given[:-1]) + " and " + given[-1]
-    return given[0] if given else ""
+#: each size's models once and runs no dialog).
+_DIALOG_ONLY = ("trials", "agents", "batches", "plot", "share_unknown", "jobs", "cluster")
 
 
 def usage_problem(args: argparse.Namespace) -> str | None:
@@ -243,7 +230,7 @@ def usage_problem(args: argparse.Namespace) -> str | None:
     the offline and lookahead planners only.
     """
     if args.models:
-        unread = _unread_by_models(args)
+        unread = ignored_options(args, _DIALOG_ONLY)
         if unread:
             return (f"argument --models: prints each KB size's model statistics and runs no "
                     f"dialog, so {unread} would be ignored; leave "

@@ -13,7 +13,12 @@ from __future__ import annotations
 import argparse
 import sys
 
-from domains.commands.options import add_jobs_option, add_run_options, runs_workers
+from domains.commands.options import (
+    add_jobs_option,
+    add_run_options,
+    ignored_options,
+    runs_workers,
+)
 from engine.commands._options import choice_list, output_folder
 
 #: The room types of the data set (``domains.search.data.ROOM_SCENES``, named here
@@ -85,22 +90,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 _READ_BY_EXPORT = ("export_models", "extra_objects", "kb")
 
 
-def _option(dest: str) -> str:
-    return "--" + dest.replace("_", "-")
-
-
-def _unread_by_export(args: argparse.Namespace, parser: argparse.ArgumentParser | None) -> str:
-    """The options given with ``--export-models`` that it would ignore, as text ("" if none)."""
-    if parser is None:
-        return ""
-    given = [_option(a.dest) for a in parser._actions
-             if a.dest not in _READ_BY_EXPORT and a.dest not in ("help", "_parser")
-             and hasattr(args, a.dest) and getattr(args, a.dest) != parser.get_default(a.dest)]
-    if len(given) > 1:
-        return ", ".join(given[:-1]) + " and " + given[-1]
-    return given[0] if given else ""
-
-
 def usage_problem(args: argparse.Namespace) -> str | None:
     """What in the options cannot work or would be ignored, found before the
     data, potentials or models are loaded (a usage error); None when they are
@@ -115,7 +104,9 @@ def usage_problem(args: argparse.Namespace) -> str | None:
 
     parser = getattr(args, "_parser", None)
     if args.export_models:
-        unread = _unread_by_export(args, parser)
+        unread = ignored_options(args, [
+            a.dest for a in parser._actions
+            if a.dest not in (*_READ_BY_EXPORT, "help", "_parser")] if parser else [])
         if unread:
             return (f"argument --export-models: writes each level's model and exits, so "
                     f"{unread} would be ignored; leave {unread} out, or run the "

@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import argparse
 import functools
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 
 from engine.commands._options import output_folder, positive_float, positive_int, seed
 
 __all__ = ["add_cluster_option", "add_jobs_option", "add_run_options", "cluster_address",
-           "jobs_count", "positive_int", "runs_workers"]
+           "ignored_options", "jobs_count", "positive_int", "runs_workers"]
 
 
 def jobs_count(text: str) -> int | str:
@@ -103,3 +103,19 @@ def add_run_options(
     p.add_argument("--json", action="store_true", help=json_help)
     if plot:
         p.add_argument("--plot", type=output_folder, default=None, metavar="DIR", help="write PNG figures to DIR")
+
+
+def ignored_options(args: argparse.Namespace, dests: Iterable[str]) -> str:
+    """Those of ``dests`` given a value other than the parser's default, as
+    option text (``--trials, --plot and --jobs``; "" if none): the options a
+    mode that does not read them (``experiment dialog --models``,
+    ``experiment search --export-models``) refuses instead of ignoring.
+    Without the parser (``args._parser``, an API caller) nothing is refused."""
+    parser = getattr(args, "_parser", None)
+    if parser is None:
+        return ""
+    given = ["--" + d.replace("_", "-") for d in dests
+             if hasattr(args, d) and getattr(args, d) != parser.get_default(d)]
+    if len(given) > 1:
+        return ", ".join(given[:-1]) + " and " + given[-1]
+    return given[0] if given else ""
