@@ -530,46 +530,58 @@ def _size_records(
     return records
 
 
-def planner_condition(planner: Any) -> dict[str, str]:
+def planner_condition(planner: Any) -> dict[str, Any]:
     """The planner settings of a record's condition, named as the options name them.
 
     ``planner``: ``offline`` (a :class:`~planners.dialog.PolicyCache`),
     ``online`` or ``auto`` (a :class:`~planners.dialog.SizeSwitchPolicy`);
-    ``online_planner``: ``lookahead`` or ``pomcp``, where an online planner is
-    used; ``solver``: the offline solver, where an offline solve is used
-    (offline, auto, the lookahead planner's offline leaf).  A key that does not
-    apply is left out (as the ablations' selector keys are), and a planner
-    given as a plain function (tests, scripts) adds none.
+    ``max_offline_states`` under ``auto``; ``online_planner``: ``lookahead``
+    or ``pomcp``, where an online planner is used, with its settings
+    (lookahead: ``depth``, ``leaf`` and ``width`` where one is set; POMCP:
+    ``simulations``); ``solver`` and ``timeout`` (the solve budget, seconds of
+    the solve's clock): the offline solve, where one is used (offline, auto,
+    the lookahead planner's offline leaf).  So a record says every planner
+    setting its numbers depend on.  A key that does not apply is left out (as
+    the ablations' selector keys are), and a planner given as a plain function
+    (tests, scripts) adds none.
     """
     from planners.dialog import LookaheadPolicy, OnlinePolicy, PolicyCache, SizeSwitchPolicy
 
-    def online_kind(p: Any) -> str | None:
-        return {LookaheadPolicy: "lookahead", OnlinePolicy: "pomcp"}.get(type(p))
+    def online_settings(p: Any) -> dict[str, Any]:
+        if isinstance(p, LookaheadPolicy):
+            settings: dict[str, Any] = {"online_planner": "lookahead", "depth": p.depth,
+                                        "leaf": p.leaf}
+            if p.width is not None:
+                settings["width"] = p.width
+            return settings
+        if isinstance(p, OnlinePolicy):
+            return {"online_planner": "pomcp", "simulations": p.n_simulations}
+        return {}
 
-    def solver(p: Any) -> str | None:
+    def offline_solve(p: Any) -> PolicyCache | None:
         if isinstance(p, PolicyCache):
-            return p.solver
+            return p
         if isinstance(p, LookaheadPolicy) and p.leaf == "offline":
-            return solver(p.offline)
+            return offline_solve(p.offline)
         return None
 
-    out: dict[str, str] = {}
+    out: dict[str, Any] = {}
     if isinstance(planner, PolicyCache):
         out["planner"] = "offline"
     elif isinstance(planner, SizeSwitchPolicy):
         out["planner"] = "auto"
-        kind = online_kind(planner.online)
-        if kind is not None:
-            out["online_planner"] = kind
-    elif online_kind(planner) is not None:
+        out["max_offline_states"] = planner.max_offline_states
+        out.update(online_settings(planner.online))
+    elif online_settings(planner):
         out["planner"] = "online"
-        out["online_planner"] = str(online_kind(planner))
+        out.update(online_settings(planner))
     if isinstance(planner, SizeSwitchPolicy):
-        used = solver(planner.offline) or solver(planner.online)
+        cache = offline_solve(planner.offline) or offline_solve(planner.online)
     else:
-        used = solver(planner)
-    if used is not None:
-        out["solver"] = used
+        cache = offline_solve(planner)
+    if cache is not None:
+        out["solver"] = cache.solver
+        out["timeout"] = cache.timeout
     return out
 
 

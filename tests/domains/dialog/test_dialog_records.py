@@ -46,34 +46,41 @@ def test_offline_records_name_the_planner_and_the_solver(capsys) -> None:
     # (before: {"kb_size": 5, "share_unknown": 0.5}, the same for every planner)
     for r in _printed(capsys, "--timeout", "0.5", "--solver", "pbvi"):
         assert r["condition"] == {"kb_size": 5, "share_unknown": 0.5,
-                                  "planner": "offline", "solver": "pbvi"}
+                                  "planner": "offline", "solver": "pbvi", "timeout": 0.5}
 
 
 def test_online_records_name_the_online_planner(capsys) -> None:
     (lookahead,) = _printed(capsys, "--planner", "online")
     assert lookahead["condition"] == {"kb_size": 5, "share_unknown": 0.5,
-                                      "planner": "online", "online_planner": "lookahead"}
+                                      "planner": "online", "online_planner": "lookahead",
+                                      "depth": 2, "leaf": "report"}
     (pomcp,) = _printed(capsys, "--planner", "online", "--online-planner", "pomcp",
                         "--simulations", "5")
     assert pomcp["condition"]["planner"] == "online"
     assert pomcp["condition"]["online_planner"] == "pomcp" and "solver" not in pomcp["condition"]
+    assert pomcp["condition"]["simulations"] == 5 and "depth" not in pomcp["condition"]
     assert lookahead["condition"] != pomcp["condition"]
 
 
 def test_planner_condition_of_each_planner() -> None:
     from domains.dialog.experiment import planner_condition
 
-    cache = PolicyCache("perseus")
-    assert planner_condition(cache) == {"planner": "offline", "solver": "perseus"}
+    cache = PolicyCache("perseus", timeout=3.0)
+    assert planner_condition(cache) == {"planner": "offline", "solver": "perseus",
+                                        "timeout": 3.0}
     assert planner_condition(LookaheadPolicy()) == {"planner": "online",
-                                                    "online_planner": "lookahead"}
-    # the offline leaf reads the offline solve's bound: its solver is recorded
-    assert planner_condition(LookaheadPolicy(leaf="offline", offline=cache)) == {
-        "planner": "online", "online_planner": "lookahead", "solver": "perseus"}
-    assert planner_condition(OnlinePolicy(5)) == {"planner": "online", "online_planner": "pomcp"}
+                                                    "online_planner": "lookahead",
+                                                    "depth": 2, "leaf": "report"}
+    # the offline leaf reads the offline solve's bound: its solver and budget are recorded
+    assert planner_condition(LookaheadPolicy(3, leaf="offline", width=4, offline=cache)) == {
+        "planner": "online", "online_planner": "lookahead", "depth": 3, "leaf": "offline",
+        "width": 4, "solver": "perseus", "timeout": 3.0}
+    assert planner_condition(OnlinePolicy(5)) == {"planner": "online", "online_planner": "pomcp",
+                                                  "simulations": 5}
     auto = SizeSwitchPolicy(cache, OnlinePolicy(5), 80)
-    assert planner_condition(auto) == {"planner": "auto", "online_planner": "pomcp",
-                                       "solver": "perseus"}
+    assert planner_condition(auto) == {"planner": "auto", "max_offline_states": 80,
+                                       "online_planner": "pomcp", "simulations": 5,
+                                       "solver": "perseus", "timeout": 3.0}
     assert planner_condition(_scripted) == {}  # a planner given as a plain function
 
 
@@ -81,12 +88,14 @@ def test_run_records_the_planner_of_each_size() -> None:
     (r,) = run(1, 0, kb_sizes=(5,), agents=("fixed_n",),
                policy=lambda _size: LookaheadPolicy(depth=1))
     assert r["condition"] == {"kb_size": 5, "share_unknown": 0.5,
-                              "planner": "online", "online_planner": "lookahead"}
+                              "planner": "online", "online_planner": "lookahead",
+                              "depth": 1, "leaf": "report"}
     (ablation,) = run(1, 0, kb_sizes=(5,), agents=("fixed_n",),
                       policy=lambda _size: LookaheadPolicy(depth=1),
                       overrides={"wh_accuracy_form": "code"})
     assert list(ablation["condition"]) == ["kb_size", "share_unknown", "planner",
-                                           "online_planner", "wh_accuracy_form"]
+                                           "online_planner", "depth", "leaf",
+                                           "wh_accuracy_form"]
 
 
 def test_batches_add_metrics_of_their_own_in_the_record_schema(capsys) -> None:
