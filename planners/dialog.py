@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import warnings
 import weakref
 from collections import deque
@@ -176,6 +177,50 @@ def _number(symbol: Any, what: str) -> float:
 
 
 @dataclass(frozen=True)
+class AnswerWords:
+    """The words that shape an answer's reading, read from the KB (``manager.lp``).
+
+    Attributes
+    ----------
+    negations
+        ``negation/1``: words that negate what follows ("don't" is tokenized
+        ``don t``; the KB's polar no words -- "no, it is for bob" -- answer,
+        they do not negate).
+    doubts
+        ``doubt/1``: words of an uncertain answer ("I don't know", "no idea").
+    doubts_after_negation
+        ``doubt_after_negation/1``: words uncertain only after a negation ("I
+        don't know", but "yes I know"; "not sure", but "sure").
+    intensifiers
+        ``intensifier/1``: words that only strengthen a negation ("absolutely
+        not", "not at all").
+    never_names
+        ``never_name/1``: further words never proposed as a name (the four sets
+        above never are either: "I do not know" gives no name ``know``).
+    max_name_words
+        ``max_name_words/1``: the longest name learned from several words
+        ("Nate Smith" -> ``nate_smith``).
+
+    A KB states all six (``max_name_words/1`` exactly once, the sets may be
+    empty); the defaults, for a :class:`~domains.dialog.language.Lexicon`
+    built without a KB, read no negation or doubt and learn one-word names.
+    """
+
+    negations: frozenset[str] = frozenset()
+    doubts: frozenset[str] = frozenset()
+    doubts_after_negation: frozenset[str] = frozenset()
+    intensifiers: frozenset[str] = frozenset()
+    never_names: frozenset[str] = frozenset()
+    max_name_words: int = 1
+
+    @property
+    def not_names(self) -> frozenset[str]:
+        """Every word never proposed as a name."""
+        return (self.negations | self.doubts | self.doubts_after_negation
+                | self.intensifiers | self.never_names)
+
+
+@dataclass(frozen=True)
 class ManagerSettings:
     """The manager's parameters, read from the KB (``manager.lp``).
 
@@ -197,6 +242,11 @@ class ManagerSettings:
         ``(word, sort, entity)`` triples of ``word/3``.
     fillers
         Words that are never a name (``filler/1``).
+    answer_words
+        The negation, doubt and name words of answers
+        (:class:`~domains.dialog.language.AnswerWords`: ``negation/1``,
+        ``doubt/1``, ``doubt_after_negation/1``, ``intensifier/1``,
+        ``never_name/1``, ``max_name_words/1``).
     trigger
         Which test starts augmentation: ``dual`` (the dissertation: b+ or EF),
         ``belief`` (Baseline I: b+ only), ``fluctuation`` (Baseline II: EF
@@ -225,6 +275,7 @@ class ManagerSettings:
     lexicon: tuple[tuple[str, str, str], ...]
     fillers: frozenset[str]
     fixed_turns: int = 8
+    answer_words: AnswerWords = AnswerWords()
     trigger: str = "dual"
     verification: str = "algorithm1"
     rejection_ratio: float = 0.0
@@ -273,6 +324,7 @@ class ManagerSettings:
                 for r in program.query("word(W, S, E)")
             )
             fillers = frozenset(str(r["W"]) for r in program.query("filler(W)"))
+            answer_words = _answer_words(program, knowledge.root, one)
             verification = one("knowledge_confirmation(F)", ("F",))["F"].name
             ratio = _number(
                 one("knowledge_rejection_ratio(R)", ("R",))["R"],
@@ -294,8 +346,48 @@ class ManagerSettings:
         belief_threshold(1, form)  # validates the form
         return cls(
             form, offset, window, reword, max_turns, lexicon, fillers, fixed_turns,
-            verification=verification, rejection_ratio=ratio,
+            answer_words, verification=verification, rejection_ratio=ratio,
         )  # type: ignore[arg-type]
+
+
+#: A word an answer can contain (what domains.dialog.language.tokens hears).
+_HEARD_WORD = re.compile(r"[a-z][a-z0-9_]*")
+
+
+def _answer_words(program: Any, root: Path, one: Callable[..., dict[str, Any]]) -> AnswerWords:
+    """The KB's answer words (:class:`AnswerWords`), each a word the tokenizer
+    can hear (a lower-case token) and ``max_name_words`` a whole number >= 1."""
+    from clingo import SymbolType
+
+    def words(predicate: str) -> frozenset[str]:
+        found = set()
+        for row in program.query(f"{predicate}(W)"):
+            symbol = row["W"]
+            word = symbol.string if symbol.type == SymbolType.String else str(symbol)
+            if not _HEARD_WORD.fullmatch(word):
+                raise KnowledgeError(
+                    f"`{predicate}({symbol})` in {root} is a word no answer can contain: "
+                    "answers are heard as lower-case words of letters, digits and _, "
+                    "starting with a letter",
+                    hint="write it in lower case, as it is heard (\"don't\" is heard "
+                    "as the two words don and t)",
+                )
+            found.add(word)
+        return frozenset(found)
+
+    most = one("max_name_words(N)", ("N",))["N"]
+    if most.type != SymbolType.Number or most.number < 1:
+        raise KnowledgeError(
+            f"max_name_words must be a whole number of at least 1, actual {most} (in {root})"
+        )
+    return AnswerWords(
+        negations=words("negation"),
+        doubts=words("doubt"),
+        doubts_after_negation=words("doubt_after_negation"),
+        intensifiers=words("intensifier"),
+        never_names=words("never_name"),
+        max_name_words=most.number,
+    )
 
 
 _SETTINGS: dict[tuple[Any, ...], ManagerSettings] = {}

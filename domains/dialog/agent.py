@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from domains.dialog.language import MAX_NAME_WORDS, Lexicon
+from domains.dialog.language import Lexicon
 from engine.errors import EngineError
 from engine.kb_edit import validate_name
 from planners.dialog import DualTrackManager
@@ -122,7 +122,7 @@ def _ask_name(listen: Listen, say: Say, sort: str, lexicon: Lexicon,
     the person said it was misheard) before the question is asked again.
     """
     prompt = _name_question(sort)
-    again = f"What is the {sort}'s name (up to {MAX_NAME_WORDS} words)?"
+    again = f"What is the {sort}'s name (up to {lexicon.max_name_words} words)?"
     for _ in range(tries):
         text = listen(prompt)
         if text is None:
@@ -176,7 +176,7 @@ def run_dialog(
     greeted = False
     while True:
         decision = manager.decide()
-        lexicon = Lexicon(manager.settings.lexicon, manager.settings.fillers)
+        lexicon = Lexicon.from_settings(manager.settings)
         values = {f: manager.values(f) for f in manager.model.states.factor_names}
         if decision.kind == "reword":
             text = listen(REWORD if greeted else GREETING)

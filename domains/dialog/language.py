@@ -19,9 +19,11 @@ observation of that part, drawn from the caller's generator.  Words that are
 neither in the lexicon nor fillers are kept as candidate names for
 augmentation.
 
-Negation and "don't know" answers are read before the frame (English function
-words, as ``to``/``for`` are in :mod:`domains.dialog.ccg`; the KB's polar words
-are single words): an answer that only negates ("absolutely not", "not
+Negation and "don't know" answers are read before the frame, with the KB's
+answer words (:class:`AnswerWords`: ``negation/1``, ``doubt/1``,
+``doubt_after_negation/1``, ``intensifier/1``, ``never_name/1`` and
+``max_name_words/1`` of ``kb/dialog/manager.lp``, English function words; the
+KB's polar words are single words): an answer that only negates ("absolutely not", "not
 really", "n") is no; a negated value ("not bob" to "Is this delivery for
 bob?") is no; an uncertain answer ("I don't know", "not sure", "no idea") and
 any other answer with a negation ("sure not", "not bob" to "Who should I
@@ -35,70 +37,51 @@ import re
 import unicodedata
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-__all__ = ["Lexicon", "Reading", "tokens"]
+from planners.dialog import AnswerWords
+
+__all__ = ["AnswerWords", "Lexicon", "Reading", "tokens"]
 
 _TOKEN = re.compile(r"[a-z][a-z0-9_]*")
 
-#: Words that negate what follows ("don't" is tokenized ``don t``; the KB's
-#: polar no words -- "no, it is for bob" -- answer, they do not negate).
-NEGATIONS = frozenset({
-    "not", "n", "don", "dont", "doesn", "doesnt", "didn", "didnt", "isn", "isnt",
-    "aren", "arent", "wasn", "wasnt", "cannot", "nobody", "none", "nothing",
-    "neither", "nor",
-})
-#: Words of an uncertain answer ("I don't know", "no idea", "not sure").
-UNSURE = frozenset({"know", "idea", "dunno", "unsure", "maybe", "perhaps",
-                    "remember", "forgot", "guess", "clue"})
-#: Of those, the words uncertain only after a negation ("I don't know", but
-#: "yes I know"; "not sure", but "sure").
-_UNSURE_NEGATED = frozenset({"know", "remember", "sure"})
-#: Longest name learned from several words ("Nate Smith" -> ``nate_smith``).
-MAX_NAME_WORDS = 3
-
-#: Words that only strengthen a negation ("absolutely not", "not at all").
-_INTENSIFIERS = frozenset({"absolutely", "really", "definitely", "certainly",
-                           "at", "all", "of", "course", "way", "t", "do", "does",
-                           "did", "think", "so", "quite", "exactly"})
-#: Words never proposed as a name ("I do not know" is no name ``know``).
-_NOT_NAMES = NEGATIONS | UNSURE | _INTENSIFIERS | {"sure", "or", "but", "if"}
-
-
-def _negation_and_doubt(words: Sequence[str], polar_words: "set[str] | frozenset[str]"
-                        ) -> tuple[bool, bool]:
+def _negation_and_doubt(words: Sequence[str], polar_words: "set[str] | frozenset[str]",
+                        answer: AnswerWords) -> tuple[bool, bool]:
     """Whether an answer negates and whether it is uncertain.
 
-    A negation right before ``know``/``remember``/``sure`` ("I don't know",
-    "not sure") makes the answer uncertain instead of negating it, and only
-    when no polar word answers ("yes, you don't know her" is a yes);
-    ``dunno``, ``maybe``, "no idea" are uncertain in any case.
+    A negation right before a doubt-after-negation word (``know``,
+    ``remember``, ``sure``: "I don't know", "not sure") makes the answer
+    uncertain instead of negating it, and only when no polar word answers
+    ("yes, you don't know her" is a yes); the other doubt words (``dunno``,
+    ``maybe``, "no idea") are uncertain in any case.
     """
     negated = doubt = False
     doubted = set()
     for i, w in enumerate(words):
-        if w in NEGATIONS:
+        if w in answer.negations:
             j = i + 2 if i + 1 < len(words) and words[i + 1] == "t" else i + 1
-            if j < len(words) and words[j] in _UNSURE_NEGATED:
+            if j < len(words) and words[j] in answer.doubts_after_negation:
                 doubt = True
                 doubted.add(j)
             else:
                 negated = True
     # (the KB's polar words; "sure" of "not sure" is the doubted word, no answer)
     polar = any(w in polar_words for i, w in enumerate(words) if i not in doubted)
-    strong = any(w in UNSURE and w not in _UNSURE_NEGATED for w in words)
+    strong = any(w in answer.doubts and w not in answer.doubts_after_negation for w in words)
     return negated, strong or (doubt and not polar)
 
 
 def join_known(words: Sequence[str], known: "set[str] | frozenset[str] | dict") -> list[str]:
-    """``words`` with each run of up to :data:`MAX_NAME_WORDS` words whose
-    ``_``-join is a known word merged into it (a name learned from "Nate
-    Smith" is ``nate_smith``; "bring coffee to nate smith" then names it)."""
+    """``words`` with each run of words whose ``_``-join is a known word
+    merged into it (a name learned from "Nate Smith" is ``nate_smith``;
+    "bring coffee to nate smith" then names it)."""
+    longest = max((k.count("_") + 1 for k in known), default=1)
     out: list[str] = []
     i = 0
     while i < len(words):
-        for n in range(min(MAX_NAME_WORDS, len(words) - i), 1, -1):
+        for n in range(min(longest, len(words) - i), 1, -1):
             joined = "_".join(words[i : i + n])
             if joined in known:
                 out.append(joined)
@@ -149,21 +132,39 @@ class Lexicon:
         ``(word, sort, entity)``, as read from the KB.
     fillers
         Function words that are never a name.
+    answer
+        The negation, doubt and name words (:class:`AnswerWords`; the default
+        reads no negation and learns one-word names).  :meth:`from_settings`
+        takes all three from a KB's :class:`~planners.dialog.ManagerSettings`.
     """
 
     def __init__(
-        self, triples: Iterable[tuple[str, str, str]], fillers: Iterable[str] = ()
+        self,
+        triples: Iterable[tuple[str, str, str]],
+        fillers: Iterable[str] = (),
+        answer: AnswerWords | None = None,
     ) -> None:
         self.meanings: dict[str, set[tuple[str, str]]] = {}
         for word, sort, entity in triples:
             self.meanings.setdefault(word, set()).add((sort, entity))
         self.fillers = frozenset(fillers)
+        self.answer = answer if answer is not None else AnswerWords()
         from domains.dialog.ccg import CcgParser
 
         self.parser = CcgParser(
             [(w, s, e) for w, meanings in self.meanings.items() for s, e in meanings],
             self.fillers,
         )
+
+    @classmethod
+    def from_settings(cls, settings: Any) -> Lexicon:
+        """The lexicon of a KB's :class:`~planners.dialog.ManagerSettings`."""
+        return cls(settings.lexicon, settings.fillers, settings.answer_words)
+
+    @property
+    def max_name_words(self) -> int:
+        """The longest name learned from several words (the KB's ``max_name_words/1``)."""
+        return self.answer.max_name_words
 
     def mentions(self, words: Sequence[str], sort: str) -> list[str]:
         """Entities of ``sort`` the words name, in order, without repeats."""
@@ -200,7 +201,7 @@ class Lexicon:
         words = [w for w in self.words(utterance) if w not in self.fillers]
         polar_words = {w for w in words
                        if any(sort == "polar" for sort, _ in self.meanings.get(w, ()))}
-        negated, unsure = _negation_and_doubt(words, polar_words)
+        negated, unsure = _negation_and_doubt(words, polar_words, self.answer)
         if kind == "ask":
             (factor,) = args
             # a negation or a "don't know" names no value ("not bob"): noise
@@ -212,7 +213,8 @@ class Lexicon:
             polar = slots.get("polar")
             if unsure:
                 answer = None  # "I don't know", "not sure", "no idea"
-            elif negated and all(w in NEGATIONS or w in _INTENSIFIERS for w in words):
+            elif negated and all(w in self.answer.negations or w in self.answer.intensifiers
+                                 for w in words):
                 answer = "no"  # "absolutely not", "not really", "n"
             elif polar in ("yes", "no"):
                 # "sure not": a yes with a negation is unread
@@ -223,7 +225,7 @@ class Lexicon:
                 answer = ("no" if same else None) if negated else ("yes" if same else "no")
             elif (asked == "unknown" and not negated
                   and not self.mentions(words, factor)
-                  and any(w not in _INTENSIFIERS for w in unknown)):
+                  and any(w not in self.answer.intensifiers for w in unknown)):
                 # "Is the recipient someone I don't know?" -- "it is for nate":
                 # a name the KB lacks says yes (and no name the KB has).
                 answer = "yes"
@@ -265,18 +267,18 @@ class Lexicon:
         negations and the words of a "don't know" answer.  The name is the
         known entity of ``sort`` named (the last), else the last run of
         unknown words, joined with ``_`` ("Nate Smith" -> ``nate_smith``, at
-        most :data:`MAX_NAME_WORDS` words).  ``sure`` is False when the known
+        most :attr:`max_name_words` words).  ``sure`` is False when the known
         entity comes with unknown words or another known entity ("bob smith",
         "bob or alice"): the caller confirms it before using it.  ``(None,
         True)`` when there is no name.
         """
         words = self.words(utterance)
-        kept = _unnegated(words, self.fillers)
+        kept = _unnegated(words, self.fillers, self.answer.negations)
         known = self.mentions([w for w in kept if w], sort)
         runs = self._name_runs(kept)
         if known:
             return known[-1], not runs and len(known) == 1
-        if runs and len(runs[-1]) <= MAX_NAME_WORDS:
+        if runs and len(runs[-1]) <= self.max_name_words:
             return "_".join(runs[-1]), True
         return None, True
 
@@ -285,9 +287,10 @@ class Lexicon:
         fillers and no-name words end a run)."""
         runs: list[list[str]] = []
         run: list[str] = []
+        not_names = self.answer.not_names
         for w in [*kept, None]:
             if w is not None and w not in self.meanings and w not in self.fillers \
-                    and w not in _NOT_NAMES:
+                    and w not in not_names:
                 run.append(w)
             elif run:
                 runs.append(run)
@@ -304,22 +307,25 @@ class Lexicon:
         """
         all_words = self.words(utterance)
         words = list(dict.fromkeys(all_words))
+        answer, most = self.answer, self.max_name_words
+        not_names = answer.not_names
         if not words:
-            return f"I heard no name (up to {MAX_NAME_WORDS} words, each starting with a letter)"
-        if any(w in UNSURE for w in all_words) or (
-                "sure" in all_words and any(w in NEGATIONS for w in all_words)):
+            return f"I heard no name (up to {most} words, each starting with a letter)"
+        if any(w in answer.doubts for w in all_words) or (
+                any(w in answer.doubts_after_negation for w in all_words)
+                and any(w in answer.negations for w in all_words)):
             return "you said you do not know it"
-        kept = _unnegated(all_words, self.fillers)
+        kept = _unnegated(all_words, self.fillers, answer.negations)
         negated = [w for w, k in zip(all_words, kept, strict=True)
-                   if k is None and w not in NEGATIONS]
+                   if k is None and w not in answer.negations]
         runs = self._name_runs(kept)
-        if runs and len(runs[-1]) > MAX_NAME_WORDS and not self.mentions(
+        if runs and len(runs[-1]) > most and not self.mentions(
                 [w for w in kept if w], sort):
-            return (f"{' '.join(runs[-1])} is more than {MAX_NAME_WORDS} words: "
+            return (f"{' '.join(runs[-1])} is more than {most} words: "
                     "please say the name alone")
         reasons = []
         for w in words:
-            if w in negated and w not in self.fillers and w not in _NOT_NAMES:
+            if w in negated and w not in self.fillers and w not in not_names:
                 reasons.append(f"{w} is not the name: you said not {w}")
                 continue
             meanings = sorted(self.meanings.get(w, ()))
@@ -336,9 +342,9 @@ class Lexicon:
                 reasons.append(f"{w} is {verb}{' and '.join(parts)}")
             elif w in self.fillers:
                 reasons.append(f"{w} is not a name: a filler word the robot reads past")
-            elif w in NEGATIONS:
+            elif w in answer.negations:
                 reasons.append(f"{w} is not a name: a negation")
-            elif w in _NOT_NAMES:
+            elif w in not_names:
                 reasons.append(f"{w} is not a name: a word of answers like \"I don't know\"")
         if not reasons:  # (name() would have found one: not reached)
             return f"I did not hear the {sort}'s name"
@@ -356,13 +362,14 @@ class Lexicon:
         return str(values[int(rng.integers(len(values)))]), (factor,)
 
 
-def _unnegated(words: Sequence[str], fillers: frozenset[str]) -> list[str | None]:
+def _unnegated(words: Sequence[str], fillers: frozenset[str],
+               negations: frozenset[str]) -> list[str | None]:
     """``words`` with negations and each word a negation applies to (the next
     one that is not a filler: "not bob", "not for bob") replaced by None."""
     out: list[str | None] = []
     pending = False
     for w in words:
-        if w in NEGATIONS:
+        if w in negations:
             out.append(None)
             pending = True
         elif pending and w in fillers:

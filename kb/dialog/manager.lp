@@ -41,6 +41,25 @@ filler(a; an; the; to; for; of; is; it; its; s; his; her; name;
        some; and; this; that; he; she; called; named; person;
        thing; item; recipient; meant; mean; m; am; was; well).
 
+% Words that shape how an answer is read (English function words; the parser
+% reads them before the frame, domains/dialog/language.py AnswerWords).
+% Negations negate what follows ("not bob" to "Is it for bob?" is no; "don't"
+% is heard as `don t`); `not` is an ASP keyword, hence the string.
+negation("not"; n; don; dont; doesn; doesnt; didn; didnt; isn; isnt;
+         aren; arent; wasn; wasnt; cannot; nobody; none; nothing; neither; nor).
+% Words of an uncertain answer ("no idea", "dunno", "maybe"): noise.
+doubt(know; idea; dunno; unsure; maybe; perhaps; remember; forgot; guess; clue).
+% Words uncertain only right after a negation ("I don't know", "not sure"; but
+% "yes I know", "sure").
+doubt_after_negation(know; remember; sure).
+% Words that only strengthen a negation ("absolutely not", "not at all").
+intensifier(absolutely; really; definitely; certainly; at; all; of; course; way;
+            t; do; does; did; think; so; quite; exactly).
+% Further words never proposed as a name (nor are the words above).
+never_name(sure; or; but; if).
+% The longest name learned from several words ("Nate Smith" -> nate_smith).
+max_name_words(3).
+
 % The fixed-N baseline of the experiments augments after N turns (N = 8,
 % the best of the original code's sweep N = 2..8).
 fixed_augmentation_turns(8).

@@ -23,7 +23,7 @@ VALUES = {
 @pytest.fixture(scope="module")
 def lexicon() -> Lexicon:
     s = ManagerSettings.from_kb(REPO / "kb" / "dialog")
-    return Lexicon(s.lexicon, s.fillers)
+    return Lexicon.from_settings(s)
 
 
 def rng() -> np.random.Generator:
@@ -119,7 +119,7 @@ def test_lexicon_grows_with_the_kb(tmp_path: Path) -> None:
     s = ManagerSettings.from_kb(root)
     assert ("nate", "recipient", "nate") in s.lexicon
     values = {**VALUES, "recipient": (*VALUES["recipient"], "nate")}
-    heard, reading = Lexicon(s.lexicon, s.fillers).read_request(
+    heard, reading = Lexicon.from_settings(s).read_request(
         "bring coffee to nate", values, rng()
     )
     assert heard["recipient"] == "nate" and reading.random == ()
@@ -175,16 +175,17 @@ def test_every_word_that_is_no_name_gets_its_reason(lexicon: Lexicon) -> None:
         "I heard no name (up to 3 words, each starting with a letter)")
 
 
-def test_a_polar_yes_beside_know_stays_yes() -> None:
+def test_a_polar_yes_beside_know_stays_yes(lexicon: Lexicon) -> None:
     # (review 16l: after the "don't know" reading, "yes I know" and "yes, you don't
     # know her" to "Is this delivery for bob?" were noise; "I don't know" and
     # "not sure" stay noise, "not bob" stays no)
     from domains.dialog.language import _negation_and_doubt
 
     polar = {"yes", "no", "sure"}
-    assert _negation_and_doubt(["yes", "i", "know"], {"yes"}) == (False, False)
-    assert _negation_and_doubt(["yes", "you", "don", "t", "know", "her"], {"yes"}) == (False, False)
-    assert _negation_and_doubt(["i", "don", "t", "know"], set()) == (False, True)
-    assert _negation_and_doubt(["not", "sure"], {"sure"} & polar) == (False, True)
-    assert _negation_and_doubt(["not", "bob"], set()) == (True, False)
-    assert _negation_and_doubt(["no", "idea"], {"no"}) == (False, True)
+    words = lexicon.answer  # the shipped KB's answer words
+    assert _negation_and_doubt(["yes", "i", "know"], {"yes"}, words) == (False, False)
+    assert _negation_and_doubt(["yes", "you", "don", "t", "know", "her"], {"yes"}, words) == (False, False)
+    assert _negation_and_doubt(["i", "don", "t", "know"], set(), words) == (False, True)
+    assert _negation_and_doubt(["not", "sure"], {"sure"} & polar, words) == (False, True)
+    assert _negation_and_doubt(["not", "bob"], set(), words) == (True, False)
+    assert _negation_and_doubt(["no", "idea"], {"no"}, words) == (False, True)

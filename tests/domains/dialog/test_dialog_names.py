@@ -24,7 +24,7 @@ REPO = Path(__file__).resolve().parents[3]
 @pytest.fixture(scope="module")
 def lexicon() -> Lexicon:
     s = ManagerSettings.from_kb(REPO / "kb" / "dialog")
-    return Lexicon(s.lexicon, s.fillers)
+    return Lexicon.from_settings(s)
 
 
 @pytest.fixture()
@@ -64,7 +64,7 @@ def test_dont_know_is_no_name(lexicon: Lexicon, text: str) -> None:
 def test_a_joined_name_is_understood_afterwards(kb: Path) -> None:
     add_entity(kb, "recipient", "nate_smith")
     s = ManagerSettings.from_kb(kb)
-    lexicon = Lexicon(s.lexicon, s.fillers)
+    lexicon = Lexicon.from_settings(s)
     assert lexicon.parser.parse("bring coffee to nate smith").slots == {
         "task": "delivery", "item": "coffee", "recipient": "nate_smith"}
     assert lexicon.name_answer("Nate Smith", "recipient") == ("nate_smith", True)

@@ -28,7 +28,7 @@ BOB = "confirm(recipient,bob)"
 @pytest.fixture(scope="module")
 def lexicon() -> Lexicon:
     s = ManagerSettings.from_kb(REPO / "kb" / "dialog")
-    return Lexicon(s.lexicon, s.fillers)
+    return Lexicon.from_settings(s)
 
 
 def answer(lexicon: Lexicon, text: str, action: str) -> str:

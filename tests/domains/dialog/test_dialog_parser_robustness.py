@@ -51,7 +51,7 @@ def test_a_learned_keyword_name_keeps_the_kb_usable(tmp_path: Path) -> None:
                     ignore=shutil.ignore_patterns("learned.lp"))
     add_entity(root, "recipient", "iota")
     s = ManagerSettings.from_kb(root)
-    lexicon = Lexicon(s.lexicon, s.fillers)
+    lexicon = Lexicon.from_settings(s)
     assert lexicon.parser.parse("bring coffee to iota").slots["recipient"] == "iota"
     assert lexicon.parser.parse("yes").slots == {"polar": "yes"}
 
