@@ -357,7 +357,20 @@ class _Builder:
             if f not in values:
                 self._unknown_factor(f, self.p.declared_atom(sym))
             elif v not in values[f]:
-                continue  # deliberate: dialog orders `unknown`, a value only its twin has
+                # (a typo would silently leave the order as it was; a value only
+                # some settings declare gets its order under the same condition,
+                # as kb/dialog/model.lp orders its twin's `unknown`)
+                names = [str(x) for x in values[f]]
+                self.problems.add(
+                    UnknownName(
+                        f"unknown value `{v}` of factor `{f}`",
+                        span=self.p.declared_atom(sym),
+                        details=(f"in `{sym}`",),
+                        hint=did_you_mean(str(v), names)
+                        or f"values: {', '.join(names)} (order a value some settings "
+                        "add under the condition that adds it)",
+                    )
+                )
             elif n.type == clingo.SymbolType.Number:
                 rank[(f, v)] = n.number
             else:

@@ -16,7 +16,7 @@ value(item, I) :- item(I).
 value(recipient, R) :- recipient(R).
 value(item, unknown) :- param(track, knowledge).
 value(recipient, unknown) :- param(track, knowledge).
-value_order(item, unknown, 1).  value_order(recipient, unknown, 1).   % always last
+value_order(F, unknown, 1) :- value(F, unknown).   % always last
 
 terminal(term).
 

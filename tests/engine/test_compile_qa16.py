@@ -273,16 +273,28 @@ def test_a_precondition_without_illegal_reward_is_located_at_the_legal_rule(
 def test_an_order_that_is_not_an_integer_is_an_error(
     tmp_path: Path,
 ) -> None:
-    # before: both were ignored silently; `value_order(a, 3, 1)` (no value 3) stays
-    # ignored, as docs/kb-language.md says (kb/dialog orders its twin's `unknown`)
+    # before: both were ignored silently; so was `value_order(a, 3, 1)` (no value 3)
+    # until 2026-12-25 (kb/dialog now orders its twin's `unknown` under the
+    # condition that adds it)
     kb = _kb(tmp_path, 'factor_order(a, "2").\nvalue_order(a, 3, 1).\nvalue_order(b, y, x).\n')
     firsts = [p.first_line() for p in sorted(check_kb(kb), key=lambda p: p.span.line)]
     line = BASE_LINES + 1
     # each rule's span runs from column 1 to one past its last character
     assert firsts == [
         f"{_where(kb, line, '1-22')}: error: the order `\"2\"` is not an integer",
+        f"{_where(kb, line + 1, '1-22')}: error: unknown value `3` of factor `a`",
         f"{_where(kb, line + 2, '1-22')}: error: the order `x` is not an integer",
     ]
+
+
+def test_a_misspelt_value_order_is_named_with_a_suggestion(tmp_path: Path) -> None:
+    # (before 2026-12-25 the order of a value the factor lacks was ignored: a typo
+    # left the values in term order without a word)
+    kb = _kb(tmp_path, "value_order(b, yy, 1).\n")
+    (problem,) = check_kb(kb)
+    assert problem.first_line().endswith("error: unknown value `yy` of factor `b`")
+    assert problem.details == ("in `value_order(b,yy,1)`",)
+    assert "Did you mean `y`?" in str(problem.hint)
 
 
 @pytest.mark.parametrize(("n", "expected"), [(-1, ["z", "a", "b", "y"]), (5, ["a", "b", "z", "y"])])
