@@ -640,9 +640,11 @@ class Kernel:
         indptr, indices, data = self._T_all
         starts, ends = indptr[idx], indptr[idx + 1]
         lens = ends - starts
-        total = int(lens.sum())
-        offs = np.repeat(starts - np.cumsum(lens) + lens, lens) + np.arange(total)
-        return indices[offs], data[offs] * np.repeat(val, lens)
+        # (the ndarray methods np.repeat / np.cumsum call; the total is the
+        # cumulative sum's last entry: the same integers)
+        cum = lens.cumsum()
+        offs = (starts - cum + lens).repeat(lens) + np.arange(int(cum[-1]) if cum.size else 0)
+        return indices[offs], data[offs] * val.repeat(lens)
 
     def _hstack_T(self) -> tuple[IntArray, IntArray, FloatArray]:
         """(indptr, indices, data) of ``_csr(sp.hstack(self.T, format="csr"))``.
@@ -692,7 +694,9 @@ class Kernel:
             support, inv = np.unique(st, return_inverse=True)
         m = support.size
         pred = np.bincount(act * m + inv.ravel(), weights=w, minlength=self.A * m)
-        return support.astype(np.int64), pred.reshape(self.A, m)
+        if support.dtype != np.int64:
+            support = support.astype(np.int64)
+        return support, pred.reshape(self.A, m)
 
     def joint(self, support: IntArray, pred: FloatArray) -> tuple[FloatArray, IntArray, int]:
         """Unnormalised successors ``J[s', c] = pred[a, s'] * Z[a][s', o]`` of one belief.
@@ -710,7 +714,7 @@ class Kernel:
         m = support.size
         if not self.sparse_z:
             J = (pred.T[:, :, None] * self.Zs[:, support, :].transpose(1, 0, 2)).reshape(m, A * O)
-            nzc = (J.sum(axis=0) > 0).nonzero()[0]
+            nzc = (np.add.reduce(J, axis=0) > 0).nonzero()[0]  # (J.sum(axis=0)'s reduction)
             return np.ascontiguousarray(J[:, nzc]), nzc, 0
         z = self.Z_rows
         starts, ends = z.indptr[support], z.indptr[support + 1]

@@ -58,6 +58,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterator
+from itertools import repeat
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -97,6 +98,9 @@ _MIN = np.minimum.reduce
 _SUM = np.add.reduce
 _ANY = np.logical_or.reduce
 _ALL = np.logical_and.reduce
+#: no columns (read-only: shared by every look-ahead that drops none)
+_NONE = np.zeros(0, dtype=np.int64)
+_NONE.setflags(write=False)
 
 #: Successor beliefs less likely than this are not added to the belief graph;
 #: their share of an upper-bound backup uses the (valid) FIB/corner bound.
@@ -377,14 +381,28 @@ class _Nodes:
         """
         index = self.index
         out = []
-        for (a0, b0, key), ui in zip(successor_keys(s_all, wr_all, ends), uppers):
+        # (successor_keys and _add inline: the same keys, nodes and order)
+        sb, wb = s_all.tobytes(), wr_all.tobytes()
+        si, wi = s_all.itemsize, wr_all.itemsize
+        a0 = 0
+        for b0, ui in zip(ends, uppers):
+            key = sb[si * a0 : si * b0] + wb[wi * a0 : wi * b0]
             n = index.get(key)
             if n is None:
-                n = self._add(key, s_all[a0:b0].copy(), w_all[a0:b0].copy(), ui)
+                n = len(self.idx)
+                index[key] = n
+                self.idx.append(s_all[a0:b0].copy())
+                self.val.append(w_all[a0:b0].copy())
+                if n == self.upper.shape[0]:
+                    self._grow(n)
+                self.upper[n] = ui
+                self.grid.append(None)
+                self.suboptimal.append(None)
             else:
                 upper = self.upper
                 upper[n] = min(upper[n], ui)
             out.append(n)
+            a0 = b0
         return np.array(out, dtype=np.int64)
 
     def matrix(self, S: int, which: IntArray) -> sp.csr_array:
@@ -424,9 +442,9 @@ def successor_entries(support: IntArray, W: FloatArray
     and values rounded to 12 decimals (the node key; elementwise, so the
     same keys as one row at a time), and where each row's entries end.
     """
-    Wr = np.round(W, 12)
+    Wr = W.round(12)  # (what np.round(W, 12) calls)
     r, c = (W > 0).nonzero()
-    ends = np.cumsum(np.bincount(r, minlength=W.shape[0])).tolist()
+    ends = np.bincount(r, minlength=W.shape[0]).cumsum().tolist()
     return support[c], W[r, c], Wr[r, c], ends
 
 
@@ -753,9 +771,10 @@ class _Run:
         k = self.k
         support, pred = k.predict_support(idx, val)  # (A, len(support))
         J, nzc, touched = k.joint(support, pred)
-        p = J.sum(axis=0)
+        p = _SUM(J, axis=0)  # (J.sum(axis=0)'s reduction itself)
         kept = (p > MIN_PROB).nonzero()[0]
-        drop = (p <= MIN_PROB).nonzero()[0]
+        # (every column kept, the usual case: no dropped column to look for)
+        drop = _NONE if kept.size == p.size else (p <= MIN_PROB).nonzero()[0]
         return support, pred, J, nzc, touched, p, kept, drop
 
     def reach_closes(self, leaves: IntArray, budget: int) -> bool:
@@ -928,8 +947,8 @@ class _Run:
             if rows is not None:
                 best = rows[best]
             self.charge(CALL * 12 + 0.5 * Gs.size * C + gather * Gs.size + 3 * vals.size)
-        best.flags.writeable = False
-        colmax.flags.writeable = False
+        best.setflags(write=False)  # (what flags.writeable = False sets, in fewer steps)
+        colmax.setflags(write=False)
         g.best = (self._epoch, self.n_alpha, best, colmax)
         return best, colmax
 
@@ -1779,7 +1798,7 @@ class _Run:
             idl = g.id_list
             if idl is None:
                 idl = g.id_list = g.ids.tolist()
-            back = [last.get(c, -1) for c in idl]
+            back = list(map(last.get, idl, repeat(-1)))  # (last.get(c, -1) of each)
             self.charge(CALL * 30 + 150 * g.ids.size)
             if back and max(back) >= 0:  # (else every successor is new to this trial)
                 back = np.array(back, dtype=np.int64)

@@ -55,8 +55,9 @@ def _entries(ii: IntArray, ptr: IntArray, plen: IntArray
     """Points ``ii``'s stored entries, concatenated: (their counts, where each
     point's run starts in the concatenation, the entries' offsets in the store)."""
     lens = plen[ii]
-    first = lens.cumsum() - lens
-    offs = (ptr[ii] - first).repeat(lens) + np.arange(int(first[-1] + lens[-1]))
+    ends = lens.cumsum()
+    first = ends - lens
+    offs = (ptr[ii] - first).repeat(lens) + np.arange(int(ends[-1]))  # (ends[-1]: the total)
     return lens, first, offs
 
 
@@ -227,6 +228,10 @@ class Sawtooth:
             return
         S = self.S
         step = max(1, CHUNK // max(1, m * S))
+        if n <= step:  # (one chunk, the usual case: the same charge)
+            if n > 0:
+                meter(CALL * 5 + 1.5 * m * n * S)
+            return
         for c0 in range(0, n, step):  # (what _charge(5, ...) charges, chunk by chunk)
             meter(CALL * 5 + 1.5 * m * (min(n, c0 + step) - c0) * S)
 
@@ -356,8 +361,8 @@ class Sawtooth:
                 if sel is None:
                     live = _ALL(w[anchors[:, c0 : min(n, c0 + per)]] > 0, axis=0)
                 else:
-                    part = sel[c0 : c0 + per]
-                    live = _ALL(w[anchors[:, part]] > 0, axis=0)
+                    part = sel[c0 : c0 + per] if n > per else sel
+                    live = _ALL(w[anchors.take(part, axis=1)] > 0, axis=0)
                 li = live.nonzero()[0]
                 if li.size == 0:
                     continue
@@ -388,8 +393,9 @@ class Sawtooth:
             if sel is None:  # (the points c0 .. c1 - 1)
                 live = _AND(bits[anchors[:, c0 : min(n, c0 + per)]], axis=0)
             else:
-                part = sel[c0 : c0 + per]
-                live = _AND(bits[anchors[:, part]], axis=0)
+                part = sel[c0 : c0 + per] if n > per else sel
+                # (take: the same columns as anchors[:, part], in fewer steps)
+                live = _AND(bits[anchors.take(part, axis=1)], axis=0)
             if live.size > 16:  # (the masks of the points with a live pair only)
                 nz = live.nonzero()[0]
                 jj, li = (live[nz] & masks).nonzero()
