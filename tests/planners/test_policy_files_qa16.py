@@ -149,11 +149,11 @@ def test_a_momdp_policy_file_drops_repeated_planes_and_keeps_every_action_and_va
         assert back.value(b) == full.value(b)
 
 
-def test_tagavoid_policy_file_keeps_its_actions_and_values(tmp_path: Path) -> None:
+def test_tagavoid_policy_file_keeps_its_actions_and_values(tmp_path: Path, models_dir: Path) -> None:
     # TagAvoid: 473 vectors x 29 positions = 13,717 planes, of which 1,257 differ
-    models = Path("/work/shared/models/TagAvoid.pomdpx")
-    if not models.exists():
-        pytest.skip("the shared TagAvoid model is not here")
+    # (models_dir is ../shared/models beside the repository; it skips only when that
+    # folder is absent, and a missing TagAvoid.pomdpx in it fails)
+    models = models_dir / "TagAvoid.pomdpx"
     from engine.formats import load_model
     from planners.policy_files import load_policy, save_policy
 
