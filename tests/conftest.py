@@ -2,7 +2,9 @@
 
 Tests that need the dissertation's data or the benchmark models look for the
 read-only ``shared/`` folder beside the repository (``../shared``) and skip
-only when it is absent.
+only when it (or the data set's own folder in it) is absent.  A file missing
+inside a folder that is there is a broken copy: the test fails on it rather
+than skipping, so a partly copied data folder cannot pass quietly.
 """
 
 from __future__ import annotations
@@ -37,4 +39,22 @@ def models_dir(shared_dir: Path) -> Path:
     path = shared_dir / "models"
     if not path.is_dir():
         pytest.skip("../shared/models is absent")
+    return path
+
+
+@pytest.fixture(scope="session")
+def mpi_dir(shared_dir: Path) -> Path:
+    """``../shared/data/mpi``; skips only when that folder is absent."""
+    path = shared_dir / "data" / "mpi"
+    if not path.is_dir():
+        pytest.skip("../shared/data/mpi is absent")
+    return path
+
+
+@pytest.fixture(scope="session")
+def sinapov14_dir(mpi_dir: Path) -> Path:
+    """The Sinapov14 data set in ``../shared/data/mpi``; a missing file in it fails, not skips."""
+    path = mpi_dir / "sinapov14_icra2014"
+    counts = path / "confusion_matrices_train12.csv"
+    assert counts.is_file(), f"../shared/data/mpi is here but lacks {counts.relative_to(mpi_dir)}"
     return path

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import time
-from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
@@ -13,16 +12,13 @@ import planners.objects
 import planners.solvers
 from bench import objects as bench_objects
 
-DATA = Path(__file__).resolve().parents[3] / "shared" / "data" / "mpi"
-CSV = DATA / "sinapov14_icra2014" / "confusion_matrices_train12.csv"
 
 
 def _fake_model(*args, **kwargs):
     return SimpleNamespace(states=range(13), actions=range(11), observations=range(19))
 
 
-@pytest.mark.skipif(not CSV.is_file(), reason="needs the MPI data in shared/data")
-def test_learned_kb_gets_the_data_costs(monkeypatch, capsys) -> None:
+def test_learned_kb_gets_the_data_costs(sinapov14_dir, monkeypatch, capsys) -> None:
     seen: list[dict] = []
     real = planners.objects.write_learned
 
@@ -35,7 +31,7 @@ def test_learned_kb_gets_the_data_costs(monkeypatch, capsys) -> None:
 
     monkeypatch.setattr(planners.objects, "write_learned", spy)
     monkeypatch.setattr(planners.objects, "build", no_build)
-    assert bench_objects.main(["--predicates", "2", "--irrelevant", "--json", "--data", str(DATA)]) == 0
+    assert bench_objects.main(["--predicates", "2", "--irrelevant", "--json", "--data", str(sinapov14_dir.parent)]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["meta"]["costs"] == "the data's action_costs.txt"
     assert len(seen) == 2

@@ -10,21 +10,19 @@ import pytest
 from engine.cli import main
 
 
-def _shipped_data(shared_dir):
-    data = shared_dir / "data"
-    if not (data / "mpi" / "sinapov14_icra2014" / "confusion_matrices_train12.csv").is_file():
-        pytest.skip("../shared/data/mpi lacks Sinapov14's confusion counts")
-    return data
+def _shipped_data(sinapov14_dir):
+    """../shared/data (the fixture skips only when ../shared/data/mpi is absent)."""
+    return sinapov14_dir.parents[1]
 
 
-def test_shipped_experiment_runs_three_properties(shared_dir, capsys) -> None:
+def test_shipped_experiment_runs_three_properties(sinapov14_dir, capsys) -> None:
     # QA: stopped "observation rates of behaviour `drop` for brown, medium, rice have
     # denominators whose product (4628899488) overflows clingo's integers"; the shipped
     # rates are now capped at 100 (as the demo's), 100^3 = 10^6 < 2^31
     from domains.objects.experiment import SHIPPED_DENOMINATOR
 
     assert SHIPPED_DENOMINATOR == 100
-    argv = ["experiment", "objects", "--data", str(_shipped_data(shared_dir)), "--perception",
+    argv = ["experiment", "objects", "--data", str(_shipped_data(sinapov14_dir)), "--perception",
             "shipped", "--properties", "3", "--trials", "2", "--timeout", "0.2", "--json"]
     assert main(argv) == 0
     recs = [json.loads(x) for x in capsys.readouterr().out.splitlines()]
@@ -33,13 +31,13 @@ def test_shipped_experiment_runs_three_properties(shared_dir, capsys) -> None:
 
 
 def test_experiment_overflow_names_its_own_option_and_keeps_finished_records(
-    shared_dir, capsys
+    sinapov14_dir, capsys
 ) -> None:
     # A cap of 5000 leaves the shipped 3-property rates as they are (their products
     # reach 4628899488 >= 2^31): the hint names the experiment's own --max-denominator,
     # 1290 (the largest N with N^3 < 2^31: 1290^3 = 2146689000, 1291^3 > 2^31), not
     # `objects learn`; the 2-property records that finished are printed.
-    argv = ["experiment", "objects", "--data", str(_shipped_data(shared_dir)), "--perception",
+    argv = ["experiment", "objects", "--data", str(_shipped_data(sinapov14_dir)), "--perception",
             "shipped", "--max-denominator", "5000", "--trials", "2", "--timeout", "0.2", "--json"]
     assert main(argv) == 1
     out, err = capsys.readouterr()

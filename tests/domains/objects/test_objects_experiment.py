@@ -137,14 +137,12 @@ def test_held_out_objects_are_in_no_count(runs):
                 assert sum(n) == (16 - len(held)) * 3, line
 
 
-def test_intervals_stay_in_the_range_a_trial_can_reach(shared_dir):
+def test_intervals_stay_in_the_range_a_trial_can_reach(sinapov14_dir):
     # QA: 4 trials gave the MOMDP's reward 30.700 [-141.965, 203.365], above the +100 a
     # Sinapov14 trial can earn at most (the report reward: every behaviour costs), and
     # cost intervals reached below 0.  They are clipped to domains.objects.baselines.
     # trial_bounds of the condition's models: cost in [0, ...], reward in [..., 100].
-    data = shared_dir / "data" / "mpi"
-    if not (data / "sinapov14_icra2014" / "confusion_matrices_train12.csv").is_file():
-        pytest.skip("../shared/data/mpi lacks Sinapov14's confusion counts")
+    data = sinapov14_dir.parent
     recs = run_objects("sinapov14", data, trials=4, properties=2, seed=5, timeout=1.0,
                        perception="shipped")
     clipped = 0

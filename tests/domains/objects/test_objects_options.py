@@ -50,12 +50,10 @@ def test_dataset_folder_is_found_from_the_shared_data_folder(tmp_path) -> None:
 
 
 @pytest.mark.parametrize("sub", ["", "mpi"], ids=["shared", "mpi"])
-def test_experiment_reads_the_shared_data_folder_and_its_mpi_folder(shared_dir, sub, capsys) -> None:
+def test_experiment_reads_the_shared_data_folder_and_its_mpi_folder(sinapov14_dir, sub, capsys) -> None:
     # QA: `--data ../shared/data` (what every other command takes) failed
     # "no such data file ../shared/data/objects.txt"
-    data = shared_dir / "data" / sub
-    if not (shared_dir / "data" / "mpi" / "sinapov14_icra2014" / "confusion_matrices_train12.csv").is_file():
-        pytest.skip("../shared/data/mpi lacks Sinapov14's confusion counts")
+    data = sinapov14_dir.parents[1] / sub
     argv = ["experiment", "objects", "--data", str(data), "--perception", "shipped", "--trials", "1",
             "--properties", "2", "--timeout", "0.2", "--json"]
     assert main(argv) == 0
