@@ -49,7 +49,7 @@ def kb(tmp_path: Path) -> Path:
 
 @pytest.fixture()
 def pkb(kb: Path) -> Path:
-    pytest.importorskip("engine.plog")
+    import engine.plog  # noqa: F401  (first-party: a broken import fails, not skips)
     (kb / "coin.plog").write_text(PLOG)
     return kb
 

@@ -192,7 +192,7 @@ def test_load_refuses_what_holds_no_knowledge(kb: Path, tmp_path: Path) -> None:
 
 
 def test_probabilistic_query(kb: Path) -> None:
-    pytest.importorskip("engine.plog")
+    import engine.plog  # noqa: F401  (first-party: a broken import fails, not skips)
     (kb / "coin.plog").write_text(PLOG)
     session = Session.open(kb)
     answer = session.ask("P(coin=heads)")
@@ -533,7 +533,7 @@ def test_repl_in_a_pseudo_terminal(kb: Path, tmp_path: Path) -> None:
 
 
 def test_probabilistic_lines(kb: Path) -> None:
-    pytest.importorskip("engine.plog")
+    import engine.plog  # noqa: F401  (first-party: a broken import fails, not skips)
     (kb / "coin.plog").write_text(PLOG)
     status, out, err = run_lines(
         Session.open(kb),
@@ -570,7 +570,7 @@ def test_failed_load_leaves_the_session_unchanged(kb: Path, tmp_path: Path) -> N
 
 
 def test_failed_load_of_plog_is_refused_too(kb: Path, tmp_path: Path) -> None:
-    pytest.importorskip("engine.plog")
+    import engine.plog  # noqa: F401  (first-party: a broken import fails, not skips)
     bad = tmp_path / "bad.plog"
     bad.write_text("coins = {heads, tails}.\ncoin : coins\n")
     session = Session.open(kb)
@@ -664,7 +664,7 @@ def test_non_utf8_typed_input_is_an_error_line(kb: Path, tmp_path: Path) -> None
 def test_loading_a_file_twice_is_refused_and_the_session_stays_usable(kb: Path, tmp_path: Path) -> None:
     # a .plog loaded twice declared its sorts twice: every later P-query failed,
     # and :reload could not undo it (QA round 2, N1)
-    pytest.importorskip("engine.plog")
+    import engine.plog  # noqa: F401  (first-party: a broken import fails, not skips)
     extra = tmp_path / "extra"
     extra.mkdir()
     (extra / "coin.plog").write_text(PLOG)

@@ -3,7 +3,6 @@ and the P-log engine reads it in place of ``classifier.plog``."""
 
 from __future__ import annotations
 
-import importlib.util
 from fractions import Fraction
 from pathlib import Path
 
@@ -92,10 +91,8 @@ def test_missing_kb_folder(tmp_path: Path) -> None:
 
 
 def test_generated_file_parses_with_the_plog_engine_instead_of_the_defaults(tmp_path: Path) -> None:
-    if importlib.util.find_spec("engine.plog") is None:
-        pytest.skip("engine.plog is not built yet")
-    if not (KB / "context.plog").is_file():
-        pytest.skip("kb/intention/context.plog is absent")
+    # engine.plog and kb/intention/context.plog are tracked: a broken import or a
+    # missing file fails here (they skipped before, QA s17 finding 11)
     from engine.plog import load_plog, parse_query
 
     learned = write_learned(tmp_path, C)
