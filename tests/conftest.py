@@ -9,7 +9,10 @@ than skipping, so a partly copied data folder cannot pass quietly.
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
+import tempfile
 from pathlib import Path
 
 # as the command line does (engine.cli.main): one BLAS thread for the many
@@ -17,6 +20,21 @@ from pathlib import Path
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import pytest
+
+try:
+    from hypothesis import settings as hypothesis_settings
+except ImportError:  # a dev extra; the property tests import it themselves
+    pass
+else:
+    # No example database, so no run replays examples an earlier one saved; and
+    # Hypothesis's other files (its cache of the constants in the code under test)
+    # go to a temporary folder removed at exit, not to .hypothesis/ in the repository.
+    hypothesis_settings.register_profile("kbsdm", database=None)
+    hypothesis_settings.load_profile("kbsdm")
+    if "HYPOTHESIS_STORAGE_DIRECTORY" not in os.environ:
+        _hypothesis_home = tempfile.mkdtemp(prefix="kbsdm-hypothesis-")
+        os.environ["HYPOTHESIS_STORAGE_DIRECTORY"] = _hypothesis_home
+        atexit.register(shutil.rmtree, _hypothesis_home, ignore_errors=True)
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED = REPO.parent / "shared"
