@@ -931,21 +931,36 @@ class _Builder:
                 pos_c = np.minimum(pos, len(self.codes) - 1)
                 missing = self.codes[pos_c] != codes
                 if missing.any():
-                    k = int(np.nonzero(missing)[0][0])
-                    s = int(entry_row[k])
-                    target = ", ".join(
-                        f"{f}={self.value_syms[f][int(entry_tab[k, j])]}"
-                        for j, f in enumerate(self.factor_syms)
-                    )
+                    # every offending transition of this action, not only the first
+                    # (a user fixing one at a time needed several rounds)
+                    bad = np.nonzero(missing)[0]
+                    pairs = sorted({(int(entry_row[k]), int(codes[k])): k for k in bad}.items())
                     hit = [x for lst in probs.values() for x, _, _ in lst]
-                    spans = self._rules_at(hit, s) or [
+                    spans: list[SourceSpan] = []
+                    lines: list[str] = []
+                    for (s, _), k in pairs:
+                        for sp_ in self._rules_at(hit, s):
+                            if sp_ not in spans:
+                                spans.append(sp_)
+                        if len(lines) < _SHOWN_TRANSITIONS:
+                            target = ", ".join(
+                                f"{f}={self.value_syms[f][int(entry_tab[k, j])]}"
+                                for j, f in enumerate(self.factor_syms)
+                            )
+                            lines.append(f"state `{self._words(s)}` -> `{target}`")
+                    if len(pairs) > len(lines):
+                        lines.append(f"(and {len(pairs) - len(lines)} more)")
+                    if len(pairs) > 1:
+                        n_from = len({s for (s, _), _ in pairs})
+                        lines.insert(0, f"{len(pairs)} transitions from {n_from} states:")
+                    spans = spans or [
                         sp_ for x in group.get("random", ()) for sp_ in self.p.spans_of(x.atom)
                     ]
                     self.model_error(
-                        "a transition reaches a state the constraints exclude",
+                        f"a transition of action `{a}` reaches a state the constraints exclude",
                         spans,
                         note="rule contributing to this transition",
-                        details=(f"action `{a}`, state `{self._words(s)}` -> `{target}`",),
+                        details=tuple(lines),
                     )
                     return None
                 rows_idx.append(entry_row)
@@ -1309,6 +1324,10 @@ class _Builder:
             )
             return None
         return out
+
+
+#: How many transitions into excluded states an error lists (the rest are counted).
+_SHOWN_TRANSITIONS = 12
 
 
 def _csr(rows: np.ndarray, cols: np.ndarray, vals: np.ndarray, shape: tuple[int, int]) -> sp.csr_array:

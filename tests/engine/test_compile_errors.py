@@ -164,8 +164,8 @@ def test_transition_into_an_excluded_state(tmp_path: Path) -> None:
                        'pr(push, door, closed, "1") :- holds(door, open).\n')
     with pytest.raises(ModelError) as err:
         compile_kb(kb)
-    assert "a transition reaches a state the constraints exclude" in err.value.first_line()
-    assert err.value.details == ("action `push`, state `door=open, light=off` -> `door=closed, light=off`",)
+    assert "a transition of action `push` reaches a state the constraints exclude" in err.value.first_line()
+    assert err.value.details == ("state `door=open, light=off` -> `door=closed, light=off`",)
     assert err.value.span.line == 6
 
 

@@ -1,0 +1,102 @@
+"""Findings of QA round 17 (a researcher writing new KBs from the docs).
+
+Each test writes a small KB into ``tmp_path``.  The reference numbers are
+derived by hand from the P-log rules and the model rules written in each
+test (the derivation is in the comment beside each assertion); none is read
+back from kbsdm.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from engine.cli import main
+from engine.commands._options import evidence_pair
+from engine.compile import check_kb, compile_kb
+from engine.errors import EngineError, EngineWarning, KBContractError, ModelError
+from engine.repl import Session, run_repl
+
+#: Where is the mug: a hidden drawer, an observable time of day (a MOMDP).
+DRAWER = """\
+drawer(d1; d2).
+factor(location). value(location, D) :- drawer(D).
+factor(time). value(time, (morning; evening)). observable(time).
+action(look).
+observation(o(T)) :- value(time, T).
+observes(look, o(T)) :- holds(time, T).
+reward(look, -1).
+discount("0.9").
+"""
+
+#: P(time) uniform; P(location=d1 | morning) = 8/10, P(location=d1 | evening) = 3/10.
+DRAWER_PLOG = """\
+drawers = {d1, d2}.
+times = {morning, evening}.
+time : times.
+location : drawers.
+[t] random(time).
+[l] random(location).
+[l] pr(location = d1 | time = morning) = 8/10.
+[l] pr(location = d1 | time = evening) = 3/10.
+"""
+
+
+def _kb(tmp_path: Path, model: str, plog: str | None = None) -> Path:
+    (tmp_path / "model.lp").write_text(model)
+    if plog is not None:
+        (tmp_path / "context.plog").write_text(plog)
+    return tmp_path
+
+
+def _line(kb: Path, text: str) -> int:
+    lines = (kb / "model.lp").read_text().split("\n")
+    return next(i for i, line in enumerate(lines, 1) if text in line)
+
+
+# ---------------------------------------------------------------- finding 9
+#: A corridor of 3 cells and a battery that moves drain; battery low in cell 2 excluded.
+CORRIDOR = """\
+cell(1..3).
+factor(pos). value(pos, C) :- cell(C).
+factor(battery). value(battery, (high; low)). observable(battery).
+action(left; right).
+pr(right, pos, Q, "0.8") :- holds(pos, P), Q = P + 1, cell(Q).
+pr(left, pos, Q, "0.8") :- holds(pos, P), Q = P - 1, cell(Q).
+pr(A, battery, low, "0.1") :- action(A), holds(battery, high).
+pr(A, battery, low, 1) :- action(A), holds(battery, low).
+observation(b(B)) :- value(battery, B).
+observes(A, b(B)) :- action(A), holds(battery, B).
+discount("0.9").
+:- holds(pos, 2), holds(battery, low).
+"""
+
+
+def test_check_lists_every_transition_into_an_excluded_state(tmp_path: Path) -> None:
+    # it named one transition "and 1 more like it": by hand, `left` reaches
+    # (low, 2) from (high, 2) (stays with 0.2, drains with 0.1), (high, 3) and (low, 3)
+    # (moves with 0.8); `right` from (high, 1), (high, 2) and (low, 1).
+    kb = _kb(tmp_path, CORRIDOR)
+    problems = check_kb(kb)
+    assert [p.message for p in problems] == [
+        f"a transition of action `{a}` reaches a state the constraints exclude"
+        for a in ("left", "right")]
+    assert problems[0].details == (
+        "3 transitions from 3 states:",
+        "state `battery=high, pos=2` -> `battery=low, pos=2`",
+        "state `battery=high, pos=3` -> `battery=low, pos=2`",
+        "state `battery=low, pos=3` -> `battery=low, pos=2`",
+    )
+    assert problems[1].details == (
+        "3 transitions from 3 states:",
+        "state `battery=high, pos=1` -> `battery=low, pos=2`",
+        "state `battery=high, pos=2` -> `battery=low, pos=2`",
+        "state `battery=low, pos=1` -> `battery=low, pos=2`",
+    )
+    with pytest.raises(ModelError, match="action `left` reaches a state"):
+        compile_kb(kb)
