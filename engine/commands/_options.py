@@ -18,6 +18,7 @@ from collections.abc import Callable, Sequence
 __all__ = [
     "add_loading_options",
     "choice_list",
+    "evidence_pair",
     "folder_problem",
     "non_negative_float",
     "non_negative_int",
@@ -60,6 +61,36 @@ def name_value(text: str) -> str:
     if not sep or not name.strip() or not value.strip():
         raise argparse.ArgumentTypeError(
             f"cannot read `{text}`: write NAME=VALUE")
+    return text
+
+
+def evidence_pair(text: str) -> str:
+    """An argparse type for ``--evidence``: ``NAME=VALUE`` and nothing else.
+
+    The prior's evidence is a set of observed values.  The other conditions
+    of a P-log query (``a!=v``, ``do(a=v)``, ``obs(...)``) were split at the
+    ``=`` and named an unknown attribute `` `user!` `` or `` `do(time` ``;
+    they are refused as such.  An attribute with arguments (``color(cup)=red``)
+    is fine.  Returns the text as given.
+    """
+    name_value(text)
+    name, _, value = text.partition("=")
+    name, value = name.strip(), value.strip()
+    condition = None
+    if name.endswith("!"):
+        condition = "`!=` (a value ruled out)"
+    elif name.split("(", 1)[0].strip() in ("do", "obs") and "(" in name:
+        condition = f"`{name.split('(', 1)[0].strip()}(...)`"
+    elif "=" in value or ("," in value and "(" not in value):
+        condition = "several pairs in one option"
+    elif name.count("(") != name.count(")") or value.count("(") != value.count(")"):
+        condition = "a condition in brackets"
+    if condition is not None:
+        raise argparse.ArgumentTypeError(
+            f"cannot read `{text}`: --evidence takes NAME=VALUE only, the observed value of "
+            f"a P-log attribute; {condition}: not evidence for the prior (give each "
+            "observed value as its own --evidence NAME=VALUE; `kbsdm query KB "
+            "\"P(a=v | b!=w, do(c=u))\"` asks with the other conditions)")
     return text
 
 

@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 from engine.commands import _json
-from engine.commands._options import name_value, output_file
+from engine.commands._options import evidence_pair, name_value, output_file
 
 __all__ = [
     "add_kb_options",
@@ -40,7 +40,7 @@ def add_kb_options(parser: argparse.ArgumentParser) -> None:
         type=name_value, help="make the external param(NAME, VALUE) true (repeatable)",
     )
     parser.add_argument(
-        "--evidence", metavar="NAME=VALUE", action="append", default=[], type=name_value,
+        "--evidence", metavar="NAME=VALUE", action="append", default=[], type=evidence_pair,
         help="evidence for the P-log prior of `initial(plog).` (repeatable)",
     )
 

@@ -100,3 +100,29 @@ def test_check_lists_every_transition_into_an_excluded_state(tmp_path: Path) -> 
     )
     with pytest.raises(ModelError, match="action `left` reaches a state"):
         compile_kb(kb)
+
+
+# --------------------------------------------------------------- finding 15
+@pytest.mark.parametrize("text, what", [
+    ("user!=alice", "`!=` (a value ruled out)"),
+    ("do(time=morning)", "`do(...)`"),
+    ("obs(time=morning)", "`obs(...)`"),
+    ("time=morning,user=bob", "several pairs in one option"),
+])
+def test_evidence_takes_name_value_only(text: str, what: str) -> None:
+    with pytest.raises(argparse.ArgumentTypeError) as err:
+        evidence_pair(text)
+    assert str(err.value).startswith(
+        f"cannot read `{text}`: --evidence takes NAME=VALUE only")
+    assert f"; {what}: not evidence for the prior" in str(err.value)
+
+
+def test_evidence_with_an_attribute_with_arguments_is_read(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert evidence_pair("color(cup)=red") == "color(cup)=red"
+    kb = _kb(tmp_path, DRAWER + "initial(plog).\n", DRAWER_PLOG)
+    with pytest.raises(SystemExit) as info:
+        main(["compile", str(kb), "--evidence", "user!=alice"])
+    assert info.value.code == 2
+    assert "--evidence takes NAME=VALUE only" in capsys.readouterr().err
