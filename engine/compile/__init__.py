@@ -214,6 +214,18 @@ def _check_vocabulary(program: GroundProgram, problems: Problems) -> None:
     from engine.errors import KBContractError
 
     for name, arity, span, close in program.suspects:
+        if not close:  # a name given outside the KB (ground.NOT_IN_A_KB)
+            problems.add(
+                KBContractError(
+                    f"`{name}/{arity}` is not in the model vocabulary and no rule uses it: "
+                    "the evidence for `initial(plog)` is not written in a knowledge base",
+                    span=span,
+                    hint="give it when compiling: `kbsdm compile KB --evidence time=morning "
+                    "-o KB.pomdp`, then `kbsdm solve KB.pomdp` and `kbsdm simulate KB.pomdp "
+                    "POLICY`; in Python `compile_kb(KB, prior_evidence={\"time\": \"morning\"})`",
+                )
+            )
+            continue
         meant = close.split(" or ")
         forms = [SIGNATURES.get((n, int(a))) for n, a in (m.rsplit("/", 1) for m in meant)]
         written = " or ".join(f"`{f}`" for f in forms if f)

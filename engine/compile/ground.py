@@ -551,6 +551,13 @@ def ground_program(
 VOCABULARY: frozenset[tuple[str, int]] = DECLARATIONS | TAGGED | {("param", 2)}
 
 
+#: Names that read like a model predicate but are given outside the KB: the
+#: evidence of ``initial(plog)`` is ``compile_kb(prior_evidence=...)`` /
+#: ``kbsdm compile --evidence``.  A KB that defines one (and uses it in no
+#: rule) is told so.
+NOT_IN_A_KB: frozenset[str] = frozenset({"prior_evidence", "evidence"})
+
+
 def _suspects(rewriter: _Rewriter) -> list[tuple[str, int, SourceSpan, str]]:
     """Likely misspellings of reserved predicates (``observe/2`` for ``observes/2``)."""
     import difflib
@@ -558,6 +565,9 @@ def _suspects(rewriter: _Rewriter) -> list[tuple[str, int, SourceSpan, str]]:
     out = []
     for (name, arity), span in rewriter.defined.items():
         if (name, arity) in VOCABULARY or (name, arity) in rewriter.used or name.startswith("_"):
+            continue
+        if name in NOT_IN_A_KB:  # (`prior_evidence(time, morning).` did nothing, silently)
+            out.append((name, arity, span, ""))
             continue
         other = sorted((abs(a - arity), a) for n, a in VOCABULARY if n == name)
         if other:  # a reserved name with another arity (`pr(wait, a, 2)`): it was ignored

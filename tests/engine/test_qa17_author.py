@@ -59,6 +59,18 @@ def _line(kb: Path, text: str) -> int:
     return next(i for i, line in enumerate(lines, 1) if text in line)
 
 
+# ---------------------------------------------------------------- finding 4
+def test_a_prior_evidence_fact_in_a_kb_is_an_error_saying_how_evidence_is_given(
+    tmp_path: Path,
+) -> None:
+    kb = _kb(tmp_path, DRAWER + "initial(plog).\nprior_evidence(time, morning).\n", DRAWER_PLOG)
+    [problem] = check_kb(kb)
+    assert problem.message.startswith(
+        "`prior_evidence/2` is not in the model vocabulary and no rule uses it")
+    assert problem.span is not None and problem.span.line == _line(kb, "prior_evidence(")
+    assert problem.hint is not None and "kbsdm compile KB --evidence time=morning" in problem.hint
+
+
 # ---------------------------------------------------------------- finding 9
 #: A corridor of 3 cells and a battery that moves drain; battery low in cell 2 excluded.
 CORRIDOR = """\
