@@ -35,7 +35,9 @@ REPL input
 ``:predicates``              the predicates of the grounded program
 ``:load PATH`` ``:reload``      add files or a KB folder; read all files again
 ``:mode cautious|brave``     how ASP queries are answered
-``:marginal A [| b=w]``      the distribution of a P-log attribute
+``:marginal A [| b=w]``      the distribution of a P-log attribute (a row
+                             ``(no value)`` holds the mass of the worlds
+                             where ``A`` has none)
 ``:why``                     the full diagnostic of the last error
 ``:help`` ``:quit``          this text; leave (Ctrl-D does too)
 ===========================  ==================================================
@@ -106,6 +108,10 @@ _HELP = (
     "commands:\n" + "\n".join(f"  {text}" for text in COMMANDS.values()) + "\n"
     "Ctrl-C cancels a running query or clears the line; Ctrl-D exits."
 )
+
+
+#: Mass below which ``:marginal`` shows no "(no value)" row (float rounding).
+_NO_VALUE_TOLERANCE = 1e-9
 
 
 def format_probability(p: float) -> str:
@@ -816,6 +822,11 @@ class _Repl:
             raise EngineError("usage: :marginal ATTR [| a=v, do(b=w)]")
         distribution = self.session.marginal(rest)
         rows = [(value, format_probability(p)) for value, p in distribution.items()]
+        missing = 1.0 - sum(distribution.values())
+        if missing > _NO_VALUE_TOLERANCE:
+            # (an attribute whose random rule holds only in some worlds: its rows
+            # summed to less than 1, with nothing saying where the rest went)
+            rows.append(("(no value)", format_probability(missing)))
         self.out(format_table(("value", "probability"), rows))
 
     def cmd_mode(self, rest: str) -> None:

@@ -1188,6 +1188,20 @@ class _Builder:
                 return None
             if name == "plog":
                 mode = "plog"
+        by_mode = {str(x.args[0]): x for x in modes}
+        if "plog" in by_mode and "uniform" in by_mode:
+            # (P-log won, silently: neither takes precedence)
+            self.problems.add(
+                KBContractError(
+                    "`initial(uniform)` and `initial(plog)` both hold: the initial belief "
+                    "comes from one of them",
+                    span=self.span(by_mode["uniform"].atom),
+                    notes=self.notes(self.p.spans_of(by_mode["plog"].atom), "`initial(plog)` here"),
+                    hint="drop one: `initial(plog).` gives the hidden factors that P-log "
+                    "names their P-log marginal, the others stay uniform",
+                )
+            )
+            return None
         if mode != "plog" and self.prior_evidence:  # (it was ignored: a uniform belief)
             self.problems.add(
                 EngineError(
@@ -1206,6 +1220,24 @@ class _Builder:
         by_factor: dict[Sym, list[tuple[_Atom, int, float]]] = {}
         for x in per_factor:
             f, v, pterm = x.args
+            if f in marginals:
+                # (the explicit marginal won, and --evidence with it, silently)
+                plog_spans = [sp_ for m in modes if str(m.args[0]) == "plog"
+                              for sp_ in self.p.spans_of(m.atom)]
+                self.problems.add(
+                    KBContractError(
+                        f"`initial({f}, {v}, {pterm})` and `initial(plog)` both give the "
+                        f"initial marginal of `{f}`",
+                        span=self.span(x.atom),
+                        notes=self.notes(plog_spans, "`initial(plog)` here"),
+                        details=(f"`{f}` is a P-log attribute"
+                                 + (" fixed by the evidence" if str(f) in self.prior_evidence
+                                    else ""),),
+                        hint=f"drop the `initial({f}, ...)` rules to use the P-log prior of "
+                        f"`{f}`, or rename the P-log attribute to keep the explicit marginal",
+                    )
+                )
+                return None
             got = self._value_probability(x, f, v, pterm)
             if got is None:
                 return None
@@ -1294,10 +1326,31 @@ class _Builder:
         attributes = set(compiled.attributes)
         out: dict[Sym, np.ndarray] = {}
         hidden = [f for f in self.factor_syms if str(f) not in self.observable]
-        for f in hidden:
+        # an observable factor the evidence names is fixed to that value too (it
+        # stayed uniform, so the belief gave mass to values the evidence rules out)
+        fixed = [f for f in self.factor_syms
+                 if str(f) in self.observable and str(f) in self.prior_evidence]
+        for f in self.factor_syms:
+            if f not in hidden and f not in fixed:
+                continue
             if str(f) not in attributes:
                 continue
             dist = compiled.marginal(str(f), evidence=self.prior_evidence or None)
+            mass = sum(dist.values())
+            if mass < 1 - ATOL:
+                import warnings
+
+                from engine.errors import EngineWarning
+
+                warnings.warn(
+                    (f"{span}: " if span is not None else "")
+                    + f"warning: `initial(plog)`: the P-log attribute `{f}` has no "
+                    f"value with probability {1 - mass:.6g}"
+                    + (" (given the evidence)" if self.prior_evidence else "")
+                    + f"; the initial marginal of `{f}` is renormalised over the worlds "
+                    "where it has one",
+                    EngineWarning, stacklevel=2,
+                )
             marg = np.zeros(len(self.value_syms[f]))
             names = [str(v) for v in self.value_syms[f]]
             for value, p in dist.items():
@@ -1313,7 +1366,7 @@ class _Builder:
                     return None
                 marg[names.index(str(value))] = p
             out[f] = marg
-        if not out:
+        if not any(f in out for f in hidden):
             self.problems.add(
                 KBContractError(
                     "`initial(plog)`: no P-log attribute is named like a hidden factor",

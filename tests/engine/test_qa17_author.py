@@ -59,6 +59,72 @@ def _line(kb: Path, text: str) -> int:
     return next(i for i, line in enumerate(lines, 1) if text in line)
 
 
+# ---------------------------------------------------------------- finding 2
+def test_plog_and_an_explicit_marginal_of_one_factor_is_an_error(tmp_path: Path) -> None:
+    # the explicit marginal won and the P-log prior (and --evidence) were dropped silently
+    kb = _kb(tmp_path, DRAWER + 'initial(plog).\ninitial(location, d1, "1/2").\n', DRAWER_PLOG)
+    [problem] = check_kb(kb)
+    assert isinstance(problem, KBContractError)
+    assert problem.message == (
+        '`initial(location, d1, "1/2")` and `initial(plog)` both give the initial '
+        "marginal of `location`")
+    assert problem.span is not None and problem.span.line == _line(kb, "initial(location")
+    assert [n.span.line for n in problem.notes] == [_line(kb, "initial(plog)")]
+    with pytest.raises(KBContractError, match="both give the initial marginal"):
+        compile_kb(kb, prior_evidence={"time": "morning"})
+
+
+def test_plog_and_uniform_together_is_an_error(tmp_path: Path) -> None:
+    # P-log won, silently
+    kb = _kb(tmp_path, DRAWER + "initial(plog).\ninitial(uniform).\n", DRAWER_PLOG)
+    [problem] = check_kb(kb)
+    assert problem.message.startswith("`initial(uniform)` and `initial(plog)` both hold")
+    assert problem.span is not None and problem.span.line == _line(kb, "initial(uniform)")
+    assert [n.span.line for n in problem.notes] == [_line(kb, "initial(plog)")]
+
+
+def test_an_explicit_marginal_of_a_factor_plog_does_not_name_is_kept(tmp_path: Path) -> None:
+    # no conflict: `light` is no P-log attribute.  Hand-derived: location's prior is
+    # P(d1) = (8/10 + 3/10) / 2 = 0.55; time (observable, no evidence) uniform;
+    # light on with 1/4.  States: location, light, time (term order), values in term order
+    # (d1, d2; off, on; evening, morning).
+    kb = _kb(tmp_path, DRAWER + "factor(light). value(light, (on; off)).\n"
+             'initial(plog).\ninitial(light, on, "1/4").\n', DRAWER_PLOG)
+    m = compile_kb(kb)
+    assert m.states.factor_names == ("light", "location", "time")
+    loc, light, time = [0.55, 0.45], [0.75, 0.25], [0.5, 0.5]
+    expected = [li * lo * t for li in light for lo in loc for t in time]
+    np.testing.assert_allclose(m.initial, expected)
+
+
+# ---------------------------------------------------------------- finding 3
+def test_evidence_on_an_observable_factor_fixes_its_value(tmp_path: Path) -> None:
+    # time=morning left time uniform: half the mass on `evening`, which the evidence
+    # rules out.  Hand-derived: P(d1 | morning) = 8/10, P(time=morning) = 1.
+    # States (location slowest): d1/evening, d1/morning, d2/evening, d2/morning.
+    kb = _kb(tmp_path, DRAWER + "initial(plog).\n", DRAWER_PLOG)
+    m = compile_kb(kb, prior_evidence={"time": "morning"})
+    assert m.states.labels[:2] == ("location=d1, time=evening", "location=d1, time=morning")
+    np.testing.assert_allclose(m.initial, [0.0, 0.8, 0.0, 0.2])
+    # evening: P(d1 | evening) = 3/10
+    m = compile_kb(kb, prior_evidence={"time": "evening"})
+    np.testing.assert_allclose(m.initial, [0.3, 0.0, 0.7, 0.0])
+    # without evidence nothing changes: the observable factor uniform, location's
+    # marginal 0.55 (see above), their product
+    m = compile_kb(kb)
+    np.testing.assert_allclose(m.initial, [0.275, 0.275, 0.225, 0.225])
+
+
+def test_evidence_on_an_observable_factor_with_an_explicit_marginal_is_an_error(
+    tmp_path: Path,
+) -> None:
+    kb = _kb(tmp_path, DRAWER + 'initial(plog).\ninitial(time, morning, "1/2").\n', DRAWER_PLOG)
+    compile_kb(kb)  # no evidence: time is no P-log marginal of the belief, the rule gives it
+    [problem] = check_kb(kb, prior_evidence={"time": "evening"})
+    assert "both give the initial marginal of `time`" in problem.message
+    assert problem.details == ("`time` is a P-log attribute fixed by the evidence",)
+
+
 # ---------------------------------------------------------------- finding 4
 def test_a_prior_evidence_fact_in_a_kb_is_an_error_saying_how_evidence_is_given(
     tmp_path: Path,
@@ -69,6 +135,45 @@ def test_a_prior_evidence_fact_in_a_kb_is_an_error_saying_how_evidence_is_given(
         "`prior_evidence/2` is not in the model vocabulary and no rule uses it")
     assert problem.span is not None and problem.span.line == _line(kb, "prior_evidence(")
     assert problem.hint is not None and "kbsdm compile KB --evidence time=morning" in problem.hint
+
+
+# ---------------------------------------------------------------- finding 8
+#: location has a value only where the mug exists: P(exists=yes) = 1/2, P(d1) = 8/10 then.
+EXISTS_PLOG = """\
+drawers = {d1, d2}.
+yesno = {yes, no}.
+exists : yesno.
+location : drawers.
+[e] random(exists).
+[l] random(location) :- exists = yes.
+[l] pr(location = d1) = 8/10.
+"""
+
+
+def test_plog_mass_without_a_value_is_warned_about(tmp_path: Path) -> None:
+    model = DRAWER.replace("observable(time).", "") + "initial(plog).\n"
+    kb = _kb(tmp_path, model, EXISTS_PLOG)
+    with pytest.warns(EngineWarning) as caught:
+        m = compile_kb(kb)
+    [w] = [w for w in caught if "no value" in str(w.message)]
+    assert f"model.lp:{_line(kb, 'initial(plog)')}:" in str(w.message)
+    assert "the P-log attribute `location` has no value with probability 0.5" in str(w.message)
+    # renormalised over exists=yes: d1 8/10, d2 2/10; time (hidden, no P-log attribute) uniform
+    np.testing.assert_allclose(m.initial, [0.4, 0.4, 0.1, 0.1])
+    # evidence exists=yes leaves no mass without a value: no warning
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", EngineWarning)
+        compile_kb(kb, prior_evidence={"exists": "yes"})
+
+
+def test_repl_marginal_shows_the_mass_without_a_value(tmp_path: Path) -> None:
+    (tmp_path / "w.plog").write_text(EXISTS_PLOG)
+    out, err = io.StringIO(), io.StringIO()
+    run_repl(Session.open(tmp_path), stdin=io.StringIO(":marginal location\n"),
+             stdout=out, stderr=err, interactive=False)
+    rows = [line.split() for line in out.getvalue().splitlines()[2:]]
+    # d1: 1/2 * 8/10, d2: 1/2 * 2/10, no value: P(exists=no) = 1/2
+    assert rows == [["d1", "0.400000"], ["d2", "0.100000"], ["(no", "value)", "0.500000"]]
 
 
 # ---------------------------------------------------------------- finding 9
