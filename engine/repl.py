@@ -16,7 +16,10 @@ session facts) before the next query, so the fact takes part in every rule of
 the KB, which a new ``#program`` part grounded after the KB could not do.
 ``param(N, V)`` atoms are run-time parameters (:mod:`engine.parameters`, the
 session's ``params``, ``--set N=V``): asserting one sets it and grounds again,
-checked against the values the KB declares.
+checked against the values the KB declares.  A state atom ``holds(F, V)`` /
+``holds(S)`` of a model KB must name a declared value or special state, as
+in a knowledge file: ``holds(tiger, lefft)`` is refused (unknown value, with
+a did-you-mean) rather than asserted as a fact the lifted rules ground over.
 Facts of the files themselves cannot be retracted (edit the file, or use
 ``:remove`` for generated entities).
 
@@ -453,6 +456,7 @@ class Session:
             program.assign_external(atom, True)
             self.externals[atom] = True
             return "external"
+        _check_state_atom(program, symbol)
         if atom not in self.facts:
             self.facts.append(atom)
             self._invalidate()  # ground again with the new fact
@@ -1049,3 +1053,46 @@ def _parameter(symbol: Any) -> tuple[str, str] | None:
     if symbol.name == "param" and len(symbol.arguments) == 2:
         return str(symbol.arguments[0]), str(symbol.arguments[1])
     return None
+
+
+
+def _check_state_atom(program: Any, symbol: Any) -> None:
+    """Refuse ``:assert holds(F, V).`` / ``holds(S).`` that names no state of the model.
+
+    The model vocabulary declares ``holds(F, V)`` external for every
+    ``value(F, V)`` and ``holds(S)`` for every ``special(S)``, so a declared
+    state atom never gets here; an undeclared one (``holds(tiger, lefft)``)
+    was asserted as a plain fact, and the lifted rules then grounded over the
+    typo.  The compiler refuses the same atom in a file with a did-you-mean;
+    so does this.  A KB with no ``value/2`` (not a model) is left alone.
+    """
+    if symbol.name != "holds" or len(symbol.arguments) not in (1, 2):
+        return
+    values: dict[str, list[str]] = {}
+    for v in program.facts("value", 2):
+        values.setdefault(str(v.arguments[0]), []).append(str(v.arguments[1]))
+    # (terminal/1 too: kb/lib derives special(S) from it, and a session may run without kb/lib)
+    specials = sorted({str(s.arguments[0]) for name in ("special", "terminal")
+                       for s in program.facts(name, 1)})
+    if not values and not specials:
+        return
+    if len(symbol.arguments) == 1:
+        name = str(symbol.arguments[0])
+        if name in specials:
+            return
+        hint = (f"`{name}` is a factor: assert its value with `holds({name}, V)`"
+                if name in values else did_you_mean(name, specials)
+                or f"special states: {', '.join(specials) or '(none)'}")
+        raise UnknownName(f"unknown special state `{name}` in `{symbol}`", hint=hint)
+    factor, value = (str(a) for a in symbol.arguments)
+    if value in values.get(factor, ()):
+        return
+    if factor not in values:
+        raise UnknownName(
+            f"unknown factor `{factor}` in `{symbol}`",
+            hint=did_you_mean(factor, values) or f"factors: {', '.join(values)}",
+        )
+    raise UnknownName(
+        f"unknown value `{value}` of factor `{factor}` in `{symbol}`",
+        hint=did_you_mean(value, values[factor]) or f"values: {', '.join(values[factor])}",
+    )

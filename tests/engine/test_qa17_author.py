@@ -219,6 +219,30 @@ def test_check_lists_every_transition_into_an_excluded_state(tmp_path: Path) -> 
         compile_kb(kb)
 
 
+# --------------------------------------------------------------- finding 10
+@pytest.mark.filterwarnings("ignore:.*does not occur in any rule head")  # (the session without kb/lib)
+def test_repl_refuses_to_assert_a_state_atom_the_model_lacks(tmp_path: Path) -> None:
+    kb = _kb(tmp_path, DRAWER.replace("observable(time).", "") + "terminal(done).\n")
+    session = Session.open(kb, include_lib=True)  # as `kbsdm repl` opens it
+    with pytest.raises(EngineError, match=r"unknown value `d3` of factor `location`") as err:
+        session.assert_fact("holds(location, d3).")
+    assert err.value.hint is not None and "values: d1, d2" in err.value.hint
+    with pytest.raises(EngineError, match="unknown factor `locaton`") as err:
+        session.assert_fact("holds(locaton, d1).")
+    assert err.value.hint == "Did you mean `location`?"
+    with pytest.raises(EngineError, match="unknown special state `don`") as err:
+        session.assert_fact("holds(don).")
+    assert err.value.hint == "Did you mean `done`?"
+    assert session.facts == []
+    assert session.assert_fact("holds(location, d1).") == "external"
+    assert session.assert_fact("holds(done).") == "external"
+    # without kb/lib, holds/2 is a plain predicate: a declared value is a fact, a typo is not
+    bare = Session.open(kb)
+    assert bare.assert_fact("holds(location, d1).") == "fact"
+    with pytest.raises(EngineError, match=r"unknown value `d3` of factor `location`"):
+        bare.assert_fact("holds(location, d3).")
+
+
 # --------------------------------------------------------------- finding 15
 @pytest.mark.parametrize("text, what", [
     ("user!=alice", "`!=` (a value ruled out)"),
