@@ -105,6 +105,30 @@ def _span(match: re.Match[str]) -> SourceSpan:
     return SourceSpan(match["path"], line, col, end_line, end_col)
 
 
+#: A decimal literal, which clingo cannot read (``-1.5``, ``0.85``, ``1.5e-3``).
+_DECIMAL = re.compile(r"-?\d+\.\d+(?:[eE][-+]?\d+)?")
+
+
+def decimal_hint(lines: Sequence[str] | None, span: SourceSpan | None, message: str) -> str | None:
+    """A hint for clingo's syntax error at the ``.`` of an unquoted decimal.
+
+    ``reward(left, -1.5).`` gives clingo's bare ``syntax error, unexpected .``
+    at the decimal point: clingo has integers only, and a decimal is written
+    as a string.  ``lines`` are the text of the file the span names.
+    """
+    if (span is None or not lines or not message.startswith("syntax error")
+            or not 0 < span.line <= len(lines) or span.column < 1):
+        return None
+    line = lines[span.line - 1]
+    for match in _DECIMAL.finditer(line):
+        dot = match.group().index(".") + match.start() + 1  # 1-based column of the point
+        if dot == span.column:
+            number = match.group()
+            return (f"clingo has integers only: write the decimal `{number}` as a string, "
+                    f'"{number}" (or a rational "N/D", or a pair (N, D))')
+    return None
+
+
 def _clean_detail(text: str) -> str:
     """Drop clingo's internal ``[#inc_base];`` literal from echoed rules."""
     text = re.sub(r"\[#inc_[A-Za-z0-9_]+\];?", "", text)
@@ -726,7 +750,9 @@ class AspProgram:
         message, details = _clip(message), [_clip(d) for d in details]
         if message == "python support not available":
             message = "#script blocks are not allowed in knowledge files"
-        hint = None if span is None else self._missing_period_hint(span, message)
+        hint = None if span is None else (
+            decimal_hint(self._source_lines(span.path), span, message)
+            or self._missing_period_hint(span, message))
         return cls(message, span=span, details=details, notes=notes, hint=hint)
 
     def _flush_warnings(self, internal: str | None = None) -> None:

@@ -436,7 +436,20 @@ class _Rewriter:
 def _knowledge_error(text: str, cls: type[KnowledgeError]) -> KnowledgeError:
     span, _, message, details, notes = parse_message(text)
     return cls(message, span=span, details=details, notes=notes,
-               hint=_missing_period(span, message))
+               hint=_decimal(span, message) or _missing_period(span, message))
+
+
+def _decimal(span: SourceSpan | None, message: str) -> str | None:
+    """clingo's syntax error at the point of an unquoted decimal: write it as a string."""
+    from engine.asp import decimal_hint
+
+    if span is None or not message.startswith("syntax error"):
+        return None
+    try:
+        lines = Path(span.path).read_text(encoding="utf-8").split("\n")
+    except (OSError, UnicodeDecodeError):
+        return None
+    return decimal_hint(lines, span, message)
 
 
 def _missing_period(span: SourceSpan | None, message: str) -> str | None:

@@ -243,6 +243,15 @@ def test_repl_refuses_to_assert_a_state_atom_the_model_lacks(tmp_path: Path) -> 
         bare.assert_fact("holds(location, d3).")
 
 
+# --------------------------------------------------------------- finding 12
+def test_an_unquoted_decimal_gets_a_hint(tmp_path: Path) -> None:
+    kb = _kb(tmp_path, DRAWER.replace("reward(look, -1).", "reward(look, -1.5)."))
+    [problem] = check_kb(kb)
+    assert problem.message.startswith("syntax error, unexpected .")
+    assert problem.span is not None and problem.span.column == len("reward(look, -1") + 1
+    assert problem.hint is not None and 'write the decimal `-1.5` as a string, "-1.5"' in problem.hint
+
+
 # --------------------------------------------------------------- finding 15
 @pytest.mark.parametrize("text, what", [
     ("user!=alice", "`!=` (a value ruled out)"),
