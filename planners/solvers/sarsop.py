@@ -56,6 +56,7 @@ of valid upper values (or FIB); nothing is extrapolated.
 
 from __future__ import annotations
 
+import gc
 import math
 from collections.abc import Callable, Iterator
 from itertools import repeat
@@ -217,7 +218,21 @@ class SARSOP:
         clock = ProgressClock(self.timeout, self.progress, kind=self.clock)
         k = Kernel(model)
         charge_kernel(clock, k)
-        return _Run(k, self, clock).run()
+        # The cyclic garbage collector is paused for the run: a solve makes
+        # hundreds of thousands of small arrays, tuples and lists but no
+        # reference cycles of its own (reference counting frees them all), and
+        # the collector's passes over the young ones, and now and then over
+        # the whole process, cost a few per cent of a small model's solve.
+        # Nothing the solve computes depends on it; a cycle made meanwhile (a
+        # progress callback's, say) is collected after.
+        paused = gc.isenabled()
+        if paused:
+            gc.disable()
+        try:
+            return _Run(k, self, clock).run()
+        finally:
+            if paused:
+                gc.enable()
 
 
 #: One block of a look-ahead's columns: (block, states, J part, columns, local positions)
