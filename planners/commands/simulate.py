@@ -136,16 +136,23 @@ def run(args: argparse.Namespace) -> int:
                 report["policy_value_note"] = note
         print(_json.dumps(report))
     else:
+        # the ± is the interval's half width: sampling and, where --steps cuts the
+        # episodes, what the cut can leave out (the interval is of the whole return)
+        half = 0.0 if math.isnan(result.half_width) else result.half_width
+        cut = result.ci_high - result.mean - half
+        parts = (f"sampling ± {half:.4f}, cut at {result.horizon} steps ± {cut:.4g}, "
+                 if not math.isnan(result.half_width)
+                 and cut > max(half, 1e-4 * abs(result.mean)) else "")
         print(
             f"{args.model} with {args.policy}: mean discounted return {result.mean:.4f} "
-            f"± {result.half_width:.4f} (95% CI [{result.ci_low:.4f}, {result.ci_high:.4f}], "
-            f"{result.episodes} episodes, seed {args.seed})"
+            f"± {(result.ci_high - result.ci_low) / 2:.4f} (95% CI [{result.ci_low:.4f}, "
+            f"{result.ci_high:.4f}], {parts}{result.episodes} episodes, seed {args.seed})"
         )
         if kind == "policy":
             value, note = policy_value(model, agent, initial_observed=args.initial_observed)
             if value is not None:
                 print(f"policy value at the start: {value:.4f} (a certified lower bound of "
-                      f"its return, {agent.solver} vectors)")
+                      f"its whole discounted return, {agent.solver} vectors)")
             else:
                 print(f"policy value at the start: none: {note}")
     half = 0.0 if math.isnan(result.half_width) else result.half_width

@@ -175,3 +175,25 @@ def test_a_policy_is_not_written_over_its_own_model(tmp_path: Path, capsys) -> N
     assert info.value.code == 2
     assert "is the model file itself" in capsys.readouterr().err
     assert model.read_bytes() == before  # the model is still there, unchanged
+
+
+def test_simulate_prints_the_intervals_half_width_with_the_cut(model_file: Path, tmp_path: Path,
+                                                               capsys) -> None:
+    # (QA 17: `--steps 3` printed "± 1.82" beside a 95 % interval of [-1712, 1721]:
+    # the ± was the sampling half width alone, the interval also holds the cut)
+    policy = tmp_path / "tiger.npz"
+    assert main(["solve", str(model_file), "--seed", "0", "-o", str(policy), "--quiet"]) == 0
+    capsys.readouterr()
+    base = ["simulate", str(model_file), str(policy), "--episodes", "50", "--seed", "3",
+            "--steps", "3"]
+    assert main([*base, "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    low, high = report["ci95"]
+    assert main(base) == 0
+    text = capsys.readouterr().out
+    assert f"± {(high - low) / 2:.4f} (95% CI [{low:.4f}, {high:.4f}]" in text
+    # the two parts of the ±, the cut's being what 3 steps of Tiger can leave out
+    # (0.95^3 * 100 / 0.05, the largest |reward| over the rest of an episode)
+    assert f"sampling ± {report['half_width']:.4f}, cut at 3 steps ± " in text
+    assert report["truncation"] == pytest.approx(0.95**3 * 100 / 0.05)
+    assert "certified lower bound of its whole discounted return" in text
