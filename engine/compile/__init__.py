@@ -220,9 +220,9 @@ def _check_vocabulary(program: GroundProgram, problems: Problems) -> None:
                     f"`{name}/{arity}` is not in the model vocabulary and no rule uses it: "
                     "the evidence for `initial(plog)` is not written in a knowledge base",
                     span=span,
-                    hint="give it when compiling: `kbsdm compile KB --evidence time=morning "
-                    "-o KB.pomdp`, then `kbsdm solve KB.pomdp` and `kbsdm simulate KB.pomdp "
-                    "POLICY`; in Python `compile_kb(KB, prior_evidence={\"time\": \"morning\"})`",
+                    hint="give it on the command line: `kbsdm compile|solve|simulate KB "
+                    "--evidence time=morning`; in Python "
+                    "`compile_kb(KB, prior_evidence={\"time\": \"morning\"})`",
                 )
             )
             continue

@@ -98,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
                 f"of the online planner (POLICY pomcp); {args.policy} is a policy file: drop "
                 f"{' and '.join(given)}")
     refuse_set_for_model_file(args)
-    model = load_any_model(args.model, args.params)
+    model = load_any_model(args.model, args.params, args.evidence)
     refuse_initial_observed_without_observables(args, model)
     if pomcp:
         from planners.solvers.pomcp import POMCP

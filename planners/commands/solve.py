@@ -48,7 +48,13 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from engine.commands import _json
-from engine.commands._options import name_value, output_file, positive_float, seed
+from engine.commands._options import (
+    evidence_pair,
+    name_value,
+    output_file,
+    positive_float,
+    seed,
+)
 
 __all__ = [
     "ProgressLine",
@@ -95,7 +101,7 @@ def policy_output(text: str) -> str:
 
 
 def add_model_options(parser: argparse.ArgumentParser) -> None:
-    """MODEL and ``--set`` arguments shared by ``solve`` and ``simulate``."""
+    """MODEL, ``--set`` and ``--evidence`` arguments shared by ``solve`` and ``simulate``."""
     parser.add_argument(
         "model", metavar="MODEL",
         help="a .pomdp, .pomdpx or .npz model file, or a knowledge-base folder",
@@ -104,6 +110,11 @@ def add_model_options(parser: argparse.ArgumentParser) -> None:
         "--set", metavar="NAME=VALUE", action="append", default=[], dest="params",
         type=name_value,
         help="for a knowledge base: make the external param(NAME, VALUE) true (repeatable)",
+    )
+    parser.add_argument(
+        "--evidence", metavar="NAME=VALUE", action="append", default=[], type=evidence_pair,
+        help="for a knowledge base with `initial(plog).`: evidence for its P-log prior, as "
+        "`kbsdm compile --evidence` (repeatable)",
     )
 
 
@@ -114,17 +125,26 @@ def is_model_file(text: str) -> bool:
 
 
 def refuse_set_for_model_file(args: argparse.Namespace) -> None:
-    """A usage error when ``--set`` is given for a model file, which has no
-    parameters: the option would otherwise be silently ignored."""
-    if args.params and is_model_file(args.model):
-        args._parser.error(
-            f"--set applies to a knowledge base, but {args.model} is a model file "
-            "(its numbers are fixed); drop --set or give the KB folder"
-        )
+    """A usage error when ``--set`` or ``--evidence`` is given for a model file,
+    which has no parameters and a fixed initial belief: the option would
+    otherwise be silently ignored."""
+    if not is_model_file(args.model):
+        return
+    for option, given in (("--set", args.params), ("--evidence", getattr(args, "evidence", []))):
+        if given:
+            args._parser.error(
+                f"{option} applies to a knowledge base, but {args.model} is a model file "
+                f"(its numbers and initial belief are fixed); drop {option} or give the KB folder"
+            )
 
 
-def load_any_model(text: str, params: list[str] | None = None) -> Any:
+def load_any_model(
+    text: str, params: list[str] | None = None, evidence: list[str] | None = None
+) -> Any:
     """A model file (by suffix) or a knowledge base (compiled), as a POMDP.
+
+    ``params`` are ``--set`` pairs, ``evidence`` ``--evidence`` pairs for the
+    KB's P-log prior (both for a knowledge base only).
 
     Raises
     ------
@@ -136,18 +156,19 @@ def load_any_model(text: str, params: list[str] | None = None) -> Any:
 
     path = Path(text)
     if is_model_file(text):
-        if params:
-            raise EngineError(
-                f"--set applies to a knowledge base, but `{text}` is a model file",
-                hint="drop --set or give the KB folder",
-            )
+        for option, given in (("--set", params), ("--evidence", evidence)):
+            if given:
+                raise EngineError(
+                    f"{option} applies to a knowledge base, but `{text}` is a model file",
+                    hint=f"drop {option} or give the KB folder",
+                )
         if not path.exists():
             raise ModelError(f"model file `{text}` does not exist")
         from engine.formats import load_model
 
         return load_model(path)
     try:
-        from engine.commands.compile import parse_pairs, resolve_kb
+        from engine.commands.compile import parse_pairs, prior_evidence, resolve_kb
         from engine.compile import compile_kb
     except ImportError as exc:  # pragma: no cover - depends on what is installed
         raise EngineError(
@@ -155,7 +176,9 @@ def load_any_model(text: str, params: list[str] | None = None) -> Any:
             hint="give a .pomdp or .pomdpx model file instead",
         ) from None
     kb = resolve_kb(text)  # (a missing path: named, with a shipped KB suggested)
-    return compile_kb(kb, params=parse_pairs(params or [], "parameter"))
+    pairs = parse_pairs(params or [], "parameter")
+    observed = prior_evidence(kb, evidence or [], pairs)  # (refused without initial(plog))
+    return compile_kb(kb, params=pairs, prior_evidence=observed)
 
 
 class ProgressLine:
@@ -276,7 +299,7 @@ def run(args: argparse.Namespace) -> int:
             "--initial-observed or use --solver sarsop")
     refuse_set_for_model_file(args)
     options = {"initial_observed": True} if args.initial_observed else {}
-    model = load_any_model(args.model, args.params)
+    model = load_any_model(args.model, args.params, args.evidence)
     refuse_initial_observed_without_observables(args, model)
     line = None if args.quiet else ProgressLine(sys.stderr)
     try:

@@ -134,7 +134,7 @@ def test_a_prior_evidence_fact_in_a_kb_is_an_error_saying_how_evidence_is_given(
     assert problem.message.startswith(
         "`prior_evidence/2` is not in the model vocabulary and no rule uses it")
     assert problem.span is not None and problem.span.line == _line(kb, "prior_evidence(")
-    assert problem.hint is not None and "kbsdm compile KB --evidence time=morning" in problem.hint
+    assert problem.hint is not None and "kbsdm compile|solve|simulate KB --evidence time=morning" in problem.hint
 
 
 # ---------------------------------------------------------------- finding 8

@@ -197,3 +197,36 @@ def test_simulate_prints_the_intervals_half_width_with_the_cut(model_file: Path,
     assert f"sampling ± {report['half_width']:.4f}, cut at 3 steps ± " in text
     assert report["truncation"] == pytest.approx(0.95**3 * 100 / 0.05)
     assert "certified lower bound of its whole discounted return" in text
+
+
+def test_solve_and_simulate_take_the_priors_evidence(tmp_path: Path, capsys) -> None:
+    # (QA 17: solve and simulate had no --evidence; a KB with `initial(plog).` could
+    # be planned under evidence only through `compile --evidence -o FILE`)
+    from engine.compile import compile_kb
+    from planners.solvers import solve
+
+    kb = REPO / "kb" / "intention"
+    policy = tmp_path / "p.npz"
+    assert main(["solve", str(kb), "--evidence", "time=morning", "--clock", "work",
+                 "--timeout", "5", "-o", str(policy), "--json", "--quiet"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    # the same solve of the model compiled with that evidence (the API's own path)
+    direct = solve(compile_kb(kb, prior_evidence={"time": "morning"}), "sarsop",
+                   timeout=5, clock="work")
+    plain = solve(compile_kb(kb), "sarsop", timeout=5, clock="work")
+    assert report["lower"] == direct.lower and report["upper"] == direct.upper
+    assert abs(direct.lower - plain.lower) > 1.0  # the evidence moves the value
+    assert main(["simulate", str(kb), str(policy), "--evidence", "time=morning",
+                 "--episodes", "5", "--seed", "0"]) == 0
+    text = capsys.readouterr().out
+    # the start value is the policy's at the evidence's initial belief
+    value = max(direct.policy.alphas @ compile_kb(kb, prior_evidence={"time": "morning"})
+                .initial)
+    assert f"policy value at the start: {value:.4f}" in text
+
+
+def test_evidence_for_a_model_file_is_a_usage_error(model_file: Path, capsys) -> None:
+    with pytest.raises(SystemExit) as exit_:
+        main(["solve", str(model_file), "--evidence", "time=morning"])
+    assert exit_.value.code == 2
+    assert "--evidence applies to a knowledge base" in capsys.readouterr().err
