@@ -837,15 +837,28 @@ class AspProgram:
 
     # ---------------------------------------------------------------- solving
     def _solve(self, mode: str, limit: int) -> list[list[clingo.Symbol]]:
-        """Run the solver; return the models (for brave/cautious: the last)."""
+        """Run the solver; return the models (for brave/cautious: the last).
+
+        With optimization statements (``#minimize``, ``#maximize``, weak
+        constraints ``:~``) only the optimal answer sets count: clingo runs
+        with ``opt-mode=optN``, which first finds the optimum and then
+        enumerates every optimal model (for brave/cautious: refines the
+        consequences over them); the models it meets before the optimum is
+        proven are dropped.  (With clingo's default ``opt`` mode the
+        consequences were those of the models met while optimizing, which
+        depend on the enumeration order.)
+        """
         self._check_usable()
         self._ensure_grounded()
         config = self._ctl.configuration.solve
         config.enum_mode = mode  # type: ignore[union-attr]
-        config.models = str(limit)  # type: ignore[union-attr]
+        config.opt_mode = "optN"  # type: ignore[union-attr]
+        config.models = "0"  # type: ignore[union-attr]
         models: list[list[clingo.Symbol]] = []
 
-        def on_model(model: clingo.Model) -> None:
+        def on_model(model: clingo.Model) -> bool:
+            if model.cost and not model.optimality_proven:
+                return True  # (met while optimizing: not known to be optimal)
             models.append(
                 [
                     s
@@ -855,6 +868,7 @@ class AspProgram:
                 if mode == "auto"
                 else list(model.symbols(atoms=True))
             )
+            return not (mode == "auto" and limit and len(models) >= limit)
 
         self._messages.clear()
         with self._lock:
@@ -873,7 +887,8 @@ class AspProgram:
     def answer_sets(self, limit: int = 0) -> list[frozenset[clingo.Symbol]]:
         """The answer sets (all atoms of each), at most ``limit`` (0 = all).
 
-        An inconsistent program has none: the result is ``[]``.
+        With optimization statements, the optimal answer sets only.  An
+        inconsistent program has none: the result is ``[]``.
         """
         return [frozenset(m) for m in self._solve("auto", limit)]
 
@@ -892,7 +907,8 @@ class AspProgram:
         return models[-1]
 
     def brave(self) -> frozenset[clingo.Symbol]:
-        """Atoms true in at least one answer set.
+        """Atoms true in at least one answer set (optimal one, with optimization
+        statements: see :meth:`_solve`).
 
         Raises
         ------
@@ -904,7 +920,8 @@ class AspProgram:
         )
 
     def cautious(self) -> frozenset[clingo.Symbol]:
-        """Atoms true in every answer set.
+        """Atoms true in every answer set (every optimal one, with optimization
+        statements: see :meth:`_solve`).
 
         Raises
         ------
@@ -942,6 +959,8 @@ class AspProgram:
             A rule body; a leading ``?-`` and a final ``.`` are allowed.
         mode
             ``cautious``: answers true in every answer set; ``brave``: in some.
+            With optimization statements (``#minimize``, ``:~``): in every /
+            some optimal answer set.
 
         Returns
         -------
