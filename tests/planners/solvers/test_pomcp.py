@@ -219,7 +219,8 @@ def test_pomcp_on_a_kb_generated_model() -> None:
     kb = Path(__file__).resolve().parents[3] / "kb" / "tiger"
     if not kb.is_dir():
         pytest.skip("kb/tiger is absent")
-    compile_kb = pytest.importorskip("engine.compile").compile_kb
+    from engine.compile import compile_kb  # (a broken import fails, it does not skip)
+
     m = compile_kb(kb)
     planner = POMCP(m, n_simulations=100, seed=0)
     a = planner.act()

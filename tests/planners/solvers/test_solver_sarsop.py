@@ -73,8 +73,9 @@ TIMEOUT = {
 def _load(name: str) -> POMDP:
     if not MODELS.is_dir():
         pytest.skip("../shared/models is absent")
-    formats = pytest.importorskip("engine.formats")
-    return formats.load_model(MODELS / name)
+    from engine.formats import load_model  # (a broken import fails, it does not skip)
+
+    return load_model(MODELS / name)
 
 
 @pytest.mark.parametrize("name", sorted(PRECISION))
