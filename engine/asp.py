@@ -34,10 +34,12 @@ from __future__ import annotations
 
 import re
 import threading
+import time
 import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import clingo
 from clingo import ast
@@ -512,15 +514,28 @@ class AspProgram:
         self._part_sources: dict[str, str] = {}
         self._counter = 0
         self._lock = threading.Lock()
+        self._arguments = list(arguments)
+        # What made the control what it is, to build it again without the
+        # queries (see :meth:`_rebuild`): ("text", part, text), ("statements",
+        # [ast]), ("ground", parts), ("assign", atom, value), ("release", atom).
+        self._journal: list[tuple[Any, ...]] = []
+        self._statements = 0  # statements in the journal
+        self._build_seconds = 0.0  # time the journal's parsing and grounding took
+        self._in_query = False
+        self._query_statements = 0  # statements of queries in the control
+        self._query_overhead = 0.0  # estimated time they cost later queries
+        self.rebuilds = 0
         if allow_scripts:
             from clingo.script import enable_python
 
             enable_python()
-        self._ctl = clingo.Control(
-            list(arguments), logger=self._log, message_limit=1000
-        )
+        started = time.process_time()  # (CPU time: a loaded machine's waits are no cost)
+        self._ctl = self._new_control()
+        self._build_seconds = time.process_time() - started
         if self._parameters is not None:
-            self._ctl.add("base", [], parameter_facts(self._parameters))
+            facts = parameter_facts(self._parameters)
+            self._ctl.add("base", [], facts)
+            self._journal.append(("text", "base", facts))
         if self.files:
             self._load(self.files)
         if program:
@@ -529,8 +544,17 @@ class AspProgram:
     # ------------------------------------------------------------------ input
     @property
     def control(self) -> clingo.Control:
-        """The underlying :class:`clingo.Control` (for advanced use)."""
+        """The underlying :class:`clingo.Control` (for advanced use).
+
+        A query may replace it with a new control built from the same text
+        (:meth:`_rebuild`): fetch it again after a query, and make changes
+        through this class (a change made on the control itself is not
+        carried over).
+        """
         return self._ctl
+
+    def _new_control(self) -> clingo.Control:
+        return clingo.Control(list(self._arguments), logger=self._log, message_limit=1000)
 
     def _log(self, code: clingo.MessageCode, text: str) -> None:
         self._messages.append((code, text))
@@ -642,6 +666,11 @@ class AspProgram:
         except RuntimeError as exc:
             raise self._error(KBSyntaxError, str(exc), internal) from None
         self._flush_warnings(internal)
+        if self._in_query:
+            self._query_statements += len(statements)
+        else:
+            self._journal.append(("statements", statements))
+            self._statements += len(statements)
 
     def _check_usable(self) -> None:
         if self._broken is not None:
@@ -800,6 +829,7 @@ class AspProgram:
             ):
                 internal = candidate
         self._messages.clear()
+        started = time.process_time()
         try:
             _ground_interruptibly(self._ctl, ground_parts)
         except RuntimeError as exc:
@@ -811,6 +841,9 @@ class AspProgram:
                 "grounding was interrupted (Ctrl-C); the grounder runs on in the "
                 "background until it ends, clingo cannot stop it")
             raise
+        if not self._in_query:
+            self._journal.append(("ground", ground_parts))
+            self._build_seconds += time.process_time() - started
         self._flush_warnings(internal)
         if any(name == "base" for name, _ in parts):
             self._grounded = True
@@ -994,20 +1027,77 @@ class AspProgram:
         head = f"{name}({', '.join(variables)})" if variables else name
         prefix = f"{head} :- "
         _check_query_safety(f"{prefix}{body}\n.", body, lead)
-        self._add(
-            f"{prefix}{body}\n.",
-            name=name,
-            params=(),
-            label="<query>",
-            offset=len(prefix) - lead,
-        )
-        self.ground([(name, ())])
+        if self._query_overhead > self._build_seconds and self._broken is None:
+            self._rebuild()
+        earlier = self._query_statements
+        self._in_query = True
+        try:
+            self._add(
+                f"{prefix}{body}\n.",
+                name=name,
+                params=(),
+                label="<query>",
+                offset=len(prefix) - lead,
+            )
+            started = time.process_time()
+            self.ground([(name, ())])
+        finally:
+            self._in_query = False
+        if earlier:
+            # (clingo goes over every statement it holds in each grounding:
+            # the share of the earlier queries' statements in this one's time)
+            seconds = time.process_time() - started
+            self._query_overhead += seconds * earlier / (self._statements + earlier)
         answers = [
             dict(zip(variables, s.arguments, strict=True))
             for s in self._consequences(mode)
             if s.name == name
         ]
         return sorted(answers, key=lambda b: [b[v] for v in variables])
+
+    def _rebuild(self) -> None:
+        """Replace the control by a new one built from the journal: the same
+        statements, groundings and external values, without the queries.
+
+        Each query grounds a part of its own on the one control, and clingo
+        keeps every statement it was given and goes over all of them at every
+        grounding, so each query made the next ones slower (a batch of 3000
+        queries took minutes, QA 17 finding 13).  A query rebuilds the
+        control first when the time the earlier queries' statements are
+        estimated to have cost since the last build exceeds what a build
+        takes: the cost per query then stays bounded.  The statements are
+        replayed as parsed (a file edited since is not read again), and the
+        answers are the same, since a query only adds a rule for an atom of
+        its own.  A replay that fails (it cannot: it ran before) or that
+        Ctrl-C stops keeps the old control.
+        """
+        started = time.process_time()
+        ctl = self._new_control()
+        self._messages.clear()
+        try:
+            for entry in self._journal:
+                kind = entry[0]
+                if kind == "text":
+                    ctl.add(entry[1], [], entry[2])
+                elif kind == "statements":
+                    with ast.ProgramBuilder(ctl) as builder:
+                        for stm in entry[1]:
+                            builder.add(stm)
+                elif kind == "ground":
+                    _ground_interruptibly(ctl, entry[1])
+                elif kind == "assign":
+                    ctl.assign_external(entry[1], entry[2])
+                else:
+                    ctl.release_external(entry[1])
+        except RuntimeError:
+            return
+        finally:
+            self._messages.clear()  # (reported when the journal was made)
+        self._ctl = ctl
+        self._build_seconds = time.process_time() - started
+        self._query_statements = 0
+        self._query_overhead = 0.0
+        self.rebuilds += 1
 
     def query_variables(self, body: str, lead: int = 0) -> list[str]:
         """The global variables of a query body, in order of appearance.
@@ -1101,11 +1191,15 @@ class AspProgram:
         UnknownName
             ``atom`` is not declared ``#external`` in the program.
         """
-        self._ctl.assign_external(self._external(atom), value)
+        symbol = self._external(atom)
+        self._ctl.assign_external(symbol, value)
+        self._journal.append(("assign", symbol, value))
 
     def release_external(self, atom: str | clingo.Symbol) -> None:
         """Make an external atom permanently false (it can never be set again)."""
-        self._ctl.release_external(self._external(atom))
+        symbol = self._external(atom)
+        self._ctl.release_external(symbol)
+        self._journal.append(("release", symbol))
 
     # -------------------------------------------------------------- inspection
     def facts(

@@ -91,3 +91,55 @@ def test_cli_query_with_minimize(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert capsys.readouterr().out.split("\n")[:3] == ["X", "-", "1"]
     assert main(["query", str(tmp_path), "--mode", "brave", "p(X)"]) == 0
     assert capsys.readouterr().out.split("\n")[:3] == ["X", "-", "1"]
+
+
+# ------------------------------------------- finding 13: no accumulation
+ITEMS = "item(coffee; tea; water). #external here(X) : item(X). at(X) :- here(X).\n"
+
+
+def test_many_queries_do_not_accumulate_and_answer_the_same() -> None:
+    # The QA's batch pattern: `item(X), X != v` is every item but v.
+    program = AspProgram(program=ITEMS)
+    items = ["coffee", "tea", "water"]
+    for i in range(400):
+        v = items[i % 3]
+        assert names(program.query(f"item(X), X != {v}")) == [x for x in items if x != v]
+    # the control was built again without the queries (their statements were
+    # all kept before, 2 a query, and every grounding went over them)
+    assert program.rebuilds >= 1
+    assert program._query_statements < 2 * 400
+    private = [a.symbol for a in program.control.symbolic_atoms
+               if a.symbol.name.startswith("__kbsdm_q")]
+    assert len(private) < 3 * 400
+
+
+def test_rebuild_keeps_externals_text_and_parameters(tmp_path: Path) -> None:
+    path = tmp_path / "a.lp"
+    path.write_text(
+        ITEMS + "#external param(size, S) : S = 1..3.\nbig :- param(size, 3).\n"
+    )
+    program = AspProgram([path], parameters={"size": ["3"]})
+    program.add("extra(1).", name="more", label="<more>")
+    program.ground([("base", ()), ("more", ())])
+    program.assign_external("here(coffee)", True)
+    program.assign_external("here(tea)", None)  # free: brave, not cautious
+    program.release_external("here(water)")
+
+    def answers() -> list[object]:
+        return [
+            names(program.query("at(X)")),
+            names(program.query("at(X)", mode="brave")),
+            program.query("big"),
+            program.query("extra(1)"),
+            program.is_external("here(water)"),
+        ]
+
+    expected = [["coffee"], ["coffee", "tea"], [{}], [{}], False]
+    assert answers() == expected
+    path.write_text("item(other).\n")  # the replay does not read the file again
+    program._rebuild()
+    assert program.rebuilds == 1
+    assert answers() == expected
+    assert [str(s) for s in program.facts("item", 1)] == ["item(coffee)", "item(tea)", "item(water)"]
+    program.assign_external("here(tea)", False)  # the new control is the one used
+    assert names(program.query("at(X)", mode="brave")) == ["coffee"]
