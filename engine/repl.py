@@ -60,11 +60,13 @@ from __future__ import annotations
 import dataclasses
 import os
 import re
+import shlex
 import signal
 import sys
 import traceback
 import warnings
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any
@@ -111,6 +113,29 @@ _HELP = (
     "commands:\n" + "\n".join(f"  {text}" for text in COMMANDS.values()) + "\n"
     "Ctrl-C cancels a running query or clears the line; Ctrl-D exits."
 )
+
+
+@contextmanager
+def printing_warnings(print_line: Callable[[str], None]) -> Iterator[None]:
+    """Print every :class:`EngineWarning` raised inside, at once, with ``print_line``.
+
+    A warning such as "random attribute x has 1500 values; ... so this may
+    take long" is raised before the long computation it announces, and is
+    shown then: recorded and printed after the answer, it came too late to
+    be of use (QA 17 finding 12).  Other warnings go to the printer in place.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", EngineWarning)
+        previous = warnings.showwarning
+
+        def show(message, category, filename, lineno, file=None, line=None):  # noqa: ANN001
+            if issubclass(category, EngineWarning):
+                print_line(str(message))
+            else:
+                previous(message, category, filename, lineno, file, line)
+
+        warnings.showwarning = show
+        yield
 
 
 #: Mass below which ``:marginal`` shows no "(no value)" row (float rounding).
@@ -691,12 +716,8 @@ class _Repl:
             return
         # (a query keeps its leading blanks, so that its errors' columns are those typed)
         typed = text if text.startswith(":") else line.rstrip("\r\n").rstrip()
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", EngineWarning)
+        with printing_warnings(self.err):  # (each as it is raised, before a long wait)
             self.guard(lambda: self._dispatch(_check_utf8(typed)))
-            for warning in caught:
-                if issubclass(warning.category, EngineWarning):
-                    self.err(str(warning.message))
 
     def guard(self, action: Callable[[], object]) -> None:
         """Run ``action``; print any error it raises as one line, raise none

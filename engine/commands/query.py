@@ -124,20 +124,17 @@ def _batch_lines(batch: str) -> list[str]:
 
 
 def _ask(session, text: str, where: tuple[Path, int] | None):
-    """``session.ask(text)``, its warnings printed (located in the batch file at
-    ``where``, its path and line, as its errors are)."""
-    import warnings
+    """``session.ask(text)``, its warnings printed to standard error as they are
+    raised, before the computation they may announce (located in the batch file
+    at ``where``, its path and line, as its errors are)."""
+    from engine.repl import printing_warnings
 
-    from engine.errors import EngineWarning
+    def warn(message: str) -> None:
+        print(message if where is None else _relocate(message, *where), file=sys.stderr,
+              flush=True)
 
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", EngineWarning)
-        answer = session.ask(text)
-    for warning in caught:
-        if issubclass(warning.category, EngineWarning):
-            message = str(warning.message)
-            print(message if where is None else _relocate(message, *where), file=sys.stderr)
-    return answer
+    with printing_warnings(warn):
+        return session.ask(text)
 
 
 def _relocate(line: str, path: Path, number: int) -> str:

@@ -1,0 +1,100 @@
+"""QA 17 findings on the query session, `kbsdm query` and the REPL: what an
+answer means with several answer sets (finding 4), `:load` of a path with a
+space (10), near-miss query forms (11), warnings printed as they are raised
+(12).
+
+Expected answers are worked out by hand in the comments.
+"""
+
+from __future__ import annotations
+
+import io
+import warnings
+from pathlib import Path
+
+import pytest
+
+from engine.cli import main
+from engine.errors import EngineWarning, KBSyntaxError
+from engine.repl import Session, run_repl
+
+# Answer sets {a, c} and {b, c}: c is in every one, a and b in some.
+CHOICE = "{ a; b } = 1.\nc.\n"
+# P(coin=heads) = 3/10 (no evidence).
+PLOG = """\
+coins = {heads, tails}.
+coin : coins.
+[r] random(coin).
+[r] pr(coin = heads) = 3/10.
+"""
+
+
+def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
+    status = main(list(argv))
+    captured = capsys.readouterr()
+    return status, captured.out, captured.err
+
+
+def repl(session: Session, text: str) -> tuple[str, str]:
+    out, err = io.StringIO(), io.StringIO()
+    status = run_repl(session, stdin=io.StringIO(text), stdout=out, stderr=err,
+                      interactive=False)
+    assert status == 0
+    return out.getvalue(), err.getvalue()
+
+
+@pytest.fixture()
+def choice(tmp_path: Path) -> Path:
+    root = tmp_path / "choice"
+    root.mkdir()
+    (root / "a.lp").write_text(CHOICE)
+    return root
+
+
+@pytest.fixture()
+def coins(tmp_path: Path) -> Path:
+    root = tmp_path / "coins"
+    root.mkdir()
+    (root / "coin.plog").write_text(PLOG)
+    (root / "a.lp").write_text("c.\n")
+    return root
+
+
+# -------------------------------- finding 12: warnings before the long wait
+def _warn_then_check(seen: list[str], read_stderr) -> None:  # noqa: ANN001
+    warnings.warn("x.plog:1:1: warning: this may take long", EngineWarning, stacklevel=2)
+    seen.append(read_stderr())  # what the user sees while the work goes on
+
+
+def test_query_prints_a_warning_as_it_is_raised(
+    coins: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    seen: list[str] = []
+    real_ask = Session.ask
+
+    def ask(self: Session, text: str, **kwargs):  # noqa: ANN202
+        _warn_then_check(seen, lambda: capsys.readouterr().err)
+        return real_ask(self, text, **kwargs)
+
+    monkeypatch.setattr(Session, "ask", ask)
+    assert main(["query", str(coins), "P(coin=heads)"]) == 0
+    assert seen == ["x.plog:1:1: warning: this may take long\n"]
+    assert capsys.readouterr().out == "P(coin=heads) = 0.300000\n"
+
+
+def test_repl_prints_a_warning_as_it_is_raised(coins: Path,
+                                               monkeypatch: pytest.MonkeyPatch) -> None:
+    seen: list[str] = []
+    err = io.StringIO()
+    real_ask = Session.ask
+
+    def ask(self: Session, text: str, **kwargs):  # noqa: ANN202
+        _warn_then_check(seen, err.getvalue)
+        return real_ask(self, text, **kwargs)
+
+    monkeypatch.setattr(Session, "ask", ask)
+    out = io.StringIO()
+    run_repl(Session.open(coins), stdin=io.StringIO("P(coin=heads)\n"), stdout=out,
+             stderr=err, interactive=False)
+    assert seen == ["x.plog:1:1: warning: this may take long\n"]
+    assert out.getvalue() == "P(coin=heads) = 0.300000\n"
