@@ -36,7 +36,9 @@ REPL input
                              ``learned.lp`` of the session folder declaring S)
 ``:entities [S]``            the entities of each sort (all session files)
 ``:predicates``              the predicates of the grounded program
-``:load PATH`` ``:reload``      add files or a KB folder; read all files again
+``:load PATH`` ``:reload``      add files or a KB folder (a path with spaces as
+                             typed, or quoted: ``:load "my kb"``); read all
+                             files again
 ``:mode cautious|brave``     how ASP queries are answered
 ``:marginal A [| b=w]``      the distribution of a P-log attribute (a row
                              ``(no value)`` holds the mass of the worlds
@@ -831,7 +833,7 @@ class _Repl:
         self.out(format_table(("predicate",), [(f"{n}/{a}",) for n, a in signatures]))
 
     def cmd_load(self, rest: str) -> None:
-        (path,) = self._args(":load", rest, 1)
+        path = _load_path(rest)
         knowledge = self.session.load(path)
         self.session.asp()  # report errors in the new files now
         self.out(f"loaded {path} ({len(knowledge.files)} files in the session)")
@@ -864,6 +866,35 @@ class _Repl:
             )
         self.session.mode = mode
         self.out(f"mode {mode}")
+
+
+def _load_path(rest: str) -> str:
+    """The path of ``:load PATH``: as typed when that names a file or folder
+    (spaces included: ``:load sp ace/b.lp``), else read as a shell word
+    (``:load "sp ace/b.lp"``, ``:load sp\\ ace/b.lp``).
+
+    Raises
+    ------
+    EngineError
+        No path, an unclosed quote, or several words naming nothing.
+    """
+    usage = f"usage: {COMMANDS[':load'].split('  ')[0].strip()}"
+    if not rest:
+        raise EngineError(usage, details=["the path is missing"])
+    if Path(rest).exists():
+        return rest
+    hint = f'{usage}; quote a path with spaces: :load "my kb/a.lp"'
+    try:
+        words = shlex.split(rest)
+    except ValueError as exc:  # (`No closing quotation`)
+        raise EngineError(f"cannot read `{rest}` as a path: {str(exc).lower()}",
+                          hint=hint) from None
+    if len(words) != 1:
+        raise EngineError(
+            f"no file or folder `{rest}`, and it is {len(words)} words, not one quoted path",
+            hint=hint,
+        )
+    return words[0]
 
 
 def _history_path() -> Path:

@@ -60,6 +60,38 @@ def coins(tmp_path: Path) -> Path:
     return root
 
 
+# ---------------------------------------------- finding 10: :load with spaces
+@pytest.fixture()
+def plain(tmp_path: Path) -> Path:
+    root = tmp_path / "plain"
+    root.mkdir()
+    (root / "a.lp").write_text("c.\n")
+    return root
+
+
+@pytest.mark.parametrize("typed", ["{p}", '"{p}"', "'{p}'", "{escaped}"])
+def test_load_a_path_with_a_space(tmp_path: Path, plain: Path, typed: str) -> None:
+    folder = tmp_path / "sp ace"
+    folder.mkdir()
+    (folder / "b.lp").write_text("extra(1).\n")
+    path = str(folder / "b.lp")
+    line = typed.format(p=path, escaped=path.replace(" ", "\\ "))
+    out, err = repl(Session.open(plain), f":load {line}\nextra(1)\n")
+    assert err == ""
+    assert out == f"loaded {path} (2 files in the session)\nyes\n"
+
+
+@pytest.mark.parametrize(("typed", "message"), [
+    ('"no/such file.lp', "error: cannot read `\"no/such file.lp` as a path: no closing quotation"),
+    ("no such.lp", "error: no file or folder `no such.lp`, and it is 2 words, not one quoted path"),
+    ('"no such.lp"', "no such.lp: error: no such knowledge file or folder"),
+])
+def test_load_errors(plain: Path, typed: str, message: str) -> None:
+    out, err = repl(Session.open(plain), f":load {typed}\nc\n")
+    assert err.splitlines()[0] == message
+    assert out == "yes\n"  # (the session goes on)
+
+
 # -------------------------------- finding 12: warnings before the long wait
 def _warn_then_check(seen: list[str], read_stderr) -> None:  # noqa: ANN001
     warnings.warn("x.plog:1:1: warning: this may take long", EngineWarning, stacklevel=2)
