@@ -129,6 +129,15 @@ def read_npz(path: str | Path) -> POMDP:
 def _read_npz(path: Path) -> POMDP:
     where = None  # a binary file has no lines
     try:
+        is_zip = zipfile.is_zipfile(path)
+    except OSError as exc:
+        raise ModelError(f"cannot read the model archive `{path}`: {exc.strerror or exc}") from None
+    if not is_zip:
+        # (np.load would try it as a pickle: "If you trust the file ... allow_pickle=")
+        raise ModelError(f"cannot read the model archive `{path}`: it is not a zip file "
+                         "(an .npz archive is one)",
+                         hint="kbsdm writes model archives with `kbsdm compile KB -o FILE.npz`")
+    try:
         with np.load(path, allow_pickle=False) as npz:
             data = {k: npz[k] for k in npz.files}
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
@@ -145,6 +154,9 @@ def _read_npz(path: Path) -> POMDP:
         h = json.loads(data["header"].tobytes().decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise ModelError(f"the archive's header is not valid JSON: {exc}", span=where) from None
+    if not isinstance(h, dict):
+        raise ModelError(f"the archive's header is a JSON {_json_kind(h)}, not an object",
+                         span=where)
     if h.get("format") != FORMAT or h.get("version") != VERSION:
         raise ModelError(
             f"not a kbsdm model archive of version {VERSION} "
@@ -155,19 +167,56 @@ def _read_npz(path: Path) -> POMDP:
     def member(key: str) -> np.ndarray:
         if key not in data:
             raise ModelError(f"the model archive lacks the member `{key}`", span=where)
+        if data[key].dtype.kind not in "biuf":  # (complex R was cast with a warning)
+            raise ModelError(f"the member `{key}` holds {data[key].dtype} values, not real "
+                             "numbers", span=where)
         return data[key]
 
     def space(key: str) -> Space:
-        meta = h[key]
+        meta = field(key)
+        if not isinstance(meta, dict):
+            raise ModelError(f"the header's `{key}` is a JSON {_json_kind(meta)}, not an object "
+                             "(factors, specials)", span=where)
         if meta.get("table"):
-            factors = [Factor(str(n), tuple(v)) for n, v in meta["factors"]]
             try:
+                factors = [Factor(str(n), tuple(str(x) for x in v)) for n, v in meta["factors"]]
                 return Space(tuple(factors), member(f"{key}_table"), tuple(meta["specials"]))
             except ModelError as exc:
                 raise ModelError(f"{key}: {exc.message}", span=where) from None
-        return space_from_json(meta, where)
+            except (KeyError, TypeError, ValueError) as exc:
+                raise ModelError(f"the header's `{key}` is malformed ({exc})", span=where) from None
+        try:
+            return space_from_json(meta, where)
+        except ModelError as exc:  # ("kbsdm header: malformed space": this is the archive's)
+            raise ModelError(f"the header's `{key}`: "
+                             + exc.message.removeprefix("kbsdm header: "), span=where) from None
 
+    def field(key: str) -> Any:
+        if key not in h:
+            raise ModelError(f"the archive's header lacks `{key}`", span=where)
+        return h[key]
+
+    def number(key: str, default: float | None = None) -> float:
+        value = h.get(key, default) if default is not None else field(key)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ModelError(f"the header's `{key}` must be a number, found "
+                             f"{json.dumps(value)[:40]}", span=where)
+        return float(value)
+
+    discount, atol = number("discount"), number("atol", 1e-9)
     states, actions, observations = space("states"), space("actions"), space("observations")
+    observable = h.get("observable", [])
+    if not isinstance(observable, list) or not all(isinstance(n, str) for n in observable):
+        raise ModelError("the header's `observable` must be a list of factor names, found "
+                         f"{json.dumps(observable)[:40]}", span=where)
+    for kind in ("T", "Z"):
+        storage = field(kind)
+        if not isinstance(storage, list) or not all(x in ("csr", "dense") for x in storage):
+            raise ModelError(f"the header's `{kind}` must list \"csr\" or \"dense\" for each "
+                             f"action, found {json.dumps(storage)[:40]}", span=where)
+        if len(storage) != len(actions):
+            raise ModelError(f"the header's `{kind}` lists {len(storage)} matrices for "
+                             f"{len(actions)} actions", span=where)
 
     def matrices(kind: str) -> list[Any]:
         out = []
@@ -183,20 +232,54 @@ def _read_npz(path: Path) -> POMDP:
             out.append(m)
         return out
 
-    provenance = {
-        (str(kind), int(a), int(s)): tuple(SourceSpan(*span) for span in spans)
-        for kind, a, s, spans in h.get("provenance", [])
-    }
+    provenance = _provenance(h.get("provenance", []))
     try:
         return POMDP(
             states=states, actions=actions, observations=observations,
             T=tuple(matrices("T")), Z=tuple(matrices("Z")), R=member("R"),
-            discount=float(h["discount"]), initial=member("initial"), terminal=member("terminal"),
-            observable=tuple(h.get("observable", ())), provenance=provenance,
-            name=str(h.get("name", path.stem)), atol=float(h.get("atol", 1e-9)),
+            discount=discount, initial=member("initial"), terminal=member("terminal"),
+            observable=tuple(observable), provenance=provenance,
+            name=str(h.get("name", path.stem)), atol=atol,
         )
     except ModelError as exc:
         if exc.span is None:
             raise ModelError(exc.message, span=where, details=exc.details, notes=exc.notes,
                              hint=exc.hint) from None
         raise
+
+
+def _json_kind(value: Any) -> str:
+    """What a JSON value is, for a message: ``list``, ``string``, ..."""
+    if isinstance(value, bool):
+        return "boolean"
+    return {dict: "object", list: "list", str: "string", int: "number", float: "number",
+            type(None): "null"}.get(type(value), type(value).__name__)
+
+
+def _provenance(listed: Any) -> dict[tuple[str, int, int], tuple[SourceSpan, ...]]:
+    """The header's ``provenance``: ``[[kind, a, s, [[path, line, column, end_line,
+    end_column], ...]], ...]``, as :func:`write_npz` writes it."""
+    def bad(what: Any) -> ModelError:
+        return ModelError("the header's `provenance` is malformed: each item must be [kind, "
+                          "action, state, [[path, line, column, end line, end column], ...]], "
+                          f"found {json.dumps(what)[:60]}")
+
+    def whole(x: Any, optional: bool = False) -> bool:
+        return (x is None and optional) or (isinstance(x, int) and not isinstance(x, bool))
+
+    if not isinstance(listed, list):
+        raise bad(listed)
+    out: dict[tuple[str, int, int], tuple[SourceSpan, ...]] = {}
+    for item in listed:
+        if not (isinstance(item, list) and len(item) == 4 and isinstance(item[0], str)
+                and whole(item[1]) and whole(item[2]) and isinstance(item[3], list)):
+            raise bad(item)
+        spans = []
+        for span in item[3]:
+            if not (isinstance(span, list) and len(span) == 5 and isinstance(span[0], str)
+                    and whole(span[1]) and whole(span[2])
+                    and whole(span[3], optional=True) and whole(span[4], optional=True)):
+                raise bad(item)
+            spans.append(SourceSpan(*span))
+        out[(item[0], item[1], item[2])] = tuple(spans)
+    return out
