@@ -405,7 +405,15 @@ class Session:
 
     # --------------------------------------------------------------- queries
     def ask(self, text: str, *, mode: str | None = None) -> Answer:
-        """Answer one query, ASP or probabilistic."""
+        """Answer one query, ASP or probabilistic.
+
+        ``?- P(a=v)`` is read as ``P(a=v)`` (the REPL's prompt is ``?-``); an
+        ASP query that clingo cannot read and that looks like a probability
+        (``p(wet=yes)``) gets the hint that those start with a capital ``P``.
+        """
+        lead = re.match(r"\s*\?-", text)
+        if lead is not None and is_probabilistic(text[lead.end():]):
+            text = " " * lead.end() + text[lead.end():]  # (columns as typed)
         if is_probabilistic(text):
             from engine.plog import parse_query
 
@@ -418,7 +426,14 @@ class Session:
             )
         mode = mode or self.mode
         program = self.asp()
-        bindings = program.query(text, mode=mode)
+        try:
+            bindings = program.query(text, mode=mode)
+        except KBSyntaxError as exc:
+            if exc.hint is None and re.match(r"\s*(?:\?-\s*)?p\s*\(.*[=|]", text, re.DOTALL):
+                # (in the message: the REPL prints the first line only)
+                exc.message += " (did you mean `P(`?)"
+                exc.hint = "a probability query starts with a capital P: P(a=v | b=w)"
+            raise
         variables = tuple(bindings[0]) if bindings else _variables_of(program, text)
         rows = tuple(tuple(str(b[v]) for v in variables) for b in bindings)
         return AspAnswer(text.strip(), mode, variables, rows)
@@ -432,6 +447,9 @@ class Session:
         """
         from engine.plog import parse_query
 
+        cut = text.find("%")
+        if cut >= 0 and "|" not in text[:cut]:  # (`:marginal wet % comment`)
+            text = text[:cut]
         attribute, bar, condition = text.partition("|")
         name = attribute.strip()
         condition = condition.strip()

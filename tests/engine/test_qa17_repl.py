@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from engine.cli import main
-from engine.errors import EngineWarning, KBSyntaxError
+from engine.errors import EngineWarning, KBSyntaxError, UnknownName
 from engine.repl import Session, run_repl
 
 # Answer sets {a, c} and {b, c}: c is in every one, a and b in some.
@@ -90,6 +90,36 @@ def test_load_errors(plain: Path, typed: str, message: str) -> None:
     out, err = repl(Session.open(plain), f":load {typed}\nc\n")
     assert err.splitlines()[0] == message
     assert out == "yes\n"  # (the session goes on)
+
+
+# -------------------------------------------- finding 11: near-miss queries
+def test_probability_query_after_the_prompt_sign(coins: Path,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    answer = Session.open(coins).ask("?- P(coin=heads).")
+    assert answer.probability == pytest.approx(0.3)
+    status, out, _ = run(capsys, "query", str(coins), "?- P(coin=heads).")
+    assert (status, out) == (0, "P(coin=heads) = 0.300000\n")
+    # an error keeps the columns as typed: `tails2` starts at column 16
+    with pytest.raises(UnknownName, match=r"<query>:1:16"):
+        Session.open(coins).ask("  ?-  P(coin = tails2)")
+
+
+def test_lowercase_p_gets_a_did_you_mean(coins: Path) -> None:
+    with pytest.raises(KBSyntaxError) as caught:
+        Session.open(coins).ask("p(coin=heads)")
+    assert caught.value.message.endswith("(did you mean `P(`?)")
+    assert "capital P" in caught.value.hint
+    # a real ASP syntax error is left alone
+    with pytest.raises(KBSyntaxError) as caught:
+        Session.open(coins).ask("q(X")
+    assert "did you mean" not in caught.value.message
+
+
+def test_marginal_with_a_trailing_comment(coins: Path) -> None:
+    out, err = repl(Session.open(coins), ":marginal coin % the coin\n")
+    assert err == ""
+    assert out.split() == ["value", "probability", "-----", "-----------",
+                           "heads", "0.300000", "tails", "0.700000"]
 
 
 # -------------------------------- finding 12: warnings before the long wait
