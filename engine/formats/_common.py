@@ -15,6 +15,9 @@ Keys (all optional): ``name``; ``states``, ``actions``, ``observations``
 (a space, see :func:`space_to_json`); ``observable`` (factor names);
 ``terminal`` (state indices); ``augment`` (``.pomdpx`` only: ``false`` when
 the ``ObsVar`` already holds the whole observation of a MOMDP).
+
+Only a comment of the header's form is read as the header (see
+:func:`find_header`).
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ from engine.spaces import Factor, Space
 __all__ = [
     "HEADER_VERSION",
     "READ_TOL",
+    "find_header",
     "legal_names",
     "model_differences",
     "normalize_rows",
@@ -102,6 +106,28 @@ def parse_header(text: str, span: SourceSpan) -> dict[str, Any]:
     if not isinstance(data, dict) or data.get("kbsdm") != HEADER_VERSION:
         raise ModelError(f"kbsdm header must be an object with \"kbsdm\": {HEADER_VERSION}", span=span)
     return data
+
+
+#: The start of a kbsdm header's JSON (the writers put ``"kbsdm"`` first)
+_HEADER_START = re.compile(r'\s*\{\s*"kbsdm"\s*:')
+
+
+def find_header(text: str, span: SourceSpan) -> dict[str, Any] | None:
+    """The kbsdm header in ``text`` (a comment's text after ``#kbsdm ``), or None.
+
+    Only a comment of the header's form is the header: a JSON object with the
+    ``"kbsdm"`` key, or text that starts as one (``{"kbsdm":``, a header
+    damaged by hand, whose error is reported).  Any other comment that happens
+    to start with ``#kbsdm `` (``#kbsdm was here`` in a foreign file) is an
+    ordinary comment, which the format says readers ignore.
+    """
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError:
+        return parse_header(text, span) if _HEADER_START.match(text) else None
+    if isinstance(data, dict) and "kbsdm" in data:
+        return parse_header(text, span)
+    return None
 
 
 def header_terminal(header: Mapping[str, Any], n_states: int, span: SourceSpan | None) -> np.ndarray:

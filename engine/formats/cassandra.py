@@ -33,8 +33,10 @@ any order, each in every form of the format:
   transition rows by self-loops and their rewards by 0.
 
 When several statements give the same entry, the last one wins (as in
-pomdp-solve).  Each statement must start on a new line; a statement's numbers
-may continue on the following lines.  Rows and the start vector that miss 1
+pomdp-solve).  Each statement must start on a new line (pomdp-solve and
+pomdpsol also read two on one line; kbsdm's error for such a line says that it
+reads one statement per line); a statement's numbers may continue on the
+following lines.  Rows and the start vector that miss 1
 by at most :data:`~engine.formats._common.READ_TOL` are rescaled to sum to 1.
 
 Errors are :class:`~engine.errors.ModelError` (or
@@ -67,13 +69,13 @@ from engine.formats._common import (
     READ_TOL,
     check_count,
     dump_header,
+    find_header,
     header_observable,
     header_terminal,
     is_legal,
     legal_names,
     normalize_rows,
     num,
-    parse_header,
     row_sums,
     space_from_json,
     space_to_json,
@@ -183,20 +185,22 @@ class _Parser:
         first: list[str] = []
         extra: list[str] = []
         kw_line = 0
+        kw_text = ""  # the first line of the statement, after its keyword's colon
         for lineno, raw in enumerate(self.text.splitlines(), start=1):
             if "#" in raw:
                 if raw.lstrip().startswith("#kbsdm ") and self.header is None:
-                    self.header_line = lineno
-                    self.header = parse_header(raw.lstrip()[7:], self.span(lineno))
+                    self.header = find_header(raw.lstrip()[7:], self.span(lineno))
+                    if self.header is not None:
+                        self.header_line = lineno
                 raw = raw.split("#", 1)[0]
             if not raw or raw.isspace():
                 continue
             self.last_line = lineno
             if raw[0] in "TOR" and raw[1:2] == ":":  # fast path, most lines
                 if kw is not None:
-                    self.statement(kw, mod, first, extra, kw_line)
-                kw, mod, kw_line = raw[0], "", lineno
-                first = raw[2:].split(":")
+                    self.checked(kw, mod, first, extra, kw_line, kw_text)
+                kw, mod, kw_line, kw_text = raw[0], "", lineno, raw[2:]
+                first = kw_text.split(":")
                 extra = []
                 continue
             m = _KEYWORD.match(raw)
@@ -212,12 +216,34 @@ class _Parser:
                 extra.extend(raw.split())
                 continue
             if kw is not None:
-                self.statement(kw, mod, first, extra, kw_line)
-            kw, mod, kw_line = m.group(1), m.group(2) or "", lineno
-            first = m.group(3).split(":")
+                self.checked(kw, mod, first, extra, kw_line, kw_text)
+            kw, mod, kw_line, kw_text = m.group(1), m.group(2) or "", lineno, m.group(3)
+            first = kw_text.split(":")
             extra = []
         if kw is not None:
-            self.statement(kw, mod, first, extra, kw_line)
+            self.checked(kw, mod, first, extra, kw_line, kw_text)
+
+    def checked(self, kw: str, mod: str, parts: list[str], extra: list[str], line: int,
+                text: str) -> None:
+        """:meth:`statement`, whose error says so when its line holds a second statement.
+
+        pomdp-solve and pomdpsol read ``T: a uniform T: b uniform`` as two
+        statements; kbsdm reads one statement per line (a name may be a
+        keyword of the format in kbsdm, so it does not split lines), and the
+        error the joined statement gives (``unknown action `a uniform T```)
+        is reworded to say why.
+        """
+        try:
+            self.statement(kw, mod, parts, extra, line)
+        except (ModelError, UnknownName) as exc:
+            second = _second_statement(text)
+            if second is None or exc.span is None or exc.span.line != line:
+                raise
+            raise ModelError(
+                f"line {line} holds a second statement (`{second}:` after `{kw}:`): kbsdm reads "
+                "one statement per line", span=exc.span,
+                details=(f"read as one statement: {exc.message}",),
+                hint=f"put the `{second}:` statement on a line of its own") from None
 
     def statement(self, kw: str, mod: str, parts: list[str], extra: list[str], line: int) -> None:
         if kw in ("T", "O", "R"):
@@ -684,6 +710,22 @@ def _from_header(exc: ModelError, header: dict[str, Any]) -> bool:
     if "terminal" in header and exc.message.startswith("terminal state"):
         return True
     return "observable" in header and "observable factor" in exc.message
+
+
+#: A statement's keyword and colon (`T:`, `start include:`, ...) inside a line
+_KEYWORD_IN_LINE = re.compile(
+    r"(?<!\S)(discount|values|states|actions|observations|start|T|O|R|E)\s*(?:include|exclude)?\s*:")
+
+
+def _second_statement(text: str) -> str | None:
+    """The keyword of a second statement in ``text`` (a line after its first
+    keyword's colon), or None.  A keyword right after a `:` is a name in
+    kbsdm (``T: a : T : b 1`` with a state named `T`), not a statement."""
+    for m in _KEYWORD_IN_LINE.finditer(text):
+        before = text[:m.start()].rstrip()
+        if before and not before.endswith(":"):
+            return m.group(1)
+    return None
 
 
 def _shown(token: str, limit: int = 40) -> str:

@@ -80,13 +80,13 @@ from engine.formats._common import (
     READ_TOL,
     check_count,
     dump_header,
+    find_header,
     header_observable,
     header_terminal,
     legal_names,
     model_differences,
     normalize_rows,
     num,
-    parse_header,
     row_sums,
     space_from_json,
     space_to_json,
@@ -310,9 +310,11 @@ class _Reader:
         for d in self.root.all("Description"):
             for k, raw in enumerate(d.text.splitlines()):
                 if raw.strip().startswith("#kbsdm "):
-                    self.header_line = d.line + k
-                    self.header = parse_header(raw.strip()[7:], self.span(self.header_line))
-                    break
+                    found = find_header(raw.strip()[7:], self.span(d.line + k))
+                    if found is not None:
+                        self.header_line = d.line + k
+                        self.header = found
+                        break
         variable = self.root.one("Variable", self.path)
         assert variable is not None
         for node in variable.children:
