@@ -525,6 +525,8 @@ class AspProgram:
         self._query_statements = 0  # statements of queries in the control
         self._query_overhead = 0.0  # estimated time they cost later queries
         self.rebuilds = 0
+        self._several: bool | None = None  # (several_answer_sets, until the program changes)
+        self.optimizes = False
         if allow_scripts:
             from clingo.script import enable_python
 
@@ -671,6 +673,7 @@ class AspProgram:
         else:
             self._journal.append(("statements", statements))
             self._statements += len(statements)
+            self._several = None
 
     def _check_usable(self) -> None:
         if self._broken is not None:
@@ -844,6 +847,7 @@ class AspProgram:
         if not self._in_query:
             self._journal.append(("ground", ground_parts))
             self._build_seconds += time.process_time() - started
+            self._several = None
         self._flush_warnings(internal)
         if any(name == "base" for name, _ in parts):
             self._grounded = True
@@ -890,6 +894,7 @@ class AspProgram:
         models: list[list[clingo.Symbol]] = []
 
         def on_model(model: clingo.Model) -> bool:
+            self.optimizes = bool(model.cost)
             if model.cost and not model.optimality_proven:
                 return True  # (met while optimizing: not known to be optimal)
             models.append(
@@ -924,6 +929,18 @@ class AspProgram:
         inconsistent program has none: the result is ``[]``.
         """
         return [frozenset(m) for m in self._solve("auto", limit)]
+
+    def several_answer_sets(self) -> bool:
+        """Whether the program has two answer sets or more (optimal ones, with
+        optimization statements; then :attr:`optimizes` is true).
+
+        Found by looking for two answer sets, once until the program changes
+        (text added, a grounding, an external set): a query does not change
+        it, since it only adds a rule for an atom of its own.
+        """
+        if self._several is None:
+            self._several = len(self._solve("auto", 2)) > 1
+        return self._several
 
     def _consequences(self, mode: str) -> list[clingo.Symbol]:
         if mode not in ("brave", "cautious"):
@@ -1194,12 +1211,14 @@ class AspProgram:
         symbol = self._external(atom)
         self._ctl.assign_external(symbol, value)
         self._journal.append(("assign", symbol, value))
+        self._several = None
 
     def release_external(self, atom: str | clingo.Symbol) -> None:
         """Make an external atom permanently false (it can never be set again)."""
         symbol = self._external(atom)
         self._ctl.release_external(symbol)
         self._journal.append(("release", symbol))
+        self._several = None
 
     # -------------------------------------------------------------- inspection
     def facts(

@@ -27,9 +27,12 @@ REPL input
 ----------
 ===========================  ==================================================
 ``?- item(X).``              ASP query (``?-`` optional): bindings true in every
-                             answer set (``:mode brave``: in some answer set)
+                             answer set (``:mode brave``: in some answer set;
+                             optimal ones with ``#minimize``); with several
+                             answer sets a ``note:`` line says how it reads
 ``P(a=v | b=w)``             probability from the KB's P-log files; also
-                             ``?{a=v} | obs(b=w), do(c=x).``
+                             ``?{a=v} | obs(b=w), do(c=x).`` (``?- P(...)``
+                             is read as ``P(...)``)
 ``:assert A.`` ``:retract A.``  add / take back a run-time fact
 ``:facts``                   the facts asserted in this session
 ``:add S N`` ``:remove S N``    add / remove the entity ``S(N)`` (saved in the
@@ -177,12 +180,22 @@ def format_table(headers: Sequence[str], rows: Iterable[Sequence[str]]) -> str:
 # ----------------------------------------------------------------- answers
 @dataclass(frozen=True)
 class AspAnswer:
-    """The answers to an ASP query: one binding per row."""
+    """The answers to an ASP query: one binding per row.
+
+    ``several``: the program has two answer sets or more (``optimal``: it
+    has optimization statements, and only its optimal answer sets count).
+    Then :meth:`note` says how the answer reads: cautious ``no`` is "not
+    true in every answer set", not "false".  ``kbsdm query`` and the REPL
+    print it on standard error as a ``note:`` line after the answer, which
+    stays ``yes`` / ``no`` / a table.
+    """
 
     query: str
     mode: str
     variables: tuple[str, ...]
     rows: tuple[tuple[str, ...], ...]
+    several: bool = False
+    optimal: bool = False
 
     @property
     def holds(self) -> bool:
@@ -196,6 +209,35 @@ class AspAnswer:
             "holds": self.holds,
             "answers": [dict(zip(self.variables, r, strict=True)) for r in self.rows],
         }
+
+    def mode_note(self, brave_switch: str = "--mode brave") -> str | None:
+        """:meth:`note` for every answer of the mode (a batch says it once)."""
+        if not self.several:
+            return None
+        sets = "optimal answer sets" if self.optimal else "answer sets"
+        if self.mode == "cautious":
+            return (f"there are several {sets}: an answer is one true in every one of them "
+                    f"(`no`: not true in every one; `{brave_switch}` asks for some)")
+        return f"there are several {sets}: an answer is one true in some of them (`no`: in none)"
+
+    def note(self, brave_switch: str = "--mode brave") -> str | None:
+        """How the answer reads with several answer sets (None with one);
+        ``brave_switch`` is how the user asks for brave mode."""
+        if not self.several:
+            return None
+        sets = "optimal answer sets" if self.optimal else "answer sets"
+        one = sets.replace("sets", "set")
+        several = f"there are several {sets}"
+        if self.mode == "cautious":
+            if self.rows:
+                return (f"true in every {one}; {several}" if not self.variables
+                        else f"each true in every {one}; {several}")
+            what = "not true" if not self.variables else "no answer true"
+            return f"{what} in every {one}; {several}: `{brave_switch}` asks for some"
+        if self.rows:
+            return (f"true in some {one}; {several}" if not self.variables
+                    else f"each true in some {one}; {several}")
+        return f"true in no {one}" if not self.variables else f"no answer true in any {one}"
 
     def render(self) -> str:
         if not self.variables or not self.rows:
@@ -436,7 +478,8 @@ class Session:
             raise
         variables = tuple(bindings[0]) if bindings else _variables_of(program, text)
         rows = tuple(tuple(str(b[v]) for v in variables) for b in bindings)
-        return AspAnswer(text.strip(), mode, variables, rows)
+        several, optimal = program.several_answer_sets(), program.optimizes
+        return AspAnswer(text.strip(), mode, variables, rows, several, optimal)
 
     def marginal(self, text: str) -> dict[str, float]:
         """The distribution of a P-log attribute: ``ATTR [| CONDITIONS]``.
@@ -771,7 +814,11 @@ class _Repl:
 
     def _dispatch(self, text: str) -> None:
         if not text.lstrip().startswith(":"):
-            self.out(self.session.ask(text).render())
+            answer = self.session.ask(text)
+            self.out(answer.render())
+            note = answer.note(":mode brave") if isinstance(answer, AspAnswer) else None
+            if note:
+                self.err(f"note: {note}")
             return
         command, _, rest = text.partition(" ")
         rest = rest.strip()

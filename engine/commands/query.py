@@ -47,7 +47,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         choices=("cautious", "brave"),
         default="cautious",
         help="ASP answers true in every answer set (cautious, default) "
-        "or in some (brave)",
+        "or in some (brave); with #minimize or weak constraints, the optimal "
+        "answer sets only; a note on stderr says when there are several",
     )
     add_loading_options(parser)
     parser.set_defaults(run=run, _parser=parser)
@@ -68,10 +69,12 @@ def run(args: argparse.Namespace) -> int:
     if args.query is not None:
         answer = _ask(session, args.query, None)
         print(json.dumps(answer.to_json()) if args.json else answer.render())
+        _print_note(answer, args.json)
         return 0
     path = Path("<stdin>") if args.batch == "-" else Path(args.batch)
     lines = _batch_lines(args.batch)
     status = 0
+    noted = False
     for number, line in enumerate(lines, start=1):
         text = line.strip()
         if not text or text.startswith("%"):
@@ -93,7 +96,24 @@ def run(args: argparse.Namespace) -> int:
                 if answer.to_json()["kind"] == "asp"
                 else answer.render()
             )
+        if not noted:  # (once: every ASP answer of the batch reads the same way)
+            noted = _print_note(answer, args.json, batch=(path, number))
     return status
+
+
+def _print_note(answer, as_json: bool, batch: tuple[Path, int] | None = None) -> bool:
+    """Say on standard error how an ASP answer reads when the program has several
+    answer sets (cautious ``no``: not true in every one); whether it did."""
+    from engine.repl import AspAnswer
+
+    if not isinstance(answer, AspAnswer):
+        return False
+    note = answer.note() if batch is None else answer.mode_note()
+    if not note:
+        return False
+    note = f"note: {note}" if batch is None else f"{batch[0]}:{batch[1]}: note: {note}"
+    print(note, file=sys.stderr, flush=True)
+    return True
 
 
 def _batch_lines(batch: str) -> list[str]:

@@ -60,6 +60,80 @@ def coins(tmp_path: Path) -> Path:
     return root
 
 
+# ------------------------------------------- finding 4: several answer sets
+def test_answers_say_how_they_read_with_several_answer_sets(choice: Path) -> None:
+    session = Session.open(choice)
+    no = session.ask("a")
+    assert no.render() == "no"
+    assert no.note() == ("not true in every answer set; there are several answer sets: "
+                         "`--mode brave` asks for some")
+    # `not a` is no either: a holds in one answer set, not in the other
+    assert session.ask("not a").render() == "no"
+    assert session.ask("c").note() == "true in every answer set; there are several answer sets"
+    brave = session.ask("a", mode="brave")
+    assert (brave.render(), brave.note()) == (
+        "yes", "true in some answer set; there are several answer sets")
+    assert session.ask("c, a", mode="brave").render() == "yes"
+    assert session.ask("a, b", mode="brave").note() == "true in no answer set"
+
+
+def test_one_answer_set_has_no_note(tmp_path: Path) -> None:
+    (tmp_path / "a.lp").write_text("item(coffee). item(tea).\n")
+    session = Session.open(tmp_path / "a.lp")
+    assert session.ask("item(X)").note() is None
+    assert session.ask("item(cake)").note() is None
+
+
+def test_optimal_answer_sets_are_named(tmp_path: Path) -> None:
+    # {a}: cost 1, {b}: cost 1, {a,b}: cost 2 (own tuples): two optimal ones
+    (tmp_path / "a.lp").write_text("{ a; b }. :- not a, not b. :~ a. [1,a] :~ b. [1,b]\n")
+    answer = Session.open(tmp_path / "a.lp").ask("a")
+    assert answer.render() == "no"
+    assert answer.note().startswith("not true in every optimal answer set; "
+                                    "there are several optimal answer sets")
+
+
+def test_several_is_found_again_after_an_external_changes(tmp_path: Path) -> None:
+    # e false: one answer set {}; e true: {e} and {e, b}
+    (tmp_path / "a.lp").write_text("#external e.\n{ b } :- e.\n")
+    session = Session.open(tmp_path / "a.lp")
+    assert session.ask("not b").note() is None
+    session.assert_fact("e")
+    assert session.ask("not b").render() == "no"
+    assert session.ask("not b").note() is not None
+
+
+def test_cli_prints_the_note_on_stderr(choice: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    status, out, err = run(capsys, "query", str(choice), "a")
+    assert (status, out) == (0, "no\n")
+    assert err == ("note: not true in every answer set; there are several answer sets: "
+                   "`--mode brave` asks for some\n")
+    status, out, err = run(capsys, "query", str(choice), "a", "--json")
+    assert '"holds": false' in out and err.startswith("note: ")
+
+
+def test_batch_says_it_once(choice: Path, tmp_path: Path,
+                            capsys: pytest.CaptureFixture[str]) -> None:
+    batch = tmp_path / "q.txt"
+    batch.write_text("a\nb\nc\n")
+    status, out, err = run(capsys, "query", str(choice), "--batch", str(batch))
+    assert status == 0
+    assert out == "?- a\nno\n?- b\nno\n?- c\nyes\n"
+    assert err == (f"{batch}:1: note: there are several answer sets: an answer is one true "
+                   "in every one of them (`no`: not true in every one; `--mode brave` asks "
+                   "for some)\n")
+
+
+def test_repl_prints_the_note_with_its_mode_command(choice: Path) -> None:
+    out, err = repl(Session.open(choice), "a\n:mode brave\na\n")
+    assert out == "no\nmode brave\nyes\n"
+    assert err.splitlines() == [
+        "note: not true in every answer set; there are several answer sets: "
+        "`:mode brave` asks for some",
+        "note: true in some answer set; there are several answer sets",
+    ]
+
+
 # ---------------------------------------------- finding 10: :load with spaces
 @pytest.fixture()
 def plain(tmp_path: Path) -> Path:
