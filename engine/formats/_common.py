@@ -16,8 +16,10 @@ Keys (all optional): ``name``; ``states``, ``actions``, ``observations``
 ``terminal`` (state indices); ``augment`` (``.pomdpx`` only: ``false`` when
 the ``ObsVar`` already holds the whole observation of a MOMDP).
 
-Only a comment of the header's form is read as the header (see
-:func:`find_header`).
+A header's labels also undo the writers' renaming: names that are not
+identifiers, and Cassandra's reserved words (:data:`CASSANDRA_RESERVED`), are
+written under other names (``start`` as ``start_``).  Only a comment of the
+header's form is read as the header (see :func:`find_header`).
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ from engine.spaces import Factor, Space
 __all__ = [
     "HEADER_VERSION",
     "READ_TOL",
+    "CASSANDRA_RESERVED",
     "find_header",
     "legal_names",
     "model_differences",
@@ -68,6 +71,19 @@ def check_count(n: int, what: str, span: SourceSpan) -> None:
                          "(e.g. POMCP on a simulator)")
 
 _LEGAL = re.compile(r"[A-Za-z][A-Za-z0-9_\-]*\Z")
+
+#: The reserved words of the Cassandra ``.pomdp`` format: the 16 that the
+#: lexer of pomdp-solve / SARSOP checks every identifier against
+#: (``CheckReserved`` in ``pomdp_spec.l``, case-sensitive ``strcmp``), plus
+#: zmdp's ``E``.  pomdpsol refuses each as a state, action or observation
+#: name (``states: start looked`` is ``line 5: Syntax error``), so the
+#: ``.pomdp`` writer renames them (``start`` -> ``start_``; the ``#kbsdm``
+#: header keeps the true label).
+CASSANDRA_RESERVED = frozenset((
+    "discount", "values", "states", "actions", "observations", "T", "O", "R",
+    "uniform", "identity", "reward", "cost", "start", "include", "exclude", "reset",
+    "E",
+))
 
 
 def space_to_json(space: Space) -> dict[str, Any]:
@@ -173,14 +189,20 @@ def dump_header(data: Mapping[str, Any]) -> str:
     return json.dumps({"kbsdm": HEADER_VERSION, **data}, separators=(",", ":"))
 
 
-def legal_names(labels: Sequence[str], prefix: str) -> list[str]:
+def legal_names(labels: Sequence[str], prefix: str,
+                reserved: frozenset[str] = frozenset()) -> list[str]:
     """Identifiers for ``labels`` that every Cassandra / APPL parser accepts.
 
     A label that is already an identifier (a letter, then letters, digits,
-    ``_`` or ``-``) is kept; others are rewritten (``item=coffee, person=bob``
-    becomes ``item-coffee_person-bob``; ``3`` becomes ``s3``) and made unique.
+    ``_`` or ``-``) and not in ``reserved`` is kept; others are rewritten
+    (``item=coffee, person=bob`` becomes ``item-coffee_person-bob``; ``3``
+    becomes ``s3``; a reserved word gets a trailing ``_``: ``start_``) and made
+    unique, also against the labels kept as they are (``start`` beside a label
+    ``start_`` becomes ``start__2``).  The writers' ``#kbsdm`` header maps the
+    names back to the labels.
     """
     out: list[str] = []
+    kept = {label for label in labels if _LEGAL.match(label) and label not in reserved}
     seen: set[str] = set()
     for label in labels:
         name = label
@@ -190,8 +212,10 @@ def legal_names(labels: Sequence[str], prefix: str) -> list[str]:
             name = re.sub(r"[^A-Za-z0-9_\-]+", "_", name)
             if not name or not name[0].isalpha():
                 name = prefix + name
+        if name in reserved:
+            name += "_"
         base, k = name, 2
-        while name in seen:
+        while name in seen or (name != label and name in kept):
             name = f"{base}_{k}"
             k += 1
         seen.add(name)

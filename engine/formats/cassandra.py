@@ -46,10 +46,14 @@ that is wrong: ``Tiger.pomdp:12: error: unknown state `tiger-lft```.
 Output
 ------
 :func:`write_pomdp` writes every nonzero of T and Z as an entry line and each
-nonzero ``R[a, s]`` as ``R: a : s : * : * r``, with ``repr`` precision, so
-reading the file back gives the same numbers.  Names that are not legal
-identifiers (factored labels) are rewritten, and a ``#kbsdm {...}`` comment
-line keeps what the format cannot say (see :mod:`engine.formats._common`).
+nonzero ``R[a, s]`` as ``R: a : s : * : * r`` (an all-zero ``R`` as the one
+line ``R: * : * : * : * 0``: pomdpsol aborts on a file without ``R:``), with
+``repr`` precision, so reading the file back gives the same numbers.  Names
+that are not legal identifiers (factored labels) or that are reserved words of
+the format (:data:`~engine.formats._common.CASSANDRA_RESERVED`: ``start``,
+``uniform``, ``T``, ...) are rewritten (``start`` becomes ``start_``), and a
+``#kbsdm {...}`` comment line keeps the labels and what else the format cannot
+say (see :mod:`engine.formats._common`).
 """
 
 from __future__ import annotations
@@ -66,6 +70,7 @@ import scipy.sparse as sp
 from engine.errors import ModelError, SourceSpan, UnknownName, did_you_mean
 from engine.files import write_atomic_text
 from engine.formats._common import (
+    CASSANDRA_RESERVED,
     READ_TOL,
     check_count,
     dump_header,
@@ -808,7 +813,7 @@ def _names(space: Space, prefix: str) -> tuple[list[str], bool]:
     labels = list(space.labels)
     if labels == [str(i) for i in range(len(labels))]:
         return labels, True
-    return legal_names(labels, prefix), False
+    return legal_names(labels, prefix, CASSANDRA_RESERVED), False
 
 
 def _needs_header(space: Space, names: list[str], default: str) -> bool:
@@ -869,9 +874,13 @@ def format_pomdp(model: POMDP, *, terminal_lines: bool = False) -> str:
                 for r, c, v in zip(coo.row[order].tolist(), coo.col[order].tolist(),
                                    coo.data[order].tolist(), strict=True)
             )
+    n_rewards = len(out)
     for a in range(model.n_actions):
         row = model.R[a]
         for s in np.nonzero(row)[0].tolist():
             out.append(f"R: {ac[a]} : {st[s]} : * : * {num(row[s])}")
+    if len(out) == n_rewards:
+        # (no `R:` line at all makes pomdpsol abort: decision-tree.c dtGetInternal)
+        out.append("R: * : * : * : * 0")
     out.append("")
     return "\n".join(out)
