@@ -33,7 +33,7 @@ from engine.errors import (
 )
 from engine.plog.circuit import Circuit, build_circuit
 from engine.plog.program import interventions
-from engine.plog.translate import atom_name, to_problog
+from engine.plog.translate import atom_name, has_name, partial_attributes, to_problog
 
 if TYPE_CHECKING:
     from engine.plog.program import PlogProgram, PlogQuery
@@ -52,6 +52,8 @@ _ZERO = -2  # the atom is constant and the observation contradicts it
 class _Compiled:
     circuit: Circuit
     masks: Mapping[Pair, tuple[int, int]]  # pair -> (row if observed true, if false)
+    # attribute that may have no value -> rows for "it has a value" observed true, false
+    has_masks: Mapping[str, tuple[int, int]]
     problog_text: str
     kb: object  # the ProbLog DDNNF, kept for cross-checks
 
@@ -83,11 +85,13 @@ def _compile(program: PlogProgram, do: Mapping[str, str]) -> _Compiled:
     names = {str(name).replace(" ", ""): key for name, key, _ in kb.labeled()}
     for name, key, _ in kb.evidence_all():
         names[str(name).replace(" ", "")] = key
-    keys = {
+    keys: dict[Pair | str, int | None] = {
         (a, v): names.get(atom_name(a, v).replace(" ", ""))
         for a in program.attributes
         for v in program.values(a)
     }
+    for a in partial_attributes(program, do):
+        keys[a] = names.get(has_name(a).replace(" ", ""))
     # compile-time evidence (`aux_violated` is false) is a fixed weight mask.
     # ProbLog reports its value as 1 (true), -1 (false) or 0 (switchable).
     for _, key, value in kb.evidence_all():
@@ -103,7 +107,7 @@ def _compile(program: PlogProgram, do: Mapping[str, str]) -> _Compiled:
     inputs = sorted({abs(k) for k in keys.values() if k})
     circuit = build_circuit(iter(kb), len(kb), weights, inputs)
     index = {a: i for i, a in enumerate(circuit.inputs)}
-    masks: dict[Pair, tuple[int, int]] = {}
+    masks: dict[Pair | str, tuple[int, int]] = {}
     for pair, key in keys.items():
         if key is None:  # the atom is always false
             masks[pair] = (_ZERO, _NOOP)
@@ -113,7 +117,9 @@ def _compile(program: PlogProgram, do: Mapping[str, str]) -> _Compiled:
             pos_row, neg_row = 2 * index[abs(key)], 2 * index[abs(key)] + 1
             # observing the atom true kills the literal that says it is false
             masks[pair] = (neg_row, pos_row) if key > 0 else (pos_row, neg_row)
-    return _Compiled(circuit, MappingProxyType(masks), text, kb)
+    pairs = {k: m for k, m in masks.items() if isinstance(k, tuple)}
+    has = {k: m for k, m in masks.items() if isinstance(k, str)}
+    return _Compiled(circuit, MappingProxyType(pairs), MappingProxyType(has), text, kb)
 
 
 _NO_WORLD_NOTES = 10  # constraints named as notes at most; the others are counted
@@ -228,30 +234,25 @@ class CompiledPlog:
         rr = self.program.random_rules.get(attr)
         return rr is not None and not rr.body
 
-    def _alternatives(
+    def _evidence_rows(
         self, pos_obs: Sequence[Pair], neg_obs: Sequence[Pair], do: Mapping[str, str],
-        masks: Mapping[Pair, tuple[int, int]],
-    ) -> list[list[int]]:
-        """The evidence as a disjunction of weight masks (rows to zero), exclusive cases.
+        comp: _Compiled,
+    ) -> list[int]:
+        """The evidence as a weight mask: the input rows to zero.
 
         ``a != v`` is P-log's ``obs(a != v)``: *a has a value, and it is not v*
         (the strong negation of ``a = v``, as in rule bodies).  For an attribute
         that always has a value that is the mask "``a = v`` is false"; for one
-        that may have none it is one case per other value ``w``, "``a = w``"
-        (the cases are exclusive: an attribute has one value at a time).
+        that may have none, also "``aux_has_a`` is true" (its indicator, declared
+        at compile time), so the cost stays one column per evidence set.
         """
-        base = [masks[p][0] for p in pos_obs]
-        by_attr: dict[str, set[str]] = {}
+        masks = comp.masks
+        rows = [masks[p][0] for p in pos_obs]
         for a, v in neg_obs:
-            if self._total(a, do):
-                base.append(masks[(a, v)][1])
-            else:
-                by_attr.setdefault(a, set()).add(v)
-        cases = [base]
-        for a, excluded in by_attr.items():
-            others = [w for w in self.attributes[a] if w not in excluded]
-            cases = [[*c, masks[(a, w)][0]] for c in cases for w in others]
-        return cases
+            rows.append(masks[(a, v)][1])
+            if not self._total(a, do):
+                rows.append(comp.has_masks[a][0])
+        return rows
 
     def _ratio(
         self,
@@ -259,43 +260,61 @@ class CompiledPlog:
         evidence: Sequence[tuple[Sequence[Pair], Sequence[Pair]]],
         do: Mapping[str, str] | None,
     ) -> FloatArray:
-        """P(target | e) for each evidence set: one circuit pass over 2m columns
-        (m: the evidence sets' cases, see :meth:`_alternatives`)."""
+        """P(target | e) for each evidence set: one circuit pass over 2n columns.
+
+        The WMCs are compared scaled (mantissa and exponent, see
+        :meth:`Circuit.evaluate_scaled`), so that the evidence of a few hundred
+        observations, far below 1e-308, neither underflows to a false zero nor
+        loses digits; a zero denominator is exactly impossible evidence.
+        """
         comp = self._compiled(do)
-        masks = comp.masks
         merged = {**self._base_do, **(do or {})}
         n = len(evidence)
+        evs = self._evidence_columns(comp, target, evidence, merged)
+        if not n:
+            return np.zeros(0)
+        tgt = [comp.masks[p][0] for p in target]
+        mant, exp = self._wmc(comp, [*evs, *([*ev, *tgt] for ev in evs)])
+        bad = np.nonzero(mant[:n] == 0.0)[0]
+        if len(bad):
+            self._impossible(*evidence[int(bad[0])], do or {}, merged)
+        # num <= den, so the exponent difference is <= 1 (or hugely negative for num = 0)
+        ratio = np.ldexp(mant[n:] / mant[:n], exp[n:] - exp[:n])
+        return np.clip(ratio, 0.0, 1.0)
+
+    def _evidence_columns(
+        self, comp: _Compiled, target: Sequence[Pair],
+        evidence: Sequence[tuple[Sequence[Pair], Sequence[Pair]]], merged: Mapping[str, str],
+    ) -> list[list[int]]:
+        """The weight mask of each evidence set (names checked on a miss)."""
         try:
-            tgt = [masks[p][0] for p in target]
-            cases = [self._alternatives(pos, neg, merged, masks) for pos, neg in evidence]
+            for p in target:
+                comp.masks[p]
+            return [self._evidence_rows(pos, neg, merged, comp) for pos, neg in evidence]
         except KeyError:
             for pos_obs, neg_obs in evidence:
                 for pair in (*target, *pos_obs, *neg_obs):
                     self._check(pair)
             raise
-        group = np.asarray([i for i, cs in enumerate(cases) for _ in cs], dtype=np.int64)
-        m = len(group)
+
+    @staticmethod
+    def _wmc(comp: _Compiled, columns: Sequence[Sequence[int]]
+             ) -> tuple[FloatArray, NDArray[np.int64]]:
+        """The scaled WMC (mantissas, exponents) of each column's weight mask
+        (the input rows to zero; :data:`_ZERO` makes the column 0)."""
         rows: list[int] = []
         cols: list[int] = []
-        for j, ev in enumerate(c for cs in cases for c in cs):
-            rows += ev
-            rows += ev
-            rows += tgt
-            cols += [j] * len(ev)
-            cols += [m + j] * (len(ev) + len(tgt))
-        w = comp.circuit.input_weights(2 * m)
+        for j, col in enumerate(columns):
+            rows += col
+            cols += [j] * len(col)
+        w = comp.circuit.input_weights(len(columns))
         r = np.asarray(rows, dtype=np.int64)
         c = np.asarray(cols, dtype=np.int64)
         live = r >= 0
         w[r[live], c[live]] = 0.0
-        wmc = comp.circuit.evaluate(w) if m else np.zeros(0)
-        wmc[c[r == _ZERO]] = 0.0
-        den = np.bincount(group, weights=wmc[:m], minlength=n)
-        num = np.bincount(group, weights=wmc[m:], minlength=n)
-        bad = np.nonzero(den <= 0.0)[0]
-        if len(bad):
-            self._impossible(*evidence[int(bad[0])], do or {}, merged)
-        return np.clip(num / den, 0.0, 1.0)
+        mant, exp = comp.circuit.evaluate_scaled(w)
+        mant[c[r == _ZERO]] = 0.0
+        return mant, exp
 
     def _impossible(self, pos_obs: Sequence[Pair], neg_obs: Sequence[Pair],
                     do: Mapping[str, str], merged: Mapping[str, str]) -> None:
@@ -407,8 +426,17 @@ class CompiledPlog:
     def _distribution(self, attribute: str, values: Sequence[str], observed: Sequence[Pair],
                       observed_not: Sequence[Pair], do: Mapping[str, str] | None
                       ) -> dict[str, float]:
-        return {v: float(self._ratio([(attribute, v)], [(observed, observed_not)], do)[0])
-                for v in values}
+        # one circuit pass: the evidence's WMC, then the evidence with each value
+        comp = self._compiled(do)
+        merged = {**self._base_do, **(do or {})}
+        (ev,) = self._evidence_columns(comp, [], [(observed, observed_not)], merged)
+        for v in values:
+            self._check((attribute, v))
+        mant, exp = self._wmc(comp, [ev, *([*ev, comp.masks[(attribute, v)][0]] for v in values)])
+        if mant[0] == 0.0:
+            self._impossible(observed, observed_not, do or {}, merged)
+        ratio = np.clip(np.ldexp(mant[1:] / mant[0], exp[1:] - exp[0]), 0.0, 1.0)
+        return {v: float(p) for v, p in zip(values, ratio, strict=True)}
 
 
 # ------------------------------------------------------------ reference paths

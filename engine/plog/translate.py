@@ -17,7 +17,9 @@ The encoding (``docs`` of :mod:`engine.plog`):
 - ``do(a=v)`` removes every rule that gives ``a`` a value (its random selection
   rule and any ``a = w :- ...`` rule: Pearl's surgery) and adds ``av_a(v).``
 - every attribute value is ``query``'d and declared ``evidence(..., none)`` so
-  that it can be observed at evaluation time.
+  that it can be observed at evaluation time; so is ``aux_has_a`` ("``a`` has
+  a value") of every attribute that may have none, so that ``obs(a != v)`` is
+  two weight masks (``aux_has_a`` true, ``av_a(v)`` false).
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from fractions import Fraction
 from engine.plog.program import PlogProgram
 from engine.plog.syntax import AttrAtom, Body, Literal, PredAtom
 
-__all__ = ["VIOLATED", "atom_name", "to_problog"]
+__all__ = ["VIOLATED", "atom_name", "has_name", "partial_attributes", "to_problog"]
 
 VIOLATED = "aux_violated"
 
@@ -50,6 +52,21 @@ def _call(prefix: str, attr: str, *extra: str) -> str:
 def atom_name(attr: str, value: str) -> str:
     """The ProbLog atom of ``attr=value``: ``av_a(v)``, or ``av_a(x, v)`` for ``a(x)``."""
     return _call("av_", attr, value)
+
+
+def has_name(attr: str) -> str:
+    """The ProbLog atom "``attr`` has a value": ``aux_has_a``, or ``aux_has_a(x)``."""
+    return _call("aux_has_", attr)
+
+
+def partial_attributes(program: PlogProgram, do: Mapping[str, str]) -> list[str]:
+    """The attributes that may have no value in a world under the interventions
+    ``do``: all but those set by ``do`` and those with a random selection rule
+    without a body."""
+    return [
+        a for a in program.attributes
+        if a not in do and (a not in program.random_rules or program.random_rules[a].body)
+    ]
 
 
 def _pred(atom: PredAtom) -> str:
@@ -181,6 +198,10 @@ def to_problog(
 
     for attr, v in sorted(em.ne):
         em.emit(f"{_call('aux_ne_', attr, v)} :- {_call('av_', attr, 'X')}, X \\= {v}.")
+    if declare_evidence and not evidence:
+        # an observation `a != v` of an attribute that may have no value is
+        # "aux_has_a is true and av_a(v) is false": two weight masks
+        em.has.update(partial_attributes(program, interventions))
     for attr in sorted(em.has):
         em.emit(f"{_call('aux_has_', attr)} :- {_call('av_', attr, '_')}.")
     em.lines.extend(constraints)
@@ -204,6 +225,8 @@ def to_problog(
         for a in program.attributes:
             for v in program.values(a):
                 em.emit(f"evidence({atom_name(a, v)}, none).")
+        for a in partial_attributes(program, interventions):
+            em.emit(f"evidence({has_name(a)}, none).")
     return "\n".join(em.lines) + "\n"
 
 
