@@ -643,7 +643,8 @@ class Kernel:
         # (the ndarray methods np.repeat / np.cumsum call; the total is the
         # cumulative sum's last entry: the same integers)
         cum = lens.cumsum()
-        offs = (starts - cum + lens).repeat(lens) + np.arange(int(cum[-1]) if cum.size else 0)
+        total = int(cum[-1]) if cum.size else 0
+        offs = (starts - cum + lens).repeat(lens) + np.arange(total)
         return indices[offs], data[offs] * val.repeat(lens)
 
     def _hstack_T(self) -> tuple[IntArray, IntArray, FloatArray]:
@@ -714,7 +715,8 @@ class Kernel:
         m = support.size
         if not self.sparse_z:
             J = (pred.T[:, :, None] * self.Zs[:, support, :].transpose(1, 0, 2)).reshape(m, A * O)
-            nzc = (np.add.reduce(J, axis=0) > 0).nonzero()[0]  # (J.sum(axis=0)'s reduction)
+            # (J.sum(axis=0)'s reduction itself)
+            nzc = (np.add.reduce(J, axis=0) > 0).nonzero()[0]
             return np.ascontiguousarray(J[:, nzc]), nzc, 0
         z = self.Z_rows
         starts, ends = z.indptr[support], z.indptr[support + 1]

@@ -59,8 +59,8 @@ from __future__ import annotations
 import gc
 import math
 from collections.abc import Callable, Iterator
-from itertools import repeat
 from dataclasses import dataclass, field
+from itertools import repeat
 
 import numpy as np
 import scipy.sparse as sp
@@ -962,7 +962,7 @@ class _Run:
             if rows is not None:
                 best = rows[best]
             self.charge(CALL * 12 + 0.5 * Gs.size * C + gather * Gs.size + 3 * vals.size)
-        best.setflags(write=False)  # (what flags.writeable = False sets, in fewer steps)
+        best.setflags(write=False)  # (flags.writeable = False, in fewer steps)
         colmax.setflags(write=False)
         g.best = (self._epoch, self.n_alpha, best, colmax)
         return best, colmax

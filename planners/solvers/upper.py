@@ -57,7 +57,7 @@ def _entries(ii: IntArray, ptr: IntArray, plen: IntArray
     lens = plen[ii]
     ends = lens.cumsum()
     first = ends - lens
-    offs = (ptr[ii] - first).repeat(lens) + np.arange(int(ends[-1]))  # (ends[-1]: the total)
+    offs = (ptr[ii] - first).repeat(lens) + np.arange(int(ends[-1]))  # (the total)
     return lens, first, offs
 
 
