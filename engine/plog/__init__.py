@@ -16,7 +16,9 @@ P-log's strong negation: ``a`` has a value and it is not ``v``.  Evidence of
 probability zero, an observation against an intervention included, and two
 ``do`` of one attribute with different values are errors.  Overlapping
 pr-atoms for one ``attr=value`` and pr-atoms that sum above 1, or below 1 with
-a pr-atom for every value (the program would not be unitary), are errors, and
+a pr-atom for every value (the program would not be unitary), in a context
+that some possible world has with the random rule's body (asked of clingo,
+:mod:`.worlds`), are errors, and
 so is a dependency cycle through a random attribute (``x`` conditioned on ``y`` and ``y`` on ``x``): the ProbLog
 translation needs those dependencies acyclic.  Every independent problem is
 found (:func:`check_plog` lists them; ``docs/kb-language.md``, section P-log).

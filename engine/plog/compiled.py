@@ -32,7 +32,7 @@ from engine.errors import (
     did_you_mean,
 )
 from engine.plog.circuit import Circuit, build_circuit
-from engine.plog.program import interventions
+from engine.plog.program import check_reachable, interventions
 from engine.plog.translate import atom_name, has_name, partial_attributes, to_problog
 
 if TYPE_CHECKING:
@@ -65,6 +65,7 @@ def _compile(program: PlogProgram, do: Mapping[str, str]) -> _Compiled:
 
     from problog.errors import GroundingError
 
+    check_reachable(program, do)
     text = to_problog(program, do=do)
     try:
         kb = get_evaluatable("ddnnf").create_from(PrologString(text))

@@ -55,6 +55,7 @@ from engine.plog.syntax import (
 
 if TYPE_CHECKING:
     from engine.plog.compiled import CompiledPlog
+    from engine.plog.worlds import Worlds
 
 __all__ = [
     "AttrTable",
@@ -63,6 +64,7 @@ __all__ = [
     "Row",
     "all_problems",
     "build_program",
+    "check_reachable",
     "interventions",
     "query_from_stmt",
 ]
@@ -119,9 +121,16 @@ class Row:
 
 @dataclass(frozen=True)
 class AttrTable:
+    """``rows``: the contexts with their distributions.  ``unreachable``: the
+    contexts whose pr-atoms overlap or do not sum to 1 but which no possible
+    world has (with the random rule's body), each with the error it would be:
+    the translation leaves them out, and an intervention that makes one
+    possible raises it (:func:`check_reachable`)."""
+
     attr: str
     parents: tuple[ParentKey, ...]
     rows: tuple[Row, ...]
+    unreachable: tuple[tuple[tuple[tuple[ParentKey, str | None], ...], EngineError], ...] = ()
 
 
 #: Random attributes with more values than this are warned about at compile time.
@@ -478,9 +487,12 @@ def build_program(statements: Sequence[Statement], paths: Sequence[str]) -> Plog
     _check_acyclic(random_rules, checked, rules, problems)
     total = {a for a, r in random_rules.items() if not r.body}
     tables = {}
+    from engine.plog.worlds import Worlds
+
+    worlds = Worlds(sorts, attributes, random_rules, rules, conds)  # (grounded on first use)
     for a in random_rules:
         mine = [p for p in checked if p.attr == a]
-        table = _table(a, mine, sorts, attributes, total, problems)
+        table = _table(a, mine, sorts, attributes, total, problems, random_rules[a], worlds)
         if table is not None:
             tables[a] = table
     problems.stop()
@@ -727,11 +739,18 @@ def _table(
     attributes: Mapping[str, str],
     total: set[str],
     problems: _Problems,
+    rule: RandomRule | None = None,
+    worlds: Worlds | None = None,
 ) -> AttrTable | None:
     """Enumerate the contexts of ``attr``'s pr-atoms and check each one.
 
     Every context is checked (a sum above 1 in two rows is two problems);
-    None when some context is refused.
+    None when some context is refused.  A context is refused only if some
+    possible world has it together with the random selection rule's body
+    (asked of ``worlds``, only for contexts that fail the checks): P-log's
+    condition, so that e.g. ``pr(busy=yes | weekend=yes)`` and
+    ``pr(busy=yes | day=mon)`` may coexist when ``weekend`` is derived from
+    ``day``.
     """
     values = sorts[attributes[attr]]
     parents: list[ParentKey] = []
@@ -750,25 +769,35 @@ def _table(
                 dom.append(None)
             domains.append(dom)
     rows = []
+    unreachable = []
     ok = True
+
+    def refuse(errors: list[EngineError], row: dict[ParentKey, str | None]) -> None:
+        nonlocal ok
+        body = rule.body if rule is not None else ()
+        if worlds is None or worlds.possible(row.items(), body):
+            for e in errors:
+                problems.add(e)
+            ok = False
+        else:
+            unreachable.extend((tuple(row.items()), e) for e in errors)
+
     for combo in itertools.product(*domains):
         row = dict(zip(parents, combo, strict=True))
         assigned: dict[str, PrAtom] = {}
-        overlap = False
+        overlaps: list[EngineError] = []
         for p in prs:
             if all(holds(lit, row) for lit in p.body):
                 if p.value in assigned:
-                    problems.add(_overlap(assigned[p.value], p, row))
-                    overlap = True
+                    overlaps.append(_overlap(assigned[p.value], p, row))
                 assigned[p.value] = p
-        if overlap:  # (its sum would count one value twice)
-            ok = False
+        if overlaps:  # (its sum would count one value twice)
+            refuse(overlaps, row)
             continue
         s = sum((p.prob for p in assigned.values()), Fraction(0))
         rest = [v for v in values if v not in assigned]
         if s > 1 or (s < 1 and not rest):
-            problems.add(_sum_not_one(attr, list(assigned.values()), row, s))
-            ok = False
+            refuse([_sum_not_one(attr, list(assigned.values()), row, s)], row)
             continue
         probs = {v: assigned[v].prob for v in values if v in assigned}
         if rest:
@@ -776,7 +805,35 @@ def _table(
             probs.update({v: share for v in rest})
         ordered = tuple((v, probs[v]) for v in values if probs[v] > 0)
         rows.append(Row(tuple(row.items()), ordered))
-    return AttrTable(attr, tuple(parents), tuple(rows)) if ok else None
+    return AttrTable(attr, tuple(parents), tuple(rows), tuple(unreachable)) if ok else None
+
+
+def check_reachable(program: PlogProgram, do: Mapping[str, str]) -> None:
+    """Raise the error of a context left out as unreachable (see :class:`AttrTable`)
+    that the interventions ``do`` make possible: ``do(weekend=yes)`` cuts the
+    rules deriving ``weekend`` from ``day``, so ``weekend=yes, day=mon`` is a
+    world then, where two pr-atoms for one value apply together."""
+    own = {c.atom.attr: c.atom.value for c in program.conditions if c.kind == "do"}
+    pending = [(a, t) for a, t in program.tables.items() if t.unreachable and a not in do]
+    if not pending or dict(do) == own:
+        return
+    from engine.plog.worlds import Worlds
+
+    worlds = Worlds(program.sorts, program.attributes, program.random_rules, program.rules,
+                    program.conditions, do)
+    under = ", ".join(f"do({a}={v})" for a, v in do.items())
+    for attr, table in pending:
+        body = program.random_rules[attr].body
+        for row, error in table.unreachable:
+            if worlds.possible(row, body):
+                raise type(error)(
+                    error.message,
+                    span=error.span,
+                    details=[*error.details, f"no world has that context without {under},"
+                             " which cuts the rules that rule it out"],
+                    notes=error.notes,
+                    hint=error.hint,
+                )
 
 
 def describe_context(row: Mapping[ParentKey, str | None], prs: Sequence[PrAtom]) -> str:
