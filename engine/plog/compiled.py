@@ -350,11 +350,16 @@ class CompiledPlog:
         )
 
     # ------------------------------------------------------------------ public
-    def probability(self, query: PlogQuery) -> float:
-        """``P(target | observed, do)`` of a parsed query.
+    def probability(self, query: PlogQuery | str) -> float:
+        """``P(target | observed, do)`` of a query, parsed (:func:`engine.plog.parse_query`)
+        or as text (``"P(rain=yes | wet=yes)"``, parsed here).
 
         Raises
         ------
+        KBSyntaxError
+            Query text that does not parse.
+        KnowledgeError
+            ``query`` is neither a parsed query nor text.
         UnknownName
             An attribute or value the program does not declare (with did-you-mean).
         ImpossibleObservation
@@ -362,6 +367,7 @@ class CompiledPlog:
             a value, and it is not ``v``", as in P-log), or two ``do`` give one
             attribute different values.
         """
+        query = _as_query(query)
         for pair in (*query.target, *query.observed, *query.observed_not, *query.do):
             self._check(pair, query)
         do = interventions(query)
@@ -382,18 +388,25 @@ class CompiledPlog:
         numpy.ndarray
             Shape ``(len(evidence_sets),)``.
         """
-        tgt = list(target.items())
+        tgt = _pairs(target, "target")
         for pair in tgt:
             self._check(pair)
-        for pair in (do or {}).items():
+        do = dict(_pairs(do, "do"))
+        for pair in do.items():
             self._check(pair)
-        ev = [(list(e.items()), ()) for e in evidence_sets]
+        if isinstance(evidence_sets, (str, Mapping)) or not isinstance(evidence_sets, Sequence):
+            raise KnowledgeError(
+                "evidence_sets must be a sequence of mappings attribute -> value,"
+                f" not {type(evidence_sets).__name__}"
+            )
+        ev = [(_pairs(e, f"evidence set {i}"), ()) for i, e in enumerate(evidence_sets)]
         if not ev:
             return np.zeros(0)
         return self._ratio(tgt, ev, do)
 
     def values_of(self, attribute: str) -> tuple[str, ...]:
         """The values of ``attribute``; :class:`UnknownName` (with did-you-mean) if none."""
+        attribute = _attr_name(attribute, "attribute")
         if attribute not in self.attributes:
             hint = did_you_mean(attribute, list(self.attributes))
             raise UnknownName(
@@ -407,10 +420,16 @@ class CompiledPlog:
         evidence: Mapping[str, str] | None = None,
         do: Mapping[str, str] | None = None,
     ) -> dict[str, float]:
-        """The posterior distribution of ``attribute`` given evidence and interventions."""
+        """The posterior distribution of ``attribute`` given evidence and interventions.
+
+        Values are strings; an int is read as its decimal text (``{"noise": 3}``
+        for an integer sort ``{1..3}``).  Other types raise :class:`KnowledgeError`.
+        """
         values = self.values_of(attribute)
-        items = list((evidence or {}).items())
-        for pair in (*items, *(do or {}).items()):
+        attribute = _attr_name(attribute, "attribute")
+        items = _pairs(evidence, "evidence")
+        do = dict(_pairs(do, "do"))
+        for pair in (*items, *do.items()):
             self._check(pair)
         return self._distribution(attribute, values, items, (), do)
 
@@ -419,6 +438,8 @@ class CompiledPlog:
         (its observations, negative ones included, and interventions; its
         target is not used): what ``P(attribute=v | ...)`` gives for each ``v``."""
         values = self.values_of(attribute)
+        attribute = _attr_name(attribute, "attribute")
+        query = _as_query(query)
         for pair in (*query.observed, *query.observed_not, *query.do):
             self._check(pair, query)
         return self._distribution(attribute, values, query.observed, query.observed_not,
@@ -438,6 +459,60 @@ class CompiledPlog:
             self._impossible(observed, observed_not, do or {}, merged)
         ratio = np.clip(np.ldexp(mant[1:] / mant[0], exp[1:] - exp[0]), 0.0, 1.0)
         return {v: float(p) for v, p in zip(values, ratio, strict=True)}
+
+
+# ------------------------------------------------------------ API arguments
+
+
+def _attr_name(name: object, what: str) -> str:
+    if not isinstance(name, str):
+        raise KnowledgeError(
+            f"{what}: an attribute name is a string such as \"rain\" or \"leak(hall)\","
+            f" not {name!r} ({type(name).__name__})"
+        )
+    return name
+
+
+def _value_name(attr: str, value: object, what: str) -> str:
+    if isinstance(value, str):
+        return value
+    if isinstance(value, int) and not isinstance(value, bool):
+        return str(value)  # a value of an integer sort such as {1..3}
+    raise KnowledgeError(
+        f"{what}: the value of `{attr}` must be a string (or an int, for an integer"
+        f" sort), not {value!r} ({type(value).__name__})"
+    )
+
+
+def _pairs(mapping: object, what: str) -> list[Pair]:
+    """``attr -> value`` as checked string pairs (None: none)."""
+    if mapping is None:
+        return []
+    if not isinstance(mapping, Mapping):
+        raise KnowledgeError(
+            f"{what} must be a mapping attribute -> value, not {type(mapping).__name__}"
+        )
+    out = []
+    for a, v in mapping.items():
+        attr = _attr_name(a, what)
+        out.append((attr, _value_name(attr, v, what)))
+    return out
+
+
+def _as_query(query: object) -> PlogQuery:
+    from engine.plog.program import PlogQuery
+    from engine.plog.syntax import parse_query_statement
+
+    if isinstance(query, PlogQuery):
+        return query
+    if isinstance(query, str):
+        from engine.plog.program import query_from_stmt
+
+        return query_from_stmt(parse_query_statement(query))
+    raise KnowledgeError(
+        "a query is a parsed PlogQuery (engine.plog.parse_query) or its text,"
+        f" not {type(query).__name__}"
+    )
 
 
 # ------------------------------------------------------------ reference paths
