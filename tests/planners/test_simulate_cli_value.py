@@ -60,7 +60,7 @@ def test_a_point_based_policy_reports_its_certified_value(model_file: Path, tmp_
     assert report["policy_value"] == pytest.approx(lower)
     assert report["policy_solver"] == solver and "policy_value_note" not in report
     assert main(["simulate", str(model_file), str(policy), "--episodes", "20"]) == 0
-    assert "(a certified lower bound of its return" in capsys.readouterr().out
+    assert "(a certified lower bound of its whole discounted return" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("extra", [["--simulations", "5"], ["--rollout", "qmdp"],
