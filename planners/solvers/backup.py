@@ -8,68 +8,29 @@ alpha_{k(a, o)}`` for the best action.  Every vector so built is the value of a
 conditional plan, so the set stays a lower bound (Pineau et al. 2003; Spaan &
 Vlassis 2005).
 
-Two forms: :func:`backup_point` for one sparse belief (SARSOP; the work is
-restricted to the belief's reachable support) and :func:`backup_batch` for a
-dense (n, S) belief set (PBVI, Perseus).
+:func:`backup_batch` backs up a dense (n, S) belief set (PBVI, Perseus),
+:func:`backup_sparse` each belief over its support; SARSOP backs up one
+belief of its graph at a time in :mod:`planners.solvers.sarsop`, and all of
+them build the new vector with :func:`build_alpha`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 
 from engine.model import FloatArray, IntArray
 from planners.solvers.base import CALL, Kernel
 
-__all__ = ["PROJECTION_FLOATS", "LowerBackup", "Projections", "backup_batch", "backup_point",
-           "backup_rows", "backup_sparse", "build_alpha", "projections_fit"]
+__all__ = ["PROJECTION_FLOATS", "Projections", "backup_batch", "backup_rows", "backup_sparse",
+           "build_alpha", "projections_fit"]
 
 #: Floats (200 MB) the projections of a vector set may hold (A * O matrices of
 #: S x vectors): past this PBVI and Perseus back each belief up over its support
 #: (:func:`backup_sparse`).  PBVI's set, with ``n_beliefs`` None, keeps its
 #: beliefs, vectors and scores within it too.
 PROJECTION_FLOATS = 25_000_000
-
-
-@dataclass
-class LowerBackup:
-    """Result of evaluating the lower bound one step ahead of a belief.
-
-    ``q[a]`` is the backed-up lower value of action ``a``; ``best[a][o]`` the
-    index of the alpha vector chosen for observation ``o``; ``child[a]`` the
-    per-observation lower values times their probability (``p_o * L(tau)``);
-    ``prob[a]`` the observation probabilities.
-    """
-
-    q: FloatArray
-    best: list[IntArray]
-    child: list[FloatArray]
-    prob: list[FloatArray]
-
-
-def backup_point(
-    k: Kernel, gamma: FloatArray, idx: IntArray, val: FloatArray
-) -> LowerBackup:
-    """Evaluate all actions at the sparse belief ``b[idx] = val`` against ``gamma`` (K, S)."""
-    q = np.empty(k.A)
-    best: list[IntArray] = []
-    child: list[FloatArray] = []
-    prob: list[FloatArray] = []
-    rb = k.R[:, idx] @ val
-    for a in range(k.A):
-        pred = k.predict(idx, val, a)
-        nz = np.flatnonzero(pred)
-        joint = pred[nz, None] * k.Z[a][nz]  # (n, O) unnormalised successors
-        vals = gamma[:, nz] @ joint  # (K, O)
-        b_o = np.argmax(vals, axis=0)
-        v_o = vals[b_o, np.arange(k.O)]
-        q[a] = rb[a] + k.discount * float(v_o.sum())
-        best.append(b_o)
-        child.append(v_o)
-        prob.append(joint.sum(axis=0))
-    return LowerBackup(q, best, child, prob)
 
 
 def build_alpha(
