@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 from engine.errors import (
     ImpossibleObservation,
     KnowledgeError,
+    Note,
     SourceSpan,
     UnknownName,
     did_you_mean,
@@ -34,6 +35,8 @@ from engine.errors import (
 from engine.plog.circuit import Circuit, build_circuit
 from engine.plog.program import check_reachable, interventions
 from engine.plog.translate import atom_name, has_name, partial_attributes, to_problog
+
+from engine.plog.syntax import AttrAtom, Rule
 
 if TYPE_CHECKING:
     from engine.plog.program import PlogProgram, PlogQuery
@@ -126,15 +129,38 @@ def _compile(program: PlogProgram, do: Mapping[str, str]) -> _Compiled:
 _NO_WORLD_NOTES = 10  # constraints named as notes at most; the others are counted
 
 
+def _rule_text(rule: Rule) -> str:
+    body = ", ".join(str(b) for b in rule.body)
+    return f"{rule.head} :- {body}." if body else f"{rule.head}."
+
+
 def _no_world(program: PlogProgram, do: Mapping[str, str]) -> KnowledgeError:
     """The error for a program with no possible world, at the statements
     that remove worlds: its constraints ``:- Body.`` and its ``obs``/``do``
     statements (the first as the error's location, the others as notes),
     with the files they are in.  (Finding the smallest set that leaves no
     world would take a compilation per subset; all of them are named.)"""
-    from engine.errors import Note
-
     removers: list[tuple[str, SourceSpan]] = []
+    # An attribute has one value per world (the uniqueness constraint of the
+    # translation): two facts `x = a.` `x = b.` leave no world at all; rules
+    # with bodies giving `x` two values may.
+    given: dict[str, dict[str, list[Rule]]] = {}
+    for rule in program.rules:
+        if isinstance(rule.head, AttrAtom) and rule.head.attr not in do:
+            given.setdefault(rule.head.attr, {}).setdefault(rule.head.value, []).append(rule)
+    clashes: list[tuple[bool, str, SourceSpan]] = []
+    for attr, by_value in given.items():
+        if len(by_value) < 2:
+            continue
+        firsts = [rs[0] for rs in by_value.values()]
+        facts = [rs[0] for rs in by_value.values() if any(not r.body for r in rs)]
+        shown = facts if len(facts) >= 2 else firsts
+        where = " and ".join(f"`{_rule_text(r)}` (line {r.span.line})" for r in shown[:3])
+        verb = "give" if len(facts) >= 2 else "can give"
+        clashes.append((len(facts) >= 2,
+                        f"{where} {verb} `{attr}` two values", shown[1].span))
+    clashes.sort(key=lambda c: not c[0])  # (facts first: they alone leave no world)
+    removers += [(t, span) for _, t, span in clashes]
     for rule in program.rules:
         if rule.head is None:
             text = f"constraint `:- {', '.join(str(b) for b in rule.body)}.`"
@@ -145,7 +171,7 @@ def _no_world(program: PlogProgram, do: Mapping[str, str]) -> KnowledgeError:
     files = ", ".join(
         dict.fromkeys(span.path for _, span in removers) or program.paths
     ) or "<string>"
-    observed = any(not t.startswith("constraint") for t, _ in removers)
+    observed = any(t.startswith("`obs") or t.startswith("`do") for t, _ in removers)
     if removers:
         first, first_span = removers[0]
         more = f" and {len(removers) - 1} more" if len(removers) > 1 else ""
@@ -158,20 +184,33 @@ def _no_world(program: PlogProgram, do: Mapping[str, str]) -> KnowledgeError:
     notes = [Note(t, span) for t, span in removers[1 : 1 + _NO_WORLD_NOTES]]
     if len(removers) > 1 + _NO_WORLD_NOTES:
         notes.append(Note(f"and {len(removers) - 1 - _NO_WORLD_NOTES} more"))
-    return KnowledgeError(
-        "the program has no possible world: its constraints "
-        + ("and observations " if observed else "")
-        + "rule out every world",
-        span=first_span,
-        details=details,
-        notes=notes,
-        hint=(
+    if clashes and len(removers) == len(clashes):
+        message = "the program has no possible world: its rules give an attribute two values"
+    else:
+        kinds = (["rules"] if clashes else []) + ["constraints"]
+        kinds += ["observations"] if observed else []
+        listed = ", ".join(kinds[:-1]) + " and " + kinds[-1] if len(kinds) > 1 else kinds[0]
+        message = f"the program has no possible world: its {listed} rule out every world"
+    if clashes:
+        hint = ("an attribute has one value in each world: remove one of the rules that"
+                " give it a value, or make their bodies exclusive")
+        if len(removers) > len(clashes):
+            hint += "; a constraint `:- Body.` removes the worlds where Body holds" + (
+                ", an observation those where it fails" if observed else "")
+    elif removers:
+        hint = (
             "a constraint `:- Body.` removes the worlds where Body holds"
             + (", an observation those where it fails" if observed else "")
             + "; together these leave none: remove or weaken one"
         )
-        if removers
-        else None,
+    else:
+        hint = None
+    return KnowledgeError(
+        message,
+        span=first_span,
+        details=details,
+        notes=notes,
+        hint=hint,
     )
 
 
@@ -332,6 +371,28 @@ class CompiledPlog:
                 w = merged[a]
                 details.append(f"`{a}` is {w} in every world under do({a}={w}),"
                                f" so {a}={v} cannot be observed")
+        # the program's own obs(...) against an intervention of the query
+        span: SourceSpan | None = None
+        notes = []
+        for c in self.program.conditions:
+            if c.kind != "obs" or c.atom.attr not in merged:
+                continue
+            a, v, w = c.atom.attr, c.atom.value, merged[c.atom.attr]
+            if (v == w) if c.atom.negated else (v != w):
+                details.append(f"`{a}` is {w} in every world under do({a}={w}),"
+                               f" so the program's obs({c.atom}) cannot hold")
+                notes.append(Note(f"obs({c.atom})", c.span))
+                span = span or c.span
+        if not pos_obs and not neg_obs and not notes:
+            # only interventions: the program's constraints and observations
+            # leave no world under them (all of them are named)
+            err = _no_world(self.program, merged)
+            under = ", ".join(f"do({a}={v})" for a, v in do.items())
+            details.append(f"under {under} " + err.message.replace("the program", "the program"
+                                                                   " itself", 1))
+            details += [d for d in err.details if not d.startswith("under ")]
+            notes += list(err.notes)
+            span = err.span
         partial: dict[str, list[str]] = {}
         for a, v in neg_obs:
             if merged.get(a) == v:
@@ -344,7 +405,9 @@ class CompiledPlog:
             details.append(f"{said} reads: `{a}` has a value, and it is not {' or '.join(vs)}")
         raise ImpossibleObservation(
             "evidence has probability zero: " + ", ".join(parts),
+            span=span,
             details=details,
+            notes=notes,
             hint="no possible world has all of it: an attribute takes one value at a "
             "time, and the program's rules and constraints may rule a combination out",
         )
