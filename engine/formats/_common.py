@@ -14,7 +14,9 @@ tensors in the file are complete without the header.
 Keys (all optional): ``name``; ``states``, ``actions``, ``observations``
 (a space, see :func:`space_to_json`); ``observable`` (factor names);
 ``terminal`` (state indices); ``augment`` (``.pomdpx`` only: ``false`` when
-the ``ObsVar`` already holds the whole observation of a MOMDP).
+the ``ObsVar`` already holds the whole observation of a MOMDP); ``initial``
+(``.pomdpx`` only: the exact initial belief, where the per-factor
+``InitialStateBelief`` tables give it only up to rounding).
 
 A header's labels also undo the writers' renaming: names that are not
 identifiers, and Cassandra's reserved words (:data:`CASSANDRA_RESERVED`), are

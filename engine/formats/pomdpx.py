@@ -41,9 +41,16 @@ factors (no special elements) *factored*: one ``StateVar`` per factor
 under token names -- ``s1`` -- that the ``#kbsdm`` header maps back;
 observable factors with ``fullyObs="true"``, when the observation space
 starts with copies of them as the reader builds it), each transition table
-with only the parents it depends on (``*`` for the others), one ``Func`` for
-``R`` and one ``InitialStateBelief`` table per factor (one joint table over
-all of them when the initial belief is not exactly a product).  A MOMDP whose
+with the parents it depends on and always the variable's own previous value
+(``*`` where it does not matter: pomdpsol asserts in SparseTable.cpp without
+it), one ``Func`` for ``R`` and one ``InitialStateBelief`` table per factor.
+The PomdpX format and pomdpsol take one variable per ``<Var>`` (the spec's
+multi-variable ``<Var>`` is only for its ``DD`` parameters, which pomdpsol
+does not implement), conditioned only on fully observed variables, so the
+factored form needs an initial belief that is the product of its marginals:
+to within :data:`PRODUCT_RTOL` (relative), and the header's ``"initial"``
+keeps the exact numbers where rounding makes them differ from the product; a
+correlated initial belief gets the joint fallback below.  A MOMDP whose
 observation space is not (copies of the observable factors) × (one factor),
 such as a compiled model's flat observation labels, gets its whole
 observation as the one ``ObsVar``, and the header's ``"augment": false``
@@ -51,7 +58,8 @@ tells the reader not to add the copies (the observation already reveals the
 ``fullyObs`` variables, so SARSOP reads an equivalent model).  It then reads the text
 back, and keeps it only if the round trip is exact.  Otherwise -- a pruned
 space, a ``term`` special, a transition that is not a product of per-factor
-tables, a correlated initial belief -- it writes the faithful fallback: one
+tables, a correlated initial belief (not a product of marginals) -- it writes
+the faithful fallback, which pomdpsol reads as a flat POMDP: one
 joint state variable ``state`` whose values are the state labels (made
 legal identifiers), one ``ObsVar`` ``obs`` over the observations, explicit
 sparse tables; the ``kbsdm`` header in ``<Description>`` (see
@@ -63,6 +71,7 @@ Numbers are written with ``repr`` precision, without exponents.
 
 from __future__ import annotations
 
+import json
 import math
 import re
 import xml.parsers.expat
@@ -98,6 +107,15 @@ __all__ = ["parse_pomdpx", "read_pomdpx", "write_pomdpx"]
 
 _NO_INT = np.zeros(0, np.int64)
 _NO_FLOAT = np.zeros(0)
+
+#: The factored writer writes an initial belief as one table per factor when it
+#: is the product of its marginals to within this, relative in every entry
+#: (exactly equal it rarely is: 0.1 * 0.3 + 0.1 * 0.7 is not 0.1 bit for bit);
+#: the ``#kbsdm`` header then keeps the exact numbers (``"initial"``).
+PRODUCT_RTOL = 1e-12
+#: How far a header's ``"initial"`` may lie from the tables' product (relative)
+#: before the reader refuses the header as not the file's.
+HEADER_INITIAL_RTOL = 1e-9
 
 #: Tables with more cells than this are kept sparse (only the cells entries write).
 DENSE_TABLE = 20_000_000
@@ -731,6 +749,8 @@ class _Reader:
                     raise ModelError(f"kbsdm header: {key} has {len(space)} elements, the file "
                                      f"{len(spaces[key])}", span=hspan)
                 spaces[key] = space
+        if "initial" in h:
+            b0 = _header_initial(h["initial"], b0, hspan)
         observable = header_observable(h, spaces["states"], hspan, default=tuple(observable_names))
         terminal = header_terminal(h, S, hspan)
         try:
@@ -792,6 +812,27 @@ class _Reader:
         return out
 
 
+def _header_initial(listed: Any, b0: np.ndarray, span: SourceSpan | None) -> np.ndarray:
+    """The header's exact initial belief (``"initial": [p, ...]``), which must
+    be the ``<InitialStateBelief>`` tables' product up to rounding."""
+    ok = isinstance(listed, list) and all(
+        isinstance(x, (int, float)) and not isinstance(x, bool) for x in listed)
+    if not ok or len(listed) != b0.size:
+        raise ModelError(f"kbsdm header: `initial` must be a list of {b0.size} probabilities "
+                         "(one per state)", span=span,
+                         details=(f"found {json.dumps(listed)[:60]}",))
+    exact = np.array(listed, dtype=np.float64)
+    off = np.abs(exact - b0) > HEADER_INITIAL_RTOL * np.abs(b0)
+    if off.any():
+        i = int(np.nonzero(off)[0][0])
+        raise ModelError("kbsdm header: `initial` is not the belief of <InitialStateBelief>",
+                         span=span, details=(f"state {i}: {exact[i]!r} in the header, "
+                                             f"{b0[i]!r} from the tables",),
+                         hint="the file was edited after kbsdm wrote it: delete the "
+                         "header's `initial` to use the tables")
+    return exact
+
+
 def _is_number(token: str) -> bool:
     try:
         float(token)
@@ -835,8 +876,14 @@ def format_pomdpx(model: POMDP, *, factored: bool | None = None) -> str:
     """
     if factored is not False and _can_factor(model):
         try:
-            text = _Factored(model).text()
-            exact = text is not None and not model_differences(parse_pomdpx(text), model)
+            fac = _Factored(model)
+            text = fac.text()
+            diff = model_differences(parse_pomdpx(text), model) if text is not None else ["none"]
+            if diff and all(d.startswith("initial ") for d in diff):
+                # (the reader's product of the tables missed the belief by rounding)
+                text = fac.text(exact_initial=True)
+                diff = model_differences(parse_pomdpx(text), model) if text is not None else ["none"]
+            exact = not diff
         except (_TooLarge, ModelError):  # e.g. a factor named like the action variable
             text, exact = None, False
         if exact:
@@ -1028,16 +1075,19 @@ class _Factored:
         return np.asarray(csr[idx].toarray())
 
     def cpt(self, per_action: list[Any], var: str, slice_names: list[str], value_names: Sequence[str],
-            values: bool = False) -> list[str]:
+            values: bool = False, own: int | None = None) -> list[str]:
         """A CondProb (or Func) whose rows, per action and state, are given.
 
         Parents are the action and the union over actions of the factors the
-        rows depend on.  Within an action, entries are split on one parent at
-        a time and put ``*`` for every parent the rest of the table does not
-        depend on (context-specific independence, as in RockSample's files).
+        rows depend on, and factor ``own`` (a state variable's own previous
+        value, which pomdpsol needs among the parents of its next value even
+        where the table does not depend on it: without it, SparseTable.cpp
+        asserts).  Within an action, entries are split on one parent at a time
+        and put ``*`` for every parent the rest of the table does not depend
+        on (context-specific independence, as in RockSample's files).
         """
         per_parents = [self.dependencies(m) for m in per_action]
-        union = sorted({j for ps in per_parents for j in ps})
+        union = sorted({j for ps in per_parents for j in ps} | ({own} if own is not None else set()))
         entries: list[str] = []
         for a, (m, parents) in enumerate(zip(per_action, per_parents, strict=True)):
             rows = self.rows_table(m, parents)
@@ -1076,8 +1126,39 @@ class _Factored:
         else:
             out.append(_entry(f"{head} -", " ".join(num(v) for v in row.tolist())))
 
-    def text(self) -> str | None:
+    def initial_margins(self) -> tuple[list[np.ndarray], np.ndarray] | None:
+        """Per-factor marginals of the initial belief and their product, or
+        None when the belief is not a product of them to within
+        :data:`PRODUCT_RTOL` (relative, in every entry; a zero stays zero)."""
+        m, tab = self.m, self.space.table
+        margs = []
+        for j, f in enumerate(self.factors):
+            marg = np.bincount(tab[:, j], weights=m.initial, minlength=len(f.values))
+            if np.count_nonzero(marg) == 1:  # a known value: exactly 1, not a rounded sum
+                marg = (marg > 0).astype(float)
+            margs.append(marg)
+        prod = np.ones(1)
+        for marg in margs:  # (as the reader multiplies the tables: first factor first)
+            prod = np.multiply.outer(prod, marg).ravel()
+        if not bool(np.all(np.abs(prod - m.initial) <= PRODUCT_RTOL * np.abs(m.initial))):
+            return None
+        return margs, prod
+
+    def text(self, exact_initial: bool = False) -> str | None:
+        """The factored text, or None where it cannot say the model.
+
+        ``exact_initial`` puts the initial belief in the header even where
+        the tables' product seems to give it bit for bit (the caller's
+        read-back found it does not).
+        """
         m = self.m
+        # initial belief: one table per factor (what pomdpsol reads: one
+        # CondProb per state variable, <Var> naming one variable), or the
+        # joint form for a belief that is not a product
+        found = self.initial_margins()
+        if found is None:
+            return None
+        margs, prod = found
         S, tab = self.S, self.space.table
         # observation split for MOMDPs: the reader puts copies of the fully
         # observable factors first, then the ObsVars.
@@ -1121,7 +1202,11 @@ class _Factored:
         spaces = {"states": m.states, "actions": m.actions, "observations": m.observations}
         actual = {"states": self.written, "actions": Space.flat("action", self.ac),
                   "observations": reader_obs}
-        extra = {"augment": False} if m.observable and not augment else {}
+        extra: dict[str, Any] = {"augment": False} if m.observable and not augment else {}
+        if exact_initial or not np.array_equal(prod, m.initial):
+            # a product up to rounding (0.1 * 0.3 summed back is not 0.1): the
+            # tables are that product, the header keeps the exact numbers
+            extra["initial"] = m.initial.tolist()
         lines = _xml_head(_header(m, spaces, actual, False, "factored", extra), m.discount)
         lines.append("<Variable>")
         for f, vals, p, c in zip(self.factors, self.values, self.prev, self.curr, strict=True):
@@ -1131,31 +1216,16 @@ class _Factored:
         lines += [f'<ObsVar vname="{obs_name}"><ValueEnum>{" ".join(obs_values)}</ValueEnum></ObsVar>',
                   f'<ActionVar vname="action"><ValueEnum>{" ".join(self.ac)}</ValueEnum></ActionVar>',
                   '<RewardVar vname="reward"/>', "</Variable>"]
-        # initial belief: per-factor marginals (the read-back check catches correlation)
         lines.append("<InitialStateBelief>")
-        margs = []
-        for j, f in enumerate(self.factors):
-            marg = np.bincount(tab[:, j], weights=m.initial, minlength=len(f.values))
-            if np.count_nonzero(marg) == 1:  # a known value: exactly 1, not a rounded sum
-                marg = (marg > 0).astype(float)
-            margs.append(marg)
-        prod = np.ones(1)
-        for marg in margs:
-            prod = np.multiply.outer(prod, marg).ravel()
-        if np.array_equal(prod, m.initial):
-            for j, marg in enumerate(margs):
-                lines += _cond(self.prev[j], "null", [_entry("-", " ".join(num(x) for x in marg.tolist()))])
-        else:  # correlated (or not exactly a product): one joint table
-            lines += _cond(" ".join(self.prev), "null",
-                           [_entry(" ".join("-" for _ in self.prev),
-                                   " ".join(num(x) for x in m.initial.tolist()))])
+        for j, marg in enumerate(margs):
+            lines += _cond(self.prev[j], "null", [_entry("-", " ".join(num(x) for x in marg.tolist()))])
         lines.append("</InitialStateBelief>")
         # transitions: each factor's marginal given (action, state)
         lines.append("<StateTransitionFunction>")
         for j, f in enumerate(self.factors):
             onehot = sp.csr_array((np.ones(S), (np.arange(S), tab[:, j])), shape=(S, len(f.values)))
             marg = [_exact_ones(sp.csr_array(t @ onehot)) for t in m.T]
-            lines += self.cpt(marg, self.curr[j], self.prev, self.values[j])
+            lines += self.cpt(marg, self.curr[j], self.prev, self.values[j], own=j)
         lines.append("</StateTransitionFunction>")
         lines.append("<ObsFunction>")
         lines += self.cpt(Zr, obs_name, self.curr, obs_values)
