@@ -302,11 +302,22 @@ def simulate(
     # A Controller has a filter that skips building a Belief per step.
     observe = runner.update if isinstance(runner, Controller) else runner.observe
     n_record = episodes if record is True else int(record)
-    children = _seed_sequence(seed).spawn(episodes)
-    returns = np.empty(episodes)
-    lengths = np.empty(episodes, dtype=np.int64)
+    parent = _seed_sequence(seed)
+    try:
+        returns = np.empty(episodes)
+        lengths = np.empty(episodes, dtype=np.int64)
+    except MemoryError:
+        raise EngineError(
+            f"not enough memory for the returns of {episodes} episodes (16 bytes each)",
+            hint="simulate fewer episodes",
+        ) from None
     histories: list[History] = []
-    for e, child in enumerate(children):
+    for e in range(episodes):
+        # Episode e's seed is made as it starts: parent.spawn(1) gives the child
+        # parent.spawn(episodes) gave as its e-th (numpy extends the parent's spawn_key
+        # by its count of children so far), so the numbers are those of before; all
+        # the children made up front took about 430 bytes an episode (430 MB for 10**6).
+        (child,) = parent.spawn(1)
         world_seed, agent_seed = child.spawn(2)
         rng = FastRandom(np.random.default_rng(world_seed), block=1024)
         if block is None:
