@@ -127,6 +127,7 @@ class Circuit:
     root: int
     # No node can underflow or overflow float64 (see build_circuit): evaluate plainly.
     plain_safe: bool = False
+    constants: FloatArray | None = None  # the constants as float64 (exact when plain_safe)
 
     @property
     def size(self) -> int:
@@ -167,7 +168,9 @@ class Circuit:
         batch = weights.shape[1]
         n_in = len(self.base)
         n_c = len(self.const_mant)
-        consts = np.ldexp(self.const_mant, np.maximum(self.const_exp, -2000))
+        consts = self.constants
+        if consts is None:
+            consts = unscale(self.const_mant, self.const_exp)
         out = np.empty(batch)
         vals = np.empty((self.n_rows, min(batch, _CHUNK)))
         for lo in range(0, batch, _CHUNK):
@@ -374,4 +377,6 @@ def build_circuit(
         n_rows=first_op + len(ops),
         root=row(top),
         plain_safe=plain_safe,
+        constants=np.asarray([math.ldexp(m, max(e, -2000)) for m, e in const_values],
+                             dtype=float),
     )

@@ -33,13 +33,13 @@ from engine.errors import (
     did_you_mean,
 )
 from engine.plog.circuit import Circuit, build_circuit
-from engine.plog.program import check_reachable, interventions
+from engine.plog.program import PlogQuery, check_reachable, interventions, query_from_stmt
 from engine.plog.translate import atom_name, has_name, partial_attributes, to_problog
 
 from engine.plog.syntax import AttrAtom, Rule
 
 if TYPE_CHECKING:
-    from engine.plog.program import PlogProgram, PlogQuery
+    from engine.plog.program import PlogProgram
 
 __all__ = ["CompiledPlog", "problog_probability", "recompiled_probability"]
 
@@ -352,7 +352,8 @@ class CompiledPlog:
         c = np.asarray(cols, dtype=np.int64)
         live = r >= 0
         w[r[live], c[live]] = 0.0
-        mant, exp = comp.circuit.evaluate_scaled(w)
+        # (the masks only zero base weights: the circuit's plain_safe holds)
+        mant, exp = comp.circuit.evaluate_scaled(w, plain=comp.circuit.plain_safe)
         mant[c[r == _ZERO]] = 0.0
         return mant, exp
 
@@ -563,13 +564,10 @@ def _pairs(mapping: object, what: str) -> list[Pair]:
 
 
 def _as_query(query: object) -> PlogQuery:
-    from engine.plog.program import PlogQuery
-    from engine.plog.syntax import parse_query_statement
-
     if isinstance(query, PlogQuery):
         return query
     if isinstance(query, str):
-        from engine.plog.program import query_from_stmt
+        from engine.plog.syntax import parse_query_statement
 
         return query_from_stmt(parse_query_statement(query))
     raise KnowledgeError(
