@@ -144,3 +144,28 @@ a : yesno. b : yesno. x : s.
 """)
     assert check_plog([path]) == []
     assert _p(path, "P(x=v)") == pytest.approx(13 / 36, abs=1e-15)
+
+
+def test_parameterised_attributes(tmp_path: Path) -> None:
+    # per person P: day uniform on {mon, sat}; busy(P)=yes with 9/10 on mon,
+    # 1/5 on sat (weekend): P(busy(p1)=yes) = (9/10 + 1/5) / 2 = 11/20.
+    path = _write(tmp_path, """\
+ps = {p1, p2}.
+days = {mon, sat}.
+yn = {yes, no}.
+day : ps -> days.
+weekend : ps -> yn.
+busy : ps -> yn.
+#domain ps(P).
+[d] random(day(P)).
+weekend(P) = yes :- day(P) = sat.
+weekend(P) = no :- day(P) = mon.
+[b] random(busy(P)).
+[b] pr(busy(P) = yes | weekend(P) = yes) = 1/5.
+[b] pr(busy(P) = yes | day(P) = mon) = 9/10.
+""")
+    assert check_plog([path]) == []
+    assert _p(path, "P(busy(p1)=yes)") == pytest.approx(0.55, abs=1e-15)
+    assert _p(path, "P(busy(p2)=yes | day(p1)=mon)") == pytest.approx(0.55, abs=1e-15)
+    with pytest.raises(KnowledgeError, match=r"busy\(p2\)=yes` can apply together"):
+        _p(path, "P(busy(p1)=yes | do(weekend(p2)=yes))")
