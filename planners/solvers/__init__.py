@@ -176,7 +176,9 @@ def solve(
         One of :data:`SOLVERS`.
     timeout
         Time limit in seconds of ``clock``; None runs to the target gap (or
-        the solver's own iteration limit).
+        the solver's own iteration limit).  QMDP and FIB read no limit: each
+        computes its bound to its tolerance in one go (well under a second
+        of work on the benchmark models; RockSample (7,8): 0.65 work-s).
     gap
         Target ``upper - lower`` at the initial belief, greater than 0 (the
         bounds are certified to their rounding, about 1e-12 of

@@ -136,6 +136,16 @@ class SARSOP:
         graph has cycles: resets, questions asked again) only once its gap
         threshold ``eps / discount^t`` has grown by this factor since; it
         never follows a self-loop.
+    stall_trials
+        After this many trials in a row that add no belief and leave the
+        root's upper bound unchanged, the trials follow HSVI's rule for the
+        rest of the solve: back into a belief already on their path at once
+        (``cycle_growth`` 1).  Without it a model whose best upper-bound
+        action leads back to a belief on the path (three-door Tiger: an open
+        resets to the initial belief) repeats the same trial forever: the
+        blocked action's successor is the only way the root's upper bound
+        can fall.  The benchmark and experiment models have at most 4 such
+        trials in a row; three-door Tiger has hundreds.
     prune_growth
         Prune alpha vectors when their number has grown by this factor...
     prune_share
@@ -199,6 +209,7 @@ class SARSOP:
     graph_iters: int = 50
     fresh_descent: bool = False
     cycle_growth: float = 2.0
+    stall_trials: int = 16
     mixed_trials: bool = True
     graph_rounds: int = 1
     graph_share: float = 0.5
@@ -1780,7 +1791,12 @@ class _Run:
         self.prune_time = self.pruned_at - t0
 
     # -- sampling -----------------------------------------------------------
-    def trial(self, eps: float, by_lower: bool = False) -> None:
+    def trial(self, eps: float, by_lower: bool = False, cycles: bool = False) -> None:
+        """One trial from a root down the belief graph, then its backups.
+
+        ``cycles``: enter a belief already on the path at once (HSVI's rule)
+        instead of after ``cycle_growth`` (see :attr:`SARSOP.stall_trials`).
+        """
         k, gd = self.k, self.k.discount
         n = root = self.pick_root()
         lo_t = self.lower_at(n) if len(self.roots) > 1 else self.root_bounds()[0]
@@ -1789,7 +1805,8 @@ class _Run:
         last = {n: 0}  # depth at which the trial last passed each belief
         depth = 0
         cfg, clock, nodes = self.cfg, self.clock, self.nodes
-        max_depth, fresh, growth = cfg.max_depth, cfg.fresh_descent, cfg.cycle_growth
+        max_depth, fresh = cfg.max_depth, cfg.fresh_descent
+        growth = 1.0 if cycles else cfg.cycle_growth
         while depth < max_depth and not clock.expired():
             e = self.evaluate(n, fresh=fresh)
             lo_b = max(float(_MAX(e.ql)), self.lower_at(n))
@@ -1900,7 +1917,7 @@ class _Run:
 
     def run(self) -> SolveResult:
         cfg, clock = self.cfg, self.clock
-        converged = False
+        converged = rounding = False
         for r in self.roots:
             self.backup(r)
         t_trials, t_graph = 0.0, 0.0
@@ -1910,6 +1927,7 @@ class _Run:
         gap_mark = None
         grate = trate = None
         n_trials = n_phase = idle_lower = 0
+        stalled = 0  # trials in a row that added no belief and left the root's upper bound
         rate = [0.0, 0.0]  # root-gap shrinkage per second of each trial kind (smoothed)
         # root lower-bound gain per second of trials and of the controller phase
         lrate_trials, lrate_ctrl = 0.0, np.inf
@@ -1918,6 +1936,14 @@ class _Run:
             if up - lo <= cfg.gap:
                 converged = True
                 self.report_close((lo, up))
+                break
+            if self._solved_graph and up - lo <= 1e-9 * max(
+                    1.0, abs(self.k.v_min), abs(self.k.v_max)):
+                # every reachable belief is in the graph, solved exactly, and what
+                # is left of the gap is of the bounds' rounding (about 1e-12 of the
+                # values' size), which no trial removes (Tiger under --gap 1e-9:
+                # 1.34e-9 left, it ran on for ever)
+                rounding = True
                 break
             if clock.expired():
                 break
@@ -1936,12 +1962,15 @@ class _Run:
                 kind = int(rate[1] > rate[0])
                 if n_trials % 4 == 0:
                     kind = 1 - kind
-            self.trial(eps, by_lower=bool(kind))
+            n_nodes = len(self.nodes)
+            self.trial(eps, by_lower=bool(kind), cycles=stalled >= cfg.stall_trials)
             self.report_close()
             self.maybe_prune()
             dt = clock.now() - t0
             t_trials += dt
             lo2, up2 = self.root_bounds()
+            if stalled < cfg.stall_trials:  # (once reached, for the rest of the solve)
+                stalled = stalled + 1 if len(self.nodes) == n_nodes and up2 == up else 0
             rate[kind] = 0.7 * rate[kind] + 0.3 * ((up - lo) - (up2 - lo2)) / max(dt, 1e-6)
             lrate_trials = 0.7 * lrate_trials + 0.3 * (lo2 - lo) / max(dt, 1e-6)
             room = clock.timeout is None or clock.elapsed + t_graph < clock.timeout
@@ -2012,5 +2041,7 @@ class _Run:
             policy=policy, lower=lo, upper=up, elapsed=clock.elapsed,
             n_alphas=self.n_alpha, n_beliefs=len(self.nodes), converged=converged,
             solver="sarsop", trace=tuple(clock.trace), clock=clock.kind, work=clock.work,
-            stopped="target gap reached" if converged else "time limit",
+            stopped=("target gap reached" if converged else
+                     "belief graph solved exactly: the gap left is rounding" if rounding
+                     else "time limit"),
         )
