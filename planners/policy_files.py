@@ -29,9 +29,11 @@ Two formats, both read and written here:
     fingerprint of the model, so kbsdm adds an extra ``kbsdmDigest`` attribute
     to ``<Policy>`` when it writes one (SARSOP's reader skips attributes it
     does not know); a file that has it is refused against a different model,
-    one without it is checked only for its sizes and action indices.  kbsdm
-    also writes ``kbsdmSolver``, the solver that made the vectors; a file
-    without kbsdm's attributes is taken for ``pomdpsol``'s (SARSOP's).  The
+    one without it is checked only for its sizes and action indices, and is
+    recorded as ``sarsop (foreign .policy)`` (:data:`FOREIGN_SARSOP`): SARSOP's
+    vectors, not certified for the model given (a warning where its ``model``
+    attribute names another model file).  kbsdm also writes ``kbsdmSolver``,
+    the solver that made the vectors.  The
     text is written in the ISO-8859-1 its header declares, a character outside
     it (a model named ``tigré`` is fine, ``虎`` is not) as an XML character
     reference (``&#34382;``), which SARSOP's TinyXML reads too.
@@ -79,6 +81,7 @@ from engine.model import POMDP, FloatArray, IntArray
 from planners.policy import AlphaVectorPolicy
 
 __all__ = [
+    "FOREIGN_SARSOP",
     "PolicyFileError",
     "cache_name",
     "load_policy",
@@ -116,6 +119,16 @@ _NPZ_KEYS = ("alphas", "actions", "action_labels", "model_digest", "n_states", "
 
 class PolicyFileError(SolverError):
     """A policy file cannot be read, or belongs to a different model."""
+
+
+#: The solver recorded for a ``.policy`` file without kbsdm's fingerprint
+#: (``kbsdmDigest``), such as ``pomdpsol``'s: SARSOP's vectors, but of a model
+#: kbsdm cannot check is the one given, so not certified for it
+#: (:attr:`planners.policy.AlphaVectorPolicy.certified` is False).  Before, such
+#: a file was recorded as ``sarsop`` and ``kbsdm simulate`` called Tiger's
+#: policy value 19.37 a certified lower bound on a Tiger with penalty -1000,
+#: where it returned -202 (QA 17 finding 1).
+FOREIGN_SARSOP = "sarsop (foreign .policy)"
 
 
 # -- dispatch -----------------------------------------------------------------
@@ -158,8 +171,13 @@ def save_policy(path: str | os.PathLike[str], policy: AlphaVectorPolicy, model: 
     return p
 
 
-def load_policy(path: str | os.PathLike[str], model: POMDP) -> AlphaVectorPolicy:
+def load_policy(path: str | os.PathLike[str], model: POMDP, *,
+                model_path: str | os.PathLike[str] | None = None) -> AlphaVectorPolicy:
     """Read a policy for ``model`` from ``path`` (``.npz`` or ``.policy``).
+
+    ``model_path``: where ``model`` was read from, for the messages and the
+    check of a foreign ``.policy`` file's ``model`` attribute
+    (:func:`read_sarsop_policy`).
 
     Raises
     ------
@@ -171,7 +189,7 @@ def load_policy(path: str | os.PathLike[str], model: POMDP) -> AlphaVectorPolicy
     if suffix == ".npz":
         return read_npz(p, model)
     if suffix == ".policy":
-        return read_sarsop_policy(p, model)
+        return read_sarsop_policy(p, model, model_path=model_path)
     raise PolicyFileError(
         f"unknown policy file extension `{p.suffix or '(none)'}` of `{p}`",
         hint="use .npz (kbsdm) or .policy (SARSOP XML)",
@@ -374,13 +392,25 @@ def write_sarsop_policy(
     write_atomic_bytes(path, fill)
 
 
-def read_sarsop_policy(path: str | os.PathLike[str], model: POMDP) -> AlphaVectorPolicy:
+def read_sarsop_policy(path: str | os.PathLike[str], model: POMDP, *,
+                       model_path: str | os.PathLike[str] | None = None) -> AlphaVectorPolicy:
     """Read a SARSOP ``.policy`` file as a policy for ``model``.
 
     A MOMDP's policy is read in either layout SARSOP writes: one plane per
     observed value over the hidden values (a factored ``.pomdpx``), or whole
     vectors over every state (``numObsValue="1"``, a MOMDP solved as a plain
     POMDP: a ``.pomdp`` file or the joint form of a ``.pomdpx``).
+
+    A file without kbsdm's fingerprint (``kbsdmDigest``), such as
+    ``pomdpsol``'s, is recorded as :data:`FOREIGN_SARSOP`: its vectors fit the
+    model's sizes, but nothing says they were computed for this model, so its
+    value is not certified for it.  Where its ``model`` attribute (the model
+    file ``pomdpsol`` was given) names a file that exists, relative to the
+    policy's folder or the current one, that file is read and an
+    :class:`~engine.errors.EngineWarning` is given when it is not this model
+    (another digest), or when it is a ``values: cost`` file (``pomdpsol``
+    maximises its numbers as rewards).  ``model_path``: where ``model`` was
+    read from (for the warning; the same file is not read again).
 
     Raises
     ------
@@ -485,14 +515,85 @@ def read_sarsop_policy(path: str | os.PathLike[str], model: POMDP) -> AlphaVecto
         raise PolicyFileError(
             f"policy `{p}` declares {declared} vectors but holds {len(alphas)}"
         )
-    # (kbsdm records the solver; a file without kbsdm's attributes is pomdpsol's)
-    solver = root.get("kbsdmSolver") or ("sarsop" if digest is None else "")
+    # (kbsdm records the solver; a file without kbsdm's fingerprint is someone
+    # else's, pomdpsol's as a rule, and not known to be of this model)
+    if digest is None:
+        solver = FOREIGN_SARSOP
+        _check_named_model(p, root.get("model"), model, model_path)
+    else:
+        solver = root.get("kbsdmSolver") or ""
     stacked = np.stack(alphas)
     keep = _useful_planes(stacked, np.array(blocks, dtype=np.int64), xs, n_x)
     return AlphaVectorPolicy(
         stacked[keep], np.array(actions, dtype=np.int64)[keep], model.actions.labels,
         model.digest(), solver,
     )
+
+
+def _check_named_model(p: Path, named: str | None, model: POMDP,
+                       model_path: str | os.PathLike[str] | None) -> None:
+    """Warn when a foreign policy's ``model`` attribute names a model file that is not
+    ``model``, or a ``values: cost`` file (see :func:`read_sarsop_policy`)."""
+    import warnings
+
+    from engine.errors import EngineError, EngineWarning
+
+    if not named or not named.strip():
+        return
+    name = Path(named.strip())
+    places = [name] if name.is_absolute() else [p.parent / name, name]
+    found: list[Path] = []
+    for place in places:
+        if place.is_file() and all(not place.samefile(f) for f in found):
+            found.append(place)
+    if not found:
+        return
+    given = f"`{model_path}`" if model_path is not None else f"`{model.name}`"
+    for place in found:
+        if _says_cost(place):
+            warnings.warn(
+                f"policy `{p}` has no kbsdm fingerprint and names model `{named}` "
+                f"(`{place}`), a `values: cost` file: pomdpsol (APPL 0.96) ignores "
+                "`values: cost` and maximises the costs as rewards, while kbsdm negates "
+                "them, so if pomdpsol wrote this policy it solved another problem than "
+                f"the model given ({given})", EngineWarning, stacklevel=4)
+            return
+    if model_path is not None and any(
+            Path(model_path).exists() and place.samefile(model_path) for place in found):
+        return  # (the file the model was read from)
+    digests: list[str] = []
+    for place in found:
+        from engine.formats import load_model
+
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                other = load_model(place)
+        except (EngineError, OSError, ValueError):
+            continue  # (not a model kbsdm reads: nothing to compare)
+        if other.digest() == model.digest():
+            return
+        digests.append(f"`{place}` has model digest {other.digest()[:16]}")
+    if digests:
+        warnings.warn(
+            f"policy `{p}` has no kbsdm fingerprint and names model `{named}`, which is not "
+            f"the model given ({given}): {', '.join(digests)}, the model given "
+            f"{model.digest()[:16]}; its vectors are likely of that model, not this one",
+            EngineWarning, stacklevel=4)
+
+
+def _says_cost(path: Path) -> bool:
+    """Whether ``path`` is a Cassandra ``.pomdp`` file that declares ``values: cost``."""
+    import re
+
+    if path.suffix.lower() != ".pomdp":
+        return False
+    try:
+        with path.open("rb") as fh:
+            head = fh.read(1 << 16).decode("latin-1")
+    except OSError:
+        return False
+    return re.search(r"^[ \t]*values[ \t]*:[ \t]*cost\b", head, re.MULTILINE) is not None
 
 
 def _useful_planes(alphas: FloatArray, blocks: IntArray, xs: IntArray, n_x: int) -> IntArray:

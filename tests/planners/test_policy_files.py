@@ -318,9 +318,11 @@ def test_policy_files_record_the_solver(model, tmp_path: Path) -> None:
             assert back.solver == solver and back.certified is certified
 
 
-def test_a_policy_file_of_pomdpsol_counts_as_sarsop_and_an_old_npz_as_unknown(
+def test_a_policy_file_of_pomdpsol_counts_as_foreign_sarsop_and_an_old_npz_as_unknown(
         policy, model, tmp_path: Path) -> None:
-    assert policy.solver == "sarsop" and policy.certified  # (no kbsdm attributes)
+    # (no kbsdm attributes: not known to be of this model, so not certified; it
+    # counted as "sarsop", certified for any model of its size, QA 17 finding 1)
+    assert policy.solver == "sarsop (foreign .policy)" and not policy.certified
     path = save_policy(tmp_path / "p.npz", policy, model)
     with np.load(path, allow_pickle=False) as data:
         arrays = {k: data[k] for k in data.files if k != "solver"}

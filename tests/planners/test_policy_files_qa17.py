@@ -1,0 +1,141 @@
+"""A ``.policy`` file without kbsdm's fingerprint is not certified for the model given
+(QA 17 finding 1).
+
+pomdpsol's Tiger policy given with another Tiger of the same size simulated to -202
+while ``kbsdm simulate`` called its start value 19.37 "a certified lower bound"."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from tiger_model import tiger
+
+from engine.belief import Belief
+from engine.cli import main
+from engine.errors import EngineWarning
+from engine.formats import save_model
+from planners.policy_files import (
+    FOREIGN_SARSOP,
+    load_policy,
+    read_sarsop_policy,
+    save_policy,
+)
+
+# pomdpsol's Tiger output (as in test_policy_files.py), model attribute left to fill;
+# vector k (1-based) is on line k + 3.  Its value at the uniform belief is 19.3711.
+POLICY = """<?xml version="1.0" encoding="ISO-8859-1"?>
+<Policy version="0.1" type="value" model="{model}" xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="policyx.xsd">
+<AlphaVector vectorLength="2" numObsValue="1" numVectors="5">
+<Vector action="1" obsValue="0">-81.5975 28.4025 </Vector>
+<Vector action="0" obsValue="0">3.01448 24.6954 </Vector>
+<Vector action="0" obsValue="0">24.6954 3.01452 </Vector>
+<Vector action="2" obsValue="0">28.4025 -81.5975 </Vector>
+<Vector action="0" obsValue="0">19.3711 19.3711 </Vector>
+</AlphaVector> </Policy>
+"""
+
+
+def _write(path: Path, model: str = "Tiger.pomdp", text: str = POLICY) -> Path:
+    path.write_text(text.replace("{model}", model), encoding="latin-1")
+    return path
+
+
+# -- finding 1: foreign files are not certified -----------------------------------
+
+
+def test_a_file_without_kbsdm_fingerprint_is_foreign_and_not_certified(tmp_path: Path) -> None:
+    m = tiger()
+    policy = read_sarsop_policy(_write(tmp_path / "t.policy"), m)
+    assert policy.solver == FOREIGN_SARSOP and not policy.certified
+    assert policy.value(Belief.initial(m)) == pytest.approx(19.3711, abs=1e-9)
+
+
+def test_a_foreign_policy_stays_foreign_when_kbsdm_saves_it(tmp_path: Path) -> None:
+    # (saving would stamp kbsdm's fingerprint: the solver label keeps it uncertified)
+    m = tiger()
+    policy = read_sarsop_policy(_write(tmp_path / "t.policy"), m)
+    for suffix in (".npz", ".policy"):
+        back = load_policy(save_policy(tmp_path / f"again{suffix}", policy, m), m)
+        assert back.solver == FOREIGN_SARSOP and not back.certified
+
+
+def test_a_kbsdm_written_policy_keeps_its_solver(tmp_path: Path) -> None:
+    from planners.solvers import solve
+
+    m = tiger()
+    result = solve(m, "sarsop", timeout=0.3, clock="work")
+    back = load_policy(save_policy(tmp_path / "k.policy", result.policy, m), m)
+    assert back.solver == "sarsop" and back.certified
+
+
+@pytest.fixture
+def files(tmp_path: Path) -> dict[str, Path]:
+    """tiger.pomdp, another Tiger of the same size, pomdpsol-like policies naming tiger.pomdp."""
+    tiger_file = tmp_path / "tiger.pomdp"
+    other_file = tmp_path / "other.pomdp"
+    save_model(tiger(), tiger_file)
+    save_model(tiger(discount=0.9), other_file)
+    sub = tmp_path / "sol"
+    sub.mkdir()
+    return {
+        "tiger": tiger_file,
+        "other": other_file,
+        "absolute": _write(sub / "abs.policy", str(tiger_file)),
+        "relative": _write(sub / "rel.policy", "../tiger.pomdp"),  # (from the policy's folder)
+        "missing": _write(sub / "gone.policy", str(tmp_path / "no-such.pomdp")),
+    }
+
+
+def _simulate(capsys, model: Path, policy: Path, *extra: str) -> tuple[str, str]:
+    assert main(["simulate", str(model), str(policy), "--episodes", "20", "--seed", "0",
+                 *extra]) == 0
+    captured = capsys.readouterr()
+    return captured.out, captured.err
+
+
+@pytest.mark.parametrize("which", ["absolute", "relative"])
+def test_simulate_warns_when_the_named_model_is_another(files, which: str, capsys) -> None:
+    out, err = _simulate(capsys, files["other"], files[which], "--json")
+    report = json.loads(out)
+    assert report["policy_value"] is None  # (documented: only a certified value)
+    assert report["policy_own_value"] == pytest.approx(19.3711, abs=1e-9)
+    assert report["policy_solver"] == FOREIGN_SARSOP
+    assert "NOT certified for this model" in report["policy_value_note"]
+    assert "19.3711" in report["policy_value_note"]
+    assert "warning: policy" in err and "has no kbsdm fingerprint" in err
+    assert f"which is not the model given (`{files['other']}`)" in err
+    assert "tiger.pomdp" in err  # (the file it names)
+
+
+def test_simulate_says_not_certified_on_the_same_model_without_a_warning(files, capsys) -> None:
+    out, err = _simulate(capsys, files["tiger"], files["absolute"])
+    assert "policy value at the start: 19.3711, NOT certified for this model" in out
+    assert "certified lower bound" not in out
+    assert "warning" not in err
+    # a named file that does not exist: nothing to compare, no warning
+    out, err = _simulate(capsys, files["other"], files["missing"])
+    assert "NOT certified for this model" in out and "warning" not in err
+
+
+def test_the_same_model_read_from_another_path_gives_no_warning(files, tmp_path: Path) -> None:
+    import shutil
+    import warnings
+
+    copy = tmp_path / "copy.pomdp"
+    shutil.copy(files["tiger"], copy)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        read_sarsop_policy(files["absolute"], tiger(), model_path=copy)
+
+
+def test_a_values_cost_model_named_by_the_file_is_warned_of(tmp_path: Path) -> None:
+    cost = tmp_path / "cost.pomdp"
+    save_model(tiger(), cost)
+    text = cost.read_text().replace("values: reward", "values: cost")
+    assert "values: cost" in text
+    cost.write_text(text)
+    with pytest.warns(EngineWarning, match=r"a `values: cost` file: pomdpsol \(APPL 0\.96\) "
+                                           r"ignores `values: cost`"):
+        read_sarsop_policy(_write(tmp_path / "c.policy", str(cost)), tiger(), model_path=cost)
