@@ -412,6 +412,9 @@ def read_sarsop_policy(path: str | os.PathLike[str], model: POMDP, *,
     maximises its numbers as rewards).  ``model_path``: where ``model`` was
     read from (for the warning; the same file is not read again).
 
+    A problem inside the file is reported at the line of its element
+    (``path:line:col``) with the vector's number.
+
     Raises
     ------
     PolicyFileError
@@ -430,77 +433,96 @@ def read_sarsop_policy(path: str | os.PathLike[str], model: POMDP, *,
         reason = str(exc).split(":", 1)[0]  # (expat's text without its own "line L, column C")
         raise PolicyFileError(f"malformed policy XML: {reason}",
                               span=SourceSpan(str(p), line, col + 1)) from None
+
+    def bad(message: str, where: tuple[int, ...], hint: str | None = None) -> PolicyFileError:
+        # (where: the element's child indices from the root, ElementTree's order)
+        return PolicyFileError(message, span=_element_span(p, where), hint=hint)
+
     if _local(root.tag) != "Policy":
         raise PolicyFileError(f"`{p}` is not a SARSOP policy (root element `{root.tag}`)")
     if root.get("type", "value") != "value":
-        raise PolicyFileError(
-            f"policy `{p}` has type `{root.get('type')}`; only `value` policies are supported"
-        )
+        raise bad(f"policy `{p}` has type `{root.get('type')}`; only `value` policies are "
+                  "supported", ())
     digest = root.get("kbsdmDigest")
     if digest is not None and digest != model.digest():
         raise _different_model(p, digest, model)
-    av = next((c for c in root if _local(c.tag) == "AlphaVector"), None)
-    if av is None:
+    i_av = next((i for i, c in enumerate(root) if _local(c.tag) == "AlphaVector"), None)
+    if i_av is None:
         raise PolicyFileError(f"policy `{p}` has no <AlphaVector> element")
+    av = root[i_av]
     xs, ys, n_x, n_y = _momdp_layout(model)
-    length = _int_attr(av, "vectorLength", p)
+    length = _int_attr(av, "vectorLength", p, (i_av,))
+    plain_layout = False
     if model.is_momdp and length == model.n_states and av.get("numObsValue", "1").strip() == "1":
         # a MOMDP that was solved as a plain POMDP: the joint form of a .pomdpx
         # (what engine.formats writes for a model with special states such as
         # `term`, see engine.formats.pomdpx), or a .pomdp file of the same model
         S = model.n_states
         xs, ys, n_x, n_y = np.zeros(S, dtype=np.int64), np.arange(S, dtype=np.int64), 1, S
+        plain_layout = True
     if length != n_y:
         what = "hidden state values" if model.is_momdp else "states"
-        raise PolicyFileError(
-            f"policy `{p}` has vectors of length {length}, the model has {n_y} {what}",
-            hint="was the policy computed for this model?",
-        )
+        raise bad(f"policy `{p}` has vectors of length {length}, the model has {n_y} {what}",
+                  (i_av,), hint="was the policy computed for this model?")
+    n_vectors = sum(1 for el in av if _local(el.tag) in ("Vector", "SparseVector"))
     floor = float(np.min(model.R)) / (1.0 - model.discount) if model.discount < 1 else -1e12
     alphas: list[FloatArray] = []
     actions: list[int] = []
     blocks: list[int] = []  # each plane's observed value
-    for el in av:
+    for i_el, el in enumerate(av):
         tag = _local(el.tag)
         if tag not in ("Vector", "SparseVector"):
             continue
-        a = _int_attr(el, "action", p)
-        x = _int_attr(el, "obsValue", p)
+        where = (i_av, i_el)
+        which = f"vector {len(alphas) + 1} of {n_vectors}"
+        a = _int_attr(el, "action", p, where, which)
+        x = _int_attr(el, "obsValue", p, where, which)
         if not 0 <= a < model.n_actions:
-            raise PolicyFileError(
-                f"policy `{p}` names action {a}; the model has {model.n_actions} actions"
-            )
+            raise bad(f"policy `{p}`: {which} names action {a}; the model has "
+                      f"{model.n_actions} actions (0 to {model.n_actions - 1})", where,
+                      hint="was the policy computed for this model?")
         if not 0 <= x < n_x:
-            raise PolicyFileError(
-                f"policy `{p}` has observed value {x}; the model has {n_x}",
-                hint="was the policy computed for this model?",
-            )
+            raise bad(f"policy `{p}`: {which} has obsValue {x}, "
+                      + _observed_values(model, n_x, plain_layout), where,
+                      hint="was the policy computed for this model?")
         vec = np.zeros(n_y)
         if tag == "Vector":
+            tokens = (el.text or "").split()
             try:
-                vals = np.array((el.text or "").split(), dtype=np.float64)
+                vals = np.array(tokens, dtype=np.float64)
             except ValueError:
-                raise PolicyFileError(f"policy `{p}` has a non-numeric vector entry") from None
+                first = next(((j, t) for j, t in enumerate(tokens) if not _is_number(t)), None)
+                said = f": entry {first[0] + 1} is `{first[1]}`" if first else ""
+                raise bad(f"policy `{p}`: {which} has a non-numeric vector entry{said}",
+                          where) from None
             if not np.all(np.isfinite(vals)):
-                raise PolicyFileError(f"policy `{p}` has a non-finite vector entry (nan or inf)")
+                j = int(np.flatnonzero(~np.isfinite(vals))[0])
+                raise bad(f"policy `{p}`: {which} has a non-finite vector entry (nan or inf): "
+                          f"entry {j + 1} is `{tokens[j]}`", where)
             if vals.shape != (n_y,):
-                raise PolicyFileError(
-                    f"policy `{p}` has a vector with {vals.size} entries, expected {n_y}"
-                )
+                entries = "1 entry" if vals.size == 1 else f"{vals.size} entries"
+                raise bad(f"policy `{p}`: {which} has {entries}, expected {n_y} "
+                          "(vectorLength)", where)
             vec = vals
         else:
-            for entry in el:
+            for i_entry, entry in enumerate(el):
+                at = (*where, i_entry)
                 parts = (entry.text or "").split()
                 if len(parts) != 2:
-                    raise PolicyFileError(f"policy `{p}` has a malformed <Entry>")
+                    raise bad(f"policy `{p}`: {which} has a malformed <Entry> (<Entry> "
+                              f"{i_entry + 1}: `{(entry.text or '').strip()}`; expected "
+                              "`index value`)", at)
                 try:
                     i, v = int(parts[0]), float(parts[1])
                 except ValueError:
-                    raise PolicyFileError(f"policy `{p}` has a non-numeric <Entry>") from None
+                    raise bad(f"policy `{p}`: {which} has a non-numeric <Entry> (<Entry> "
+                              f"{i_entry + 1}: `{' '.join(parts)}`)", at) from None
                 if not math.isfinite(v):
-                    raise PolicyFileError(f"policy `{p}` has a non-finite vector entry (nan or inf)")
+                    raise bad(f"policy `{p}`: {which} has a non-finite vector entry (nan or "
+                              f"inf): <Entry> {i_entry + 1} is `{' '.join(parts)}`", at)
                 if not 0 <= i < n_y:
-                    raise PolicyFileError(f"policy `{p}` has an entry index {i} out of range")
+                    raise bad(f"policy `{p}`: {which} has an entry index {i} out of range (0 to "
+                              f"{n_y - 1}; <Entry> {i_entry + 1})", at)
                 vec[i] = v
         full = np.full(model.n_states, floor)
         mask = xs == x
@@ -509,12 +531,10 @@ def read_sarsop_policy(path: str | os.PathLike[str], model: POMDP, *,
         actions.append(a)
         blocks.append(x)
     if not alphas:
-        raise PolicyFileError(f"policy `{p}` holds no alpha vectors")
+        raise bad(f"policy `{p}` holds no alpha vectors", (i_av,))
     declared = av.get("numVectors")
     if declared is not None and declared.strip().isdigit() and int(declared) != len(alphas):
-        raise PolicyFileError(
-            f"policy `{p}` declares {declared} vectors but holds {len(alphas)}"
-        )
+        raise bad(f"policy `{p}` declares {declared} vectors but holds {len(alphas)}", (i_av,))
     # (kbsdm records the solver; a file without kbsdm's fingerprint is someone
     # else's, pomdpsol's as a rule, and not known to be of this model)
     if digest is None:
@@ -528,6 +548,71 @@ def read_sarsop_policy(path: str | os.PathLike[str], model: POMDP, *,
         stacked[keep], np.array(actions, dtype=np.int64)[keep], model.actions.labels,
         model.digest(), solver,
     )
+
+
+def _is_number(token: str) -> bool:
+    try:
+        float(token)
+    except ValueError:
+        return False
+    return True
+
+
+def _observed_values(model: POMDP, n_x: int, plain_layout: bool) -> str:
+    """What obsValue may be, for the message of one out of range."""
+    if plain_layout:
+        return (f"but its vectors span all {model.n_states} states (numObsValue 1), so "
+                "obsValue must be 0")
+    if not model.is_momdp:
+        return ("but the model has no observable factors: it has one observed value, "
+                "obsValue 0")
+    return (f"an observed value the model lacks: its observable factors have {n_x} "
+            f"value(s) together (obsValue 0 to {n_x - 1})")
+
+
+class _Found(Exception):
+    pass
+
+
+def _element_span(path: Path, where: tuple[int, ...]) -> SourceSpan | None:
+    """Where the element reached by the child indices ``where`` from the root starts
+    (ElementTree keeps no positions: the file is read again with expat, which
+    counts lines; only for an error).  None if it cannot be found."""
+    import xml.parsers.expat as expat
+
+    parser = expat.ParserCreate()
+    path_now: list[int] = []  # child indices of the open elements, the root's first
+    children: list[int] = []  # per open element, its element children so far
+    found: list[tuple[int, int]] = []
+
+    def start(name: str, attrs: object) -> None:
+        if children:
+            path_now.append(children[-1])
+            children[-1] += 1
+        else:
+            path_now.append(0)
+        children.append(0)
+        if tuple(path_now[1:]) == where:
+            found.append((parser.CurrentLineNumber, parser.CurrentColumnNumber))
+            raise _Found
+
+    def end(name: str) -> None:
+        path_now.pop()
+        children.pop()
+
+    parser.StartElementHandler = start
+    parser.EndElementHandler = end
+    try:
+        with path.open("rb") as fh:
+            parser.ParseFile(fh)
+    except _Found:
+        pass
+    except (OSError, expat.ExpatError):
+        return None
+    if not found:
+        return None
+    line, col = found[0]
+    return SourceSpan(str(path), line, col + 1)
 
 
 def _check_named_model(p: Path, named: str | None, model: POMDP,
@@ -637,15 +722,17 @@ def _local(tag: str) -> str:
     return tag.rsplit("}", 1)[-1]
 
 
-def _int_attr(el: ET.Element, name: str, path: Path) -> int:
+def _int_attr(el: ET.Element, name: str, path: Path, where: tuple[int, ...],
+              which: str | None = None) -> int:
+    of = f"{which} (<{_local(el.tag)}>)" if which else f"<{_local(el.tag)}>"
     value = el.get(name)
     if value is None:
-        raise PolicyFileError(f"policy `{path}`: <{_local(el.tag)}> has no `{name}` attribute")
+        raise PolicyFileError(f"policy `{path}`: {of} has no `{name}` attribute",
+                              span=_element_span(path, where))
     try:
         return int(value)
     except ValueError:
         raise PolicyFileError(
-            f"policy `{path}`: attribute `{name}` of <{_local(el.tag)}> is not an integer: "
-            f"`{value}`"
+            f"policy `{path}`: attribute `{name}` of {of} is not an integer: `{value}`",
+            span=_element_span(path, where),
         ) from None
-

@@ -1,8 +1,11 @@
 """A ``.policy`` file without kbsdm's fingerprint is not certified for the model given
-(QA 17 finding 1).
+(QA 17 finding 1), and a problem inside a ``.policy`` file is reported at its line and
+vector (finding 6).
 
 pomdpsol's Tiger policy given with another Tiger of the same size simulated to -202
-while ``kbsdm simulate`` called its start value 19.37 "a certified lower bound"."""
+while ``kbsdm simulate`` called its start value 19.37 "a certified lower bound".
+The line numbers below are known by construction: the tests write the files.
+"""
 
 from __future__ import annotations
 
@@ -18,6 +21,7 @@ from engine.errors import EngineWarning
 from engine.formats import save_model
 from planners.policy_files import (
     FOREIGN_SARSOP,
+    PolicyFileError,
     load_policy,
     read_sarsop_policy,
     save_policy,
@@ -139,3 +143,83 @@ def test_a_values_cost_model_named_by_the_file_is_warned_of(tmp_path: Path) -> N
     with pytest.warns(EngineWarning, match=r"a `values: cost` file: pomdpsol \(APPL 0\.96\) "
                                            r"ignores `values: cost`"):
         read_sarsop_policy(_write(tmp_path / "c.policy", str(cost)), tiger(), model_path=cost)
+
+
+# -- finding 6: where in the file -------------------------------------------------
+
+
+def _damaged(tmp_path: Path, old: str, new: str) -> Path:
+    text = POLICY.replace("{model}", "Tiger.pomdp")
+    assert text.count(old) == 1
+    return _write(tmp_path / "bad.policy", text=text.replace(old, new))
+
+
+@pytest.mark.parametrize("old, new, line, message", [
+    ("3.01448 24.6954 ", "3.01448 abc ", 5,
+     "vector 2 of 5 has a non-numeric vector entry: entry 2 is `abc`"),
+    ('action="2"', 'action="9"', 7, "vector 4 of 5 names action 9; the model has 3 actions"),
+    ("24.6954 3.01452 ", "24.6954 ", 6, "vector 3 of 5 has 1 entry, expected 2"),
+    ("19.3711 19.3711 ", "19.3711 nan ", 8,
+     "vector 5 of 5 has a non-finite vector entry (nan or inf): entry 2 is `nan`"),
+    ('<Vector action="1" obsValue="0">', '<Vector action="1" obsValue="1">', 4,
+     "vector 1 of 5 has obsValue 1, but the model has no observable factors: it has one "
+     "observed value, obsValue 0"),
+    ('<Vector action="2" obsValue="0">', '<Vector obsValue="0">', 7,
+     "vector 4 of 5 (<Vector>) has no `action` attribute"),
+    ('numVectors="5"', 'numVectors="6"', 3, "declares 6 vectors but holds 5"),
+    ('vectorLength="2"', 'vectorLength="3"', 3, "has vectors of length 3, the model has 2"),
+])
+def test_a_problem_is_reported_at_its_line_and_vector(tmp_path: Path, old: str, new: str,
+                                                      line: int, message: str) -> None:
+    path = _damaged(tmp_path, old, new)
+    with pytest.raises(PolicyFileError) as info:
+        read_sarsop_policy(path, tiger())
+    assert message in info.value.message
+    assert str(info.value.span) == f"{path}:{line}:1"
+
+
+def test_a_sparse_entry_is_reported_at_its_own_line(tmp_path: Path) -> None:
+    path = _damaged(tmp_path, '<Vector action="0" obsValue="0">19.3711 19.3711 </Vector>',
+                    '<SparseVector action="0" obsValue="0">\n<Entry>0 19.3711</Entry>\n'
+                    '  <Entry>5 19.3711</Entry>\n</SparseVector>')
+    with pytest.raises(PolicyFileError) as info:
+        read_sarsop_policy(path, tiger())
+    assert "vector 5 of 5 has an entry index 5 out of range (0 to 1; <Entry> 2)" \
+        in info.value.message
+    assert str(info.value.span) == f"{path}:10:3"  # (line 8 opens the vector)
+
+
+def test_the_command_line_shows_the_place(tmp_path: Path, capsys) -> None:
+    model = tmp_path / "tiger.pomdp"
+    save_model(tiger(), model)
+    path = _damaged(tmp_path, "28.4025 -81.5975 ", "28.4025 x ")
+    assert main(["simulate", str(model), str(path), "--episodes", "1"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(f"{path}:7:1: error: policy `{path}`: vector 4 of 5 has a "
+                          "non-numeric vector entry: entry 2 is `x`")
+    assert "Traceback" not in err
+
+
+def test_an_obs_value_out_of_range_of_a_momdp_names_its_observed_values(tmp_path: Path) -> None:
+    # two observed positions x two hidden doors (test_policy_files.momdp)
+    from engine.model import explicit_pomdp
+    from engine.spaces import Factor, Space
+
+    states = Space.product([Factor("pos", ("a", "b")), Factor("door", ("l", "r"))])
+    m = explicit_pomdp(states=states, actions=["stay"], observations=["a", "b"],
+                       transition=lambda s, a, sp: float(s == sp),
+                       observation=lambda a, sp, o: float(sp.startswith(f"pos={o}")),
+                       reward=lambda s, a: 0.0,
+                       discount=0.9, observable=("pos",))
+    path = tmp_path / "m.policy"
+    path.write_text(
+        '<?xml version="1.0" encoding="ISO-8859-1"?>\n<Policy version="0.1" type="value">\n'
+        '<AlphaVector vectorLength="2" numObsValue="2" numVectors="2">\n'
+        '<Vector action="0" obsValue="0">1 2 </Vector>\n'
+        '<Vector action="0" obsValue="2">1 2 </Vector>\n'
+        "</AlphaVector> </Policy>\n", encoding="latin-1")
+    with pytest.raises(PolicyFileError) as info:
+        read_sarsop_policy(path, m)
+    assert ("vector 2 of 2 has obsValue 2, an observed value the model lacks: its observable "
+            "factors have 2 value(s) together (obsValue 0 to 1)") in info.value.message
+    assert str(info.value.span) == f"{path}:5:1"
