@@ -24,6 +24,12 @@ the observable factors is seen before the first action, one root per value:
 the number APPL's ``pomdpsol`` reports for a ``.pomdpx`` model whose initial
 belief spans several observable values (e.g. TagAvoid's robot cell); such a
 policy is run from the initial belief conditioned on the seen value.
+For sarsop, pbvi and perseus the lower bound is the saved policy's own
+guarantee (its value at the start, which it earns); qmdp and fib give the
+value of the best blind policy (one action for ever) instead, a lower bound
+of the optimum that their greedy policy need not reach, and say so (``lower
+-60 (a blind policy's value, not the saved policy's)``, ``lower_note`` in
+``--json``): on kb/search the saved QMDP policy returns about -786.
 PBVI and Perseus are anytime: they use the whole ``--timeout`` unless the
 gap closes or their values converge on a belief set that cannot grow (PBVI's
 holds every successor of its beliefs, or is at its size cap; without a time
@@ -67,6 +73,13 @@ __all__ = [
 ]
 
 SOLVER_NAMES = ("sarsop", "pbvi", "perseus", "qmdp", "fib")
+
+#: ``lower_note`` of ``solve --json`` for a policy whose vectors are no lower bound.
+LOWER_NOTE = ("lower is the value at the initial belief of the best blind policy (one action "
+              "for ever): a lower bound of the optimal value, not a guarantee of the returned "
+              "policy (greedy on the {solver} Q-vectors), whose return may be far lower; "
+              "simulate it (kbsdm simulate) for its return, or solve with sarsop, pbvi or "
+              "perseus for a policy whose lower bound it earns")
 CLOCK_NAMES = ("wall", "cpu", "work")
 MODEL_SUFFIXES = (".pomdp", ".pomdpx", ".npz")
 POLICY_SUFFIXES = (".npz", ".policy")
@@ -310,6 +323,9 @@ def run(args: argparse.Namespace) -> int:
             line.close()
     if args.output:
         save_policy(args.output, result.policy, model)
+    # qmdp and fib: `lower` is the blind policy's value, not a guarantee of the policy
+    # they return (kb/search: lower -60, the saved QMDP policy simulated to -786)
+    blind = not getattr(result.policy, "certified", True)
     if args.json:
         report = {
             "model": args.model,
@@ -329,6 +345,8 @@ def run(args: argparse.Namespace) -> int:
             "states": model.n_states,
             "policy": args.output,
         }
+        if blind:
+            report["lower_note"] = LOWER_NOTE.format(solver=result.solver.upper())
         print(_json.dumps(report))
     else:
         status = stop_reason(result)
@@ -337,7 +355,10 @@ def run(args: argparse.Namespace) -> int:
         else:
             status += ","
         print(
-            f"{args.model}: {result.solver} lower {result.lower:.6g}  upper {result.upper:.6g}  "
+            f"{args.model}: {result.solver} lower {result.lower:.6g}"
+            + (f" (a blind policy's value, not the {'saved ' if args.output else ''}"
+               "policy's)" if blind else "")
+            + f"  upper {result.upper:.6g}  "
             f"({status} {result.elapsed:.2f} {_unit(result.clock)}, "
             f"{result.n_alphas} alpha vectors)"
             + (f" -> {args.output}" if args.output else "")

@@ -1,4 +1,5 @@
-"""simulate() makes each episode's seed as the episode starts (QA 17 finding 2).
+"""simulate() makes each episode's seed as the episode starts (QA 17 finding 2), and
+solve says that the lower bound of qmdp and fib is not the saved policy's (finding 5).
 
 ``simulate --episodes 100000000`` spawned every episode's SeedSequence before the
 first episode ran (about 430 bytes each: 430 MB for 10**6 episodes) and died with a
@@ -91,3 +92,44 @@ def test_too_many_episodes_for_memory_is_a_clear_error() -> None:
     with pytest.raises(EngineError, match=r"not enough memory for the returns of "
                                           r"1000000000000000 episodes"):
         simulate(m, pol, episodes=10**15, steps=1, seed=0)
+
+
+# -- QA 17 finding 5: solve's lower bound of qmdp/fib is not the saved policy's ------
+
+
+@pytest.mark.parametrize("solver", ["qmdp", "fib"])
+def test_solve_says_a_q_vector_lower_bound_is_a_blind_policys(solver: str, tmp_path,
+                                                              capsys) -> None:
+    import json
+
+    from engine.cli import main
+    from engine.formats import save_model
+
+    model = tmp_path / "tiger.pomdp"
+    save_model(tiger(), model)
+    policy = tmp_path / "q.npz"
+    assert main(["solve", str(model), "--solver", solver, "--quiet", "-o", str(policy)]) == 0
+    # always listening earns -1 / (1 - 0.95) = -20 (by hand), the best blind policy
+    assert f"{solver} lower -20 (a blind policy's value, not the saved policy's)  upper" \
+        in capsys.readouterr().out
+    assert main(["solve", str(model), "--solver", solver, "--quiet", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["lower"] == pytest.approx(-20.0)
+    assert report["lower_note"].startswith("lower is the value at the initial belief of the "
+                                           "best blind policy")
+    assert f"greedy on the {solver.upper()} Q-vectors" in report["lower_note"]
+
+
+def test_solve_gives_no_such_note_where_lower_is_the_policys_own(tmp_path, capsys) -> None:
+    import json
+
+    from engine.cli import main
+    from engine.formats import save_model
+
+    model = tmp_path / "tiger.pomdp"
+    save_model(tiger(), model)
+    args = ["solve", str(model), "--quiet", "--clock", "work", "--timeout", "0.5"]
+    assert main([*args, "-o", str(tmp_path / "s.npz")]) == 0
+    assert "blind" not in capsys.readouterr().out
+    assert main([*args, "--json"]) == 0
+    assert "lower_note" not in json.loads(capsys.readouterr().out)
