@@ -450,6 +450,22 @@ class _Source:
         self.end = end
 
 
+_python_enabled = False
+
+
+def _enable_python() -> None:
+    """clingo's ``enable_python``, once per process: each call registers the
+    Python script runner again, and every later ``#script`` block then ran
+    once per registration (a second program with scripts ran its own twice).
+    """
+    global _python_enabled
+    if not _python_enabled:
+        from clingo.script import enable_python
+
+        enable_python()
+        _python_enabled = True
+
+
 class AspProgram:
     """One clingo program: files and text, grounded in parts, solved many times.
 
@@ -524,13 +540,16 @@ class AspProgram:
         self._in_query = False
         self._query_statements = 0  # statements of queries in the control
         self._query_overhead = 0.0  # estimated time they cost later queries
+        # (a rebuild is asked for once the overhead exceeds the build's time
+        # times this factor, doubled after each rebuild that failed)
+        self._rebuild_factor = 1.0
+        self._has_scripts = False  # (a #script was given: never rebuilt)
         self.rebuilds = 0
+        self.failed_rebuilds = 0
         self._several: bool | None = None  # (several_answer_sets, until the program changes)
         self.optimizes = False
         if allow_scripts:
-            from clingo.script import enable_python
-
-            enable_python()
+            _enable_python()
         started = time.process_time()  # (CPU time: a loaded machine's waits are no cost)
         self._ctl = self._new_control()
         self._build_seconds = time.process_time() - started
@@ -639,6 +658,11 @@ class AspProgram:
                 stm = rewrite(stm)
             if stm.ast_type == ast.ASTType.Script and not self.allow_scripts:
                 scripts.append(stm)
+            elif stm.ast_type == ast.ASTType.Script:
+                # (its code runs when the control is given it: a rebuild
+                # would run it again, so this program is never rebuilt)
+                self._has_scripts = True
+                statements.append(stm)
             elif stm.ast_type in _DROPPED:
                 return
             elif self._parameters is not None and is_parameter(stm):
@@ -1044,7 +1068,11 @@ class AspProgram:
         head = f"{name}({', '.join(variables)})" if variables else name
         prefix = f"{head} :- "
         _check_query_safety(f"{prefix}{body}\n.", body, lead)
-        if self._query_overhead > self._build_seconds and self._broken is None:
+        if (
+            self._query_overhead > self._build_seconds * self._rebuild_factor
+            and self._broken is None
+            and not self._has_scripts
+        ):
             self._rebuild()
         earlier = self._query_statements
         self._in_query = True
@@ -1085,8 +1113,17 @@ class AspProgram:
         takes: the cost per query then stays bounded.  The statements are
         replayed as parsed (a file edited since is not read again), and the
         answers are the same, since a query only adds a rule for an atom of
-        its own.  A replay that fails (it cannot: it ran before) or that
-        Ctrl-C stops keeps the old control.
+        its own.
+
+        A program given a ``#script`` block (with ``allow_scripts``) is never
+        rebuilt: the script's code runs when a control is given it, so a
+        replay would run it again (its side effects repeated, its
+        ``@``-functions reading files that may have changed since); its
+        queries accumulate as before.  A replay that fails (it should not: it
+        ran before) keeps the old control, and the next rebuild waits for
+        twice the overhead (the estimate starts again from zero); one that
+        Ctrl-C stops keeps the old control and the interrupt goes on to the
+        caller.
         """
         started = time.process_time()
         ctl = self._new_control()
@@ -1107,6 +1144,11 @@ class AspProgram:
                 else:
                     ctl.release_external(entry[1])
         except RuntimeError:
+            # (not asked again at every later query: the estimate starts
+            # again, and the next try needs twice the overhead)
+            self._query_overhead = 0.0
+            self._rebuild_factor *= 2
+            self.failed_rebuilds += 1
             return
         finally:
             self._messages.clear()  # (reported when the journal was made)

@@ -1,0 +1,107 @@
+"""Review of the QA 17 fixes (7d570cd..4f9d84f): regressions the reviewer
+found, each reproduced from /tmp/s17/rev1 (its REPRO.md item in brackets).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+import engine.asp as asp_module
+from engine.asp import AspProgram
+
+
+# ------------------------------------- [1] a rebuild never re-runs a #script
+def script_program(log: Path) -> str:
+    # The script's top-level code appends one line to `log` each time clingo
+    # is given it: the number of lines is the number of times it ran.
+    return (
+        "#script (python)\n"
+        f"open({str(log)!r}, 'a').write('ran\\n')\n"
+        "import clingo\n"
+        "def inc(x):\n"
+        "    return clingo.Number(x.number + 1)\n"
+        "#end.\n"
+        "item(1..50).\n"
+        "succ(X, @inc(X)) :- item(X).\n"
+    )
+
+
+def test_a_program_with_a_script_is_never_rebuilt(tmp_path: Path) -> None:
+    log = tmp_path / "runs.log"
+    program = AspProgram(program=script_program(log), allow_scripts=True)
+    for i in range(400):
+        x = i % 50 + 1
+        answers = program.query(f"succ({x}, Y)")
+        assert [b["Y"].number for b in answers] == [x + 1]
+    # 864a362 replayed the script at each rebuild (28 runs in the reviewer's
+    # 300 queries); it must run once, as given
+    assert log.read_text().splitlines() == ["ran"]
+    assert program.rebuilds == 0
+
+
+def test_a_script_in_an_included_file_also_stops_rebuilds(tmp_path: Path) -> None:
+    log = tmp_path / "runs.log"
+    (tmp_path / "s.lp").write_text(
+        f"#script (python)\nopen({str(log)!r}, 'a').write('ran\\n')\n#end.\n"
+    )
+    main = tmp_path / "m.lp"
+    main.write_text('#include "s.lp".\nitem(1..5).\n')
+    program = AspProgram([main], allow_scripts=True)
+    for i in range(400):
+        assert program.query(f"item({i % 5 + 1})") == [{}]
+    assert log.read_text().splitlines() == ["ran"]
+    assert program.rebuilds == 0
+
+
+def test_a_program_without_scripts_is_still_rebuilt() -> None:
+    # (the same queries without the script: the rebuild of 864a362 still runs)
+    program = AspProgram(program="item(1..50). succ(X, X + 1) :- item(X).")
+    for i in range(400):
+        x = i % 50 + 1
+        assert [b["Y"].number for b in program.query(f"succ({x}, Y)")] == [x + 1]
+    assert program.rebuilds >= 1
+
+
+def test_a_failed_rebuild_is_not_retried_at_every_query(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    program = AspProgram(program="item(1..50). succ(X, X + 1) :- item(X).")
+    program.ground()
+    real = asp_module._ground_interruptibly
+    attempts: list[int] = []
+    done = [0]
+
+    def failing(ctl, parts):  # type: ignore[no-untyped-def]
+        if ctl is not program.control:  # (a rebuild's new control)
+            attempts.append(done[0])
+            raise RuntimeError("replay failed")
+        return real(ctl, parts)
+
+    monkeypatch.setattr(asp_module, "_ground_interruptibly", failing)
+    for i in range(400):
+        x = i % 50 + 1
+        assert [b["Y"].number for b in program.query(f"succ({x}, Y)")] == [x + 1]
+        done[0] += 1
+    assert program.rebuilds == 0
+    assert program.failed_rebuilds == len(attempts) >= 1
+    # Before the fix the estimate was not reset: once it first asked for a
+    # rebuild, every later query tried again (1968 of the reviewer's 2000).
+    # Reset and with twice the threshold after each failure, the tries are
+    # few and ever further apart.
+    assert len(attempts) <= 20
+    gaps = [b - a for a, b in zip(attempts, attempts[1:])]
+    assert all(g > 1 for g in gaps)
+
+
+def test_each_program_runs_its_script_once(tmp_path: Path) -> None:
+    # (clingo's enable_python, called by each program with allow_scripts,
+    # registered the script runner again: a second program's script ran twice,
+    # a third's three times -- a REPL's :reload added one run each time)
+    for n in range(3):
+        log = tmp_path / f"runs{n}.log"
+        program = AspProgram(program=script_program(log), allow_scripts=True)
+        assert program.query("succ(1, 2)") == [{}]
+        assert log.read_text().splitlines() == ["ran"]
+
