@@ -941,7 +941,8 @@ def _load_path(rest: str) -> str:
     Raises
     ------
     EngineError
-        No path, an unclosed quote, or several words naming nothing.
+        No path, an empty one (``:load ""``), an unclosed quote, or several
+        words naming nothing.
     """
     usage = f"usage: {COMMANDS[':load'].split('  ')[0].strip()}"
     if not rest:
@@ -959,6 +960,9 @@ def _load_path(rest: str) -> str:
             f"no file or folder `{rest}`, and it is {len(words)} words, not one quoted path",
             hint=hint,
         )
+    if not words[0]:
+        # (`:load ""`: the empty path is the current folder to pathlib)
+        raise EngineError(usage, details=[f"the path `{rest}` is empty"])
     return words[0]
 
 

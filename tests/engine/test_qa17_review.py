@@ -105,3 +105,27 @@ def test_each_program_runs_its_script_once(tmp_path: Path) -> None:
         assert program.query("succ(1, 2)") == [{}]
         assert log.read_text().splitlines() == ["ran"]
 
+
+# --------------------------------------- [2] `:load ""` is not the current folder
+@pytest.mark.parametrize("typed", ['""', "''"])
+def test_load_of_an_empty_path_is_refused(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, typed: str
+) -> None:
+    import io
+
+    from engine.repl import Session, run_repl
+
+    kb = tmp_path / "kb"
+    kb.mkdir()
+    (kb / "a.lp").write_text("c.\n")
+    here = tmp_path / "here"
+    here.mkdir()
+    (here / "other.lp").write_text("item(x).\n")
+    monkeypatch.chdir(here)  # (c91d674 loaded this folder: shlex gives [''])
+    out, err = io.StringIO(), io.StringIO()
+    status = run_repl(Session.open(kb), stdin=io.StringIO(f":load {typed}\nc\nitem(x)\n"),
+                      stdout=out, stderr=err, interactive=False)
+    assert status == 0
+    assert err.getvalue().splitlines()[0] == "error: usage: :load PATH"
+    # the session goes on, without other.lp (c91d674: "loaded  (2 files ...)")
+    assert out.getvalue() == "yes\nno\n"
