@@ -36,7 +36,7 @@ import re
 import threading
 import time
 import warnings
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -932,6 +932,34 @@ class AspProgram:
             )
             return not (mode == "auto" and limit and len(models) >= limit)
 
+        self._run_solver(on_model)
+        return models
+
+    def _count_models(self, limit: int) -> int:
+        """How many answer sets (optimal ones, with optimization statements)
+        the program has, counting up to ``limit``: as :meth:`_solve` with
+        ``auto``, but no model's atoms are read (on a large knowledge base
+        building them cost as much as the query itself).
+        """
+        self._check_usable()
+        self._ensure_grounded()
+        config = self._ctl.configuration.solve
+        config.enum_mode = "auto"  # type: ignore[union-attr]
+        config.opt_mode = "optN"  # type: ignore[union-attr]
+        config.models = "0"  # type: ignore[union-attr]
+        count = [0]
+
+        def on_model(model: clingo.Model) -> bool:
+            self.optimizes = bool(model.cost)
+            if model.cost and not model.optimality_proven:
+                return True  # (met while optimizing: not known to be optimal)
+            count[0] += 1
+            return count[0] < limit
+
+        self._run_solver(on_model)
+        return count[0]
+
+    def _run_solver(self, on_model: Callable[[clingo.Model], bool]) -> None:
         self._messages.clear()
         with self._lock:
             handle = self._ctl.solve(on_model=on_model, async_=True)
@@ -944,7 +972,6 @@ class AspProgram:
             finally:
                 handle.get()
         self._flush_warnings()
-        return models
 
     def answer_sets(self, limit: int = 0) -> list[frozenset[clingo.Symbol]]:
         """The answer sets (all atoms of each), at most ``limit`` (0 = all).
@@ -958,12 +985,13 @@ class AspProgram:
         """Whether the program has two answer sets or more (optimal ones, with
         optimization statements; then :attr:`optimizes` is true).
 
-        Found by looking for two answer sets, once until the program changes
-        (text added, a grounding, an external set): a query does not change
-        it, since it only adds a rule for an atom of its own.
+        Found by looking for two answer sets (counted, their atoms not
+        read), once until the program changes (text added, a grounding, an
+        external set): a query does not change it, since it only adds a rule
+        for an atom of its own.
         """
         if self._several is None:
-            self._several = len(self._solve("auto", 2)) > 1
+            self._several = self._count_models(2) > 1
         return self._several
 
     def _consequences(self, mode: str) -> list[clingo.Symbol]:

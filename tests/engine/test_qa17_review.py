@@ -129,3 +129,29 @@ def test_load_of_an_empty_path_is_refused(
     assert err.getvalue().splitlines()[0] == "error: usage: :load PATH"
     # the session goes on, without other.lp (c91d674: "loaded  (2 files ...)")
     assert out.getvalue() == "yes\nno\n"
+
+
+# ------------------------- [3] several_answer_sets counts, reads no atoms
+@pytest.mark.parametrize(("text", "several"), [
+    ("{ a; b } = 1.", True),        # {a}, {b}
+    ("a. b :- a.", False),          # {a, b} only
+    (":- a. a.", False),            # no answer set
+    # optimal ones only: {a} and {b} cost 1, {a, b} 2 (from test_qa17_asp)
+    ("{ a; b }. :- not a, not b. :~ a. [1,a] :~ b. [1,b]", True),
+    ("1 { p(1..3) } 1. #minimize { X : p(X) }.", False),  # p(1) alone costs 1
+])
+def test_several_answer_sets_counts_without_reading_atoms(
+    monkeypatch: pytest.MonkeyPatch, text: str, several: bool
+) -> None:
+    import clingo
+
+    program = AspProgram(program=text)
+    program.ground()
+
+    def no_symbols(self, *args, **kwargs):  # type: ignore[no-untyped-def]
+        raise AssertionError("a model's atoms were read")
+
+    # (4f9d84f built every atom of up to two models to count them: +23 % on
+    # the reviewer's 200k-fact knowledge base for one query)
+    monkeypatch.setattr(clingo.Model, "symbols", no_symbols)
+    assert program.several_answer_sets() is several
