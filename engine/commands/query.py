@@ -69,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
     if args.query is not None:
         answer = _ask(session, args.query, None)
         print(json.dumps(answer.to_json()) if args.json else answer.render())
-        _print_note(answer, args.json)
+        _print_note(answer)
         return 0
     path = Path("<stdin>") if args.batch == "-" else Path(args.batch)
     lines = _batch_lines(args.batch)
@@ -97,13 +97,14 @@ def run(args: argparse.Namespace) -> int:
                 else answer.render()
             )
         if not noted:  # (once: every ASP answer of the batch reads the same way)
-            noted = _print_note(answer, args.json, batch=(path, number))
+            noted = _print_note(answer, batch=(path, number))
     return status
 
 
-def _print_note(answer, as_json: bool, batch: tuple[Path, int] | None = None) -> bool:
+def _print_note(answer, batch: tuple[Path, int] | None = None) -> bool:
     """Say on standard error how an ASP answer reads when the program has several
-    answer sets (cautious ``no``: not true in every one); whether it did."""
+    answer sets (cautious ``no``: not true in every one); whether it did.  The
+    same with ``--json``: its standard output is the JSON alone."""
     from engine.repl import AspAnswer
 
     if not isinstance(answer, AspAnswer):

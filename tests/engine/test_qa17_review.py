@@ -155,3 +155,23 @@ def test_several_answer_sets_counts_without_reading_atoms(
     # the reviewer's 200k-fact knowledge base for one query)
     monkeypatch.setattr(clingo.Model, "symbols", no_symbols)
     assert program.several_answer_sets() is several
+
+
+# ------------------- [4] --json: the JSON alone on stdout, the note on stderr
+def test_json_answer_with_the_note_on_stderr(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import json
+
+    from engine.cli import main
+
+    kb = tmp_path / "pick"
+    kb.mkdir()
+    (kb / "a.lp").write_text("item(coffee; tea). { pick(X) : item(X) } = 1.\n")
+    assert main(["query", str(kb), "pick(coffee)", "--json"]) == 0
+    out, err = capsys.readouterr()
+    # (as docs/kb-language.md 'ASP queries' says; it said "no note")
+    assert json.loads(out) == {"query": "pick(coffee)", "kind": "asp", "mode": "cautious",
+                               "holds": False, "answers": []}
+    assert err == ("note: not true in every answer set; there are several answer sets: "
+                   "`--mode brave` asks for some\n")
