@@ -564,11 +564,16 @@ def ground_program(
 VOCABULARY: frozenset[tuple[str, int]] = DECLARATIONS | TAGGED | {("param", 2)}
 
 
-#: Names that read like a model predicate but are given outside the KB: the
-#: evidence of ``initial(plog)`` is ``compile_kb(prior_evidence=...)`` /
-#: ``kbsdm compile --evidence``.  A KB that defines one (and uses it in no
-#: rule) is told so.
-NOT_IN_A_KB: frozenset[str] = frozenset({"prior_evidence", "evidence"})
+#: Predicates that read like a model predicate but are given outside the KB:
+#: the evidence of ``initial(plog)`` is ``compile_kb(prior_evidence=...)`` /
+#: ``kbsdm compile --evidence NAME=VALUE``, which a KB author may write as
+#: ``prior_evidence(time, morning).``.  A KB that defines one (and uses it in
+#: no rule) is told so.  Only the arity of that form (attribute, value):
+#: nothing reads any form of evidence from a KB, and ``evidence/3`` (say
+#: ``evidence(log1, growl, left).``) is a KB's own predicate.
+NOT_IN_A_KB: frozenset[tuple[str, int]] = frozenset(
+    {("prior_evidence", 2), ("evidence", 2)}
+)
 
 
 def _suspects(rewriter: _Rewriter) -> list[tuple[str, int, SourceSpan, str]]:
@@ -579,7 +584,7 @@ def _suspects(rewriter: _Rewriter) -> list[tuple[str, int, SourceSpan, str]]:
     for (name, arity), span in rewriter.defined.items():
         if (name, arity) in VOCABULARY or (name, arity) in rewriter.used or name.startswith("_"):
             continue
-        if name in NOT_IN_A_KB:  # (`prior_evidence(time, morning).` did nothing, silently)
+        if (name, arity) in NOT_IN_A_KB:  # (`prior_evidence(time, morning).` did nothing, silently)
             out.append((name, arity, span, ""))
             continue
         other = sorted((abs(a - arity), a) for n, a in VOCABULARY if n == name)

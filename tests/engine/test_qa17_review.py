@@ -175,3 +175,30 @@ def test_json_answer_with_the_note_on_stderr(
                                "holds": False, "answers": []}
     assert err == ("note: not true in every answer set; there are several answer sets: "
                    "`--mode brave` asks for some\n")
+
+
+# -------------- [5] only evidence/2 and prior_evidence/2 read as the prior's
+@pytest.mark.parametrize("fact", ["prior_evidence(time, morning).", "evidence(time, morning).",
+                                  "prior_evidence(location, d1)."])
+def test_an_unused_evidence_fact_of_arity_2_is_an_error(tmp_path: Path, fact: str) -> None:
+    from engine.compile import check_kb
+    from tests.engine.test_qa17_author import DRAWER, DRAWER_PLOG, _kb
+
+    kb = _kb(tmp_path, DRAWER + "initial(plog).\n" + fact + "\n", DRAWER_PLOG)
+    [problem] = check_kb(kb)
+    name = fact.split("(")[0]
+    assert problem.message.startswith(
+        f"`{name}/2` is not in the model vocabulary and no rule uses it: "
+        "the evidence for `initial(plog)` is not written in a knowledge base")
+
+
+@pytest.mark.parametrize("fact", ["evidence(log1, growl, left).", "evidence(log1).",
+                                  "prior_evidence(a, b, c, d)."])
+def test_evidence_facts_of_other_arities_are_the_kbs_own(tmp_path: Path, fact: str) -> None:
+    # (98aa780 refused every arity: the reviewer's tig KB, a Tiger with a
+    # log of evidence(Log, Sound, Side) facts, failed `kbsdm check`)
+    from engine.compile import check_kb
+    from tests.engine.test_qa17_author import DRAWER, DRAWER_PLOG, _kb
+
+    kb = _kb(tmp_path, DRAWER + "initial(plog).\n" + fact + "\n", DRAWER_PLOG)
+    assert check_kb(kb) == []
