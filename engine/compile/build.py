@@ -1337,6 +1337,19 @@ class _Builder:
                 continue
             dist = compiled.marginal(str(f), evidence=self.prior_evidence or None)
             mass = sum(dist.values())
+            if mass <= ATOL:
+                # (no world left where it has a value: nothing to renormalise
+                # over, and every state would get probability 0)
+                self.model_error(
+                    f"`initial(plog)`: the P-log attribute `{f}` has a value in no "
+                    "possible world"
+                    + (" given the evidence" if self.prior_evidence else "")
+                    + ", so the initial belief gives probability 0 to every valid state",
+                    fallback=span,
+                    hint=f"its `random` rule holds in no world left: give evidence "
+                    f"under which `{f}` has a value" if self.prior_evidence else None,
+                )
+                return None
             if mass < 1 - ATOL:
                 import warnings
 

@@ -202,3 +202,32 @@ def test_evidence_facts_of_other_arities_are_the_kbs_own(tmp_path: Path, fact: s
 
     kb = _kb(tmp_path, DRAWER + "initial(plog).\n" + fact + "\n", DRAWER_PLOG)
     assert check_kb(kb) == []
+
+
+# -------- [6] no mass left for an attribute's value: the error, no warning
+def test_evidence_leaving_an_attribute_no_value_is_one_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import warnings
+
+    from engine.cli import main
+    from engine.errors import EngineWarning
+    from tests.engine.test_qa17_author import DRAWER, EXISTS_PLOG, _kb, _line
+
+    model = DRAWER.replace("observable(time).", "") + "initial(plog).\n"
+    kb = _kb(tmp_path, model, EXISTS_PLOG)
+    # exists=no: `[l] random(location) :- exists = yes.` holds in no world left,
+    # so location has a value with probability 0 (367f9ed warned that the
+    # marginal "is renormalised over the worlds where it has one", then failed)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", EngineWarning)
+        status = main(["compile", str(kb), "--evidence", "exists=no",
+                       "-o", str(tmp_path / "x.pomdp")])
+    out, err = capsys.readouterr()
+    assert status == 1 and not (tmp_path / "x.pomdp").exists()
+    assert "warning" not in err and "renormalised" not in err
+    [error] = [line for line in err.splitlines() if "error:" in line]
+    assert error == (
+        f"{kb / 'model.lp'}:{_line(kb, 'initial(plog)')}:1-15: error: `initial(plog)`: the P-log "
+        "attribute `location` has a value in no possible world given the evidence, so the "
+        "initial belief gives probability 0 to every valid state")
