@@ -19,7 +19,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal, overload
 
 import numpy as np
 from numpy.typing import NDArray
@@ -478,16 +478,39 @@ class CompiledPlog:
             )
         return tuple(self.attributes[attribute])
 
+    @overload
+    def marginal(
+        self, attribute: str, evidence: Mapping[str, str] | None = None,
+        do: Mapping[str, str] | None = None, *, no_value: Literal[False] = False,
+    ) -> dict[str, float]: ...
+
+    @overload
+    def marginal(
+        self, attribute: str, evidence: Mapping[str, str] | None = None,
+        do: Mapping[str, str] | None = None, *, no_value: Literal[True],
+    ) -> dict[str | None, float]: ...
+
     def marginal(
         self,
         attribute: str,
         evidence: Mapping[str, str] | None = None,
         do: Mapping[str, str] | None = None,
-    ) -> dict[str, float]:
+        *,
+        no_value: bool = False,
+    ) -> dict[str, float] | dict[str | None, float]:
         """The posterior distribution of ``attribute`` given evidence and interventions.
 
         Values are strings; an int is read as its decimal text (``{"noise": 3}``
         for an integer sort ``{1..3}``).  Other types raise :class:`KnowledgeError`.
+
+        The result has one entry per value of the attribute's sort, P(a=v |
+        evidence).  An attribute whose random rule has a body (``random(a) :-
+        b = yes.``), or that only ordinary rules give a value, has no value in
+        some worlds: the entries then sum to P(a has a value | evidence), less
+        than 1.  With ``no_value=True`` the result has one more entry, under the
+        key ``None``: P(a has no value | evidence), from the same circuit pass
+        (``0.0`` for an attribute that has a value in every world), so that
+        the entries sum to 1.
         """
         values = self.values_of(attribute)
         attribute = _attr_name(attribute, "attribute")
@@ -495,34 +518,54 @@ class CompiledPlog:
         do = dict(_pairs(do, "do"))
         for pair in (*items, *do.items()):
             self._check(pair)
-        return self._distribution(attribute, values, items, (), do)
+        return self._distribution(attribute, values, items, (), do, no_value)
 
-    def marginal_given(self, attribute: str, query: PlogQuery) -> dict[str, float]:
+    @overload
+    def marginal_given(self, attribute: str, query: PlogQuery,
+                       *, no_value: Literal[False] = False) -> dict[str, float]: ...
+
+    @overload
+    def marginal_given(self, attribute: str, query: PlogQuery,
+                       *, no_value: Literal[True]) -> dict[str | None, float]: ...
+
+    def marginal_given(self, attribute: str, query: PlogQuery, *, no_value: bool = False
+                       ) -> dict[str, float] | dict[str | None, float]:
         """The distribution of ``attribute`` under a parsed query's conditions
         (its observations, negative ones included, and interventions; its
-        target is not used): what ``P(attribute=v | ...)`` gives for each ``v``."""
+        target is not used): what ``P(attribute=v | ...)`` gives for each ``v``.
+        ``no_value`` as in :meth:`marginal`."""
         values = self.values_of(attribute)
         attribute = _attr_name(attribute, "attribute")
         query = _as_query(query)
         for pair in (*query.observed, *query.observed_not, *query.do):
             self._check(pair, query)
         return self._distribution(attribute, values, query.observed, query.observed_not,
-                                  interventions(query))
+                                  interventions(query), no_value)
 
     def _distribution(self, attribute: str, values: Sequence[str], observed: Sequence[Pair],
-                      observed_not: Sequence[Pair], do: Mapping[str, str] | None
-                      ) -> dict[str, float]:
+                      observed_not: Sequence[Pair], do: Mapping[str, str] | None,
+                      no_value: bool = False) -> dict:  # type: ignore[type-arg]
         # one circuit pass: the evidence's WMC, then the evidence with each value
+        # (and, asked for, with "it has no value": aux_has_a false)
         comp = self._compiled(do)
         merged = {**self._base_do, **(do or {})}
         (ev,) = self._evidence_columns(comp, [], [(observed, observed_not)], merged)
         for v in values:
             self._check((attribute, v))
-        mant, exp = self._wmc(comp, [ev, *([*ev, comp.masks[(attribute, v)][0]] for v in values)])
+        columns = [ev, *([*ev, comp.masks[(attribute, v)][0]] for v in values)]
+        partial = (no_value and not self._total(attribute, merged)
+                   and attribute in comp.has_masks)
+        if partial:
+            columns.append([*ev, comp.has_masks[attribute][1]])
+        mant, exp = self._wmc(comp, columns)
         if mant[0] == 0.0:
             self._impossible(observed, observed_not, do or {}, merged)
         ratio = np.clip(np.ldexp(mant[1:] / mant[0], exp[1:] - exp[0]), 0.0, 1.0)
-        return {v: float(p) for v, p in zip(values, ratio, strict=True)}
+        out: dict[str | None, float] = {
+            v: float(p) for v, p in zip(values, ratio[:len(values)], strict=True)}
+        if no_value:
+            out[None] = float(ratio[len(values)]) if partial else 0.0
+        return out
 
 
 # ------------------------------------------------------------ API arguments

@@ -231,3 +231,32 @@ def test_evidence_leaving_an_attribute_no_value_is_one_error(
         f"{kb / 'model.lp'}:{_line(kb, 'initial(plog)')}:1-15: error: `initial(plog)`: the P-log "
         "attribute `location` has a value in no possible world given the evidence, so the "
         "initial belief gives probability 0 to every valid state")
+
+
+# ------- [8] marginal() of an attribute that may have no value: its mass
+def test_marginal_says_the_mass_without_a_value(tmp_path: Path) -> None:
+    from engine.plog import load_plog, parse_query
+    from tests.engine.test_qa17_author import EXISTS_PLOG
+
+    (tmp_path / "w.plog").write_text(EXISTS_PLOG)
+    compiled = load_plog([tmp_path / "w.plog"]).compile()
+    # By hand: exists uniform; location has a value only where exists=yes,
+    # then d1 8/10, d2 2/10 (indifference): d1 1/2*8/10 = 0.4, d2 1/2*2/10 = 0.1,
+    # no value P(exists=no) = 0.5.  The plain rows sum to P(has a value) = 0.5.
+    plain = compiled.marginal("location")
+    assert plain == pytest.approx({"d1": 0.4, "d2": 0.1}, abs=1e-12)
+    full = compiled.marginal("location", no_value=True)
+    assert full == pytest.approx({"d1": 0.4, "d2": 0.1, None: 0.5}, abs=1e-12)
+    assert sum(full.values()) == pytest.approx(1.0, abs=1e-12)
+    # exists=no: no world where it has a value; do(exists=yes): always one
+    assert compiled.marginal("location", {"exists": "no"}, no_value=True) == pytest.approx(
+        {"d1": 0.0, "d2": 0.0, None: 1.0}, abs=1e-12)
+    assert compiled.marginal("location", do={"exists": "yes"}, no_value=True) == pytest.approx(
+        {"d1": 0.8, "d2": 0.2, None: 0.0}, abs=1e-12)
+    # location != d1 reads "has a value, and not d1" (strong negation): d2 only
+    query = parse_query("P(location=d1 | location!=d1)")
+    assert compiled.marginal_given("location", query, no_value=True) == pytest.approx(
+        {"d1": 0.0, "d2": 1.0, None: 0.0}, abs=1e-12)
+    # an attribute with a value in every world: None holds 0.0
+    assert compiled.marginal("exists", no_value=True) == pytest.approx(
+        {"yes": 0.5, "no": 0.5, None: 0.0}, abs=1e-12)
