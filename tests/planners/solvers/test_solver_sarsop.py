@@ -166,8 +166,10 @@ def test_pruning_forms_its_product_in_blocks_past_the_limit(monkeypatch) -> None
 
 def test_a_direct_solve_says_why_it_stopped() -> None:
     # SARSOP(...).solve() (not only planners.solvers.solve) fills SolveResult.stopped:
-    # Tiger closes within 1e-3 in well under 60 s; a 1e-9 gap with a 0.05 s budget cannot
+    # Tiger closes within 1e-3 in well under 60 s; a 1e-9 gap within 0.005 work-s
+    # cannot (its belief graph is solved at about 0.03 work-s; after that the 1e-9
+    # gap is rounding, the third reason, test_solver_stall.py)
     closed = SARSOP(timeout=60, gap=1e-3).solve(tiger())
     assert closed.converged and closed.stopped == "target gap reached"
-    cut = SARSOP(timeout=0.05, gap=1e-9).solve(tiger())
+    cut = SARSOP(timeout=0.005, gap=1e-9, clock="work").solve(tiger())
     assert not cut.converged and cut.stopped == "time limit"
