@@ -439,26 +439,28 @@ def _knowledge_error(text: str, cls: type[KnowledgeError]) -> KnowledgeError:
                hint=_decimal(span, message) or _missing_period(span, message))
 
 
+def _syntax_error_lines(span: SourceSpan | None, message: str) -> list[str] | None:
+    """The lines of the file of a clingo syntax error (None: no such error or file)."""
+    if span is None or not message.startswith("syntax error"):
+        return None
+    try:
+        return Path(span.path).read_text(encoding="utf-8").split("\n")
+    except (OSError, UnicodeDecodeError):
+        return None
+
+
 def _decimal(span: SourceSpan | None, message: str) -> str | None:
     """clingo's syntax error at the point of an unquoted decimal: write it as a string."""
     from engine.asp import decimal_hint
 
-    if span is None or not message.startswith("syntax error"):
-        return None
-    try:
-        lines = Path(span.path).read_text(encoding="utf-8").split("\n")
-    except (OSError, UnicodeDecodeError):
-        return None
-    return decimal_hint(lines, span, message)
+    lines = _syntax_error_lines(span, message)
+    return None if lines is None else decimal_hint(lines, span, message)
 
 
 def _missing_period(span: SourceSpan | None, message: str) -> str | None:
     """clingo reports a missing ``.`` on the next statement; say so."""
-    if span is None or not message.startswith("syntax error"):
-        return None
-    try:
-        lines = Path(span.path).read_text(encoding="utf-8").split("\n")
-    except (OSError, UnicodeDecodeError):
+    lines = _syntax_error_lines(span, message)
+    if lines is None:
         return None
     for number in range(span.line - 1, 0, -1):
         previous = lines[number - 1].split("%", 1)[0].rstrip()
