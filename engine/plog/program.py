@@ -124,8 +124,9 @@ class AttrTable:
     """``rows``: the contexts with their distributions.  ``unreachable``: the
     contexts whose pr-atoms overlap or do not sum to 1 but which no possible
     world has (with the random rule's body), each with the error it would be:
-    the translation leaves them out, and an intervention that makes one
-    possible raises it (:func:`check_reachable`)."""
+    their rows are uniform (the attribute keeps a value there, so constraints
+    on it still apply), and an intervention that makes one possible raises
+    the error (:func:`check_reachable`)."""
 
     attr: str
     parents: tuple[ParentKey, ...]
@@ -781,6 +782,13 @@ def _table(
             ok = False
         else:
             unreachable.extend((tuple(row.items()), e) for e in errors)
+            # the attribute still takes a value there (uniform: no possible world
+            # has the context, so the numbers do not matter), or constraints on
+            # its value could no longer remove the worlds that made the context
+            # impossible (`:- p = x, a = v1.` and `:- p = x, a = v2.` above a
+            # context p = x: without a value for `a` those worlds survived)
+            rows.append(Row(tuple(row.items()),
+                            tuple((v, Fraction(1, len(values))) for v in values)))
 
     for combo in itertools.product(*domains):
         row = dict(zip(parents, combo, strict=True))
