@@ -628,9 +628,14 @@ def _check_named_model(p: Path, named: str | None, model: POMDP,
     name = Path(named.strip())
     places = [name] if name.is_absolute() else [p.parent / name, name]
     found: list[Path] = []
-    for place in places:
-        if place.is_file() and all(not place.samefile(f) for f in found):
-            found.append(place)
+    try:  # (an optional check: a name the file system refuses, too long, unreadable, is no model)
+        for place in places:
+            if place.is_file() and all(not place.samefile(f) for f in found):
+                found.append(place)
+        read_from = model_path is not None and any(
+            Path(model_path).exists() and place.samefile(model_path) for place in found)
+    except OSError:
+        return
     if not found:
         return
     given = f"`{model_path}`" if model_path is not None else f"`{model.name}`"
@@ -643,8 +648,7 @@ def _check_named_model(p: Path, named: str | None, model: POMDP,
                 "them, so if pomdpsol wrote this policy it solved another problem than "
                 f"the model given ({given})", EngineWarning, stacklevel=4)
             return
-    if model_path is not None and any(
-            Path(model_path).exists() and place.samefile(model_path) for place in found):
+    if read_from:
         return  # (the file the model was read from)
     digests: list[str] = []
     for place in found:

@@ -223,3 +223,15 @@ def test_an_obs_value_out_of_range_of_a_momdp_names_its_observed_values(tmp_path
     assert ("vector 2 of 2 has obsValue 2, an observed value the model lacks: its observable "
             "factors have 2 value(s) together (obsValue 0 to 1)") in info.value.message
     assert str(info.value.span) == f"{path}:5:1"
+
+
+def test_a_model_name_the_file_system_refuses_is_no_error(tmp_path: Path) -> None:
+    # (review 17: a 300-character model="..." made Path.is_file() raise ENAMETOOLONG,
+    # and an optional check that only warns aborted the whole simulation)
+    from planners.policy_files import _check_named_model
+
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # (no warning either: nothing to compare with)
+        _check_named_model(tmp_path / "x.policy", "a" * 300 + ".pomdp", tiger(), None)
