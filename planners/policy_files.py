@@ -660,8 +660,8 @@ def _check_named_model(p: Path, named: str | None, model: POMDP,
                 other = load_model(place)
         except (EngineError, OSError, ValueError):
             continue  # (not a model kbsdm reads: nothing to compare)
-        if other.digest() == model.digest():
-            return
+        if other.digest() == model.digest() or _same_numbers(other, model):
+            return  # (the same model, perhaps under other labels: Hallway.pomdpx / .pomdp)
         digests.append(f"`{place}` has model digest {other.digest()[:16]}")
     if digests:
         warnings.warn(
@@ -669,6 +669,21 @@ def _check_named_model(p: Path, named: str | None, model: POMDP,
             f"the model given ({given}): {', '.join(digests)}, the model given "
             f"{model.digest()[:16]}; its vectors are likely of that model, not this one",
             EngineWarning, stacklevel=4)
+
+
+def _same_numbers(a: POMDP, b: POMDP) -> bool:
+    """Whether two models have the same T, Z, R, initial belief and discount,
+    whatever their labels (a .pomdpx and a .pomdp of one problem)."""
+    if (a.n_states, a.n_actions, a.n_observations) != (b.n_states, b.n_actions,
+                                                        b.n_observations):
+        return False
+    if a.discount != b.discount or not (np.array_equal(a.R, b.R)
+                                        and np.array_equal(a.initial, b.initial)):
+        return False
+    import scipy.sparse as sp
+
+    return all((sp.csr_array(x) != sp.csr_array(y)).nnz == 0
+               for ma, mb in ((a.T, b.T), (a.Z, b.Z)) for x, y in zip(ma, mb, strict=True))
 
 
 def _says_cost(path: Path) -> bool:

@@ -235,3 +235,17 @@ def test_a_model_name_the_file_system_refuses_is_no_error(tmp_path: Path) -> Non
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # (no warning either: nothing to compare with)
         _check_named_model(tmp_path / "x.policy", "a" * 300 + ".pomdp", tiger(), None)
+
+
+def test_the_same_model_under_other_labels_is_not_another_model(models_dir: Path) -> None:
+    # (review 17: a policy naming Hallway.pomdpx simulated on Hallway.pomdp, the same
+    # T, Z, R, start and discount with states `s0` vs `0`, warned "not the model given")
+    from engine.formats import load_model
+    from planners.policy_files import _same_numbers
+
+    pomdpx, pomdp = load_model(models_dir / "Hallway.pomdpx"), load_model(models_dir / "Hallway.pomdp")
+    assert pomdpx.digest() != pomdp.digest()  # (labels differ)
+    assert _same_numbers(pomdpx, pomdp)
+    assert not _same_numbers(pomdp, load_model(models_dir / "Hallway2.pomdp"))
+    tig = tiger()
+    assert _same_numbers(tig, tig)
