@@ -306,7 +306,7 @@ def simulate(
     try:
         returns = np.empty(episodes)
         lengths = np.empty(episodes, dtype=np.int64)
-    except MemoryError:
+    except (MemoryError, ValueError, OverflowError):  # (past int64: "dimension exceeded")
         raise EngineError(
             f"not enough memory for the returns of {episodes} episodes (16 bytes each)",
             hint="simulate fewer episodes",

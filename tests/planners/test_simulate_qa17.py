@@ -92,6 +92,9 @@ def test_too_many_episodes_for_memory_is_a_clear_error() -> None:
     with pytest.raises(EngineError, match=r"not enough memory for the returns of "
                                           r"1000000000000000 episodes"):
         simulate(m, pol, episodes=10**15, steps=1, seed=0)
+    # (review 17: past int64 numpy says "Maximum allowed dimension exceeded", a traceback)
+    with pytest.raises(EngineError, match=r"not enough memory for the returns of 10{20} "):
+        simulate(m, pol, episodes=10**20, steps=1, seed=0)
 
 
 # -- QA 17 finding 5: solve's lower bound of qmdp/fib is not the saved policy's ------
