@@ -583,8 +583,8 @@ def _attr_name(name: object, what: str) -> str:
 def _value_name(attr: str, value: object, what: str) -> str:
     if isinstance(value, str):
         return value
-    if isinstance(value, int) and not isinstance(value, bool):
-        return str(value)  # a value of an integer sort such as {1..3}
+    if isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_)):
+        return str(int(value))  # a value of an integer sort such as {1..3} (numpy's too)
     raise KnowledgeError(
         f"{what}: the value of `{attr}` must be a string (or an int, for an integer"
         f" sort), not {value!r} ({type(value).__name__})"

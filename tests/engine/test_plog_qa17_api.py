@@ -32,13 +32,16 @@ def test_an_int_names_a_value_of_an_integer_sort(prog) -> None:  # type: ignore[
     want = pytest.approx(1 / 3, abs=1e-15)
     assert prog.marginal("rain", {"noise": 3})["yes"] == want
     assert prog.marginal("rain", {"noise": "3"})["yes"] == want
+    import numpy as np
+
+    assert prog.marginal("rain", {"noise": np.int64(3)})["yes"] == want  # (review 17)
     assert prog.probability_batch({"rain": "yes"}, [{"noise": 3}])[0] == want
     assert prog.marginal("rain", do={"noise": 3})["yes"] == pytest.approx(0.25, abs=1e-15)
     with pytest.raises(UnknownName, match="unknown value `4` of attribute `noise`"):
         prog.marginal("rain", {"noise": 4})
 
 
-@pytest.mark.parametrize("value", [None, 3.0, True, ["3"]])
+@pytest.mark.parametrize("value", [None, 3.0, True, ["3"], __import__("numpy").bool_(True)])
 def test_other_value_types_are_a_kbsdm_error(prog, value) -> None:  # type: ignore[no-untyped-def]
     with pytest.raises(KnowledgeError, match="the value of `noise` must be a string"):
         prog.marginal("rain", {"noise": value})
