@@ -77,6 +77,7 @@ import numpy as np
 
 from engine.errors import SolverError, SourceSpan
 from engine.files import write_atomic_bytes
+from engine.formats._common import is_number
 from engine.model import POMDP, FloatArray, IntArray
 from planners.policy import AlphaVectorPolicy
 
@@ -491,7 +492,7 @@ def read_sarsop_policy(path: str | os.PathLike[str], model: POMDP, *,
             try:
                 vals = np.array(tokens, dtype=np.float64)
             except ValueError:
-                first = next(((j, t) for j, t in enumerate(tokens) if not _is_number(t)), None)
+                first = next(((j, t) for j, t in enumerate(tokens) if not is_number(t)), None)
                 said = f": entry {first[0] + 1} is `{first[1]}`" if first else ""
                 raise bad(f"policy `{p}`: {which} has a non-numeric vector entry{said}",
                           where) from None
@@ -548,14 +549,6 @@ def read_sarsop_policy(path: str | os.PathLike[str], model: POMDP, *,
         stacked[keep], np.array(actions, dtype=np.int64)[keep], model.actions.labels,
         model.digest(), solver,
     )
-
-
-def _is_number(token: str) -> bool:
-    try:
-        float(token)
-    except ValueError:
-        return False
-    return True
 
 
 def _observed_values(model: POMDP, n_x: int, plain_layout: bool) -> str:

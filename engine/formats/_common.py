@@ -295,3 +295,12 @@ def model_differences(a: Any, b: Any, *, atol: float = 0.0) -> list[str]:
     if a.name != b.name:
         out.append(f"name {a.name!r} vs {b.name!r}")
     return out
+
+
+def is_number(token: str) -> bool:
+    """Whether ``token`` reads as a float (``float()`` accepts it: also nan, inf, 1e400)."""
+    try:
+        float(token)
+    except ValueError:
+        return False
+    return True

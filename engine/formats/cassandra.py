@@ -78,6 +78,7 @@ from engine.formats._common import (
     header_observable,
     header_terminal,
     is_legal,
+    is_number,
     legal_names,
     normalize_rows,
     num,
@@ -161,7 +162,7 @@ class _Parser:
         try:
             vals = np.array([float(t) for t in tokens], dtype=np.float64)
         except ValueError:
-            bad = next(t for t in tokens if not _is_number(t))
+            bad = next(t for t in tokens if not is_number(t))
             raise ModelError(f"expected a number in {what}, found `{bad}`", span=self.span(line)) from None
         if not np.all(np.isfinite(vals)):
             bad = tokens[int(np.nonzero(~np.isfinite(vals))[0][0])]
@@ -284,7 +285,7 @@ class _Parser:
                     raise ModelError(f"`{kw}:` must be at least 1", span=self.span(line))
             else:
                 if len(tokens) == 1 and not is_legal(tokens[0]) and (
-                        _is_number(tokens[0]) or tokens[0][0] in "0123456789+-."):
+                        is_number(tokens[0]) or tokens[0][0] in "0123456789+-."):
                     # (`states: 1e3` was one state named `1e3`, and a later line was blamed)
                     raise ModelError(
                         f"`{kw}:` count `{_shown(tokens[0])}` is not a whole number written "
@@ -321,7 +322,7 @@ class _Parser:
         if not mod:
             if tokens == ["uniform"]:
                 return np.full(n, 1.0 / n)
-            if all(_is_number(t) for t in tokens):
+            if all(is_number(t) for t in tokens):
                 if len(tokens) == n:
                     return self.probs(tokens, line, n, "`start:`")
                 raise ModelError(
@@ -755,9 +756,9 @@ def _check_continuation(kw: str, kw_line: int, raw: str, span: SourceSpan) -> No
     blamed: a mistyped keyword such as ``Rx:`` read as nine extra rewards.)
     """
     for token in raw.split():
-        if token in _MATRIX_WORDS or (_is_number(token) and math.isfinite(float(token))):
+        if token in _MATRIX_WORDS or (is_number(token) and math.isfinite(float(token))):
             continue
-        if _is_number(token):  # (nan, inf, 1e400)
+        if is_number(token):  # (nan, inf, 1e400)
             raise ModelError(f"expected a finite number continuing the `{kw}:` statement of "
                              f"line {kw_line}, found `{_shown(token)}`", span=span)
         looks = ":" in token or token[:1].isalpha()
@@ -768,14 +769,6 @@ def _check_continuation(kw: str, kw_line: int, raw: str, span: SourceSpan) -> No
             hint="a statement starts with a keyword and a colon (`T:`, `O:`, `R:`, "
             "`discount:`, ...)" if looks else None,
         )
-
-
-def _is_number(token: str) -> bool:
-    try:
-        float(token)
-    except ValueError:
-        return False
-    return True
 
 
 # -- public API ----------------------------------------------------------------------

@@ -92,6 +92,7 @@ from engine.formats._common import (
     find_header,
     header_observable,
     header_terminal,
+    is_number,
     legal_names,
     model_differences,
     normalize_rows,
@@ -452,7 +453,7 @@ class _Reader:
         if "*" not in tokens and "-" not in tokens:  # one cell, fast path
             tnode = entry.one("ProbTable" if probability else "ValueTable", self.path, required=False)
             words = tnode.text.split() if tnode is not None else []
-            if len(words) == 1 and _is_number(words[0]):
+            if len(words) == 1 and is_number(words[0]):
                 v = float(words[0])
                 if math.isfinite(v) and (not probability or 0.0 <= v <= 1.0 + ATOL):
                     cell = [var.value(tok, espan) for tok, var in zip(tokens, dims, strict=True)]
@@ -491,7 +492,7 @@ class _Reader:
             try:
                 flat = np.array([float(w) for w in words], dtype=np.float64)
             except ValueError:
-                k = next(i for i, w in enumerate(words) if not _is_number(w))
+                k = next(i for i, w in enumerate(words) if not is_number(w))
                 raise ModelError(f"expected a number in <{tag}>, found `{words[k]}`",
                                  span=self.span(_word_line(tnode, k))) from None
             if not np.all(np.isfinite(flat)):
@@ -831,14 +832,6 @@ def _header_initial(listed: Any, b0: np.ndarray, span: SourceSpan | None) -> np.
                          hint="the file was edited after kbsdm wrote it: delete the "
                          "header's `initial` to use the tables")
     return exact
-
-
-def _is_number(token: str) -> bool:
-    try:
-        float(token)
-    except ValueError:
-        return False
-    return True
 
 
 def parse_pomdpx(text: str | bytes, path: str = "<string>") -> POMDP:
