@@ -481,12 +481,15 @@ class Session:
         several, optimal = program.several_answer_sets(), program.optimizes
         return AspAnswer(text.strip(), mode, variables, rows, several, optimal)
 
-    def marginal(self, text: str) -> dict[str, float]:
+    def marginal(self, text: str, *, no_value: bool = False) -> dict:  # type: ignore[type-arg]
         """The distribution of a P-log attribute: ``ATTR [| CONDITIONS]``.
 
         The conditions are read as those of ``P(ATTR=v | CONDITIONS)`` are
         (``a=v``, ``a!=v``, ``obs(...)``, ``do(...)``, attributes with
-        arguments), so the two forms always agree.
+        arguments), so the two forms always agree.  With ``no_value`` the
+        result has one more entry, under the key ``None``: the probability
+        that the attribute has no value (from the circuit, as
+        :meth:`CompiledPlog.marginal_given` gives it).
         """
         from engine.plog import parse_query
 
@@ -509,7 +512,7 @@ class Session:
         text = f"P({name}={first}" + (f" | {condition}" if condition else "") + "\n)"
         try:
             query = parse_query(text)
-            return compiled.marginal_given(name, query)
+            return compiled.marginal_given(name, query, no_value=no_value)
         except KBSyntaxError as exc:  # (its columns are those of the query made here: left out)
             raise KBSyntaxError(f"cannot read the conditions `{condition}`: {exc.message}",
                                 hint="write them as in P(...): `a=v`, `a!=v`, `do(a=v)`") from None
@@ -912,12 +915,12 @@ class _Repl:
     def cmd_marginal(self, rest: str) -> None:
         if not rest:
             raise EngineError("usage: :marginal ATTR [| a=v, do(b=w)]")
-        distribution = self.session.marginal(rest)
+        distribution = self.session.marginal(rest, no_value=True)
+        missing = distribution.pop(None)
         rows = [(value, format_probability(p)) for value, p in distribution.items()]
-        missing = 1.0 - sum(distribution.values())
         if missing > _NO_VALUE_TOLERANCE:
             # (an attribute whose random rule holds only in some worlds: its rows
-            # summed to less than 1, with nothing saying where the rest went)
+            # sum to less than 1; the rest is the mass of the worlds where it has none)
             rows.append(("(no value)", format_probability(missing)))
         self.out(format_table(("value", "probability"), rows))
 

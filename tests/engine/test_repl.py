@@ -233,6 +233,25 @@ def test_marginal_reads_its_conditions_as_p_queries_do(kb: Path) -> None:
     assert rooms.marginal("occupied(r1) | alarm != yes")["yes"] == pytest.approx(1 / 28)
 
 
+def test_marginal_shows_the_mass_of_worlds_where_the_attribute_has_no_value() -> None:
+    """`x` of tests/kb/cases/plog_neq_no_value.plog is random only when y = a:
+    by hand (that file's header) x has no value with probability 1/2, x = a
+    1/4, b 1/8, c 1/8; given y = b it never has one, given y = a always."""
+    session = Session.open(REPO / "tests" / "kb" / "cases" / "plog_neq_no_value.plog")
+    assert session.marginal("x", no_value=True) == pytest.approx(
+        {"a": 0.25, "b": 0.125, "c": 0.125, None: 0.5})
+    assert session.marginal("x | y=b", no_value=True) == pytest.approx(
+        {"a": 0, "b": 0, "c": 0, None: 1})
+    assert session.marginal("x | y=a", no_value=True)[None] == pytest.approx(0)
+    assert session.marginal("y", no_value=True) == {**session.marginal("y"), None: 0.0}
+    status, out, err = run_lines(session, ":marginal x\n:marginal x | y=a\n")
+    assert status == 0 and err == ""
+    rows = [line.split() for line in out.splitlines() if line.strip()]
+    assert ["(no", "value)", "0.500000"] in rows
+    # given y = a the attribute always has a value: no such row
+    assert sum(r[:2] == ["(no", "value)"] for r in rows) == 1
+
+
 @pytest.mark.parametrize(
     ("text", "detail"),
     [
@@ -588,7 +607,7 @@ def test_os_errors_and_bugs_do_not_end_the_session(
     def refused(self, sort: str, name: str):
         raise PermissionError(13, "Permission denied", lock)
 
-    def buggy(self, text: str):
+    def buggy(self, text: str, **options: object):
         raise RuntimeError("boom\nsecond line")
 
     monkeypatch.setattr(Session, "add_entity", refused)
@@ -606,7 +625,7 @@ def test_os_errors_and_bugs_do_not_end_the_session(
 
 
 def test_debug_prints_the_traceback_of_a_bug(kb: Path, monkeypatch) -> None:
-    monkeypatch.setattr(Session, "marginal", lambda self, text: 1 / 0)
+    monkeypatch.setattr(Session, "marginal", lambda self, text, **options: 1 / 0)
     out, err = io.StringIO(), io.StringIO()
     status = run_repl(Session.open(kb), stdin=io.StringIO(":marginal x\nitem(tea).\n"),
                       stdout=out, stderr=err, interactive=False, debug=True)
