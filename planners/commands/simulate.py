@@ -73,8 +73,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 #: Why a ``.policy`` file without kbsdm's fingerprint gets no certified value.
-FOREIGN_NOTE = ("NOT certified for this model: the .policy file has no kbsdm fingerprint, so "
-                "it is not known to be computed for this model (SARSOP's vectors bound the "
+FOREIGN_NOTE = ("NOT certified for this model: the policy was read from a foreign SARSOP "
+                ".policy file, which has no kbsdm fingerprint, so it is not known to be "
+                "computed for this model (saved again, it keeps this mark; SARSOP's vectors bound the "
                 "return only in the model SARSOP solved, max alpha.b0 is their value at the "
                 "start); solve this model with kbsdm for a certified value")
 
