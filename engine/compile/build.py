@@ -1346,8 +1346,11 @@ class _Builder:
                     + (" given the evidence" if self.prior_evidence else "")
                     + ", so the initial belief gives probability 0 to every valid state",
                     fallback=span,
-                    hint=f"its `random` rule holds in no world left: give evidence "
-                    f"under which `{f}` has a value" if self.prior_evidence else None,
+                    hint=(("its `random` rule holds in no world left"
+                           if str(f) in compiled.program.random_rules
+                           else "no rule gives it a value in any world left")
+                          + f": give evidence under which `{f}` has a value")
+                    if self.prior_evidence else None,
                 )
                 return None
             if mass < 1 - ATOL:

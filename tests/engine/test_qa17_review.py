@@ -233,6 +233,38 @@ def test_evidence_leaving_an_attribute_no_value_is_one_error(
         "initial belief gives probability 0 to every valid state")
 
 
+DERIVED_PLOG = """\
+drawers = {d1, d2}.
+yesno = {yes, no}.
+exists : yesno.
+location : drawers.
+[e] random(exists).
+location = d1 :- exists = yes.
+"""
+
+
+@pytest.mark.parametrize(("plog", "why"), [
+    ("EXISTS_PLOG", "its `random` rule holds in no world left"),
+    # (only an ordinary rule gives `location` a value: it has no random rule,
+    # which the hint named before)
+    (DERIVED_PLOG, "no rule gives it a value in any world left"),
+])
+def test_the_hint_says_why_the_attribute_has_no_value(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], plog: str, why: str
+) -> None:
+    from engine.cli import main
+    from tests.engine import test_qa17_author as author
+
+    text = getattr(author, plog) if plog == "EXISTS_PLOG" else plog
+    model = author.DRAWER.replace("observable(time).", "") + "initial(plog).\n"
+    kb = author._kb(tmp_path, model, text)
+    status = main(["compile", str(kb), "--evidence", "exists=no",
+                   "-o", str(tmp_path / "x.pomdp")])
+    err = capsys.readouterr().err
+    assert status == 1
+    assert f"hint: {why}: give evidence under which `location` has a value" in err
+
+
 # ------- [8] marginal() of an attribute that may have no value: its mass
 def test_marginal_says_the_mass_without_a_value(tmp_path: Path) -> None:
     from engine.plog import load_plog, parse_query
