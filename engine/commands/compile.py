@@ -90,7 +90,10 @@ def parse_pairs(items: list[str], what: str) -> dict[str, list[str]]:
     return out
 
 
-#: Suffixes of model files (``engine.formats``), which compile and check do not read.
+#: Suffixes of model files, which compile and check do not read and solve and
+#: simulate read as models: those of ``engine.formats.SUFFIXES`` (a test keeps
+#: them equal), written out so that the command line does not import
+#: engine.formats (numpy, scipy) to parse its arguments.
 MODEL_SUFFIXES = (".pomdp", ".pomdpx", ".npz")
 
 

@@ -61,6 +61,7 @@ from engine.commands._options import (
     positive_float,
     seed,
 )
+from engine.commands.compile import MODEL_SUFFIXES
 
 __all__ = [
     "ProgressLine",
@@ -81,7 +82,6 @@ LOWER_NOTE = ("lower is the value at the initial belief of the best blind policy
               "simulate it (kbsdm simulate) for its return, or solve with sarsop, pbvi or "
               "perseus for a policy whose lower bound it earns")
 CLOCK_NAMES = ("wall", "cpu", "work")
-MODEL_SUFFIXES = (".pomdp", ".pomdpx", ".npz")
 POLICY_SUFFIXES = (".npz", ".policy")
 
 

@@ -153,3 +153,14 @@ def test_a_model_file_is_not_read_as_asp(task: str, suffix: str, tmp_path: Path,
     err = capsys.readouterr().err
     assert err.startswith(f"error: {path} is a model file; this task reads a knowledge base")
     assert f"`kbsdm solve {path}`" in err
+
+
+def test_the_command_lines_model_suffixes_are_the_formats_suffixes() -> None:
+    """The CLI's own copy (kept so that argument parsing imports no numpy) names
+    exactly the suffixes engine.formats reads, for compile/check and solve alike."""
+    from engine.commands.compile import MODEL_SUFFIXES
+    from engine.formats import SUFFIXES
+    from planners.commands import solve
+
+    assert set(MODEL_SUFFIXES) == set(SUFFIXES)
+    assert solve.MODEL_SUFFIXES is MODEL_SUFFIXES
