@@ -453,7 +453,7 @@ def settle(child) -> None:
 
 
 def test_repl_in_a_pseudo_terminal(kb: Path, tmp_path: Path) -> None:
-    pexpect = pytest.importorskip("pexpect")
+    import pexpect  # (a dev dependency: a broken install fails, not skips)
     history = tmp_path / "history"
     env = {
         **os.environ,
@@ -652,7 +652,7 @@ def test_non_utf8_piped_input_is_an_error_line(kb: Path) -> None:
 
 
 def test_non_utf8_typed_input_is_an_error_line(kb: Path, tmp_path: Path) -> None:
-    pexpect = pytest.importorskip("pexpect")
+    import pexpect  # (a dev dependency: a broken install fails, not skips)
     env = {
         **os.environ,
         "TERM": "xterm",
@@ -846,7 +846,6 @@ def test_history_problem_is_found_before_the_prompt(tmp_path: Path, monkeypatch)
 
 
 def test_history_that_fails_later_is_turned_off_once(tmp_path: Path, monkeypatch) -> None:
-    pytest.importorskip("prompt_toolkit")
     import asyncio
 
     from prompt_toolkit.history import FileHistory
@@ -879,7 +878,7 @@ def test_history_that_fails_later_is_turned_off_once(tmp_path: Path, monkeypatch
 
 
 def spawn_repl(kb: Path, tmp_path: Path, history: Path):
-    pexpect = pytest.importorskip("pexpect")
+    import pexpect  # (a dev dependency: a broken install fails, not skips)
     env = {
         **os.environ,
         "TERM": "xterm",

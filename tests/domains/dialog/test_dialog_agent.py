@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import os
-import subprocess
 import shutil
+import subprocess
 import sys
 from pathlib import Path
 
@@ -139,7 +139,7 @@ def test_kbsdm_dialog_in_a_terminal(kb: Path, tmp_path: Path) -> None:
     the unknown word "nate" -- triggers augmentation; the dialog ends at the
     turn limit with the most likely request.
     """
-    pexpect = pytest.importorskip("pexpect")
+    import pexpect  # (a dev dependency: a broken install fails, not skips)
     manager_lp = kb / "manager.lp"
     text = manager_lp.read_text()
     text = text.replace("fluctuation_offset(0).", "fluctuation_offset(10).")

@@ -18,8 +18,6 @@ from planners.intention_learning import (
     train,
 )
 
-pytest.importorskip("torch")
-
 # Small and quick: 16 units, no dropout, a larger step than the default.
 FAST = LSTMSettings(
     hidden_size=16, dropout=0.0, epochs=20, batch_size=16, learning_rate=0.03, threads=1

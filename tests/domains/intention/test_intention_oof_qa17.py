@@ -23,8 +23,6 @@ from domains.intention.synthetic import synthetic_dataset
 from engine.errors import EngineWarning
 from planners.intention_learning import LSTMSettings
 
-pytest.importorskip("torch")
-
 TINY = LSTMSettings(hidden_size=4, epochs=1, batch_size=8, threads=1)
 D = synthetic_dataset(12, length=6, seed=2)
 X, Y = D.points, D.labels

@@ -9,8 +9,6 @@ import pytest
 
 from engine.cli import main
 
-pytest.importorskip("torch")
-
 QUICK = ["--synthetic", "24", "--length", "12", "--window", "0", "--folds", "3",
          "--epochs", "2", "--hidden", "4", "--seed", "3"]
 
