@@ -374,3 +374,25 @@ def test_kbsdm_dialog_refuses_options_its_planner_does_not_read(kb: Path, argv, 
     with pytest.raises(SystemExit) as info:
         main(["dialog", str(kb), *argv])
     assert info.value.code == 2 and message in capsys.readouterr().err
+
+
+def test_the_documented_coffee_for_alice_dialog(kb: Path) -> None:
+    """docs/experiments/dialog.md section 5, the shipped KB with the lookahead
+    planner: two wh-questions, the four checks of knowledge_confirmation(report)
+    (kb/dialog/manager.lp) answered "no", then the report (QA 4: the page said
+    the report came right after the two questions, which it no longer does)."""
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    done = subprocess.run(
+        [sys.executable, "-m", "engine", "dialog", str(kb), "--planner", "lookahead"],
+        input="bring coffee to alice\ncoffee\nalice\nno\nno\nno\nno\n", text=True,
+        capture_output=True, env=env, timeout=300, check=False,
+    )
+    assert done.returncode == 0, done.stderr
+    said = [line.split("Robot: ", 1)[1] for line in done.stdout.splitlines()
+            if "Robot: " in line]
+    assert said == [
+        "How can I help you?", "What should I deliver?", "Who should I deliver it to?",
+        "Is the recipient someone I don't know?", "Is the item something I don't know?",
+        "Is the recipient someone I don't know?", "Is the item something I don't know?",
+        "I will deliver coffee to alice.",
+    ]
