@@ -45,6 +45,8 @@ files with :func:`list_entities_in` and finds one with :func:`find_entity_in`.
 
 from __future__ import annotations
 
+import contextlib
+import glob
 import os
 import re
 import unicodedata
@@ -532,8 +534,18 @@ def write_atomic(path: Path, text: str) -> None:
 
 def _write_generated(path: Path, entries: list[tuple[str, str]]) -> None:
     """Write ``learned.lp``; a symbolic link is written through (its target
-    replaced atomically, in the target's folder), so the link stays."""
-    write_atomic(_target(path), _render(entries))
+    replaced atomically, in the target's folder), so the link stays.
+
+    Called with the file's lock held, so that no other writer is under way:
+    a temporary file of an earlier write (``.learned.lp.XXXX.tmp``, left by a
+    writer killed before its rename) is removed first (QA 4: 50 SIGKILLs
+    left 8 of them for good; they never broke a load, but piled up).
+    """
+    target = _target(path)
+    for stale in target.parent.glob(f".{glob.escape(target.name)}.*.tmp"):
+        with contextlib.suppress(OSError):
+            stale.unlink()
+    write_atomic(target, _render(entries))
 
 
 def _render(entries: list[tuple[str, str]]) -> str:

@@ -241,6 +241,36 @@ def test_crash_during_write_leaves_old_file(
     assert find_entity(kb, "item", "phone") is not None
 
 
+KILLED_BEFORE_RENAME = """
+import os, signal, sys
+import engine.files
+from engine.kb_edit import add_entity
+engine.files.os.replace = lambda *a: os.kill(os.getpid(), signal.SIGKILL)
+add_entity(sys.argv[1], "item", "phone")
+"""
+
+
+def test_a_writer_killed_before_its_rename_leaves_the_file_and_no_lasting_litter(
+    kb: Path,
+) -> None:
+    """A real SIGKILL between the temporary file's fsync and the rename: the
+    old learned.lp stays, and the next write removes the temporary file the
+    killed writer left (QA 4: 50 SIGKILLs left 8 for good)."""
+    assert add_entity(kb, "item", "pie")
+    before = (kb / "learned.lp").read_bytes()
+    done = subprocess.run([sys.executable, "-c", KILLED_BEFORE_RENAME, str(kb)],
+                          env={**os.environ, "PYTHONPATH": str(REPO)}, timeout=120,
+                          check=False)
+    assert done.returncode == -9
+    left = sorted(kb.glob(".learned.lp.*.tmp"))
+    assert len(left) == 1 and b"item(phone)." in left[0].read_bytes()
+    assert (kb / "learned.lp").read_bytes() == before
+    assert add_entity(kb, "item", "jam")  # the lock is free; the litter goes
+    assert list(kb.glob(".learned.lp.*.tmp")) == []
+    assert find_entity(kb, "item", "phone") is None
+    assert find_entity(kb, "item", "jam") is not None
+
+
 # ------------------------------------------------------------ concurrency
 WRITER = """
 import sys
