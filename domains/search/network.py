@@ -28,6 +28,13 @@ that each stand at exactly one location (:func:`pair_table`), floored, kept
 only for pairs related in the data (``relation_threshold``).  The target's
 own detections are left out: the POMDP's belief ``b`` already holds them,
 and Algorithm 4 multiplies ``Pr(Q | V)`` into ``b``.
+
+Two approximations (docs/experiments/search.md, design (b)): each partner
+type's relation to the target is scored on its own (the target's one partner
+per scene is no constraint of the network), and only the target's own
+reported relations are read: the relations the other detected objects carry
+(or lack) are not, though a falsely detected partner's hallucinated relation,
+or its missing one, says something about where that partner really stands.
 """
 
 from __future__ import annotations
