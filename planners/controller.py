@@ -26,7 +26,7 @@ import scipy.sparse as sp
 from engine.belief import Belief, update
 from engine.errors import EngineError
 from engine.model import POMDP, FloatArray
-from planners.policy import as_belief, as_index
+from planners.policy import AlphaVectorPolicy, as_belief, as_index
 
 __all__ = ["Agent", "Controller", "Policy", "as_belief"]
 
@@ -157,8 +157,17 @@ class Controller:
         self._last_action = None
 
     def act(self) -> int:
-        """The policy's action at the current belief (remembered for observe)."""
-        a = int(self.policy.action(self._p if self._belief is None else self._belief))
+        """The policy's action at the current belief (remembered for observe).
+
+        The policy is given a :class:`Belief` (the :class:`Policy` protocol);
+        an :class:`AlphaVectorPolicy`, which reads arrays too, gets the
+        probabilities themselves, so that :meth:`update` never builds one.
+        """
+        if self._belief is None and isinstance(self.policy, AlphaVectorPolicy):
+            a = int(self.policy.action(self._p))
+        else:
+            # (a policy of one's own got the bare array after update(): QA 4)
+            a = int(self.policy.action(self.belief))
         if not 0 <= a < self.model.n_actions:
             raise EngineError(
                 f"policy returned action {a}; the model has {self.model.n_actions} actions"

@@ -110,3 +110,27 @@ def test_done_on_terminal_belief() -> None:
     c.act()
     c.observe("o")
     assert c.done
+
+
+class _Threshold:
+    """A policy of one's own, written against the Policy protocol (a Belief):
+    listen until one side passes 0.9, then open the other door."""
+
+    def action(self, b: Belief) -> int:
+        left = b.probability("tiger-left")
+        return 0 if 0.1 <= left <= 0.9 else (2 if left > 0.9 else 1)
+
+
+def test_a_policy_of_ones_own_gets_a_belief_after_update(model) -> None:
+    """QA 4: after update() (what simulate() calls) the policy was handed the
+    bare probability array, and `b.probability(...)` raised AttributeError."""
+    from planners.simulate import simulate
+
+    ctrl = Controller(model, _Threshold())
+    assert ctrl.act() == 0
+    ctrl.update("obs-left")  # P(left) 0.85 by Bayes (0.85 * 0.5 / 0.5)
+    assert ctrl.act() == 0
+    ctrl.update("obs-left")  # 0.85^2 / (0.85^2 + 0.15^2) = 0.9698 > 0.9
+    assert ctrl.act() == 2
+    result = simulate(model, _Threshold(), episodes=20, seed=0)
+    assert result.episodes == 20
