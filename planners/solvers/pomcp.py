@@ -79,7 +79,8 @@ class GenerativeModel(Protocol):
     ``step(s, a, rng) -> (sp, o, r, done)`` with hashable states and
     observations.  Optional, used when present: ``legal_actions(s)`` (action
     indices allowed in ``s``; all by default), ``action_labels``,
-    ``reward_range`` (max minus min reward, the default UCB constant) and
+    ``reward_range`` (max minus min reward, the default UCB constant; without
+    it POMCP needs ``exploration``) and
     ``perturb(s, rng)`` (a state near ``s``, used in particle reinvigoration).
     """
 
@@ -323,7 +324,15 @@ class POMCP:
         the two budgets runs out first (a time limit is not reproducible).
     exploration
         UCB1 constant c in ``Q + c sqrt(log N / n)``; by default the model's
-        reward range (max R - min R), as in Silver & Veness.
+        one-step reward range (max R - min R; 1 where every reward is the
+        same), a generative model without ``reward_range`` needs it given.
+        Silver & Veness set c to the range of *returns* (the highest return
+        seen in runs with c = 0 minus the lowest seen in rollouts), which on
+        long-horizon models can be far larger (or smaller) than the reward
+        range: on Tiger (returns from about -2000 to 200) the default of 110
+        let the search open a door at the uniform belief on 1 of 6 seeds at
+        1000 and at 20000 simulations, where c = 2000 listened on all of
+        them (QA 4), so set it for the model at hand.
     rollout
         ``"random"`` (uniform over legal actions), ``"qmdp"`` (the action
         maximising Q_MDP(s, a) at the sampled state; explicit models only),
@@ -444,6 +453,16 @@ class POMCP:
         self.discount = float(self.sim.discount)
         self.n_actions = int(self.sim.n_actions)
         rr = getattr(self.sim, "reward_range", None)
+        if exploration is None and rr is None:
+            # (c = 1 was taken silently: on a Tiger simulator without a range,
+            # -29.4 against 3.0 with its range of 110; QA 4)
+            raise SolverError(
+                "the generative model has no `reward_range` to take the UCB1 "
+                "constant from",
+                hint="pass exploration=C (the scale of the returns; Silver & Veness "
+                "use the range of returns seen), or give the model a reward_range "
+                "(max minus min reward)",
+            )
         self.exploration = float(exploration if exploration is not None else (rr or 1.0))
         if max_depth is None:
             if self.discount < 1.0:

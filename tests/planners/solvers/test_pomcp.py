@@ -157,6 +157,27 @@ def test_bad_settings() -> None:
         POMCP(object())  # type: ignore[arg-type]
 
 
+def test_a_generative_model_without_a_reward_range_needs_exploration() -> None:
+    """QA 4: c = 1 was taken silently (on this Tiger, -29.4 against 3.0 with
+    the range of 110, 2000 simulations, 200 episodes)."""
+
+    class NoRange:
+        def __init__(self) -> None:
+            self.inner = GenerativeTiger()
+            self.discount, self.n_actions = self.inner.discount, self.inner.n_actions
+
+        def initial_state(self, rng):
+            return self.inner.initial_state(rng)
+
+        def step(self, s, a, rng):
+            return self.inner.step(s, a, rng)
+
+    with pytest.raises(SolverError, match="no `reward_range` to take the UCB1 constant from"):
+        POMCP(NoRange())
+    assert POMCP(NoRange(), exploration=110.0).exploration == 110.0
+    assert POMCP(GenerativeTiger()).exploration == GenerativeTiger().reward_range
+
+
 def test_explicit_simulator_samples_the_model() -> None:
     m = episodic_tiger()
     sim = ExplicitSimulator(m)
