@@ -288,6 +288,12 @@ class RockSampleBelief:
             return EXIT
         rs = self.rs
         x, y, p = b
+        expected = ("good", "bad") if 4 <= a < rs.sample_action else ("none",)
+        if o not in expected:
+            # (a move's "good" or a check's "none" was taken as a reading: QA 4)
+            raise ImpossibleObservation(
+                f"RockSample: observation `{o}` cannot follow action {a} "
+                f"({rs.action_labels[a]}); it gives {' or '.join(map(repr, expected))}")
         if a < 4:
             s, _, _, done = rs.step((x, y, 0), a, None)
             return EXIT if done else (s[0], s[1], p)

@@ -196,6 +196,21 @@ def test_exact_belief_is_bayes_per_rock(two_rocks) -> None:
     assert f.update(b, CHECK_B, "bad")[2][1] == pytest.approx(1 - qb)
 
 
+def test_exact_belief_refuses_observations_the_action_cannot_give(two_rocks) -> None:
+    """A check reads "good" or "bad", a move or a sample gives "none"; a
+    check's "none" was read as "bad", a move's "good" accepted (QA 4)."""
+    from domains.rocksample import RockSampleBelief
+    from engine.errors import ImpossibleObservation
+
+    rs, _ = two_rocks
+    f = RockSampleBelief(rs)
+    b = f.start()
+    for a, o in ((CHECK_A, "none"), (CHECK_B, "bad!"), (NORTH, "good"), (SAMPLE, "bad")):
+        with pytest.raises(ImpossibleObservation, match=f"observation `{o}` cannot follow"):
+            f.update(b, a, o)
+    assert f.update(b, NORTH, "none")[:2] == (0, 2)
+
+
 def test_exact_belief_samples_each_rock_by_its_probability(two_rocks) -> None:
     from domains.rocksample import RockSampleBelief
 
