@@ -934,6 +934,17 @@ class POMCP:
         return total
 
     # -- belief -----------------------------------------------------------------------
+    def _possible(self, states: list[Any], a: int, o: Hashable) -> bool:
+        """Whether the explicit model gives observation ``o`` after ``a`` with
+        positive probability from some state of ``states``."""
+        model = self.model
+        assert model is not None
+        T, Z = model.T[a], model.Z[a]
+        rows = T[sorted(set(states))]
+        column = Z[:, [int(o)]]  # type: ignore[call-overload]
+        reach = rows @ (column.toarray() if sp.issparse(column) else column)
+        return bool(np.any(np.asarray(reach) > 0.0))
+
     def _refresh_particles(
         self, previous: list[Any], particles: list[Any], a: int, o: Hashable
     ) -> list[Any]:
@@ -983,6 +994,13 @@ class POMCP:
                 raise ImpossibleObservation(
                     f"the episode has ended: every particle that explains {what} ends it",
                     hint="call reset() to start a new episode",
+                )
+            if self.model is not None and previous and not self._possible(previous, a, o):
+                # (more particles or a perturb() cannot help here: QA 4)
+                raise ImpossibleObservation(
+                    f"{what} has probability 0 under the belief: no state the "
+                    "particles hold leads to it in the model",
+                    details=(f"{len(previous)} particles in the previous belief",),
                 )
             raise ImpossibleObservation(
                 f"no particle explains {what}",

@@ -145,6 +145,24 @@ def test_impossible_observation_in_particles() -> None:
         planner.observe("roar", action=0)
 
 
+def test_an_observation_the_explicit_model_rules_out_is_called_impossible() -> None:
+    """Particle mode on an explicit model: an observation no state of the
+    belief can give is "probability 0", not "no particle explains ... increase
+    n_particles" (QA 4: neither more particles nor perturb() can help)."""
+    m = explicit_pomdp(
+        states=["s0", "s1"], actions=["wait"], observations=["o0", "o1"],
+        transition=lambda s, a, sp: float(s == sp),
+        observation=lambda a, sp, o: float(o[1] == sp[1]),
+        reward=lambda s, a: 0.0, discount=0.9, initial={"s0": 1.0},
+    )
+    planner = POMCP(m, n_simulations=5, n_particles=20, belief="particles", seed=0)
+    planner.act()
+    with pytest.raises(ImpossibleObservation, match="has probability 0 under the belief") as info:
+        planner.observe("o1", action=0)
+    assert info.value.hint is None
+    planner.observe("o0", action=0)  # the possible one still goes through
+
+
 def test_bad_settings() -> None:
     m = episodic_tiger()
     with pytest.raises(SolverError, match="unknown rollout policy `greedy`"):
