@@ -375,7 +375,15 @@ class POMCP:
         ``LocalMove``): after every real step the belief (at most
         ``n_particles`` of the search's particles) gets ``want`` more, every
         candidate moved with ``perturb``, with up to 1000 attempts per
-        particle.
+        particle.  A perturbed candidate is kept when it reproduces the
+        observation, so with ``perturb`` the particles follow the posterior
+        only as far as the perturbation is a move of that posterior: on
+        RockSample (7,8) after eight checks, rocks whose exact posterior
+        probability of being good is 1.000, 0.001 and 0.941 held 0.956,
+        0.095 and 0.808 of the particles with ``"top-up"`` and 0.920, 0.146
+        and 0.755 with ``"always"`` (300 simulations, 8 seeds; without
+        ``perturb`` 1.000 and 0.006; QA 4).  A model without ``perturb``
+        gives plain rejection sampling.
     seed
         Seed of the planner's generator.
 
