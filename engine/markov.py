@@ -223,19 +223,33 @@ class MarkovNetwork:
     ) -> dict[str, dict[str, float]]:
         """Posterior marginal of every variable given ``evidence``.
 
-        See :meth:`infer` for ``method`` and ``options``.
+        See :meth:`infer` for ``method`` and ``options``.  Loopy belief
+        propagation that did not converge warns (:class:`EngineWarning`)
+        under ``"loopy"`` as under ``"auto"``: this call returns no
+        ``converged`` flag to check (:meth:`infer` does).
         """
-        return self.infer(evidence, method, **options).marginals
+        result = self.infer(evidence, method, **options)
+        if method == "loopy" and not result.converged:
+            warnings.warn(
+                f"loopy belief propagation did not converge in {result.iterations} iterations;"
+                " the marginals are approximate (raise `max_iterations` or `damping`, or use"
+                " method='exact')",
+                EngineWarning,
+                stacklevel=2,
+            )
+        return result.marginals
 
     def query(
         self,
         var: str,
         evidence: Mapping[str, str] | None = None,
         method: Method = "auto",
+        **options: Any,
     ) -> dict[str, float]:
-        """Posterior marginal ``Pr(var | evidence)`` as ``{value: probability}``."""
+        """Posterior marginal ``Pr(var | evidence)`` as ``{value: probability}``
+        (``method`` and ``options`` as in :meth:`marginals`)."""
         self._var(var)
-        return self.marginals(evidence, method)[var]
+        return self.marginals(evidence, method, **options)[var]
 
     def infer(
         self,
@@ -256,10 +270,13 @@ class MarkovNetwork:
         method
             ``"exact"`` (variable elimination on every component, whatever its
             width), ``"loopy"`` (loopy belief propagation on every component
-            with an edge) or ``"auto"`` (exact where the elimination order's
-            largest table has at most ``exact_limit`` entries, loopy elsewhere;
-            a component whose treewidth bound already implies a larger table,
-            ``K**(bound+1)``, goes to loopy without computing an order).
+            with an edge) or ``"auto"`` (exact where the greedy min-fill
+            elimination order's largest table has at most ``exact_limit``
+            entries, loopy elsewhere; a component whose treewidth lower bound
+            (its degeneracy) already implies a larger table for every order,
+            ``K_min**(lower + 1)`` with ``K_min`` its smallest number of values,
+            goes to loopy without computing an order, and the order's
+            computation stops once a table passes the limit).
         exact_limit
             Size cap for ``"auto"``.
         damping
@@ -303,15 +320,16 @@ class MarkovNetwork:
             sub = _subnetwork(reduced, comp)
             bound = _treewidth_bound(_graph_of(sub))
             width = max(width, bound)
-            kmax = max(len(u) for u in sub.unary)
             order: list[int] | None = None
-            if method == "exact" or (
-                method == "auto" and float(kmax) ** (bound + 1) <= exact_limit
-            ):
-                order, size = _min_fill_order(
-                    sub
-                )  # skipped when even the bound is too wide
-                if method == "auto" and size > exact_limit:
+            if method == "exact":
+                order, _ = _min_fill_order(sub)
+            elif method == "auto" and not _too_wide(sub, exact_limit):
+                # (the order itself decides: before, K_max**(upper bound + 1)
+                # over the limit sent a component to loopy BP although its
+                # order's largest table was far below it, e.g. one variable
+                # of 200 values beside 2-valued ones: QA 4)
+                order, size = _min_fill_order(sub, exact_limit)
+                if size > exact_limit:
                     order = None
             if not sub.edges:
                 probs = [_normalize(sub.unary[0], sub.names[0], evidence)]
@@ -468,8 +486,23 @@ def _subnetwork(net: _Reduced, comp: list[int]) -> _Reduced:
     )
 
 
-def _min_fill_order(net: _Reduced) -> tuple[list[int], float]:
-    """Greedy min-fill elimination order (ties: smallest table) and its largest table."""
+def _too_wide(net: _Reduced, limit: float) -> bool:
+    """Whether every elimination order of ``net`` makes a table of more than
+    ``limit`` entries, by a lower bound: an order's widest elimination joins at
+    least treewidth + 1 variables, the treewidth is at least the graph's
+    degeneracy (its largest k-core), and each variable has at least the
+    smallest number of values."""
+    kmin = min(len(u) for u in net.unary)
+    degeneracy = max(nx.core_number(_graph_of(net)).values(), default=0)
+    return float(kmin) ** (degeneracy + 1) > limit
+
+
+def _min_fill_order(net: _Reduced, limit: float = math.inf) -> tuple[list[int], float]:
+    """Greedy min-fill elimination order (ties: smallest table) and its largest table.
+
+    With ``limit``, it stops as soon as a table passes it (the order is then
+    incomplete and the size returned is over the limit).
+    """
     card = [len(u) for u in net.unary]
     adj: dict[int, set[int]] = {i: set() for i in range(len(card))}
     for i, j in net.edges:
@@ -491,6 +524,8 @@ def _min_fill_order(net: _Reduced) -> tuple[list[int], float]:
 
         v = min(adj, key=cost)
         largest = max(largest, cost(v)[1])
+        if largest > limit:
+            return order, largest
         nb = adj.pop(v)
         for a in nb:
             adj[a].discard(v)

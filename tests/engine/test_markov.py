@@ -175,6 +175,43 @@ def test_auto_switches_to_loopy_on_wide_graphs() -> None:
     assert net.infer(method="auto", exact_limit=100).method == "loopy"
 
 
+def test_auto_is_exact_where_the_order_is_small_whatever_one_variable_holds() -> None:
+    """A strongly coupled 3-cycle of 2-valued variables plus one 200-valued
+    variable hung on it: K_max**(treewidth bound + 1) = 200**3 = 8e6 is over
+    the limit, but the min-fill order's largest table has 400 entries, so
+    "auto" is exact (reference: brute force).  Before (QA 4) the K_max
+    shortcut sent it to loopy BP, off by 0.14."""
+    rng = np.random.default_rng(7)
+    strong = [[4.0, 0.25], [0.25, 4.0]]
+    variables = {"a": ("0", "1"), "b": ("0", "1"), "c": ("0", "1"),
+                 "d": tuple(f"v{k}" for k in range(200))}
+    net = MarkovNetwork(
+        variables,
+        [("a", "b", strong), ("b", "c", strong), ("a", "c", [[0.25, 4.0], [4.0, 0.25]]),
+         ("a", "d", rng.uniform(0.1, 2.0, (2, 200)))],
+        {"a": [1.0, 2.0], "b": [2.0, 1.0], "c": [1.0, 1.5]},
+    )
+    result = net.infer(method="auto")
+    assert result.method == "exact"
+    assert_close(result.marginals, brute_force(net), 1e-12)
+    # a limit below the order's 400 entries: loopy, as the docstring says
+    assert net.infer(method="auto", exact_limit=399).method == "loopy"
+
+
+def test_loopy_non_convergence_warns_through_marginals_and_query() -> None:
+    # (the frustrated triangle below; marginals() and query() return no flag)
+    anti = [[0.0, 1.0], [1.0, 0.0]]
+    net = MarkovNetwork(
+        {"a": ("0", "1"), "b": ("0", "1"), "c": ("0", "1")},
+        [("a", "b", anti), ("b", "c", anti), ("a", "c", [[1.0, 0.0], [0.0, 1.0]])],
+        {"a": [1.0, 2.0], "b": [2.0, 1.0], "c": [1.0, 1.5]},
+    )
+    for call in (lambda: net.marginals(method="loopy", damping=0.0, max_iterations=20),
+                 lambda: net.query("a", method="loopy", damping=0.0, max_iterations=20)):
+        with pytest.warns(EngineWarning, match="did not converge"):
+            call()
+
+
 def test_non_convergence_is_reported_and_warned() -> None:
     # A frustrated triangle with strong couplings makes undamped BP oscillate.
     anti = [[0.0, 1.0], [1.0, 0.0]]
