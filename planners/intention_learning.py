@@ -26,12 +26,20 @@ into a different local optimum (the 123 LCORPP trajectories: 1, 2, 4 or 7
 of 60 uninterested walkers misclassified under four such settings, same
 seed).  So before torch is first imported the process defaults to the
 portable numerics, ``ATEN_CPU_CAPABILITY=default`` (scalar kernels) and
-``MKL_CBWR=COMPATIBLE`` (MKL's conditional numerical reproducibility), meant
-to give the same numbers on any x86-64 processor with the same torch build
-(what MKL documents for that mode; one processor type was at hand to check
-it), at about 15 % more training time; an environment that sets either variable
-keeps its own value (see :data:`PORTABLE_NUMERICS`).  torch is imported
-inside the functions, so importing this module is cheap.
+``MKL_CBWR=COMPATIBLE`` (MKL's conditional numerical reproducibility), and
+training and prediction run with oneDNN (mkldnn) off: its JIT kernels follow
+the instruction set too (on an AVX2 processor ``ONEDNN_MAX_CPU_ISA`` unset,
+``SSE41`` and ``AVX`` gave three different networks, and the numbers recorded
+on an AVX-512 machine did not reproduce on an AVX2 one: QA 4).  With oneDNN
+off, capping MKL's instructions (``MKL_ENABLE_INSTRUCTIONS=SSE4_2``) leaves
+the network bit for bit the same, while ``MKL_CBWR=AVX2`` or
+``ATEN_CPU_CAPABILITY=avx2`` change it: these are the processor-dependent
+paths, each pinned.  That is what MKL documents for its mode; that the
+weights agree on processors of other types is inferred from it, checked on
+one type only.  The cost is time: about 2.5x the training time with oneDNN
+(``KBSDM_MKLDNN=on`` allows it, see :data:`MKLDNN`).  An environment that
+sets either variable keeps its own value (see :data:`PORTABLE_NUMERICS`).
+torch is imported inside the functions, so importing this module is cheap.
 
 Label convention: label 1 is intention ``interested``, label 0 is
 ``not_interested``.
@@ -293,17 +301,35 @@ def _torch_seed(seed: int, *stream: int) -> int:
 #: Environment defaults set before torch is first imported (see the module docstring).
 PORTABLE_NUMERICS = {"ATEN_CPU_CAPABILITY": "default", "MKL_CBWR": "COMPATIBLE"}
 
+#: Whether training and prediction may use oneDNN (mkldnn): ``KBSDM_MKLDNN=on``
+#: lets them (faster, about 2.5x on the LCORPP network, but with numbers that
+#: follow the processor's instruction set); anything else, the default, keeps
+#: it off.
+MKLDNN = "on" if os.environ.get("KBSDM_MKLDNN", "off").strip().lower() == "on" else "off"
+
+
+@contextmanager
+def _onednn(torch: Any, off: bool) -> Iterator[None]:
+    """oneDNN off for the block (when ``off``), its setting restored after."""
+    if not off:
+        yield
+        return
+    with torch.backends.mkldnn.flags(enabled=False):
+        yield
+
 
 def numerics() -> dict[str, str]:
     """The values of :data:`PORTABLE_NUMERICS`' variables training runs (or will run) under.
 
     ``"native"``: torch was imported before with the variable unset (the
-    processor's own kernels).  Part of the cache key of cross-validations, so
-    runs under different numerics are not mixed.
+    processor's own kernels); ``"mkldnn"``: whether oneDNN is allowed
+    (:data:`MKLDNN`).  Part of the cache key of cross-validations, so runs
+    under different numerics are not mixed.
     """
     imported = "torch" in sys.modules
-    return {name: os.environ.get(name, "native" if imported else value)
-            for name, value in PORTABLE_NUMERICS.items()}
+    return {**{name: os.environ.get(name, "native" if imported else value)
+               for name, value in PORTABLE_NUMERICS.items()},
+            "mkldnn": MKLDNN}
 
 
 def _import_torch() -> Any:
@@ -327,7 +353,10 @@ def _deterministic(threads: int | None) -> Iterator[Any]:
     if threads is not None:
         torch.set_num_threads(threads)
     try:
-        with torch.random.fork_rng(devices=[]):
+        # (oneDNN's JIT kernels follow the processor's instruction set, which
+        # no environment default here pins: off, the LSTM and linear layers
+        # run on ATen's kernels and MKL, see PORTABLE_NUMERICS)
+        with torch.random.fork_rng(devices=[]), _onednn(torch, MKLDNN != "on"):
             yield torch
     finally:
         torch.use_deterministic_algorithms(was_deterministic)

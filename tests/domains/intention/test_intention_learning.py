@@ -195,8 +195,42 @@ def test_training_runs_on_the_portable_numerics_unless_told_otherwise() -> None:
     # key's record of them (numerics()) says so before and after
     got = _probe({})
     assert got["capability"] == "DEFAULT" and got["mkl"] == "COMPATIBLE"
-    assert got["before"] == got["after"] == PORTABLE_NUMERICS
+    assert got["before"] == got["after"] == {**PORTABLE_NUMERICS, "mkldnn": "off"}
     # an environment's own choice is kept
     own = _probe({"ATEN_CPU_CAPABILITY": "avx2", "MKL_CBWR": "AVX2"})
     assert own["capability"] == "AVX2" and own["mkl"] == "AVX2"
-    assert own["after"] == {"ATEN_CPU_CAPABILITY": "avx2", "MKL_CBWR": "AVX2"}
+    assert own["after"] == {"ATEN_CPU_CAPABILITY": "avx2", "MKL_CBWR": "AVX2", "mkldnn": "off"}
+    assert _probe({"KBSDM_MKLDNN": "on"})["after"]["mkldnn"] == "on"
+
+
+_WEIGHTS = """
+import hashlib, numpy as np
+from planners.intention_learning import LSTMSettings, train
+rng = np.random.default_rng(0)
+x = rng.normal(size=(40, 12, 2)); y = (x[:, -1, 0] > 0).astype(int)
+clf = train(x, y, settings=LSTMSettings(hidden_size=16, epochs=3, threads=1), seed=0)
+print(hashlib.sha256(clf.predict_proba(x).tobytes()).hexdigest())
+"""
+
+
+def test_the_network_does_not_follow_the_instruction_sets_the_processor_offers() -> None:
+    """The processor-dependent paths are pinned: capping oneDNN's or MKL's
+    instruction set (as an older processor would) leaves the outputs bit for
+    bit the same.  QA 4: oneDNN was on, and its JIT kernels gave three
+    different networks under ONEDNN_MAX_CPU_ISA unset, SSE41 and AVX; the
+    numbers recorded on an AVX-512 machine did not reproduce on an AVX2 one."""
+    import os
+    import subprocess
+    import sys
+
+    clean = {k: v for k, v in os.environ.items()
+             if k not in PORTABLE_NUMERICS and k != "KBSDM_MKLDNN"}
+
+    def digest(env: dict[str, str]) -> str:
+        return subprocess.run([sys.executable, "-c", _WEIGHTS], env={**clean, **env},
+                              check=True, capture_output=True, text=True).stdout.strip()
+
+    native = digest({})
+    assert digest({"ONEDNN_MAX_CPU_ISA": "SSE41"}) == native
+    assert digest({"ONEDNN_MAX_CPU_ISA": "AVX"}) == native
+    assert digest({"MKL_ENABLE_INSTRUCTIONS": "SSE4_2"}) == native
