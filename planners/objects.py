@@ -29,6 +29,7 @@ planners, never the reverse), so this module takes plain arrays.
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -965,8 +966,31 @@ def settings(
     return Settings(
         legal={k: frozenset(v) for k, v in legal.items()},
         sequence=tuple(a for _, a in steps if a in actions),
-        budget=float(budget[0].number),
+        budget=_budget(dataset, budget[0]),
     )
+
+
+def _budget(dataset: str, term: Any) -> float:
+    """The Random Plus budget of ``random_plus_budget(dataset, B)``: a whole
+    number or a quoted decimal (as every cost of kb/objects/costs.lp is), >= 0."""
+    import clingo
+
+    value: float | None = None
+    if term.type == clingo.SymbolType.Number:
+        value = float(term.number)
+    elif term.type == clingo.SymbolType.String:
+        try:
+            value = float(term.string)
+        except ValueError:
+            value = None
+    if value is None or not math.isfinite(value) or value < 0:
+        # (a quoted "13.5" raised clingo's bare RuntimeError 'unexpected': QA 4)
+        raise EngineError(
+            f"random_plus_budget({dataset}, {term}): the budget must be a number >= 0, "
+            "a whole number or a quoted decimal such as \"13.5\"",
+            hint="see kb/objects/costs.lp",
+        )
+    return value
 
 
 _TERM = re.compile(r"t\((\w+),(\w+),")

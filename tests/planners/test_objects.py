@@ -253,3 +253,27 @@ def test_overflow_hint_names_the_command_line_option_and_a_denominator_that_fits
     # rates written with that cap build (and the ones of the hint's Python form too)
     write_learned(tmp_path, big, max_denominator=1290)
     assert len(build(["blue", "heavy", "rice"], kb=[KB_DIR, tmp_path]).states) == 49
+
+
+@pytest.mark.parametrize(("budget", "expected"), [
+    ("13", 13.0), ('"13.5"', 13.5), ('"0"', 0.0),
+    ('"lots"', None), ('"-2"', None), ("-2", None), ("big", None),
+])
+def test_the_random_plus_budget_may_be_a_quoted_decimal(tmp_path, budget, expected) -> None:
+    """QA 4: `random_plus_budget(sinapov14, "13.5")` (every cost of costs.lp is a
+    quoted decimal) raised clingo's bare RuntimeError 'unexpected'."""
+    import shutil
+
+    from planners.objects import settings
+
+    kb = tmp_path / "objects"
+    shutil.copytree(KB_DIR, kb)
+    costs = kb / "costs.lp"
+    costs.write_text(costs.read_text().replace(
+        "random_plus_budget(sinapov14, 13).", f"random_plus_budget(sinapov14, {budget})."))
+    if expected is None:
+        with pytest.raises(EngineError, match=r"random_plus_budget\(sinapov14, .*\): the budget "
+                           "must be a number >= 0"):
+            settings(["blue"], kb=kb, dataset="sinapov14")
+    else:
+        assert settings(["blue"], kb=kb, dataset="sinapov14").budget == expected
