@@ -314,8 +314,15 @@ def _onednn(torch: Any, off: bool) -> Iterator[None]:
     if not off:
         yield
         return
-    with torch.backends.mkldnn.flags(enabled=False):
+    # (assigned, not through mkldnn.flags(), whose other settings warn about TF32
+    # on Intel GPUs)
+    mkldnn = torch.backends.mkldnn
+    was = mkldnn.enabled
+    mkldnn.enabled = False
+    try:
         yield
+    finally:
+        mkldnn.enabled = was
 
 
 def numerics() -> dict[str, str]:
