@@ -337,8 +337,11 @@ def summarize(
 ) -> dict[str, dict[str, float | int]]:
     """f1, precision, recall (bootstrap intervals), cost and accuracy (Student-t) of one agent.
 
-    ``interested`` is the positive class; a report that is not ``interested``
-    (including no report at all) counts as negative.  ``cost_bounds``: the
+    ``interested`` is the positive class; for f1, precision and recall a
+    report that is not ``interested`` (including no report at all) counts as
+    negative; for accuracy a trial is right when its report names the truth,
+    so no report (``""``) is wrong, as :func:`domains.intention.corpp._score`
+    counts it.  ``cost_bounds``: the
     range of one trial's cost, which its interval is clipped to
     (:func:`domains.intention.corpp.cost_bounds` of the model; default
     ``cost >= 0``); the accuracy's is clipped to [0, 1].
@@ -360,7 +363,10 @@ def summarize(
                                       value=point[0]),
         "recall": bootstrap_metric(stat(1), idx, seeds[2], resamples=resamples, value=point[1]),
         "cost": mean_metric(costs, bounds=cost_bounds),
-        "accuracy": mean_metric((t == r).astype(float), bounds=SHARE),
+        # (t == r took a missing report of a not-interested walker as right: QA 4)
+        "accuracy": mean_metric([float(rep == tr) for tr, rep in zip(truths, reports,
+                                                                     strict=True)],
+                                bounds=SHARE),
     }
 
 

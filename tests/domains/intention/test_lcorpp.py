@@ -220,3 +220,19 @@ def test_cost_intervals_are_clipped_at_zero(planner: Planner) -> None:
     # at most 50 actions costs below 0
     assert planner.cost_bounds == cost_bounds(planner.model, 50)
     assert planner.cost_bounds[0] == 0.0 and planner.cost_bounds[1] > 0.0
+
+
+def test_a_trial_without_a_report_is_wrong_in_the_accuracy() -> None:
+    """QA 4: with truths [not, not, int, int] and reports ["", "", int, int],
+    summarize said accuracy 1.0 while corpp._score (the table) says 0.5; by
+    hand 2 of 4 reports name the truth.  F1 keeps its convention (no report is
+    a negative): 2 true positives, no false positive or negative, F1 1."""
+    from domains.intention.corpp import _score
+    from domains.intention.lcorpp import summarize
+
+    truths = ["not_interested", "not_interested", "interested", "interested"]
+    reports = ["", "", "interested", "interested"]
+    m = summarize(truths, reports, [0.0] * 4, np.random.default_rng(0), resamples=20)
+    assert m["accuracy"]["mean"] == 0.5
+    assert m["f1"]["mean"] == 1.0
+    assert _score("R", truths, reports, [0.0] * 4).accuracy == 0.5
