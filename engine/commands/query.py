@@ -75,6 +75,7 @@ def run(args: argparse.Namespace) -> int:
     lines = _batch_lines(args.batch)
     status = 0
     noted = False
+    hinted: set[str] = set()
     for number, line in enumerate(lines, start=1):
         text = line.strip()
         if not text or text.startswith("%"):
@@ -84,7 +85,13 @@ def run(args: argparse.Namespace) -> int:
         except EngineError as exc:
             status = 1
             message = _relocate(exc.first_line(), path, number)
-            print(message, file=sys.stderr)
+            # the details and notes of each error (what was impossible, and why),
+            # each hint once per batch (QA 4: a batch printed the first line only)
+            rest = [f"  {d}" for d in exc.details] + [n.render() for n in exc.notes]
+            if exc.hint and exc.hint not in hinted:
+                hinted.add(exc.hint)
+                rest.append(f"hint: {exc.hint}")
+            print("\n".join([message, *rest]), file=sys.stderr)
             if args.json:
                 print(json.dumps({"query": text, "error": message}))
             continue

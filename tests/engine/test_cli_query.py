@@ -234,6 +234,23 @@ def test_batch_bad_lines_located_and_exit_1(
     assert lines[2]["holds"] is True  # later lines are still answered
 
 
+def test_batch_errors_keep_their_details_and_each_hint_once(
+    pkb: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """QA 4: a batch printed each error's first line only, so the line saying
+    why the evidence is impossible (and the hint) could not be had at all."""
+    batch = tmp_path / "queries.txt"
+    batch.write_text("P(coin=heads | do(coin=tails), coin=heads)\n"
+                     "P(coin=heads | do(coin=tails), coin=heads)\n")
+    status, _, err = run(capsys, "query", str(pkb), "--batch", str(batch))
+    assert status == 1
+    lines = err.splitlines()
+    assert lines[0] == f"{batch}:1: error: evidence has probability zero: coin=heads, do(coin=tails)"
+    assert lines[1] == "  `coin` is tails in every world under do(coin=tails), so coin=heads cannot be observed"
+    assert lines[2].startswith("hint: no possible world has all of it")
+    assert lines[3:] == [lines[0].replace(":1:", ":2:"), lines[1]]  # the hint once
+
+
 def test_batch_warnings_are_located_in_the_batch_file_too(
     kb: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
