@@ -128,6 +128,13 @@ def resolve_kb(text: str, *, plog: bool = False) -> Path:
             hint=f"give the KB folder, e.g. {path.parent}; `kbsdm query {text} "
             "\"P(a=v)\"` asks the P-log file itself",
         )
+    if path.is_file() and path.suffix.lower() not in (".lp", ".plog"):
+        # (README.md was read as ASP: "README.md:1:9-10: error: unexpected character": QA 4)
+        raise EngineError(
+            f"{text} is neither a knowledge file (.lp, .plog) nor a model file "
+            f"({', '.join(MODEL_SUFFIXES)})",
+            hint="give a knowledge base folder, its .lp files, or a model file",
+        )
     return resolve_path(text)
 
 

@@ -164,3 +164,17 @@ def test_the_command_lines_model_suffixes_are_the_formats_suffixes() -> None:
 
     assert set(MODEL_SUFFIXES) == set(SUFFIXES)
     assert solve.MODEL_SUFFIXES is MODEL_SUFFIXES
+
+
+@pytest.mark.parametrize("task", ["compile", "check", "solve"])
+def test_a_file_that_is_no_knowledge_or_model_file_is_refused(
+    task: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # (QA 4: `kbsdm solve README.md` was read as ASP, "README.md:1:9-10: error:
+    # unexpected character")
+    notes = tmp_path / "notes.md"
+    notes.write_text("# kbsdm — notes\n")
+    assert main([task, str(notes)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {notes} is neither a knowledge file (.lp, .plog) "
+                          "nor a model file (.pomdp, .pomdpx, .npz)")
