@@ -130,10 +130,12 @@ def reasoning_section(quiet: bool) -> dict[str, Any]:
 
 
 def corpp_section(
-    *, kb: str | None, trials: int, seed: int, timeout: float, out: Path | None, quiet: bool
+    *, kb: str | None, trials: int, seed: int, timeout: float, out: Path | None, quiet: bool,
+    number: str = "2. ",
 ) -> dict[str, Any]:
     """The CORPP comparison: a table, its figure in ``out/corpp.png`` (None: no
-    figure), and the results (``corpp``, ``corpp_plot``, ``corpp_records``)."""
+    figure), and the results (``corpp``, ``corpp_plot``, ``corpp_records``).
+    ``number``: the demo's section number before the heading ("" alone)."""
     from tqdm import tqdm
 
     from domains.intention.corpp import run_corpp
@@ -141,7 +143,7 @@ def corpp_section(
     from engine.knowledge import shipped_kb
 
     kb_path = kb or str(shipped_kb("intention"))
-    _say(quiet, f"2. CORPP: {trials} simulated passers-by (seed {seed}); kb {kb_path}")
+    _say(quiet, f"{number}CORPP: {trials} simulated passers-by (seed {seed}); kb {kb_path}")
     with tqdm(total=trials, disable=quiet, leave=False, desc="trials", file=sys.stderr) as bar:
         result = run_corpp(kb_path, trials=trials, seed=seed, solver_timeout=timeout, progress=lambda _: bar.update())
     rows = [

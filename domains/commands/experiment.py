@@ -48,11 +48,20 @@ EXPERIMENTS: dict[str, tuple[str, str]] = {
 }
 
 
+#: what `kbsdm experiment --help` says (the module docstring is for developers: QA 4)
+_USER_HELP = """\
+Run an experiment of the dissertation on the shipped knowledge.
+
+Every experiment takes --trials and --seed (same seed, same numbers), prints a
+table or, with --json, tidy records, and writes its plots as PNG files with
+--plot DIR.  `kbsdm experiment NAME --help` lists an experiment's options."""
+
+
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "experiment",
         help="run an experiment of the dissertation on the shipped knowledge",
-        description=__doc__,
+        description=_USER_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     names = p.add_subparsers(dest="experiment", metavar="NAME")
@@ -95,7 +104,7 @@ def run_experiment(args: argparse.Namespace) -> int:
     folder = args.plot or args.out
     result = corpp_section(
         kb=args.kb, trials=args.trials, seed=args.seed, timeout=args.timeout,
-        out=Path(folder) if folder else None, quiet=args.json,
+        out=Path(folder) if folder else None, quiet=args.json, number="",
     )
     if args.json:  # tidy records, one line per strategy, as every experiment prints
         _json.write_lines(result["corpp_records"], sys.stdout)
