@@ -680,6 +680,8 @@ def _check_query(
     """
     import warnings
 
+    import clingo
+
     from engine.errors import EngineWarning
     from engine.knowledge import load_kb
 
@@ -699,6 +701,7 @@ def _check_query(
         [
             ("predicate", 1),
             ("confusion", 6),
+            *(("confusion", n) for n in (2, 3, 4, 5, 7, 8)),
             ("learned_dataset", 1),
             ("behaviour", 1),
             ("action_cost", 2),
@@ -747,10 +750,26 @@ def _check_query(
             hint=f"leave the data set out (the KB's own, {learned[0]}, is the default), "
             f"or learn the KB again from {dataset}",
         )
+    for n in (2, 3, 4, 5, 7, 8):  # (ignored but for a "no counts" warning before: QA 4)
+        for x in facts[("confusion", n)]:
+            raise EngineError(
+                f"`{x}` has {n} arguments; a confusion fact has 6: "
+                "confusion(Behaviour, Predicate, TP, FP, FN, TN)",
+                details=[f"at {where('confusion', *map(str, x.arguments[:2]))}"],
+            )
     rows: dict[tuple[str, str], list[tuple[int, ...]]] = {}
     for x in facts[("confusion", 6)]:
         key = (str(x.arguments[0]), str(x.arguments[1]))
-        rows.setdefault(key, []).append(tuple(a.number for a in x.arguments[2:]))
+        counts = x.arguments[2:]
+        if any(a.type != clingo.SymbolType.Number or a.number < 0 for a in counts):
+            # (a negative count made TP + FN = 0, so the readings of that
+            # behaviour silently became uninformative: QA 4)
+            raise EngineError(
+                f"`{x}`: the counts TP, FP, FN, TN of a confusion fact are whole "
+                "numbers >= 0",
+                details=[f"at {where('confusion', *key)}"],
+            )
+        rows.setdefault(key, []).append(tuple(a.number for a in counts))
     for (b, p), counts in sorted(rows.items()):
         if len(counts) > 1:
             raise EngineError(

@@ -277,3 +277,20 @@ def test_the_random_plus_budget_may_be_a_quoted_decimal(tmp_path, budget, expect
             settings(["blue"], kb=kb, dataset="sinapov14")
     else:
         assert settings(["blue"], kb=kb, dataset="sinapov14").budget == expected
+
+
+@pytest.mark.parametrize(("fact", "message"), [
+    ("confusion(lift, blue, -3, 2, 3, 8).", "the counts TP, FP, FN, TN of a confusion fact are "
+     "whole numbers >= 0"),
+    ('confusion(lift, blue, "3", 2, 3, 8).', "the counts TP, FP, FN, TN"),
+    ("confusion(lift, blue, 3, 2, 3).", "has 5 arguments; a confusion fact has 6"),
+])
+def test_a_malformed_confusion_fact_is_an_error(tmp_path, fact, message) -> None:
+    """QA 4: a negative count made TP + FN = 0 and the readings silently
+    uninformative (the bounds moved); a confusion/5 was ignored with a
+    'no counts' warning only."""
+    extra = tmp_path / "extra.lp"
+    extra.write_text(fact + "\n")
+    with pytest.raises(EngineError, match=message) as info:
+        build(["blue"], kb=[KB_DIR, extra])
+    assert info.value.details == (f"at {extra}:1",)
