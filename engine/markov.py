@@ -510,26 +510,39 @@ def _min_fill_order(net: _Reduced, limit: float = math.inf) -> tuple[list[int], 
         adj[j].add(i)
     order: list[int] = []
     largest = 1.0
+
+    def cost(v: int) -> tuple[int, float]:
+        nb = list(adj[v])
+        fill = sum(
+            1
+            for a in range(len(nb))
+            for b in range(a + 1, len(nb))
+            if nb[b] not in adj[nb[a]]
+        )
+        return fill, math.prod(card[u] for u in nb) * card[v]
+
+    # Each vertex's cost is kept and recomputed only where an elimination can
+    # change it: the eliminated vertex's neighbours (their adjacency changed)
+    # and their neighbours (fill edges may join two of theirs).  The same
+    # costs, and `min` over the same dict order, so the same order as
+    # recomputing every cost at every step (which made a 40x40 grid's
+    # order cost seconds: review of QA 4).
+    costs = {v: cost(v) for v in adj}
     while adj:
-
-        def cost(v: int) -> tuple[int, float]:
-            nb = list(adj[v])
-            fill = sum(
-                1
-                for a in range(len(nb))
-                for b in range(a + 1, len(nb))
-                if nb[b] not in adj[nb[a]]
-            )
-            return fill, math.prod(card[u] for u in nb) * card[v]
-
-        v = min(adj, key=cost)
-        largest = max(largest, cost(v)[1])
+        v = min(adj, key=costs.__getitem__)
+        largest = max(largest, costs[v][1])
         if largest > limit:
             return order, largest
         nb = adj.pop(v)
+        del costs[v]
         for a in nb:
             adj[a].discard(v)
             adj[a] |= nb - {a}
+        touched = set(nb)
+        for a in nb:
+            touched |= adj[a]
+        for u in touched:
+            costs[u] = cost(u)
         order.append(v)
     return order, largest
 
