@@ -288,6 +288,9 @@ class RockSampleBelief:
             return EXIT
         rs = self.rs
         x, y, p = b
+        if not 0 <= a < rs.n_actions:
+            raise ImpossibleObservation(
+                f"RockSample: action {a} does not exist (actions 0 to {rs.n_actions - 1})")
         expected = ("good", "bad") if 4 <= a < rs.sample_action else ("none",)
         if o not in expected:
             # (a move's "good" or a check's "none" was taken as a reading: QA 4)

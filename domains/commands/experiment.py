@@ -52,9 +52,10 @@ EXPERIMENTS: dict[str, tuple[str, str]] = {
 _USER_HELP = """\
 Run an experiment of the dissertation on the shipped knowledge.
 
-Every experiment takes --trials and --seed (same seed, same numbers), prints a
+Each experiment takes --trials and --seed (same seed, same numbers), prints a
 table or, with --json, tidy records, and writes its plots as PNG files with
---plot DIR.  `kbsdm experiment NAME --help` lists an experiment's options."""
+--plot DIR; `all` runs the README's tables (--seed, --scale, --out DIR).
+`kbsdm experiment NAME --help` lists an experiment's options."""
 
 
 def register(subparsers: Any) -> None:

@@ -87,10 +87,13 @@ def run(args: argparse.Namespace) -> int:
             message = _relocate(exc.first_line(), path, number)
             # the details and notes of each error (what was impossible, and why),
             # each hint once per batch (QA 4: a batch printed the first line only)
-            rest = [f"  {d}" for d in exc.details] + [n.render() for n in exc.notes]
+            rest = [f"  {d}" for d in exc.details]
+            rest += [_relocate(n.render(), path, number) for n in exc.notes]
             if exc.hint and exc.hint not in hinted:
                 hinted.add(exc.hint)
                 rest.append(f"hint: {exc.hint}")
+            for other in getattr(exc, "also", ()):  # (clingo's further errors of the line)
+                rest += [_relocate(x, path, number) for x in other.render().splitlines()]
             print("\n".join([message, *rest]), file=sys.stderr)
             if args.json:
                 print(json.dumps({"query": text, "error": message}))

@@ -397,7 +397,7 @@ class POMCP:
     ...         if a == "listen" else 0.5,
     ...     reward=lambda s, a: -1.0 if a == "listen" else (-100.0 if a == "open_" + s else 10.0),
     ...     discount=0.95)
-    >>> planner = POMCP(m, n_simulations=300, seed=0)
+    >>> planner = POMCP(m, n_simulations=300, exploration=2000.0, seed=0)
     >>> planner.act_label()
     'listen'
     """

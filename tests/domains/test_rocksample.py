@@ -228,3 +228,15 @@ def test_exact_belief_samples_each_rock_by_its_probability(two_rocks) -> None:
     # rock 0 good iff u < 0.3, rock 1 good iff u < 0.9
     assert f.sample(b, Draws(0.2, 0.95)) == (1, 2, 0b01)
     assert f.sample(b, Draws(0.5, 0.5)) == (1, 2, 0b10)
+
+
+def test_exact_belief_refuses_an_action_that_does_not_exist(two_rocks) -> None:
+    # (review of QA 4: -1 was read as the last action, 7 raised a bare IndexError)
+    from domains.rocksample import RockSampleBelief
+    from engine.errors import ImpossibleObservation
+
+    rs, _ = two_rocks
+    f = RockSampleBelief(rs)
+    for a in (-1, SAMPLE + 1, 16):
+        with pytest.raises(ImpossibleObservation, match=f"action {a} does not exist"):
+            f.update(f.start(), a, "none")

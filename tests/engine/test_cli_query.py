@@ -251,6 +251,18 @@ def test_batch_errors_keep_their_details_and_each_hint_once(
     assert lines[3:] == [lines[0].replace(":1:", ":2:"), lines[1]]  # the hint once
 
 
+def test_batch_error_notes_are_located_in_the_batch_file(
+    kb: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # (review of QA 4: the notes kept `<query>:1:10-11`)
+    batch = tmp_path / "queries.txt"
+    batch.write_text("item(tea)\nnot item(X), not item(Y)\n")
+    status, _, err = run(capsys, "query", str(kb), "--batch", str(batch))
+    assert status == 1
+    notes = [line for line in err.splitlines() if ": note: " in line]
+    assert notes == [f"{batch}:2:10-11: note: 'X' is unsafe", f"{batch}:2:23-24: note: 'Y' is unsafe"]
+
+
 def test_batch_warnings_are_located_in_the_batch_file_too(
     kb: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

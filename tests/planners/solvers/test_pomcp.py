@@ -267,3 +267,16 @@ def test_pomcp_on_a_kb_generated_model() -> None:
     o = m.observations.labels[0]
     planner.observe(o)  # a label, converted by the model's space
     assert planner.belief is not None and planner.belief.p.sum() == pytest.approx(1.0)
+
+
+def test_docstring_examples_hold() -> None:
+    # (review of QA 4: the POMCP example's 'listen' failed under doctest with the
+    # default UCB constant; it now passes the scale of Tiger's returns)
+    import doctest
+
+    import domains.rocksample
+    import planners.solvers.pomcp
+
+    for module in (planners.solvers.pomcp, domains.rocksample):
+        result = doctest.testmod(module)
+        assert result.attempted > 0 and result.failed == 0, module.__name__
