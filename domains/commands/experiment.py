@@ -23,7 +23,7 @@ from engine.commands._options import output_folder
 EXPERIMENTS: dict[str, tuple[str, str]] = {
     "all": (
         "domains.commands.experiment_all",
-        "every table of the README's Results section, one run after another (about 22 min on 2 cores)",
+        "every table of the README's Results section, one run after another (about 30 min on 2 cores)",
     ),
     "corpp": (
         "domains.commands.experiment",

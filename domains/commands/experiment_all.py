@@ -19,7 +19,8 @@ interrupted part leaves an earlier run's file as it was), its figures to
 second run reuses them; the work clock makes a fresh solve give the same
 policy anyway).  The summary tables go to ``OUT/summary.md`` and to the
 screen.  The full set took about 22 minutes on
-the 2-core development container with ``--jobs auto`` (24 Dec 2026; ``--jobs``
+the 2-core development container with ``--jobs auto`` (24 Dec 2026; about 10
+CPU minutes more since the LSTM trains with oneDNN off; ``--jobs``
 is passed to the parts that solve or simulate in worker processes and
 changes no number); ``--scale 0.05`` runs every part small for a look,
 ``--only`` a few of the parts, ``--dry-run`` prints the commands.  Where a
