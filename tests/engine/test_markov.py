@@ -199,27 +199,26 @@ def test_auto_is_exact_where_the_order_is_small_whatever_one_variable_holds() ->
 
 
 def test_loopy_non_convergence_warns_through_marginals_and_query() -> None:
-    # (the frustrated triangle below; marginals() and query() return no flag)
-    anti = [[0.0, 1.0], [1.0, 0.0]]
-    net = MarkovNetwork(
-        {"a": ("0", "1"), "b": ("0", "1"), "c": ("0", "1")},
-        [("a", "b", anti), ("b", "c", anti), ("a", "c", [[1.0, 0.0], [0.0, 1.0]])],
-        {"a": [1.0, 2.0], "b": [2.0, 1.0], "c": [1.0, 1.5]},
-    )
+    # (marginals() and query() return no flag)
+    net = frustrated_triangle()
     for call in (lambda: net.marginals(method="loopy", damping=0.0, max_iterations=20),
                  lambda: net.query("a", method="loopy", damping=0.0, max_iterations=20)):
         with pytest.warns(EngineWarning, match="did not converge"):
             call()
 
 
-def test_non_convergence_is_reported_and_warned() -> None:
-    # A frustrated triangle with strong couplings makes undamped BP oscillate.
+def frustrated_triangle() -> MarkovNetwork:
+    """A frustrated triangle with strong couplings: undamped BP oscillates on it."""
     anti = [[0.0, 1.0], [1.0, 0.0]]
-    net = MarkovNetwork(
+    return MarkovNetwork(
         {"a": ("0", "1"), "b": ("0", "1"), "c": ("0", "1")},
         [("a", "b", anti), ("b", "c", anti), ("a", "c", [[1.0, 0.0], [0.0, 1.0]])],
         {"a": [1.0, 2.0], "b": [2.0, 1.0], "c": [1.0, 1.5]},
     )
+
+
+def test_non_convergence_is_reported_and_warned() -> None:
+    net = frustrated_triangle()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         result = net.infer(method="auto", exact_limit=1, damping=0.0, max_iterations=20)
