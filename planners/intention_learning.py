@@ -36,7 +36,7 @@ the network bit for bit the same, while ``MKL_CBWR=AVX2`` or
 ``ATEN_CPU_CAPABILITY=avx2`` change it: these are the processor-dependent
 paths, each pinned.  That is what MKL documents for its mode; that the
 weights agree on processors of other types is inferred from it, checked on
-one type only.  The cost is time: about 2.5x the training time with oneDNN
+one type only.  The cost is time: about 2.8x the training time with oneDNN
 (``KBSDM_MKLDNN=on`` allows it, see :data:`MKLDNN`).  An environment that
 sets either variable keeps its own value (see :data:`PORTABLE_NUMERICS`).
 torch is imported inside the functions, so importing this module is cheap.
@@ -302,7 +302,7 @@ def _torch_seed(seed: int, *stream: int) -> int:
 PORTABLE_NUMERICS = {"ATEN_CPU_CAPABILITY": "default", "MKL_CBWR": "COMPATIBLE"}
 
 #: Whether training and prediction may use oneDNN (mkldnn): ``KBSDM_MKLDNN=on``
-#: lets them (faster, about 2.5x on the LCORPP network, but with numbers that
+#: lets them (faster, about 2.8x on the LCORPP network, but with numbers that
 #: follow the processor's instruction set); anything else, the default, keeps
 #: it off.
 MKLDNN = "on" if os.environ.get("KBSDM_MKLDNN", "off").strip().lower() == "on" else "off"

@@ -520,7 +520,7 @@ def demo_records(
     returns the tidy records of :func:`run_intention` (one per strategy).  The
     cross-validation is cached (``cache_dir``, default ``out/cache/intention``):
     the first call with a given ``seed`` and ``epochs`` trains five networks
-    (300 epochs: about 14 s of CPU on the development container), later calls
+    (300 epochs: about 143 s of CPU on the development container, oneDNN off), later calls
     read the cache and take a few seconds for 100 trials, nearly all of it
     solving the 19 policies.
     """
