@@ -212,8 +212,11 @@ def test_an_impossible_observation_is_named_by_its_labels() -> None:
     m = tiger(terminal=True)
     planner = POMCP(m, n_simulations=50, n_particles=50, belief="particles", seed=0)
     planner.act()
+    # (an explicit model: the labels, and since QA 4 that it has probability 0,
+    # not "no particle explains", whose hint to add particles could not help)
     with pytest.raises(ImpossibleObservation,
-                       match="no particle explains observation `hr` after action `open_left`"):
+                       match="observation `hr` after action `open_left` has probability 0 "
+                       "under the belief"):
         planner.observe("hr", action="open_left")
 
 
