@@ -318,12 +318,13 @@ class MarkovNetwork:
         used_loopy, converged, iters, width = False, True, 0, 0
         for comp in _components(reduced):
             sub = _subnetwork(reduced, comp)
-            bound = _treewidth_bound(_graph_of(sub))
+            graph = _graph_of(sub)
+            bound = _treewidth_bound(graph)
             width = max(width, bound)
             order: list[int] | None = None
             if method == "exact":
                 order, _ = _min_fill_order(sub)
-            elif method == "auto" and not _too_wide(sub, exact_limit):
+            elif method == "auto" and not _too_wide(sub, graph, exact_limit):
                 # (the order itself decides: before, K_max**(upper bound + 1)
                 # over the limit sent a component to loopy BP although its
                 # order's largest table was far below it, e.g. one variable
@@ -486,14 +487,14 @@ def _subnetwork(net: _Reduced, comp: list[int]) -> _Reduced:
     )
 
 
-def _too_wide(net: _Reduced, limit: float) -> bool:
+def _too_wide(net: _Reduced, graph: nx.Graph, limit: float) -> bool:
     """Whether every elimination order of ``net`` makes a table of more than
     ``limit`` entries, by a lower bound: an order's widest elimination joins at
     least treewidth + 1 variables, the treewidth is at least the graph's
     degeneracy (its largest k-core), and each variable has at least the
     smallest number of values."""
     kmin = min(len(u) for u in net.unary)
-    degeneracy = max(nx.core_number(_graph_of(net)).values(), default=0)
+    degeneracy = max(nx.core_number(graph).values(), default=0)  # (graph: net's)
     return float(kmin) ** (degeneracy + 1) > limit
 
 
