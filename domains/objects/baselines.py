@@ -23,7 +23,7 @@ the KB through :func:`planners.objects.settings`; no numbers live here.
 from __future__ import annotations
 
 import re
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -66,7 +66,7 @@ class _Base:
     bayes = True
 
     def __init__(
-        self, model: POMDP, settings: Settings, *, seed: int | None = None
+        self, model: POMDP, settings: Settings, *, seed: int | Sequence[int] | None = None
     ) -> None:
         self.model = model
         self.settings = settings
@@ -199,9 +199,13 @@ AGENTS = {
 
 
 def make_agent(
-    name: str, model: POMDP, settings: Settings, *, seed: int | None = None
+    name: str, model: POMDP, settings: Settings, *, seed: int | Sequence[int] | None = None
 ) -> _Base:
-    """A baseline by its experiment name (``random``, ``random_plus``, ...)."""
+    """A baseline by its experiment name (``random``, ``random_plus``, ...).
+
+    ``seed``: anything :func:`numpy.random.default_rng` takes (an integer or
+    a sequence of them, e.g. ``[trial_seed, 1]``).
+    """
     from engine.errors import UnknownName, did_you_mean
 
     if name not in AGENTS:

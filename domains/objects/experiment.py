@@ -405,6 +405,19 @@ def _metrics(rows: list[tuple[float, ...]], names: Sequence[str],
     return {m: mean_metric(arr[:, j], bounds=bounds.get(m)) for j, m in enumerate(names)}
 
 
+def agent_seed(trial_seed: int) -> list[int]:
+    """The seed of a random baseline's choices in the trial seeded ``trial_seed``.
+
+    The trial's world (transitions and readings) draws from
+    ``default_rng(trial_seed)``; an agent seeded with the same integer would
+    draw the identical stream (Random's second action was floor(13 x the
+    world's first transition uniform) in every trial).  ``[trial_seed, 1]``
+    spawns a stream of its own from the same trial seed, so a trial still
+    repeats exactly and the agent's choices are independent of its world.
+    """
+    return [int(trial_seed), 1]
+
+
 def run_objects(
     dataset: str,
     data: str | Path,
@@ -546,7 +559,7 @@ def run_objects(
                 agent = (
                     Controller(model, policy)
                     if a == "momdp"
-                    else make_agent(a, model, st, seed=trial_seed)
+                    else make_agent(a, model, st, seed=agent_seed(trial_seed))
                 )
                 t = run_trial(
                     model, agent, truth, rng=np.random.default_rng(trial_seed)

@@ -154,3 +154,33 @@ def test_intervals_stay_in_the_range_a_trial_can_reach(sinapov14_dir):
     assert clipped >= 1  # (the MOMDP's, at least: 203.365 unclipped)
     momdp = next(r for r in recs if r["agent"] == "momdp")["metrics"]
     assert momdp["policy_seconds"]["ci_low"] >= 0.0
+
+
+def test_a_random_baseline_draws_a_stream_of_its_own(tmp_path, monkeypatch):
+    # QA round 4: the random baselines were seeded with the trial's seed, the
+    # same integer as the world's generator, so Random's choices were the
+    # world's uniforms.  Capture both generators as run_objects makes them and
+    # compare their first draws (equal streams give equal draws).
+    import copy
+
+    import domains.objects.experiment as ex
+
+    agent_rngs, world_rngs = [], []
+    make_agent, run_trial = ex.make_agent, ex.run_trial
+
+    def spy_agent(name, *a, **kw):
+        if name == "random":
+            agent_rngs.append(np.random.default_rng(kw["seed"]))
+        return make_agent(name, *a, **kw)
+
+    def spy_trial(model, agent, truth, rng):
+        if type(agent).__name__ == "Random":
+            world_rngs.append(copy.deepcopy(rng))
+        return run_trial(model, agent, truth, rng=rng)
+
+    monkeypatch.setattr(ex, "make_agent", spy_agent)
+    monkeypatch.setattr(ex, "run_trial", spy_trial)
+    _run(tmp_path, 0)
+    assert len(agent_rngs) == len(world_rngs) == 3  # one random agent per trial
+    for agent_rng, world_rng in zip(agent_rngs, world_rngs, strict=True):
+        assert not np.array_equal(agent_rng.random(8), world_rng.random(8))
