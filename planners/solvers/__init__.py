@@ -26,8 +26,8 @@ QMDP and FIB make no random choice and ignore it.
 
 Only :mod:`engine.model`, :mod:`engine.belief`, :mod:`engine.errors`,
 :mod:`engine.spaces`, :mod:`planners.policy`, numpy and scipy are imported here
-(and threadpoolctl, by work-clock solves: see
-:func:`~planners.solvers.base.one_blas_thread_on_work_clock`).
+(and threadpoolctl, by work- and CPU-clock solves: see
+:func:`~planners.solvers.base.one_blas_thread_off_wall_clock`).
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ from planners.solvers.base import (
     charge_kernel,
     check_model,
     check_settings,
-    one_blas_thread_on_work_clock,
+    one_blas_thread_off_wall_clock,
 )
 from planners.solvers.bounds import blind_values, fib_values, qmdp_values
 from planners.solvers.pbvi import PBVI
@@ -93,7 +93,7 @@ class _QBound:
     def _values(self, k: Kernel, clock: ProgressClock) -> np.ndarray:
         raise NotImplementedError
 
-    @one_blas_thread_on_work_clock
+    @one_blas_thread_off_wall_clock
     def solve(self, model: POMDP) -> SolveResult:
         check_model(model, self.name)
         clock = ProgressClock(self.timeout, self.progress, kind=self.clock)
@@ -197,6 +197,10 @@ def solve(
         deterministic count of work units, :data:`WORK_RATE` to the second,
         so the same model and settings give the same bounds and policy on
         every run (see :class:`~planners.solvers.base.ProgressClock`).
+        CPU- and work-clock solves run BLAS on one thread (idle BLAS
+        threads would spend a CPU budget spinning, and their split sums
+        would make work-clock results depend on the core count); the wall
+        clock leaves BLAS as set.
     **options
         Further fields of the solver's settings class (e.g. ``n_beliefs``).
 

@@ -44,7 +44,7 @@ __all__ = [
     "csr_kernel",
     "eye_minus",
     "matvec",
-    "one_blas_thread_on_work_clock",
+    "one_blas_thread_off_wall_clock",
 ]
 
 #: Numerical slack: a new alpha vector or upper-bound point is kept only if it
@@ -229,33 +229,44 @@ WORK_RATE = 1e9
 _Solve = TypeVar("_Solve", bound=Callable[..., Any])
 
 #: threadpoolctl's controller of the BLAS libraries numpy and scipy loaded,
-#: made at the first work-clock solve (when both are loaded).
+#: made at the first work- or CPU-clock solve (when both are loaded).
 _BLAS_CONTROLLER: Any = None
 
 
-def one_blas_thread_on_work_clock(solve: _Solve) -> _Solve:
-    """Run a solver's ``solve(model)`` on one BLAS thread when its clock is ``"work"``.
+def one_blas_thread_off_wall_clock(solve: _Solve) -> _Solve:
+    """Run a solver's ``solve(model)`` on one BLAS thread unless its clock is ``"wall"``.
 
-    A multi-threaded BLAS splits a matrix product's sums by its thread
-    count, so with OpenBLAS's default (one thread per core) a few final
-    alpha vectors differ in their last bit between machines with different
-    core counts (zmdp-hallway2: 5 of 1308 by 1e-17, 2 threads against 1), and
-    a tie can then go the other way.  The work clock promises the same
-    result on every machine, so its solves run single-threaded (on the
-    2-core development container, 5-work-second SARSOP solves of
-    RockSample (7,8), TagAvoid and zmdp-hallway2 one after another took
-    4.90 s wall / 3.89 s CPU with one thread against 4.63 / 7.65 with two,
-    24 Dec, under ``/usr/bin/time`` with ``OPENBLAS_NUM_THREADS`` set).  The ``kbsdm`` command
-    already starts BLAS with one thread unless ``OPENBLAS_NUM_THREADS`` is
-    set; this also covers library callers and a user's own setting.  The
-    wall and CPU clocks leave BLAS as the environment set it.
-    Processor-specific BLAS kernels can still round differently; this
-    removes only the thread count.
+    Work clock: a multi-threaded BLAS splits a matrix product's sums by its
+    thread count, so with OpenBLAS's default (one thread per core) a few
+    final alpha vectors differ in their last bit between machines with
+    different core counts (zmdp-hallway2: 5 of 1308 by 1e-17, 2 threads
+    against 1), and a tie can then go the other way.  The work clock
+    promises the same result on every machine, so its solves run
+    single-threaded.
+
+    CPU clock: its budget is this process's CPU seconds, and OpenBLAS's
+    extra threads spin between the solvers' small products, so they spend
+    the budget without doing the solver's work.  On the 2-core development
+    container (25 Dec, 3 CPU-second SARSOP solves, two each): with two
+    threads the solves did 0.2-0.6x the work units of one thread and ended
+    with worse bounds (TagAvoid lower -6.48 / -6.51 against -6.18 / -6.13,
+    zmdp-hallway2 0.198 / 0.216 against 0.241 / 0.247), and RockSample (4,4)
+    closed at 0.85 CPU s against 0.42 (the same wall time, about 0.45 s).
+    (Earlier, 24 Dec: 5-work-second solves of RockSample (7,8), TagAvoid and
+    zmdp-hallway2 one after another took 4.90 s wall / 3.89 s CPU with one
+    thread against 4.63 / 7.65 with two.)
+
+    The ``kbsdm`` command already starts BLAS with one thread unless
+    ``OPENBLAS_NUM_THREADS`` is set; this also covers library callers and a
+    user's own setting.  The wall clock leaves BLAS as the environment set
+    it (more threads may pay on large models when wall time is what
+    counts).  Processor-specific BLAS kernels can still round differently;
+    this removes only the thread count.
     """
 
     @functools.wraps(solve)
     def wrapped(self: Any, *args: Any, **kwargs: Any) -> Any:
-        if getattr(self, "clock", None) != "work":
+        if getattr(self, "clock", None) == "wall":
             return solve(self, *args, **kwargs)
         global _BLAS_CONTROLLER
         if _BLAS_CONTROLLER is None:

@@ -41,7 +41,7 @@ from planners.solvers.base import (
     charge_kernel,
     check_model,
     check_settings,
-    one_blas_thread_on_work_clock,
+    one_blas_thread_off_wall_clock,
 )
 from planners.solvers.bounds import blind_values, fib_values
 from planners.solvers.sampling import successor
@@ -145,7 +145,7 @@ class PBVI:
         cap = max(1, min(budget // (2 * k.S), math.isqrt(budget)))
         return cap if self.timeout is not None else min(cap, UNTIMED_BELIEFS)
 
-    @one_blas_thread_on_work_clock
+    @one_blas_thread_off_wall_clock
     def solve(self, model: POMDP) -> SolveResult:
         check_model(model, "pbvi")
         clock = ProgressClock(self.timeout, self.progress, kind=self.clock)

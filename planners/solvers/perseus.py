@@ -35,7 +35,7 @@ from planners.solvers.base import (
     charge_kernel,
     check_model,
     check_settings,
-    one_blas_thread_on_work_clock,
+    one_blas_thread_off_wall_clock,
 )
 from planners.solvers.bounds import blind_values, fib_values
 from planners.solvers.sampling import random_walk_beliefs
@@ -68,7 +68,7 @@ class Perseus:
     def __post_init__(self) -> None:
         check_settings(self)
 
-    @one_blas_thread_on_work_clock
+    @one_blas_thread_off_wall_clock
     def solve(self, model: POMDP) -> SolveResult:
         check_model(model, "perseus")
         clock = ProgressClock(self.timeout, self.progress, kind=self.clock)

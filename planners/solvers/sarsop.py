@@ -83,7 +83,7 @@ from planners.solvers.base import (
     csr_kernel,
     eye_minus,
     matvec,
-    one_blas_thread_on_work_clock,
+    one_blas_thread_off_wall_clock,
     sparse_belief,
 )
 from planners.solvers.blocks import BlockSets
@@ -222,7 +222,7 @@ class SARSOP:
     share_floor: float = 0.5
     polish_share: float = 0.2
 
-    @one_blas_thread_on_work_clock
+    @one_blas_thread_off_wall_clock
     def solve(self, model: POMDP) -> SolveResult:
         """Run SARSOP on ``model`` until the gap or the timeout is reached."""
         check_model(model, "sarsop")

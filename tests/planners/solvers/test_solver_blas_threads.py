@@ -1,7 +1,8 @@
-"""Work-clock solves run BLAS on one thread; the other clocks leave it alone.
+"""Work- and CPU-clock solves run BLAS on one thread; the wall clock leaves it alone.
 
 A multi-threaded BLAS splits a product's sums by its thread count, so the
-work clock's promise (the same result on every machine) needs one thread.
+work clock's promise (the same result on every machine) needs one thread;
+and OpenBLAS's idle threads spin, spending a CPU-clock budget on no work.
 """
 
 from __future__ import annotations
@@ -27,19 +28,20 @@ def _threads_seen(solver: str, clock: str) -> set[int]:
     return seen
 
 
+@pytest.mark.parametrize("clock", ["work", "cpu"])
 @pytest.mark.parametrize("solver", SOLVERS)
-def test_work_clock_solves_on_one_blas_thread_and_restores_it(solver: str) -> None:
+def test_work_and_cpu_clock_solves_on_one_blas_thread_and_restores_it(
+        solver: str, clock: str) -> None:
     assert _blas_threads(), "numpy/scipy loaded no BLAS that threadpoolctl sees"
     with threadpool_limits(limits=2, user_api="blas"):
         outside = _blas_threads()
-        assert _threads_seen(solver, "work") == {1}
+        assert _threads_seen(solver, clock) == {1}
         assert _blas_threads() == outside  # restored after the solve
 
 
-@pytest.mark.parametrize("clock", ["wall", "cpu"])
-def test_wall_and_cpu_clocks_keep_the_callers_blas_threads(clock: str) -> None:
+def test_the_wall_clock_keeps_the_callers_blas_threads() -> None:
     with threadpool_limits(limits=2, user_api="blas"):
         outside = _blas_threads()
         # (on a one-core machine OpenBLAS may hold 1 thread: then this only
         # checks that nothing changed it)
-        assert _threads_seen("sarsop", clock) == outside
+        assert _threads_seen("sarsop", "wall") == outside
