@@ -101,10 +101,18 @@ def cache_name(digest: str, *, solver: str, clock: str, timeout: float | None,
     settings are part of the name (a short digest of them), so that a cache
     folder never hands back a policy solved with another budget, gap, seed
     or solver (``--timeout 1`` then ``--timeout 8`` on one folder reused
-    the 1 s policy).
+    the 1 s policy).  The seed counts only for the solvers that draw from it
+    (:data:`planners.solvers.SEEDED`): SARSOP, QMDP and FIB give the same
+    policy for every seed, so experiments run with another ``--seed`` reuse
+    it (a seed-1 search run re-solved seed 0's byte-identical 30 s policy).
     """
     import hashlib
     import json
+
+    from planners.solvers import SEEDED
+
+    if solver not in SEEDED:
+        seed = None
 
     settings = json.dumps({"solver": solver, "clock": clock, "timeout": timeout, "gap": gap,
                            "seed": seed}, sort_keys=True)

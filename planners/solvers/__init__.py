@@ -63,6 +63,7 @@ __all__ = [
     "PBVI",
     "QMDP",
     "SARSOP",
+    "SEEDED",
     "SOLVERS",
     "Perseus",
     "Progress",
@@ -76,6 +77,10 @@ __all__ = [
 ]
 
 SOLVERS = ("sarsop", "pbvi", "perseus", "qmdp", "fib")
+
+#: The solvers whose result depends on ``seed`` (their random belief
+#: sampling); the others ignore it.
+SEEDED = frozenset({"pbvi", "perseus"})
 
 
 @dataclass(frozen=True)

@@ -386,11 +386,25 @@ def test_a_policy_folder_keys_policies_by_the_solve_settings(tmp_path) -> None:
     from planners.policy_files import cache_name
 
     m = E.compile_search()
-    names = {cache_name(m.digest(), solver="sarsop", clock="work", timeout=t, seed=s, prefix="search-")
+    names = {cache_name(m.digest(), solver="pbvi", clock="work", timeout=t, seed=s, prefix="search-")
              for t, s in ((1.0, 0), (8.0, 0), (1.0, 1))}
-    assert len(names) == 3 and all(n.startswith("search-sarsop-work-") for n in names)
-    assert cache_name(m.digest(), solver="sarsop", clock="work", timeout=1.0, seed=0,
+    assert len(names) == 3 and all(n.startswith("search-pbvi-work-") for n in names)
+    assert cache_name(m.digest(), solver="pbvi", clock="work", timeout=1.0, seed=0,
                       prefix="search-") in names  # the same settings, the same name
+    # SARSOP draws nothing from the seed (its policy is the same for every
+    # seed): another --seed reuses the stored policy; the budget still counts
+    sarsop = {cache_name(m.digest(), solver="sarsop", clock="work", timeout=t, seed=s)
+              for t, s in ((1.0, 0), (1.0, 1), (8.0, 0))}
+    assert len(sarsop) == 2
+
+
+def test_sarsop_ignores_the_seed_so_a_shared_cache_name_is_safe() -> None:
+    # the premise of cache_name's seed rule, checked on the search model
+    from planners.solvers import solve
+
+    m = E.compile_search()
+    a, b = (solve(m, "sarsop", timeout=0.2, seed=s, clock="work").policy for s in (0, 7))
+    assert np.array_equal(a.alphas, b.alphas) and np.array_equal(a.actions, b.actions)
 
 
 def test_cost_interval_stays_at_or_above_zero() -> None:
