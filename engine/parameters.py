@@ -109,6 +109,37 @@ def parameter_symbols(params: Params) -> list[clingo.Symbol]:
     return out
 
 
+#: At most this many declared values are listed in a hint.
+LISTED_VALUES = 20
+
+
+def describe_values(values: Sequence[clingo.Symbol]) -> str:
+    """The declared values of a parameter, short: integer runs as ``a..b``.
+
+    ``report_stake`` declares 1..1000 (``param(report_stake, 1..1000)``); its
+    hint listed all 1000 numbers on one line.  Names are listed in order, at
+    most :data:`LISTED_VALUES` of them and then how many more there are.
+    """
+    if values and all(v.type == clingo.SymbolType.Number for v in values):
+        nums = sorted({v.number for v in values})
+        runs: list[str] = []
+        start = prev = nums[0]
+        for x in [*nums[1:], None]:
+            if x is not None and x == prev + 1:
+                prev = x
+                continue
+            runs.append(str(start) if start == prev else
+                        f"{start}, {prev}" if prev == start + 1 else f"{start}..{prev}")
+            if x is not None:
+                start = prev = x
+        parts = runs
+    else:
+        parts = [str(v) for v in values]
+    if len(parts) > LISTED_VALUES:
+        return f"{', '.join(parts[:LISTED_VALUES])}, ... ({len(parts) - LISTED_VALUES} more)"
+    return ", ".join(parts)
+
+
 def parameter_problems(
     declared: Sequence[clingo.Symbol], set_params: Sequence[clingo.Symbol]
 ) -> list[UnknownName]:
@@ -122,11 +153,14 @@ def parameter_problems(
         name, value = sym.arguments
         same = [d for d in declared if d.name == "param" and d.arguments[0] == name]
         if same:
-            values = [str(d.arguments[1]) for d in same]
+            values = [d.arguments[1] for d in same]
+            numbers = all(v.type == clingo.SymbolType.Number for v in values)
+            # (a spelling hint for names only: `0` is not a misspelt `90`)
+            close = None if numbers else did_you_mean(str(value), [str(v) for v in values])
             problems.append(
                 UnknownName(
                     f"parameter `{name}` cannot be `{value}`",
-                    hint=did_you_mean(str(value), values) or f"declared values: {', '.join(values)}",
+                    hint=close or f"declared values: {describe_values(values)}",
                 )
             )
         else:
