@@ -268,8 +268,20 @@ def detect(
     spec: DetectorSpec,
     seed: int | np.random.Generator | None = None,
 ) -> LocalSceneGraph:
-    """A noisy local scene graph perceived at ``location``."""
+    """A noisy local scene graph perceived at ``location``.
+
+    ``seed`` (a generator: the caller's noise stream) gives each look one
+    draw for the seed of the relations' stream, then one per object for the
+    detections, whatever the relation settings: how many numbers the
+    relations take (which depends on ``relation_accuracy``,
+    ``false_relation`` and what was seen) cannot shift the later looks'
+    detections.  So two runs that differ only in the relation settings,
+    which only SARP reads, show the other agents the same detections (QA 5:
+    with ``detector_false_relation`` 0 the uniform POMDP's numbers moved,
+    63.7 / 0.841 to 63.1 / 0.839, on the same worlds and policy).
+    """
     rng = np.random.default_rng(seed)
+    rel_rng = np.random.default_rng(int(rng.integers(2**63)))
     present = world.objects_at(location)
     absent = tuple(sorted(o for o in world.placement if o not in present))
     seen = [o for o in present if rng.random() < spec.accuracy]
@@ -280,15 +292,15 @@ def detect(
         if r[0] in seen
         and r[2] in seen
         and world.placement[r[0]] == location
-        and rng.random() < spec.relation_accuracy
+        and rel_rng.random() < spec.relation_accuracy
     )
     if spec.false_relation > 0.0:
         # Hallucinated instances: their relations come from the detector, not
         # from the world (module docstring), drawn after the true ones.
         for o in [o for o in seen if o in absent]:
             others = [x for x in seen if x != o]
-            if others and rng.random() < spec.false_relation:
-                partner = others[int(rng.integers(len(others)))]
-                pred = spec.predicates[int(rng.integers(len(spec.predicates)))]
+            if others and rel_rng.random() < spec.false_relation:
+                partner = others[int(rel_rng.integers(len(others)))]
+                pred = spec.predicates[int(rel_rng.integers(len(spec.predicates)))]
                 rels += ((o, pred, partner),)
     return LocalSceneGraph(location, tuple(seen), rels)

@@ -123,7 +123,7 @@ def test_keep_context_diagnostic_applies_after_not_detected(setup: E.Setup) -> N
     once the target has been seen; the sarp agent (keep_context False) never does."""
     kept = E.Setup(**{**vars(setup), "keep_context": True, "cache": {}})
     biased_after_nd = {False: 0, True: 0}
-    for t in range(6):
+    for t in range(20):  # (enough trials for a NotDetected after a sighting)
         rng = np.random.default_rng([9, t])
         world = make_world(
             SCENES[0], setup.locations, setup.relations, setup.world_spec, rng

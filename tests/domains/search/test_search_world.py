@@ -67,6 +67,25 @@ def test_detector_rate_matches_accuracy(model: RelationModel) -> None:
     assert abs(hits - 450) < 53
 
 
+def test_relation_settings_leave_the_detections_of_a_stream_alone(model: RelationModel) -> None:
+    # Agents that read no relations (the baselines) share detect() with SARP:
+    # with the relations' draws on the same stream, a run with other relation
+    # settings showed them other detections (QA 5).  Ten looks on one stream
+    # per setting: the objects seen must be identical, the relations not.
+    w = make_world(SCENE, LOCS, model, WorldSpec(0.9), seed=3)
+    settings = [DetectorSpec(0.6, 0.3, r, f, ("on", "in"))
+                for r, f in ((1.0, 0.0), (0.2, 0.9), (0.8, 0.4))]
+    looks = []
+    for spec in settings:
+        rng = np.random.default_rng(11)
+        looks.append([detect(w, LOCS[i % 4], spec, rng) for i in range(10)])
+    objects = [[g.objects for g in run] for run in looks]
+    assert objects[0] == objects[1] == objects[2]
+    assert sum(len(g.objects) for g in looks[0]) > 0
+    assert [[g.relations for g in run] for run in looks][0] != \
+        [[g.relations for g in run] for run in looks][1]
+
+
 def test_errors(model: RelationModel) -> None:
     with pytest.raises(EngineError, match="distinct"):
         make_world(SCENE, ("l1", "l1"), model, WorldSpec(1.0), seed=0)
