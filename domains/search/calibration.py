@@ -442,6 +442,7 @@ def variants(
     table = {"sarp": summary(base, "sarp")}
     table["sarp, context dropped at NotDetected"] = sarp_with(carry_context=False)
     table["sarp, no relations"] = sarp_with(relation_evidence=False)
+    table["sarp, the target's relations alone"] = sarp_with(partner_relations=False)
     table["sarp, context recomputed after every look (not Algorithm 4)"] = sarp_with(
         keep_context=True
     )

@@ -342,6 +342,11 @@ class Setup:
     #: graphs (:func:`domains.search.network.relation_tables`); False: only
     #: which types were detected where (the network before this option).
     relation_evidence: bool = True
+    #: With ``relation_evidence``: the relations every other detected type
+    #: carries are read too (``partner_relations`` of
+    #: :func:`domains.search.network.noisy_network`); False: the target's
+    #: own relations alone (approximation (ii), the network before it).
+    partner_relations: bool = True
     #: ``relation_ratio_floor/1`` (``kb/search/network.lp``).
     relation_floor: float = 0.0
     #: A diagnostic, NOT Algorithm 4 (the ``sarp`` agent keeps it False):
@@ -772,6 +777,7 @@ def _relation_kw(setup: Setup) -> dict[str, Any]:
         "false_relation": det.false_relation,
         "n_predicates": len(det.predicates),
         "relation_floor": setup.relation_floor,
+        "partner_relations": setup.partner_relations,
     }
 
 

@@ -29,12 +29,14 @@ only for pairs related in the data (``relation_threshold``).  The target's
 own detections are left out: the POMDP's belief ``b`` already holds them,
 and Algorithm 4 multiplies ``Pr(Q | V)`` into ``b``.
 
-Two approximations (docs/experiments/search.md, design (b)): each partner
-type's relation to the target is scored on its own (the target's one partner
-per scene is no constraint of the network), and only the target's own
-reported relations are read: the relations the other detected objects carry
-(or lack) are not, though a falsely detected partner's hallucinated relation,
-or its missing one, says something about where that partner really stands.
+Every reported relation is read, as its subject's (:func:`relation_tables`):
+the target's and those the other detected objects carry (or lack), since a
+falsely detected partner's hallucinated relation, or its missing one, says
+something about where that partner really stands.  One approximation is left
+(docs/experiments/search.md, design (b), (i)): each ordered pair's relation is
+scored on its own (an object's one partner per scene is no constraint of the
+network).  ``partner_relations=False`` reads the target's relations alone
+(approximation (ii), the network before that option).
 """
 
 from __future__ import annotations
@@ -164,6 +166,7 @@ def noisy_network(
     false_relation: float = 0.0,
     n_predicates: int = 0,
     relation_floor: float = 0.0,
+    partner_relations: bool = True,
 ) -> MarkovNetwork:
     """The SARP network with one hidden location per seen type (module docstring).
 
@@ -194,7 +197,13 @@ def noisy_network(
     ratios), a false one's are the detector's hallucinations
     (``false_relation``, ``n_predicates``; ``kb/search/world.lp``), with
     ``relation_floor`` (``relation_ratio_floor``, ``kb/search/network.lp``)
-    for a relation the data set never showed.
+    for a relation the data set never showed.  With ``partner_relations``
+    (the default) the relations every other detected type carries are read
+    the same way, as their subject's (``relation_tables(subjects=...)``):
+    a pairwise table on ``(X_S, X_T)`` for a relation ``S`` may hold to
+    ``T``, a unary one on ``X_S`` where the data relate ``S`` to ``T`` with
+    no predicate (only ``S``'s hallucination rate is left).  False: the
+    target's relations alone (the network before this option).
     """
     locs = tuple(locations)
     visited = tuple(visited)
@@ -242,7 +251,7 @@ def noisy_network(
                 (target, t, np.hstack([table, table.mean(axis=1, keepdims=True)]))
             )
     if relation_accuracy is not None and looks is not None:
-        pairwise += relation_tables(
+        tables = relation_tables(
             looks,
             potentials,
             target,
@@ -251,7 +260,15 @@ def noisy_network(
             false_relation=false_relation,
             n_predicates=n_predicates,
             floor=relation_floor,
+            subjects=types if partner_relations else None,
         )
+        for s, t, table in tables:
+            if s != target and (table == table[:, :1]).all():
+                # The likelihood does not depend on X_t (no relation of s to t
+                # in the data): a unary factor on X_s, no new edge.
+                unary[s] = unary[s] * table[:, 0]
+            else:
+                pairwise.append((s, t, table))
     return MarkovNetwork(variables, pairwise, unary)
 
 
@@ -278,73 +295,84 @@ def relation_tables(
     false_relation: float,
     n_predicates: int,
     floor: float = 0.0,
+    subjects: Iterable[str] | None = None,
 ) -> list[tuple[str, str, np.ndarray]]:
-    """Pairwise tables ``(target, T, f)``: the likelihood of the target's relations.
+    """Pairwise tables ``(S, T, f)``: the likelihood of ``S``'s reported relations.
 
-    A look at a location ``L`` where the target was detected with ``m >= 1``
-    other types reports the target's relations ``rel(target, p, T)``
-    (relations naming the target as their object are not used).  Their
-    likelihood:
+    ``S`` ranges over ``subjects`` (default: the target alone): every look
+    at a location ``L`` where ``S`` was detected with ``m >= 1`` other types
+    reports ``S``'s relations ``rel(S, p, T)`` to them (each relation is read
+    once, as its subject's).  Their likelihood, by the detector's generative
+    model (:func:`domains.search.world.detect`):
 
-    * the target is not at ``L`` (a hallucinated instance): on each such
-      look, independently, ``1 - false_relation`` for no relation and
+    * ``S`` is not at ``L`` (a hallucinated instance): on each such look,
+      independently, ``1 - false_relation`` for no relation and
       ``false_relation / (m * n_predicates)`` for one (one partner among
-      the ``m``, one predicate, drawn uniformly:
-      :func:`domains.search.world.detect`).  A constant ``c`` per look,
-      split as ``c ** (1 / m)`` over the look's ``m`` tables;
-    * the target is at ``L`` and ``T`` too: whether the relation holds is a
+      the ``m``, one predicate, drawn uniformly); two or more are
+      impossible (0).  A constant ``c`` per look, split as ``c ** (1 / m)``
+      over the look's ``m`` tables of ``S``;
+    * ``S`` is at ``L`` and ``T`` too: whether the relation holds is a
       fact of the world, the same on every look, with probability ``rho_p =
-      Pr(rel(target, p, T) | both in one image)`` (:func:`relation_ratio`,
+      Pr(rel(S, p, T) | both in one image)`` (:func:`relation_ratio`,
       CALCphi); each look with both detected then reports it with
       probability ``relation_accuracy``.  Over the looks at ``L`` with both:
       ``sum_p rho_p * prod_looks (relation_accuracy if p reported, 1 -
       relation_accuracy if nothing) + (1 - sum_p rho_p) * [nothing ever]``;
-    * the target at ``L``, ``T`` elsewhere (its detection false): no true
+    * ``S`` at ``L``, ``T`` elsewhere (its detection false): no true
       relation can join them: 1 if none was reported, else 0 (``floor``).
 
     So ``f(L, x)`` is the second or third case and ``f(q, x)`` for ``q !=
     L`` the product of the looks' ``c ** (1 / m)``.  One table per
-    ``(L, T)``; the target's one-partner constraint across several ``T`` at
-    one location is not modelled (each ``T`` is scored on its own).  The
+    ``(S, L, T)``; a subject's one-partner constraint across several ``T``
+    at one location is not modelled (each ``(S, T)`` is scored on its own,
+    approximation (i) of docs/experiments/search.md, design (b)).  The
     target's detection itself stays in ``b`` (Algorithm 4); these are the
-    likelihoods of its relations given that detection, so nothing is
-    counted twice.
+    likelihoods of the relations given the detections, so nothing is
+    counted twice.  With every detected type as a subject, the tables are
+    the exact likelihood of every reported relation under that
+    approximation (``tests/domains/search/test_search_partner_relations.py``
+    checks it against a brute-force enumeration of the detector).
     """
     locs = tuple(locations)
     k = len(locs)
-    known: dict[str, set[str]] = {}  # partner -> predicates with a ratio
+    subj = {target} if subjects is None else set(subjects)
+    known: dict[tuple[str, str], set[str]] = {}  # (S, T) -> predicates with a ratio
     for s, p, o in potentials.together:
-        if s == target:
-            known.setdefault(o, set()).add(p)
-    # (L, T) -> the predicates reported on each look at L with both, and
+        if s in subj:
+            known.setdefault((s, o), set()).add(p)
+    # (S, L, T) -> the predicates reported on each look at L with both, and
     # the product of those looks' hallucination constants c ** (1 / m).
-    seen: dict[tuple[int, str], list[frozenset[str]]] = {}
-    const: dict[tuple[int, str], float] = {}
+    seen: dict[tuple[str, int, str], list[frozenset[str]]] = {}
+    const: dict[tuple[str, int, str], float] = {}
     for look in looks:
-        if target not in look.objects or look.location not in locs:
+        if look.location not in locs:
             continue
-        others = sorted(set(look.objects) - {target})
-        if not others:
-            continue
-        m = len(others)
+        objs = set(look.objects)
         here = locs.index(look.location)
-        rel_of: dict[str, set[str]] = {}
-        for s, p, o in look.relations:
-            if s == target and o in others:
-                rel_of.setdefault(o, set()).add(p)
-        n_rel = sum(len(v) for v in rel_of.values())
-        if n_rel == 0:
-            c = 1.0 - false_relation
-        else:
-            c = (false_relation / (m * max(n_predicates, 1))) ** n_rel
-        for t in others:
-            key = (here, t)
-            seen.setdefault(key, []).append(frozenset(rel_of.get(t, ())))
-            const[key] = const.get(key, 1.0) * c ** (1.0 / m)
+        for s_ in sorted(objs & subj):
+            others = sorted(objs - {s_})
+            if not others:
+                continue
+            m = len(others)
+            rel_of: dict[str, set[str]] = {}
+            for s, p, o in look.relations:
+                if s == s_ and o in others:
+                    rel_of.setdefault(o, set()).add(p)
+            n_rel = sum(len(v) for v in rel_of.values())
+            if n_rel == 0:
+                c = 1.0 - false_relation
+            elif n_rel == 1:
+                c = false_relation / (m * max(n_predicates, 1))
+            else:  # a hallucinated instance carries one relation at most
+                c = 0.0
+            for t in others:
+                key = (s_, here, t)
+                seen.setdefault(key, []).append(frozenset(rel_of.get(t, ())))
+                const[key] = const.get(key, 1.0) * c ** (1.0 / m)
     out: list[tuple[str, str, np.ndarray]] = []
     ra = relation_accuracy
-    for (here, t), reports in sorted(seen.items()):
-        rho = {p: relation_ratio(potentials, target, p, t) for p in known.get(t, ())}
+    for (s_, here, t), reports in sorted(seen.items()):
+        rho = {p: relation_ratio(potentials, s_, p, t) for p in known.get((s_, t), ())}
         for p in set().union(*reports):
             rho.setdefault(p, 0.0)
         quiet = all(not r for r in reports)
@@ -356,9 +384,9 @@ def relation_tables(
             held += r_p * float(np.prod(per_look))
         g = np.full(k, 1.0 if quiet else floor)
         g[here] = max(held + (1.0 - min(sum(rho.values()), 1.0)) * quiet, floor)
-        table = np.full((k, k), const[(here, t)])
+        table = np.full((k, k), const[(s_, here, t)])
         table[here, :] = g
-        out.append((target, t, table))
+        out.append((s_, t, table))
     return out
 
 
@@ -416,6 +444,7 @@ def noisy_posterior(
     false_relation: float = 0.0,
     n_predicates: int = 0,
     relation_floor: float = 0.0,
+    partner_relations: bool = True,
 ) -> Mapping[str, float]:
     """``Pr(Q | V)`` from :func:`noisy_network` (exact where cheap, else loopy)."""
     net = noisy_network(
@@ -435,5 +464,6 @@ def noisy_posterior(
         false_relation=false_relation,
         n_predicates=n_predicates,
         relation_floor=relation_floor,
+        partner_relations=partner_relations,
     )
     return net.query(target)

@@ -232,7 +232,12 @@ def test_target_relation_evidence_by_brute_force() -> None:
     rel = np.full((3, 3), 0.4 / 2)
     rel[0] = [0.8 * rho, floor, floor]
     lik_cab = np.array([0.7, 0.1, 0.1])  # seen at l1 on the one look
-    joint = _psi("cup", "cabinet") * rel * lik_cab[None, :]
+    # The cabinet's own relations (none reported; partner_relations): at l1
+    # it holds none to the cup in the data (rho = 0), so 1; elsewhere its
+    # detection is false and a hallucinated instance carries no relation with
+    # probability 1 - 0.4.
+    own_cab = np.array([1.0, 0.6, 0.6])
+    joint = _psi("cup", "cabinet") * rel * (lik_cab * own_cab)[None, :]
     want = joint.sum(axis=1) / joint.sum()
     got = noisy_posterior(
         graph, ["l1"], POTS, "cup", LOCS, accuracy=0.7, false_positive=0.1,
@@ -246,7 +251,7 @@ def test_target_relation_evidence_by_brute_force() -> None:
     bare = LocalSceneGraph("l1", ("cabinet", "cup"), ())
     rel = np.full((3, 3), 0.6)
     rel[0] = [1 - 0.8 * rho, 1.0, 1.0]
-    joint = _psi("cup", "cabinet") * rel * lik_cab[None, :]
+    joint = _psi("cup", "cabinet") * rel * (lik_cab * own_cab)[None, :]
     want = joint.sum(axis=1) / joint.sum()
     got = noisy_posterior(
         GlobalSceneGraph().merge(bare), ["l1"], POTS, "cup", LOCS, accuracy=0.7,
@@ -260,7 +265,7 @@ def test_target_relation_evidence_by_brute_force() -> None:
     unfit = LocalSceneGraph("l1", ("cabinet", "cup"), (("cup", "on", "cabinet"),))
     rel = np.full((3, 3), 0.4 / 2)
     rel[0] = 1e-4
-    joint = _psi("cup", "cabinet") * rel * lik_cab[None, :]
+    joint = _psi("cup", "cabinet") * rel * (lik_cab * own_cab)[None, :]
     want = joint.sum(axis=1) / joint.sum()
     got = noisy_posterior(
         GlobalSceneGraph().merge(unfit), ["l1"], POTS, "cup", LOCS, accuracy=0.7,
@@ -269,6 +274,18 @@ def test_target_relation_evidence_by_brute_force() -> None:
     )
     assert [got[x] for x in LOCS] == pytest.approx(want.tolist())
     assert got["l1"] < 0.01
+    # partner_relations=False reads the cup's relations alone: the cabinet's
+    # factor drops out (approximation (ii), the network before that option).
+    alone = noisy_posterior(
+        graph, ["l1"], POTS, "cup", LOCS, accuracy=0.7, false_positive=0.1,
+        floor=floor, looks=[look], relation_accuracy=0.8, false_relation=0.4,
+        n_predicates=2, relation_floor=floor, partner_relations=False,
+    )
+    rel = np.full((3, 3), 0.4 / 2)
+    rel[0] = [0.8 * rho, floor, floor]
+    joint = _psi("cup", "cabinet") * rel * lik_cab[None, :]
+    want = joint.sum(axis=1) / joint.sum()
+    assert [alone[x] for x in LOCS] == pytest.approx(want.tolist())
     # Without relation_accuracy the relations are not read (the earlier network).
     off = noisy_posterior(graph, ["l1"], POTS, "cup", LOCS, accuracy=0.7,
                           false_positive=0.1, floor=floor, looks=[look])
@@ -292,6 +309,9 @@ def test_target_relation_evidence_on_a_revisit() -> None:
     rel = np.full((3, 3), 0.2 * 0.6)
     rel[0] = [rho * 0.8 * 0.2, floor, floor]
     lik_cab = np.array([0.7 * 0.7, 0.1 * 0.1, 0.1 * 0.1])  # cabinet seen on both looks
+    # The cabinet's own relations: none on either look; rho(cabinet, *, cup)
+    # = 0, so 1 at l1, and two hallucinated looks without one elsewhere.
+    lik_cab *= np.array([1.0, 0.6 * 0.6, 0.6 * 0.6])
     joint = _psi("cup", "cabinet") * rel * lik_cab[None, :]
     want = joint.sum(axis=1) / joint.sum()
     got = noisy_posterior(
