@@ -273,3 +273,35 @@ def test_partner_relation_by_hand() -> None:
         w *= _psi("cabinet", "plate", c, p) * plate[p, c] * cab[c, p]
         post[q] += w * det[c] * det[p] * (1 - ACC if q == 0 else 1 - FP)
     assert got == pytest.approx(post / post.sum(), abs=1e-12)
+
+
+def report(n: int = 300, seed: int = 11) -> str:
+    """The measurement quoted in docs/experiments/search.md: the largest and
+    the quantiles of ``max_l |error|`` of the network, with and without the
+    partners' relations, against the brute force on ``n`` sampled scenes.
+    From the repository root (about 15 CPU seconds for 300 scenes)::
+
+        python -c "import sys; sys.path.insert(1, 'tests/domains/search');
+        import test_search_partner_relations as t; print(t.report())"
+    """
+    lines = []
+    scenes = _sample_scenes(n, seed)
+    want = [_scene_posterior(looks) for looks in scenes]
+    variants = (
+        ("every relation", {}),
+        ("target's alone", {"partner_relations": False}),
+    )
+    for name, kw in variants:
+        e = np.array(
+            [
+                np.abs(_network(looks, **kw) - w).max()
+                for looks, w in zip(scenes, want, strict=True)
+            ]
+        )
+        q99, q90, q50 = np.percentile(e, [99, 90, 50])
+        lines.append(
+            f"{name}: max {e.max():.3g}, 99th {q99:.3g}, 90th {q90:.3g},"
+            f" median {q50:.3g}"
+        )
+    return "\n".join(lines)
+
