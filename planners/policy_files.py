@@ -353,11 +353,24 @@ def write_sarsop_policy(
     """Write ``policy`` in SARSOP's ``.policy`` XML (readable by ``pomdpsim``).
 
     A plain POMDP gives one plane per alpha vector (``obsValue="0"``).  A
-    MOMDP gives, for each alpha vector and each observed value x, the plane
-    restricted to the states with that x.
+    MOMDP whose ``.pomdpx`` kbsdm writes in the factored form (the form in
+    which ``pomdpsol`` sees its observable factors) gives, for each alpha
+    vector and each observed value x, the plane restricted to the states
+    with that x.  Any other MOMDP (one with special elements, such as the
+    KBs' ``term`` state, is written in the joint form, and a ``.pomdp`` file
+    has no observable factors) gives whole vectors, as for a plain POMDP:
+    SARSOP's tools read the per-x layout of such a model as the wrong size
+    (``pomdpsim``: "Vector length does not match problem unobserved state
+    size", QA 5).  :func:`read_sarsop_policy` reads both layouts.
     """
+    from engine.formats.pomdpx import writes_factored
+
     policy.check_model(model)
-    xs, ys, n_x, n_y = _momdp_layout(model)
+    if model.is_momdp and not writes_factored(model):
+        S = model.n_states
+        xs, ys, n_x, n_y = np.zeros(S, dtype=np.int64), np.arange(S, dtype=np.int64), 1, S
+    else:
+        xs, ys, n_x, n_y = _momdp_layout(model)
     root = ET.Element(
         "Policy",
         {

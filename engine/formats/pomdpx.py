@@ -889,6 +889,17 @@ def format_pomdpx(model: POMDP, *, factored: bool | None = None) -> str:
     return _joint_text(model)
 
 
+def writes_factored(model: POMDP) -> bool:
+    """Whether :func:`write_pomdpx` writes ``model`` in the factored form.
+
+    Only then does a reader of the file (``pomdpsol``) see its observable
+    factors as ``fullyObs`` variables, i.e. solve it as a MOMDP; the joint
+    form (a model with special elements such as ``term``, or tensors that do
+    not factor) is a plain POMDP to it.
+    """
+    return _can_factor(model) and 'fullyObs="true"' in format_pomdpx(model)
+
+
 def _can_factor(model: POMDP) -> bool:
     s = model.states
     if s.specials or not s.factors or not np.array_equal(s.table, Space.product(s.factors).table):

@@ -330,3 +330,28 @@ def test_a_policy_file_of_pomdpsol_counts_as_foreign_sarsop_and_an_old_npz_as_un
     np.savez_compressed(old, **arrays)  # what kbsdm wrote before it recorded the solver
     back = load_policy(old, model)
     assert back.solver == "" and not back.certified
+
+
+def test_a_momdp_pomdpsol_sees_as_a_plain_pomdp_gets_whole_vectors(tmp_path: Path) -> None:
+    # kb/search has a `term` state: its .pomdpx is in the joint form, which
+    # pomdpsol solves as a plain POMDP, and pomdpsim refused the per-x layout
+    # ("Vector length does not match problem unobserved state size", QA 5).
+    # Whole vectors: SARSOP's layout for it, and the round trip is exact at
+    # every belief (the per-x layout is exact on one observed value only).
+    from domains.search.experiment import compile_search
+    from engine.formats.pomdpx import format_pomdpx, writes_factored
+
+    m = compile_search()
+    assert m.is_momdp and not writes_factored(m)
+    assert 'fullyObs="true"' not in format_pomdpx(m)
+    rng = np.random.default_rng(2)
+    pol = AlphaVectorPolicy.for_model(m, rng.normal(size=(4, m.n_states)), np.array([0, 3, 5, 9]))
+    path = save_policy(tmp_path / "search.policy", pol, m)
+    text = path.read_text(encoding="latin-1")
+    assert f'<AlphaVector vectorLength="{m.n_states}" numObsValue="1" numVectors="4">' in text
+    back = load_policy(path, m)
+    np.testing.assert_array_equal(back.alphas, pol.alphas)
+    for b in rng.dirichlet(np.ones(m.n_states), size=10):
+        assert back.value(b) == pol.value(b)
+    # the factored two-door MOMDP keeps SARSOP's per-x planes
+    assert writes_factored(momdp())
