@@ -301,6 +301,7 @@ def stop_reason(result: Any) -> str:
 def run(args: argparse.Namespace) -> int:
     from planners.policy_files import save_policy
     from planners.solvers import solve
+    from planners.solvers.base import stop_on_interrupt
 
     if args.output and Path(args.output).resolve() == Path(args.model).resolve():
         args._parser.error(
@@ -315,9 +316,17 @@ def run(args: argparse.Namespace) -> int:
     model = load_any_model(args.model, args.params, args.evidence)
     refuse_initial_observed_without_observables(args, model)
     line = None if args.quiet else ProgressLine(sys.stderr)
+
+    def stopping() -> None:
+        # (a line of its own after the progress line; the solve ends at its next step)
+        sys.stderr.write("\ninterrupt: stopping the solve at its next step, with the bounds "
+                         "and policy so far (Ctrl-C again to abort)\n")
+        sys.stderr.flush()
+
     try:
-        result = solve(model, args.solver, timeout=args.timeout, gap=args.gap,
-                       seed=args.seed, progress=line, clock=args.clock, **options)
+        with stop_on_interrupt(stopping):
+            result = solve(model, args.solver, timeout=args.timeout, gap=args.gap,
+                           seed=args.seed, progress=line, clock=args.clock, **options)
     finally:
         if line is not None:
             line.close()

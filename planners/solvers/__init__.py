@@ -32,6 +32,7 @@ Only :mod:`engine.model`, :mod:`engine.belief`, :mod:`engine.errors`,
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -51,6 +52,7 @@ from planners.solvers.base import (
     check_model,
     check_settings,
     one_blas_thread_off_wall_clock,
+    stop_requested,
 )
 from planners.solvers.bounds import blind_values, fib_values, qmdp_values
 from planners.solvers.pbvi import PBVI
@@ -226,4 +228,8 @@ def solve(
             "initial_observed needs a model with observable factors (a MOMDP)",
             hint="drop initial_observed: without observable factors the agent sees nothing first",
         )
-    return cfg.solve(model)
+    result = cfg.solve(model)
+    if stop_requested() and not result.converged:  # (stop_on_interrupt: a first Ctrl-C)
+        result = dataclasses.replace(
+            result, stopped="interrupted (Ctrl-C): the bounds and policy reached so far")
+    return result

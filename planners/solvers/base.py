@@ -14,9 +14,10 @@ would be infinite, so :func:`check_discount` raises :class:`SolverError`.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
@@ -45,6 +46,8 @@ __all__ = [
     "eye_minus",
     "matvec",
     "one_blas_thread_off_wall_clock",
+    "stop_on_interrupt",
+    "stop_requested",
 ]
 
 #: Numerical slack: a new alpha vector or upper-bound point is kept only if it
@@ -279,6 +282,51 @@ def one_blas_thread_off_wall_clock(solve: _Solve) -> _Solve:
     return wrapped  # type: ignore[return-value]
 
 
+#: Set while a stop has been asked for (:func:`stop_on_interrupt`): every
+#: running solve's :meth:`ProgressClock.expired` is then true, so it ends as at
+#: its time limit, with certified bounds and a policy.
+_STOP = [False]
+
+
+def stop_requested() -> bool:
+    """Whether a stop of the running solves has been asked for (a first Ctrl-C)."""
+    return _STOP[0]
+
+
+@contextlib.contextmanager
+def stop_on_interrupt(notice: Callable[[], None] | None = None) -> Iterator[None]:
+    """While active, a first Ctrl-C (SIGINT) ends the running solves as at their time limit.
+
+    An anytime solver's work so far is worth keeping: the solve returns its
+    bounds and policy (``stopped`` says "interrupted"), as ``pomdpsol`` does
+    on SIGINT.  A second Ctrl-C raises :class:`KeyboardInterrupt` at once
+    (a phase that does not check the clock, such as the initial bounds, ends
+    only then).  ``notice`` is called at the first one (e.g. to print that
+    the solve is stopping).  Outside the main thread, where no signal handler
+    can be installed, this does nothing.
+    """
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        if _STOP[0]:
+            raise KeyboardInterrupt
+        _STOP[0] = True
+        if notice is not None:
+            notice()
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        _STOP[0] = False
+
+
 #: Work units charged per numpy call (its fixed interpreter/dispatch cost);
 #: the solvers charge ``CALL * calls + elements`` for each step they take.
 CALL = 4_000.0
@@ -343,8 +391,8 @@ class ProgressClock:
         return self._read() - self.start
 
     def expired(self) -> bool:
-        # (elapsed, read without the property's call)
-        return self.timeout is not None and self._read() - self.start >= self.timeout
+        # (elapsed, read without the property's call; or a stop asked for)
+        return _STOP[0] or (self.timeout is not None and self._read() - self.start >= self.timeout)
 
     def due(self) -> bool:
         return self._read() >= self._next
