@@ -171,11 +171,17 @@ def run(args: argparse.Namespace) -> int:
         parts = (f"sampling ± {half:.4f}, cut at {result.horizon} steps ± {cut:.4g}, "
                  if not math.isnan(result.half_width)
                  and cut > max(half, 1e-4 * abs(result.mean)) else "")
-        print(
-            f"{args.model} with {args.policy}: mean discounted return {result.mean:.4f} "
-            f"± {(result.ci_high - result.ci_low) / 2:.4f} (95% CI [{result.ci_low:.4f}, "
-            f"{result.ci_high:.4f}], {parts}{result.episodes} episodes, seed {args.seed})"
-        )
+        if math.isnan(result.ci_low) or math.isnan(result.ci_high):
+            # (one episode: no spread to estimate an interval from; the JSON has null)
+            interval = (f"(no confidence interval from {result.episodes} episode"
+                        f"{'s' if result.episodes != 1 else ''}: give --episodes 2 or more; "
+                        f"seed {args.seed})")
+        else:
+            interval = (f"± {(result.ci_high - result.ci_low) / 2:.4f} (95% CI "
+                        f"[{result.ci_low:.4f}, {result.ci_high:.4f}], {parts}"
+                        f"{result.episodes} episodes, seed {args.seed})")
+        print(f"{args.model} with {args.policy}: mean discounted return {result.mean:.4f} "
+              + interval)
         if kind == "policy":
             value, note = policy_value(model, agent, initial_observed=args.initial_observed)
             if value is not None:

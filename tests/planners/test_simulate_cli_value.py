@@ -91,3 +91,17 @@ def test_initial_observed_on_a_model_without_observable_factors_is_a_usage_error
         main(["simulate", str(model_file), str(policy), "--initial-observed"])
     assert info.value.code == 2
     assert "--initial-observed needs a model with observable factors" in capsys.readouterr().err
+
+
+def test_one_episode_says_it_has_no_interval_instead_of_nan(model_file: Path, tmp_path: Path,
+                                                            capsys) -> None:
+    # (QA 5: `± nan (95% CI [nan, nan]`; the JSON already gave null)
+    policy = tmp_path / "tiger.npz"
+    assert main(["solve", str(model_file), "--solver", "qmdp", "-o", str(policy), "--quiet"]) == 0
+    capsys.readouterr()
+    assert main(["simulate", str(model_file), str(policy), "--episodes", "1"]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert "nan" not in first and "no confidence interval from 1 episode" in first
+    assert main(["simulate", str(model_file), str(policy), "--episodes", "1", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["ci95"] == [None, None] and report["half_width"] is None
