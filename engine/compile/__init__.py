@@ -65,6 +65,15 @@ def _require_own_files(knowledge: Knowledge) -> None:
     if has_model_files(knowledge):
         return
     where = knowledge.root if knowledge.root is not None else "the files given"
+    lib = (KB_ROOT / "lib").resolve()
+    if knowledge.root is not None and Path(knowledge.root).resolve() == lib:
+        # (kb/lib holds pomdp.lp: "no knowledge files" read as if it were empty)
+        raise KBContractError(
+            f"{where} is the model vocabulary every knowledge base loads (kb/lib/pomdp.lp), "
+            "not a model: it declares no state factors, actions or rewards",
+            hint="give a knowledge base folder holding the model's .lp files "
+            "(e.g. kb/tiger), or a .pomdp / .pomdpx file",
+        )
     raise KBContractError(
         f"{where}: no knowledge files (*.lp) to compile a model from",
         hint="give a knowledge base folder holding the model's .lp files "

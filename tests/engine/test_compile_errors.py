@@ -342,3 +342,14 @@ def test_a_state_space_past_the_limit_is_refused_before_its_table(tmp_path: Path
     assert f"({MAX_STATES:,}:" in info.value.message
     assert info.value.details[0].endswith(", and 33 more factors")
     assert info.value.span is not None and info.value.span.path == f"{kb}/model.lp"
+
+
+def test_kb_lib_is_named_as_the_vocabulary_not_an_empty_folder() -> None:
+    # (QA 5: `kbsdm solve kb/lib` said "no knowledge files (*.lp)" of a folder
+    # holding pomdp.lp, the vocabulary every KB loads)
+    from engine.compile import compile_kb
+    from engine.errors import KBContractError
+    from engine.knowledge import KB_ROOT
+
+    with pytest.raises(KBContractError, match="is the model vocabulary every knowledge base loads"):
+        compile_kb(KB_ROOT / "lib")
