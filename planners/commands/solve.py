@@ -255,7 +255,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--timeout", type=positive_float, metavar="S", default=None,
                         help="time limit in seconds (default: run to the target gap; pbvi "
                              "and perseus, whose upper bound is fixed, until converged on "
-                             "their belief set)")
+                             "their belief set); the initial bounds (blind policies, "
+                             "QMDP/FIB) are always computed in full first, so a large "
+                             "model can overrun a short limit, as with pomdpsol")
     parser.add_argument("--clock", choices=CLOCK_NAMES, default="wall",
                         help="what a second of --timeout is: wall-clock (default), this "
                              "process's CPU seconds, or deterministic work units "
