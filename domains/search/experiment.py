@@ -1054,8 +1054,12 @@ def plot(recs: Sequence[Mapping[str, Any]], folder: str | Path) -> list[Path]:
             ax.tick_params(axis="x", rotation=20)
             ax.set_title(f"{metric} (Table 8.1)")
             ax.grid(axis="y", alpha=0.3)
-        axes[0].legend(fontsize=8)
-        fig.tight_layout()
+        # one legend above both panels (inside the cost panel it covered the
+        # kitchen bars; QA 5)
+        handles, labels = axes[0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="upper center", ncol=len(labels), fontsize=8,
+                   frameon=False)
+        fig.tight_layout(rect=(0, 0, 1, 0.92))
         p = folder / "search_table.png"
         fig.savefig(p, dpi=120)
         plt.close(fig)
