@@ -64,7 +64,8 @@ KB_DIR: Path = KB_ROOT / "search"
 
 
 def kb_settings(
-    path: str | Path, numbers: Sequence[str], names: Sequence[str] = ()
+    path: str | Path, numbers: Sequence[str], names: Sequence[str] = (),
+    *, probabilities: Sequence[str] = (),
 ) -> dict[str, Any]:
     """Read one-argument setting facts from a kb file.
 
@@ -77,13 +78,16 @@ def kb_settings(
         as floats.
     names
         Predicates collected as lists of constants (``relation_predicate(on).``).
+    probabilities
+        Numbers that must lie in [0, 1]: one outside is an error at its fact
+        (``world.lp:12: error: ...``), not a message naming no file.
 
     Raises
     ------
     KBContractError
         A number is missing (``path: error: ...``) or given twice.
     KnowledgeError
-        A number is not a decimal string.
+        A number is not a decimal string, or a probability is outside [0, 1].
     """
     from engine.scene_graph import parse_facts
 
@@ -101,6 +105,11 @@ def kb_settings(
                     f"`{f.name}` expects a decimal string, got `{f.args[0]}`",
                     span=f.span,
                 ) from None
+            if f.name in probabilities and not 0.0 <= out[f.name] <= 1.0:
+                raise KnowledgeError(
+                    f"`{f.name}` is a probability and must be in [0, 1], got {f.args[0]}",
+                    span=f.span,
+                )
             spans[f.name] = f.span
         elif f.name in names and len(f.args) == 1:
             out[f.name].append(f.args[0])

@@ -78,6 +78,7 @@ class WorldSpec:
             Path(path) if path else KB_DIR / "world.lp",
             ["colocation", "map_label_kept"],
             ["map_furniture"],
+            probabilities=["colocation", "map_label_kept"],
         )
         return cls(
             float(got["colocation"]),
@@ -144,7 +145,7 @@ class DetectorSpec:
             "detector_relation_accuracy",
             "detector_false_relation",
         ]
-        got = kb_settings(path, names)
+        got = kb_settings(path, names, probabilities=names)
         preds = RelationSpec.load(path.parent / "relations.lp").predicates
         return cls(*(float(got[n]) for n in names), predicates=tuple(preds))
 

@@ -160,3 +160,27 @@ def test_hallucinated_relations_only_on_false_detections(model: RelationModel) -
         )
     with pytest.raises(EngineError, match="predicates"):
         DetectorSpec(0.7, 0.1, 0.8, 0.4)
+
+
+def test_a_probability_out_of_range_in_world_lp_is_an_error_at_its_fact(tmp_path) -> None:
+    # (QA 5: `colocation("2")` gave "world setting colocation must be in [0, 1]",
+    # naming no file or line)
+    import shutil
+
+    from domains.search import KB_DIR
+    from engine.errors import KnowledgeError
+
+    kb = tmp_path / "search"
+    shutil.copytree(KB_DIR, kb)
+    world = kb / "world.lp"
+    lines = world.read_text(encoding="utf-8").splitlines()
+    for setting, loader in (("colocation", WorldSpec.load),
+                            ("detector_false_positive", DetectorSpec.load)):
+        at = next(i for i, line in enumerate(lines) if line.startswith(f"{setting}("))
+        bad = [*lines]
+        bad[at] = f'{setting}("1.5").'
+        world.write_text("\n".join(bad) + "\n", encoding="utf-8")
+        with pytest.raises(KnowledgeError) as err:
+            loader(world)
+        assert str(err.value).startswith(f"{world}:{at + 1}:")
+        assert f"`{setting}` is a probability and must be in [0, 1], got 1.5" in str(err.value)
