@@ -57,7 +57,16 @@ def test_a_first_interrupt_ends_the_solve_with_certified_bounds_and_a_policy() -
     assert result.lower == pytest.approx(result.policy.value(model.initial), abs=1e-9)
 
 
-def test_a_second_interrupt_aborts_at_once() -> None:
+@pytest.fixture
+def default_sigint():
+    """SIGINT as an interactive Python has it (a job started in the background,
+    e.g. under nohup, inherits it ignored); restored after the test."""
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, before)
+
+
+def test_a_second_interrupt_aborts_at_once(default_sigint) -> None:
     model = _hallway()
     count = []
 
@@ -73,7 +82,7 @@ def test_a_second_interrupt_aborts_at_once() -> None:
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
 
-def test_outside_the_context_ctrl_c_is_a_keyboard_interrupt() -> None:
+def test_outside_the_context_ctrl_c_is_a_keyboard_interrupt(default_sigint) -> None:
     with pytest.raises(KeyboardInterrupt):
         solve(_hallway(), "sarsop", timeout=600, clock="work",
               progress=lambda p: signal.raise_signal(signal.SIGINT))
