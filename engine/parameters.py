@@ -120,8 +120,10 @@ def describe_values(values: Sequence[clingo.Symbol]) -> str:
     hint listed all 1000 numbers on one line.  Names are listed in order, at
     most :data:`LISTED_VALUES` of them and then how many more there are.
     """
-    if values and all(v.type == clingo.SymbolType.Number for v in values):
-        nums = sorted({v.number for v in values})
+    numbers = [v for v in values if v.type == clingo.SymbolType.Number]
+    parts: list[str] = []
+    if numbers:
+        nums = sorted({v.number for v in numbers})
         runs: list[str] = []
         start = prev = nums[0]
         for x in [*nums[1:], None]:
@@ -133,8 +135,7 @@ def describe_values(values: Sequence[clingo.Symbol]) -> str:
             if x is not None:
                 start = prev = x
         parts = runs
-    else:
-        parts = [str(v) for v in values]
+    parts += [str(v) for v in values if v.type != clingo.SymbolType.Number]
     if len(parts) > LISTED_VALUES:
         return f"{', '.join(parts[:LISTED_VALUES])}, ... ({len(parts) - LISTED_VALUES} more)"
     return ", ".join(parts)
@@ -154,9 +155,11 @@ def parameter_problems(
         same = [d for d in declared if d.name == "param" and d.arguments[0] == name]
         if same:
             values = [d.arguments[1] for d in same]
-            numbers = all(v.type == clingo.SymbolType.Number for v in values)
-            # (a spelling hint for names only: `0` is not a misspelt `90`)
-            close = None if numbers else did_you_mean(str(value), [str(v) for v in values])
+            # (a spelling hint for a name, against the declared names only:
+            # `0` is not a misspelt `90`)
+            names = [str(v) for v in values if v.type != clingo.SymbolType.Number]
+            close = (None if value.type == clingo.SymbolType.Number or not names
+                     else did_you_mean(str(value), names))
             problems.append(
                 UnknownName(
                     f"parameter `{name}` cannot be `{value}`",

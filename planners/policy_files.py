@@ -111,6 +111,7 @@ def cache_name(digest: str, *, solver: str, clock: str, timeout: float | None,
 
     from planners.solvers import SEEDED
 
+    solver = solver.lower()  # (solve() accepts any case)
     if solver not in SEEDED:
         seed = None
 

@@ -1057,8 +1057,9 @@ def plot(recs: Sequence[Mapping[str, Any]], folder: str | Path) -> list[Path]:
         # one legend above both panels (inside the cost panel it covered the
         # kitchen bars; QA 5)
         handles, labels = axes[0].get_legend_handles_labels()
-        fig.legend(handles, labels, loc="upper center", ncol=len(labels), fontsize=8,
-                   frameon=False)
+        if labels:
+            fig.legend(handles, labels, loc="upper center", ncol=len(labels), fontsize=8,
+                       frameon=False)
         fig.tight_layout(rect=(0, 0, 1, 0.92))
         p = folder / "search_table.png"
         fig.savefig(p, dpi=120)

@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -321,9 +322,10 @@ def run(args: argparse.Namespace) -> int:
 
     def stopping() -> None:
         # (a line of its own after the progress line; the solve ends at its next step)
-        sys.stderr.write("\ninterrupt: stopping the solve at its next step, with the bounds "
-                         "and policy so far (Ctrl-C again to abort)\n")
-        sys.stderr.flush()
+        # (os.write: the handler may run while the progress line is inside a
+        # buffered write to sys.stderr, which must not be re-entered)
+        os.write(2, b"\ninterrupt: stopping the solve at its next step, with the bounds "
+                    b"and policy so far (Ctrl-C again to abort)\n")
 
     try:
         with stop_on_interrupt(stopping):

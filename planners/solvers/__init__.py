@@ -229,7 +229,8 @@ def solve(
             hint="drop initial_observed: without observable factors the agent sees nothing first",
         )
     result = cfg.solve(model)
-    if stop_requested() and not result.converged:  # (stop_on_interrupt: a first Ctrl-C)
+    if stop_requested() and not result.converged and result.stopped == "time limit":
+        # (stop_on_interrupt: a first Ctrl-C ends a solve as its time limit does)
         result = dataclasses.replace(
             result, stopped="interrupted (Ctrl-C): the bounds and policy reached so far")
     return result

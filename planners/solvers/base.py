@@ -297,7 +297,8 @@ def stop_requested() -> bool:
 def stop_on_interrupt(notice: Callable[[], None] | None = None) -> Iterator[None]:
     """While active, a first Ctrl-C (SIGINT) ends the running solves as at their time limit.
 
-    An anytime solver's work so far is worth keeping: the solve returns its
+    Where SIGINT is ignored (a job started in the background) or handled
+    outside Python, nothing is installed.  An anytime solver's work so far is worth keeping: the solve returns its
     bounds and policy (``stopped`` says "interrupted"), as ``pomdpsol`` does
     on SIGINT.  A second Ctrl-C raises :class:`KeyboardInterrupt` at once
     (a phase that does not check the clock, such as the initial bounds, ends
@@ -309,6 +310,12 @@ def stop_on_interrupt(notice: Callable[[], None] | None = None) -> Iterator[None
     import threading
 
     if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    current = signal.getsignal(signal.SIGINT)
+    if current is signal.SIG_IGN or current is None:
+        # (a job started in the background ignores Ctrl-C on purpose, and a
+        # handler not installed from Python cannot be restored: leave it)
         yield
         return
 

@@ -36,6 +36,7 @@ from planners.solvers.base import (
     check_model,
     check_settings,
     one_blas_thread_off_wall_clock,
+    stop_requested,
 )
 from planners.solvers.bounds import blind_values, fib_values
 from planners.solvers.sampling import random_walk_beliefs
@@ -77,8 +78,9 @@ class Perseus:
         rng = np.random.default_rng(self.seed)
         upper = float((fib_values(k, meter=clock.charge) @ k.initial).max())
         # at most a quarter of the time limit for collecting the belief set
-        B = random_walk_beliefs(k, self.n_beliefs, rng, stop=lambda: clock.timeout is not None
-                                and clock.elapsed >= 0.25 * clock.timeout, meter=clock.charge)
+        B = random_walk_beliefs(k, self.n_beliefs, rng, stop=lambda: stop_requested() or (
+                                clock.timeout is not None
+                                and clock.elapsed >= 0.25 * clock.timeout), meter=clock.charge)
         gamma = blind_values(k, meter=clock.charge)
         acts = np.arange(k.A, dtype=np.int64)
         lower = float((gamma @ k.initial).max())

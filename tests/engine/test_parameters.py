@@ -37,3 +37,12 @@ def test_a_misspelt_name_still_gets_the_spelling_hint() -> None:
     declared = _params("track", ["knowledge", "dialog"])
     [problem] = parameter_problems(declared, _params("track", ["knowlege"]))
     assert "knowledge" in (problem.hint or "")
+
+
+def test_mixed_numbers_and_names_hint_by_the_given_value() -> None:
+    # (review: with 1..1000 and `off` declared, `0` got "Did you mean 90?" again)
+    declared = _params("p", [*(str(n) for n in range(1, 1001)), "off"])
+    [number] = parameter_problems(declared, _params("p", ["0"]))
+    assert number.hint == "declared values: 1..1000, off"
+    [name] = parameter_problems(declared, _params("p", ["of"]))
+    assert "off" in (name.hint or "") and "90" not in (name.hint or "")

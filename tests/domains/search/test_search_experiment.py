@@ -396,6 +396,9 @@ def test_a_policy_folder_keys_policies_by_the_solve_settings(tmp_path) -> None:
     sarsop = {cache_name(m.digest(), solver="sarsop", clock="work", timeout=t, seed=s)
               for t, s in ((1.0, 0), (1.0, 1), (8.0, 0))}
     assert len(sarsop) == 2
+    # (solve() takes any case: so does the cache, seeds included)
+    upper = {cache_name(m.digest(), solver="PBVI", clock="work", timeout=1.0, seed=s) for s in (0, 1)}
+    assert len(upper) == 2 and all(n.startswith("pbvi-") for n in upper)
 
 
 def test_sarsop_ignores_the_seed_so_a_shared_cache_name_is_safe() -> None:

@@ -112,3 +112,27 @@ def test_kbsdm_solve_saves_the_policy_and_prints_the_bounds_on_ctrl_c(tmp_path: 
 
     policy = load_policy(out, _hallway())
     assert np.isclose(policy.value(_hallway().initial), report["lower"], atol=1e-9)
+
+
+def test_an_ignored_sigint_stays_ignored() -> None:
+    # (review: a job started in the background ignores Ctrl-C on purpose; the
+    # context installed its handler anyway and a stray SIGINT stopped the solve)
+    before = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        with stop_on_interrupt():
+            assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+            signal.raise_signal(signal.SIGINT)
+            assert not stop_requested()
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGINT, before)
+
+
+def test_a_solve_that_ends_on_its_own_after_a_stop_is_not_called_interrupted(default_sigint) -> None:
+    # (review: QMDP checks no clock; it ran to its end and was relabelled)
+    from tiger_model import tiger
+
+    with stop_on_interrupt():
+        signal.raise_signal(signal.SIGINT)
+        result = solve(tiger(), "qmdp", timeout=10)
+    assert not result.stopped.startswith("interrupted")
