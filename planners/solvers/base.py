@@ -286,6 +286,10 @@ def one_blas_thread_off_wall_clock(solve: _Solve) -> _Solve:
 #: running solve's :meth:`ProgressClock.expired` is then true, so it ends as at
 #: its time limit, with certified bounds and a policy.
 _STOP = [False]
+#: How many :func:`stop_on_interrupt` contexts are active (the flag is cleared
+#: only when the outermost one ends: a stop asked inside a nested one, e.g. an
+#: experiment's solve inside a command's, still stops the outer solves)
+_DEPTH = [0]
 
 
 def stop_requested() -> bool:
@@ -304,7 +308,8 @@ def stop_on_interrupt(notice: Callable[[], None] | None = None) -> Iterator[None
     (a phase that does not check the clock, such as the initial bounds, ends
     only then).  ``notice`` is called at the first one (e.g. to print that
     the solve is stopping).  Outside the main thread, where no signal handler
-    can be installed, this does nothing.
+    can be installed, this does nothing.  Contexts nest: a stop asked inside
+    an inner one stands until the outermost ends.
     """
     import signal
     import threading
@@ -327,11 +332,14 @@ def stop_on_interrupt(notice: Callable[[], None] | None = None) -> Iterator[None
             notice()
 
     previous = signal.signal(signal.SIGINT, handler)
+    _DEPTH[0] += 1
     try:
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
-        _STOP[0] = False
+        _DEPTH[0] -= 1
+        if _DEPTH[0] == 0:
+            _STOP[0] = False
 
 
 #: Work units charged per numpy call (its fixed interpreter/dispatch cost);

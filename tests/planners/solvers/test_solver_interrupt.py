@@ -136,3 +136,23 @@ def test_a_solve_that_ends_on_its_own_after_a_stop_is_not_called_interrupted(def
         signal.raise_signal(signal.SIGINT)
         result = solve(tiger(), "qmdp", timeout=10)
     assert not result.stopped.startswith("interrupted")
+
+
+def test_a_stop_asked_in_a_nested_context_stands_until_the_outermost_ends(default_sigint) -> None:
+    # (review of session 19: leaving an inner context cleared the flag, so the
+    # outer context's later solves ran on as if no Ctrl-C had come)
+    from tiger_model import tiger
+
+    with stop_on_interrupt():
+        with stop_on_interrupt():
+            signal.raise_signal(signal.SIGINT)
+            assert stop_requested()
+        assert stop_requested()
+        # a solve started after the stop ends at once, as at its time limit
+        result = solve(tiger(), "sarsop", timeout=600, gap=1e-9, clock="work")
+        assert result.stopped.startswith("interrupted") and not result.converged
+        # a second Ctrl-C in the outer context aborts
+        with pytest.raises(KeyboardInterrupt):
+            signal.raise_signal(signal.SIGINT)
+    assert not stop_requested()
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
