@@ -752,14 +752,23 @@ class _Repl:
         self.last_error: EngineError | None = None
         self.done = False
 
-    def interrupted(self) -> None:
+    def interrupted(self, line: str = "") -> None:
         """Report a line cancelled by Ctrl-C (the session goes on).
 
         Cancelled during grounding, the grounder runs on in the background
         (clingo cannot stop it) with the program it was grounding, which is
-        then dropped: the next query grounds the files again.
+        then dropped: the next query grounds the files again.  A cancelled
+        ``:load`` leaves the session as it was (:meth:`Session.load` is all or
+        nothing), which is said: the grounding note alone read as if the file
+        were in the session.
         """
-        self.err("interrupted")
+        words = line.split(None, 1)
+        if words and words[0] == ":load":
+            path = words[1].strip() if len(words) > 1 else ""
+            self.err(f"interrupted: {path or 'the path'} was not loaded, the session is "
+                     f"unchanged (`:load {path}` again to load it)")
+        else:
+            self.err("interrupted")
         if "engine.asp" in sys.modules:
             from engine.asp import grounding_in_background
 
@@ -1094,7 +1103,7 @@ def run_repl(
             try:
                 repl.handle(line)
             except KeyboardInterrupt:
-                repl.interrupted()
+                repl.interrupted(line)
             if repl.done:
                 break
         return 0
@@ -1160,7 +1169,7 @@ def _interactive(
         try:
             repl.handle(line)
         except KeyboardInterrupt:
-            repl.interrupted()
+            repl.interrupted(line)
     return 0
 
 

@@ -795,9 +795,13 @@ def parse_pomdp(text: str, path: str = "<string>") -> POMDP:
 
 
 def read_pomdp(path: str | Path) -> POMDP:
-    """Read a Cassandra ``.pomdp`` file (see the module docstring for the forms)."""
+    """Read a Cassandra ``.pomdp`` file (see the module docstring for the forms).
+
+    A UTF-8 byte-order mark is skipped, as the ``.pomdpx`` reader's XML
+    parser skips it (it was reported as a statement ``\ufeff``).
+    """
     path = Path(path)
-    text = path.read_text(encoding="utf-8", errors="replace")
+    text = path.read_text(encoding="utf-8-sig", errors="replace")
     return parse_pomdp(text, str(path))
 
 

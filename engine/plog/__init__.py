@@ -122,10 +122,15 @@ def check_plog(paths: Sequence[str | Path]) -> list[EngineError]:
     :func:`load_plog` raises the first problem, carrying the others; this lists
     them all (what ``kbsdm check`` prints): the first syntax error of each file,
     or else every independent semantic problem (sums of different contexts,
-    overlaps, unknown names of different statements, ...).
+    overlaps, unknown names of different statements, ...).  A program that
+    loads is compiled too, as every query compiles it: a cycle through
+    ``not`` that ProbLog refuses, and a program whose constraints and
+    observations leave no possible world, are problems as well (``check``
+    said "ok" of programs every query refused).
     """
     try:
-        load_plog(paths)
+        program = load_plog(paths)
+        program.compile().check_worlds()
     except EngineError as exc:
         return all_problems(exc)
     return []

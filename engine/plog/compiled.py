@@ -74,12 +74,7 @@ def _compile(program: PlogProgram, do: Mapping[str, str]) -> _Compiled:
         kb = get_evaluatable("ddnnf").create_from(PrologString(text))
     except GroundingError as exc:
         # e.g. a cycle through `not`: P-log would need several stable models
-        where = ", ".join(program.paths) or "<string>"
-        raise KnowledgeError(
-            f"the rules of {where} cannot be compiled: {type(exc).__name__}",
-            hint="rules with a cycle through `not` have several stable models;"
-            " ProbLog (well-founded semantics) cannot express them",
-        ) from exc
+        raise _grounding_error(program, exc) from exc
     weights = {
         k: (float(wp), float(wn))
         for k, (wp, wn) in kb.extract_weights(SemiringProbability()).items()
@@ -132,6 +127,32 @@ _NO_WORLD_NOTES = 10  # constraints named as notes at most; the others are count
 def _rule_text(rule: Rule) -> str:
     body = ", ".join(str(b) for b in rule.body)
     return f"{rule.head} :- {body}." if body else f"{rule.head}."
+
+
+def _grounding_error(program: PlogProgram, exc: Exception) -> KnowledgeError:
+    """ProbLog's refusal to ground the program, at the rules it is about.
+
+    ProbLog names only its exception (``NegativeCycle``); a cycle through
+    ``not`` among the rules is looked for and named, statement by statement.
+    """
+    from engine.plog.program import negative_cycle
+
+    where = ", ".join(program.paths) or "<string>"
+    hint = ("rules with a cycle through `not` have several stable models;"
+            " ProbLog (well-founded semantics) cannot express them")
+    cycle = negative_cycle(program) if type(exc).__name__ == "NegativeCycle" else []
+    if not cycle:
+        return KnowledgeError(
+            f"the rules of {where} cannot be compiled: {type(exc).__name__}", hint=hint)
+    chain = " -> ".join([cycle[0][0][1], *(b[1] for _, b, _ in cycle)])
+    first = cycle[0][2]
+    return KnowledgeError(
+        f"the rules form a cycle through `not`: {chain}",
+        span=first.span,
+        details=[f"ProbLog refuses it ({type(exc).__name__}), in {where}"],
+        notes=[Note(f"`{_rule_text(r)}`", r.span) for _, _, r in cycle[1:]],
+        hint=hint + "; break the cycle, e.g. make one of the atoms a random attribute",
+    )
 
 
 def _no_world(program: PlogProgram, do: Mapping[str, str]) -> KnowledgeError:
@@ -253,6 +274,11 @@ class CompiledPlog:
         if key not in self._cache:
             self._cache[key] = _compile(self.program, merged)
         return self._cache[key]
+
+    def check_worlds(self) -> None:
+        """Raise the no-possible-world error unless the program (its own
+        ``obs``/``do`` statements included) has a world of positive probability."""
+        self._ratio((), [((), ())], None)
 
     def problog_program(self, do: Mapping[str, str] | None = None) -> str:
         """The generated ProbLog text (for inspection)."""

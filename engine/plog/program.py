@@ -136,6 +136,9 @@ class AttrTable:
 
 #: Random attributes with more values than this are warned about at compile time.
 LARGE_ATTRIBUTE = 1000
+#: ...and with more than this refused: the circuit would need about
+#: ``(n / 2000)^2 * 700 MB`` (10000 values: some 17 GB; 100000 hung for good).
+MAX_ATTRIBUTE = 10_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -179,7 +182,7 @@ class PlogProgram:
         """Compile to ProbLog and then to an arithmetic circuit (see :mod:`.compiled`).
 
         A random attribute of more than :data:`LARGE_ATTRIBUTE` values is
-        warned about first: the compiled circuit is smooth, so every choice
+        warned about first (of more than :data:`MAX_ATTRIBUTE`, refused): the compiled circuit is smooth, so every choice
         of one value names all the others, and its size grows with the square
         of the values (2000 values: about 15 s and 700 MB on the development
         machine; 100000 did not finish in ten minutes).
@@ -189,8 +192,20 @@ class PlogProgram:
         from engine.errors import EngineWarning
         from engine.plog.compiled import CompiledPlog
 
+        from engine.errors import KnowledgeError
+
         for attr, rule in self.random_rules.items():
             n = len(self.values(attr))
+            if n > MAX_ATTRIBUTE:
+                raise KnowledgeError(
+                    f"random attribute `{attr}` has {n} values, more than the {MAX_ATTRIBUTE} "
+                    f"exact inference can take",
+                    span=rule.span,
+                    details=(f"the compiled circuit grows with the square of the values "
+                             f"(2000 values: about 15 s and 700 MB; {n}: some "
+                             f"{(n / 2000) ** 2 * 0.7:.0f} GB)",),
+                    hint="give its sort fewer values, e.g. bins of a range",
+                )
             if n > LARGE_ATTRIBUTE:
                 warnings.warn(
                     f"{rule.span}: warning: random attribute `{attr}` has {n} values; exact "
@@ -712,6 +727,37 @@ def _check_acyclic(
             hint="kbsdm translates P-log into ProbLog, which needs the dependencies "
             "among random attributes to be acyclic; condition only one of them on the other",
         ))
+
+
+
+def negative_cycle(program: PlogProgram) -> list[tuple[ParentKey, ParentKey, Rule]]:
+    """A cycle of the program's rules through ``not`` (empty: none found).
+
+    ProbLog refuses such a cycle (P-log would read it as several stable
+    models); this finds one to name in the error: edges ``(head, body atom,
+    rule)`` from a rule whose body literal under ``not`` leads back to its
+    head, in file order.  (Atoms are compared by attribute, not by value, so
+    it is meant for a program ProbLog has already refused.)
+    """
+    rules = list(program.rules)
+    edges: list[_Edge] = []
+    for ru in rules:
+        if ru.head is None:
+            continue
+        head: ParentKey = (
+            ("attr", ru.head.attr) if isinstance(ru.head, AttrAtom) else ("pred", str(ru.head))
+        )
+        # (the 4th field marks the literals under `not`)
+        edges += [(head, parent_of(lit), ru, lit.naf) for lit in ru.body]
+    edges.sort(key=lambda e: (e[2].span.path, e[2].span.line, e[2].span.column))
+    comp = _components(edges)
+    for u, v, stmt, naf in edges:
+        if not naf or comp[u] != comp[v]:
+            continue
+        members = {n for n, c in comp.items() if c == comp[u]}
+        back = _path(edges, v, u, members) if u != v else []
+        return [(u, v, stmt), *((a, b, r) for a, b, r, _ in back)]  # type: ignore[misc]
+    return []
 
 
 # ------------------------------------------------------------------- pr tables

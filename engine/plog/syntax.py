@@ -209,6 +209,12 @@ Statement = (
 )
 
 
+#: The most values one sort may have: sorts are enumerated value by value, and
+#: exact inference over a random attribute of n values grows with n^2 (see
+#: ``engine.plog.program.LARGE_ATTRIBUTE``, warned about from 1000 values).
+MAX_SORT_VALUES = 100_000
+
+
 # ---------------------------------------------------------------------- tokenizer
 
 _TOKEN_RE = re.compile(
@@ -460,6 +466,18 @@ class _Parser:
                         span=self.full_span(v, hi),
                         hint=f"a range runs upwards: `{hi.text}..{v.text}`",
                     )
+                if len(values) + int(hi.text) - int(v.text) + 1 > MAX_SORT_VALUES:
+                    # (the range was listed value by value before any check: a
+                    # range of 10^8 hung the parser and could exhaust memory)
+                    raise KnowledgeError(
+                        f"sort `{first.text}` has more than {MAX_SORT_VALUES} values "
+                        f"(the range `{v.text}..{hi.text}`)",
+                        span=self.full_span(v, hi),
+                        details=("P-log sorts are enumerated value by value, and exact "
+                                 "inference over a random attribute grows with the square "
+                                 "of its values (2000 values: about 15 s)",),
+                        hint="give the sort fewer values, e.g. bins of the range",
+                    )
                 values += [str(k) for k in range(int(v.text), int(hi.text) + 1)]
             else:
                 values.append(v.text)
@@ -470,7 +488,8 @@ class _Parser:
         self.expect_op("}", " or `,`")
         last = self.end_statement()
         span = self.full_span(first, last)
-        dup = {x for x in values if values.count(x) > 1}
+        seen: set[str] = set()
+        dup = {x for x in values if x in seen or seen.add(x)}  # (linear: count() was quadratic)
         if dup:
             raise KnowledgeError(
                 f"sort `{first.text}` lists `{sorted(dup)[0]}` twice", span=self.span(first)

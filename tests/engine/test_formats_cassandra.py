@@ -471,3 +471,11 @@ def test_a_bad_terminal_entry_of_the_header_is_blamed_on_the_header_line() -> No
         parse_pomdp("\n".join(lines) + "\n", "h4.pomdp")
     assert err.value.span is not None and err.value.span.line == 2
     assert str(err.value).startswith("h4.pomdp:2: error: terminal state")
+
+
+def test_a_byte_order_mark_is_skipped(tmp_path: Path) -> None:
+    # (QA 20: a .pomdp saved "UTF-8 with BOM" was refused at a statement
+    # `\ufeff`; the .pomdpx reader's XML parser skips the mark)
+    path = tmp_path / "bom.pomdp"
+    path.write_bytes(b"\xef\xbb\xbf" + TIGER.encode("utf-8"))
+    assert model_differences(read_pomdp(path), parse_pomdp(TIGER, "bom.pomdp")) == []

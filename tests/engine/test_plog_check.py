@@ -182,3 +182,39 @@ def test_name_errors_and_sum_errors_are_reported_together() -> None:
         "x.plog:4:18-34: error: probabilities of `y` sum to 7/5 (above 1)",
         "x.plog:5:8: error: unknown value `c` of attribute `x`",
     ]
+
+
+def test_programs_every_query_refuses_are_problems_of_check(tmp_path: Path) -> None:
+    # (QA 20: `kbsdm check` said "ok" of these, and every query then failed)
+    head = "c = {a, b}. x : c. [r] random(x).\n"
+    cases = {
+        "p :- not q.\nq :- not p.\nx = a :- p.\n":
+            "n.plog:2:1-12: error: the rules form a cycle through `not`: p -> q -> p",
+        ":- x = a.\n:- x = b.\n":
+            "n.plog:2:1-10: error: the program has no possible world: its constraints rule "
+            "out every world",
+        "obs(x = a).\nobs(x = b).\n":
+            "n.plog:2:1-11: error: the program has no possible world: its constraints and "
+            "observations rule out every world",
+    }
+    path = tmp_path / "n.plog"
+    for body, expected in cases.items():
+        path.write_text(head + body)
+        problems = check_plog([path])
+        assert [p.first_line() for p in problems] == [f"{tmp_path}/{expected}"], body
+    # a cycle through `not` that nothing depends on: ProbLog grounds around it
+    path.write_text(head + "p :- not q.\nq :- not p.\n")
+    assert check_plog([path]) == []
+
+
+def test_a_huge_range_is_refused_at_the_declaration_and_a_large_one_is_quick() -> None:
+    # (QA 20: `{1..100000000}` hung the parser, building the list first, and the
+    # duplicate check was quadratic: 20000 unused values took 5.8 s)
+    from engine.plog.syntax import MAX_SORT_VALUES
+
+    assert MAX_SORT_VALUES == 100_000  # (the message below spells it)
+    assert _firsts("big = {0..100000}.\n") == [
+        "x.plog:1:8-17: error: sort `big` has more than 100000 values (the range `0..100000`)"]
+    p = parse_plog("big = {1..100000}. c = {a, b}. x : c. random(x).")
+    assert len(p.sorts["big"]) == MAX_SORT_VALUES
+    assert _firsts("s = {a, b, 1..3, a}.") == ["x.plog:1:1: error: sort `s` lists `a` twice"]

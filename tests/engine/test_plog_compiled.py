@@ -251,7 +251,36 @@ def test_cycle_through_negation_is_a_knowledge_error() -> None:
     p = parse_plog("s = {a, b}. x : s. random(x). p :- not q. q :- not p. :- p, x = a.", "c.plog")
     with pytest.raises(KnowledgeError) as info:
         p.compile()
-    assert info.value.first_line() == "error: the rules of c.plog cannot be compiled: NegativeCycle"
+    # (QA 20: the error named ProbLog's exception only, with no line or rule)
+    assert info.value.first_line() == (
+        "c.plog:1:31-42: error: the rules form a cycle through `not`: p -> q -> p")
+    assert [(n.message, n.span.column) for n in info.value.notes] == [("`q :- not p.`", 43)]
+
+
+def test_a_longer_cycle_through_negation_is_named_rule_by_rule() -> None:
+    text = ("s = {a, b}. x : s. random(x).\n"
+            "p :- x = a, not r.\n"  # p <- not r
+            "q :- p.\n"            # q <- p
+            "r :- q.\n"            # r <- q: r depends on itself through `not`
+            "y : s. y = a :- r.\n")
+    with pytest.raises(KnowledgeError) as info:
+        parse_plog(text, "c.plog").compile()
+    assert info.value.first_line() == (
+        "c.plog:2:1-19: error: the rules form a cycle through `not`: p -> r -> q -> p")
+    assert [n.span.line for n in info.value.notes] == [4, 3]
+
+
+def test_a_random_attribute_of_too_many_values_is_refused_at_its_rule(monkeypatch) -> None:
+    # (QA 20: 100000 values hung for good after the warning)
+    import engine.plog.program as program
+
+    monkeypatch.setattr(program, "MAX_ATTRIBUTE", 3)
+    p = parse_plog("s = {a, b, c, d}. x : s.\n[r] random(x).\n", "m.plog")
+    with pytest.raises(KnowledgeError) as info:
+        p.compile()
+    assert info.value.first_line() == (
+        "m.plog:2:1-15: error: random attribute `x` has 4 values, more than the 3 exact "
+        "inference can take")
 
 
 def test_a_random_attribute_of_many_values_is_warned_about(monkeypatch) -> None:

@@ -954,3 +954,22 @@ def test_history_that_breaks_mid_session_warns_once(kb: Path, tmp_path: Path) ->
     text = "".join(seen)
     assert "history disabled" not in text and "Traceback" not in text
     assert "Unhandled exception" not in text
+
+
+def test_an_interrupted_load_says_the_session_is_unchanged(kb: Path) -> None:
+    # (QA 20: Ctrl-C during `:load slow` printed "interrupted" and a note on the
+    # grounder, and the user took the next "no" for an answer over `slow`)
+    from engine.repl import _Repl
+
+    session = Session.open(kb)
+    out: list[str] = []
+    err: list[str] = []
+    repl = _Repl(session, out.append, err.append)
+    before = list(session.paths)
+    repl.interrupted(":load slow\n")
+    assert err[0] == ("interrupted: slow was not loaded, the session is unchanged "
+                      "(`:load slow` again to load it)")
+    assert session.paths == before
+    err.clear()
+    repl.interrupted("item(X).\n")
+    assert err == ["interrupted"]
