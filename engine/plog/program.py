@@ -182,17 +182,16 @@ class PlogProgram:
         """Compile to ProbLog and then to an arithmetic circuit (see :mod:`.compiled`).
 
         A random attribute of more than :data:`LARGE_ATTRIBUTE` values is
-        warned about first (of more than :data:`MAX_ATTRIBUTE`, refused): the compiled circuit is smooth, so every choice
-        of one value names all the others, and its size grows with the square
-        of the values (2000 values: about 15 s and 700 MB on the development
-        machine; 100000 did not finish in ten minutes).
+        warned about first (of more than :data:`MAX_ATTRIBUTE`, refused): the
+        compiled circuit is smooth, so every choice of one value names all the
+        others, and its size grows with the square of the values (2000
+        values: about 15 s and 700 MB on the development machine; 100000 did
+        not finish in ten minutes).
         """
         import warnings
 
-        from engine.errors import EngineWarning
+        from engine.errors import EngineWarning, KnowledgeError
         from engine.plog.compiled import CompiledPlog
-
-        from engine.errors import KnowledgeError
 
         for attr, rule in self.random_rules.items():
             n = len(self.values(attr))
