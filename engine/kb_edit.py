@@ -50,14 +50,21 @@ import glob
 import os
 import re
 import unicodedata
-from collections.abc import Iterable, Sequence
+import warnings
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from filelock import FileLock
+from filelock import FileLock, Timeout
 
-from engine.errors import EngineError, SourceSpan, UnknownName, did_you_mean
+from engine.errors import (
+    EngineError,
+    EngineWarning,
+    SourceSpan,
+    UnknownName,
+    did_you_mean,
+)
 from engine.files import write_atomic_text
 from engine.knowledge import GENERATED_FILE, no_such_path, read_text
 
@@ -520,6 +527,46 @@ def _lock(path: Path) -> FileLock:
     return FileLock(str(target.parent / f".{target.name}.lock"))
 
 
+#: Seconds a KB edit waits for another writer's lock before it says so, and
+#: in all before it gives up with an error.
+LOCK_NOTICE = 1.0
+LOCK_WAIT = 60.0
+
+
+@contextlib.contextmanager
+def _locked(path: Path) -> Iterator[None]:
+    """Hold the lock of generated file ``path`` (see :func:`_lock`).
+
+    Another kbsdm process writing the same file (a ``kb add``, a REPL's
+    ``:add``, a dialog learning a name) holds it for milliseconds; a wait
+    longer than :data:`LOCK_NOTICE` is announced (a warning) and one longer
+    than :data:`LOCK_WAIT` is an error.  (It waited silently for ever.)
+    The lock is the operating system's (``fcntl``): it ends with the process
+    that holds it, so a lock left by a crash does not block.
+    """
+    lock = _lock(path)
+    try:
+        lock.acquire(timeout=LOCK_NOTICE)
+    except Timeout:
+        warnings.warn(
+            f"waiting for {path}: another kbsdm process is writing it (lock {lock.lock_file})",
+            EngineWarning, stacklevel=3,
+        )
+        try:
+            lock.acquire(timeout=max(0.0, LOCK_WAIT - LOCK_NOTICE))
+        except Timeout:
+            raise EngineError(
+                f"cannot write {path}: another kbsdm process has held its lock for "
+                f"{LOCK_WAIT:.0f} s",
+                details=(f"lock: {lock.lock_file}",),
+                hint="end that process (a REPL or a dialog over the same KB) and try again",
+            ) from None
+    try:
+        yield
+    finally:
+        lock.release()
+
+
 def write_atomic(path: Path, text: str) -> None:
     """Replace ``path`` by ``text`` so a crash leaves either file intact.
 
@@ -591,7 +638,7 @@ def add_entity(kb_root: str | Path, sort: str, name: str) -> bool:
     validate_name(name)
     hand = _hand_written(root)
     generated_path = root / GENERATED_FILE
-    with _lock(generated_path):
+    with _locked(generated_path):
         generated = _read_generated(generated_path)
         _check_sort(root, sort, _sorts(hand, generated), hand)
         if (
@@ -616,7 +663,7 @@ def remove_entity(kb_root: str | Path, sort: str, name: str) -> None:
     root = _root(kb_root)
     hand = _hand_written(root)
     generated_path = root / GENERATED_FILE
-    with _lock(generated_path):
+    with _locked(generated_path):
         generated = _read_generated(generated_path)
         _check_sort(root, sort, _sorts(hand, generated), hand)
         if (sort, name) in generated:

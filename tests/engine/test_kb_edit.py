@@ -544,3 +544,27 @@ def test_an_undeclared_sort_that_is_not_a_constant_is_refused(kb: Path) -> None:
     )
     assert info.value.hint == "declare it as a constant, e.g. `sort(item).`"
     assert not (kb / "learned.lp").exists()
+
+
+def test_a_held_lock_is_announced_then_an_error(kb: Path, monkeypatch) -> None:
+    # (QA 20: `kbsdm kb add` waited silently for ever while another process
+    # held the lock)
+    import fcntl
+    import warnings
+
+    import engine.kb_edit as kb_edit
+    from engine.errors import EngineWarning
+
+    monkeypatch.setattr(kb_edit, "LOCK_NOTICE", 0.05)
+    monkeypatch.setattr(kb_edit, "LOCK_WAIT", 0.3)
+    with open(kb / ".learned.lp.lock", "a") as held:  # (as another writer holds it)
+        fcntl.flock(held, fcntl.LOCK_EX)
+        with warnings.catch_warnings(record=True) as seen:
+            warnings.simplefilter("always")
+            with pytest.raises(EngineError, match=r"another kbsdm process has held its lock"):
+                add_entity(kb, "item", "phone")
+        assert [str(w.message).split(":")[0] for w in seen
+                if issubclass(w.category, EngineWarning)] == [f"waiting for {kb / 'learned.lp'}"]
+        fcntl.flock(held, fcntl.LOCK_UN)
+    assert not (kb / "learned.lp").exists()  # nothing was written
+    assert add_entity(kb, "item", "phone") is True  # the lock released: it goes through
