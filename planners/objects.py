@@ -585,7 +585,8 @@ def parse_query(
         The phrase names no predicate.
     """
     words, ignored, skipped = _vocabulary(_kb_paths(kb))
-    tokens = re.findall(r"[A-Za-z0-9][A-Za-z0-9_\-]*|\?", phrase.lower())
+    # (words of any script: `é` and `ñ` were dropped, "blué" read as `blu`)
+    tokens = re.findall(r"[^\W_][\w\-]*|\?", phrase.lower())
     out: list[str] = []
     i = 0
     while i < len(tokens):

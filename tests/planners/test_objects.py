@@ -142,6 +142,17 @@ def test_parse_query_against_the_vocabulary():
         parse_query("a the")
 
 
+def test_a_word_of_another_script_is_named_as_typed():
+    # (QA 20: non-ASCII letters were dropped: "a blue ñ bottle" asked for blue,
+    # "blué" was the unknown word `blu`, "é" named no predicate)
+    with pytest.raises(UnknownName, match="unknown word `ñ` in the query"):
+        parse_query("a blue ñ bottle")
+    with pytest.raises(UnknownName) as err:
+        parse_query("blué")
+    assert "unknown word `blué`" in str(err.value) and "Did you mean `blue`?" in str(err.value)
+    assert parse_query("a blue, heavy object?") == ["blue", "heavy"]
+
+
 def test_generated_words_and_constants(tmp_path):
     write_learned(tmp_path, {("look", "pencil-shaped"): Confusion(1, 2, 3, 4)})
     assert parse_query("a pencil-shaped object", kb=[KB_DIR, tmp_path]) == [
