@@ -514,7 +514,12 @@ class Session:
             query = parse_query(text)
             return compiled.marginal_given(name, query, no_value=no_value)
         except KBSyntaxError as exc:  # (its columns are those of the query made here: left out)
-            raise KBSyntaxError(f"cannot read the conditions `{condition}`: {exc.message}",
+            message = exc.message
+            if exc.span is not None and exc.span.line == 2:
+                # (at the bracket added on the second line: the conditions ended
+                # early, `do(`; "found `)`" named a bracket not typed)
+                message = re.sub(r"found `\)`$", "found the end of the conditions", message)
+            raise KBSyntaxError(f"cannot read the conditions `{condition}`: {message}",
                                 hint="write them as in P(...): `a=v`, `a!=v`, `do(a=v)`") from None
         except UnknownName as exc:
             raise UnknownName(exc.message, hint=exc.hint) from None

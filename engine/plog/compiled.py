@@ -498,7 +498,10 @@ class CompiledPlog:
         """The values of ``attribute``; :class:`UnknownName` (with did-you-mean) if none."""
         attribute = _attr_name(attribute, "attribute")
         if attribute not in self.attributes:
-            hint = did_you_mean(attribute, list(self.attributes))
+            from engine.plog.program import takes_arguments
+
+            hint = (did_you_mean(attribute, list(self.attributes))
+                    or takes_arguments(attribute, list(self.attributes)))
             raise UnknownName(
                 f"unknown attribute `{attribute}`" + (f". {hint}" if hint else "")
             )

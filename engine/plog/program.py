@@ -230,7 +230,20 @@ class PlogProgram:
 def _unknown(kind: str, name: str, candidates: Sequence[str] | Mapping[str, object]) -> str:
     msg = f"unknown {kind} `{name}`"
     hint = did_you_mean(name, list(candidates))
+    if not hint and kind == "attribute":
+        hint = takes_arguments(name, list(candidates))
     return f"{msg}. {hint}" if hint else msg
+
+
+def takes_arguments(name: str, attributes: Sequence[str]) -> str | None:
+    """The hint for an attribute written without its arguments (``leak`` of
+    ``leak : room -> yesno``): its ground terms, a few of them; None if
+    ``name`` is no such attribute."""
+    ground = [a for a in attributes if a.startswith(f"{name}(")]
+    if not ground:
+        return None
+    shown = ", ".join(f"`{a}`" for a in ground[:3]) + (", ..." if len(ground) > 3 else "")
+    return f"`{name}` takes arguments: {shown}"
 
 
 def _unknown_value(attr: str, value: str, values: Sequence[str]) -> str:

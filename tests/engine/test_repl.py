@@ -973,3 +973,22 @@ def test_an_interrupted_load_says_the_session_is_unchanged(kb: Path) -> None:
     err.clear()
     repl.interrupted("item(X).\n")
     assert err == ["interrupted"]
+
+
+def test_marginal_conditions_cut_short_and_attributes_without_arguments(kb: Path) -> None:
+    # (QA 20: `:marginal coin | do(` said "found `)`", a bracket the user did not
+    # type; `P(side=up)` of an attribute with arguments gave no hint)
+    (kb / "coin.plog").write_text(PLOG + "hands = {left, right}.\nside : hands -> coins.\n"
+                                  "[s] random(side(H)).\n")
+    _, _, err = run_lines(Session.open(kb), ":marginal coin | do(\n:marginal coin | do(coin\n"
+                          ":marginal coin | do(coin)\nP(side=heads)\n:marginal side\n")
+    assert err.splitlines() == [
+        "error: cannot read the conditions `do(`: expected an attribute name, found the "
+        "end of the conditions",
+        "error: cannot read the conditions `do(coin`: expected `=` or `!=`, found the end "
+        "of the conditions",
+        "error: cannot read the conditions `do(coin)`: expected `=` or `!=`, found `)`",
+        "<query>:1:3: error: unknown attribute `side`. `side` takes arguments: "
+        "`side(left)`, `side(right)`",
+        "error: unknown attribute `side`. `side` takes arguments: `side(left)`, `side(right)`",
+    ]
