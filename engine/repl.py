@@ -819,7 +819,12 @@ class _Repl:
 
     def _report(self, exc: EngineError) -> None:
         self.last_error = exc
-        self.err(exc.first_line())
+        line = exc.first_line()
+        if line.endswith(":") and exc.details:
+            # (clingo's "unsafe variables in:" goes on on the next line: the one
+            # line said nothing without it)
+            line += " " + " ".join(exc.details[0].split())
+        self.err(line)
 
     def _internal_error(self, exc: Exception) -> None:
         if self.debug:

@@ -992,3 +992,10 @@ def test_marginal_conditions_cut_short_and_attributes_without_arguments(kb: Path
         "`side(left)`, `side(right)`",
         "error: unknown attribute `side`. `side` takes arguments: `side(left)`, `side(right)`",
     ]
+
+
+def test_an_error_whose_first_line_ends_in_a_colon_keeps_its_next_line(kb: Path) -> None:
+    # (QA 20: clingo's "unsafe variables in:" was the whole line, the rule cut off)
+    (kb / "unsafe.lp").write_text("b(X) :- .\n")
+    _, _, err = run_lines(Session.open(kb), "item(X)\n")
+    assert err.splitlines()[-1] == f"{kb / 'unsafe.lp'}:1:1-10: error: unsafe variables in: b(X)."
