@@ -135,16 +135,17 @@ def _grounding_error(program: PlogProgram, exc: Exception) -> KnowledgeError:
     ProbLog names only its exception (``NegativeCycle``); a cycle through
     ``not`` among the rules is looked for and named, statement by statement.
     """
-    from engine.plog.program import negative_cycle
+    from engine.plog.program import negation_cycle
 
     where = ", ".join(program.paths) or "<string>"
     hint = ("rules with a cycle through `not` have several stable models;"
             " ProbLog (well-founded semantics) cannot express them")
-    cycle = negative_cycle(program) if type(exc).__name__ == "NegativeCycle" else []
+    cycle = (negation_cycle(program.rules, program.values)
+             if type(exc).__name__ == "NegativeCycle" else [])
     if not cycle:
         return KnowledgeError(
             f"the rules of {where} cannot be compiled: {type(exc).__name__}", hint=hint)
-    chain = " -> ".join([cycle[0][0][1], *(b[1] for _, b, _ in cycle)])
+    chain = " -> ".join([cycle[0][0], *(b for _, b, _ in cycle)])
     first = cycle[0][2]
     return KnowledgeError(
         f"the rules form a cycle through `not`: {chain}",

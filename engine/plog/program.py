@@ -17,7 +17,7 @@ exact :class:`fractions.Fraction` values.
 from __future__ import annotations
 
 import itertools
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -513,14 +513,20 @@ def build_program(statements: Sequence[Statement], paths: Sequence[str]) -> Plog
             plog_queries.append(pq)
 
     _check_acyclic(random_rules, checked, rules, problems)
+    _check_stratified(rules, sorts, attributes, problems)
     total = {a for a, r in random_rules.items() if not r.body}
     tables = {}
     from engine.plog.worlds import Worlds
 
     worlds = Worlds(sorts, attributes, random_rules, rules, conds)  # (grounded on first use)
+    # (a program-level do(a=v) cuts a's random rule in every query: a query's
+    # do may replace it, never remove it, so no world reaches a's pr-atoms and
+    # their sums and overlaps are not errors; QA 20 found them refused)
+    cut = set(first_do)
     for a in random_rules:
         mine = [p for p in checked if p.attr == a]
-        table = _table(a, mine, sorts, attributes, total, problems, random_rules[a], worlds)
+        table = _table(a, mine, sorts, attributes, total, problems, random_rules[a], worlds,
+                       cut=a in cut)
         if table is not None:
             tables[a] = table
     problems.stop()
@@ -742,34 +748,76 @@ def _check_acyclic(
 
 
 
-def negative_cycle(program: PlogProgram) -> list[tuple[ParentKey, ParentKey, Rule]]:
-    """A cycle of the program's rules through ``not`` (empty: none found).
+def negation_cycle(
+    rules: Sequence[Rule], values: Callable[[str], Sequence[str]]
+) -> list[tuple[str, str, Rule]]:
+    """A cycle of ordinary rules through ``not`` (empty: there is none).
 
-    ProbLog refuses such a cycle (P-log would read it as several stable
-    models); this finds one to name in the error: edges ``(head, body atom,
-    rule)`` from a rule whose body literal under ``not`` leads back to its
-    head, in file order.  (Atoms are compared by attribute, not by value, so
-    it is meant for a program ProbLog has already refused.)
+    The graph is over ground atoms: ``p(c)``, and ``attr=value`` for an
+    attribute's values (``attr != v`` stands for its other values); a rule's
+    head depends on each atom of its body, the edge marked when the literal
+    is under ``not``.  A marked edge inside a strongly connected component is
+    a cycle through ``not``: the answer sets of such rules (P-log's possible
+    worlds) are not ProbLog's well-founded model, which drops odd loops
+    (``p :- x = a, not p.`` removes the worlds with ``x = a``) and cannot
+    express even ones (several stable models).  Returns the cycle's edges
+    ``(head, body atom, rule)`` from the first marked edge in file order.
     """
-    rules = list(program.rules)
-    edges: list[_Edge] = []
-    for ru in rules:
+    def atoms(lit: Literal) -> list[str]:
+        a = lit.atom
+        if isinstance(a, PredAtom):
+            return [str(a)]
+        if a.negated:  # `x != v`: x has one of its other values
+            return [f"{a.attr}={w}" for w in values(a.attr) if w != a.value]
+        return [f"{a.attr}={a.value}"]
+
+    edges: list[tuple[str, str, Rule, bool]] = []
+    for ru in sorted(rules, key=lambda r: (r.span.path, r.span.line, r.span.column)):
         if ru.head is None:
             continue
-        head: ParentKey = (
-            ("attr", ru.head.attr) if isinstance(ru.head, AttrAtom) else ("pred", str(ru.head))
-        )
-        # (the 4th field marks the literals under `not`)
-        edges += [(head, parent_of(lit), ru, lit.naf) for lit in ru.body]
-    edges.sort(key=lambda e: (e[2].span.path, e[2].span.line, e[2].span.column))
-    comp = _components(edges)
-    for u, v, stmt, naf in edges:
-        if not naf or comp[u] != comp[v]:
+        head = (f"{ru.head.attr}={ru.head.value}" if isinstance(ru.head, AttrAtom)
+                else str(ru.head))
+        edges += [(head, b, ru, lit.naf) for lit in ru.body for b in atoms(lit)]
+    comp = _components(edges)  # type: ignore[arg-type]
+    for u, v, rule, naf in edges:
+        if not naf or comp[u] != comp[v]:  # type: ignore[index]
             continue
-        members = {n for n, c in comp.items() if c == comp[u]}
-        back = _path(edges, v, u, members) if u != v else []
-        return [(u, v, stmt), *((a, b, r) for a, b, r, _ in back)]  # type: ignore[misc]
+        members = {n for n, c in comp.items() if c == comp[u]}  # type: ignore[index]
+        back = _path(edges, v, u, members) if u != v else []  # type: ignore[arg-type]
+        return [(u, v, rule), *((a, b, r) for a, b, r, _ in back)]  # type: ignore[misc]
     return []
+
+
+def _check_stratified(
+    rules: Sequence[Rule], sorts: Mapping[str, tuple[str, ...]],
+    attributes: Mapping[str, str], problems: _Problems,
+) -> None:
+    """Refuse a cycle of rules through ``not`` (see :func:`negation_cycle`).
+
+    ProbLog grounds only what a query needs, so a cycle nothing depends on
+    was dropped without a word, and with it the worlds it removes or
+    multiplies: ``p :- x = a, not p.`` gave P(x=a) = 0.5 where P-log gives 0
+    (QA 20).  kbsdm's P-log needs its negation stratified.
+    """
+    cycle = negation_cycle(rules, lambda a: sorts[attributes[a]])
+    if not cycle:
+        return
+    first = cycle[0][2]
+    chain = " -> ".join([cycle[0][0], *(b for _, b, _ in cycle)])
+    problems.add(KnowledgeError(
+        f"the rules form a cycle through `not`: {chain}",
+        span=first.span,
+        notes=[Note(f"`{_rule_text(r)}`", r.span) for _, _, r in cycle[1:]],
+        hint="P-log reads such rules as answer sets, which may remove worlds (an odd "
+        "cycle, `p :- not p`) or split them (an even one, `p :- not q. q :- not p.`); "
+        "kbsdm evaluates P-log through ProbLog, which needs negation without cycles: "
+        "make one of the atoms a random attribute, or write the constraint `:- Body.`",
+    ))
+
+
+def _rule_text(rule: Rule) -> str:
+    body = ", ".join(str(b) for b in rule.body)
+    return f"{rule.head} :- {body}." if body else f"{rule.head}."
 
 
 # ------------------------------------------------------------------- pr tables
@@ -800,6 +848,7 @@ def _table(
     problems: _Problems,
     rule: RandomRule | None = None,
     worlds: Worlds | None = None,
+    cut: bool = False,
 ) -> AttrTable | None:
     """Enumerate the contexts of ``attr``'s pr-atoms and check each one.
 
@@ -809,7 +858,8 @@ def _table(
     (asked of ``worlds``, only for contexts that fail the checks): P-log's
     condition, so that e.g. ``pr(busy=yes | weekend=yes)`` and
     ``pr(busy=yes | day=mon)`` may coexist when ``weekend`` is derived from
-    ``day``.
+    ``day``.  ``cut``: the program intervenes on ``attr`` (``do``), so no
+    world reaches any context.
     """
     values = sorts[attributes[attr]]
     parents: list[ParentKey] = []
@@ -834,7 +884,7 @@ def _table(
     def refuse(errors: list[EngineError], row: dict[ParentKey, str | None]) -> None:
         nonlocal ok
         body = rule.body if rule is not None else ()
-        if worlds is None or worlds.possible(row.items(), body):
+        if not cut and (worlds is None or worlds.possible(row.items(), body)):
             for e in errors:
                 problems.add(e)
             ok = False

@@ -202,9 +202,11 @@ def test_programs_every_query_refuses_are_problems_of_check(tmp_path: Path) -> N
         path.write_text(head + body)
         problems = check_plog([path])
         assert [p.first_line() for p in problems] == [f"{tmp_path}/{expected}"], body
-    # a cycle through `not` that nothing depends on: ProbLog grounds around it
+    # a cycle through `not` that nothing depends on is refused as well (P-log's
+    # answer sets would split the worlds; ProbLog dropped the rules)
     path.write_text(head + "p :- not q.\nq :- not p.\n")
-    assert check_plog([path]) == []
+    assert [p.first_line() for p in check_plog([path])] == [
+        f"{tmp_path}/n.plog:2:1-12: error: the rules form a cycle through `not`: p -> q -> p"]
 
 
 def test_a_huge_range_is_refused_at_the_declaration_and_a_large_one_is_quick() -> None:

@@ -248,10 +248,10 @@ def test_random_rule_with_a_body() -> None:
 
 
 def test_cycle_through_negation_is_a_knowledge_error() -> None:
-    p = parse_plog("s = {a, b}. x : s. random(x). p :- not q. q :- not p. :- p, x = a.", "c.plog")
-    with pytest.raises(KnowledgeError) as info:
-        p.compile()
     # (QA 20: the error named ProbLog's exception only, with no line or rule)
+    with pytest.raises(KnowledgeError) as info:
+        parse_plog("s = {a, b}. x : s. random(x). p :- not q. q :- not p. :- p, x = a.",
+                   "c.plog")
     assert info.value.first_line() == (
         "c.plog:1:31-42: error: the rules form a cycle through `not`: p -> q -> p")
     assert [(n.message, n.span.column) for n in info.value.notes] == [("`q :- not p.`", 43)]
@@ -264,10 +264,54 @@ def test_a_longer_cycle_through_negation_is_named_rule_by_rule() -> None:
             "r :- q.\n"            # r <- q: r depends on itself through `not`
             "y : s. y = a :- r.\n")
     with pytest.raises(KnowledgeError) as info:
-        parse_plog(text, "c.plog").compile()
+        parse_plog(text, "c.plog")
     assert info.value.first_line() == (
         "c.plog:2:1-19: error: the rules form a cycle through `not`: p -> r -> q -> p")
     assert [n.span.line for n in info.value.notes] == [4, 3]
+
+
+def test_a_cycle_through_negation_nothing_depends_on_is_refused_too() -> None:
+    # (QA 20, P-log semantics audit: ProbLog grounds only what a query needs,
+    # so these rules were dropped, and with them the worlds they remove or
+    # split.  By P-log's answer sets, from a brute-force enumeration of the
+    # four candidate worlds {x=a, x=b} x {p, q}:)
+    head = "s = {a, b}. x : s. [r] random(x).\n"
+    cases = {
+        # x=a: `p :- not p` has no stable model, so only x=b survives: P(x=a) = 0
+        "p :- x = a, not p.\n": "p -> p",
+        # no world at all
+        "p :- not p.\n": "p -> p",
+        # x=a: p :- not q, q :- p: no stable model (p gives q, q blocks p): P(x=a) = 0
+        "p :- x = a, not q.\nq :- p.\n": "p -> q -> p",
+        # x=a: two answer sets {p}, {q}; x=b: {q}: P(x=a) = 2/3 by P-log
+        "p :- x = a, not q.\nq :- not p.\n": "p -> q -> p",
+    }
+    for body, chain in cases.items():
+        with pytest.raises(KnowledgeError) as info:
+            parse_plog(head + body, "c.plog")
+        assert info.value.message == f"the rules form a cycle through `not`: {chain}", body
+    # stratified negation, value by value, stays: `wet = no` needs `wet = yes`'s
+    # rules only, and `x != a` stands for x's other values
+    ok = parse_plog(head + "w : s. w = a :- x = a. w = b :- not w = a.\n"
+                    "p :- x != a. q :- not p.\n", "c.plog").compile()
+    assert ok.probability("P(w=b)") == pytest.approx(0.5, abs=1e-12)
+
+
+def test_a_program_level_do_cuts_the_pr_atoms_checks(tmp_path) -> None:
+    # (QA 20: these pr-atoms overlap at x=a, and sum to 5/4 there, but do(y=b)
+    # cuts y's random rule in every query, so no world reaches them; P(x=a) = 1/2
+    # by x's own uniform rule, P(y=b) = 1 by the intervention)
+    text = ("s = {a, b}. x : s. y : s. [r] random(x). [q] random(y).\n"
+            "[q] pr(y = a) = 1/2. [q] pr(y = a | x = a) = 1/3.\n")
+    with pytest.raises(KnowledgeError, match="can apply together"):
+        parse_plog(text)
+    cut = parse_plog(text + "do(y = b).\n").compile()
+    assert cut.probability("P(x=a)") == pytest.approx(0.5, abs=1e-12)
+    assert cut.probability("P(y=b)") == pytest.approx(1.0, abs=1e-12)
+    assert cut.probability("P(y=a | do(y=a))") == pytest.approx(1.0, abs=1e-12)
+    summed = parse_plog("s = {a, b}. x : s. y : s. [r] random(x). [q] random(y).\n"
+                        "[q] pr(y = a) = 3/4. [q] pr(y = b | x = a) = 1/2. do(y = b).\n")
+    assert summed.compile().probability("P(x=a)") == pytest.approx(0.5, abs=1e-12)
 
 
 def test_a_random_attribute_of_too_many_values_is_refused_at_its_rule(monkeypatch) -> None:
