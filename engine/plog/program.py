@@ -754,7 +754,8 @@ def negation_cycle(
     """A cycle of ordinary rules through ``not`` (empty: there is none).
 
     The graph is over ground atoms: ``p(c)``, and ``attr=value`` for an
-    attribute's values (``attr != v`` stands for its other values); a rule's
+    attribute's values (``attr != v`` depends on every value of ``attr``, as
+    ProbLog grounds it); a rule's
     head depends on each atom of its body, the edge marked when the literal
     is under ``not``.  A marked edge inside a strongly connected component is
     a cycle through ``not``: the answer sets of such rules (P-log's possible
@@ -767,8 +768,11 @@ def negation_cycle(
         a = lit.atom
         if isinstance(a, PredAtom):
             return [str(a)]
-        if a.negated:  # `x != v`: x has one of its other values
-            return [f"{a.attr}={w}" for w in values(a.attr) if w != a.value]
+        if a.negated:
+            # `x != v`: x has one of its other values; ProbLog grounds the
+            # translation's `aux_ne_x(v) :- av_x(X), X \= v` through every value
+            # of x, v's too, and refuses a cycle through not that passes there
+            return [f"{a.attr}={w}" for w in values(a.attr)]
         return [f"{a.attr}={a.value}"]
 
     edges: list[tuple[str, str, Rule, bool]] = []

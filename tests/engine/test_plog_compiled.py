@@ -410,3 +410,15 @@ def test_contradictory_interventions_in_the_program_are_located() -> None:
     assert info2.value.first_line() == (
         "p.plog:10:32: error: contradictory interventions: do(sprinkler=t) and do(sprinkler=f)"
     )
+
+
+def test_a_cycle_through_not_and_an_inequality_is_refused_where_problog_refuses_it() -> None:
+    # (QA 20's generated programs: ProbLog grounds `x != v` through every value of
+    # x, v's too, and raised NegativeCycle here without a location)
+    for text, chain in [
+        ("s = {a, b, c}. x : s. x = c :- not x != c.", "x=c -> x=c"),
+        ("s = {a, b, c}. x : s. x = a :- x != b. x = b :- not x = a.", "x=b -> x=a -> x=b"),
+    ]:
+        with pytest.raises(KnowledgeError) as info:
+            parse_plog(text, "c.plog")
+        assert info.value.message == f"the rules form a cycle through `not`: {chain}"
