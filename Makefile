@@ -20,7 +20,7 @@ setup: $(BIN)/.installed
 demo: setup
 	$(BIN)/kbsdm demo
 
-# every table of the README's Results section (about 30 min on 2 cores), in out/results/;
+# every table of the README's Results section (about 45 min on 2 cores), in out/results/;
 # the solves run in JOBS worker processes (default: one per core; the numbers do not change)
 JOBS ?= auto
 results: setup
