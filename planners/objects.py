@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 import re
+import unicodedata
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -585,8 +586,11 @@ def parse_query(
         The phrase names no predicate.
     """
     words, ignored, skipped = _vocabulary(_kb_paths(kb))
-    # (words of any script: `é` and `ñ` were dropped, "blué" read as `blu`)
-    tokens = re.findall(r"[^\W_][\w\-]*|\?", phrase.lower())
+    # (words of any script: `é` and `ñ` were dropped, "blué" read as `blu`;
+    # composed first, and combining marks kept inside a word, so a decomposed
+    # `e` + U+0301 reads as the same word)
+    text = unicodedata.normalize("NFC", phrase).lower()
+    tokens = re.findall(r"[^\W_][\w\-\u0300-\u036f]*|\?", text)
     out: list[str] = []
     i = 0
     while i < len(tokens):

@@ -135,13 +135,14 @@ def _grounding_error(program: PlogProgram, exc: Exception) -> KnowledgeError:
     ProbLog names only its exception (``NegativeCycle``); a cycle through
     ``not`` among the rules is looked for and named, statement by statement.
     """
-    from engine.plog.program import negation_cycle
+    from engine.plog.program import negation_cycles
 
     where = ", ".join(program.paths) or "<string>"
     hint = ("rules with a cycle through `not` have several stable models;"
             " ProbLog (well-founded semantics) cannot express them")
-    cycle = (negation_cycle(program.rules, program.values)
-             if type(exc).__name__ == "NegativeCycle" else [])
+    cycles = (negation_cycles(program.rules, program.values)
+              if type(exc).__name__ == "NegativeCycle" else [])
+    cycle = cycles[0] if cycles else []
     if not cycle:
         return KnowledgeError(
             f"the rules of {where} cannot be compiled: {type(exc).__name__}", hint=hint)

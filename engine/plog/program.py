@@ -17,7 +17,7 @@ exact :class:`fractions.Fraction` values.
 from __future__ import annotations
 
 import itertools
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -513,7 +513,7 @@ def build_program(statements: Sequence[Statement], paths: Sequence[str]) -> Plog
             plog_queries.append(pq)
 
     _check_acyclic(random_rules, checked, rules, problems)
-    _check_stratified(rules, sorts, attributes, problems)
+    _check_stratified(rules, sorts, attributes, problems, cut=first_do)
     total = {a for a, r in random_rules.items() if not r.body}
     tables = {}
     from engine.plog.worlds import Worlds
@@ -748,75 +748,96 @@ def _check_acyclic(
 
 
 
-def negation_cycle(
-    rules: Sequence[Rule], values: Callable[[str], Sequence[str]]
-) -> list[tuple[str, str, Rule]]:
-    """A cycle of ordinary rules through ``not`` (empty: there is none).
+def negation_cycles(
+    rules: Sequence[Rule], values: Callable[[str], Sequence[str]],
+    cut: Iterable[str] = (),
+) -> list[list[tuple[str, str, Rule]]]:
+    """The cycles of ordinary rules through ``not``, one per strongly
+    connected component that has one (empty: negation is stratified).
 
     The graph is over ground atoms: ``p(c)``, and ``attr=value`` for an
-    attribute's values (``attr != v`` depends on every value of ``attr``, as
-    ProbLog grounds it); a rule's
-    head depends on each atom of its body, the edge marked when the literal
-    is under ``not``.  A marked edge inside a strongly connected component is
-    a cycle through ``not``: the answer sets of such rules (P-log's possible
-    worlds) are not ProbLog's well-founded model, which drops odd loops
-    (``p :- x = a, not p.`` removes the worlds with ``x = a``) and cannot
-    express even ones (several stable models).  Returns the cycle's edges
-    ``(head, body atom, rule)`` from the first marked edge in file order.
+    attribute's values; a rule's head depends on each atom of its body, the
+    edge marked when the literal is under ``not``.  ``attr != v`` depends on
+    the node ``attr!=``, which depends on every value of ``attr`` (as ProbLog
+    grounds the translation's ``aux_ne_attr(v) :- av_attr(X), X \\= v``,
+    ``v`` included; one node per attribute keeps the graph linear in the
+    rules).  A marked edge inside a component is a cycle through ``not``: the
+    answer sets of such rules (P-log's possible worlds) are not ProbLog's
+    well-founded model, which drops odd loops (``p :- x = a, not p.`` removes
+    the worlds with ``x = a``) and cannot express even ones (several stable
+    models).  Rules deriving an attribute of ``cut`` (a program-level ``do``)
+    are left out, as the translation leaves them out.  Each cycle is its
+    edges ``(head, body atom, rule)`` from the component's first marked edge
+    in file order, the ``attr!=`` steps left out.
     """
-    def atoms(lit: Literal) -> list[str]:
-        a = lit.atom
-        if isinstance(a, PredAtom):
-            return [str(a)]
-        if a.negated:
-            # `x != v`: x has one of its other values; ProbLog grounds the
-            # translation's `aux_ne_x(v) :- av_x(X), X \= v` through every value
-            # of x, v's too, and refuses a cycle through not that passes there
-            return [f"{a.attr}={w}" for w in values(a.attr)]
-        return [f"{a.attr}={a.value}"]
-
-    edges: list[tuple[str, str, Rule, bool]] = []
+    cut = set(cut)
+    edges: list[tuple[str, str, Rule | None, bool]] = []
+    inequalities: set[str] = set()
     for ru in sorted(rules, key=lambda r: (r.span.path, r.span.line, r.span.column)):
-        if ru.head is None:
+        if ru.head is None or (isinstance(ru.head, AttrAtom) and ru.head.attr in cut):
             continue
         head = (f"{ru.head.attr}={ru.head.value}" if isinstance(ru.head, AttrAtom)
                 else str(ru.head))
-        edges += [(head, b, ru, lit.naf) for lit in ru.body for b in atoms(lit)]
+        for lit in ru.body:
+            a = lit.atom
+            if isinstance(a, PredAtom):
+                body = str(a)
+            elif a.negated:
+                body = f"{a.attr}!="
+                inequalities.add(a.attr)
+            else:
+                body = f"{a.attr}={a.value}"
+            edges.append((head, body, ru, lit.naf))
+    for attr in sorted(inequalities):
+        edges += [(f"{attr}!=", f"{attr}={w}", None, False) for w in values(attr)]
     comp = _components(edges)  # type: ignore[arg-type]
+    cycles: list[list[tuple[str, str, Rule]]] = []
+    reported: set[int] = set()
     for u, v, rule, naf in edges:
-        if not naf or comp[u] != comp[v]:  # type: ignore[index]
+        if not naf or comp[u] != comp[v] or comp[u] in reported:  # type: ignore[index]
             continue
+        reported.add(comp[u])  # type: ignore[index]
         members = {n for n, c in comp.items() if c == comp[u]}  # type: ignore[index]
         back = _path(edges, v, u, members) if u != v else []  # type: ignore[arg-type]
-        return [(u, v, rule), *((a, b, r) for a, b, r, _ in back)]  # type: ignore[misc]
-    return []
+        steps = [(u, v, rule), *((a, b, r) for a, b, r, _ in back)]
+        # (an `x!=` step: the inequality's rule edge, then its value edge)
+        merged: list[tuple[str, str, Rule]] = []
+        for a, b, r in steps:
+            if r is None and merged:
+                merged[-1] = (merged[-1][0], b, merged[-1][2])
+            elif r is not None:
+                merged.append((a, b, r))
+        cycles.append(merged)
+    return cycles
 
 
 def _check_stratified(
     rules: Sequence[Rule], sorts: Mapping[str, tuple[str, ...]],
-    attributes: Mapping[str, str], problems: _Problems,
+    attributes: Mapping[str, str], problems: _Problems, cut: Iterable[str] = (),
 ) -> None:
-    """Refuse a cycle of rules through ``not`` (see :func:`negation_cycle`).
+    """Refuse every cycle of rules through ``not`` (see :func:`negation_cycles`).
 
     ProbLog grounds only what a query needs, so a cycle nothing depends on
     was dropped without a word, and with it the worlds it removes or
     multiplies: ``p :- x = a, not p.`` gave P(x=a) = 0.5 where P-log gives 0
-    (QA 20).  kbsdm's P-log needs its negation stratified.
+    (QA 20).  kbsdm's P-log needs its negation stratified.  (An attribute
+    the checks found unknown has no values here: its error stands.)
     """
-    cycle = negation_cycle(rules, lambda a: sorts[attributes[a]])
-    if not cycle:
-        return
-    first = cycle[0][2]
-    chain = " -> ".join([cycle[0][0], *(b for _, b, _ in cycle)])
-    problems.add(KnowledgeError(
-        f"the rules form a cycle through `not`: {chain}",
-        span=first.span,
-        notes=[Note(f"`{_rule_text(r)}`", r.span) for _, _, r in cycle[1:]],
-        hint="P-log reads such rules as answer sets, which may remove worlds (an odd "
-        "cycle, `p :- not p`) or split them (an even one, `p :- not q. q :- not p.`); "
-        "kbsdm evaluates P-log through ProbLog, which needs negation without cycles: "
-        "make one of the atoms a random attribute, or write the constraint `:- Body.`",
-    ))
+    def values(attr: str) -> Sequence[str]:
+        return sorts[attributes[attr]] if attr in attributes else ()
+
+    for cycle in negation_cycles(rules, values, cut):
+        first = cycle[0][2]
+        chain = " -> ".join([cycle[0][0], *(b for _, b, _ in cycle)])
+        problems.add(KnowledgeError(
+            f"the rules form a cycle through `not`: {chain}",
+            span=first.span,
+            notes=[Note(f"`{_rule_text(r)}`", r.span) for _, _, r in cycle[1:]],
+            hint="P-log reads such rules as answer sets, which may remove worlds (an odd "
+            "cycle, `p :- not p`) or split them (an even one, `p :- not q. q :- not p.`); "
+            "kbsdm evaluates P-log through ProbLog, which needs negation without cycles: "
+            "make one of the atoms a random attribute, or write the constraint `:- Body.`",
+        ))
 
 
 def _rule_text(rule: Rule) -> str:

@@ -488,6 +488,12 @@ class _Parser:
         self.expect_op("}", " or `,`")
         last = self.end_statement()
         span = self.full_span(first, last)
+        if len(values) > MAX_SORT_VALUES:  # (values listed one by one, or after a range)
+            raise KnowledgeError(
+                f"sort `{first.text}` has {len(values)} values, more than {MAX_SORT_VALUES}",
+                span=self.span(first),
+                hint="give the sort fewer values",
+            )
         seen: set[str] = set()
         dup = {x for x in values if x in seen or seen.add(x)}  # (linear: count() was quadratic)
         if dup:

@@ -286,10 +286,6 @@ def one_blas_thread_off_wall_clock(solve: _Solve) -> _Solve:
 #: running solve's :meth:`ProgressClock.expired` is then true, so it ends as at
 #: its time limit, with certified bounds and a policy.
 _STOP = [False]
-#: How many :func:`stop_on_interrupt` contexts are active (the flag is cleared
-#: only when the outermost one ends: a stop asked inside a nested one, e.g. an
-#: experiment's solve inside a command's, still stops the outer solves)
-_DEPTH = [0]
 
 
 def stop_requested() -> bool:
@@ -331,14 +327,17 @@ def stop_on_interrupt(notice: Callable[[], None] | None = None) -> Iterator[None
         if notice is not None:
             notice()
 
+    handler._kbsdm_stop = True  # type: ignore[attr-defined]
     previous = signal.signal(signal.SIGINT, handler)
-    _DEPTH[0] += 1
     try:
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
-        _DEPTH[0] -= 1
-        if _DEPTH[0] == 0:
+        # the flag is cleared only by the outermost context, the one whose
+        # previous handler is not one of these: a stop asked inside a nested
+        # one still stops the outer solves (a counter could be left raised by
+        # a second Ctrl-C landing inside this `finally`)
+        if not getattr(previous, "_kbsdm_stop", False):
             _STOP[0] = False
 
 

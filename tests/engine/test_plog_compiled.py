@@ -422,3 +422,40 @@ def test_a_cycle_through_not_and_an_inequality_is_refused_where_problog_refuses_
         with pytest.raises(KnowledgeError) as info:
             parse_plog(text, "c.plog")
         assert info.value.message == f"the rules form a cycle through `not`: {chain}"
+
+
+def test_the_cycle_check_after_the_review_of_its_first_version() -> None:
+    # (review of QA 20's fix) an inequality on an unknown ground attribute is its
+    # located error, not a KeyError of the cycle check
+    with pytest.raises(KnowledgeError) as info:
+        parse_plog("room = {k, b}. v = {on, off}. light : room -> v.\n"
+                   "p :- light(attic) != on.\n", "ne.plog")
+    assert info.value.first_line().startswith("ne.plog:2:6: error: unknown attribute `light(attic)`")
+    # rules of an attribute under a program-level do are cut, their cycle too:
+    # P(y=a) = 1 by the intervention, P(x=a) = 1/2 by x's uniform rule
+    cut = parse_plog("s = {a, b}. x : s. y : s. [r] random(x).\n"
+                     "y = a :- not y = b.\ny = b :- not y = a.\ndo(y = a).\n").compile()
+    assert cut.probability("P(y=a)") == pytest.approx(1.0, abs=1e-12)
+    assert cut.probability("P(x=a)") == pytest.approx(0.5, abs=1e-12)
+    # every independent cycle is a problem of its own
+    from engine.plog import all_problems
+
+    with pytest.raises(KnowledgeError) as info:
+        parse_plog("s = {a, b}. x : s. [r] random(x).\n"
+                   "p :- x = a, not p.\nq :- x = b, not q.\n", "two.plog")
+    assert [e.first_line() for e in all_problems(info.value)] == [
+        "two.plog:2:1-19: error: the rules form a cycle through `not`: p -> p",
+        "two.plog:3:1-19: error: the rules form a cycle through `not`: q -> q",
+    ]
+
+
+def test_a_sort_listed_past_the_limit_is_refused_too(monkeypatch) -> None:
+    import engine.plog.syntax as syntax
+
+    monkeypatch.setattr(syntax, "MAX_SORT_VALUES", 4)
+    with pytest.raises(KnowledgeError) as info:
+        parse_plog("s = {1..4, a}.", "l.plog")
+    assert info.value.first_line() == "l.plog:1:1: error: sort `s` has 5 values, more than 4"
+    with pytest.raises(KnowledgeError, match="more than 4"):
+        parse_plog("s = {a, b, c, d, e}.", "l.plog")
+    assert len(parse_plog("s = {1..4}.", "l.plog").sorts["s"]) == 4

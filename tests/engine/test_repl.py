@@ -956,23 +956,32 @@ def test_history_that_breaks_mid_session_warns_once(kb: Path, tmp_path: Path) ->
     assert "Unhandled exception" not in text
 
 
-def test_an_interrupted_load_says_the_session_is_unchanged(kb: Path) -> None:
+def test_an_interrupted_load_says_the_session_is_unchanged(kb: Path, tmp_path: Path,
+                                                           monkeypatch) -> None:
     # (QA 20: Ctrl-C during `:load slow` printed "interrupted" and a note on the
     # grounder, and the user took the next "no" for an answer over `slow`)
-    from engine.repl import _Repl
-
+    extra = tmp_path / "extra.lp"
+    extra.write_text("extra(1).\n")
     session = Session.open(kb)
-    out: list[str] = []
-    err: list[str] = []
-    repl = _Repl(session, out.append, err.append)
     before = list(session.paths)
-    repl.interrupted(":load slow\n")
-    assert err[0] == ("interrupted: slow was not loaded, the session is unchanged "
-                      "(`:load slow` again to load it)")
-    assert session.paths == before
-    err.clear()
-    repl.interrupted("item(X).\n")
-    assert err == ["interrupted"]
+    real_asp = Session.asp
+    calls = []
+
+    def asp_cut_by_ctrl_c(self):  # (the Ctrl-C lands while the new files ground)
+        if len(self.paths) > len(before) and not calls:
+            calls.append(1)
+            raise KeyboardInterrupt
+        return real_asp(self)
+
+    monkeypatch.setattr(Session, "asp", asp_cut_by_ctrl_c)
+    _, out, err = run_lines(session, f":load {extra}\nextra(1).\n:load {extra}\nextra(1).\n")
+    assert err.splitlines()[0] == (f"interrupted: {extra} was not loaded, the session is "
+                                   f"unchanged (`:load {extra}` again to load it)")
+    assert calls == [1]
+    # the query after the cut load does not see the file, the one after the second does
+    answers = [line for line in out.splitlines() if line in ("yes", "no")]
+    assert answers == ["no", "yes"], out
+    assert len(session.paths) == len(before) + 1  # (loaded once, by the second :load)
 
 
 def test_marginal_conditions_cut_short_and_attributes_without_arguments(kb: Path) -> None:

@@ -151,6 +151,11 @@ def test_a_word_of_another_script_is_named_as_typed():
         parse_query("blué")
     assert "unknown word `blué`" in str(err.value) and "Did you mean `blue`?" in str(err.value)
     assert parse_query("a blue, heavy object?") == ["blue", "heavy"]
+    # (review: a decomposed accent, `e` + U+0301, was dropped or split the word)
+    with pytest.raises(UnknownName, match="unknown word `blué`"):
+        parse_query("a blue\u0301 bottle")
+    with pytest.raises(UnknownName, match="unknown word `b\u0300lue`"):
+        parse_query("a b\u0300lue object")
 
 
 def test_generated_words_and_constants(tmp_path):
