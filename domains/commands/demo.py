@@ -37,7 +37,8 @@ from engine.commands._options import (
     seed,
 )
 
-#: Tiger's optimal value at discount 0.95 (../shared/models/REFERENCE.md).
+#: Tiger's optimal value at discount 0.95 (../shared/models/REFERENCE.md, to its
+#: 1e-3 precision; the closed bounds are 19.371368..., printed 19.3714)
 TIGER_OPTIMUM = 19.3713
 
 #: The demo's sections, in the order they run.
@@ -296,7 +297,7 @@ def tiger_section(*, timeout: float, seed: int, quiet: bool) -> dict[str, Any]:
         quiet,
         "7. Tiger from kb/tiger: SARSOP bounds "
         f"[{result.lower:.4f}, {result.upper:.4f}] in {result.elapsed:.2f} s "
-        f"(known optimum {TIGER_OPTIMUM})",
+        f"(known optimum {TIGER_OPTIMUM} within 1e-3, REFERENCE.md)",
     )
     return {"tiger": {"lower": result.lower, "upper": result.upper, "seconds": result.elapsed}}
 

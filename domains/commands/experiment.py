@@ -23,7 +23,7 @@ from engine.commands._options import output_folder
 EXPERIMENTS: dict[str, tuple[str, str]] = {
     "all": (
         "domains.commands.experiment_all",
-        "every table of the README's Results section, one run after another (about 30 min on 2 cores)",
+        "every table of the README's Results section, one run after another (about 45 min on 2 cores)",
     ),
     "corpp": (
         "domains.commands.experiment",
@@ -52,7 +52,8 @@ EXPERIMENTS: dict[str, tuple[str, str]] = {
 _USER_HELP = """\
 Run an experiment of the dissertation on the shipped knowledge.
 
-Each experiment takes --trials and --seed (same seed, same numbers), prints a
+Each experiment takes --trials and --seed (same seed, same numbers, but for
+wall-clock timings: the objects MOMDP's policy_seconds), prints a
 table or, with --json, tidy records, and writes its plots as PNG files with
 --plot DIR; `all` runs the README's tables (--seed, --scale, --out DIR).
 `kbsdm experiment NAME --help` lists an experiment's options."""
