@@ -35,7 +35,16 @@ def _hallway():
     return load_model(HALLWAY)
 
 
-def test_a_first_interrupt_ends_the_solve_with_certified_bounds_and_a_policy() -> None:
+@pytest.fixture
+def default_sigint():
+    """SIGINT as an interactive Python has it (a job started in the background,
+    e.g. under nohup, inherits it ignored); restored after the test."""
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, before)
+
+
+def test_a_first_interrupt_ends_the_solve_with_certified_bounds_and_a_policy(default_sigint) -> None:
     model = _hallway()
     reports = []
 
@@ -55,15 +64,6 @@ def test_a_first_interrupt_ends_the_solve_with_certified_bounds_and_a_policy() -
     # the bounds are those of a solve cut short: certified, around the reference
     assert result.lower <= SARSOP_UPPER and result.upper >= SARSOP_LOWER
     assert result.lower == pytest.approx(result.policy.value(model.initial), abs=1e-9)
-
-
-@pytest.fixture
-def default_sigint():
-    """SIGINT as an interactive Python has it (a job started in the background,
-    e.g. under nohup, inherits it ignored); restored after the test."""
-    before = signal.signal(signal.SIGINT, signal.default_int_handler)
-    yield
-    signal.signal(signal.SIGINT, before)
 
 
 def test_a_second_interrupt_aborts_at_once(default_sigint) -> None:
@@ -93,9 +93,12 @@ def test_kbsdm_solve_saves_the_policy_and_prints_the_bounds_on_ctrl_c(tmp_path: 
     _hallway()
     out = tmp_path / "hallway.npz"
     exe = Path(sys.executable).with_name("kbsdm")
+    # (the child gets SIGINT's default disposition: under nohup it inherits it
+    # ignored, and Python then installs no Ctrl-C handler at all)
     proc = subprocess.Popen([str(exe), "solve", str(HALLWAY), "--timeout", "600", "--json",
                              "-o", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env={**os.environ, "COLUMNS": "100"})
+                            text=True, env={**os.environ, "COLUMNS": "100"},
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     # wait for the first progress line (the solve is under way), then Ctrl-C
     assert proc.stderr is not None
     first = proc.stderr.readline()
