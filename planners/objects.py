@@ -358,9 +358,14 @@ _CONSTANT = re.compile(r"^[a-z][A-Za-z0-9_]*$")
 
 
 def constant(name: str) -> str:
-    """An ASP constant for a predicate or behaviour name (``pencil-shaped`` -> ``pencil_shaped``)."""
+    """An ASP constant for a predicate or behaviour name (``pencil-shaped`` -> ``pencil_shaped``).
+
+    A name that is no constant as it stands gets the prefix ``p_``: one not
+    starting with a letter (``3d`` -> ``p_3d``) and ASP's keyword ``not``
+    (``p_not``; written as it was, the learned file did not parse).
+    """
     c = re.sub(r"[^a-z0-9_]", "_", name.strip().lower())
-    if not c or not c[0].isalpha():
+    if not c or not c[0].isalpha() or c == "not":
         c = "p_" + c
     return c
 

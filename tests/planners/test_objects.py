@@ -168,6 +168,19 @@ def test_generated_words_and_constants(tmp_path):
     assert "confusion(look, pencil_shaped, 1, 2, 3, 4)." in text
 
 
+def test_a_keyword_name_is_written_as_a_constant(tmp_path):
+    # (QA 20: a data set's predicate `not` was written as `predicate(not).`,
+    # which clingo cannot parse; `objects learn` said it had succeeded)
+    from engine.asp import AspProgram
+
+    write_learned(tmp_path, {("not", "not"): Confusion(1, 2, 3, 4),
+                             ("look", "3d"): Confusion(1, 1, 1, 1)})
+    text = (tmp_path / "learned.lp").read_text()
+    assert "confusion(p_not, p_not, 1, 2, 3, 4)." in text and "predicate(p_3d)." in text
+    program = AspProgram([tmp_path / "learned.lp"])  # parses and grounds
+    assert "predicate(p_not)" in {str(a) for a in program.cautious()}
+
+
 def test_writer_refuses_a_hand_written_file(tmp_path):
     (tmp_path / "learned.lp").write_text("predicate(x).\n")
     with pytest.raises(EngineError, match="not a file kbsdm generated"):
