@@ -220,6 +220,22 @@ def run(args: argparse.Namespace) -> int:
     fractions = written_counts(confusion, args.pseudocount)
     written = None
     if args.write_kb:
+        for intention, (n, d) in fractions.items():
+            if n in (0, d):
+                # (QA 20: a rate of 3/3 was written without a word; the reasoner
+                # then refused every query observing the other output)
+                import warnings
+
+                from engine.errors import EngineWarning
+
+                other = "zero" if n == d else "one"
+                warnings.warn(
+                    f"pr(classifier = one | intention = {intention}) = {n}/{d} is written: "
+                    f"observing classifier = {other} of a walker who is {intention} becomes "
+                    f"impossible, and the reasoner refuses evidence that rules out both "
+                    f"intentions (add --pseudocount 1 to smooth the rates)",
+                    EngineWarning, stacklevel=1,
+                )
         provenance = {
             "data": source,
             "trajectories": f"{len(dataset)} ({counts[1]} interested, {counts[0]} not)",

@@ -222,3 +222,17 @@ def test_a_window_longer_than_the_partial_prefix_is_a_usage_error(
         capsys.readouterr().err)
     assert main(["learn-intention", *QUICK, "--partial", "0.25", "--window", "3", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["window"] == 3
+
+
+def test_a_rate_of_zero_or_one_is_warned_about(tmp_path: Path,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    # (QA 20: --threshold 0 calls every walker interested: 12/12 and 12/12 were
+    # written without a word, and the reasoner then refused classifier = zero)
+    assert main(["learn-intention", *QUICK, "--threshold", "0", "--write-kb", str(tmp_path)]) == 0
+    err = capsys.readouterr().err
+    assert err.count("warning: pr(classifier = one | intention = ") == 2
+    assert "= 12/12 is written" in err and "--pseudocount 1" in err
+    # smoothed, nothing to warn about
+    assert main(["learn-intention", *QUICK, "--threshold", "0", "--pseudocount", "1",
+                 "--write-kb", str(tmp_path)]) == 0
+    assert "warning" not in capsys.readouterr().err
