@@ -203,11 +203,17 @@ def _check_learned_file(root: Any) -> None:
     from engine.kb_edit import _read_generated
     from engine.knowledge import GENERATED_FILE
 
+    path = root / GENERATED_FILE
+    if path.is_dir():  # (QA 20: "cannot read the file: Is a directory", no path)
+        raise EngineError(
+            f"{path} is a folder: the dialog writes each name it learns to a file of that name",
+            hint="rename or remove the folder (the dialog then starts a learned.lp of its own)",
+        )
     try:
-        _read_generated(root / GENERATED_FILE)
+        _read_generated(path)
     except EngineError as exc:
         raise EngineError(
-            exc.message,
+            exc.message if exc.span is not None else f"{path}: {exc.message}",
             span=exc.span,
             details=[*exc.details,
                      "the dialog writes each name it learns to this file"],

@@ -341,6 +341,21 @@ def test_kbsdm_dialog_refuses_a_hand_written_learned_file_before_the_first_quest
     assert len(asked) == 1
 
 
+def test_kbsdm_dialog_names_a_learned_file_that_is_a_folder(kb: Path, monkeypatch,
+                                                           capsys) -> None:
+    # (QA 20: "error: cannot read the file: Is a directory", no path, and a hint
+    # about moving the file's knowledge)
+    from engine.cli import main
+
+    (kb / "learned.lp").mkdir()
+    monkeypatch.setattr("builtins.input", lambda prompt="": (_ for _ in ()).throw(EOFError))
+    assert main(["dialog", str(kb), "--planner", "pomcp"]) == 1
+    err = capsys.readouterr().err
+    assert err.splitlines()[0] == (f"error: {kb / 'learned.lp'} is a folder: the dialog writes "
+                                   "each name it learns to a file of that name")
+    assert "hint: rename or remove the folder" in err
+
+
 def test_kbsdm_dialog_solves_on_the_work_clock_same_seed_same_policy(
         kb: Path, tmp_path: Path, monkeypatch) -> None:
     # (before: SARSOP ran on the wall clock, so `--seed 3` solved another policy
