@@ -278,7 +278,8 @@ class Lexicon:
         runs = self._name_runs(kept)
         if known:
             return known[-1], not runs and len(known) == 1
-        if runs and len(runs[-1]) <= self.max_name_words:
+        if (runs and len(runs[-1]) <= self.max_name_words
+                and len("_".join(runs[-1])) <= MAX_NAME_CHARS):
             return "_".join(runs[-1]), True
         return None, True
 
@@ -323,6 +324,10 @@ class Lexicon:
                 [w for w in kept if w], sort):
             return (f"{' '.join(runs[-1])} is more than {most} words: "
                     "please say the name alone")
+        if runs and len("_".join(runs[-1])) > MAX_NAME_CHARS and not self.mentions(
+                [w for w in kept if w], sort):
+            return (f"{'_'.join(runs[-1])[:20]}... is more than {MAX_NAME_CHARS} letters: "
+                    "please say a shorter name")
         reasons = []
         for w in words:
             if w in negated and w not in self.fillers and w not in not_names:
@@ -360,6 +365,12 @@ class Lexicon:
         if slots.get(factor) in values:
             return slots[factor], ()
         return str(values[int(rng.integers(len(values)))]), (factor,)
+
+
+#: The longest name (in characters, words joined with ``_``) the dialog learns:
+#: a name is written to the KB as an ASP constant, and an answer of 200000
+#: letters was written as one (QA 20).
+MAX_NAME_CHARS = 40
 
 
 def _unnegated(words: Sequence[str], fillers: frozenset[str],
