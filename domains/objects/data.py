@@ -546,10 +546,22 @@ def load_sinapov14(folder: str | Path) -> Dataset:
     ``sinapov14_icra2014`` itself: :func:`dataset_folder`)."""
     root = dataset_folder(folder, SINAPOV14)
     objects_path = root / "objects.txt"
-    objects = [o.strip() for o in _open(objects_path) if o.strip()]
+    numbered = [(n, o.strip()) for n, o in enumerate(_open(objects_path), start=1) if o.strip()]
+    if not numbered:
+        # (QA 20: the error blamed the first feature file's first object instead)
+        raise MPIDataError(f"{objects_path} lists no object",
+                           hint="one <weight>_<colour>_<contents> name per line")
+    first_line: dict[str, int] = {}
+    for n, name in numbered:
+        if name in first_line:
+            raise _fail(objects_path, n, f"line {n}: object `{name}` is listed twice",
+                        notes=[Note("first listed here",
+                                    SourceSpan(str(objects_path), first_line[name], 0))])
+        first_line[name] = n
+    objects = [name for _, name in numbered]
     labels: dict[str, dict[str, bool]] = {}
     attributes: list[set[str]] = [set(), set(), set()]
-    for n, name in enumerate(objects, start=1):
+    for n, name in numbered:
         parts = name.split("_")
         if len(parts) != 3:
             raise _fail(

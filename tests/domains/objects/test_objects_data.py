@@ -154,6 +154,22 @@ def test_unknown_object_and_ragged_rows(tmp_path):
         load_sinapov14(tmp_path)
 
 
+def test_an_empty_or_repeating_object_list_is_named(tmp_path):
+    # (QA 20: an empty objects.txt was blamed on the first feature file's first
+    # object; a repeated object was not reported at all)
+    root = _sinapov(tmp_path)
+    _write(root / "objects.txt", "\n\n")
+    with pytest.raises(MPIDataError) as info:
+        load_sinapov14(tmp_path)
+    assert info.value.message == f"{root / 'objects.txt'} lists no object"
+    _write(root / "objects.txt", "light_blue_rice\n\nheavy_green_glass\nlight_blue_rice\n")
+    with pytest.raises(MPIDataError) as info:
+        load_sinapov14(tmp_path)
+    assert info.value.first_line() == (f"{root / 'objects.txt'}:4: error: line 4: object "
+                                       "`light_blue_rice` is listed twice")
+    assert [n.span.line for n in info.value.notes] == [1]
+
+
 def test_confusion_file_errors(tmp_path):
     header = (
         "pred, behavior, true_positive, false_positive, false_negative, true_negative\n"
