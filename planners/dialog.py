@@ -200,10 +200,15 @@ class AnswerWords:
     max_name_words
         ``max_name_words/1``: the longest name learned from several words
         ("Nate Smith" -> ``nate_smith``).
+    max_name_letters
+        ``max_name_letters/1``: the longest name learned, in characters of the
+        constant written (words joined with ``_``); an answer of 200000
+        letters was learned as one name (QA 20).
 
-    A KB states all six (``max_name_words/1`` exactly once, the sets may be
-    empty); the defaults, for a :class:`~domains.dialog.language.Lexicon`
-    built without a KB, read no negation or doubt and learn one-word names.
+    A KB states all seven (``max_name_words/1`` and ``max_name_letters/1``
+    exactly once, the sets may be empty); the defaults, for a
+    :class:`~domains.dialog.language.Lexicon` built without a KB, read no
+    negation or doubt and learn one-word names of at most 40 letters.
     """
 
     negations: frozenset[str] = frozenset()
@@ -212,6 +217,7 @@ class AnswerWords:
     intensifiers: frozenset[str] = frozenset()
     never_names: frozenset[str] = frozenset()
     max_name_words: int = 1
+    max_name_letters: int = 40
 
     @property
     def not_names(self) -> frozenset[str]:
@@ -246,7 +252,7 @@ class ManagerSettings:
         The negation, doubt and name words of answers
         (:class:`~domains.dialog.language.AnswerWords`: ``negation/1``,
         ``doubt/1``, ``doubt_after_negation/1``, ``intensifier/1``,
-        ``never_name/1``, ``max_name_words/1``).
+        ``never_name/1``, ``max_name_words/1``, ``max_name_letters/1``).
     trigger
         Which test starts augmentation: ``dual`` (the dissertation: b+ or EF),
         ``belief`` (Baseline I: b+ only), ``fluctuation`` (Baseline II: EF
@@ -356,7 +362,8 @@ _HEARD_WORD = re.compile(r"[a-z][a-z0-9_]*")
 
 def _answer_words(program: Any, root: Path, one: Callable[..., dict[str, Any]]) -> AnswerWords:
     """The KB's answer words (:class:`AnswerWords`), each a word the tokenizer
-    can hear (a lower-case token) and ``max_name_words`` a whole number >= 1."""
+    can hear (a lower-case token), ``max_name_words`` and ``max_name_letters``
+    whole numbers >= 1."""
     from clingo import SymbolType
 
     def words(predicate: str) -> frozenset[str]:
@@ -380,6 +387,12 @@ def _answer_words(program: Any, root: Path, one: Callable[..., dict[str, Any]]) 
         raise KnowledgeError(
             f"max_name_words must be a whole number of at least 1, actual {most} (in {root})"
         )
+    letters = one("max_name_letters(N)", ("N",))["N"]
+    if letters.type != SymbolType.Number or letters.number < 1:
+        raise KnowledgeError(
+            f"max_name_letters must be a whole number of at least 1, actual {letters} "
+            f"(in {root})"
+        )
     return AnswerWords(
         negations=words("negation"),
         doubts=words("doubt"),
@@ -387,6 +400,7 @@ def _answer_words(program: Any, root: Path, one: Callable[..., dict[str, Any]]) 
         intensifiers=words("intensifier"),
         never_names=words("never_name"),
         max_name_words=most.number,
+        max_name_letters=letters.number,
     )
 
 

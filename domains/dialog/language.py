@@ -166,6 +166,11 @@ class Lexicon:
         """The longest name learned from several words (the KB's ``max_name_words/1``)."""
         return self.answer.max_name_words
 
+    @property
+    def max_name_letters(self) -> int:
+        """The longest name learned, in characters (the KB's ``max_name_letters/1``)."""
+        return self.answer.max_name_letters
+
     def mentions(self, words: Sequence[str], sort: str) -> list[str]:
         """Entities of ``sort`` the words name, in order, without repeats."""
         found: list[str] = []
@@ -279,7 +284,7 @@ class Lexicon:
         if known:
             return known[-1], not runs and len(known) == 1
         if (runs and len(runs[-1]) <= self.max_name_words
-                and len("_".join(runs[-1])) <= MAX_NAME_CHARS):
+                and len("_".join(runs[-1])) <= self.max_name_letters):
             return "_".join(runs[-1]), True
         return None, True
 
@@ -324,9 +329,10 @@ class Lexicon:
                 [w for w in kept if w], sort):
             return (f"{' '.join(runs[-1])} is more than {most} words: "
                     "please say the name alone")
-        if runs and len("_".join(runs[-1])) > MAX_NAME_CHARS and not self.mentions(
+        letters = self.max_name_letters
+        if runs and len("_".join(runs[-1])) > letters and not self.mentions(
                 [w for w in kept if w], sort):
-            return (f"{'_'.join(runs[-1])[:20]}... is more than {MAX_NAME_CHARS} letters: "
+            return (f"{'_'.join(runs[-1])[:20]}... is more than {letters} letters: "
                     "please say a shorter name")
         reasons = []
         for w in words:
@@ -365,12 +371,6 @@ class Lexicon:
         if slots.get(factor) in values:
             return slots[factor], ()
         return str(values[int(rng.integers(len(values)))]), (factor,)
-
-
-#: The longest name (in characters, words joined with ``_``) the dialog learns:
-#: a name is written to the KB as an ASP constant, and an answer of 200000
-#: letters was written as one (QA 20).
-MAX_NAME_CHARS = 40
 
 
 def _unnegated(words: Sequence[str], fillers: frozenset[str],

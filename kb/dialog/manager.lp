@@ -59,6 +59,8 @@ intensifier(absolutely; really; definitely; certainly; at; all; of; course; way;
 never_name(sure; or; but; if).
 % The longest name learned from several words ("Nate Smith" -> nate_smith).
 max_name_words(3).
+% The longest name learned, in characters of the constant written.
+max_name_letters(40).
 
 % The fixed-N baseline of the experiments augments after N turns (N = 8,
 % the best of the original code's sweep N = 2..8).

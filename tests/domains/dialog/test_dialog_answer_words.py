@@ -59,9 +59,19 @@ def test_max_name_words_is_the_kbs(tmp_path: Path) -> None:
     assert "more than 2 words" in lexicon.not_a_name("nate j smith", "recipient")
 
 
+def test_max_name_letters_is_the_kbs(tmp_path: Path) -> None:
+    kb = edited_kb(tmp_path, "max_name_letters(40).", "max_name_letters(8).")
+    lexicon = Lexicon.from_settings(ManagerSettings.from_kb(kb))
+    assert lexicon.name("nate smith", "recipient") is None  # nate_smith: 10 letters
+    assert lexicon.name("nate", "recipient") == "nate"
+    assert "more than 8 letters" in lexicon.not_a_name("nate smith", "recipient")
+
+
 @pytest.mark.parametrize(
     ("old", "new", "message"),
     [
+        ("max_name_letters(40).", "max_name_letters(0).", "at least 1, actual 0"),
+        ("max_name_letters(40).", "", "exactly one `max_name_letters(N)` fact"),
         ("max_name_words(3).", "max_name_words(0).", "at least 1, actual 0"),
         ("max_name_words(3).", "max_name_words(two).", "actual two"),
         ("max_name_words(3).", "", "exactly one `max_name_words(N)` fact"),

@@ -108,13 +108,13 @@ def test_names(lexicon: Lexicon) -> None:
     assert lexicon.name("it is bobby", "recipient") == "bob"  # a known synonym
     assert lexicon.name("yes", "recipient") is None  # polar words are no names
     assert lexicon.name("", "item") is None
-    # (QA 20: an answer of 200000 letters was learned as one name)
-    from domains.dialog.language import MAX_NAME_CHARS
-
-    assert lexicon.name("x" * MAX_NAME_CHARS, "recipient") == "x" * MAX_NAME_CHARS
-    assert lexicon.name("x" * (MAX_NAME_CHARS + 1), "recipient") is None
+    # (QA 20: an answer of 200000 letters was learned as one name; the
+    # shipped manager.lp says max_name_letters(40).)
+    assert lexicon.max_name_letters == 40
+    assert lexicon.name("x" * 40, "recipient") == "x" * 40
+    assert lexicon.name("x" * 41, "recipient") is None
     assert lexicon.not_a_name("x" * 200_000, "recipient") == (
-        f"{'x' * 20}... is more than {MAX_NAME_CHARS} letters: please say a shorter name")
+        f"{'x' * 20}... is more than 40 letters: please say a shorter name")
 
 
 def test_lexicon_grows_with_the_kb(tmp_path: Path) -> None:
