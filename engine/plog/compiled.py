@@ -36,7 +36,7 @@ from engine.plog.circuit import Circuit, build_circuit
 from engine.plog.program import PlogQuery, check_reachable, interventions, query_from_stmt
 from engine.plog.translate import atom_name, has_name, partial_attributes, to_problog
 
-from engine.plog.syntax import AttrAtom, Rule
+from engine.plog.syntax import AttrAtom, Rule, rule_text
 
 if TYPE_CHECKING:
     from engine.plog.program import PlogProgram
@@ -124,37 +124,23 @@ def _compile(program: PlogProgram, do: Mapping[str, str]) -> _Compiled:
 _NO_WORLD_NOTES = 10  # constraints named as notes at most; the others are counted
 
 
-def _rule_text(rule: Rule) -> str:
-    body = ", ".join(str(b) for b in rule.body)
-    return f"{rule.head} :- {body}." if body else f"{rule.head}."
-
-
 def _grounding_error(program: PlogProgram, exc: Exception) -> KnowledgeError:
     """ProbLog's refusal to ground the program, at the rules it is about.
 
     ProbLog names only its exception (``NegativeCycle``); a cycle through
     ``not`` among the rules is looked for and named, statement by statement.
     """
-    from engine.plog.program import negation_cycles
+    from engine.plog.program import cycle_error, negation_cycles
 
     where = ", ".join(program.paths) or "<string>"
-    hint = ("rules with a cycle through `not` have several stable models;"
-            " ProbLog (well-founded semantics) cannot express them")
     cycles = (negation_cycles(program.rules, program.values)
               if type(exc).__name__ == "NegativeCycle" else [])
-    cycle = cycles[0] if cycles else []
-    if not cycle:
+    if not cycles:  # (the loading checks refuse every cycle: not expected)
         return KnowledgeError(
-            f"the rules of {where} cannot be compiled: {type(exc).__name__}", hint=hint)
-    chain = " -> ".join([cycle[0][0], *(b for _, b, _ in cycle)])
-    first = cycle[0][2]
-    return KnowledgeError(
-        f"the rules form a cycle through `not`: {chain}",
-        span=first.span,
-        details=[f"ProbLog refuses it ({type(exc).__name__}), in {where}"],
-        notes=[Note(f"`{_rule_text(r)}`", r.span) for _, _, r in cycle[1:]],
-        hint=hint + "; break the cycle, e.g. make one of the atoms a random attribute",
-    )
+            f"the rules of {where} cannot be compiled: {type(exc).__name__}",
+            hint="rules with a cycle through `not` have several stable models;"
+            " ProbLog (well-founded semantics) cannot express them")
+    return cycle_error(cycles[0], [f"ProbLog refuses it ({type(exc).__name__}), in {where}"])
 
 
 def _no_world(program: PlogProgram, do: Mapping[str, str]) -> KnowledgeError:
@@ -178,7 +164,7 @@ def _no_world(program: PlogProgram, do: Mapping[str, str]) -> KnowledgeError:
         firsts = [rs[0] for rs in by_value.values()]
         facts = [rs[0] for rs in by_value.values() if any(not r.body for r in rs)]
         shown = facts if len(facts) >= 2 else firsts
-        where = " and ".join(f"`{_rule_text(r)}` (line {r.span.line})" for r in shown[:3])
+        where = " and ".join(f"`{rule_text(r)}` (line {r.span.line})" for r in shown[:3])
         verb = "give" if len(facts) >= 2 else "can give"
         clashes.append((len(facts) >= 2,
                         f"{where} {verb} `{attr}` two values", shown[1].span))

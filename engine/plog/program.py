@@ -51,6 +51,7 @@ from engine.plog.syntax import (
     SortDecl,
     Statement,
     render_term,
+    rule_text,
 )
 
 if TYPE_CHECKING:
@@ -827,22 +828,24 @@ def _check_stratified(
         return sorts[attributes[attr]] if attr in attributes else ()
 
     for cycle in negation_cycles(rules, values, cut):
-        first = cycle[0][2]
-        chain = " -> ".join([cycle[0][0], *(b for _, b, _ in cycle)])
-        problems.add(KnowledgeError(
-            f"the rules form a cycle through `not`: {chain}",
-            span=first.span,
-            notes=[Note(f"`{_rule_text(r)}`", r.span) for _, _, r in cycle[1:]],
-            hint="P-log reads such rules as answer sets, which may remove worlds (an odd "
-            "cycle, `p :- not p`) or split them (an even one, `p :- not q. q :- not p.`); "
-            "kbsdm evaluates P-log through ProbLog, which needs negation without cycles: "
-            "make one of the atoms a random attribute, or write the constraint `:- Body.`",
-        ))
+        problems.add(cycle_error(cycle))
 
 
-def _rule_text(rule: Rule) -> str:
-    body = ", ".join(str(b) for b in rule.body)
-    return f"{rule.head} :- {body}." if body else f"{rule.head}."
+def cycle_error(cycle: Sequence[tuple[str, str, Rule]],
+                details: Sequence[str] = ()) -> KnowledgeError:
+    """The error for one cycle of :func:`negation_cycles`, at its first rule,
+    the others as notes."""
+    chain = " -> ".join([cycle[0][0], *(b for _, b, _ in cycle)])
+    return KnowledgeError(
+        f"the rules form a cycle through `not`: {chain}",
+        span=cycle[0][2].span,
+        details=details,
+        notes=[Note(f"`{rule_text(r)}`", r.span) for _, _, r in cycle[1:]],
+        hint="P-log reads such rules as answer sets, which may remove worlds (an odd "
+        "cycle, `p :- not p`) or split them (an even one, `p :- not q. q :- not p.`); "
+        "kbsdm evaluates P-log through ProbLog, which needs negation without cycles: "
+        "make one of the atoms a random attribute, or write the constraint `:- Body.`",
+    )
 
 
 # ------------------------------------------------------------------- pr tables

@@ -187,6 +187,12 @@ class Rule:
     span: SourceSpan
 
 
+def rule_text(rule: Rule) -> str:
+    """``head :- body.`` as written (``head.`` for a fact), for messages."""
+    body = ", ".join(str(b) for b in rule.body)
+    return f"{rule.head} :- {body}." if body else f"{rule.head}."
+
+
 @dataclass(frozen=True)
 class Condition:
     """``obs(a=v)``, ``obs(a!=v)`` or ``do(a=v)``, as a statement or in a query."""
