@@ -382,25 +382,22 @@ def _answer_words(program: Any, root: Path, one: Callable[..., dict[str, Any]]) 
             found.add(word)
         return frozenset(found)
 
-    most = one("max_name_words(N)", ("N",))["N"]
-    if most.type != SymbolType.Number or most.number < 1:
-        raise KnowledgeError(
-            f"max_name_words must be a whole number of at least 1, actual {most} (in {root})"
-        )
-    letters = one("max_name_letters(N)", ("N",))["N"]
-    if letters.type != SymbolType.Number or letters.number < 1:
-        raise KnowledgeError(
-            f"max_name_letters must be a whole number of at least 1, actual {letters} "
-            f"(in {root})"
-        )
+    def at_least_one(predicate: str) -> int:
+        value = one(f"{predicate}(N)", ("N",))["N"]
+        if value.type != SymbolType.Number or value.number < 1:
+            raise KnowledgeError(
+                f"{predicate} must be a whole number of at least 1, actual {value} (in {root})"
+            )
+        return int(value.number)
+
     return AnswerWords(
         negations=words("negation"),
         doubts=words("doubt"),
         doubts_after_negation=words("doubt_after_negation"),
         intensifiers=words("intensifier"),
         never_names=words("never_name"),
-        max_name_words=most.number,
-        max_name_letters=letters.number,
+        max_name_words=at_least_one("max_name_words"),
+        max_name_letters=at_least_one("max_name_letters"),
     )
 
 

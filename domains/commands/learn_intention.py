@@ -220,14 +220,14 @@ def run(args: argparse.Namespace) -> int:
     fractions = written_counts(confusion, args.pseudocount)
     written = None
     if args.write_kb:
+        import warnings
+
+        from engine.errors import EngineWarning
+
         for intention, (n, d) in fractions.items():
             if n in (0, d):
                 # (QA 20: a rate of 3/3 was written without a word; the reasoner
                 # then refused every query observing the other output)
-                import warnings
-
-                from engine.errors import EngineWarning
-
                 other = "zero" if n == d else "one"
                 warnings.warn(
                     f"pr(classifier = one | intention = {intention}) = {n}/{d} is written: "

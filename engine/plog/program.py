@@ -513,17 +513,18 @@ def build_program(statements: Sequence[Statement], paths: Sequence[str]) -> Plog
             interventions(pq)
             plog_queries.append(pq)
 
+    # (a program-level do(a=v) cuts a's random rule and the rules deriving a in
+    # every query: a query's do may replace it, never remove it, so no world
+    # reaches a's pr-atoms, their sums and overlaps are not errors, and a cycle
+    # through those rules is no cycle; QA 20 found both refused)
+    cut = set(first_do)
     _check_acyclic(random_rules, checked, rules, problems)
-    _check_stratified(rules, sorts, attributes, problems, cut=first_do)
+    _check_stratified(rules, sorts, attributes, problems, cut=cut)
     total = {a for a, r in random_rules.items() if not r.body}
     tables = {}
     from engine.plog.worlds import Worlds
 
     worlds = Worlds(sorts, attributes, random_rules, rules, conds)  # (grounded on first use)
-    # (a program-level do(a=v) cuts a's random rule in every query: a query's
-    # do may replace it, never remove it, so no world reaches a's pr-atoms and
-    # their sums and overlaps are not errors; QA 20 found them refused)
-    cut = set(first_do)
     for a in random_rules:
         mine = [p for p in checked if p.attr == a]
         table = _table(a, mine, sorts, attributes, total, problems, random_rules[a], worlds,
@@ -746,7 +747,6 @@ def _check_acyclic(
             hint="kbsdm translates P-log into ProbLog, which needs the dependencies "
             "among random attributes to be acyclic; condition only one of them on the other",
         ))
-
 
 
 def negation_cycles(
