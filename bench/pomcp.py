@@ -552,7 +552,7 @@ def _sizes(text: str) -> list[tuple[int, int]]:
 
 def main(argv: list[str] | None = None) -> int:
     from engine.commands._options import (
-        _finite_number,
+        finite_number,
         existing_file,
         int_list,
         non_negative_int,
@@ -572,7 +572,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="comma-separated: plain, preferred (see the module docstring)")
     ap.add_argument("--prior-count", type=non_negative_int, default=10,
                     help="visits a preferred action starts with (Silver & Veness: 10)")
-    ap.add_argument("--prior-value", type=_finite_number, default=20.0,
+    ap.add_argument("--prior-value", type=finite_number, default=20.0,
                     help="value a preferred action starts with (default 20: about the optimal "
                          "value at the start, optimistic for most nodes)")
     ap.add_argument("--particles", type=positive_int, default=None,

@@ -103,7 +103,8 @@ def _whole_number(text: str) -> int:
         ) from None
 
 
-def _finite_number(text: str) -> float:
+def finite_number(text: str) -> float:
+    """An argparse type: any finite number (a value that may be negative or 0)."""
     try:
         value = float(text)
     except ValueError:
@@ -188,7 +189,7 @@ def seed(text: str) -> int:
 
 def positive_float(text: str) -> float:
     """An argparse type: a finite number greater than 0 (time limits, scales)."""
-    value = _finite_number(text)
+    value = finite_number(text)
     if not value > 0:
         raise argparse.ArgumentTypeError(f"must be greater than 0, got {text}")
     return value
@@ -196,7 +197,7 @@ def positive_float(text: str) -> float:
 
 def non_negative_float(text: str) -> float:
     """An argparse type: a finite number of at least 0 (gaps, tolerances)."""
-    value = _finite_number(text)
+    value = finite_number(text)
     if value < 0:
         raise argparse.ArgumentTypeError(f"must be at least 0, got {text}")
     return value
@@ -204,7 +205,7 @@ def non_negative_float(text: str) -> float:
 
 def fraction(text: str) -> float:
     """An argparse type: a share greater than 0 and at most 1 (a part of a track)."""
-    value = _finite_number(text)
+    value = finite_number(text)
     if not 0.0 < value <= 1.0:
         raise argparse.ArgumentTypeError(f"must lie in (0, 1], got {text}")
     return value
@@ -212,7 +213,7 @@ def fraction(text: str) -> float:
 
 def probability(text: str) -> float:
     """An argparse type: a number in [0, 1] (shares, thresholds)."""
-    value = _finite_number(text)
+    value = finite_number(text)
     if not 0.0 <= value <= 1.0:
         raise argparse.ArgumentTypeError(f"must lie in [0, 1], got {text}")
     return value
