@@ -29,6 +29,7 @@ planners, never the reverse), so this module takes plain arrays.
 
 from __future__ import annotations
 
+import hashlib
 import math
 import re
 import unicodedata
@@ -514,20 +515,37 @@ def _kb_paths(kb: str | Path | Sequence[str | Path] | None) -> list[str | Path]:
     return list(kb)
 
 
+_GROUNDED: dict[str, Any] = {}  # sha256 of the files and parameters -> clingo Control
+
+
 def _facts(
     kb: Sequence[str | Path],
     signatures: Sequence[tuple[str, int]],
     params: Mapping[str, Any] | None = None,
 ) -> dict[tuple[str, int], list[Any]]:
-    """Facts of the KB's ground program (run-time parameters as given; unset ones false)."""
+    """Facts of the KB's ground program (run-time parameters as given; unset ones false).
+
+    The last grounding is kept, keyed on the files' contents and the
+    parameters: a query's phrase, its attribute check and its model read the
+    same program (three groundings of some 0.1-0.3 s each before).
+    """
     from engine.compile.ground import ground_program
     from engine.knowledge import load_kb
 
     files = load_kb(list(kb), include_lib=True)
-    lib_dir = (Path(__file__).resolve().parents[1] / "kb" / "lib").resolve()
-    lib = [f for f in files.lp_files if f.resolve().parent == lib_dir]
-    gp = ground_program(list(files.lp_files), lib, params=params or {})
-    atoms = gp.control.symbolic_atoms
+    paths = list(files.lp_files)
+    digest = hashlib.sha256(repr(sorted((params or {}).items())).encode())
+    for f in paths:
+        digest.update(str(f.resolve()).encode() + b"\0" + f.read_bytes() + b"\0")
+    key = digest.hexdigest()
+    control = _GROUNDED.get(key)
+    if control is None:
+        lib_dir = (Path(__file__).resolve().parents[1] / "kb" / "lib").resolve()
+        lib = [f for f in paths if f.resolve().parent == lib_dir]
+        control = ground_program(paths, lib, params=params or {}).control
+        _GROUNDED.clear()  # (one program kept: the one being worked on)
+        _GROUNDED[key] = control
+    atoms = control.symbolic_atoms
     return {
         (n, a): sorted(x.symbol for x in atoms.by_signature(n, a) if x.is_fact)
         for n, a in signatures

@@ -323,3 +323,24 @@ def test_a_malformed_confusion_fact_is_an_error(tmp_path, fact, message) -> None
     with pytest.raises(EngineError, match=message) as info:
         build(["blue"], kb=[KB_DIR, extra])
     assert info.value.details == (f"at {extra}:1",)
+
+
+def test_one_grounding_serves_a_query_until_a_file_changes(tmp_path, monkeypatch):
+    """parse_query, conflicting_values and the model read one kept grounding;
+    an edited KB file (same size, so contents, not sizes or times, must tell)
+    is grounded again."""
+    import engine.compile.ground as ground
+    from planners.objects import conflicting_values
+
+    calls = []
+    real = ground.ground_program
+    monkeypatch.setattr(ground, "ground_program",
+                        lambda *a, **k: calls.append(1) or real(*a, **k))
+    (tmp_path / "words.lp").write_text('word("azure", blue).\n')
+    kb = [KB_DIR, tmp_path]
+    assert parse_query("an azure heavy object", kb=kb) == ["blue", "heavy"]
+    assert conflicting_values(["blue", "heavy"], kb=kb) == []
+    assert len(calls) == 1
+    (tmp_path / "words.lp").write_text('word("azure", rice).\n')
+    assert parse_query("an azure heavy object", kb=kb) == ["rice", "heavy"]
+    assert len(calls) == 2
