@@ -32,6 +32,7 @@ or not a file hides some predicates.
 
 from __future__ import annotations
 
+import os
 import re
 import threading
 import time
@@ -64,7 +65,10 @@ from engine.parameters import (
     parameter_symbols,
 )
 
-__all__ = ["AspProgram", "check_file", "check_text", "parse_atom", "parse_message"]
+__all__ = [
+    "AspProgram", "as_written", "check_file", "check_text", "clingo_span", "file_lines", "parse_atom",
+    "parse_message",
+]
 
 #: Atoms the adapter adds for its own bookkeeping start with this prefix and
 #: never appear in results.
@@ -94,6 +98,56 @@ _SCRIPT_HINT = (
     "knowledge files hold data only; to run a trusted script pass "
     "`allow_scripts=True` (command line: `--allow-scripts`)"
 )
+
+
+_FILE_LINES: dict[tuple[str, int, int], list[str] | None] = {}
+
+
+def file_lines(path: str | Path) -> list[str] | None:
+    """The lines of a knowledge file as clingo read it (None: unreadable or not UTF-8).
+
+    For turning clingo's byte columns into characters
+    (:meth:`~engine.errors.SourceSpan.in_characters`); kept while the file's
+    size and modification time stay the same.
+    """
+    try:
+        st = os.stat(path)
+    except (OSError, ValueError):
+        return None
+    key = (str(path), st.st_mtime_ns, st.st_size)
+    if key not in _FILE_LINES:
+        try:
+            lines: list[str] | None = Path(path).read_bytes().decode("utf-8").split("\n")
+        except (OSError, UnicodeDecodeError):
+            lines = None
+        if len(_FILE_LINES) >= 64:
+            _FILE_LINES.clear()
+        _FILE_LINES[key] = lines
+    return _FILE_LINES[key]
+
+
+def as_written(span: SourceSpan, lines: Sequence[str] | None) -> str | None:
+    """The text of ``span`` in ``lines``, on one line (None: not there).
+
+    What an error shows of a rule as its author wrote it, where clingo would
+    echo its own rendering (or kbsdm's rewrite of it).
+    """
+    last = span.end_line or span.line
+    if lines is None or span.column < 1 or span.end_column is None or last > len(lines):
+        return None
+    if last == span.line:
+        text = lines[span.line - 1][span.column - 1 : span.end_column - 1]
+    else:
+        text = "\n".join([lines[span.line - 1][span.column - 1 :], *lines[span.line : last - 1],
+                          lines[last - 1][: span.end_column - 1]])
+    text = " ".join(text.split())
+    return text or None
+
+
+def clingo_span(path: str, line: int, column: int, end_line: int | None = None,
+                end_column: int | None = None) -> SourceSpan:
+    """A span of a file from clingo's positions, its columns counted in characters."""
+    return SourceSpan(path, line, column, end_line, end_column).in_characters(file_lines(path))
 
 
 def _span(match: re.Match[str]) -> SourceSpan:
@@ -173,6 +227,11 @@ def parse_message(
 #: clingo's integers are 32-bit: a literal outside this range wraps silently
 #: (``99999999999`` is read as 1215752191).
 INT_MIN, INT_MAX = -(2**31), 2**31 - 1
+
+#: Deepest nesting of parentheses let through to clingo: its grounder dies of
+#: a stack overflow (SIGSEGV, no message) on a term nested about 70,000 deep
+#: (measured with clingo 5.8 on 25 Dec 2026: 50,000 grounded, 70,000 crashed).
+MAX_NESTING = 10_000
 
 #: clingo's tokens as far as the check needs them.  Strings follow clingo's
 #: lexer exactly (escapes ``\\"``, ``\\\\`` and ``\\n`` only, no newline): a
@@ -265,8 +324,10 @@ def _scan(text: str) -> _Scan:
     literal outside 32 bits; collects ``#include "file".`` targets.
     """
     scan = _Scan()
-    if text.isascii() and _MAYBE_PROBLEM.search(text) is None:
+    deep = text.count("(") > MAX_NESTING  # (else no term can nest that deep)
+    if not deep and text.isascii() and _MAYBE_PROBLEM.search(text) is None:
         return scan
+    depth = 0
     nul = text.find("\x00")  # refused anywhere, comments and strings too
     recent: list[tuple[str, str]] = []  # the last two significant tokens
     pos = 0
@@ -299,6 +360,17 @@ def _scan(text: str) -> _Scan:
         if kind == "number":
             scan.problem = _number_problem(token, start, pos, recent)
             if scan.problem is not None:
+                return scan
+        if deep and kind == "ascii" and token in "()":
+            depth = depth + 1 if token == "(" else max(0, depth - 1)
+            if depth > MAX_NESTING:
+                scan.problem = _Problem(
+                    start, pos, f"parentheses nested more than {MAX_NESTING} levels deep",
+                    "write the structure as facts that name their parts "
+                    "(`part(t1, f, t2).`) instead of one nested term",
+                    ("clingo's grounder overflows its stack on terms nested some tens of "
+                     "thousands deep (the process is killed, no error given)",),
+                )
                 return scan
         if kind == "string" and recent and recent[-1] == ("directive", "#include"):
             scan.includes.append(token[1:-1].replace('\\"', '"').replace("\\\\", "\\"))
@@ -681,7 +753,7 @@ class AspProgram:
             path, line, col = self._display(loc.filename, loc.line, loc.column)
             raise KnowledgeError(
                 "#script blocks are not allowed in knowledge files",
-                span=SourceSpan(path, line, col),
+                span=SourceSpan(path, line, col).in_characters(self._source_lines(path)),
                 hint=_SCRIPT_HINT,
             )
         self._messages.clear()
@@ -803,6 +875,14 @@ class AspProgram:
     def _diagnostic(self, cls: type[KnowledgeError], text: str) -> KnowledgeError:
         """One of clingo's error messages (already normalised) as a kbsdm error."""
         span, _, message, details, notes = parse_message(text)
+        if span is not None:  # (clingo counts bytes; editors and kbsdm count characters)
+            lines = self._source_lines(span.path)
+            span = span.in_characters(lines)
+            notes = [n.in_characters(self._source_lines(n.span.path) if n.span else None)
+                     for n in notes]
+        if message.startswith("unsafe variables") and span is not None:
+            written = as_written(span, self._source_lines(span.path))
+            details = [written] if written else details
         message, details = _clip(message), [_clip(d) for d in details]
         if message == "python support not available":
             message = "#script blocks are not allowed in knowledge files"
@@ -818,6 +898,8 @@ class AspProgram:
             )
             if kind == "error":
                 continue
+            if span is not None:
+                span = span.in_characters(self._source_lines(span.path))
             line = (f"{span}: " if span else "") + "warning: " + _clip(message)
             if details:
                 line += " " + " ".join(_clip(d) for d in details)

@@ -61,6 +61,31 @@ class SourceSpan:
                     text += f"-{self.end_line}:{self.end_column}"
         return text
 
+    def in_characters(self, lines: Sequence[str] | None) -> SourceSpan:
+        """This span with clingo's columns, which count UTF-8 bytes, counted in characters.
+
+        Editors (and kbsdm's own checks) count characters: on a line with
+        ``"ééé"`` before the error clingo's column is three too far.
+        ``lines``: the text clingo read, split at ``\\n`` (None: unchanged).
+        """
+        if lines is None:
+            return self
+        column = _character_column(lines, self.line, self.column)
+        end = self.end_column
+        if end is not None:
+            end = _character_column(lines, self.end_line or self.line, end)
+        if column == self.column and end == self.end_column:
+            return self
+        return SourceSpan(self.path, self.line, column, self.end_line, end)
+
+
+def _character_column(lines: Sequence[str], line: int, column: int) -> int:
+    """The 1-based character column of clingo's 1-based byte ``column`` on ``line``."""
+    if column <= 1 or not 0 < line <= len(lines) or lines[line - 1].isascii():
+        return column
+    # (a byte inside a character counts as that character: inclusive ends)
+    return len(lines[line - 1].encode("utf-8")[: column - 1].decode("utf-8", "ignore")) + 1
+
 
 @dataclass(frozen=True, slots=True)
 class Note:
@@ -72,6 +97,12 @@ class Note:
     def render(self) -> str:
         prefix = f"{self.span}: " if self.span is not None else ""
         return f"{prefix}note: {self.message}"
+
+    def in_characters(self, lines: Sequence[str] | None) -> Note:
+        """This note with its span's columns in characters (:meth:`SourceSpan.in_characters`)."""
+        if self.span is None or lines is None:
+            return self
+        return Note(self.message, self.span.in_characters(lines))
 
 
 class EngineError(Exception):

@@ -6,11 +6,14 @@ the same folder, is flushed and fsynced, and is renamed over the target
 (``os.replace``, atomic on POSIX); the folder is fsynced too.  A failure on
 the way removes the temporary file and re-raises the error naming the target
 path (not the temporary one), so ``kbsdm`` can say which file it could not write.
+A target its user may not write (``chmod a-w``) is refused as ``open()`` would
+refuse it, although the rename alone would replace it.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import tempfile
 from collections.abc import Callable
@@ -40,6 +43,10 @@ def write_atomic_bytes(path: str | os.PathLike[str], fill: Callable[[IO[bytes]],
     """
     path = Path(path)
     folder = path.parent
+    if path.exists() and not os.access(path, os.W_OK):
+        # (the rename would replace a write-protected file that open() refuses:
+        # the folder's permission decides a rename, the file's its contents)
+        raise PermissionError(errno.EACCES, os.strerror(errno.EACCES), str(path))
     try:
         mode = _mode_for(path)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)

@@ -46,6 +46,7 @@ files with :func:`list_entities_in` and finds one with :func:`find_entity_in`.
 from __future__ import annotations
 
 import contextlib
+import errno
 import glob
 import os
 import re
@@ -146,7 +147,7 @@ def _unary_facts(path: Path) -> list[tuple[str, str, SourceSpan]]:
     """
     from clingo import ast
 
-    from engine.asp import check_file, parse_message
+    from engine.asp import check_file, clingo_span, file_lines, parse_message
     from engine.errors import KBSyntaxError
 
     found: list[tuple[str, str | int, SourceSpan]] = []  # (an int: an index in terms)
@@ -176,7 +177,7 @@ def _unary_facts(path: Path) -> list[tuple[str, str, SourceSpan]]:
                         (
                             term.name,
                             name,
-                            SourceSpan(str(path), loc.begin.line, loc.begin.column),
+                            clingo_span(str(path), loc.begin.line, loc.begin.column),
                         )
                     )
 
@@ -187,6 +188,8 @@ def _unary_facts(path: Path) -> list[tuple[str, str, SourceSpan]]:
         span, _, message, details, notes = parse_message(
             messages[0] if messages else str(exc)
         )
+        if span is not None:  # (clingo counts bytes; editors and kbsdm count characters)
+            span = span.in_characters(file_lines(span.path))
         raise KBSyntaxError(message, span=span, details=details, notes=notes) from None
     values = _evaluate(terms) if terms else []
     return [
@@ -509,7 +512,12 @@ def _check_sort(
 def _target(path: Path) -> Path:
     """The file a write of ``path`` replaces: ``path`` itself, or for a
     symbolic link (a chain of them too) the file it resolves to."""
-    return Path(os.path.realpath(path)) if path.is_symlink() else path
+    if not path.is_symlink():
+        return path
+    target = Path(os.path.realpath(path))
+    if target.is_symlink():  # (realpath leaves a loop where it found it)
+        raise OSError(errno.ELOOP, os.strerror(errno.ELOOP), str(path))
+    return target
 
 
 def _lock(path: Path) -> FileLock:
@@ -640,13 +648,26 @@ def add_entity(kb_root: str | Path, sort: str, name: str) -> bool:
     generated_path = root / GENERATED_FILE
     with _locked(generated_path):
         generated = _read_generated(generated_path)
-        _check_sort(root, sort, _sorts(hand, generated), hand)
+        sorts = _sorts(hand, generated)
+        _check_sort(root, sort, sorts, hand)
         if (
             any(e.sort == sort and e.name == name for e in hand)
             or (sort, name) in generated
         ):
             return False
         _write_generated(generated_path, [*generated, (sort, name)])
+    others = sorted({e.sort for e in hand if e.name == name and e.sort != sort}
+                    | {s for s, n in generated if n == name and s != sort})
+    others = [o for o in others if o in sorts]
+    if others:
+        # (legal ASP, and some KBs mean it; a dialog reads the one word as both)
+        where = next((f" ({e.span})" for e in hand if e.name == name and e.sort in others), "")
+        warnings.warn(
+            f"added {sort}({name}), and the KB has "
+            f"{' and '.join(f'{o}({name})' for o in others)}{where} too: "
+            f"`{name}` now names entities of two sorts",
+            EngineWarning, stacklevel=2,
+        )
     return True
 
 

@@ -114,6 +114,7 @@ def parse_facts(text: str, path: str) -> list[Fact]:
     from engine.asp import check_text
 
     check_text(text, path)  # before clingo: it crashes on non-ASCII names
+    lines = text.split("\n")
     facts: list[Fact] = []
     errors: list[str] = []
 
@@ -129,9 +130,9 @@ def parse_facts(text: str, path: str) -> list[Fact]:
         ):
             return
         loc = stmt.location
-        span = SourceSpan(
+        span = SourceSpan(  # (clingo's columns count bytes; ours characters)
             path, loc.begin.line, loc.begin.column, loc.end.line, loc.end.column - 1
-        )
+        ).in_characters(lines)
         sym = None
         if (
             stmt.ast_type == ast.ASTType.Rule
@@ -158,7 +159,7 @@ def parse_facts(text: str, path: str) -> list[Fact]:
         first = errors[0].strip() if errors else f"{path}: syntax error"
         m = re.match(r"<string>:(\d+):(\d+)(?:-(\d+))?:\s*error:\s*(.*)", first)
         if m:
-            span = SourceSpan(path, int(m.group(1)), int(m.group(2)))
+            span = SourceSpan(path, int(m.group(1)), int(m.group(2))).in_characters(lines)
             raise KBSyntaxError(m.group(4).splitlines()[0], span=span) from None
         raise KBSyntaxError(first.splitlines()[0]) from None
     if bad:

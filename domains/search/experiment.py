@@ -216,6 +216,8 @@ def _fact_span(path: Path, predicate: str, name: str) -> SourceSpan | None:
     """The span of the first fact of ``predicate`` in ``path`` naming ``name``."""
     from clingo import ast
 
+    from engine.asp import clingo_span
+
     found: list[SourceSpan] = []
     word = re.compile(rf"(?<![A-Za-z0-9_]){re.escape(name)}(?![A-Za-z0-9_])")
 
@@ -225,8 +227,8 @@ def _fact_span(path: Path, predicate: str, name: str) -> SourceSpan | None:
         head = str(stmt.head)
         if head.startswith(f"{predicate}(") and word.search(head[len(predicate):]):
             loc = stmt.location
-            found.append(SourceSpan(str(path), loc.begin.line, loc.begin.column,
-                                    loc.end.line, loc.end.column - 1))
+            found.append(clingo_span(str(path), loc.begin.line, loc.begin.column,
+                                     loc.end.line, loc.end.column - 1))
 
     try:
         ast.parse_string(path.read_text(encoding="utf-8"), visit)

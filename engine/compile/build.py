@@ -10,6 +10,7 @@ every row is validated here, with the rules that produced it, before
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -31,6 +32,7 @@ from engine.errors import (
     did_you_mean,
 )
 from engine.model import ATOL, POMDP
+from engine.plog.syntax import TINY_PROBABILITY_HINT, tiny_probability
 from engine.spaces import Factor, Space
 
 __all__ = ["MAX_STATES", "Problems", "build_model"]
@@ -176,6 +178,16 @@ class _Builder:
                     f"probability `{term}` is not in [0, 1]",
                     span=self.span(atom.atom),
                     details=(f"in `{atom.symbol}`",),
+                )
+            )
+            return None
+        if probability and 0 < value < sys.float_info.min:
+            self.problems.add(
+                KBContractError(
+                    tiny_probability(str(term)),
+                    span=self.span(atom.atom),
+                    details=(f"in `{atom.symbol}`",),
+                    hint=TINY_PROBABILITY_HINT,
                 )
             )
             return None

@@ -21,6 +21,7 @@ Two rewrites make the ground program traceable:
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,7 +31,7 @@ import numpy as np
 import numpy.typing as npt
 from clingo import ast
 
-from engine.asp import check_file, parse_message
+from engine.asp import as_written, check_file, clingo_span, file_lines, parse_message
 from engine.errors import (
     KBContractError,
     KBGroundingError,
@@ -263,7 +264,7 @@ class _Observer:
 
 def _location_span(loc: ast.Location) -> SourceSpan:
     b, e = loc.begin, loc.end
-    return SourceSpan(b.filename, b.line, b.column, e.line, e.column)
+    return clingo_span(b.filename, b.line, b.column, e.line, e.column)
 
 
 def _walk(node: ast.AST, visit: Callable[[ast.AST], None]) -> None:
@@ -435,8 +436,20 @@ class _Rewriter:
 
 def _knowledge_error(text: str, cls: type[KnowledgeError]) -> KnowledgeError:
     span, _, message, details, notes = parse_message(text)
+    if span is not None:  # (clingo counts bytes; editors and kbsdm count characters)
+        span = span.in_characters(file_lines(span.path))
+        notes = [n.in_characters(file_lines(n.span.path) if n.span else None) for n in notes]
+    if message.startswith("unsafe variables") and span is not None:
+        written = as_written(span, file_lines(span.path))
+        details = [written] if written else [_untagged(d) for d in details]
     return cls(message, span=span, details=details, notes=notes,
                hint=_decimal(span, message) or _missing_period(span, message))
+
+
+def _untagged(rule: str) -> str:
+    """clingo's echo of a rewritten rule without the source tag (``__kbsdm_src(13);``)."""
+    rule = re.sub(rf"{SRC}\(\d+\);", "", rule)
+    return re.sub(rf";?{SRC}\(\d+\)", "", rule).replace(":-.", ".")
 
 
 def _syntax_error_lines(span: SourceSpan | None, message: str) -> list[str] | None:

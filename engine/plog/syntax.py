@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import dataclasses
 import re
+import sys
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -71,6 +72,22 @@ def render_term(name: str, args: Sequence[str]) -> str:
 def is_variable(text: str) -> bool:
     """Variables start with an upper-case letter or ``_`` (values never do)."""
     return bool(text) and (text[0].isupper() or text[0] == "_")
+
+
+#: What to do about a probability below :data:`sys.float_info.min`.
+TINY_PROBABILITY_HINT = "write 0 for an impossible outcome, or a probability of at least 1e-300"
+
+
+def tiny_probability(text: str) -> str:
+    """The message for a positive probability too small for floating point.
+
+    The evaluation (ProbLog, the model's tensors) computes in doubles, where a
+    probability below about 2.2e-308 is 0 or loses its digits: exact in the
+    file, it would silently become an impossible outcome.
+    """
+    shown = text if len(text) <= 40 else f"{text[:18]}...{text[-18:]}"
+    return (f"probability {shown} is positive but below 2.2e-308, the smallest normal "
+            "double: computed in floating point it would be 0 (an impossible outcome)")
 
 
 @dataclass(frozen=True)
@@ -608,6 +625,9 @@ class _Parser:
             raise self.error(f"expected a probability (n/m or a decimal), found {_describe(t)}")
         if p > 1:
             raise KnowledgeError(f"probability {text} is above 1", span=self.span(t))
+        if 0 < p < sys.float_info.min:
+            raise KnowledgeError(tiny_probability(text), span=self.span(t),
+                                 hint=TINY_PROBABILITY_HINT)
         return p, text, t
 
     def rule(self) -> Rule:

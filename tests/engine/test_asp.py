@@ -84,7 +84,7 @@ def test_unsafe_variable_details_and_note(tmp_path: Path) -> None:
         program.ground()
     err = info.value
     assert err.first_line() == f"{kb}:2:1-11: error: unsafe variables in:"
-    assert err.details == ("p(X):-q.",)  # clingo's `[#inc_base];` is dropped
+    assert err.details == ("p(X) :- q.",)  # as written (clingo echoed `p(X):-[#inc_base];q.`)
     assert [n.render() for n in err.notes] == [f"{kb}:2:3-4: note: 'X' is unsafe"]
     # The control is unusable after a failed ground; say so instead of "parsing failed".
     with pytest.raises(
@@ -127,10 +127,10 @@ def test_several_errors_each_shown_in_full(tmp_path: Path) -> None:
     # text and note lost)
     assert info.value.render().splitlines() == [
         f"{kb}:1:1-17: error: unsafe variables in:",
-        "  p(X,Y):-q(X).",
+        "  p(X, Y) :- q(X).",  # as written
         f"{kb}:1:6-7: note: 'Y' is unsafe",
         f"{kb}:3:1-18: error: unsafe variables in:",
-        "  r(Z):-not s(Z).",
+        "  r(Z) :- not s(Z).",
         f"{kb}:3:3-4: note: 'Z' is unsafe",
     ]
 
@@ -644,3 +644,27 @@ def test_a_deeply_nested_query_term() -> None:
     deep = "f(" * 1000 + "X" + ")" * 1000
     assert program.query(f"p({deep})") == []
     assert program.query_variables(f"p({deep}), p(Y)") == ["X", "Y"]
+
+
+def test_a_term_nested_deeper_than_clingo_survives_is_refused_at_its_place(
+    tmp_path: Path,
+) -> None:
+    """QA 23: `p(f(f(...a...)))` nested 100,000 deep killed the process
+    (SIGSEGV in clingo's grounder; `kbsdm query`, `check` and the REPL)."""
+    from engine.asp import MAX_NESTING, check_text
+
+    deep = "p(" + "f(" * MAX_NESTING + "a" + ")" * (MAX_NESTING + 1) + ".\n"
+    path = tmp_path / "deep.lp"
+    path.write_text("% a comment ((((\nq.\n" + deep)
+    with pytest.raises(KBSyntaxError) as err:
+        AspProgram([path])
+    # the (MAX_NESTING + 1)-th parenthesis opens at character 2 * (MAX_NESTING + 1)
+    assert err.value.first_line() == (
+        f"{path}:3:{2 * (MAX_NESTING + 1)}-{2 * (MAX_NESTING + 1) + 1}: error: "
+        f"parentheses nested more than {MAX_NESTING} levels deep")
+    # as deep as allowed, or as many parentheses one after another, is read
+    ok = "p(" + "f(" * (MAX_NESTING - 1) + "a" + ")" * MAX_NESTING + ".\n"
+    assert check_text(ok, "ok.lp") == []
+    assert check_text("q(1). " * (MAX_NESTING + 5), "flat.lp") == []
+    # parentheses in strings and comments do not count
+    assert check_text('s("' + "(" * (MAX_NESTING + 1) + '"). % ' + "(" * 20_001, "s.lp") == []

@@ -413,3 +413,19 @@ def test_a_pool_across_arguments_gets_the_pool_hint(tmp_path: Path) -> None:
     hints = [p.hint or "" for p in check_kb(tmp_path)]
     assert any("a `;` between arguments pools whole argument lists" in h
                and "`value(a, (b; c))`" in h for h in hints)
+
+
+def test_a_probability_below_the_smallest_double_is_a_problem(tmp_path: Path) -> None:
+    """QA 23: pr_obs(..., "1/10^400") compiled silently, its entry dropped
+    (0.0 as a float) from the observation matrix; `check` said ok."""
+    tiny = "1/1" + "0" * 400
+    (tmp_path / "model.lp").write_text(
+        "factor(pos). value(pos, 1..2).\naction(stay).\n"
+        "observation(see(P)) :- value(pos, P).\nobserves(stay, see(P)) :- value(pos, P).\n"
+        f'pr_obs(stay, see(P), "{tiny}") :- holds(pos, P).\n'
+        'discount("0.9").\nreward(stay, 1).\ninitial(pos, 1, "1").\n'
+    )
+    problems = check_kb(tmp_path)
+    firsts = [p.first_line() for p in problems]
+    assert any(f.startswith(f"{tmp_path}/model.lp:5:1-") and "below 2.2e-308" in f
+               for f in firsts), firsts

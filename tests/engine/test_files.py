@@ -54,6 +54,26 @@ def test_the_permissions_of_an_existing_file_are_kept(tmp_path: Path) -> None:
     assert target.read_text() == "new" and target.stat().st_mode & 0o777 == 0o640
 
 
+def test_a_write_protected_file_is_refused_as_open_would(tmp_path: Path, monkeypatch) -> None:
+    """QA 23: the rename replaced a 0444 file that open() refused (the folder's
+    write permission decides a rename).  Run as root, os.access grants every
+    write, so the refusal a user without the right would meet is simulated."""
+    import os
+
+    target = tmp_path / "learned.lp"
+    target.write_text("old\n")
+    target.chmod(0o444)
+    real = os.access
+    monkeypatch.setattr(os, "access",
+                        lambda p, mode, **k: False if Path(p) == target and mode == os.W_OK
+                        else real(p, mode, **k))
+    with pytest.raises(PermissionError) as err:
+        write_atomic_text(target, "new\n")
+    assert err.value.errno == errno.EACCES and err.value.filename == str(target)
+    assert target.read_text() == "old\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["learned.lp"]
+
+
 @pytest.mark.parametrize("suffix", [".pomdp", ".pomdpx", ".npz"])
 def test_model_files_are_written_atomically(tmp_path: Path, monkeypatch, suffix: str) -> None:
     # (a full disk used to leave a cut model where the old one was)

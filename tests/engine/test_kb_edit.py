@@ -465,6 +465,17 @@ def test_symlinked_learned_file_is_written_through(kb: Path, tmp_path: Path) -> 
     assert list_entities(kb, "item") == {"item": ["coffee", "tea", "cake", "lamp"]}
 
 
+def test_a_link_to_itself_is_refused_not_replaced(kb: Path) -> None:
+    """QA 23: `learned.lp -> learned.lp` was replaced by a regular file."""
+    import errno
+
+    (kb / "learned.lp").symlink_to("learned.lp")
+    with pytest.raises(OSError) as err:
+        add_entity(kb, "item", "lamp")
+    assert err.value.errno == errno.ELOOP
+    assert (kb / "learned.lp").is_symlink() and os.readlink(kb / "learned.lp") == "learned.lp"
+
+
 def test_a_link_into_a_missing_folder_is_refused(kb: Path, tmp_path: Path) -> None:
     """Reference (review 16k, #2): with the lock beside the link's target,
     FileLock created the missing folder and the entity was written there."""
@@ -568,3 +579,13 @@ def test_a_held_lock_is_announced_then_an_error(kb: Path, monkeypatch) -> None:
         fcntl.flock(held, fcntl.LOCK_UN)
     assert not (kb / "learned.lp").exists()  # nothing was written
     assert add_entity(kb, "item", "phone") is True  # the lock released: it goes through
+
+
+def test_a_name_of_another_sort_is_added_with_a_warning(kb: Path) -> None:
+    """QA 23: `kb add kb/dialog recipient coffee` (coffee an item) was silent;
+    legal ASP, but the dialog reads one word as both entities."""
+    from engine.errors import EngineWarning
+
+    with pytest.warns(EngineWarning, match=r"the KB has item\(coffee\) \(.*:\d+:1\) too"):
+        assert add_entity(kb, "recipient", "coffee") is True
+    assert "coffee" in list_entities(kb, "recipient")["recipient"]

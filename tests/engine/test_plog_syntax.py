@@ -310,3 +310,16 @@ def test_recursion_among_ordinary_rules_alone_is_fine() -> None:
     )
     # p never holds (least model), so the pr-atom does not apply: uniform.
     assert program.compile().probability(parse_query("P(x=a)")) == pytest.approx(0.5)
+
+
+def test_a_probability_below_the_smallest_double_is_refused() -> None:
+    """QA 23: pr(x=a) = 1/10^400 became 0.0 in ProbLog, and a query given
+    x=a said "no possible world has all of it" (the world exists)."""
+    tiny = "1/1" + "0" * 400
+    with pytest.raises(KnowledgeError) as info:
+        parse_plog(f"s = {{a, b}}. x : s. random(x). pr(x=a) = {tiny}.", "x.plog")
+    assert info.value.first_line().startswith("x.plog:1:41: error: probability 1/10000000")
+    assert "below 2.2e-308" in info.value.first_line() and info.value.hint
+    # the smallest normal double and above are kept exactly as written
+    ok = parse_plog("s = {a, b}. x : s. random(x). pr(x=a) = 1/" + str(10**300) + ".", "x.plog")
+    assert ok is not None

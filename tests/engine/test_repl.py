@@ -1013,7 +1013,7 @@ def test_an_error_whose_first_line_ends_in_a_colon_keeps_its_next_line(kb: Path)
     # (QA 20: clingo's "unsafe variables in:" was the whole line, the rule cut off)
     (kb / "unsafe.lp").write_text("b(X) :- .\n")
     _, _, err = run_lines(Session.open(kb), "item(X)\n")
-    assert error_lines(err)[-1] == f"{kb / 'unsafe.lp'}:1:1-10: error: unsafe variables in: b(X)."
+    assert error_lines(err)[-1] == f"{kb / 'unsafe.lp'}:1:1-10: error: unsafe variables in: b(X) :- ."  # as written
 
 
 def test_an_unknown_command_and_an_empty_entity_list_say_what_to_do(tmp_path: Path) -> None:
