@@ -152,12 +152,22 @@ def make_solver(solver: str = "sarsop", **settings: Any) -> Any:
             details=(f"known solvers: {', '.join(SOLVERS)}",),
             hint=hint,
         )
+    fields = list(cls.__dataclass_fields__)
+    unknown = [k for k in settings if k not in fields]
+    if unknown:
+        # (the constructor's TypeError named `PBVI.__init__()`, not the option's solver)
+        owners = [n for n, c in _CLASSES.items() if unknown[0] in c.__dataclass_fields__]
+        raise SolverError(
+            f"`{unknown[0]}` is not an option of the {solver.lower()} solver"
+            + (f" (it is an option of {', '.join(owners)})" if owners else ""),
+            details=(f"{solver.lower()} options: {', '.join(fields)}",),
+            hint=did_you_mean(unknown[0], fields),
+        )
     try:
         cfg = cls(**settings)
     except TypeError as e:
-        known = ", ".join(f for f in cls.__dataclass_fields__)
         raise SolverError(f"bad option for solver `{solver}`: {e}",
-                          details=(f"options: {known}",)) from None
+                          details=(f"options: {', '.join(fields)}",)) from None
     check_settings(cfg)  # (PBVI, Perseus, QMDP and FIB check when made; SARSOP here)
     return cfg
 

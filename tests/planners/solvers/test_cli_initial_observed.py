@@ -57,3 +57,22 @@ def test_initial_observed_is_refused_for_other_solvers(spread_start, capsys) -> 
         main(["solve", str(path), "--solver", "pbvi", "--initial-observed", "--quiet"])
     assert info.value.code == 2
     assert "--initial-observed applies to the sarsop solver" in capsys.readouterr().err
+
+
+def test_an_option_of_another_solver_is_named_as_such() -> None:
+    """QA 23: solve(m, "pbvi", initial_observed=True) said `PBVI.__init__() got an
+    unexpected keyword argument`, Python's constructor wording."""
+    from tiger_model import tiger
+
+    from engine.errors import SolverError
+    from planners.solvers import solve
+
+    with pytest.raises(SolverError) as err:
+        solve(tiger(), "pbvi", timeout=1, initial_observed=True)
+    assert err.value.message == ("`initial_observed` is not an option of the pbvi solver "
+                                 "(it is an option of sarsop)")
+    assert "__init__" not in err.value.render()
+    with pytest.raises(SolverError) as err:
+        solve(tiger(), "perseus", timeout=1, n_belief=10)
+    assert err.value.message == "`n_belief` is not an option of the perseus solver"
+    assert err.value.hint == "Did you mean `n_beliefs`?"
