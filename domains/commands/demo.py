@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -132,11 +133,12 @@ def reasoning_section(quiet: bool) -> dict[str, Any]:
 
 def corpp_section(
     *, kb: str | None, trials: int, seed: int, timeout: float, out: Path | None, quiet: bool,
-    number: str = "2. ",
+    number: str = "2. ", records: Callable[[list[dict[str, Any]]], None] | None = None,
 ) -> dict[str, Any]:
     """The CORPP comparison: a table, its figure in ``out/corpp.png`` (None: no
     figure), and the results (``corpp``, ``corpp_plot``, ``corpp_records``).
-    ``number``: the demo's section number before the heading ("" alone)."""
+    ``number``: the demo's section number before the heading ("" alone);
+    ``records``: given the tidy records after the table, before the figure."""
     from tqdm import tqdm
 
     from domains.intention.corpp import run_corpp
@@ -152,20 +154,20 @@ def corpp_section(
          f"{s.precision:.3f}", f"{s.recall:.3f}", f"{s.f1:.3f}"]
         for s in result.scores
     ]
-    names = [s.strategy for s in result.scores]
-    # (the records' means and 95% intervals: F1 bootstrap, cost Student-t)
-    plot = None if out is None else strategy_bars(
-        out / "corpp.png", result.records(), names,
-        title=f"CORPP strategies, {trials} trials, seed {seed} (error bars: 95% intervals)",
-    )
     _say(
         quiet,
         *_table(rows, ["strategy", "cost (95% CI)", "accuracy", "precision", "recall", "F1"]),
         f"  L learning, R reasoning, P planning; {result.policies_solved} policies solved (one per prior).",
         *_classifier_lines(result.classifier),
-        *([f"  plot: {plot}"] if plot is not None else []),
-        "",
     )
+    if records is not None:  # (before the figure: a folder that cannot be written loses no result)
+        records(result.records())
+    # (the records' means and 95% intervals: F1 bootstrap, cost Student-t)
+    plot = None if out is None else strategy_bars(
+        out / "corpp.png", result.records(), [s.strategy for s in result.scores],
+        title=f"CORPP strategies, {trials} trials, seed {seed} (error bars: 95% intervals)",
+    )
+    _say(quiet, *([f"  plot: {plot}"] if plot is not None else []), "")
     return {"corpp": result.to_dict(), "corpp_plot": None if plot is None else str(plot),
             "corpp_records": result.records()}
 

@@ -104,12 +104,15 @@ def run_experiment(args: argparse.Namespace) -> int:
         args._parser.error(f"--out is another name of --plot; got --plot {args.plot} "
                            f"and --out {args.out}: give one folder")
     folder = args.plot or args.out
+    # (--json: tidy records, one line per strategy, as every experiment prints;
+    # written before the figure, so a folder that cannot be written loses none)
     result = corpp_section(
         kb=args.kb, trials=args.trials, seed=args.seed, timeout=args.timeout,
         out=Path(folder) if folder else None, quiet=args.json, number="",
+        records=(lambda rs: (_json.write_lines(rs, sys.stdout), sys.stdout.flush()))
+        if args.json else None,
     )
-    if args.json:  # tidy records, one line per strategy, as every experiment prints
-        _json.write_lines(result["corpp_records"], sys.stdout)
+    if args.json:
         # what the records do not hold, to stderr: which classifier rules were simulated
         text = result["corpp"].get("classifier", {}).get("text")
         if text:

@@ -94,6 +94,29 @@ def test_experiment_corpp_refuses_two_different_plot_folders(tmp_path, capsys) -
     assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
 
 
+def test_a_figure_that_cannot_be_written_loses_no_result(tmp_path, capsys, monkeypatch) -> None:
+    """QA 23: `experiment corpp --plot /proc/foo` ran every trial, then printed
+    only the error: no table, no records.  Now both come first."""
+    import json
+
+    import domains.intention.plots as plots
+    from engine.cli import main
+
+    def refuse(path, *a, **k):
+        raise OSError(2, "No such file or directory", str(path))
+
+    monkeypatch.setattr(plots, "strategy_bars", refuse)
+    for extra in ([], ["--json"]):
+        assert main(["experiment", "corpp", "--trials", "3", "--seed", "0", "--timeout", "5",
+                     "--plot", str(tmp_path / "fig"), *extra]) == 1
+        out, err = capsys.readouterr()
+        assert "error: cannot" in err and "No such file or directory" in err
+        if extra:
+            assert [json.loads(line)["agent"] for line in out.splitlines()] == list(STRATEGIES)
+        else:
+            assert "L+R+P" in out and "F1" in out
+
+
 def _kb_with_generated_rates(tmp_path):
     """A copy of kb/intention with a learned.plog of rates 63/63 and 7/60 (the seed-0 run)."""
     import shutil
