@@ -349,6 +349,15 @@ def world_from(
         lazy=d.name == "thomason16",
     )
     order = list(d.objects)
+    if perception == "learned" and n_folds > len(order):
+        from engine.errors import EngineError
+
+        # (the folds past the objects were empty; the others held one object each)
+        raise EngineError(
+            f"{n_folds} folds of the {len(order)} objects of {d.name}: "
+            f"{n_folds - len(order)} folds would hold no object",
+            hint=f"give --folds {len(order)} or fewer",
+        )
     rng.shuffle(order)
     k = n_folds if perception == "learned" else 1
     w.folds = [sorted(order[i::k]) for i in range(k)]

@@ -184,3 +184,18 @@ def test_a_random_baseline_draws_a_stream_of_its_own(tmp_path, monkeypatch):
     assert len(agent_rngs) == len(world_rngs) == 3  # one random agent per trial
     for agent_rng, world_rng in zip(agent_rngs, world_rngs, strict=True):
         assert not np.array_equal(agent_rng.random(8), world_rng.random(8))
+
+
+def test_more_folds_than_objects_is_an_error_not_empty_folds(tmp_path):
+    """QA 23: `--folds 40` on Sinapov14's 36 objects ran with 4 empty folds."""
+    from engine.errors import EngineError
+
+    d = _data()
+    n = len(d.objects)
+    assert len(world_from(d, tmp_path, np.random.default_rng(0), n_folds=n).folds) == n
+    with pytest.raises(EngineError, match=rf"{n + 1} folds of the {n} objects") as err:
+        world_from(d, tmp_path, np.random.default_rng(0), n_folds=n + 1)
+    assert err.value.hint == f"give --folds {n} or fewer"
+    # (the shipped counts use one fold: --folds plays no part there)
+    assert len(world_from(d, tmp_path, np.random.default_rng(0), n_folds=n + 1,
+                          perception="shipped").folds) == 1
