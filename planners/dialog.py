@@ -321,6 +321,15 @@ class ManagerSettings:
                     )
                 return {n: rows[0][n] for n in names}
 
+            settings = ("belief_threshold_form(F)", "fluctuation_offset(N)", "max_turns(N)")
+            if not any(program.query(p) for p in settings):
+                # (one missing fact was named, as if the rest of the folder were a dialog KB)
+                raise KnowledgeError(
+                    f"{knowledge.root} is not a dialog knowledge base: it has none of the "
+                    "dialog manager's settings (belief_threshold_form/1, fluctuation_offset/1, "
+                    "max_turns/1, ... of kb/dialog/manager.lp)",
+                    hint="give a copy of kb/dialog, or leave the folder out for the shipped one",
+                )
             form = one("belief_threshold_form(F)", ("F",))["F"].name
             offset = one("fluctuation_offset(N)", ("N",))["N"].number
             window = one("fluctuation_window(N)", ("N",))["N"].number

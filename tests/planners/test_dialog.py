@@ -122,6 +122,16 @@ def test_settings_come_from_the_kb(kb: Path) -> None:
         ManagerSettings.from_kb(kb)
 
 
+def test_a_folder_that_is_no_dialog_kb_is_named_so(tmp_path: Path) -> None:
+    """QA 23: `kbsdm dialog kb/intention` said one fact was missing
+    (belief_threshold_form), as if the rest were a dialog KB."""
+    (tmp_path / "facts.lp").write_text("person(ann).\n")
+    with pytest.raises(KnowledgeError) as err:
+        ManagerSettings.from_kb(tmp_path)
+    assert err.value.message.startswith(f"{tmp_path} is not a dialog knowledge base")
+    assert "belief_threshold_form" not in err.value.message.split(":")[0]
+
+
 # --------------------------------------------------------------- manager
 def test_beliefs_start_uniform_and_first_turn_rewords(kb: Path) -> None:
     m = DualTrackManager(kb, policy=never)
