@@ -707,6 +707,15 @@ class Session:
                 pass
         return sorted(w for w in words if w)
 
+    def attribute_words(self) -> list[str]:
+        """The P-log attributes, what ``:marginal`` completes (not every predicate)."""
+        if not self.knowledge().plog_files:
+            return []
+        try:
+            return sorted(self.plog().attributes)
+        except EngineError:
+            return []
+
 
 def _check_utf8(text: str) -> str:
     """``text``, refused when it holds bytes that were not UTF-8.
@@ -1163,6 +1172,9 @@ def _interactive(
             line = document.text_before_cursor
             if line.lstrip() == word and word.startswith(":"):
                 candidates: Iterable[str] = COMMANDS
+            elif re.match(r"\s*:marginal\s+[A-Za-z0-9_]*$", line):
+                # (the attribute: `:marginal ra` offered `random`, a predicate)
+                candidates = session.attribute_words()
             else:
                 word = re.split(r"[^A-Za-z0-9_]", word)[-1]
                 candidates = session.words()

@@ -320,6 +320,16 @@ def test_words_for_completion(kb: Path) -> None:
     assert not any(w.startswith("__kbsdm") for w in words)
 
 
+def test_marginal_completes_attributes_only(kb: Path) -> None:
+    """QA 23: `:marginal ra` offered `random`, a predicate; only attributes name a marginal."""
+    session = Session.open(kb)
+    assert session.attribute_words() == []  # (no .plog file)
+    (kb / "coin.plog").write_text(PLOG)
+    session = Session.open(kb)
+    assert session.attribute_words() == sorted(session.plog().attributes)
+    assert set(session.attribute_words()) < set(session.words())
+
+
 # ------------------------------------------------- line interpreter (no TTY)
 def error_lines(err: str) -> list[str]:
     """The error lines of the REPL's stderr, without the hint line under some
