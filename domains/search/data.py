@@ -26,7 +26,7 @@ import csv
 import io
 import json
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from domains.datafiles import read_data_text
@@ -65,13 +65,16 @@ class Scene:
     """One iTHOR scene: its name, room type and object types.
 
     ``objects`` are ASP names (``counter_top``); ``raw_objects`` the names as
-    written in the file (``CounterTop``), in the same order.
+    written in the file (``CounterTop``), in the same order.  ``path``: the
+    file the list was read from (None for a scene built in code); errors
+    about the scene's types name it.
     """
 
     name: str
     room: str
     objects: tuple[str, ...]
     raw_objects: tuple[str, ...]
+    path: str | None = field(default=None, compare=False)
 
 
 @dataclass(frozen=True)
@@ -149,8 +152,8 @@ def load_scenes(
     Raises
     ------
     DataError
-        A scene file is missing, not a JSON list of non-empty strings, or
-        lists a type twice.
+        A scene file is missing, not a JSON list of non-empty strings, an
+        empty list, or lists a type twice.
     UnknownName
         An unknown room type.
     """
@@ -166,6 +169,16 @@ def load_scenes(
             if not isinstance(data, list):
                 raise DataError(
                     "expects a JSON list of object types", span=SourceSpan(str(path), 1)
+                )
+            if not data:
+                # (it was blamed on kb/search/experiment.lp: "`apple` is missing
+                # from 1 of the 30 kitchen scenes", with an empty list of the
+                # types every scene has)
+                raise DataError(
+                    f"the scene lists no objects; expects the object types of "
+                    f"{room} scene FloorPlan{n}",
+                    span=SourceSpan(str(path), 1),
+                    hint="restore the file from the original data set",
                 )
             # duplicates are found on the ASP names: `CounterTop` and
             # `Counter Top` are one type, `counter_top`
@@ -189,7 +202,8 @@ def load_scenes(
                 seen[name] = item
             raw = tuple(data)
             scenes.append(
-                Scene(f"FloorPlan{n}", room, tuple(symbol_name(o) for o in raw), raw)
+                Scene(f"FloorPlan{n}", room, tuple(symbol_name(o) for o in raw), raw,
+                      str(path))
             )
     return tuple(scenes)
 

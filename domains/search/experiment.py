@@ -93,6 +93,7 @@ from engine.errors import (
     EngineError,
     EngineWarning,
     KBContractError,
+    Note,
     SourceSpan,
     UnknownName,
     did_you_mean,
@@ -158,17 +159,22 @@ def check_targets(path: str | Path, scenes: Sequence[Scene]) -> None:
     ------
     KBContractError
         At the fact, with how many scenes lack the type and, for a type the
-        room's scenes never show, the nearest type they all show.
+        room's scenes never show, the nearest type they all show.  A type
+        that only some scenes lack may as well be the data's fault: a
+        ``note:`` names each of the first three scene files that lack it
+        (their paths, :attr:`Scene.path`) and how many types they list.
     """
     path = Path(path)
     for room, target, span in _search_target_facts(path):
         rs = [s for s in scenes if s.room == room]
         if not rs:
             continue
-        missing = [s.name for s in rs if target not in s.objects]
-        if not missing:
+        lacking = [s for s in rs if target not in s.objects]
+        if not lacking:
             continue
+        missing = [s.name for s in lacking]
         everywhere = sorted(set.intersection(*(set(s.objects) for s in rs)))
+        notes: list[Note] = []
         if len(missing) == len(rs):
             what = f"no {room} scene has the type `{target}`"
             hint = did_you_mean(target, everywhere)
@@ -176,11 +182,26 @@ def check_targets(path: str | Path, scenes: Sequence[Scene]) -> None:
             what = (f"`{target}` is missing from {len(missing)} of the {len(rs)} {room} "
                     f"scenes ({', '.join(missing[:3])}{', ...' if len(missing) > 3 else ''})")
             hint = None
+            # the scene lists may be at fault rather than the fact (a file cut
+            # short): name them (the error named only the fact before)
+            raw = next((r for s in rs for o, r in zip(s.objects, s.raw_objects, strict=True)
+                        if o == target), target)  # as the files write it
+            for s in lacking[:3]:
+                n = len(s.objects)
+                notes.append(Note(
+                    f"{room} scene {s.name} lists {n} object type{'s' if n != 1 else ''}, "
+                    f"none of them `{raw}`",
+                    span=SourceSpan(s.path, 1) if s.path is not None else None,
+                ))
+        if hint is None:
+            hint = (f"types in every {room} scene: {', '.join(everywhere)}" if everywhere
+                    else f"no type is in every {room} scene")
         raise KBContractError(
             f"`search_target({room}, {target})`: {what}; a target must be a type "
             f"present in every scene of its room type",
             span=span,
-            hint=hint or f"types in every {room} scene: {', '.join(everywhere)}",
+            notes=notes,
+            hint=hint,
         )
 
 
@@ -274,6 +295,28 @@ def check_map(kb: Path = KB_DIR) -> None:
         )
 
 
+def world_settings(kb: Path = KB_DIR) -> tuple[WorldSpec, DetectorSpec]:
+    """The placement and detector settings of ``kb/world.lp``, checked.
+
+    Every number there is a probability (``colocation``, ``map_label_kept``,
+    ``detector_accuracy``, ``detector_false_positive``,
+    ``detector_relation_accuracy``, ``detector_false_relation``); one outside
+    [0, 1] is an error at its fact.  Read before the data load and the
+    compile: ``model.lp`` reads the detector's two rates too, and the
+    compiler would report a bad one at model.lp's rule that uses it, not at
+    the fact that sets it.
+
+    Raises
+    ------
+    KnowledgeError
+        At the fact of a setting that is not a decimal or not in [0, 1].
+    KBContractError
+        A setting is missing or given twice.
+    """
+    world = kb / "world.lp"
+    return WorldSpec.load(world), DetectorSpec.load(world)
+
+
 def compile_search(
     kb: Path = KB_DIR, extra_objects: int = 0, report_stake: int | None = None
 ) -> POMDP:
@@ -281,9 +324,11 @@ def compile_search(
 
     ``report_stake``: a report's +-stake (the run-time parameter of
     ``kb/search/model.lp``; None: the KB's own, the dissertation's 100).
-    The map is checked first (:func:`check_map`).
+    The map and the settings of ``world.lp`` are checked first
+    (:func:`check_map`, :func:`world_settings`).
     """
     check_map(kb)
+    world_settings(kb)  # a bad detector rate at its fact, not at model.lp's rule
     files = [kb / f for f in BASE_FILES]
     params = None if report_stake is None else {"report_stake": str(int(report_stake))}
     if not extra_objects:
@@ -509,6 +554,7 @@ def build_setup(
 
     kb = Path(kb) if kb is not None else KB_DIR
     check_map(kb)  # before the data load (compile_search checks it again)
+    world_spec, detector = world_settings(kb)  # likewise: errors at world.lp's facts
     targets = search_targets(kb / "experiment.lp")
     for room in rooms:
         if room not in ROOM_SCENES:
@@ -528,7 +574,6 @@ def build_setup(
     trust = map_trust(rule_file)
     rng = np.random.default_rng([seed, 0])
     spec = RelationSpec.load(kb / "relations.lp")
-    world_spec = WorldSpec.load(kb / "world.lp")
     relations = relation_model(all_scenes, vg, spec, rng, kb)
     potentials, data_set = {}, []
     for room in ROOM_SCENES:
@@ -608,7 +653,7 @@ def build_setup(
         potentials=potentials,
         floor=potential_floor(kb / "network.lp"),
         min_relation=relation_threshold(kb / "network.lp"),
-        detector=DetectorSpec.load(kb / "world.lp"),
+        detector=detector,
         world_spec=world_spec,
         rules=rules,
         trust=trust,
