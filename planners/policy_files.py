@@ -150,7 +150,8 @@ FOREIGN_SARSOP = "sarsop (foreign .policy)"
 # -- dispatch -----------------------------------------------------------------
 
 
-def save_policy(path: str | os.PathLike[str], policy: AlphaVectorPolicy, model: POMDP) -> Path:
+def save_policy(path: str | os.PathLike[str], policy: AlphaVectorPolicy, model: POMDP,
+                *, flat: bool = False) -> Path:
     """Write ``policy`` to ``path``; the extension picks the format.
 
     Parameters
@@ -161,6 +162,10 @@ def save_policy(path: str | os.PathLike[str], policy: AlphaVectorPolicy, model: 
         The policy; it must have been computed for ``model``.
     model
         The model the policy solves (its digest goes into the file).
+    flat
+        ``.policy`` only: whole vectors even for a MOMDP that kbsdm's
+        ``.pomdpx`` writer writes factored, for use with a ``.pomdp`` file of
+        the model, which SARSOP's tools read without observable factors.
 
     Returns
     -------
@@ -178,7 +183,7 @@ def save_policy(path: str | os.PathLike[str], policy: AlphaVectorPolicy, model: 
     if suffix == ".npz":
         write_npz(p, policy, model)
     elif suffix == ".policy":
-        write_sarsop_policy(p, policy, model)
+        write_sarsop_policy(p, policy, model, flat=flat)
     else:
         raise PolicyFileError(
             f"unknown policy file extension `{p.suffix or '(none)'}` of `{p}`",
@@ -355,7 +360,8 @@ def _momdp_layout(model: POMDP) -> tuple[IntArray, IntArray, int, int]:
 
 
 def write_sarsop_policy(
-    path: str | os.PathLike[str], policy: AlphaVectorPolicy, model: POMDP
+    path: str | os.PathLike[str], policy: AlphaVectorPolicy, model: POMDP, *,
+    flat: bool = False,
 ) -> None:
     """Write ``policy`` in SARSOP's ``.policy`` XML (readable by ``pomdpsim``).
 
@@ -368,12 +374,20 @@ def write_sarsop_policy(
     has no observable factors) gives whole vectors, as for a plain POMDP:
     SARSOP's tools read the per-x layout of such a model as the wrong size
     (``pomdpsim``: "Vector length does not match problem unobserved state
-    size", QA 5).  :func:`read_sarsop_policy` reads both layouts.
+    size", QA 5).  ``flat``: whole vectors for any model (the layout SARSOP's
+    tools expect with a ``.pomdp`` file of a MOMDP; QA 23).
+    :func:`read_sarsop_policy` reads both layouts.
+
+    The per-x layout cannot hold a vector's value across observed values:
+    where the initial belief spreads over several of them, the policy read
+    back is valued at the start from its planes alone, a weaker bound than
+    an unobserved-start solve's (``kbsdm solve`` says so; ``.npz`` keeps the
+    whole vectors); for an ``initial_observed`` solve the planes are exact.
     """
     from engine.formats.pomdpx import writes_factored
 
     policy.check_model(model)
-    if model.is_momdp and not writes_factored(model):
+    if flat or (model.is_momdp and not writes_factored(model)):
         S = model.n_states
         xs, ys, n_x, n_y = np.zeros(S, dtype=np.int64), np.arange(S, dtype=np.int64), 1, S
     else:

@@ -218,4 +218,14 @@ def run(args: argparse.Namespace) -> int:
     if result.truncation > max(half, 1e-4 * abs(result.mean)):
         print(f"note: episodes cut at {result.horizon} steps leave out up to "
               f"±{result.truncation:.4g} of the return; give more --steps", file=sys.stderr)
+    from planners.commands.solve import unseen_start_values
+
+    spread = unseen_start_values(model)
+    if spread > 1 and not args.initial_observed:
+        # (as `kbsdm solve` says: a pomdpsol policy's start value read here is far
+        # below the one pomdpsol printed, TagAvoid -193.3 against -5.96; QA 23)
+        print(f"note: the initial belief spreads over {spread} values of the observable "
+              "factors, which the agent sees only after its first action; APPL's pomdpsol "
+              "values the start with them seen before it (`--initial-observed`)",
+              file=sys.stderr)
     return 0

@@ -349,8 +349,10 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if line is not None:
             line.close()
+    flat = Path(args.model).suffix.lower() == ".pomdp"
     if args.output:
-        save_policy(args.output, result.policy, model)
+        # (a .pomdp file has no observable factors for SARSOP's tools: whole vectors)
+        save_policy(args.output, result.policy, model, flat=flat)
     # qmdp and fib: `lower` is the blind policy's value, not a guarantee of the policy
     # they return (kb/search: lower -60, the saved QMDP policy simulated to -786)
     blind = not getattr(result.policy, "certified", True)
@@ -399,6 +401,16 @@ def run(args: argparse.Namespace) -> int:
               "factors, which the agent sees only after its first action; APPL's pomdpsol "
               "reports the value with them seen before it (`--solver sarsop "
               "--initial-observed`)", file=sys.stderr)
+    if (spread > 1 and not args.initial_observed and args.output
+            and Path(args.output).suffix.lower() == ".policy" and not flat):
+        from engine.formats.pomdpx import writes_factored
+
+        if writes_factored(model):
+            # (QA 23: read back, the start's value was -24.6 against the solve's 7.93)
+            print(f"note: {args.output} holds one plane per observed value, which cannot "
+                  "hold a vector's value across them: read back, the policy is valued at "
+                  "this start below the lower bound above (.npz keeps the whole vectors)",
+                  file=sys.stderr)
     if args.output and args.initial_observed:
         print(f"note: the bounds assume the observable values are seen before the first "
               f"action: simulate with `kbsdm simulate {args.model} {args.output} "

@@ -355,3 +355,30 @@ def test_a_momdp_pomdpsol_sees_as_a_plain_pomdp_gets_whole_vectors(tmp_path: Pat
         assert back.value(b) == pol.value(b)
     # the factored two-door MOMDP keeps SARSOP's per-x planes
     assert writes_factored(momdp())
+
+
+def test_a_policy_solved_from_a_pomdp_file_has_whole_vectors(tmp_path: Path, capsys) -> None:
+    """QA 23: kbsdm's .policy for a MOMDP read from a .pomdp file (kbsdm's header
+    keeps the observable factors) was in the per-x layout, which pomdpsim
+    refuses for that file ("Vector length does not match problem unobserved
+    state size"): a .pomdp is a plain POMDP to SARSOP's tools."""
+    from engine.cli import main
+    from engine.formats import load_model, save_model
+
+    m = momdp()
+    save_model(m, tmp_path / "m.pomdp")
+    save_model(m, tmp_path / "m.pomdpx")
+    assert load_model(tmp_path / "m.pomdp").is_momdp  # (kbsdm's header keeps it)
+    for suffix, layout in ((".pomdp", 'vectorLength="4" numObsValue="1"'),
+                           (".pomdpx", 'vectorLength="2" numObsValue="2"')):
+        out = tmp_path / f"p{suffix}.policy"
+        assert main(["solve", str(tmp_path / f"m{suffix}"), "--timeout", "5", "-o", str(out)]) == 0
+        assert layout in out.read_text(encoding="latin-1")
+        err = capsys.readouterr().err
+        # the start spreads over both positions: the per-x planes cannot value it
+        # as the solve did, and the command says so (the .pomdp's whole vectors can)
+        assert ("holds one plane per observed value" in err) == (suffix == ".pomdpx")
+        assert "initial belief spreads over 2 values" in err
+        assert main(["simulate", str(tmp_path / f"m{suffix}"), str(out), "--episodes", "20",
+                     "--seed", "0"]) == 0
+        assert "initial belief spreads over 2 values" in capsys.readouterr().err
