@@ -708,10 +708,16 @@ class _Parser:
         except ModelError as exc:
             if exc.span is None:
                 span = self.span(1)
+                hint = exc.hint
                 if hspan is not None and _from_header(exc, header):
                     span = hspan  # (a bad `terminal` of the header was blamed on line 1)
+                    # (the file's tensors are complete without the header: an edit of
+                    # them that the header no longer matches is mended by dropping it)
+                    hint = hint or ("the `#kbsdm` header no longer matches the file's "
+                                    "tensors (edited by hand?): delete the header line, or "
+                                    "its `terminal` / `observable` entry")
                 raise ModelError(exc.message, span=span, details=exc.details,
-                                 notes=exc.notes, hint=exc.hint) from None
+                                 notes=exc.notes, hint=hint) from None
             raise
 
 

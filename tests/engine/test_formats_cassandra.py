@@ -471,6 +471,8 @@ def test_a_bad_terminal_entry_of_the_header_is_blamed_on_the_header_line() -> No
         parse_pomdp("\n".join(lines) + "\n", "h4.pomdp")
     assert err.value.span is not None and err.value.span.line == 2
     assert str(err.value).startswith("h4.pomdp:2: error: terminal state")
+    # (interop QA 23: no remedy was given; the tensors are complete without the header)
+    assert "delete the header line" in (err.value.hint or "")
 
 
 def test_a_byte_order_mark_is_skipped(tmp_path: Path) -> None:
