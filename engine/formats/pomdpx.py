@@ -74,6 +74,7 @@ from __future__ import annotations
 import json
 import math
 import re
+import warnings
 import xml.parsers.expat
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -83,7 +84,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from engine.errors import ModelError, SourceSpan, UnknownModelName, did_you_mean
+from engine.errors import EngineWarning, ModelError, SourceSpan, UnknownModelName, did_you_mean
 from engine.files import write_atomic_text
 from engine.formats._common import (
     READ_TOL,
@@ -500,6 +501,14 @@ class _Reader:
                 raise ModelError(f"expected a finite number in <{tag}>, found `{words[k]}`",
                                  span=self.span(_word_line(tnode, k)))
             if flat.size == 1:
+                if n_dash > 1:
+                    # (kbsdm's shorthand; portable files list every number)
+                    warnings.warn(
+                        f"{tspan}: one number in <{tag}> for the {n_dash} values of its `-` "
+                        "items, read as that number for each; APPL's pomdpsol refuses such a "
+                        "table (\"does not contain the correct number of entries\")",
+                        EngineWarning, stacklevel=2,
+                    )
                 vals = flat.reshape([1] * len(slice_dims)) if slice_dims else flat[0]
             elif flat.size == n_dash:
                 vals = flat.reshape(dash_shape)
@@ -716,6 +725,10 @@ class _Reader:
 
         # rewards
         R = np.zeros((A, S))
+        if not self.root.all("RewardFunction"):
+            warnings.warn(
+                f"{self.span(self.root.line)}: no <RewardFunction>: every reward is 0 "
+                "(APPL's pomdpsol refuses such a file)", EngineWarning, stacklevel=2)
         for node in self.section("RewardFunction", required=False):
             t = self.table(node, False)
             self.check_parents(t, {"action", "prev", "curr"}, "RewardFunction")

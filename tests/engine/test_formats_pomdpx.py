@@ -305,3 +305,27 @@ def test_a_bad_terminal_entry_of_the_header_is_blamed_on_the_header_line(tmp_pat
     with pytest.raises(ModelError, match="terminal state `tiger-left`") as err:
         parse_pomdpx(bad, "h.pomdpx")
     assert err.value.span is not None and err.value.span.line == _line_of(bad, "#kbsdm ")
+
+
+def test_shorthands_pomdpsol_refuses_are_read_with_a_warning() -> None:
+    """Interop QA 23: a one-number <ProbTable> for several `-` values and a file
+    without <RewardFunction> were read silently; APPL's pomdpsol refuses both."""
+    import re
+
+    from tiger_model import tiger
+
+    from engine.errors import EngineWarning
+    from engine.formats.pomdpx import format_pomdpx, parse_pomdpx
+
+    text = format_pomdpx(tiger())
+    short = text.replace("<Instance>open-left * -</Instance><ProbTable>0.5 0.5</ProbTable>",
+                         "<Instance>open-left * -</Instance><ProbTable>0.5</ProbTable>", 1)
+    assert short != text
+    line = short[: short.index("<ProbTable>0.5</ProbTable>")].count("\n") + 1
+    with pytest.warns(EngineWarning, match=rf"s.pomdpx:{line}: one number in <ProbTable> "
+                                           r"for the 2 values"):
+        m = parse_pomdpx(short, "s.pomdpx")
+    assert np.array_equal(m.dense_T(), tiger().dense_T())  # read as 0.5 for each
+    bare = re.sub(r"<RewardFunction>.*</RewardFunction>", "", text, flags=re.S)
+    with pytest.warns(EngineWarning, match=r"no <RewardFunction>: every reward is 0"):
+        assert not parse_pomdpx(bare, "r.pomdpx").R.any()
