@@ -43,6 +43,7 @@ import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from domains import SHARED_DATA
 from domains.commands.options import add_cluster_option, jobs_count
@@ -139,6 +140,10 @@ def commands(parts: list[Part], *, seed: int, out: Path, data: Path | None,
             argv += ["--data", str(data / "mpi" if part.data == "mpi" else data)]
         if part.policies:
             argv += ["--policies", str(out / "policies" / part.name)]
+        if part.experiment == "intention":
+            # (the LSTM folds and generated rules under --out too, not the checkout's
+            # out/cache/intention, which every run rewrote whatever --out said; QA 23)
+            argv += ["--cache", str(out / "cache" / "intention")]
         if part.jobs and jobs != 1:
             argv += ["--jobs", str(jobs)]
         if part.jobs and cluster:
@@ -170,10 +175,32 @@ def _same_code_env() -> dict[str, str]:
     return {**os.environ, "PYTHONPATH": root + (os.pathsep + old if old else "")}
 
 
-def _summary(part: Part, path: Path) -> list[str]:
+def _records(path: Path) -> list[dict[str, Any]]:
+    """The part's records file, one JSON object a line.
+
+    Raises
+    ------
+    ValueError
+        A line is not a JSON object (a file another process also wrote into;
+        the run treats the part as failed instead of saving it, QA 23).
+    """
+    records = []
+    for n, line in enumerate(path.read_text().splitlines(), 1):
+        if not line.strip():
+            continue
+        try:
+            record = json.loads(line)
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{path}:{n}: not a JSON record ({exc.msg})") from None
+        if not isinstance(record, dict) or not isinstance(record.get("metrics"), dict):
+            raise ValueError(f"{path}:{n}: not a record (no metrics)")
+        records.append(record)
+    return records
+
+
+def _summary(part: Part, records: list[dict[str, Any]]) -> list[str]:
     from domains.records import format_table
 
-    records = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
     present = [m for m in part.metrics if any(m in r["metrics"] for r in records)]
     if not present:  # (metrics named otherwise: show what there is)
         present = sorted({m for r in records for m in r["metrics"]})
@@ -241,7 +268,7 @@ def _run_all(runs: list[tuple[Part, list[str]]], out: Path, args: argparse.Names
     previous run's records (if any) as they were, and the summary says so.
     """
     out.mkdir(parents=True, exist_ok=True)
-    with _only_run_in(out):
+    with _only_run_in(out), _interrupt_on_sigterm():
         return _run_parts(runs, out, args)
 
 
@@ -284,16 +311,16 @@ def _run_parts(runs: list[tuple[Part, list[str]]], out: Path, args: argparse.Nam
             print(f"[{i}/{len(runs)}] {line}", file=sys.stderr, flush=True)
             records = out / f"{part.name}.jsonl"
             t0 = time.perf_counter()
-            rc = _run_part(argv, records)
+            rc, got, why = _run_part(argv, records)
             wall = time.perf_counter() - t0
             summary += [f"## {part.name}", "", f"`{line}` ({wall / 60:.1f} min wall)", ""]
-            if rc != 0:
+            if rc != 0 or got is None:
                 failed.append(part.name)
-                summary += [f"failed with exit status {rc}; no records written"
-                            + _earlier(records), ""]
-                print(f"  {part.name}: failed (exit status {rc})", file=sys.stderr)
+                why = why or f"failed with exit status {rc}"
+                summary += [f"{why}; no records written" + _earlier(records), ""]
+                print(f"  {part.name}: {why}", file=sys.stderr)
             else:
-                table = _summary(part, records)
+                table = _summary(part, got)
                 summary += ["```", *table, "```", ""]
                 print("\n".join(table) + "\n", flush=True)
             # after every part, so that an interrupted run keeps the tables it made
@@ -316,20 +343,75 @@ def _run_parts(runs: list[tuple[Part, list[str]]], out: Path, args: argparse.Nam
     return 0
 
 
-def _run_part(argv: list[str], records: Path) -> int:
-    """Run one part with its ``--json`` records going to ``records``, which is
-    replaced only when the part exits with status 0 (written to ``records.tmp``
-    first; the tmp file is removed on failure or interruption)."""
-    tmp = records.with_name(records.name + ".tmp")
+def _run_part(argv: list[str], records: Path
+              ) -> tuple[int, list[dict[str, Any]] | None, str | None]:
+    """Run one part with its ``--json`` records going to ``records``.
+
+    Returns ``(exit status, records, why not)``: the file is replaced only
+    when the part exits with status 0 and every line is a record (written to
+    a temporary file of this process first, removed on failure or
+    interruption).  An interruption of this process (Ctrl-C, or SIGTERM, see
+    :func:`_interrupt_on_sigterm`) stops the part too: a part left running
+    had gone on writing into the next run's file (QA 23).
+    """
+    tmp = records.with_name(f"{records.name}.{os.getpid()}.tmp")
     try:
         with tmp.open("w") as fh:
-            rc = subprocess.call([sys.executable, "-P", "-m", "engine", *argv], stdout=fh,
-                                 env=_same_code_env())
-        if rc == 0:
+            proc = subprocess.Popen([sys.executable, "-P", "-m", "engine", *argv], stdout=fh,
+                                    env=_same_code_env())
+            try:
+                rc = proc.wait()
+            except BaseException:
+                proc.terminate()  # (Ctrl-C reached it too; SIGTERM did not)
+                try:
+                    proc.wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+                    proc.wait()
+                raise
+        if rc != 0:
+            return rc, None, None
+        try:
+            got = _records(tmp)
+        except ValueError as exc:
+            return rc, None, f"wrote no valid records ({exc})"
+        try:
             os.replace(tmp, records)
-        return rc
+        except OSError as exc:  # (a folder where the file goes: the part fails, the run goes on)
+            from engine.cli import os_error_message
+
+            return rc, None, f"records not saved: {os_error_message(exc)}"
+        return rc, got, None
     finally:
         tmp.unlink(missing_ok=True)
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, handled as Ctrl-C is: the part stopped, the summary says so."""
+
+
+@contextlib.contextmanager
+def _interrupt_on_sigterm() -> Iterator[None]:
+    """Turn SIGTERM into :class:`_Terminated` while the parts run (main thread only).
+
+    Killed by the default action, the run left its part running, released
+    its lock, and the next run on the folder wrote beside the orphan (QA 23).
+    """
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def on_term(_signum: int, _frame: Any) -> None:
+        raise _Terminated()
+
+    old = signal.signal(signal.SIGTERM, on_term)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
 
 
 def _earlier(records: Path) -> str:

@@ -18,6 +18,25 @@ ROOT = Path(__file__).resolve().parents[2]
 DATA = ROOT.parent / "shared" / "data"
 
 
+def _popen_of(fake_call):
+    """A stand-in for subprocess.Popen whose wait() is ``fake_call(argv, **kwargs)``
+    (the part's exit status; it may write to ``stdout`` or raise)."""
+
+    class FakePopen:
+        def __init__(self, argv, **kwargs):
+            self.argv, self.kwargs, self.stopped = argv, kwargs, False
+
+        def wait(self, timeout=None):
+            return 0 if self.stopped else fake_call(self.argv, **self.kwargs)
+
+        def terminate(self):
+            self.stopped = True
+
+        kill = terminate
+
+    return FakePopen
+
+
 def _readme_commands() -> list[list[str]]:
     """The ``kbsdm experiment ...`` commands quoted in the README's Results section."""
     text = (ROOT / "README.md").read_text()
@@ -37,9 +56,9 @@ def _readme_commands() -> list[list[str]]:
 
 def test_every_readme_results_command_is_a_part() -> None:
     # each command the README quotes for a table is run by `all` with the same
-    # options (and only --json, --plot, --data, --policies added)
+    # options (and only --json, --plot, --data, --policies, --cache added)
     runs = [argv for _, argv in commands(list(PARTS), seed=0, out=Path("o"), data=None, scale=1)]
-    added = {"--json", "--plot", "--policies", "--data"}
+    added = {"--json", "--plot", "--policies", "--data", "--cache"}
 
     def core(argv: list[str]) -> list[str]:
         out, skip = [], False
@@ -161,7 +180,7 @@ def test_cluster_local_starts_one_instance_for_all_parts(tmp_path, monkeypatch) 
         return 1  # (a failed part: no records to summarise)
 
     monkeypatch.setattr(parallel, "shared_local_cluster", fake_cluster)
-    monkeypatch.setattr(experiment_all.subprocess, "call", fake_call)
+    monkeypatch.setattr(experiment_all.subprocess, "Popen", _popen_of(fake_call))
     (tmp_path / "data" / "mpi").mkdir(parents=True)  # (checked before the parts run)
     argv = ["experiment", "all", "--only", "objects-thomason16,search,dialog-online",
             "--jobs", "2", "--cluster", "local", "--out", str(tmp_path), "--scale", "0.01",
@@ -225,7 +244,7 @@ def test_a_failed_or_interrupted_rerun_keeps_the_earlier_records(tmp_path, monke
             raise KeyboardInterrupt
         return behaviour["rc"]
 
-    monkeypatch.setattr(experiment_all.subprocess, "call", fake_call)
+    monkeypatch.setattr(experiment_all.subprocess, "Popen", _popen_of(fake_call))
     out = tmp_path / "res"
     argv = ["experiment", "all", "--only", "search", "--out", str(out), "--data", str(data)]
     assert main(argv) == 0
@@ -247,7 +266,7 @@ def test_a_failed_or_interrupted_rerun_keeps_the_earlier_records(tmp_path, monke
     behaviour.update(rc="interrupt")
     assert main(argv) == 130
     assert records.read_text() == first
-    assert not (out / "search.jsonl.tmp").exists()
+    assert not list(out.glob("search.jsonl*.tmp"))
     assert "interrupted; no records written" in (out / "summary.md").read_text()
     # a failing first run writes no records file at all
     fresh = tmp_path / "fresh"
@@ -262,8 +281,8 @@ def test_a_missing_data_folder_is_a_usage_error_before_any_part(tmp_path, monkey
     # (before: `--data /nonexistent --dry-run` returned 0, and without --dry-run
     # the dialog parts ran for minutes before each data part failed in turn)
     calls = []
-    monkeypatch.setattr(experiment_all.subprocess, "call",
-                        lambda argv, **kw: calls.append(argv) or 0)
+    monkeypatch.setattr(experiment_all.subprocess, "Popen",
+                        _popen_of(lambda argv, **kw: calls.append(argv) or 0))
     missing = tmp_path / "nonexistent"
     for extra in ([], ["--dry-run"]):
         with pytest.raises(SystemExit) as stop:
@@ -304,3 +323,89 @@ def test_a_second_run_on_the_same_folder_is_refused_while_one_runs(tmp_path, cap
     err = capsys.readouterr().err
     assert f"another `kbsdm experiment all` is writing to {out}" in err
     assert not (out / "dialog.jsonl").exists()
+
+
+def test_records_another_process_wrote_into_are_not_saved(tmp_path, monkeypatch) -> None:
+    """QA 23: a killed run's part went on writing into `NAME.jsonl.tmp`, the next
+    run reused that name and saved a line of the orphan's output as its records,
+    then died of a JSONDecodeError traceback in the summary."""
+    data = tmp_path / "data"
+    data.mkdir()
+
+    def fake_call(argv, *, stdout, **kwargs):
+        stdout.write(_record(40.0) + "\n" + '{"agent": "sarp", "metr\n')
+        return 0
+
+    monkeypatch.setattr(experiment_all.subprocess, "Popen", _popen_of(fake_call))
+    out = tmp_path / "res"
+    assert main(["experiment", "all", "--only", "search", "--out", str(out),
+                 "--data", str(data)]) == 1
+    assert not (out / "search.jsonl").exists() and not list(out.glob("*.tmp"))
+    assert "wrote no valid records (" in (out / "summary.md").read_text()
+    # and a folder where the records go: the part fails, the run reports it
+    (out / "search.jsonl").mkdir()
+    monkeypatch.setattr(experiment_all.subprocess, "Popen",
+                        _popen_of(lambda argv, *, stdout, **kw: stdout.write(_record(1.0) + "\n")
+                                  and 0))
+    assert main(["experiment", "all", "--only", "search", "--out", str(out),
+                 "--data", str(data)]) == 1
+    assert "records not saved: " in (out / "summary.md").read_text()
+
+
+def test_sigterm_stops_the_running_part_and_marks_it_interrupted(tmp_path) -> None:
+    """QA 23: `kill PID` of the run left its part running (its parent gone) and
+    released the lock; the part is now stopped and the summary says so."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    script = tmp_path / "run.py"
+    script.write_text(
+        "import sys, time\n"
+        "from domains.commands import experiment_all as ea\n"
+        "class P:\n"
+        "    def __init__(self, argv, **kw):\n"
+        "        self.p = ea.subprocess.__dict__['_real_Popen'](\n"
+        "            [sys.executable, '-c', 'import time; time.sleep(60)'], **kw)\n"
+        "        open(sys.argv[2], 'w').write(str(self.p.pid))\n"
+        "    def wait(self, timeout=None): return self.p.wait(timeout)\n"
+        "    def terminate(self): self.p.terminate()\n"
+        "    def kill(self): self.p.kill()\n"
+        "ea.subprocess._real_Popen = ea.subprocess.Popen\n"
+        "ea.subprocess.Popen = P\n"
+        "from engine.cli import main\n"
+        "sys.exit(main(['experiment', 'all', '--only', 'dialog-online', '--out', sys.argv[1]]))\n"
+    )
+    out, pidfile = tmp_path / "res", tmp_path / "child.pid"
+    run = subprocess.Popen([sys.executable, str(script), str(out), str(pidfile)], cwd=ROOT,
+                           stderr=subprocess.PIPE, text=True)
+    for _ in range(600):
+        if pidfile.exists() and pidfile.read_text():
+            break
+        time.sleep(0.05)
+    child = int(pidfile.read_text())
+    run.send_signal(signal.SIGTERM)
+    _, err = run.communicate(timeout=60)
+    assert run.returncode == 130, err
+    assert "Traceback" not in err
+    for _ in range(100):  # the part is gone too (reaped by its parent, or not a process)
+        try:
+            os.kill(child, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.05)
+    else:
+        raise AssertionError("the part outlived the run")
+    assert "interrupted; no records written" in (out / "summary.md").read_text()
+    assert not list(out.glob("*.tmp"))
+
+
+def test_intention_parts_keep_their_cache_under_out() -> None:
+    """QA 23: every run rewrote the checkout's out/cache/intention, whatever --out said."""
+    for part, argv in commands(list(PARTS), seed=0, out=Path("o"), data=None, scale=1):
+        if part.experiment == "intention":
+            assert argv[argv.index("--cache") + 1] == str(Path("o") / "cache" / "intention")
+        else:
+            assert "--cache" not in argv
