@@ -304,14 +304,20 @@ def _run_parts(runs: list[tuple[Part, list[str]]], out: Path, args: argparse.Nam
     try:
         for i, (part, argv) in enumerate(runs, 1):
             current = part
-            (out / part.name).mkdir(parents=True, exist_ok=True)
-            if part.policies:
-                (out / "policies" / part.name).mkdir(parents=True, exist_ok=True)
             line = shlex.join(["kbsdm", *argv])
             print(f"[{i}/{len(runs)}] {line}", file=sys.stderr, flush=True)
             records = out / f"{part.name}.jsonl"
             t0 = time.perf_counter()
-            rc, got, why = _run_part(argv, records)
+            try:
+                (out / part.name).mkdir(parents=True, exist_ok=True)
+                if part.policies:
+                    (out / "policies" / part.name).mkdir(parents=True, exist_ok=True)
+            except OSError as exc:  # (a file where a folder goes: this part fails, not the run)
+                from engine.cli import os_error_message
+
+                rc, got, why = 1, None, f"not run: {os_error_message(exc)}"
+            else:
+                rc, got, why = _run_part(argv, records)
             wall = time.perf_counter() - t0
             summary += [f"## {part.name}", "", f"`{line}` ({wall / 60:.1f} min wall)", ""]
             if rc != 0 or got is None:

@@ -350,6 +350,12 @@ def test_records_another_process_wrote_into_are_not_saved(tmp_path, monkeypatch)
     assert main(["experiment", "all", "--only", "search", "--out", str(out),
                  "--data", str(data)]) == 1
     assert "records not saved: " in (out / "summary.md").read_text()
+    # a file where the part's figure folder goes: that part fails, not the whole run
+    (out / "search").rmdir() if (out / "search").is_dir() else None
+    (out / "search").write_text("a file")
+    assert main(["experiment", "all", "--only", "search", "--out", str(out),
+                 "--data", str(data)]) == 1
+    assert "not run: cannot create" in (out / "summary.md").read_text()
 
 
 def test_sigterm_stops_the_running_part_and_marks_it_interrupted(tmp_path) -> None:
