@@ -351,7 +351,8 @@ def test_records_another_process_wrote_into_are_not_saved(tmp_path, monkeypatch)
                  "--data", str(data)]) == 1
     assert "records not saved: " in (out / "summary.md").read_text()
     # a file where the part's figure folder goes: that part fails, not the whole run
-    (out / "search").rmdir() if (out / "search").is_dir() else None
+    if (out / "search").is_dir():
+        (out / "search").rmdir()
     (out / "search").write_text("a file")
     assert main(["experiment", "all", "--only", "search", "--out", str(out),
                  "--data", str(data)]) == 1
