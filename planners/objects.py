@@ -32,6 +32,7 @@ from __future__ import annotations
 import hashlib
 import math
 import re
+import time
 import unicodedata
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -536,7 +537,10 @@ def _facts(
     paths = list(files.lp_files)
     digest = hashlib.sha256(repr(sorted((params or {}).items())).encode())
     for f in paths:
-        digest.update(str(f.resolve()).encode() + b"\0" + f.read_bytes() + b"\0")
+        data = f.read_bytes()
+        digest.update(str(f.resolve()).encode() + b"\0" + data + b"\0")
+        if b"#include" in data:  # (a file it includes could change unseen: no memo)
+            digest.update(repr(time.monotonic_ns()).encode())
     key = digest.hexdigest()
     control = _GROUNDED.get(key)
     if control is None:

@@ -367,13 +367,9 @@ def _run_part(argv: list[str], records: Path
                                     env=_same_code_env())
             try:
                 rc = proc.wait()
-            except BaseException:
-                proc.terminate()  # (Ctrl-C reached it too; SIGTERM did not)
-                try:
-                    proc.wait(timeout=10)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
-                    proc.wait()
+            except BaseException as exc:
+                _stop(proc, reached=isinstance(exc, KeyboardInterrupt)
+                      and not isinstance(exc, _Terminated))
                 raise
         if rc != 0:
             return rc, None, None
@@ -390,6 +386,21 @@ def _run_part(argv: list[str], records: Path
         return rc, got, None
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def _stop(proc: subprocess.Popen[bytes], *, reached: bool) -> None:
+    """End a part this run is leaving: ``reached`` (Ctrl-C at the terminal, which
+    the part's process group got too) gives it 5 s to stop on its own, with its
+    own message; then SIGTERM, then after 10 s SIGKILL."""
+    for signal_it, wait in ((None, 5.0 if reached else 0.0), (proc.terminate, 10.0),
+                            (proc.kill, None)):
+        if signal_it is not None:
+            signal_it()
+        try:
+            proc.wait(timeout=wait)
+            return
+        except subprocess.TimeoutExpired:
+            continue
 
 
 class _Terminated(KeyboardInterrupt):

@@ -344,3 +344,14 @@ def test_one_grounding_serves_a_query_until_a_file_changes(tmp_path, monkeypatch
     (tmp_path / "words.lp").write_text('word("azure", rice).\n')
     assert parse_query("an azure heavy object", kb=kb) == ["rice", "heavy"]
     assert len(calls) == 2
+
+
+def test_an_included_file_edited_between_queries_is_read_again(tmp_path):
+    """(before-stop review) The kept grounding is keyed on the KB's files; a file
+    they #include is not one of them, so a KB with an #include is grounded anew."""
+    (tmp_path / "main.lp").write_text('#include "words.inc".\n')
+    (tmp_path / "words.inc").write_text('word("azure", blue).\n')
+    kb = [KB_DIR, tmp_path]
+    assert parse_query("an azure object", kb=kb) == ["blue"]
+    (tmp_path / "words.inc").write_text('word("azure", rice).\n')
+    assert parse_query("an azure object", kb=kb) == ["rice"]
