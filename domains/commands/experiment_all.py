@@ -101,9 +101,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="folder for records, figures, policies and summary (default out/results)")
     p.add_argument("--data", default=None, metavar="DIR",
                    help="the shared data folder (default ../shared/data)")
-    p.add_argument("--scale", type=positive_float, default=1.0,
+    p.add_argument("--scale", type=_scale, default=1.0,
                    help="multiply every run's trials (default 1: the README's counts; a "
-                   "part's --batches is capped at its trials, nothing else changes)")
+                   f"part's --batches is capped at its trials, nothing else changes; at most "
+                   f"{MAX_SCALE:g})")
     p.add_argument("--only", type=choice_list([x.name for x in PARTS], what="part"),
                    default=None, metavar="NAMES",
                    help="comma-separated parts to run: " + ", ".join(x.name for x in PARTS))
@@ -121,6 +122,20 @@ def _selected(only: list[str] | None) -> list[Part]:
     if not only:
         return list(PARTS)
     return [x for x in PARTS if x.name in only]
+
+
+#: The largest ``--scale``: 100 times the README's trials is days of work on a
+#: workstation (``--scale 1e300`` was taken, a 300-digit --trials; QA 23).
+MAX_SCALE = 100.0
+
+
+def _scale(text: str) -> float:
+    """An argparse type for ``--scale``: greater than 0, at most :data:`MAX_SCALE`."""
+    value = positive_float(text)
+    if value > MAX_SCALE:
+        raise argparse.ArgumentTypeError(
+            f"must be at most {MAX_SCALE:g} (100 times the README's trials), got {text}")
+    return value
 
 
 def commands(parts: list[Part], *, seed: int, out: Path, data: Path | None,

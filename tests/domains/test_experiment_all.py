@@ -416,3 +416,14 @@ def test_intention_parts_keep_their_cache_under_out() -> None:
             assert argv[argv.index("--cache") + 1] == str(Path("o") / "cache" / "intention")
         else:
             assert "--cache" not in argv
+
+
+def test_a_scale_past_the_limit_is_a_usage_error(capsys) -> None:
+    """QA 23: `--scale 1e300` was taken (a 300-digit --trials for every part)."""
+    from domains.commands.experiment_all import MAX_SCALE
+
+    with pytest.raises(SystemExit) as stop:
+        main(["experiment", "all", "--scale", "1e300", "--dry-run"])
+    assert stop.value.code == 2
+    assert f"must be at most {MAX_SCALE:g}" in capsys.readouterr().err
+    assert main(["experiment", "all", "--scale", str(MAX_SCALE), "--dry-run"]) == 0
