@@ -66,7 +66,7 @@ from engine.parameters import (
 )
 
 __all__ = [
-    "AspProgram", "as_written", "check_file", "check_text", "clingo_span", "file_lines", "parse_atom",
+    "AspProgram", "as_the_author_sees", "as_written", "check_file", "check_text", "clingo_span", "file_lines", "parse_atom",
     "parse_message",
 ]
 
@@ -142,6 +142,28 @@ def as_written(span: SourceSpan, lines: Sequence[str] | None) -> str | None:
                           lines[last - 1][: span.end_column - 1]])
     text = " ".join(text.split())
     return text or None
+
+
+def as_the_author_sees(
+    span: SourceSpan | None, message: str, details: Sequence[str], notes: Sequence[Note],
+    lines_of: Callable[[str], Sequence[str] | None] = file_lines,
+) -> tuple[SourceSpan | None, list[str], list[Note]]:
+    """A clingo message's span, details and notes as the files' author reads them.
+
+    Columns in characters, not clingo's bytes; an unsafe rule as written, not
+    clingo's echo of it (nor of kbsdm's rewrite).  ``lines_of``: a file's (or
+    an added text's) lines by its label.
+    """
+    details, notes = list(details), list(notes)
+    if span is None:
+        return span, details, notes
+    lines = lines_of(span.path)
+    span = span.in_characters(lines)
+    notes = [n.in_characters(lines_of(n.span.path) if n.span else None) for n in notes]
+    if message.startswith("unsafe variables"):
+        written = as_written(span, lines)
+        details = [written] if written else details
+    return span, details, notes
 
 
 def clingo_span(path: str, line: int, column: int, end_line: int | None = None,
@@ -834,10 +856,7 @@ class AspProgram:
         for source in self._sources.values():
             if source.label == path and source.text is not None:
                 return source.text.split("\n")
-        try:
-            return Path(path).read_text(encoding="utf-8").split("\n")
-        except (OSError, UnicodeDecodeError):
-            return None
+        return file_lines(path)
 
     def _missing_period_hint(self, span: SourceSpan, message: str) -> str | None:
         """clingo reports a missing ``.`` on the *next* statement; say so."""
@@ -875,14 +894,8 @@ class AspProgram:
     def _diagnostic(self, cls: type[KnowledgeError], text: str) -> KnowledgeError:
         """One of clingo's error messages (already normalised) as a kbsdm error."""
         span, _, message, details, notes = parse_message(text)
-        if span is not None:  # (clingo counts bytes; editors and kbsdm count characters)
-            lines = self._source_lines(span.path)
-            span = span.in_characters(lines)
-            notes = [n.in_characters(self._source_lines(n.span.path) if n.span else None)
-                     for n in notes]
-        if message.startswith("unsafe variables") and span is not None:
-            written = as_written(span, self._source_lines(span.path))
-            details = [written] if written else details
+        span, details, notes = as_the_author_sees(span, message, details, notes,
+                                                  self._source_lines)
         message, details = _clip(message), [_clip(d) for d in details]
         if message == "python support not available":
             message = "#script blocks are not allowed in knowledge files"

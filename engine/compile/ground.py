@@ -31,7 +31,7 @@ import numpy as np
 import numpy.typing as npt
 from clingo import ast
 
-from engine.asp import as_written, check_file, clingo_span, file_lines, parse_message
+from engine.asp import as_the_author_sees, check_file, clingo_span, parse_message
 from engine.errors import (
     KBContractError,
     KBGroundingError,
@@ -436,12 +436,8 @@ class _Rewriter:
 
 def _knowledge_error(text: str, cls: type[KnowledgeError]) -> KnowledgeError:
     span, _, message, details, notes = parse_message(text)
-    if span is not None:  # (clingo counts bytes; editors and kbsdm count characters)
-        span = span.in_characters(file_lines(span.path))
-        notes = [n.in_characters(file_lines(n.span.path) if n.span else None) for n in notes]
-    if message.startswith("unsafe variables") and span is not None:
-        written = as_written(span, file_lines(span.path))
-        details = [written] if written else [_untagged(d) for d in details]
+    span, details, notes = as_the_author_sees(span, message, details, notes)
+    details = [_untagged(d) for d in details]  # (clingo's echo, where the file was unread)
     return cls(message, span=span, details=details, notes=notes,
                hint=_decimal(span, message) or _missing_period(span, message))
 
